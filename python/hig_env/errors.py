@@ -1,0 +1,51 @@
+"""Exceptions raised by hig_env.
+
+Every error the library raises on purpose derives from :class:`HigEnvError`. Errors about a
+bad argument are also :class:`ValueError`, errors about a missing file are also
+:class:`FileNotFoundError`, so ordinary ``except`` clauses keep working.
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "HigEnvError",
+    "InvalidArgumentError",
+    "UnknownSceneError",
+    "DataFormatError",
+    "DataNotFoundError",
+    "ModelFileError",
+    "InvalidActionError",
+    "InternalError",
+]
+
+
+class HigEnvError(Exception):
+    """Base class of every hig_env error."""
+
+
+class InvalidArgumentError(HigEnvError, ValueError):
+    """An argument has a bad value, type or shape; the message names it."""
+
+
+class UnknownSceneError(InvalidArgumentError):
+    """A scene name that is not built in."""
+
+
+class DataFormatError(HigEnvError, ValueError):
+    """A data file is malformed; the message names the file and line."""
+
+
+class DataNotFoundError(HigEnvError, FileNotFoundError):
+    """A data file or folder does not exist."""
+
+
+class ModelFileError(HigEnvError, ValueError):
+    """A model file is corrupt, truncated or of another format version."""
+
+
+class InvalidActionError(InvalidArgumentError):
+    """An action outside the action space (NaN, out of range, wrong shape)."""
+
+
+class InternalError(HigEnvError, RuntimeError):
+    """A bug inside the core; please report it with the message."""

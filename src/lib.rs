@@ -1,0 +1,22 @@
+//! # hig-env
+//!
+//! Homotopic information gain for sparse active target tracking, as a library.
+//!
+//! The pipeline, one module per stage:
+//!
+//! 1. [`scene`]: the domain, its obstacles and one upward ray per obstacle.
+//! 2. [`homotopy`]: h-signature words of polylines (crossings of the rays), free-group
+//!    reduction and prefix compatibility.
+//!
+//! Every public function validates its input and returns a `Result`; nothing here panics on
+//! user data.
+
+pub mod data;
+pub mod homotopy;
+pub mod scene;
+
+#[cfg(feature = "python")]
+mod python;
+
+pub use homotopy::Word;
+pub use scene::{Point, Scene, SceneError};

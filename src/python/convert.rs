@@ -1,0 +1,41 @@
+//! Conversions between NumPy arrays and core types, with argument checks.
+
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
+use pyo3::prelude::*;
+
+use super::errors::named;
+use crate::Point;
+
+/// Read an `(N, 2)` float array of points, rejecting other shapes and non-finite values.
+pub(crate) fn points_from_array(py: Python<'_>, what: &str, arr: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<Point>> {
+    let a = arr.as_array();
+    if a.ncols() != 2 {
+        return Err(named(
+            py,
+            "InvalidArgumentError",
+            format!("{what} must have shape (N, 2), got {:?}", a.shape()),
+        ));
+    }
+    let mut out = Vec::with_capacity(a.nrows());
+    for (i, row) in a.rows().into_iter().enumerate() {
+        let p = [row[0], row[1]];
+        if !(p[0].is_finite() && p[1].is_finite()) {
+            return Err(named(
+                py,
+                "InvalidArgumentError",
+                format!("{what}[{i}] is not finite: {p:?}"),
+            ));
+        }
+        out.push(p);
+    }
+    Ok(out)
+}
+
+/// An `(N, 2)` array from points.
+pub(crate) fn points_to_array<'py>(py: Python<'py>, pts: &[Point]) -> Bound<'py, PyArray2<f64>> {
+    let flat: Vec<f64> = pts.iter().flat_map(|p| [p[0], p[1]]).collect();
+    Array2::from_shape_vec((pts.len(), 2), flat)
+        .expect("shape matches length")
+        .into_pyarray(py)
+}

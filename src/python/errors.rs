@@ -1,0 +1,59 @@
+//! Map core errors to the named exceptions of `hig_env.errors`, and keep panics out of Python.
+
+use pyo3::exceptions::PyRuntimeError;
+use pyo3::prelude::*;
+
+/// Build an instance of the exception class `name` from `hig_env.errors`.
+pub(crate) fn named(py: Python<'_>, name: &str, msg: String) -> PyErr {
+    match py.import("hig_env.errors").and_then(|m| m.getattr(name)) {
+        Ok(cls) => match cls.call1((msg.clone(),)) {
+            Ok(inst) => PyErr::from_value(inst),
+            Err(e) => e,
+        },
+        Err(_) => PyRuntimeError::new_err(msg),
+    }
+}
+
+/// Conversion of a core error into the Python exception that names its kind.
+pub(crate) trait ToPyErr {
+    /// The `hig_env.errors` class name for this error.
+    fn class(&self) -> &'static str;
+}
+
+impl ToPyErr for crate::SceneError {
+    fn class(&self) -> &'static str {
+        match self {
+            crate::SceneError::UnknownScene { .. } => "UnknownSceneError",
+            _ => "InvalidArgumentError",
+        }
+    }
+}
+
+impl ToPyErr for crate::homotopy::WordParseError {
+    fn class(&self) -> &'static str {
+        "InvalidArgumentError"
+    }
+}
+
+/// Convert any core error to its named Python exception.
+pub(crate) fn to_py_err<E: ToPyErr + std::fmt::Display>(e: E) -> PyErr {
+    Python::attach(|py| named(py, e.class(), e.to_string()))
+}
+
+/// Run `f`, turning a panic into `hig_env.errors.InternalError` instead of letting it unwind
+/// into Python.
+pub(crate) fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => r,
+        Err(payload) => {
+            let msg = payload
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| payload.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "unknown panic".to_string());
+            Err(Python::attach(|py| {
+                named(py, "InternalError", format!("internal error in hig_env core: {msg}"))
+            }))
+        }
+    }
+}
