@@ -1,0 +1,111 @@
+//! Probability that the pedestrian crosses a ray between two consecutive times (paper eq. 8).
+//!
+//! Under one Gaussian component, `(x_t, y_t, x_{t+1}, y_{t+1})` is jointly normal. Ray k is
+//! the vertical segment `x = a`, `y0 <= y <= top`. A left-to-right crossing (`+k`) needs
+//! `x_t < a <= x_{t+1}`; its probability is a bivariate normal rectangle:
+//! `P(+k) = P(x_t < a) - P(x_t < a, x_{t+1} < a)` and `P(-k) = P(x_{t+1} < a) - P(x_t < a, x_{t+1} < a)`.
+//! The crossing must also happen on the ray, above its origin: with `s` the fraction of the step
+//! at which the means reach `x = a`, the height there `y_c = (1 - s) y_t + s y_{t+1}` is normal,
+//! and `P(y0 <= y_c <= top)` multiplies both directions.
+
+use nalgebra::{Matrix4, Vector4};
+
+use super::bvn::{bvn_lower, norm_cdf};
+use crate::scene::Ray;
+
+/// Smallest standard deviation used (m); below it a coordinate is treated as known.
+const SD_FLOOR: f64 = 1e-9;
+
+/// Probabilities of crossing `ray` rightwards (`+k`) and leftwards (`-k`) between t and t+1,
+/// for a component with joint mean `m` and covariance `s` over `(x_t, y_t, x_{t+1}, y_{t+1})`.
+pub fn crossing_probs(m: &Vector4<f64>, s: &Matrix4<f64>, ray: &Ray) -> (f64, f64) {
+    let a = ray.origin[0];
+    let s1 = s[(0, 0)].max(0.0).sqrt().max(SD_FLOOR);
+    let s2 = s[(2, 2)].max(0.0).sqrt().max(SD_FLOOR);
+    let u = (a - m[0]) / s1;
+    let v = (a - m[2]) / s2;
+    let rho = (s[(0, 2)] / (s1 * s2)).clamp(-1.0, 1.0);
+    let both_left = bvn_lower(u, v, rho);
+    let right = (norm_cdf(u) - both_left).max(0.0);
+    let left = (norm_cdf(v) - both_left).max(0.0);
+    if right + left <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let dx = m[2] - m[0];
+    let frac = if dx.abs() > 1e-12 { ((a - m[0]) / dx).clamp(0.0, 1.0) } else { 0.5 };
+    let (w0, w1) = (1.0 - frac, frac);
+    let mean_y = w0 * m[1] + w1 * m[3];
+    let var_y = w0 * w0 * s[(1, 1)] + w1 * w1 * s[(3, 3)] + 2.0 * w0 * w1 * s[(1, 3)];
+    let sd_y = var_y.max(0.0).sqrt().max(SD_FLOOR);
+    let on_ray = (norm_cdf((ray.top - mean_y) / sd_y) - norm_cdf((ray.origin[1] - mean_y) / sd_y)).max(0.0);
+    (right * on_ray, left * on_ray)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// Monte-Carlo estimate with the same event definition, from samples of the joint.
+    fn monte_carlo(m: &Vector4<f64>, s: &Matrix4<f64>, ray: &Ray, n: usize) -> (f64, f64) {
+        let l = s.cholesky().unwrap().l();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let (mut r, mut lft) = (0usize, 0usize);
+        let a = ray.origin[0];
+        let dx = m[2] - m[0];
+        let frac = ((a - m[0]) / dx).clamp(0.0, 1.0);
+        for _ in 0..n {
+            let e = Vector4::from_fn(|_, _| StandardNormal.sample(&mut rng));
+            let p = m + l * e;
+            let y = (1.0 - frac) * p[1] + frac * p[3];
+            if y < ray.origin[1] || y > ray.top {
+                continue;
+            }
+            if p[0] < a && p[2] >= a {
+                r += 1;
+            } else if p[0] >= a && p[2] < a {
+                lft += 1;
+            }
+        }
+        (r as f64 / n as f64, lft as f64 / n as f64)
+    }
+
+    #[test]
+    fn agrees_with_monte_carlo() {
+        let ray = Ray { obstacle: 1, origin: [0.0, 0.0], top: 10.0 };
+        let cases = [
+            (Vector4::new(-0.5, 1.0, 0.6, 1.2), 0.3, 0.8),
+            (Vector4::new(0.4, 0.3, -0.3, 0.2), 0.2, 0.5),
+            (Vector4::new(-0.2, -0.5, 0.3, 0.1), 0.5, 0.9),
+        ];
+        for (m, sd, corr) in cases {
+            let mut s = Matrix4::identity() * sd * sd;
+            s[(0, 2)] = corr * sd * sd;
+            s[(2, 0)] = corr * sd * sd;
+            s[(1, 3)] = 0.5 * sd * sd;
+            s[(3, 1)] = 0.5 * sd * sd;
+            let (pr, pl) = crossing_probs(&m, &s, &ray);
+            let n = 100_000;
+            let (mr, ml) = monte_carlo(&m, &s, &ray, n);
+            for (p, q) in [(pr, mr), (pl, ml)] {
+                let se = (q * (1.0 - q) / n as f64).sqrt().max(1e-4);
+                assert!((p - q).abs() <= 3.0 * se + 2e-3, "analytic {p} vs MC {q}");
+            }
+        }
+    }
+
+    #[test]
+    fn far_from_the_ray_is_zero() {
+        let ray = Ray { obstacle: 1, origin: [0.0, 0.0], top: 10.0 };
+        let s = Matrix4::identity() * 0.01;
+        let (r, l) = crossing_probs(&Vector4::new(-5.0, 1.0, -4.0, 1.0), &s, &ray);
+        assert_relative_eq!(r + l, 0.0, epsilon = 1e-12);
+        // Crossing the line below the ray origin does not count.
+        let (r, _) = crossing_probs(&Vector4::new(-0.5, -3.0, 0.5, -3.0), &s, &ray);
+        assert!(r < 1e-12);
+        let (r, _) = crossing_probs(&Vector4::new(-0.5, 3.0, 0.5, 3.0), &s, &ray);
+        assert!(r > 0.99);
+    }
+}

@@ -1,0 +1,133 @@
+//! Information gain of a measurement: homotopic (paper eqs. 6-8) and metric (eq. 14), and the
+//! heatcube of expected gain over the sensing grid and the remaining times (section V-A).
+//!
+//! Everything here reads the belief through [`MixtureView`], the posterior Gaussian mixture
+//! over trajectories: component weights, per-time marginals and the joint of two consecutive
+//! times.
+
+pub mod bvn;
+pub mod crossing;
+pub mod heatcube;
+pub mod homotopic;
+pub mod metric;
+
+use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
+
+pub use heatcube::{GainKind, Heatcube};
+
+/// Read access to a Gaussian mixture over trajectories `y_0 .. y_{T-1}` in the plane.
+pub trait MixtureView {
+    /// Number of components K.
+    fn n_components(&self) -> usize;
+    /// Trajectory length T.
+    fn t_len(&self) -> usize;
+    /// Normalised weight of component `c`.
+    fn weight(&self, c: usize) -> f64;
+    /// Homotopy class (index into the class list) of component `c`.
+    fn class_of(&self, c: usize) -> usize;
+    /// Mean and covariance of `y_t` under component `c`.
+    fn marginal(&self, c: usize, t: usize) -> (Vector2<f64>, Matrix2<f64>);
+    /// Mean and covariance of `(x_t, y_t, x_{t+1}, y_{t+1})` under component `c` (`t + 1 < T`).
+    fn joint(&self, c: usize, t: usize) -> (Vector4<f64>, Matrix4<f64>);
+}
+
+/// The sensor as the gain sees it (paper eqs. 2, 9, 10).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SensorModel {
+    /// Peak detection probability A.
+    pub peak: f64,
+    /// Detection length scale r (m).
+    pub range: f64,
+    /// Noise growth alpha (m^2 per m of distance): `R(d) = (sigma0^2 + alpha d) I`.
+    pub alpha: f64,
+    /// Noise floor sigma0^2 (m^2).
+    pub sigma0_sq: f64,
+}
+
+impl Default for SensorModel {
+    fn default() -> Self {
+        SensorModel { peak: 1.0, range: 4.0, alpha: 0.01, sigma0_sq: 1e-3 }
+    }
+}
+
+impl SensorModel {
+    /// Measurement noise variance `sigma0^2 + alpha d` at distance `d` (eq. 2).
+    pub fn noise_var(&self, d: f64) -> f64 {
+        self.sigma0_sq + self.alpha * d
+    }
+
+    /// Detection probability of a target at distance `d`: `A exp(-d^2 / (2 r^2))` (eq. 9).
+    pub fn detect_prob(&self, d: f64) -> f64 {
+        self.peak * (-d * d / (2.0 * self.range * self.range)).exp()
+    }
+
+    /// Expected detection probability of a Gaussian target `N(mu, S)` from `x` (eq. 10):
+    /// `gamma = A det(S / r^2 + I)^(-1/2) exp(-1/2 (x - mu)^T (S + r^2 I)^(-1) (x - mu))`,
+    /// the exact integral of the detection model against the Gaussian.
+    pub fn gamma(&self, x: Vector2<f64>, mu: Vector2<f64>, s: &Matrix2<f64>) -> f64 {
+        GammaTerm::new(self, mu, s).eval(x)
+    }
+}
+
+/// Precomputed pieces of `gamma` for one Gaussian: evaluating it at many `x` costs one
+/// quadratic form and one exponential.
+#[derive(Debug, Clone, Copy)]
+pub struct GammaTerm {
+    /// Mean.
+    pub mu: Vector2<f64>,
+    /// Entries (a, b, d) of the symmetric inverse `(S + r^2 I)^(-1) = [[a, b], [b, d]]`.
+    pub inv: [f64; 3],
+    /// `A det(S / r^2 + I)^(-1/2)`.
+    pub scale: f64,
+}
+
+impl GammaTerm {
+    /// Precompute for `N(mu, S)`.
+    pub fn new(sensor: &SensorModel, mu: Vector2<f64>, s: &Matrix2<f64>) -> GammaTerm {
+        let r2 = sensor.range * sensor.range;
+        let (a, b, d) = (s[(0, 0)] + r2, 0.5 * (s[(0, 1)] + s[(1, 0)]), s[(1, 1)] + r2);
+        let det = a * d - b * b;
+        let inv = [d / det, -b / det, a / det];
+        // det(S / r^2 + I) = det(S + r^2 I) / r^4
+        let scale = sensor.peak / (det / (r2 * r2)).sqrt();
+        GammaTerm { mu, inv, scale }
+    }
+
+    /// `gamma` at sensing location `x`.
+    #[inline]
+    pub fn eval(&self, x: Vector2<f64>) -> f64 {
+        let (dx, dy) = (x[0] - self.mu[0], x[1] - self.mu[1]);
+        let q = self.inv[0] * dx * dx + 2.0 * self.inv[1] * dx * dy + self.inv[2] * dy * dy;
+        self.scale * (-0.5 * q).exp()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+    use rand::{RngExt, SeedableRng};
+    use rand_distr::{Distribution, StandardNormal};
+
+    #[test]
+    fn gamma_is_the_gaussian_integral_of_the_detection_model() {
+        let sensor = SensorModel::default();
+        let mu = Vector2::new(1.0, -2.0);
+        let s = Matrix2::new(2.0, 0.7, 0.7, 1.0);
+        let x = Vector2::new(3.0, 0.5);
+        let chol = s.cholesky().unwrap().l();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        let n = 200_000;
+        let mc: f64 = (0..n)
+            .map(|_| {
+                let e = Vector2::new(StandardNormal.sample(&mut rng), StandardNormal.sample(&mut rng));
+                let y = mu + chol * e;
+                sensor.detect_prob((x - y).norm())
+            })
+            .sum::<f64>()
+            / n as f64;
+        let g = sensor.gamma(x, mu, &s);
+        assert_relative_eq!(g, mc, max_relative = 0.01);
+        let _: f64 = rng.random();
+    }
+}
