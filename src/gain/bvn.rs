@@ -158,11 +158,19 @@ mod tests {
             // r = 1: X = Y.
             assert_relative_eq!(bvn_upper(h, k, 1.0), norm_cdf(-f64::max(h, k)), epsilon = 1e-15);
             // r = -1: X = -Y.
-            assert_relative_eq!(bvn_upper(h, k, -1.0), (norm_cdf(-h) - norm_cdf(k)).max(0.0), epsilon = 1e-15);
+            assert_relative_eq!(
+                bvn_upper(h, k, -1.0),
+                (norm_cdf(-h) - norm_cdf(k)).max(0.0),
+                epsilon = 1e-15
+            );
         }
         // P(X > 0, Y > 0) = 1/4 + asin(r) / (2 pi).
         for r in [-0.99, -0.95, -0.5, -0.1, 0.2, 0.6, 0.8, 0.93, 0.999] {
-            assert_relative_eq!(bvn_upper(0.0, 0.0, r), 0.25 + f64::asin(r) / (2.0 * PI), epsilon = 1e-14);
+            assert_relative_eq!(
+                bvn_upper(0.0, 0.0, r),
+                0.25 + f64::asin(r) / (2.0 * PI),
+                epsilon = 1e-14
+            );
         }
     }
 

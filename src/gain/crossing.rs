@@ -32,7 +32,11 @@ pub fn crossing_probs(m: &Vector4<f64>, s: &Matrix4<f64>, ray: &Ray) -> (f64, f6
         return (0.0, 0.0);
     }
     let dx = m[2] - m[0];
-    let frac = if dx.abs() > 1e-12 { ((a - m[0]) / dx).clamp(0.0, 1.0) } else { 0.5 };
+    let frac = if dx.abs() > 1e-12 {
+        ((a - m[0]) / dx).clamp(0.0, 1.0)
+    } else {
+        0.5
+    };
     let (w0, w1) = (1.0 - frac, frac);
     let mean_y = w0 * m[1] + w1 * m[3];
     let var_y = w0 * w0 * s[(1, 1)] + w1 * w1 * s[(3, 3)] + 2.0 * w0 * w1 * s[(1, 3)];
@@ -74,7 +78,11 @@ mod tests {
 
     #[test]
     fn agrees_with_monte_carlo() {
-        let ray = Ray { obstacle: 1, origin: [0.0, 0.0], top: 10.0 };
+        let ray = Ray {
+            obstacle: 1,
+            origin: [0.0, 0.0],
+            top: 10.0,
+        };
         let cases = [
             (Vector4::new(-0.5, 1.0, 0.6, 1.2), 0.3, 0.8),
             (Vector4::new(0.4, 0.3, -0.3, 0.2), 0.2, 0.5),
@@ -98,7 +106,11 @@ mod tests {
 
     #[test]
     fn far_from_the_ray_is_zero() {
-        let ray = Ray { obstacle: 1, origin: [0.0, 0.0], top: 10.0 };
+        let ray = Ray {
+            obstacle: 1,
+            origin: [0.0, 0.0],
+            top: 10.0,
+        };
         let s = Matrix4::identity() * 0.01;
         let (r, l) = crossing_probs(&Vector4::new(-5.0, 1.0, -4.0, 1.0), &s, &ray);
         assert_relative_eq!(r + l, 0.0, epsilon = 1e-12);

@@ -30,7 +30,9 @@ impl std::str::FromStr for GainKind {
         match s {
             "homotopic" => Ok(GainKind::Homotopic),
             "metric" => Ok(GainKind::Metric),
-            other => Err(format!("unknown gain kind {other:?}; expected \"homotopic\" or \"metric\"")),
+            other => Err(format!(
+                "unknown gain kind {other:?}; expected \"homotopic\" or \"metric\""
+            )),
         }
     }
 }
@@ -126,7 +128,14 @@ pub fn build<M: MixtureView + ?Sized>(
             }
         }
     }
-    Heatcube { kind, t_first, n_times, cells, points, values }
+    Heatcube {
+        kind,
+        t_first,
+        n_times,
+        cells,
+        points,
+        values,
+    }
 }
 
 #[cfg(test)]
@@ -161,7 +170,10 @@ mod tests {
             self.class[c]
         }
         fn marginal(&self, c: usize, t: usize) -> (Vector2<f64>, Matrix2<f64>) {
-            let m = Vector2::new(self.starts[c][0] + self.vel[c][0] * t as f64, self.starts[c][1] + self.vel[c][1] * t as f64);
+            let m = Vector2::new(
+                self.starts[c][0] + self.vel[c][0] * t as f64,
+                self.starts[c][1] + self.vel[c][1] * t as f64,
+            );
             (m, Matrix2::identity() * 0.3)
         }
         fn joint(&self, c: usize, t: usize) -> (Vector4<f64>, Matrix4<f64>) {
@@ -194,7 +206,11 @@ mod tests {
         let mcube = build(&walks, &scene, &sensor, GainKind::Metric, &kls, 1..40);
         for t in [5, 14, 20, 33] {
             for (j, p) in cube.points.iter().enumerate() {
-                assert_relative_eq!(cube.get(t, j), hig(&walks, &sensor, &scene.rays, &kls, *p, t), epsilon = 1e-14);
+                assert_relative_eq!(
+                    cube.get(t, j),
+                    hig(&walks, &sensor, &scene.rays, &kls, *p, t),
+                    epsilon = 1e-14
+                );
                 assert_relative_eq!(mcube.get(t, j), mig(&walks, &sensor, *p, t), epsilon = 1e-14);
             }
         }

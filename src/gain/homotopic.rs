@@ -21,7 +21,12 @@ pub fn letter_kls(classes: &[Word], belief: &[f64], rho: &Word, n_obstacles: usi
         for letter in [k, -k] {
             let mut next = rho.clone();
             next.push_reduced(letter);
-            let mass: f64 = classes.iter().zip(belief).filter(|(h, _)| next.is_prefix_of(h)).map(|(_, &b)| b).sum();
+            let mass: f64 = classes
+                .iter()
+                .zip(belief)
+                .filter(|(h, _)| next.is_prefix_of(h))
+                .map(|(_, &b)| b)
+                .sum();
             if mass > 0.0 && mass < 1.0 {
                 let kl = -mass.ln();
                 if kl > 0.0 {
@@ -106,7 +111,7 @@ mod tests {
         assert_relative_eq!(get(-1), -(0.3f64).ln());
         assert_relative_eq!(get(2), -(0.2f64).ln());
         assert_eq!(get(-2), 0.0); // no class starts with -2
-        // After +1 the belief is restricted to the two +1 classes.
+                                  // After +1 the belief is restricted to the two +1 classes.
         let b1 = [0.8, 0.2, 0.0, 0.0];
         let kls = letter_kls(&classes, &b1, &Word(vec![1]), 2);
         assert_eq!(kls.len(), 2);

@@ -46,7 +46,12 @@ pub struct SensorModel {
 
 impl Default for SensorModel {
     fn default() -> Self {
-        SensorModel { peak: 1.0, range: 4.0, alpha: 0.01, sigma0_sq: 1e-3 }
+        SensorModel {
+            peak: 1.0,
+            range: 4.0,
+            alpha: 0.01,
+            sigma0_sq: 1e-3,
+        }
     }
 }
 

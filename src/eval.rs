@@ -1,0 +1,137 @@
+//! Evaluation metrics of the tracking experiment (paper section VI).
+//!
+//! * `DE(t) = |y_t - mu_{c*, t}|` with `c*` the highest-weight component of the final
+//!   posterior, and `ADE` its mean over t.
+//! * Weight KLD (eq. 15): `sum_k w*_k ln(w*_k / w_k)` between the weights of the ground-truth
+//!   mixture (the model conditioned on the whole test trajectory) and a posterior's weights;
+//!   both are floored at `1e-20` inside the logarithms so a zero weight gives a large finite value.
+//! * Hershey-Olsen variational divergence (eq. 16) between two Gaussian mixtures, on the 2-D
+//!   marginals of each time, averaged over time:
+//!   `D_var(f || g) = sum_a pi_a ln( sum_a' pi_a' e^{-KL(f_a || f_a')} / sum_b w_b e^{-KL(f_a || g_b)} )`.
+
+use nalgebra::{Matrix2, Vector2};
+
+use crate::gain::MixtureView;
+use crate::Point;
+
+const LOG_FLOOR: f64 = 1e-20;
+
+/// Index of the largest weight (the first on ties); `None` for an empty slice.
+pub fn argmax(weights: &[f64]) -> Option<usize> {
+    weights
+        .iter()
+        .enumerate()
+        .fold(None, |best: Option<(usize, f64)>, (i, &w)| match best {
+            Some((_, bw)) if bw >= w => best,
+            _ => Some((i, w)),
+        })
+        .map(|(i, _)| i)
+}
+
+/// `DE(t)` for every t: distance between the true trajectory and the mean of component `c`.
+pub fn displacement_errors<M: MixtureView + ?Sized>(view: &M, c: usize, truth: &[Point]) -> Vec<f64> {
+    truth
+        .iter()
+        .enumerate()
+        .map(|(t, y)| {
+            let (mu, _) = view.marginal(c, t);
+            ((y[0] - mu[0]).powi(2) + (y[1] - mu[1]).powi(2)).sqrt()
+        })
+        .collect()
+}
+
+/// Mean of a slice (NaN when empty).
+pub fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len() as f64
+}
+
+/// Weight KLD (eq. 15): `sum_k p_k [ln(p_k + 1e-20) - ln(q_k + 1e-20)]`.
+pub fn weight_kld(truth: &[f64], posterior: &[f64]) -> f64 {
+    truth
+        .iter()
+        .zip(posterior)
+        .map(|(&p, &q)| p * ((p + LOG_FLOOR).ln() - (q + LOG_FLOOR).ln()))
+        .sum()
+}
+
+/// KL divergence between two bivariate normals, `KL(N(m1, s1) || N(m2, s2))`.
+pub fn kl_gauss2(m1: &Vector2<f64>, s1: &Matrix2<f64>, m2: &Vector2<f64>, s2: &Matrix2<f64>) -> f64 {
+    let det1 = s1.determinant();
+    let det2 = s2.determinant();
+    let inv2 = s2.try_inverse().unwrap_or_else(|| Matrix2::identity() * 1e12);
+    let d = m2 - m1;
+    0.5 * ((inv2 * s1).trace() + (d.transpose() * inv2 * d)[(0, 0)] - 2.0 + (det2 / det1).ln())
+}
+
+/// A Gaussian mixture in the plane: weights, means and covariances.
+pub type Mixture2 = (Vec<f64>, Vec<Vector2<f64>>, Vec<Matrix2<f64>>);
+
+/// The 2-D marginal mixture of `view` at time `t`, keeping components of non-zero weight.
+pub fn marginal_mixture<M: MixtureView + ?Sized>(view: &M, t: usize) -> Mixture2 {
+    let mut out: Mixture2 = (vec![], vec![], vec![]);
+    for c in 0..view.n_components() {
+        let w = view.weight(c);
+        if w > 0.0 {
+            let (m, s) = view.marginal(c, t);
+            out.0.push(w);
+            out.1.push(m);
+            out.2.push(s);
+        }
+    }
+    out
+}
+
+/// Hershey-Olsen variational approximation of `KL(f || g)` between two planar mixtures.
+pub fn variational_divergence(f: &Mixture2, g: &Mixture2) -> f64 {
+    let (fw, fm, fs) = f;
+    let (gw, gm, gs) = g;
+    let fsum: f64 = fw.iter().sum();
+    let gsum: f64 = gw.iter().sum();
+    let mut total = 0.0;
+    for a in 0..fw.len() {
+        let num: f64 = (0..fw.len())
+            .map(|b| fw[b] / fsum * (-kl_gauss2(&fm[a], &fs[a], &fm[b], &fs[b])).exp())
+            .sum();
+        let den: f64 = (0..gw.len())
+            .map(|b| gw[b] / gsum * (-kl_gauss2(&fm[a], &fs[a], &gm[b], &gs[b])).exp())
+            .sum();
+        total += fw[a] / fsum * ((num + LOG_FLOOR).ln() - (den + LOG_FLOOR).ln());
+    }
+    total
+}
+
+/// `D_var` between two trajectory mixtures, on per-time marginals, averaged over `0..T`.
+pub fn trajectory_variational_divergence<F: MixtureView + ?Sized, G: MixtureView + ?Sized>(f: &F, g: &G) -> f64 {
+    let t_len = f.t_len().min(g.t_len());
+    let sum: f64 = (0..t_len)
+        .map(|t| variational_divergence(&marginal_mixture(f, t), &marginal_mixture(g, t)))
+        .sum();
+    sum / t_len as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn kl_and_variational_basics() {
+        let m = Vector2::new(1.0, 2.0);
+        let s = Matrix2::new(1.0, 0.2, 0.2, 0.5);
+        assert_relative_eq!(kl_gauss2(&m, &s, &m, &s), 0.0, epsilon = 1e-12);
+        let m2 = Vector2::new(2.0, 2.0);
+        let s2 = Matrix2::identity();
+        // Closed form in one direction checked against the definition's pieces.
+        let inv = s2.try_inverse().unwrap();
+        let d = m2 - m;
+        let want = 0.5 * ((inv * s).trace() + d.dot(&(inv * d)) - 2.0 + (s2.determinant() / s.determinant()).ln());
+        assert_relative_eq!(kl_gauss2(&m, &s, &m2, &s2), want);
+        let f: Mixture2 = (vec![0.3, 0.7], vec![m, m2], vec![s, s2]);
+        assert_relative_eq!(variational_divergence(&f, &f), 0.0, epsilon = 1e-12);
+        let g: Mixture2 = (vec![1.0], vec![m2], vec![s2]);
+        assert!(variational_divergence(&f, &g) > 0.0);
+        assert_eq!(argmax(&[0.1, 0.5, 0.5]), Some(1));
+        assert_eq!(argmax(&[]), None);
+        assert_relative_eq!(weight_kld(&[0.5, 0.5], &[0.5, 0.5]), 0.0);
+    }
+}
