@@ -122,7 +122,7 @@ mod tests {
         let m2 = Vector2::new(2.0, 2.0);
         let s2 = Matrix2::identity();
         // Closed form in one direction checked against the definition's pieces.
-        let inv = s2.try_inverse().unwrap();
+        let inv: Matrix2<f64> = s2.try_inverse().unwrap();
         let d = m2 - m;
         let want = 0.5 * ((inv * s).trace() + d.dot(&(inv * d)) - 2.0 + (s2.determinant() / s.determinant()).ln());
         assert_relative_eq!(kl_gauss2(&m, &s, &m2, &s2), want);
