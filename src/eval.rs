@@ -128,8 +128,12 @@ mod tests {
         assert_relative_eq!(kl_gauss2(&m, &s, &m2, &s2), want);
         let f: Mixture2 = (vec![0.3, 0.7], vec![m, m2], vec![s, s2]);
         assert_relative_eq!(variational_divergence(&f, &f), 0.0, epsilon = 1e-12);
-        let g: Mixture2 = (vec![1.0], vec![m2], vec![s2]);
-        assert!(variational_divergence(&f, &g) > 0.0);
+        // Moving one mixture away makes the divergence grow like the squared distance / 2.
+        let far: Mixture2 = (vec![1.0], vec![m2 + Vector2::new(10.0, 0.0)], vec![s2]);
+        let near: Mixture2 = (vec![1.0], vec![m2], vec![s2]);
+        let g: Mixture2 = (vec![1.0], vec![m2 + Vector2::new(10.0, 0.0)], vec![s2]);
+        assert_relative_eq!(variational_divergence(&near, &g), 50.0, epsilon = 1e-9);
+        assert!(variational_divergence(&f, &far) > variational_divergence(&f, &near));
         assert_eq!(argmax(&[0.1, 0.5, 0.5]), Some(1));
         assert_eq!(argmax(&[]), None);
         assert_relative_eq!(weight_kld(&[0.5, 0.5], &[0.5, 0.5]), 0.0);
