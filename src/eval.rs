@@ -7,7 +7,8 @@
 //!   both are floored at `1e-20` inside the logarithms so a zero weight gives a large finite value.
 //! * Hershey-Olsen variational divergence (eq. 16) between two Gaussian mixtures, on the 2-D
 //!   marginals of each time, averaged over time:
-//!   `D_var(f || g) = sum_a pi_a ln( sum_a' pi_a' e^{-KL(f_a || f_a')} / sum_b w_b e^{-KL(f_a || g_b)} )`.
+//!   `D_var(f || g) = sum_a pi_a ln( sum_a' pi_a' e^{-KL(f_a || f_a')} / sum_b w_b e^{-KL(f_a || g_b)} )`,
+//!   with both sums taken in log space (no floor).
 
 use nalgebra::{Matrix2, Vector2};
 
@@ -79,6 +80,15 @@ pub fn marginal_mixture<M: MixtureView + ?Sized>(view: &M, t: usize) -> Mixture2
         }
     }
     out
+}
+
+/// `ln sum_i exp(v_i)`, computed stably (negative infinity for no terms).
+pub fn log_sum_exp(v: impl Iterator<Item = f64> + Clone) -> f64 {
+    let m = v.clone().fold(f64::NEG_INFINITY, f64::max);
+    if !m.is_finite() {
+        return m;
+    }
+    m + v.map(|x| (x - m).exp()).sum::<f64>().ln()
 }
 
 /// Hershey-Olsen variational approximation of `KL(f || g)` between two planar mixtures.
