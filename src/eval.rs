@@ -99,13 +99,9 @@ pub fn variational_divergence(f: &Mixture2, g: &Mixture2) -> f64 {
     let gsum: f64 = gw.iter().sum();
     let mut total = 0.0;
     for a in 0..fw.len() {
-        let num: f64 = (0..fw.len())
-            .map(|b| fw[b] / fsum * (-kl_gauss2(&fm[a], &fs[a], &fm[b], &fs[b])).exp())
-            .sum();
-        let den: f64 = (0..gw.len())
-            .map(|b| gw[b] / gsum * (-kl_gauss2(&fm[a], &fs[a], &gm[b], &gs[b])).exp())
-            .sum();
-        total += fw[a] / fsum * ((num + LOG_FLOOR).ln() - (den + LOG_FLOOR).ln());
+        let num = log_sum_exp((0..fw.len()).map(|b| (fw[b] / fsum).ln() - kl_gauss2(&fm[a], &fs[a], &fm[b], &fs[b])));
+        let den = log_sum_exp((0..gw.len()).map(|b| (gw[b] / gsum).ln() - kl_gauss2(&fm[a], &fs[a], &gm[b], &gs[b])));
+        total += fw[a] / fsum * (num - den);
     }
     total
 }
