@@ -12,6 +12,7 @@
 //! user data.
 
 pub mod data;
+pub mod env;
 pub mod eval;
 pub mod gain;
 pub mod homotopy;

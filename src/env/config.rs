@@ -1,0 +1,157 @@
+//! Configuration of the tracking environment.
+
+use serde::{Deserialize, Serialize};
+
+use super::EnvError;
+use crate::gain::SensorModel;
+
+/// Which realised information gain the reward is (SPEC section 5, "Realized rewards").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+pub enum RewardMode {
+    /// `KL(b_new || b_old)` of the homotopic class belief (the paper's eqs. 6-8, realised).
+    #[default]
+    Homotopic,
+    /// Growth of `sum_c w_c 1/2 ln det(Sigma_c,OO + R_O) / det(R_O)` (eq. 14, realised).
+    Metric,
+}
+
+impl std::str::FromStr for RewardMode {
+    type Err = EnvError;
+    fn from_str(s: &str) -> Result<Self, EnvError> {
+        match s {
+            "homotopic" => Ok(RewardMode::Homotopic),
+            "metric" => Ok(RewardMode::Metric),
+            other => Err(EnvError::InvalidConfig {
+                field: "reward_mode",
+                value: format!("{other:?}"),
+                reason: "expected \"homotopic\" or \"metric\"".into(),
+            }),
+        }
+    }
+}
+
+/// How actions are encoded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
+pub enum ActionMode {
+    /// `Discrete(18)`: 9 moves (stay, 8 headings at full speed) x {move only, move and sense}.
+    #[default]
+    Discrete,
+    /// `Box(-1, 1, (3,))`: velocity (2, times the robot speed, norm capped at 1) and a sense
+    /// logit (sense when > 0).
+    Continuous,
+}
+
+impl std::str::FromStr for ActionMode {
+    type Err = EnvError;
+    fn from_str(s: &str) -> Result<Self, EnvError> {
+        match s {
+            "discrete" => Ok(ActionMode::Discrete),
+            "continuous" => Ok(ActionMode::Continuous),
+            other => Err(EnvError::InvalidConfig {
+                field: "action_mode",
+                value: format!("{other:?}"),
+                reason: "expected \"discrete\" or \"continuous\"".into(),
+            }),
+        }
+    }
+}
+
+/// Configuration of a [`super::TrackingEnv`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnvConfig {
+    /// Realised reward.
+    pub reward_mode: RewardMode,
+    /// Subtracted from the reward of every sensing action (>= 0; 0 in the paper's setting).
+    pub measurement_cost: f64,
+    /// Action encoding.
+    pub action_mode: ActionMode,
+    /// Robot speed, metres per time step (the paper: 1).
+    pub robot_speed: f64,
+    /// The simulated sensor (detection `A exp(-d^2 / 2 r^2)`, noise `R(d)`).
+    pub sensor: SensorModel,
+    /// Robot start relative to the pedestrian's first position (the reference: (0.01, 0.01)).
+    pub start_offset: [f64; 2],
+    /// Include the next-step expected-gain map in the observation.
+    pub gain_map: bool,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            reward_mode: RewardMode::Homotopic,
+            measurement_cost: 0.0,
+            action_mode: ActionMode::Discrete,
+            robot_speed: 1.0,
+            sensor: SensorModel::default(),
+            start_offset: [0.01, 0.01],
+            gain_map: true,
+        }
+    }
+}
+
+fn bad(field: &'static str, value: f64, reason: &str) -> EnvError {
+    EnvError::InvalidConfig {
+        field,
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+impl EnvConfig {
+    /// Check every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), EnvError> {
+        if !(self.measurement_cost.is_finite() && self.measurement_cost >= 0.0) {
+            return Err(bad(
+                "measurement_cost",
+                self.measurement_cost,
+                "must be finite and >= 0",
+            ));
+        }
+        if !(self.robot_speed.is_finite() && self.robot_speed > 0.0) {
+            return Err(bad("robot_speed", self.robot_speed, "must be finite and > 0"));
+        }
+        let s = &self.sensor;
+        if !(s.peak > 0.0 && s.peak <= 1.0) {
+            return Err(bad("sensor.peak", s.peak, "must be in (0, 1]"));
+        }
+        if !(s.range.is_finite() && s.range > 0.0) {
+            return Err(bad("sensor.range", s.range, "must be finite and > 0"));
+        }
+        if !(s.alpha.is_finite() && s.alpha >= 0.0) {
+            return Err(bad("sensor.alpha", s.alpha, "must be finite and >= 0"));
+        }
+        if !(s.sigma0_sq.is_finite() && s.sigma0_sq > 0.0) {
+            return Err(bad("sensor.sigma0_sq", s.sigma0_sq, "must be finite and > 0"));
+        }
+        for v in self.start_offset {
+            if !v.is_finite() {
+                return Err(bad("start_offset", v, "must be finite"));
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parse_and_validate() {
+        assert_eq!("metric".parse::<RewardMode>().unwrap(), RewardMode::Metric);
+        assert!("kl".parse::<RewardMode>().is_err());
+        assert_eq!("continuous".parse::<ActionMode>().unwrap(), ActionMode::Continuous);
+        assert!(EnvConfig::default().validate().is_ok());
+        let c = EnvConfig {
+            measurement_cost: -1.0,
+            ..EnvConfig::default()
+        };
+        assert!(matches!(
+            c.validate(),
+            Err(EnvError::InvalidConfig {
+                field: "measurement_cost",
+                ..
+            })
+        ));
+    }
+}

@@ -1,0 +1,31 @@
+//! The tracking environment: a robot senses a pedestrian replayed from a dataset, its belief
+//! is the homotopic Gaussian mixture, its reward the realised information gain.
+//!
+//! * [`config`]: [`EnvConfig`], [`RewardMode`], [`ActionMode`].
+//! * [`action`]: action encodings, moving inside the domain, action masks.
+//! * [`obs`]: the flat observation, its named fields and exact bounds.
+//! * [`rng`]: stateless per-(seed, t) randomness, shared with the experiment runner.
+//! * [`single`]: [`TrackingEnv`], the single-episode state machine.
+//! * [`batch`]: [`BatchEnv`], N envs over one shared model, stepped in parallel.
+//! * [`Posterior`]: what the env needs from the online belief.
+
+pub mod action;
+pub mod batch;
+pub mod config;
+mod error;
+pub mod gain;
+pub mod obs;
+mod posterior;
+pub mod rng;
+pub mod single;
+
+pub use batch::{Autoreset, BatchEnv, BatchOut};
+pub use config::{ActionMode, EnvConfig, RewardMode};
+pub use error::EnvError;
+pub use obs::{ObsField, ObsLayout};
+pub use posterior::Posterior;
+pub use rng::simulate_measurement;
+pub use single::{EnvShared, EpisodeMetrics, Measurement, StepOutcome, TrackingEnv};
+
+#[cfg(test)]
+pub(crate) mod testing;

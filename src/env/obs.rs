@@ -1,0 +1,257 @@
+//! The observation: a flat `f32` vector made of named fields, with exact bounds.
+//!
+//! Fields, in this (alphabetical, as `gymnasium.spaces.Dict` sorts them) order:
+//!
+//! | key | length | bounds | content |
+//! |---|---|---|---|
+//! | `class_belief` | H | [0, 1] | posterior probability of each class |
+//! | `detected` | 1 | {0, 1} | the last measurement was a detection |
+//! | `gain_map` | ny * nx | [0, 1] | expected gain of sensing at each grid cell at t + 1, divided by its maximum (masked cells 0; all 0 at t = T - 1); only when the gain map is on |
+//! | `n_measurements` | 1 | [0, 1] | measurements taken so far (t = 0 included) / T |
+//! | `pred_cov` | 6 | [0, 1] x2, [-1, 1] | MAP component's covariance at t then t + 1: `sd_x / (sd_x + hx)`, `sd_y / (sd_y + hy)`, correlation |
+//! | `pred_mean` | 4 | [-1, 1] | MAP component's mean at t then t + 1, normalised like the robot, clipped |
+//! | `robot` | 3 | [-1, 1] x2, [0, 1] | robot x, y normalised by the scene box (`(x - cx) / hx`), time `t / (T - 1)` |
+//! | `weights` | K | [0, 1] | component weights |
+//!
+//! `(cx, cy)` is the centre of the domain's bounding box and `(hx, hy)` its half-widths. The
+//! MAP component is the one with the largest weight; at `t = T - 1` "t + 1" means `t`.
+
+use nalgebra::Matrix2;
+
+use super::Posterior;
+
+/// One named field of the flat observation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObsField {
+    /// Key of the field in the Dict observation.
+    pub name: &'static str,
+    /// Offset in the flat vector.
+    pub offset: usize,
+    /// Number of entries.
+    pub len: usize,
+    /// Lower bound of each entry.
+    pub low: Vec<f32>,
+    /// Upper bound of each entry.
+    pub high: Vec<f32>,
+}
+
+/// The fields of the flat observation and its total length.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ObsLayout {
+    /// Fields in flat order.
+    pub fields: Vec<ObsField>,
+    /// Total length.
+    pub len: usize,
+}
+
+impl ObsLayout {
+    /// Layout for `n_classes` classes, `n_components` components and a gain map of
+    /// `gain_cells` cells (0: no gain map).
+    pub fn new(n_classes: usize, n_components: usize, gain_cells: usize) -> ObsLayout {
+        let mut fields = Vec::new();
+        let mut offset = 0;
+        let mut push = |name: &'static str, low: Vec<f32>, high: Vec<f32>| {
+            let len = low.len();
+            fields.push(ObsField {
+                name,
+                offset,
+                len,
+                low,
+                high,
+            });
+            offset += len;
+        };
+        push("class_belief", vec![0.0; n_classes], vec![1.0; n_classes]);
+        push("detected", vec![0.0], vec![1.0]);
+        if gain_cells > 0 {
+            push("gain_map", vec![0.0; gain_cells], vec![1.0; gain_cells]);
+        }
+        push("n_measurements", vec![0.0], vec![1.0]);
+        let cov_lo = vec![0.0, 0.0, -1.0, 0.0, 0.0, -1.0];
+        push("pred_cov", cov_lo, vec![1.0; 6]);
+        push("pred_mean", vec![-1.0; 4], vec![1.0; 4]);
+        push("robot", vec![-1.0, -1.0, 0.0], vec![1.0; 3]);
+        push("weights", vec![0.0; n_components], vec![1.0; n_components]);
+        ObsLayout { fields, len: offset }
+    }
+
+    /// The field named `name`.
+    pub fn field(&self, name: &str) -> Option<&ObsField> {
+        self.fields.iter().find(|f| f.name == name)
+    }
+}
+
+/// Affine map of the domain's bounding box onto `[-1, 1]^2`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Normaliser {
+    /// Centre of the box.
+    pub centre: [f64; 2],
+    /// Half-widths of the box (> 0).
+    pub half: [f64; 2],
+}
+
+impl Normaliser {
+    /// From `[xmin, xmax, ymin, ymax]`.
+    pub fn from_bounds(b: [f64; 4]) -> Normaliser {
+        Normaliser {
+            centre: [(b[0] + b[1]) / 2.0, (b[2] + b[3]) / 2.0],
+            half: [((b[1] - b[0]) / 2.0).max(1e-9), ((b[3] - b[2]) / 2.0).max(1e-9)],
+        }
+    }
+
+    /// Coordinate `i` of `v` normalised and clipped to `[-1, 1]` (NaN maps to 0).
+    #[inline]
+    pub fn pos(&self, i: usize, v: f64) -> f32 {
+        let u = (v - self.centre[i]) / self.half[i];
+        if u.is_nan() {
+            0.0
+        } else {
+            u.clamp(-1.0, 1.0) as f32
+        }
+    }
+
+    /// `sd / (sd + half_i)` in `[0, 1]` for a variance along axis `i`.
+    #[inline]
+    pub fn spread(&self, i: usize, var: f64) -> f32 {
+        let sd = var.max(0.0).sqrt();
+        if sd.is_finite() {
+            (sd / (sd + self.half[i])).clamp(0.0, 1.0) as f32
+        } else {
+            1.0
+        }
+    }
+}
+
+/// Clamp to `[0, 1]` (NaN maps to 0).
+#[inline]
+pub fn unit(v: f64) -> f32 {
+    if v.is_nan() {
+        0.0
+    } else {
+        v.clamp(0.0, 1.0) as f32
+    }
+}
+
+fn correlation(s: &Matrix2<f64>) -> f32 {
+    let d = s[(0, 0)] * s[(1, 1)];
+    if d > 0.0 && d.is_finite() {
+        let r = s[(0, 1)] / d.sqrt();
+        if r.is_nan() {
+            0.0
+        } else {
+            r.clamp(-1.0, 1.0) as f32
+        }
+    } else {
+        0.0
+    }
+}
+
+/// Everything the observation is made of at one time.
+pub struct ObsInput<'a, B: Posterior> {
+    /// The belief.
+    pub belief: &'a B,
+    /// Robot position.
+    pub robot: [f64; 2],
+    /// Time index.
+    pub t: usize,
+    /// Trajectory length T.
+    pub t_len: usize,
+    /// The last measurement was a detection.
+    pub detected: bool,
+    /// Measurements taken so far.
+    pub n_measurements: usize,
+    /// Unnormalised gain map on the full grid (empty when off).
+    pub gain: &'a [f64],
+}
+
+/// Write the observation into `out` (length `layout.len`). The values of every field are
+/// inside the field's bounds by construction (each is clamped or a ratio in range).
+pub fn write<B: Posterior>(layout: &ObsLayout, norm: &Normaliser, inp: &ObsInput<'_, B>, out: &mut [f32]) {
+    let b = inp.belief;
+    let weights = b.weights();
+    let map = crate::eval::argmax(weights).unwrap_or(0);
+    let t1 = (inp.t + 1).min(inp.t_len - 1);
+    for f in &layout.fields {
+        let o = &mut out[f.offset..f.offset + f.len];
+        match f.name {
+            "class_belief" => {
+                for (dst, &v) in o.iter_mut().zip(b.class_belief()) {
+                    *dst = unit(v);
+                }
+            }
+            "detected" => o[0] = inp.detected as u8 as f32,
+            "gain_map" => {
+                let m = inp.gain.iter().copied().fold(0.0, f64::max);
+                if m > 0.0 && m.is_finite() {
+                    for (dst, &v) in o.iter_mut().zip(inp.gain) {
+                        *dst = unit(v / m);
+                    }
+                } else {
+                    o.fill(0.0);
+                }
+            }
+            "n_measurements" => o[0] = unit(inp.n_measurements as f64 / inp.t_len as f64),
+            "pred_cov" => {
+                for (k, t) in [inp.t, t1].into_iter().enumerate() {
+                    let (_, s) = b.marginal(map, t);
+                    o[3 * k] = norm.spread(0, s[(0, 0)]);
+                    o[3 * k + 1] = norm.spread(1, s[(1, 1)]);
+                    o[3 * k + 2] = correlation(&s);
+                }
+            }
+            "pred_mean" => {
+                for (k, t) in [inp.t, t1].into_iter().enumerate() {
+                    let (m, _) = b.marginal(map, t);
+                    o[2 * k] = norm.pos(0, m[0]);
+                    o[2 * k + 1] = norm.pos(1, m[1]);
+                }
+            }
+            "robot" => {
+                o[0] = norm.pos(0, inp.robot[0]);
+                o[1] = norm.pos(1, inp.robot[1]);
+                o[2] = unit(inp.t as f64 / (inp.t_len - 1).max(1) as f64);
+            }
+            "weights" => {
+                for (dst, &v) in o.iter_mut().zip(weights) {
+                    *dst = unit(v);
+                }
+            }
+            _ => {}
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layout_is_sorted_and_contiguous() {
+        let l = ObsLayout::new(13, 39, 144);
+        let names: Vec<_> = l.fields.iter().map(|f| f.name).collect();
+        let mut sorted = names.clone();
+        sorted.sort();
+        assert_eq!(names, sorted);
+        let mut off = 0;
+        for f in &l.fields {
+            assert_eq!(f.offset, off);
+            assert_eq!(f.low.len(), f.len);
+            assert_eq!(f.high.len(), f.len);
+            off += f.len;
+        }
+        assert_eq!(off, l.len);
+        assert_eq!(l.len, 13 + 1 + 144 + 1 + 6 + 4 + 3 + 39);
+        assert!(ObsLayout::new(2, 2, 0).field("gain_map").is_none());
+    }
+
+    #[test]
+    fn normaliser_bounds() {
+        let n = Normaliser::from_bounds([-10.0, 10.0, -5.0, 5.0]);
+        assert_eq!(n.pos(0, 10.0), 1.0);
+        assert_eq!(n.pos(1, -100.0), -1.0);
+        assert_eq!(n.pos(0, f64::NAN), 0.0);
+        assert!(n.spread(0, 1e30) <= 1.0);
+        assert_eq!(n.spread(0, 0.0), 0.0);
+        assert_eq!(n.spread(0, f64::INFINITY), 1.0);
+    }
+}

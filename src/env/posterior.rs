@@ -1,0 +1,34 @@
+//! What the environment needs from the online belief.
+
+use crate::gain::MixtureView;
+use crate::scene::Point;
+use crate::Word;
+
+/// The online posterior over the pedestrian's trajectory, as the environment drives it.
+///
+/// Implemented by `crate::belief::Belief` (the homotopic Gaussian mixture of SPEC section 4,
+/// updated by SPEC section 5). A fresh value is the prior; the environment keeps one prior
+/// and resets an episode's belief with `clone_from`, so an implementation whose buffers keep
+/// their capacity avoids allocation after the first episode.
+pub trait Posterior: MixtureView + Clone + Send + Sync {
+    /// Class words in class-index order (the order of [`Posterior::class_belief`]).
+    fn classes(&self) -> &[Word];
+    /// Condition on the measurement taken at time `t` from `robot`: `Some(z)` a detection at
+    /// `z`, `None` a miss. Measurements arrive in time order.
+    fn update(&mut self, robot: Point, t: usize, z: Option<Point>) -> Result<(), String>;
+    /// Normalised component weights (length `n_components`).
+    fn weights(&self) -> &[f64];
+    /// Posterior probability of each class (length `classes().len()`, sums to 1).
+    fn class_belief(&self) -> &[f64];
+    /// The reduced partial signature of the detections so far.
+    fn rho(&self) -> &Word;
+    /// True when the last update found no class compatible with `rho` (the belief was kept).
+    fn ood(&self) -> bool;
+    /// Component weights of the ground-truth mixture: the model conditioned on the whole
+    /// `trajectory` (the reference of the weight KLD, paper eq. 15).
+    fn ground_truth_weights(&self, trajectory: &[Point]) -> Vec<f64>;
+    /// Heap memory held by this belief, in bytes (for the memory budget of batched envs).
+    fn heap_bytes(&self) -> usize {
+        0
+    }
+}

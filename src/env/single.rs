@@ -1,0 +1,736 @@
+//! One tracking episode at a time: the environment state machine.
+//!
+//! * `reset(seed, trajectory)`: pick a trajectory of the split (`trajectory` or
+//!   [`super::rng::trajectory_index`] of the seed), put the robot at the pedestrian's first
+//!   position plus `start_offset` (the first position itself if that point is outside the
+//!   domain), reset the belief to the prior and take the initial measurement at t = 0 (the
+//!   paper's protocol).
+//! * `step(action)`: move (clipped to the domain, see [`super::action`]), advance t by one,
+//!   measure if the action senses, update the belief and pay the reward; terminated at
+//!   t = T - 1.
+//!
+//! Rewards (SPEC section 5, "Realized rewards"), minus `measurement_cost` per sensing action:
+//!
+//! * homotopic: `KL(b_new || b_old) = sum_h b_new(h) ln(b_new(h) / max(b_old(h), 1e-12))`
+//!   of the class belief (the realised counterpart of eqs. 6-8; the floor keeps the reward
+//!   finite when a class the old belief had ruled out comes back);
+//! * metric: the growth of `I = sum_c w_c I_c`, `I_c = 1/2 ln det(Sigma_c,OO + R_O) / det(R_O)`
+//!   the information of the detections about the trajectory under component c (eq. 14 summed
+//!   over the measurement set). By the matrix determinant lemma a detection at time t from x
+//!   adds `1/2 ln det(I + P_c,t / r)` to `I_c`, with `P_c,t` the component's posterior
+//!   covariance of `y_t` before the detection and `r = sigma0^2 + alpha |x - z|`.
+
+use std::sync::Arc;
+
+use nalgebra::Vector2;
+
+use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, Decoded};
+use super::gain::{gain_slice_into, letter_kls_into};
+use super::obs::{self, Normaliser, ObsInput, ObsLayout};
+use super::rng::{simulate_measurement, trajectory_index};
+use super::{ActionMode, EnvConfig, EnvError, Posterior, RewardMode};
+use crate::data::Dataset;
+use crate::gain::metric::gaussian_mi;
+use crate::gain::GainKind;
+use crate::scene::{Point, Scene};
+
+/// Floor of the old class probability inside the homotopic reward's logarithm.
+const KL_FLOOR: f64 = 1e-12;
+
+/// Everything the envs of a batch share: configuration, scene, prior belief, trajectories.
+#[derive(Debug)]
+pub struct EnvShared<B: Posterior> {
+    /// Configuration.
+    pub config: EnvConfig,
+    /// The scene.
+    pub scene: Arc<Scene>,
+    /// The prior belief (a fresh belief of the model).
+    pub prior: B,
+    /// The trajectories of the split.
+    pub data: Arc<Dataset>,
+    /// Observation layout.
+    pub layout: ObsLayout,
+    /// Position normaliser.
+    pub norm: Normaliser,
+    /// Active sensing cells (grid indices) and their locations.
+    pub cells: Vec<usize>,
+    /// Locations of `cells`.
+    pub points: Vec<Vector2<f64>>,
+    /// Class words as the paper prints them, in class order.
+    pub class_names: Vec<String>,
+}
+
+impl<B: Posterior> EnvShared<B> {
+    /// Check and assemble; `data` must hold at least one trajectory of the model's length.
+    pub fn new(config: EnvConfig, scene: Arc<Scene>, prior: B, data: Arc<Dataset>) -> Result<Self, EnvError> {
+        config.validate()?;
+        let t_len = prior.t_len();
+        if t_len < 2 {
+            return Err(EnvError::DatasetMismatch(format!(
+                "the model has T = {t_len}, need T >= 2"
+            )));
+        }
+        if data.is_empty() {
+            return Err(EnvError::DatasetMismatch("the split has no trajectory".into()));
+        }
+        if let Some((i, tr)) = data.trajectories.iter().enumerate().find(|(_, tr)| tr.len() != t_len) {
+            return Err(EnvError::DatasetMismatch(format!(
+                "trajectory {i} has {} points, the model has T = {t_len}",
+                tr.len()
+            )));
+        }
+        if data.scene != scene.name {
+            return Err(EnvError::DatasetMismatch(format!(
+                "the split is of scene {:?}, the model of {:?}",
+                data.scene, scene.name
+            )));
+        }
+        let gain_cells = if config.gain_map { scene.grid.len() } else { 0 };
+        let layout = ObsLayout::new(prior.classes().len(), prior.n_components(), gain_cells);
+        let norm = Normaliser::from_bounds(scene.bounds());
+        let cells = scene.grid.active();
+        let points = cells
+            .iter()
+            .map(|&i| {
+                let p = scene.grid.point(i);
+                Vector2::new(p[0], p[1])
+            })
+            .collect();
+        let class_names = prior.classes().iter().map(|w| w.to_string()).collect();
+        Ok(EnvShared {
+            config,
+            scene,
+            prior,
+            data,
+            layout,
+            norm,
+            cells,
+            points,
+            class_names,
+        })
+    }
+
+    /// Trajectory length T.
+    pub fn t_len(&self) -> usize {
+        self.prior.t_len()
+    }
+
+    /// The gain kind that matches the reward mode.
+    pub fn gain_kind(&self) -> GainKind {
+        match self.config.reward_mode {
+            RewardMode::Homotopic => GainKind::Homotopic,
+            RewardMode::Metric => GainKind::Metric,
+        }
+    }
+}
+
+/// One measurement of an episode.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Time index.
+    pub t: usize,
+    /// Robot position when measuring.
+    pub robot: Point,
+    /// The detection, or `None` for a miss.
+    pub z: Option<Point>,
+}
+
+/// What one step returned.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepOutcome {
+    /// Reward of the step.
+    pub reward: f64,
+    /// The episode reached t = T - 1.
+    pub terminated: bool,
+    /// The step took a measurement.
+    pub sensed: bool,
+}
+
+/// Evaluation metrics of a finished (or running) episode (paper section VI, SPEC section 8).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EpisodeMetrics {
+    /// Mean over t of `DE(t) = |y_t - mu_{c*,t}|`, `c*` the highest-weight component now.
+    pub ade: f64,
+    /// Weight KLD (eq. 15) between the ground-truth mixture and the current weights.
+    pub weight_kld: f64,
+    /// At least one detection after t = 0.
+    pub success: bool,
+    /// Measurements taken (t = 0 included).
+    pub n_measurements: usize,
+    /// Detections among them.
+    pub n_detections: usize,
+}
+
+#[derive(Debug, Clone)]
+struct Episode {
+    seed: u64,
+    trajectory: usize,
+    t: usize,
+    robot: Point,
+    detected: bool,
+    done: bool,
+    measurements: Vec<Measurement>,
+}
+
+/// The single-environment state machine (see the module docs).
+#[derive(Debug, Clone)]
+pub struct TrackingEnv<B: Posterior> {
+    shared: Arc<EnvShared<B>>,
+    belief: B,
+    ep: Option<Episode>,
+    gain: Vec<f64>,
+    kls: Vec<(i32, f64)>,
+    old_class: Vec<f64>,
+    info: Vec<f64>,
+}
+
+impl<B: Posterior> TrackingEnv<B> {
+    /// A new env over shared state (no episode yet: call [`TrackingEnv::reset`]).
+    pub fn new(shared: Arc<EnvShared<B>>) -> Self {
+        let k = shared.prior.n_components();
+        let h = shared.prior.classes().len();
+        let g = if shared.config.gain_map {
+            shared.scene.grid.len()
+        } else {
+            0
+        };
+        TrackingEnv {
+            belief: shared.prior.clone(),
+            ep: None,
+            gain: vec![0.0; g],
+            kls: Vec::with_capacity(2 * shared.scene.n_obstacles()),
+            old_class: vec![0.0; h],
+            info: vec![0.0; k],
+            shared,
+        }
+    }
+
+    /// The shared state.
+    pub fn shared(&self) -> &Arc<EnvShared<B>> {
+        &self.shared
+    }
+
+    /// Length of the flat observation.
+    pub fn obs_len(&self) -> usize {
+        self.shared.layout.len
+    }
+
+    fn check_out(&self, out: &[f32]) -> Result<(), EnvError> {
+        if out.len() != self.obs_len() {
+            return Err(EnvError::BufferSize {
+                what: "observation",
+                expected: self.obs_len(),
+                got: out.len(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Start an episode; writes the first observation into `out`.
+    pub fn reset(&mut self, seed: u64, trajectory: Option<usize>, out: &mut [f32]) -> Result<(), EnvError> {
+        self.check_out(out)?;
+        let n = self.shared.data.len();
+        let trajectory = match trajectory {
+            Some(i) if i >= n => return Err(EnvError::TrajectoryOutOfRange { index: i, len: n }),
+            Some(i) => i,
+            None => trajectory_index(seed, n),
+        };
+        let y0 = self.shared.data.trajectories[trajectory][0];
+        let off = self.shared.config.start_offset;
+        let start = [y0[0] + off[0], y0[1] + off[1]];
+        let robot = if self.shared.scene.in_domain(start) { start } else { y0 };
+        self.belief.clone_from(&self.shared.prior);
+        self.info.fill(0.0);
+        let mut measurements = self.ep.take().map(|e| e.measurements).unwrap_or_default();
+        measurements.clear();
+        measurements.reserve(self.shared.t_len());
+        self.ep = Some(Episode {
+            seed,
+            trajectory,
+            t: 0,
+            robot,
+            detected: false,
+            done: false,
+            measurements,
+        });
+        self.measure()?;
+        self.write_obs(out);
+        Ok(())
+    }
+
+    /// Decode an action of the configured mode: `discrete` for Discrete, `continuous` (3
+    /// values) for Continuous.
+    pub fn decode(&self, discrete: i64, continuous: &[f32]) -> Result<Decoded, EnvError> {
+        let speed = self.shared.config.robot_speed;
+        match self.shared.config.action_mode {
+            ActionMode::Discrete => decode_discrete(discrete, speed),
+            ActionMode::Continuous => decode_continuous(continuous, speed),
+        }
+    }
+
+    /// Step with a decoded action; writes the next observation into `out`.
+    pub fn step_decoded(&mut self, action: Decoded, out: &mut [f32]) -> Result<StepOutcome, EnvError> {
+        self.check_out(out)?;
+        let t_last = self.shared.t_len() - 1;
+        let scene = &self.shared.scene;
+        let ep = self.ep.as_mut().ok_or(EnvError::NotReset)?;
+        if ep.done {
+            return Err(EnvError::EpisodeOver { t: ep.t });
+        }
+        ep.robot = clip_move(scene, ep.robot, action.delta);
+        ep.t += 1;
+        let terminated = ep.t >= t_last;
+        ep.done = terminated;
+        let mut reward = 0.0;
+        if action.sense {
+            reward = self.measure()? - self.shared.config.measurement_cost;
+        }
+        self.write_obs(out);
+        Ok(StepOutcome {
+            reward,
+            terminated,
+            sensed: action.sense,
+        })
+    }
+
+    /// Step with a discrete action index (Discrete mode) or a continuous action (Continuous
+    /// mode; `discrete` is ignored).
+    pub fn step(&mut self, discrete: i64, continuous: &[f32], out: &mut [f32]) -> Result<StepOutcome, EnvError> {
+        let a = self.decode(discrete, continuous)?;
+        self.step_decoded(a, out)
+    }
+
+    /// Measure at the current (t, robot), update the belief, return the (uncosted) reward.
+    fn measure(&mut self) -> Result<f64, EnvError> {
+        let sh = &self.shared;
+        let ep = self.ep.as_mut().ok_or(EnvError::NotReset)?;
+        let target = sh.data.trajectories[ep.trajectory][ep.t];
+        let sensor = &sh.config.sensor;
+        let z = simulate_measurement(sensor, ep.seed, ep.t, ep.robot, target);
+        ep.detected = z.is_some();
+        ep.measurements.push(Measurement {
+            t: ep.t,
+            robot: ep.robot,
+            z,
+        });
+        let (t, robot) = (ep.t, ep.robot);
+        let metric = sh.config.reward_mode == RewardMode::Metric;
+        let mut old_total = 0.0;
+        if metric {
+            old_total = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
+            if let Some(z) = z {
+                let r = sensor.noise_var(((robot[0] - z[0]).powi(2) + (robot[1] - z[1]).powi(2)).sqrt());
+                for (c, i) in self.info.iter_mut().enumerate() {
+                    let (_, p) = self.belief.marginal(c, t);
+                    *i += gaussian_mi(&p, r);
+                }
+            }
+        } else {
+            self.old_class.copy_from_slice(self.belief.class_belief());
+        }
+        self.belief
+            .update(robot, t, z)
+            .map_err(|reason| EnvError::Belief { t, reason })?;
+        let reward = if metric {
+            let new_total: f64 = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
+            new_total - old_total
+        } else {
+            self.belief
+                .class_belief()
+                .iter()
+                .zip(&self.old_class)
+                .filter(|(&p, _)| p > 0.0)
+                .map(|(&p, &q)| p * (p / q.max(KL_FLOOR)).ln())
+                .sum::<f64>()
+                .max(0.0)
+        };
+        Ok(reward)
+    }
+
+    fn write_obs(&mut self, out: &mut [f32]) {
+        let sh = &self.shared;
+        let Some(ep) = self.ep.as_ref() else { return };
+        if sh.config.gain_map {
+            let t_next = ep.t + 1;
+            if t_next < sh.t_len() {
+                let kind = sh.gain_kind();
+                if kind == GainKind::Homotopic {
+                    letter_kls_into(
+                        sh.prior.classes(),
+                        self.belief.class_belief(),
+                        self.belief.rho(),
+                        sh.scene.n_obstacles(),
+                        &mut self.kls,
+                    );
+                }
+                gain_slice_into(
+                    &self.belief,
+                    &sh.scene.rays,
+                    &sh.config.sensor,
+                    kind,
+                    &self.kls,
+                    t_next,
+                    &sh.cells,
+                    &sh.points,
+                    &mut self.gain,
+                );
+            } else {
+                self.gain.fill(0.0);
+            }
+        }
+        let inp = ObsInput {
+            belief: &self.belief,
+            robot: ep.robot,
+            t: ep.t,
+            t_len: sh.t_len(),
+            detected: ep.detected,
+            n_measurements: ep.measurements.len(),
+            gain: &self.gain,
+        };
+        obs::write(&sh.layout, &sh.norm, &inp, out);
+    }
+}
+
+impl<B: Posterior> TrackingEnv<B> {
+    fn episode(&self) -> Result<&Episode, EnvError> {
+        self.ep.as_ref().ok_or(EnvError::NotReset)
+    }
+
+    /// Current time index (0 before the first reset).
+    pub fn t(&self) -> usize {
+        self.ep.as_ref().map_or(0, |e| e.t)
+    }
+
+    /// Robot position.
+    pub fn robot(&self) -> Result<Point, EnvError> {
+        Ok(self.episode()?.robot)
+    }
+
+    /// Episode seed.
+    pub fn seed(&self) -> Result<u64, EnvError> {
+        Ok(self.episode()?.seed)
+    }
+
+    /// Index of the episode's trajectory in the split.
+    pub fn trajectory_index(&self) -> Result<usize, EnvError> {
+        Ok(self.episode()?.trajectory)
+    }
+
+    /// The episode's true trajectory.
+    pub fn trajectory(&self) -> Result<&[Point], EnvError> {
+        Ok(&self.shared.data.trajectories[self.episode()?.trajectory])
+    }
+
+    /// The last measurement was a detection.
+    pub fn detected(&self) -> bool {
+        self.ep.as_ref().is_some_and(|e| e.detected)
+    }
+
+    /// The episode has terminated.
+    pub fn done(&self) -> bool {
+        self.ep.as_ref().is_some_and(|e| e.done)
+    }
+
+    /// Measurements so far, in time order.
+    pub fn measurements(&self) -> &[Measurement] {
+        self.ep.as_ref().map_or(&[], |e| &e.measurements)
+    }
+
+    /// The current belief.
+    pub fn belief(&self) -> &B {
+        &self.belief
+    }
+
+    /// The belief is out of distribution (no class compatible with its partial signature).
+    pub fn ood(&self) -> bool {
+        self.belief.ood()
+    }
+
+    /// Index of the most probable class.
+    pub fn map_class(&self) -> usize {
+        crate::eval::argmax(self.belief.class_belief()).unwrap_or(0)
+    }
+
+    /// The true class word of the episode's trajectory, as the paper prints it.
+    pub fn true_signature(&self) -> Result<String, EnvError> {
+        Ok(self.shared.data.label(self.episode()?.trajectory).to_string())
+    }
+
+    /// The unnormalised expected-gain map of the next step on the full grid (empty when off).
+    pub fn gain_map(&self) -> &[f64] {
+        &self.gain
+    }
+
+    /// Discrete action mask at the robot's position (see [`super::action::action_mask`]).
+    pub fn action_mask(&self, out: &mut [bool]) -> Result<(), EnvError> {
+        let p = self.episode()?.robot;
+        action_mask(&self.shared.scene, p, self.shared.config.robot_speed, out);
+        Ok(())
+    }
+
+    /// Evaluation metrics of the episode so far (SPEC section 8).
+    pub fn metrics(&self) -> Result<EpisodeMetrics, EnvError> {
+        let ep = self.episode()?;
+        let truth = &self.shared.data.trajectories[ep.trajectory];
+        let weights = self.belief.weights();
+        let best = crate::eval::argmax(weights).unwrap_or(0);
+        let de = crate::eval::displacement_errors(&self.belief, best, truth);
+        let gt = self.belief.ground_truth_weights(truth);
+        let n_detections = ep.measurements.iter().filter(|m| m.z.is_some()).count();
+        Ok(EpisodeMetrics {
+            ade: crate::eval::mean(&de),
+            weight_kld: crate::eval::weight_kld(&gt, weights),
+            success: ep.measurements.iter().any(|m| m.t > 0 && m.z.is_some()),
+            n_measurements: ep.measurements.len(),
+            n_detections,
+        })
+    }
+
+    /// Heap bytes held by this env beyond the shared state.
+    pub fn heap_bytes(&self) -> usize {
+        let f = std::mem::size_of::<f64>();
+        self.belief.heap_bytes()
+            + (self.gain.capacity() + self.old_class.capacity() + self.info.capacity()) * f
+            + self.kls.capacity() * std::mem::size_of::<(i32, f64)>()
+            + self
+                .ep
+                .as_ref()
+                .map_or(0, |e| e.measurements.capacity() * std::mem::size_of::<Measurement>())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::testing::{shared, StubBelief};
+    use super::*;
+    use crate::gain::heatcube;
+    use crate::gain::homotopic::letter_kls;
+    use crate::gain::MixtureView;
+
+    fn in_bounds(layout: &ObsLayout, o: &[f32]) {
+        for f in &layout.fields {
+            for k in 0..f.len {
+                let v = o[f.offset + k];
+                assert!(v >= f.low[k] && v <= f.high[k], "{}[{k}] = {v}", f.name);
+            }
+        }
+    }
+
+    fn run(env: &mut TrackingEnv<StubBelief>, seed: u64, actions: &[i64]) -> (Vec<Vec<f32>>, Vec<f64>) {
+        let mut o = vec![0.0; env.obs_len()];
+        env.reset(seed, None, &mut o).unwrap();
+        let mut obs = vec![o.clone()];
+        let mut rewards = vec![];
+        for &a in actions {
+            let r = env.step(a, &[], &mut o).unwrap();
+            obs.push(o.clone());
+            rewards.push(r.reward);
+            if r.terminated {
+                break;
+            }
+        }
+        (obs, rewards)
+    }
+
+    #[test]
+    fn episodes_terminate_at_t_minus_one_and_stay_in_bounds() {
+        let sh = shared(EnvConfig::default(), 12, 2);
+        let mut env = TrackingEnv::new(sh.clone());
+        let mut o = vec![0.0; env.obs_len()];
+        assert!(matches!(env.step(0, &[], &mut o), Err(EnvError::NotReset)));
+        env.reset(3, None, &mut o).unwrap();
+        in_bounds(&sh.layout, &o);
+        assert_eq!(env.measurements().len(), 1);
+        let mut steps = 0;
+        loop {
+            let r = env.step((steps * 5 % 18) as i64, &[], &mut o).unwrap();
+            in_bounds(&sh.layout, &o);
+            steps += 1;
+            if r.terminated {
+                break;
+            }
+        }
+        assert_eq!(steps, 11);
+        assert_eq!(env.t(), 11);
+        assert!(matches!(env.step(0, &[], &mut o), Err(EnvError::EpisodeOver { t: 11 })));
+        let g = sh.layout.field("gain_map").unwrap();
+        assert!(o[g.offset..g.offset + g.len].iter().all(|&v| v == 0.0));
+        let m = env.metrics().unwrap();
+        assert!(m.ade.is_finite() && m.weight_kld.is_finite());
+        assert_eq!(m.n_measurements, env.measurements().len());
+        assert!(matches!(
+            env.reset(0, Some(99), &mut o),
+            Err(EnvError::TrajectoryOutOfRange { index: 99, len: 6 })
+        ));
+        let mut short = vec![0.0; 3];
+        assert!(matches!(
+            env.reset(0, None, &mut short),
+            Err(EnvError::BufferSize { .. })
+        ));
+    }
+
+    #[test]
+    fn same_seed_same_episode_and_measurements_follow_seed_and_time() {
+        let sh = shared(EnvConfig::default(), 15, 2);
+        let actions: Vec<i64> = (0..20).map(|k| (k * 7 % 18) as i64).collect();
+        let mut a = TrackingEnv::new(sh.clone());
+        let mut b = TrackingEnv::new(sh.clone());
+        let ra = run(&mut a, 11, &actions);
+        let _ = run(&mut b, 12, &actions);
+        let rb = run(&mut b, 11, &actions);
+        assert_eq!(ra, rb);
+        for m in a.measurements() {
+            let y = a.trajectory().unwrap()[m.t];
+            assert_eq!(m.z, simulate_measurement(&sh.config.sensor, 11, m.t, m.robot, y));
+        }
+        let rc = run(&mut b, 13, &actions);
+        assert_ne!(ra.0, rc.0);
+    }
+
+    #[test]
+    fn homotopic_reward_is_the_class_belief_kl() {
+        let sh = shared(EnvConfig::default(), 30, 2);
+        let mut env = TrackingEnv::new(sh.clone());
+        let mut o = vec![0.0; env.obs_len()];
+        let mut positive = 0;
+        for seed in 0..6 {
+            env.reset(seed, Some(seed as usize % 6), &mut o).unwrap();
+            // Follow the target closely so detections happen, always sensing.
+            for _ in 0..29 {
+                let before = env.belief().class_belief().to_vec();
+                let r = env.step(9 + 1, &[], &mut o).unwrap();
+                let after = env.belief().class_belief();
+                let kl: f64 = after
+                    .iter()
+                    .zip(&before)
+                    .filter(|(p, _)| **p > 0.0)
+                    .map(|(p, q)| p * (p / q.max(1e-12)).ln())
+                    .sum::<f64>()
+                    .max(0.0);
+                assert!((r.reward - kl).abs() < 1e-12, "{} vs {kl}", r.reward);
+                positive += (r.reward > 1e-9) as usize;
+                if r.terminated {
+                    break;
+                }
+            }
+        }
+        assert!(positive > 0);
+    }
+
+    #[test]
+    fn metric_reward_is_the_growth_of_mixture_information() {
+        let cfg = EnvConfig {
+            reward_mode: RewardMode::Metric,
+            measurement_cost: 0.25,
+            ..EnvConfig::default()
+        };
+        let sh = shared(cfg, 20, 1);
+        let mut env = TrackingEnv::new(sh.clone());
+        let mut o = vec![0.0; env.obs_len()];
+        env.reset(5, Some(1), &mut o).unwrap();
+        let k = sh.prior.n_components();
+        // Oracle: I_c accumulated from the marginals before each detection.
+        let mut info = vec![0.0; k];
+        let m0 = env.measurements()[0];
+        if let Some(z) = m0.z {
+            let r = sh
+                .config
+                .sensor
+                .noise_var(((m0.robot[0] - z[0]).powi(2) + (m0.robot[1] - z[1]).powi(2)).sqrt());
+            for (c, i) in info.iter_mut().enumerate() {
+                let (_, p) = sh.prior.marginal(c, 0);
+                *i += 0.5 * ((p[(0, 0)] + r) * (p[(1, 1)] + r) - p[(0, 1)] * p[(1, 0)]).ln() - r.ln();
+            }
+        }
+        for step in 0..19 {
+            let sense = step % 2 == 0;
+            let before = env.belief().clone();
+            let old: f64 = before.weights().iter().zip(&info).map(|(w, i)| w * i).sum();
+            let r = env.step(if sense { 9 + 1 } else { 1 }, &[], &mut o).unwrap();
+            if !sense {
+                assert_eq!(r.reward, 0.0);
+                continue;
+            }
+            let m = *env.measurements().last().unwrap();
+            if let Some(z) = m.z {
+                let rv = sh
+                    .config
+                    .sensor
+                    .noise_var(((m.robot[0] - z[0]).powi(2) + (m.robot[1] - z[1]).powi(2)).sqrt());
+                for (c, i) in info.iter_mut().enumerate() {
+                    let (_, p) = before.marginal(c, m.t);
+                    let det = (p[(0, 0)] + rv) * (p[(1, 1)] + rv) - p[(0, 1)] * p[(1, 0)];
+                    *i += 0.5 * det.ln() - rv.ln();
+                }
+            }
+            let new: f64 = env.belief().weights().iter().zip(&info).map(|(w, i)| w * i).sum();
+            assert!(
+                (r.reward - (new - old - 0.25)).abs() < 1e-9,
+                "{} vs {}",
+                r.reward,
+                new - old - 0.25
+            );
+        }
+    }
+
+    #[test]
+    fn gain_map_is_the_planner_heatcube_slice() {
+        for mode in [RewardMode::Homotopic, RewardMode::Metric] {
+            let cfg = EnvConfig {
+                reward_mode: mode,
+                ..EnvConfig::default()
+            };
+            let sh = shared(cfg, 20, 1);
+            let mut env = TrackingEnv::new(sh.clone());
+            let mut o = vec![0.0; env.obs_len()];
+            env.reset(1, Some(1), &mut o).unwrap();
+            for _ in 0..3 {
+                env.step(10, &[], &mut o).unwrap();
+            }
+            let b = env.belief();
+            let kls = letter_kls(b.classes(), b.class_belief(), b.rho(), sh.scene.n_obstacles());
+            let t = env.t();
+            let cube = heatcube::build(b, &sh.scene, &sh.config.sensor, sh.gain_kind(), &kls, t + 1..t + 2);
+            let want = cube.grid_slice(t + 1, sh.scene.grid.len());
+            let got = env.gain_map();
+            assert!(want.iter().any(|&v| v > 0.0), "{mode:?} gain map is all zero");
+            for (a, b) in got.iter().zip(&want) {
+                assert!((a - b).abs() <= 1e-12 * b.abs().max(1e-300), "{a} vs {b}");
+            }
+            let f = sh.layout.field("gain_map").unwrap();
+            let mx = want.iter().copied().fold(0.0, f64::max);
+            for (k, &w) in want.iter().enumerate() {
+                assert!((o[f.offset + k] as f64 - w / mx).abs() < 1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn continuous_actions_and_robot_motion() {
+        let cfg = EnvConfig {
+            action_mode: ActionMode::Continuous,
+            gain_map: false,
+            ..EnvConfig::default()
+        };
+        let sh = shared(cfg, 10, 1);
+        assert!(sh.layout.field("gain_map").is_none());
+        let mut env = TrackingEnv::new(sh.clone());
+        let mut o = vec![0.0; env.obs_len()];
+        env.reset(0, Some(0), &mut o).unwrap();
+        let p0 = env.robot().unwrap();
+        let y0 = env.trajectory().unwrap()[0];
+        assert!((p0[0] - y0[0] - 0.01).abs() < 1e-12 && (p0[1] - y0[1] - 0.01).abs() < 1e-12);
+        let r = env.step(0, &[0.6, 0.8, -1.0], &mut o).unwrap();
+        assert!(!r.sensed);
+        let p1 = env.robot().unwrap();
+        assert!((p1[0] - p0[0] - 0.6).abs() < 1e-6 && (p1[1] - p0[1] - 0.8).abs() < 1e-6);
+        assert!(matches!(
+            env.step(0, &[f32::NAN, 0.0, 0.0], &mut o),
+            Err(EnvError::InvalidAction { .. })
+        ));
+        assert_eq!(env.t(), 1);
+        assert_eq!(env.measurements().len(), 1);
+        assert!(env.step(0, &[0.0, 0.0, 1.0], &mut o).unwrap().sensed);
+        assert_eq!(env.measurements().len(), 2);
+    }
+}
