@@ -94,7 +94,7 @@ fn first_crossing(poly: &[Point], p: Point, q: Point) -> Option<f64> {
         let (wx, wy) = (a[0] - p[0], a[1] - p[1]);
         let s = (wx * ey - wy * ex) / den;
         let u = (wx * dy - wy * dx) / den;
-        if s > 0.0 && s <= 1.0 && (0.0..=1.0).contains(&u) && best.is_none_or(|b| s < b) {
+        if s > 0.0 && s <= 1.0 && (0.0..=1.0).contains(&u) && best.map_or(true, |b| s < b) {
             best = Some(s);
         }
     }

@@ -210,7 +210,7 @@ impl<B: Posterior> BatchEnv<B> {
                 })
         };
         for (i, s) in self.slots.iter().enumerate() {
-            if !(s.needs_reset && !same) {
+            if !s.needs_reset || same {
                 decode(i, s)?;
             }
         }
@@ -287,7 +287,9 @@ mod tests {
     use super::super::EnvConfig;
     use super::*;
 
-    fn buffers(n: usize, d: usize) -> (Vec<f32>, Vec<f64>, Vec<bool>, Vec<bool>, Vec<bool>, Vec<f32>) {
+    type Buffers = (Vec<f32>, Vec<f64>, Vec<bool>, Vec<bool>, Vec<bool>, Vec<f32>);
+
+    fn buffers(n: usize, d: usize) -> Buffers {
         (
             vec![0.0; n * d],
             vec![0.0; n],
