@@ -1,4 +1,29 @@
 //! Pedestrian data: raw tracks, resampled trajectories, labelled datasets and splits.
+//!
+//! The pipeline from files to a [`Dataset`]:
+//!
+//! 1. [`loaders`]: one reader per file format, each giving `Vec<Track>`.
+//! 2. [`clean`]: the paper's cleaning rules per scene, resampling to T points ([`resample`])
+//!    and the label, the reduced h-signature.
+//! 3. [`classes`]: which classes to keep; [`split`]: seeded stratified train/test splits.
+//! 4. [`source`]: real data from `data_dir` / `HIG_ENV_DATA` or the synthetic generator, and
+//!    the dataset [`cache`].
+
+pub mod cache;
+pub mod classes;
+pub mod clean;
+mod error;
+pub mod loaders;
+pub mod resample;
+pub mod source;
+pub mod split;
+
+pub use classes::ClassConfig;
+pub use clean::{CleaningConfig, LabelledTrack, Rejection};
+pub use error::DataError;
+pub use resample::Resampling;
+pub use source::{load_dataset, tracks_for, LoadRequest, TrackSource};
+pub use split::{build_dataset, build_dataset_from, DatasetConfig};
 
 use serde::{Deserialize, Serialize};
 

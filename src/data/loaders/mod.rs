@@ -1,0 +1,442 @@
+//! Readers of the pedestrian-data formats, one file per format, each returning `Vec<Track>`.
+//!
+//! | format | file | columns | units |
+//! |---|---|---|---|
+//! | [`Format::AtcRaw`] | ATC day CSV, no header | time, id, x, y, z, v, motion angle, facing | s (unix), mm, mm/s, rad |
+//! | [`Format::Atc1Hz`] | ATC 1 Hz hour CSV | time, id, x, y, v, angle | s (unix), m, m/s, rad |
+//! | [`Format::Thor`] | THÖR CSV | time, id, x, y, v, angle | s from run start, m |
+//! | [`Format::EthUcy`] | ETH/UCY text, tab separated | frame, ped, x, y | frame (25 fps), m |
+//! | [`Format::ImplicitOutput`] | Implicit-Crowds output | x0, y0, x1, y1, ... per agent | m, dt = 0.2 s |
+//! | [`Format::ImplicitScenario`] | Implicit-Crowds scenario | bounds, agents, boxes | m |
+//!
+//! Every reader reports the file and the 1-based line of the first problem: an empty file, a
+//! cut-off last line, a wrong column count, text in a number field, or a file of another
+//! known format (recognised from its first data line, see [`sniff_line`]).
+
+pub mod atc;
+pub mod eth_ucy;
+pub mod implicit_crowds;
+pub mod thor;
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::{DataError, Track};
+
+/// The file formats the loaders read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Format {
+    /// ATC raw day CSV (8 columns, millimetres).
+    AtcRaw,
+    /// ATC 1 Hz processed CSV (6 columns, metres, unix time).
+    Atc1Hz,
+    /// THÖR CSV (6 columns, metres, time from the start of the run).
+    Thor,
+    /// ETH/UCY 4-column text.
+    EthUcy,
+    /// Implicit-Crowds output (one line per agent).
+    ImplicitOutput,
+    /// Implicit-Crowds scenario (bounds, agents, boxes).
+    ImplicitScenario,
+}
+
+impl Format {
+    /// Human-readable name, used in error messages.
+    pub fn name(self) -> &'static str {
+        match self {
+            Format::AtcRaw => "an ATC raw day CSV (8 columns, mm)",
+            Format::Atc1Hz => "an ATC 1 Hz CSV (6 columns, m, unix time)",
+            Format::Thor => "a THÖR CSV (6 columns, m, time from run start)",
+            Format::EthUcy => "an ETH/UCY text file (frame, ped, x, y)",
+            Format::ImplicitOutput => "an Implicit-Crowds output file (x0,y0,x1,y1,...)",
+            Format::ImplicitScenario => "an Implicit-Crowds scenario file (bounds, agents, boxes)",
+        }
+    }
+}
+
+/// Time stamps above this are unix epochs (ATC); below, seconds from a run start (THÖR).
+const UNIX_TIME_MIN: f64 = 1.0e8;
+
+fn all_numbers(fields: &[&str]) -> bool {
+    !fields.is_empty() && fields.iter().all(|f| f.trim().parse::<f64>().is_ok())
+}
+
+/// Recognise the format of a file from one data line, or `None` when it fits none.
+///
+/// Commas with 8 numbers: ATC raw; 6 numbers: ATC 1 Hz when the time is a unix epoch (> 1e8 s),
+/// THÖR otherwise; an even number of numbers with a trailing comma (or any other even count):
+/// Implicit-Crowds output. Tabs or spaces with 4 numbers: ETH/UCY; spaces with 2 numbers: an
+/// Implicit-Crowds scenario's bounds line.
+pub fn sniff_line(line: &str) -> Option<Format> {
+    let line = line.trim();
+    if line.contains(',') {
+        let mut fields: Vec<&str> = line.split(',').collect();
+        let trailing = fields.last().is_some_and(|f| f.trim().is_empty());
+        if trailing {
+            fields.pop();
+        }
+        if !all_numbers(&fields) {
+            return None;
+        }
+        return match (fields.len(), trailing) {
+            (8, false) => Some(Format::AtcRaw),
+            (6, false) => {
+                let t: f64 = fields[0].trim().parse().ok()?;
+                Some(if t > UNIX_TIME_MIN {
+                    Format::Atc1Hz
+                } else {
+                    Format::Thor
+                })
+            }
+            (n, _) if n >= 2 && n % 2 == 0 => Some(Format::ImplicitOutput),
+            _ => None,
+        };
+    }
+    let fields: Vec<&str> = line.split_whitespace().collect();
+    if !all_numbers(&fields) {
+        return None;
+    }
+    match fields.len() {
+        4 => Some(Format::EthUcy),
+        2 => Some(Format::ImplicitScenario),
+        _ => None,
+    }
+}
+
+/// Read a whole text file, mapping a missing file to [`DataError::NotFound`].
+pub fn read_text(path: &Path) -> Result<String, DataError> {
+    std::fs::read_to_string(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound => DataError::NotFound {
+            path: path.display().to_string(),
+        },
+        std::io::ErrorKind::InvalidData => DataError::OtherFormat {
+            file: path.display().to_string(),
+            line: 1,
+            expected: "a text file",
+            found: "binary data (not UTF-8 text)".into(),
+        },
+        _ => DataError::Io {
+            file: path.display().to_string(),
+            message: e.to_string(),
+        },
+    })
+}
+
+/// The format of a file from its first non-blank line (`None` when unknown or empty).
+pub fn sniff(path: &Path) -> Result<Option<Format>, DataError> {
+    let text = read_text(path)?;
+    Ok(text.lines().find(|l| !l.trim().is_empty()).and_then(sniff_line))
+}
+
+/// One non-blank line of a text file.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Line<'a> {
+    /// 1-based line number.
+    pub no: usize,
+    /// The text, without the line break (and without a trailing `\r`).
+    pub text: &'a str,
+    /// True for the last line of a file that ends without a line break.
+    pub unterminated: bool,
+}
+
+/// The non-blank lines of `text` with their numbers.
+pub(crate) fn data_lines(text: &str) -> Vec<Line<'_>> {
+    let ends_open = !text.is_empty() && !text.ends_with('\n');
+    let all: Vec<&str> = text.lines().collect();
+    let n = all.len();
+    all.into_iter()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+        .map(|(i, l)| Line {
+            no: i + 1,
+            text: l.trim_end_matches('\r'),
+            unterminated: ends_open && i + 1 == n,
+        })
+        .collect()
+}
+
+/// Parse one field as a finite number.
+pub(crate) fn number(file: &str, line: usize, column: usize, field: &'static str, s: &str) -> Result<f64, DataError> {
+    match s.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        _ => Err(DataError::BadNumber {
+            file: file.to_string(),
+            line,
+            column,
+            field,
+            value: s.trim().to_string(),
+        }),
+    }
+}
+
+/// Fail with [`DataError::OtherFormat`] when `line` is recognisably another format than `want`.
+pub(crate) fn check_format(file: &str, line: &Line<'_>, want: Format) -> Result<(), DataError> {
+    match sniff_line(line.text) {
+        Some(f) if f != want => Err(DataError::OtherFormat {
+            file: file.to_string(),
+            line: line.no,
+            expected: want.name(),
+            found: f.name().to_string(),
+        }),
+        _ => Ok(()),
+    }
+}
+
+/// Split a delimited row and check its column count.
+pub(crate) fn split_row<'a>(
+    file: &str,
+    line: &Line<'a>,
+    fields: Vec<&'a str>,
+    expected: usize,
+    format: Format,
+) -> Result<Vec<&'a str>, DataError> {
+    if fields.len() == expected {
+        return Ok(fields);
+    }
+    if fields.len() < expected && line.unterminated {
+        return Err(DataError::TruncatedLine {
+            file: file.to_string(),
+            line: line.no,
+            detail: format!("{} of {} fields", fields.len(), expected),
+        });
+    }
+    Err(DataError::WrongColumnCount {
+        file: file.to_string(),
+        line: line.no,
+        expected,
+        found: fields.len(),
+        format: format.name(),
+    })
+}
+
+/// One parsed row of a (time, id, x, y) table.
+pub(crate) struct Row<'a> {
+    pub time: f64,
+    pub id: &'a str,
+    pub point: crate::Point,
+}
+
+/// Group rows into tracks by id (in order of first appearance), each sorted by time (stable).
+pub(crate) fn group_tracks(rows: Vec<Row<'_>>) -> Vec<Track> {
+    let mut index: HashMap<&str, usize> = HashMap::new();
+    let mut tracks: Vec<Track> = Vec::new();
+    for r in rows {
+        let k = *index.entry(r.id).or_insert_with(|| {
+            tracks.push(Track {
+                id: r.id.to_string(),
+                times: vec![],
+                points: vec![],
+            });
+            tracks.len() - 1
+        });
+        tracks[k].times.push(r.time);
+        tracks[k].points.push(r.point);
+    }
+    for t in &mut tracks {
+        if t.times.windows(2).any(|w| w[1] < w[0]) {
+            let mut order: Vec<usize> = (0..t.times.len()).collect();
+            order.sort_by(|&a, &b| t.times[a].total_cmp(&t.times[b]));
+            t.times = order.iter().map(|&i| t.times[i]).collect();
+            t.points = order.iter().map(|&i| t.points[i]).collect();
+        }
+    }
+    tracks
+}
+
+/// Read the rows of a delimited `(time, id, x, y, ...)` table: checks the format on the first
+/// data line, the column count and every number of every row.
+pub(crate) fn read_table<'a>(
+    file: &str,
+    text: &'a str,
+    format: Format,
+    columns: &[&'static str],
+    split: impl Fn(&'a str) -> Vec<&'a str>,
+    // (time, x, y) from the parsed numbers of a row
+    pick: impl Fn(&[f64]) -> (f64, f64, f64),
+) -> Result<Vec<Row<'a>>, DataError> {
+    let lines = data_lines(text);
+    let Some(first) = lines.first() else {
+        return Err(DataError::EmptyFile { file: file.to_string() });
+    };
+    check_format(file, first, format)?;
+    let mut rows = Vec::with_capacity(lines.len());
+    let mut vals = vec![0.0; columns.len()];
+    for line in &lines {
+        let fields = split_row(file, line, split(line.text), columns.len(), format)?;
+        for (c, (f, name)) in fields.iter().zip(columns).enumerate() {
+            vals[c] = number(file, line.no, c + 1, name, f)?;
+        }
+        let (time, x, y) = pick(&vals);
+        rows.push(Row {
+            time,
+            id: fields[1].trim(),
+            point: [x, y],
+        });
+    }
+    Ok(rows)
+}
+
+/// Load one file of a track format (every format but the scenario, which holds no tracks).
+pub fn load_file(path: &Path, format: Format) -> Result<Vec<Track>, DataError> {
+    match format {
+        Format::AtcRaw => atc::load_raw(path),
+        Format::Atc1Hz => atc::load_1hz(path),
+        Format::Thor => thor::load(path),
+        Format::EthUcy => eth_ucy::load(path),
+        Format::ImplicitOutput => implicit_crowds::load_output(path, implicit_crowds::DT),
+        Format::ImplicitScenario => Err(DataError::OtherFormat {
+            file: path.display().to_string(),
+            line: 1,
+            expected: "a track file",
+            found: Format::ImplicitScenario.name().to_string(),
+        }),
+    }
+}
+
+/// The data files under `dir` (recursively, sorted by path) whose first line is one of `accept`.
+/// Files of other or unknown formats are skipped.
+pub fn find_files(dir: &Path, accept: &[Format]) -> Result<Vec<(PathBuf, Format)>, DataError> {
+    fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), DataError> {
+        let rd = std::fs::read_dir(dir).map_err(|e| match e.kind() {
+            std::io::ErrorKind::NotFound => DataError::NotFound {
+                path: dir.display().to_string(),
+            },
+            _ => DataError::Io {
+                file: dir.display().to_string(),
+                message: e.to_string(),
+            },
+        })?;
+        for entry in rd.flatten() {
+            let p = entry.path();
+            if p.is_dir() {
+                walk(&p, out)?;
+            } else {
+                out.push(p);
+            }
+        }
+        Ok(())
+    }
+    let mut files = Vec::new();
+    walk(dir, &mut files)?;
+    files.sort();
+    let mut out = Vec::new();
+    for p in files {
+        let is_text = p
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "csv" | "txt" | "tsv"));
+        if !is_text {
+            continue;
+        }
+        if let Ok(Some(f)) = sniff(&p) {
+            if accept.contains(&f) {
+                out.push((p, f));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Load a file, or every file of an accepted format under a folder.
+///
+/// A file is read with the format its first line shows if that is accepted, else with
+/// `accept[0]` (so that a file of another format gets [`DataError::OtherFormat`]). Tracks of
+/// different files stay separate, in file order.
+pub fn load_path(path: &Path, accept: &[Format]) -> Result<Vec<Track>, DataError> {
+    if !path.exists() {
+        return Err(DataError::NotFound {
+            path: path.display().to_string(),
+        });
+    }
+    if path.is_dir() {
+        let mut out = Vec::new();
+        for (p, f) in find_files(path, accept)? {
+            out.extend(load_file(&p, f)?);
+        }
+        return Ok(out);
+    }
+    let want = accept
+        .first()
+        .copied()
+        .ok_or_else(|| DataError::config("accept", "[]", "need at least one format"))?;
+    let f = match sniff(path)? {
+        Some(f) if accept.contains(&f) => f,
+        _ => want,
+    };
+    load_file(path, f)
+}
+
+#[cfg(test)]
+pub(crate) mod test_util {
+    use std::path::PathBuf;
+
+    /// A temp folder holding files written by the test.
+    pub struct Fixture {
+        pub dir: tempfile::TempDir,
+    }
+
+    impl Fixture {
+        pub fn new() -> Fixture {
+            Fixture {
+                dir: tempfile::tempdir().expect("temp dir"),
+            }
+        }
+
+        pub fn file(&self, name: &str, content: &str) -> PathBuf {
+            let p = self.dir.path().join(name);
+            std::fs::write(&p, content).expect("write fixture");
+            p
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::test_util::Fixture;
+    use super::*;
+
+    #[test]
+    fn sniffing() {
+        assert_eq!(
+            sniff_line("1351040400.9,9551000,-22174,2548,1700,781,1.9,2.0"),
+            Some(Format::AtcRaw)
+        );
+        assert_eq!(
+            sniff_line("1351040400.991,9551000,-22.174,2.548,0.781,1.971"),
+            Some(Format::Atc1Hz)
+        );
+        assert_eq!(sniff_line("0.02,32001,3.638,5.071,0.0,0.0"), Some(Format::Thor));
+        assert_eq!(sniff_line("780\t1.0\t8.46\t3.59"), Some(Format::EthUcy));
+        assert_eq!(sniff_line("-10,3,-9.9,2.98,"), Some(Format::ImplicitOutput));
+        assert_eq!(sniff_line("-10,3,-9.9,2.98,-9.8,2.9,"), Some(Format::ImplicitOutput));
+        assert_eq!(sniff_line("-10 10"), Some(Format::ImplicitScenario));
+        assert_eq!(sniff_line("x_m,y_m"), None);
+        assert_eq!(sniff_line("a,b,c"), None);
+    }
+
+    #[test]
+    fn lines_and_truncation_flag() {
+        let l = data_lines("a\n\nb\r\nc");
+        assert_eq!(l.iter().map(|l| l.no).collect::<Vec<_>>(), vec![1, 3, 4]);
+        assert_eq!(l[1].text, "b");
+        assert!(l[2].unterminated && !l[1].unterminated);
+        assert!(!data_lines("a\n").last().unwrap().unterminated);
+    }
+
+    #[test]
+    fn folder_loading_skips_other_files() {
+        let fx = Fixture::new();
+        fx.file("a.csv", "0.0,1,0.0,0.0,0,0\n0.4,1,1.0,0.0,0,0\n");
+        fx.file("b.csv", "0.0,2,5.0,0.0,0,0\n");
+        fx.file("header.csv", "x_m,y_m\n1,2\n");
+        fx.file("notes.md", "0.0,3,5.0,0.0,0,0\n");
+        let t = load_path(fx.dir.path(), &[Format::Thor]).unwrap();
+        assert_eq!(t.iter().map(|t| t.id.as_str()).collect::<Vec<_>>(), vec!["1", "2"]);
+        assert!(matches!(
+            load_path(&fx.dir.path().join("nope"), &[Format::Thor]),
+            Err(DataError::NotFound { .. })
+        ));
+    }
+}

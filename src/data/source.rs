@@ -1,0 +1,503 @@
+//! Which data a dataset is built from, and loading it (with the cache).
+//!
+//! Real data is used when the caller points at it: an explicit `data_dir`, or else the
+//! `HIG_ENV_DATA` environment variable. Either may name
+//!
+//! * a folder holding one sub-folder per data set (`atc/`, `thor/`, `implicit-crowds/`, as in
+//!   the shared data folder): the scene's sub-folder is used;
+//! * the scene's own folder (for example `.../atc`), used as is when it has no such sub-folder;
+//! * a single file.
+//!
+//! In a folder, files are found recursively and recognised by their first line: for `atc` the
+//! ATC raw and 1 Hz CSVs; for `thor` the THÖR CSVs of Experiment 3 (file names containing
+//! `thor3` or `exp-3`; all THÖR files if none is so named); for a simulated scene the
+//! Implicit-Crowds output of its scenario (`sim3` -> `threeObsExitsVarySizeOutput.csv`,
+//! `sim4`..`sim7` -> `rand{Four..Seven}ObsExitsOutput.csv`, any other scene `<name>Output.csv`).
+//!
+//! An explicit `data_dir` without data for the scene is an error. `HIG_ENV_DATA` is global,
+//! so a scene it has no data for falls back to the synthetic generator, as does a call with
+//! neither.
+
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+use super::cache::{self, CachePolicy};
+use super::loaders::implicit_crowds;
+use super::loaders::{find_files, load_file, load_path, sniff, Format};
+use super::split::{build_dataset_from, DatasetConfig};
+use super::{DataError, DataSource, Dataset, Track};
+use crate::Scene;
+
+/// Environment variable naming the real-data folder.
+pub const DATA_ENV: &str = "HIG_ENV_DATA";
+
+/// Version of the synthetic generator's output, part of the cache key of synthetic datasets.
+pub const SYNTHETIC_GENERATOR_VERSION: u32 = 0;
+
+/// Where the tracks of a dataset come from.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum TrackSource {
+    /// Real data files.
+    Real {
+        /// What the user pointed at (reported as the data source).
+        root: PathBuf,
+        /// Files of the training tracks (all tracks for a random split).
+        train: Vec<PathBuf>,
+        /// Files of the test tracks, for a split by files.
+        test: Option<Vec<PathBuf>>,
+    },
+    /// The built-in synthetic generator, with this seed.
+    Synthetic {
+        /// Generator seed.
+        seed: u64,
+    },
+}
+
+impl TrackSource {
+    /// The [`DataSource`] recorded in datasets built from this source.
+    pub fn data_source(&self) -> DataSource {
+        match self {
+            TrackSource::Real { root, .. } => DataSource::Real(root.display().to_string()),
+            TrackSource::Synthetic { .. } => DataSource::Synthetic,
+        }
+    }
+}
+
+/// Raw tracks of a source: training (or all) and, for a split by files, test.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SourceTracks {
+    /// Training tracks (all tracks for a random split).
+    pub train: Vec<Track>,
+    /// Test tracks, for a split by files.
+    pub test: Option<Vec<Track>>,
+}
+
+/// The data-set folder name of a scene (`atc`, `thor`, `implicit-crowds`).
+pub fn scene_folder(scene: &str) -> &str {
+    match scene {
+        "atc" => "atc",
+        "thor" => "thor",
+        _ => "implicit-crowds",
+    }
+}
+
+/// The file formats a scene's real data may come in.
+pub fn scene_formats(scene: &str) -> &'static [Format] {
+    match scene {
+        "atc" => &[Format::Atc1Hz, Format::AtcRaw],
+        "thor" => &[Format::Thor],
+        _ => &[Format::ImplicitOutput],
+    }
+}
+
+/// The Implicit-Crowds scenario behind a simulated scene (`sim3` -> `threeObsExitsVarySize`).
+pub fn sim_scenario(scene: &str) -> &str {
+    match scene {
+        "sim3" => "threeObsExitsVarySize",
+        "sim4" => "randFourObsExits",
+        "sim5" => "randFiveObsExits",
+        "sim6" => "randSixObsExits",
+        "sim7" => "randSevenObsExits",
+        other => other,
+    }
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default()
+}
+
+/// The data files of `scene` at `path` (a file, the scene's folder, or a folder holding it);
+/// empty when there is none.
+pub fn scene_files(scene: &str, path: &Path) -> Result<Vec<PathBuf>, DataError> {
+    if !path.exists() {
+        return Err(DataError::NotFound {
+            path: path.display().to_string(),
+        });
+    }
+    if path.is_file() {
+        return Ok(vec![path.to_path_buf()]);
+    }
+    let sub = path.join(scene_folder(scene));
+    let dir = if sub.is_dir() { sub } else { path.to_path_buf() };
+    let found = find_files(&dir, scene_formats(scene))?;
+    let files: Vec<PathBuf> = found.into_iter().map(|(p, _)| p).collect();
+    Ok(match scene {
+        "atc" => files,
+        "thor" => {
+            let exp3: Vec<PathBuf> = files
+                .iter()
+                .filter(|p| {
+                    let n = file_name(p).to_ascii_lowercase();
+                    n.contains("thor3") || n.contains("exp-3")
+                })
+                .cloned()
+                .collect();
+            if exp3.is_empty() {
+                files
+            } else {
+                exp3
+            }
+        }
+        _ => {
+            let want = format!("{}Output.csv", sim_scenario(scene));
+            files.into_iter().filter(|p| file_name(p) == want).collect()
+        }
+    })
+}
+
+fn no_data(scene: &str, path: &Path) -> DataError {
+    DataError::NoData {
+        scene: scene.to_string(),
+        reason: format!(
+            "no {} files under {} (looked in {}/{} and in the folder itself)",
+            scene_formats(scene)
+                .iter()
+                .map(|f| f.name())
+                .collect::<Vec<_>>()
+                .join(" or "),
+            path.display(),
+            path.display(),
+            scene_folder(scene)
+        ),
+    }
+}
+
+/// Decide the source from an explicit `data_dir` / `test_data_dir`, else `env_dir` (the value
+/// of `HIG_ENV_DATA`), else the synthetic generator seeded with `seed`.
+pub fn resolve_source_with(
+    scene: &str,
+    data_dir: Option<&Path>,
+    test_data_dir: Option<&Path>,
+    env_dir: Option<&Path>,
+    seed: u64,
+) -> Result<TrackSource, DataError> {
+    if let Some(dir) = data_dir {
+        let train = scene_files(scene, dir)?;
+        if train.is_empty() {
+            return Err(no_data(scene, dir));
+        }
+        let test = match test_data_dir {
+            Some(t) => {
+                let f = scene_files(scene, t)?;
+                if f.is_empty() {
+                    return Err(no_data(scene, t));
+                }
+                Some(f)
+            }
+            None => None,
+        };
+        return Ok(TrackSource::Real {
+            root: dir.to_path_buf(),
+            train,
+            test,
+        });
+    }
+    if let Some(t) = test_data_dir {
+        return Err(DataError::config(
+            "test_data_dir",
+            t.display(),
+            "needs data_dir for the training tracks",
+        ));
+    }
+    if let Some(dir) = env_dir {
+        if !dir.exists() {
+            return Err(DataError::NoData {
+                scene: scene.to_string(),
+                reason: format!("{DATA_ENV} = {} does not exist", dir.display()),
+            });
+        }
+        let train = scene_files(scene, dir)?;
+        if !train.is_empty() {
+            return Ok(TrackSource::Real {
+                root: dir.to_path_buf(),
+                train,
+                test: None,
+            });
+        }
+    }
+    Ok(TrackSource::Synthetic { seed })
+}
+
+/// The value of `HIG_ENV_DATA`, if set and not empty.
+pub fn env_data_dir() -> Option<PathBuf> {
+    std::env::var_os(DATA_ENV).filter(|v| !v.is_empty()).map(PathBuf::from)
+}
+
+/// [`resolve_source_with`] reading `HIG_ENV_DATA` from the environment.
+pub fn resolve_source(
+    scene: &str,
+    data_dir: Option<&Path>,
+    test_data_dir: Option<&Path>,
+    seed: u64,
+) -> Result<TrackSource, DataError> {
+    resolve_source_with(scene, data_dir, test_data_dir, env_data_dir().as_deref(), seed)
+}
+
+fn load_files(scene: &Scene, files: &[PathBuf]) -> Result<Vec<Track>, DataError> {
+    let formats = scene_formats(&scene.name);
+    let mut out = Vec::new();
+    for f in files {
+        match sniff(f)? {
+            Some(fmt) if formats.contains(&fmt) => out.extend(load_file(f, fmt)?),
+            _ => out.extend(load_path(f, formats)?),
+        }
+    }
+    Ok(out)
+}
+
+/// The raw tracks of a source. Synthetic tracks are not available yet: that arm reports
+/// [`DataError::NoData`] naming `HIG_ENV_DATA`.
+pub fn tracks_for(scene: &Scene, source: &TrackSource) -> Result<SourceTracks, DataError> {
+    match source {
+        TrackSource::Real { train, test, .. } => Ok(SourceTracks {
+            train: load_files(scene, train)?,
+            test: test.as_deref().map(|t| load_files(scene, t)).transpose()?,
+        }),
+        TrackSource::Synthetic { .. } => Err(DataError::NoData {
+            scene: scene.name.clone(),
+            reason: format!(
+                "no real data configured (pass data_dir or set {DATA_ENV} to a folder holding {}/) \
+                 and the synthetic generator is not available in this build",
+                scene_folder(&scene.name)
+            ),
+        }),
+    }
+}
+
+/// A request for a dataset: where from, how built, and the cache.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadRequest {
+    /// Real data (file or folder); `None`: `HIG_ENV_DATA`, else synthetic.
+    pub data_dir: Option<PathBuf>,
+    /// Real test data for a split by files (needs `data_dir`).
+    pub test_data_dir: Option<PathBuf>,
+    /// How the dataset is built.
+    pub config: DatasetConfig,
+    /// Cache location.
+    pub cache: CachePolicy,
+}
+
+impl LoadRequest {
+    /// The scene's default configuration, data from `HIG_ENV_DATA` or synthetic, default cache.
+    pub fn for_scene(scene: &Scene) -> LoadRequest {
+        LoadRequest {
+            data_dir: None,
+            test_data_dir: None,
+            config: DatasetConfig::for_scene(scene),
+            cache: CachePolicy::Default,
+        }
+    }
+}
+
+#[derive(Serialize)]
+enum SourceKey {
+    Real {
+        train: Vec<(String, u64, u128)>,
+        test: Option<Vec<(String, u64, u128)>>,
+    },
+    Synthetic {
+        generator: u32,
+    },
+}
+
+fn file_stamps(files: &[PathBuf]) -> Vec<(String, u64, u128)> {
+    files
+        .iter()
+        .map(|f| {
+            let meta = std::fs::metadata(f).ok();
+            let size = meta.as_ref().map_or(0, |m| m.len());
+            let mtime = meta
+                .and_then(|m| m.modified().ok())
+                .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+                .map_or(0, |d| d.as_nanos());
+            let path = std::fs::canonicalize(f).unwrap_or_else(|_| f.clone());
+            (path.display().to_string(), size, mtime)
+        })
+        .collect()
+}
+
+/// The cache key of a dataset: scene geometry, source (files with size and modification time,
+/// or the generator version) and configuration, seed included.
+pub fn cache_key(scene: &Scene, source: &TrackSource, cfg: &DatasetConfig) -> Vec<u8> {
+    let src = match source {
+        TrackSource::Real { train, test, .. } => SourceKey::Real {
+            train: file_stamps(train),
+            test: test.as_deref().map(file_stamps),
+        },
+        TrackSource::Synthetic { .. } => SourceKey::Synthetic {
+            generator: SYNTHETIC_GENERATOR_VERSION,
+        },
+    };
+    postcard::to_allocvec(&(cache::CACHE_VERSION, scene, src, cfg)).unwrap_or_default()
+}
+
+/// Build (or read from the cache) the (train, test) datasets of `scene` for `req`.
+pub fn load_dataset(scene: &Scene, req: &LoadRequest) -> Result<(Dataset, Dataset), DataError> {
+    req.config.validate()?;
+    let source = resolve_source(
+        &scene.name,
+        req.data_dir.as_deref(),
+        req.test_data_dir.as_deref(),
+        req.config.seed,
+    )?;
+    load_from_source(scene, &source, &req.config, &req.cache)
+}
+
+/// Build (or read from the cache) the datasets of an already resolved source.
+pub fn load_from_source(
+    scene: &Scene,
+    source: &TrackSource,
+    cfg: &DatasetConfig,
+    cache_policy: &CachePolicy,
+) -> Result<(Dataset, Dataset), DataError> {
+    let dir = cache_policy.dir();
+    let key = cache_key(scene, source, cfg);
+    let kind = source.data_source().kind();
+    let path = dir.as_deref().map(|d| cache::cache_path(d, &scene.name, kind, &key));
+    if let Some(p) = &path {
+        if let Some(hit) = cache::read(p, &key) {
+            return Ok(hit);
+        }
+    }
+    let tracks = tracks_for(scene, source)?;
+    let built = build_dataset_from(scene, tracks.train, tracks.test, cfg, source.data_source())?;
+    if let Some(p) = &path {
+        // A cache that cannot be written only costs a rebuild next time.
+        let _ = cache::write(p, &key, &built);
+    }
+    Ok(built)
+}
+
+/// Build datasets from an Implicit-Crowds (scenario, output) pair, in the scene of the scenario
+/// (named after the scenario file, e.g. `twoObs`). `cfg = None` uses that scene's defaults
+/// (the simulated rules). Returns (scene, train, test).
+pub fn load_implicit_crowds(
+    scenario: &Path,
+    output: &Path,
+    cfg: Option<&DatasetConfig>,
+) -> Result<(Scene, Dataset, Dataset), DataError> {
+    let (sc, tracks) = implicit_crowds::load_pair(scenario, output)?;
+    let name = scenario
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scenario".into());
+    let scene = sc.to_scene(&name).map_err(|source| DataError::Scene {
+        file: scenario.display().to_string(),
+        source,
+    })?;
+    let default_cfg;
+    let cfg = match cfg {
+        Some(c) => c,
+        None => {
+            default_cfg = DatasetConfig::for_scene(&scene);
+            &default_cfg
+        }
+    };
+    let src = DataSource::Real(output.display().to_string());
+    let (train, test) = build_dataset_from(&scene, tracks, None, cfg, src)?;
+    Ok((scene, train, test))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::loaders::test_util::Fixture;
+    use super::*;
+
+    const THOR: &str = "0.0,32001,0,0,0,0\n0.4,32001,1,0,0,0\n";
+
+    #[test]
+    fn resolution() {
+        let fx = Fixture::new();
+        let root = fx.dir.path();
+        std::fs::create_dir_all(root.join("thor")).unwrap();
+        std::fs::write(root.join("thor/thor3_a.csv"), THOR).unwrap();
+        std::fs::write(root.join("thor/thor1_a.csv"), THOR).unwrap();
+        // A folder holding thor/ and the thor folder itself give the Experiment-3 file.
+        for dir in [root.to_path_buf(), root.join("thor")] {
+            match resolve_source_with("thor", Some(&dir), None, None, 0).unwrap() {
+                TrackSource::Real { train, .. } => {
+                    assert_eq!(train.len(), 1);
+                    assert!(train[0].ends_with("thor3_a.csv"));
+                }
+                s => panic!("{s:?}"),
+            }
+        }
+        // Explicit folder without ATC data: an error; env folder without it: synthetic.
+        let e = resolve_source_with("atc", Some(root), None, None, 0).unwrap_err();
+        assert!(matches!(e, DataError::NoData { .. }), "{e}");
+        let s = resolve_source_with("atc", None, None, Some(root), 3).unwrap();
+        assert_eq!(s, TrackSource::Synthetic { seed: 3 });
+        assert!(matches!(
+            resolve_source_with("atc", Some(&root.join("none")), None, None, 0),
+            Err(DataError::NotFound { .. })
+        ));
+        assert!(resolve_source_with("atc", None, None, Some(&root.join("none")), 0).is_err());
+        assert!(resolve_source_with("atc", None, Some(root), None, 0).is_err());
+        assert_eq!(
+            resolve_source_with("sim3", None, None, None, 9).unwrap(),
+            TrackSource::Synthetic { seed: 9 }
+        );
+        // Synthetic tracks are not available: a NoData error naming HIG_ENV_DATA.
+        let scene = Scene::builtin("sim3").unwrap();
+        let e = tracks_for(&scene, &TrackSource::Synthetic { seed: 0 }).unwrap_err();
+        assert!(e.to_string().contains(DATA_ENV), "{e}");
+    }
+
+    fn sim_output(n: usize) -> String {
+        let mut s = String::new();
+        for i in 0..n {
+            let y = if i % 3 == 0 { 5.0 } else { -8.0 } + 0.01 * i as f64;
+            for k in 0..30 {
+                s.push_str(&format!("{},{y},", -10.0 + 20.0 * k as f64 / 29.0));
+            }
+            s.push('\n');
+        }
+        s
+    }
+
+    #[test]
+    fn load_with_cache() {
+        let fx = Fixture::new();
+        let data = fx.dir.path().join("data/implicit-crowds");
+        std::fs::create_dir_all(&data).unwrap();
+        std::fs::write(data.join("threeObsExitsVarySizeOutput.csv"), sim_output(90)).unwrap();
+        std::fs::write(data.join("twoObsOutput.csv"), sim_output(3)).unwrap();
+        let scene = Scene::builtin("sim3").unwrap();
+        let cache_dir = fx.dir.path().join("cache");
+        let mut req = LoadRequest::for_scene(&scene);
+        req.data_dir = Some(fx.dir.path().join("data"));
+        req.cache = CachePolicy::Dir(cache_dir.clone());
+        req.config.classes.min_class_count = 20;
+        let (tr, te) = load_dataset(&scene, &req).unwrap();
+        assert_eq!(tr.classes.len(), 1);
+        assert_eq!((tr.len(), te.len()), (24, 6));
+        assert!(matches!(&tr.source, DataSource::Real(_)));
+        let files: Vec<_> = std::fs::read_dir(cache_dir.join("datasets"))
+            .unwrap()
+            .flatten()
+            .collect();
+        assert_eq!(files.len(), 1);
+        let cached = files[0].path();
+        // A hit returns the same; a corrupt file is rebuilt, never an error.
+        assert_eq!(load_dataset(&scene, &req).unwrap(), (tr.clone(), te.clone()));
+        std::fs::write(&cached, b"HIGENVDS garbage").unwrap();
+        assert_eq!(load_dataset(&scene, &req).unwrap(), (tr.clone(), te.clone()));
+        assert!(cache::read(
+            &cached,
+            &cache_key(
+                &scene,
+                &resolve_source("sim3", req.data_dir.as_deref(), None, 0).unwrap(),
+                &req.config
+            )
+        )
+        .is_some());
+        // Another seed is another cache entry and another split.
+        req.config.seed = 1;
+        let (tr1, _) = load_dataset(&scene, &req).unwrap();
+        assert_ne!(tr1.trajectories, tr.trajectories);
+        assert_eq!(std::fs::read_dir(cache_dir.join("datasets")).unwrap().count(), 2);
+    }
+}
