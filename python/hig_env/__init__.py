@@ -6,7 +6,7 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 
 from __future__ import annotations
 
-from . import errors
+from . import datasets, errors
 from ._core import Scene, __version__, format_word, parse_word
 from .errors import HigEnvError
 
@@ -14,6 +14,7 @@ __all__ = [
     "HigEnvError",
     "Scene",
     "__version__",
+    "datasets",
     "errors",
     "format_word",
     "parse_word",

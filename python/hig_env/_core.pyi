@@ -38,3 +38,31 @@ class Scene:
 
 def format_word(letters: list[int]) -> str: ...
 def parse_word(text: str) -> list[int]: ...
+def load_dataset(
+    scene: str | Scene,
+    *,
+    data_dir: str | None = None,
+    test_data_dir: str | None = None,
+    seed: int = 0,
+    t_len: int | None = None,
+    include_empty: bool = False,
+    min_class_count: int | None = None,
+    max_train_per_class: int | None = None,
+    max_test_per_class: int | None = None,
+    test_fraction: float | None = None,
+    resampling: str | None = None,
+    cache: str | None = None,
+) -> tuple[dict[str, object], dict[str, object]]: ...
+def load_implicit_crowds(
+    scenario: str,
+    output: str,
+    *,
+    seed: int = 0,
+    t_len: int | None = None,
+    include_empty: bool = False,
+    min_class_count: int | None = None,
+    max_train_per_class: int | None = None,
+    max_test_per_class: int | None = None,
+    test_fraction: float | None = None,
+    resampling: str | None = None,
+) -> tuple[dict[str, object], dict[str, object]]: ...

@@ -35,6 +35,17 @@ impl ToPyErr for crate::homotopy::WordParseError {
     }
 }
 
+impl ToPyErr for crate::data::DataError {
+    fn class(&self) -> &'static str {
+        use crate::data::DataError as E;
+        match self {
+            E::NotFound { .. } | E::NoData { .. } | E::Io { .. } => "DataNotFoundError",
+            E::InvalidConfig { .. } | E::NoClasses { .. } => "InvalidArgumentError",
+            _ => "DataFormatError",
+        }
+    }
+}
+
 /// Convert any core error to its named Python exception.
 pub(crate) fn to_py_err<E: ToPyErr + std::fmt::Display>(e: E) -> PyErr {
     Python::attach(|py| named(py, e.class(), e.to_string()))

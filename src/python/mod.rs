@@ -3,6 +3,7 @@
 //! One file per Python-visible area; this file only declares the `hig_env._core` module.
 
 mod convert;
+mod data;
 mod errors;
 mod scene;
 
@@ -13,6 +14,9 @@ use pyo3::prelude::*;
 mod _core {
     #[pymodule_export]
     use super::scene::{format_word, parse_word, PyScene};
+
+    #[pymodule_export]
+    use super::data::{load_dataset, load_implicit_crowds};
 
     use pyo3::prelude::*;
 

@@ -295,9 +295,14 @@ pub fn load_file(path: &Path, format: Format) -> Result<Vec<Track>, DataError> {
     }
 }
 
-/// The data files under `dir` (recursively, sorted by path) whose first line is one of `accept`.
-/// Files of other or unknown formats are skipped.
+/// The data files under `dir` (recursively, sorted by path, `.csv`, `.txt` and `.tsv` only)
+/// whose first line is one of `accept`. Files of other known formats and files whose first line
+/// has no number (headers, notes) are skipped; a file whose first line has numbers but fits no
+/// format is kept (with `accept[0]`) so that loading it reports what is wrong.
 pub fn find_files(dir: &Path, accept: &[Format]) -> Result<Vec<(PathBuf, Format)>, DataError> {
+    if accept.is_empty() {
+        return Err(DataError::config("accept", "[]", "need at least one format"));
+    }
     fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), DataError> {
         let rd = std::fs::read_dir(dir).map_err(|e| match e.kind() {
             std::io::ErrorKind::NotFound => DataError::NotFound {
@@ -330,10 +335,25 @@ pub fn find_files(dir: &Path, accept: &[Format]) -> Result<Vec<(PathBuf, Format)
         if !is_text {
             continue;
         }
-        if let Ok(Some(f)) = sniff(&p) {
-            if accept.contains(&f) {
-                out.push((p, f));
+        match sniff(&p) {
+            Ok(Some(f)) if accept.contains(&f) => out.push((p, f)),
+            Ok(None) => {
+                // Unrecognised but partly numeric: a damaged data file, read so that its error
+                // is reported; no number at all (a header, prose): not a data file.
+                let text = read_text(&p)?;
+                if let Some(first) = text.lines().find(|l| !l.trim().is_empty()) {
+                    let fields: Vec<&str> = first.split([',', '\t', ' ']).filter(|f| !f.is_empty()).collect();
+                    if fields.iter().any(|f| f.trim().parse::<f64>().is_ok()) {
+                        let f = if fields.len() == 8 && accept.contains(&Format::AtcRaw) {
+                            Format::AtcRaw
+                        } else {
+                            accept[0]
+                        };
+                        out.push((p, f));
+                    }
+                }
             }
+            _ => {}
         }
     }
     Ok(out)
@@ -432,8 +452,13 @@ mod tests {
         fx.file("b.csv", "0.0,2,5.0,0.0,0,0\n");
         fx.file("header.csv", "x_m,y_m\n1,2\n");
         fx.file("notes.md", "0.0,3,5.0,0.0,0,0\n");
+        fx.file("other.csv", "1351040400.991,9551000,-22.174,2.548,0.781,1.971\n");
         let t = load_path(fx.dir.path(), &[Format::Thor]).unwrap();
         assert_eq!(t.iter().map(|t| t.id.as_str()).collect::<Vec<_>>(), vec!["1", "2"]);
+        // A damaged data file in a folder is reported, not skipped.
+        fx.file("c.csv", "0.0,4,oops,0.0,0,0\n");
+        let e = load_path(fx.dir.path(), &[Format::Thor]).unwrap_err();
+        assert!(matches!(e, DataError::BadNumber { line: 1, column: 3, .. }), "{e}");
         assert!(matches!(
             load_path(&fx.dir.path().join("nope"), &[Format::Thor]),
             Err(DataError::NotFound { .. })

@@ -1,0 +1,319 @@
+"""Pedestrian datasets: cleaned, labelled trajectories split into train and test.
+
+A trajectory is T points (default 100) resampled from a raw track; its label is the reduced
+h-signature of the scene (a tuple of letters ``+k`` / ``-k``). Classes are the labels kept by
+class selection; the split is seeded and stratified by class.
+
+Which data is used:
+
+* ``data_dir=`` (a folder holding ``atc/``, ``thor/`` or ``implicit-crowds/``, the scene's own
+  folder, or one file): real data; an error if it holds none for the scene.
+* otherwise the ``HIG_ENV_DATA`` environment variable, the same way; a scene it has no data
+  for falls back to the synthetic generator.
+* otherwise the synthetic generator.
+
+``test_data_dir=`` takes the test tracks from other files (other hours or days) instead of a
+random split. Built datasets are cached in the user's cache directory (``HIG_ENV_CACHE_DIR``
+overrides it), keyed by scene, source, parameters and seed.
+"""
+
+from __future__ import annotations
+
+import operator
+import os
+from collections import Counter
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from . import _core
+from ._core import Scene, format_word
+from .errors import InvalidArgumentError
+
+__all__ = ["Dataset", "load", "load_implicit_crowds", "plot_dataset"]
+
+
+class _Default:
+    def __repr__(self) -> str:
+        return "DEFAULT"
+
+
+DEFAULT: Any = _Default()
+"""Marker for "the scene's default" in :func:`load` arguments where ``None`` has a meaning."""
+
+
+@dataclass(frozen=True, eq=False)
+class Dataset:
+    """One split of a dataset.
+
+    Attributes:
+        trajectories: (N, T, 2) float64 positions in metres.
+        labels: the class word of each trajectory, a tuple of letters.
+        classes: the class words, in a fixed order.
+        class_index: (N,) int64, index into ``classes`` of each trajectory.
+        source: ``"real"`` or ``"synthetic"``.
+        scene: the :class:`hig_env.Scene` the labels refer to.
+        split: ``"train"`` or ``"test"``.
+        data_path: the real-data path used, or None.
+    """
+
+    trajectories: npt.NDArray[np.float64]
+    labels: list[tuple[int, ...]]
+    classes: list[tuple[int, ...]]
+    class_index: npt.NDArray[np.int64]
+    source: str
+    scene: Scene
+    split: str
+    data_path: str | None
+
+    def __len__(self) -> int:
+        return int(self.trajectories.shape[0])
+
+    @property
+    def t_len(self) -> int:
+        """Points per trajectory (T)."""
+        return int(self.trajectories.shape[1])
+
+    @property
+    def class_names(self) -> list[str]:
+        """Class words as the paper writes them, e.g. ``(+1,-2)``."""
+        return [format_word(list(c)) for c in self.classes]
+
+    def class_counts(self) -> dict[tuple[int, ...], int]:
+        """Number of trajectories per class, in class order."""
+        c = Counter(self.labels)
+        return {k: c.get(k, 0) for k in self.classes}
+
+    def __repr__(self) -> str:
+        return (
+            f"Dataset(scene={self.scene.name!r}, split={self.split!r}, n={len(self)}, "
+            f"classes={len(self.classes)}, T={self.t_len}, source={self.source!r})"
+        )
+
+
+def _from_dict(d: dict[str, Any], split: str) -> Dataset:
+    classes = [tuple(int(a) for a in c) for c in d["classes"]]
+    idx = np.asarray(d["class_index"], dtype=np.int64)
+    traj = np.asarray(d["trajectories"], dtype=np.float64)
+    return Dataset(
+        trajectories=traj,
+        labels=[classes[i] for i in idx],
+        classes=classes,
+        class_index=idx,
+        source=str(d["source"]),
+        scene=d["scene"],
+        split=split,
+        data_path=d["data_path"],
+    )
+
+
+def _int(name: str, v: Any, lo: int) -> int:
+    try:
+        i = operator.index(v)
+    except TypeError:
+        raise InvalidArgumentError(f"{name} must be an integer, got {v!r}") from None
+    if i < lo:
+        raise InvalidArgumentError(f"{name} must be >= {lo}, got {i}")
+    return i
+
+
+def _opt_int(name: str, v: Any, lo: int) -> int | None:
+    return None if v is None or v is DEFAULT else _int(name, v, lo)
+
+
+def _cap(name: str, v: Any) -> int | None:
+    # DEFAULT -> the scene's cap (None for the core); None -> no cap (-1 for the core).
+    if v is DEFAULT:
+        return None
+    if v is None:
+        return -1
+    return _int(name, v, 1)
+
+
+def _path(name: str, v: Any) -> str | None:
+    if v is None:
+        return None
+    try:
+        return os.fspath(v)
+    except TypeError:
+        raise InvalidArgumentError(f"{name} must be a path, got {v!r}") from None
+
+
+def _common(
+    seed: Any,
+    t_len: Any,
+    include_empty: Any,
+    min_class_count: Any,
+    max_train_per_class: Any,
+    max_test_per_class: Any,
+    test_fraction: Any,
+    resampling: Any,
+) -> dict[str, Any]:
+    if not isinstance(include_empty, (bool, np.bool_)):
+        raise InvalidArgumentError(f"include_empty must be a bool, got {include_empty!r}")
+    if test_fraction is not DEFAULT and test_fraction is not None:
+        try:
+            test_fraction = float(test_fraction)
+        except (TypeError, ValueError):
+            raise InvalidArgumentError(
+                f"test_fraction must be a number, got {test_fraction!r}"
+            ) from None
+    else:
+        test_fraction = None
+    if resampling not in ("index", "time"):
+        raise InvalidArgumentError(f"resampling must be 'index' or 'time', got {resampling!r}")
+    return dict(
+        seed=_int("seed", seed, 0),
+        t_len=_opt_int("t_len", t_len, 2),
+        include_empty=bool(include_empty),
+        min_class_count=_opt_int("min_class_count", min_class_count, 1),
+        max_train_per_class=_cap("max_train_per_class", max_train_per_class),
+        max_test_per_class=_cap("max_test_per_class", max_test_per_class),
+        test_fraction=test_fraction,
+        resampling=resampling,
+    )
+
+
+def _split(split: Any) -> int:
+    if split not in ("train", "test"):
+        raise InvalidArgumentError(f"split must be 'train' or 'test', got {split!r}")
+    return 0 if split == "train" else 1
+
+
+def load(
+    scene: str | Scene,
+    split: str = "train",
+    include_empty: bool = False,
+    data_dir: str | os.PathLike[str] | None = None,
+    seed: int = 0,
+    t_len: int = 100,
+    min_class_count: int | None = DEFAULT,
+    max_train_per_class: int | None = DEFAULT,
+    max_test_per_class: int | None = DEFAULT,
+    test_fraction: float = 0.2,
+    test_data_dir: str | os.PathLike[str] | None = None,
+    resampling: str = "index",
+    cache: bool | str | os.PathLike[str] = True,
+) -> Dataset:
+    """Load one split of a scene's dataset.
+
+    Args:
+        scene: a built-in scene name (``"atc"``, ``"thor"``, ``"sim3"`` .. ``"sim7"``) or a
+            :class:`hig_env.Scene`.
+        split: ``"train"`` or ``"test"``.
+        include_empty: keep the class ``()`` of paths that cross no ray.
+        data_dir: real data (see the module documentation); None: ``HIG_ENV_DATA`` or
+            synthetic.
+        seed: seed of the split (and of the synthetic generator).
+        t_len: points per trajectory.
+        min_class_count: keep classes with at least this many training tracks (default: per
+            scene, ATC 8, THÖR 5, simulated 48).
+        max_train_per_class, max_test_per_class: per-class caps (default: ATC and THÖR
+            100 / 20, simulated 48 / 12; None: no cap).
+        test_fraction: share of each class held out for testing (random split).
+        test_data_dir: real test data from other files; ``data_dir`` then holds the training
+            tracks only.
+        resampling: ``"index"`` (uniform in sample index, the paper) or ``"time"``.
+        cache: True for the user cache directory, False for none, or a directory.
+
+    Raises:
+        DataNotFoundError: no data for the scene (the message names ``HIG_ENV_DATA``).
+        DataFormatError: a malformed data file (``.file`` and ``.line`` say where).
+        InvalidArgumentError: a bad argument, or no class survives selection.
+    """
+    which = _split(split)
+    kw = _common(
+        seed,
+        t_len,
+        include_empty,
+        min_class_count,
+        max_train_per_class,
+        max_test_per_class,
+        test_fraction,
+        resampling,
+    )
+    if cache is True:
+        cache_arg = None
+    elif cache is False:
+        cache_arg = ""
+    else:
+        cache_arg = _path("cache", cache)
+    pair = _core.load_dataset(
+        scene,
+        data_dir=_path("data_dir", data_dir),
+        test_data_dir=_path("test_data_dir", test_data_dir),
+        cache=cache_arg,
+        **kw,
+    )
+    return _from_dict(pair[which], split)
+
+
+def load_implicit_crowds(
+    scenario: str | os.PathLike[str],
+    output: str | os.PathLike[str],
+    split: str = "train",
+    include_empty: bool = False,
+    seed: int = 0,
+    t_len: int = 100,
+    min_class_count: int | None = DEFAULT,
+    max_train_per_class: int | None = DEFAULT,
+    max_test_per_class: int | None = DEFAULT,
+    test_fraction: float = 0.2,
+    resampling: str = "index",
+) -> Dataset:
+    """Load one split of an Implicit-Crowds (scenario, output) pair, labelled in the scene of
+    the scenario file (its rectangle and boxes); the simulated cleaning rules apply."""
+    which = _split(split)
+    kw = _common(
+        seed,
+        t_len,
+        include_empty,
+        min_class_count,
+        max_train_per_class,
+        max_test_per_class,
+        test_fraction,
+        resampling,
+    )
+    scenario_p = _path("scenario", scenario)
+    output_p = _path("output", output)
+    pair = _core.load_implicit_crowds(scenario_p, output_p, **kw)
+    return _from_dict(pair[which], split)
+
+
+def plot_dataset(ds: Dataset, ax: Any = None, legend: bool = True, alpha: float = 0.5) -> Any:
+    """Draw the trajectories of ``ds`` over its scene, one colour per class.
+
+    Needs matplotlib (the ``plot`` extra). Returns the axes.
+    """
+    import matplotlib.pyplot as plt  # lazy: matplotlib is optional
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 6))
+    scene = ds.scene
+    b = np.asarray(scene.boundary)
+    ax.plot(np.r_[b[:, 0], b[:1, 0]], np.r_[b[:, 1], b[:1, 1]], color="black", lw=1.0)
+    for k, poly in enumerate(scene.obstacles):
+        p = np.asarray(poly)
+        ax.fill(p[:, 0], p[:, 1], color="0.6", zorder=3)
+        r = scene.representative_points[k]
+        ax.annotate(str(k + 1), r, ha="center", va="center", fontsize=8, zorder=4)
+    for x, y0, y1 in np.asarray(scene.rays):
+        ax.plot([x, x], [y0, y1], color="0.4", lw=0.6, ls="--", zorder=2)
+    cmap = plt.get_cmap("tab20" if len(ds.classes) > 10 else "tab10")
+    names = ds.class_names
+    counts = np.bincount(ds.class_index, minlength=len(ds.classes))
+    for c in range(len(ds.classes)):
+        color = cmap(c % cmap.N)
+        sel = ds.trajectories[ds.class_index == c]
+        for i, tr in enumerate(sel):
+            label = f"{names[c]} ({counts[c]})" if i == 0 else None
+            ax.plot(tr[:, 0], tr[:, 1], color=color, lw=0.8, alpha=alpha, label=label)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{scene.name} {ds.split}: {len(ds)} trajectories, {len(ds.classes)} classes")
+    if legend and len(ds.classes):
+        ax.legend(fontsize=7, loc="best")
+    return ax
