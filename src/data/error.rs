@@ -132,6 +132,14 @@ pub enum DataError {
         /// Counts per class of the cleaned tracks, e.g. `(+1)x7, ()x40`.
         summary: String,
     },
+    /// The synthetic generator failed for a scene.
+    #[error("synthetic data for scene {scene}: {message}")]
+    Synthetic {
+        /// Scene name.
+        scene: String,
+        /// The generator's message.
+        message: String,
+    },
     /// Neither real data nor the synthetic generator is available for a scene.
     #[error("no data for scene {scene}: {reason}")]
     NoData {

@@ -248,23 +248,31 @@ fn load_files(scene: &Scene, files: &[PathBuf]) -> Result<Vec<Track>, DataError>
     Ok(out)
 }
 
-/// The raw tracks of a source. Synthetic tracks are not available yet: that arm reports
-/// [`DataError::NoData`] naming `HIG_ENV_DATA`.
+/// The raw tracks of a source.
 pub fn tracks_for(scene: &Scene, source: &TrackSource) -> Result<SourceTracks, DataError> {
     match source {
         TrackSource::Real { train, test, .. } => Ok(SourceTracks {
             train: load_files(scene, train)?,
             test: test.as_deref().map(|t| load_files(scene, t)).transpose()?,
         }),
-        TrackSource::Synthetic { .. } => Err(DataError::NoData {
-            scene: scene.name.clone(),
-            reason: format!(
-                "no real data configured (pass data_dir or set {DATA_ENV} to a folder holding {}/) \
-                 and the synthetic generator is not available in this build",
-                scene_folder(&scene.name)
-            ),
+        TrackSource::Synthetic { seed } => Ok(SourceTracks {
+            train: synthetic_tracks(scene, *seed)?,
+            test: None,
         }),
     }
+}
+
+/// The synthetic generator's tracks for `scene`. Not available in this build: reports
+/// [`DataError::NoData`] naming `HIG_ENV_DATA`.
+fn synthetic_tracks(scene: &Scene, _seed: u64) -> Result<Vec<Track>, DataError> {
+    Err(DataError::NoData {
+        scene: scene.name.clone(),
+        reason: format!(
+            "no real data configured (pass data_dir or set {DATA_ENV} to a folder holding {}/) \
+             and the synthetic generator is not available in this build",
+            scene_folder(&scene.name)
+        ),
+    })
 }
 
 /// A request for a dataset: where from, how built, and the cache.

@@ -40,7 +40,7 @@ impl ToPyErr for crate::data::DataError {
         use crate::data::DataError as E;
         match self {
             E::NotFound { .. } | E::NoData { .. } | E::Io { .. } => "DataNotFoundError",
-            E::InvalidConfig { .. } | E::NoClasses { .. } => "InvalidArgumentError",
+            E::InvalidConfig { .. } | E::NoClasses { .. } | E::Synthetic { .. } => "InvalidArgumentError",
             _ => "DataFormatError",
         }
     }
