@@ -7,10 +7,14 @@
 //! 1. [`scene`]: the domain, its obstacles and one upward ray per obstacle.
 //! 2. [`homotopy`]: h-signature words of polylines (crossings of the rays), free-group
 //!    reduction and prefix compatibility.
+//! 3. [`data`]: trajectories and labelled datasets.
+//! 4. [`belief`]: the VOMP class prior, the homotopic Gaussian mixture, the sensor model and
+//!    the online posterior.
 //!
 //! Every public function validates its input and returns a `Result`; nothing here panics on
 //! user data.
 
+pub mod belief;
 pub mod data;
 pub mod homotopy;
 pub mod scene;

@@ -1,0 +1,224 @@
+//! Small Gaussian-algebra kernels: a lower-triangular Cholesky factor in packed row storage
+//! that grows by rows (the incremental factor of `Sigma_OO + R_O`, paper eqs. 4-5), and
+//! closed-form 2 x 2 helpers.
+
+/// `ln(2 pi)`.
+pub const LN_2PI: f64 = 1.837_877_066_409_345_5;
+
+/// A lower-triangular `n x n` factor `L` stored row by row (row `i` holds `L[i, 0..=i]`), so
+/// that appending rows (a new observed coordinate) is a push at the end.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct PackedCholesky {
+    n: usize,
+    data: Vec<f64>,
+}
+
+impl PackedCholesky {
+    /// An empty `0 x 0` factor.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Dimension `n`.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Row `i`: `L[i, 0..=i]`.
+    #[inline]
+    pub fn row(&self, i: usize) -> &[f64] {
+        let s = i * (i + 1) / 2;
+        &self.data[s..s + i + 1]
+    }
+
+    /// Append one row `[l, d]` (`l` of length `n`, `d = L[n, n] > 0`).
+    pub fn push_row(&mut self, l: &[f64], d: f64) {
+        debug_assert_eq!(l.len(), self.n);
+        self.data.extend_from_slice(l);
+        self.data.push(d);
+        self.n += 1;
+    }
+
+    /// Append the two rows of a new observed 2-vector: `[v[..][0], l00]` and
+    /// `[v[..][1], l10, l11]`, with `v = L^{-1} S_12` (length `n`) and `[l00, l10, l11]` the
+    /// Cholesky factor of the Schur complement `S_22 - v^T v`.
+    pub fn push_rows2(&mut self, v: &[[f64; 2]], l: Sym2) {
+        debug_assert_eq!(v.len(), self.n);
+        self.data.reserve(2 * self.n + 3);
+        self.data.extend(v.iter().map(|p| p[0]));
+        self.data.push(l[0]);
+        self.data.extend(v.iter().map(|p| p[1]));
+        self.data.push(l[1]);
+        self.data.push(l[2]);
+        self.n += 2;
+    }
+
+    /// `ln det(L L^T) = 2 sum ln L_ii`.
+    pub fn log_det(&self) -> f64 {
+        (0..self.n).map(|i| self.row(i)[i].ln()).sum::<f64>() * 2.0
+    }
+
+    /// Solve `L y = b` in place.
+    pub fn forward_solve(&self, b: &mut [f64]) {
+        for i in 0..self.n {
+            let r = self.row(i);
+            let mut s = b[i];
+            for j in 0..i {
+                s -= r[j] * b[j];
+            }
+            b[i] = s / r[i];
+        }
+    }
+
+    /// Solve `L Y = B` in place for two right-hand sides stored as pairs `B[i] = [b_i0, b_i1]`.
+    pub fn forward_solve2(&self, b: &mut [[f64; 2]]) {
+        for i in 0..self.n {
+            let r = self.row(i);
+            let (mut s0, mut s1) = (b[i][0], b[i][1]);
+            for j in 0..i {
+                s0 -= r[j] * b[j][0];
+                s1 -= r[j] * b[j][1];
+            }
+            b[i] = [s0 / r[i], s1 / r[i]];
+        }
+    }
+
+    /// Solve `L Y = B` in place, `B` an `n x width` row-major matrix (row `i` at
+    /// `b[i * width..(i + 1) * width]`).
+    pub fn forward_solve_rows(&self, b: &mut [f64], width: usize) {
+        for i in 0..self.n {
+            let r = self.row(i);
+            let (done, rest) = b.split_at_mut(i * width);
+            let yi = &mut rest[..width];
+            for (j, &lij) in r[..i].iter().enumerate() {
+                let yj = &done[j * width..(j + 1) * width];
+                for (a, &c) in yi.iter_mut().zip(yj) {
+                    *a -= lij * c;
+                }
+            }
+            let inv = 1.0 / r[i];
+            for a in yi.iter_mut() {
+                *a *= inv;
+            }
+        }
+    }
+
+    /// Approximate heap bytes held.
+    pub fn heap_bytes(&self) -> usize {
+        self.data.capacity() * std::mem::size_of::<f64>()
+    }
+}
+
+/// A symmetric 2 x 2 matrix `[[a, b], [b, d]]` as `[a, b, d]`.
+pub type Sym2 = [f64; 3];
+
+/// Cholesky factor `[l00, l10, l11]` of a symmetric 2 x 2 matrix, or `None` when it is not
+/// (numerically) positive definite.
+#[inline]
+pub fn chol2(m: Sym2) -> Option<Sym2> {
+    let [a, b, d] = m;
+    if !(a > 0.0) {
+        return None;
+    }
+    let l00 = a.sqrt();
+    let l10 = b / l00;
+    let s = d - l10 * l10;
+    if !(s > 0.0) {
+        return None;
+    }
+    Some([l00, l10, s.sqrt()])
+}
+
+/// The nearest positive semi-definite matrix (eigenvalues clamped at 0) of a symmetric 2 x 2
+/// matrix; the identity map on PSD input. Non-finite input gives the zero matrix.
+pub fn psd2(m: Sym2) -> Sym2 {
+    let [a, b, d] = m;
+    if !(a.is_finite() && b.is_finite() && d.is_finite()) {
+        return [0.0; 3];
+    }
+    if a >= 0.0 && d >= 0.0 && a * d - b * b >= 0.0 {
+        return m;
+    }
+    let mid = 0.5 * (a + d);
+    let rad = (0.25 * (a - d) * (a - d) + b * b).sqrt();
+    let (l1, l2) = (mid + rad, mid - rad);
+    // Unit eigenvector of l1.
+    let (vx, vy) = if b.abs() > 1e-300 {
+        let (x, y) = (l1 - d, b);
+        let n = (x * x + y * y).sqrt();
+        (x / n, y / n)
+    } else if a >= d {
+        (1.0, 0.0)
+    } else {
+        (0.0, 1.0)
+    };
+    let (l1, l2) = (l1.max(0.0), l2.max(0.0));
+    // l1 v v^T + l2 w w^T with w = (-vy, vx).
+    [
+        l1 * vx * vx + l2 * vy * vy,
+        (l1 - l2) * vx * vy,
+        l1 * vy * vy + l2 * vx * vx,
+    ]
+}
+
+/// `ln N(e; 0, S)` for a 2-vector `e` and the Cholesky factor `l` of `S`, with `L^{-1} e`.
+#[inline]
+pub fn log_normal2(e: [f64; 2], l: Sym2) -> (f64, [f64; 2]) {
+    let a0 = e[0] / l[0];
+    let a1 = (e[1] - l[1] * a0) / l[2];
+    let ll = -0.5 * (a0 * a0 + a1 * a1) - (l[0] * l[2]).ln() - LN_2PI;
+    (ll, [a0, a1])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, Matrix2};
+
+    #[test]
+    fn packed_matches_dense_cholesky() {
+        let n = 7;
+        let a = DMatrix::from_fn(n, n, |i, j| ((i * 3 + j * 5) % 7) as f64 * 0.3 - 1.0);
+        let s = &a * a.transpose() + DMatrix::identity(n, n);
+        let l = nalgebra::Cholesky::new(s.clone()).unwrap().l();
+        let mut p = PackedCholesky::new();
+        for i in 0..n {
+            let row: Vec<f64> = (0..i).map(|j| l[(i, j)]).collect();
+            p.push_row(&row, l[(i, i)]);
+        }
+        assert!((p.log_det() - s.determinant().ln()).abs() < 1e-10);
+        let b: Vec<f64> = (0..n).map(|i| i as f64 - 2.0).collect();
+        let mut y = b.clone();
+        p.forward_solve(&mut y);
+        let r = &l * nalgebra::DVector::from_vec(y.clone()) - nalgebra::DVector::from_vec(b.clone());
+        assert!(r.norm() < 1e-12);
+        let mut pairs: Vec<[f64; 2]> = b.iter().map(|&v| [v, 2.0 * v + 1.0]).collect();
+        p.forward_solve2(&mut pairs);
+        let mut rows: Vec<f64> = b.iter().flat_map(|&v| [v, 2.0 * v + 1.0, -v]).collect();
+        p.forward_solve_rows(&mut rows, 3);
+        for i in 0..n {
+            assert!((pairs[i][0] - y[i]).abs() < 1e-12);
+            assert!((rows[i * 3] - y[i]).abs() < 1e-12);
+            assert!((rows[i * 3 + 1] - pairs[i][1]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn two_by_two_helpers() {
+        let m = [4.0, 1.0, 3.0];
+        let l = chol2(m).unwrap();
+        assert!((l[0] * l[0] - 4.0).abs() < 1e-15 && (l[1] * l[1] + l[2] * l[2] - 3.0).abs() < 1e-15);
+        assert!(chol2([1.0, 2.0, 1.0]).is_none());
+        assert!(chol2([f64::NAN, 0.0, 1.0]).is_none());
+        assert_eq!(psd2(m), m);
+        let p = psd2([1.0, 2.0, 1.0]); // eigenvalues 3, -1
+        assert!((p[0] - 1.5).abs() < 1e-12 && (p[1] - 1.5).abs() < 1e-12 && (p[2] - 1.5).abs() < 1e-12);
+        assert_eq!(psd2([-1.0, 0.0, 2.0]), [0.0, 0.0, 2.0]);
+        let (ll, _) = log_normal2([0.5, -1.0], l);
+        let s: Matrix2<f64> = Matrix2::new(4.0, 1.0, 1.0, 3.0);
+        let e = nalgebra::Vector2::new(0.5, -1.0);
+        let q = (e.transpose() * s.try_inverse().unwrap() * e)[0];
+        let want = -0.5 * q - 0.5 * s.determinant().ln() - LN_2PI;
+        assert!((ll - want).abs() < 1e-13);
+    }
+}

@@ -1,0 +1,472 @@
+//! The homotopic prediction model (paper eq. 3 with the VOMP class prior of section 4 of the
+//! specification): per class word `h`, `N_C` full-covariance Gaussian components over the
+//! interleaved trajectory vector `Y = (x_0, y_0, x_1, y_1, ..., x_{T-1}, y_{T-1})` in `R^{2T}`,
+//!
+//! `p(Y) = sum_h P(h) sum_{c in h} w_{c|h} N(Y; mu_c, Sigma_c)`,
+//!
+//! with `P(h)` the VOMP probability of the class word normalised over the classes and the
+//! within-class weights `w_{c|h}` summing to 1 per class. The prior mixture weight of component
+//! `c` is therefore `pi_c = P(h_c) w_{c|h_c}` ([`HomotopicModel::prior_weights`]).
+
+use std::path::Path;
+
+use nalgebra::{DMatrix, DVector};
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use super::em::{fit_gmm, EmConfig, GmmFit};
+use super::sensor::SensorParams;
+use super::vomp::{check_word, Vomp, VompConfig};
+use super::ModelError;
+use crate::data::Dataset;
+use crate::{Scene, Word};
+
+/// One Gaussian component of the homotopic mixture.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Component {
+    /// Index of its class in [`HomotopicModel::classes`].
+    pub class: usize,
+    /// Weight within its class (the weights of a class sum to 1).
+    pub weight_in_class: f64,
+    /// Mean, length `2T`, interleaved `x, y` per time.
+    pub mean: DVector<f64>,
+    /// Covariance, `2T x 2T`, symmetric positive definite (ridge included).
+    pub cov: DMatrix<f64>,
+}
+
+/// Diagnostics of the EM fit of one class.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassFit {
+    /// Training trajectories of the class.
+    pub n_samples: usize,
+    /// Absolute ridge added to the covariance diagonals.
+    pub ridge: f64,
+    /// EM iterations run.
+    pub n_iter: usize,
+    /// True when EM reached the tolerance.
+    pub converged: bool,
+    /// Final mean training log-likelihood.
+    pub lower_bound: f64,
+}
+
+/// Settings of [`HomotopicModel::fit`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelConfig {
+    /// Components per class `N_C`; `None` takes the scene's default
+    /// ([`default_components_per_class`]: sim 1, ATC 3, THÖR 4).
+    pub n_components: Option<usize>,
+    /// Covariance ridge (added to the diagonal). With `reg_relative` it is multiplied by the
+    /// data scale of the class (its mean per-coordinate variance, in m^2).
+    pub reg_covar: f64,
+    /// Whether `reg_covar` is relative to the data scale (default) or absolute.
+    pub reg_relative: bool,
+    /// EM tolerance on the mean log-likelihood.
+    pub tol: f64,
+    /// EM iteration limit.
+    pub max_iter: usize,
+    /// Seed of the k-means++ initialisation (class `k` uses ChaCha8 stream `k` of this seed).
+    pub seed: u64,
+    /// Suffix-tree settings.
+    pub vomp: VompConfig,
+    /// Sensor parameters stored with the model.
+    pub sensor: SensorParams,
+}
+
+impl Default for ModelConfig {
+    fn default() -> Self {
+        ModelConfig {
+            n_components: None,
+            reg_covar: 1e-6,
+            reg_relative: true,
+            tol: 1e-3,
+            max_iter: 100,
+            seed: 0,
+            vomp: VompConfig::default(),
+            sensor: SensorParams::default(),
+        }
+    }
+}
+
+/// The paper's components per class for a scene: `atc` 3, `thor` 4, others 1.
+pub fn default_components_per_class(scene: &str) -> usize {
+    match scene {
+        "atc" => 3,
+        "thor" => 4,
+        _ => 1,
+    }
+}
+
+/// A fitted homotopic model: scene, class words, VOMP, Gaussian components, sensor.
+///
+/// Components are stored grouped by class, in class order.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HomotopicModel {
+    scene: Scene,
+    t_len: usize,
+    classes: Vec<Word>,
+    vomp: Vomp,
+    class_prior: Vec<f64>,
+    components: Vec<Component>,
+    sensor: SensorParams,
+    fits: Vec<ClassFit>,
+}
+
+/// Mean per-coordinate variance of samples stored as columns of `xt`.
+fn data_scale(xt: &DMatrix<f64>) -> f64 {
+    let (d, n) = xt.shape();
+    if n < 2 {
+        return 0.0;
+    }
+    let mut total = 0.0;
+    for i in 0..d {
+        let row = xt.row(i);
+        let m = row.mean();
+        total += row.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / n as f64;
+    }
+    total / d as f64
+}
+
+impl HomotopicModel {
+    /// Fit on `dataset` in its built-in scene (see [`HomotopicModel::fit_with_scene`]).
+    pub fn fit(dataset: &Dataset, cfg: &ModelConfig) -> Result<HomotopicModel, ModelError> {
+        let scene = Scene::builtin(&dataset.scene)?;
+        Self::fit_with_scene(dataset, scene, cfg)
+    }
+
+    /// Fit the VOMP on the class word of every trajectory and one EM mixture per class
+    /// (classes in parallel with rayon).
+    pub fn fit_with_scene(dataset: &Dataset, scene: Scene, cfg: &ModelConfig) -> Result<HomotopicModel, ModelError> {
+        cfg.sensor.validate()?;
+        if !(cfg.reg_covar.is_finite() && cfg.reg_covar >= 0.0) {
+            return Err(ModelError::InvalidConfig {
+                field: "reg_covar",
+                value: cfg.reg_covar.to_string(),
+                reason: "must be finite and >= 0".into(),
+            });
+        }
+        if !(cfg.tol.is_finite() && cfg.tol > 0.0) {
+            return Err(ModelError::InvalidConfig {
+                field: "tol",
+                value: cfg.tol.to_string(),
+                reason: "must be finite and > 0".into(),
+            });
+        }
+        if cfg.max_iter == 0 {
+            return Err(ModelError::InvalidConfig {
+                field: "max_iter",
+                value: "0".into(),
+                reason: "must be >= 1".into(),
+            });
+        }
+        let n_c = cfg
+            .n_components
+            .unwrap_or_else(|| default_components_per_class(&scene.name));
+        if n_c == 0 {
+            return Err(ModelError::InvalidConfig {
+                field: "n_components",
+                value: "0".into(),
+                reason: "must be >= 1".into(),
+            });
+        }
+        let t_len = dataset.t_len;
+        if dataset.is_empty() {
+            return Err(ModelError::EmptyData {
+                reason: "the dataset has no trajectory".into(),
+            });
+        }
+        if t_len < 2 {
+            return Err(ModelError::InconsistentData {
+                reason: format!("t_len = {t_len}, need at least 2 samples per trajectory"),
+            });
+        }
+        if dataset.class_of.len() != dataset.len() {
+            return Err(ModelError::InconsistentData {
+                reason: format!(
+                    "{} trajectories but {} class indices",
+                    dataset.len(),
+                    dataset.class_of.len()
+                ),
+            });
+        }
+        let n_obs = scene.n_obstacles();
+        for h in &dataset.classes {
+            check_word(h, n_obs)?;
+        }
+        let mut members: Vec<Vec<usize>> = vec![Vec::new(); dataset.classes.len()];
+        for (i, (traj, &k)) in dataset.trajectories.iter().zip(&dataset.class_of).enumerate() {
+            if traj.len() != t_len {
+                return Err(ModelError::InconsistentData {
+                    reason: format!("trajectory {i} has {} samples, t_len is {t_len}", traj.len()),
+                });
+            }
+            if let Some((s, p)) = traj
+                .iter()
+                .enumerate()
+                .find(|(_, p)| !(p[0].is_finite() && p[1].is_finite()))
+            {
+                return Err(ModelError::NonFinite {
+                    trajectory: i,
+                    sample: s,
+                    value: *p,
+                });
+            }
+            let Some(list) = members.get_mut(k) else {
+                return Err(ModelError::InconsistentData {
+                    reason: format!(
+                        "trajectory {i} has class index {k}, only {} classes",
+                        dataset.classes.len()
+                    ),
+                });
+            };
+            list.push(i);
+        }
+        if let Some(k) = members.iter().position(|m| m.is_empty()) {
+            return Err(ModelError::EmptyData {
+                reason: format!("class {} has no trajectory", dataset.classes[k]),
+            });
+        }
+        let labels: Vec<Word> = dataset.class_of.iter().map(|&k| dataset.classes[k].clone()).collect();
+        let vomp = Vomp::fit(&labels, n_obs, cfg.vomp)?;
+        let class_prior = vomp.class_prior(&dataset.classes);
+
+        let d = 2 * t_len;
+        let fitted: Vec<(GmmFit, f64)> = members
+            .par_iter()
+            .enumerate()
+            .map(|(k, idx)| {
+                let xt = DMatrix::from_fn(d, idx.len(), |r, c| dataset.trajectories[idx[c]][r / 2][r % 2]);
+                let scale = data_scale(&xt);
+                let ridge = if cfg.reg_relative {
+                    cfg.reg_covar * if scale > 0.0 { scale } else { 1.0 }
+                } else {
+                    cfg.reg_covar
+                };
+                let em = EmConfig {
+                    n_components: n_c,
+                    ridge,
+                    tol: cfg.tol,
+                    max_iter: cfg.max_iter,
+                };
+                let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+                rng.set_stream(k as u64);
+                fit_gmm(&xt, &em, &mut rng, &dataset.classes[k].to_string()).map(|f| (f, ridge))
+            })
+            .collect::<Result<_, _>>()?;
+        let mut components = Vec::with_capacity(n_c * fitted.len());
+        let mut fits = Vec::with_capacity(fitted.len());
+        for (k, (fit, ridge)) in fitted.into_iter().enumerate() {
+            fits.push(ClassFit {
+                n_samples: members[k].len(),
+                ridge,
+                n_iter: fit.n_iter,
+                converged: fit.converged,
+                lower_bound: fit.lower_bound,
+            });
+            let p = fit.params;
+            for ((w, mean), cov) in p.weights.into_iter().zip(p.means).zip(p.covariances) {
+                components.push(Component {
+                    class: k,
+                    weight_in_class: w,
+                    mean,
+                    cov,
+                });
+            }
+        }
+        let model = HomotopicModel {
+            scene,
+            t_len,
+            classes: dataset.classes.clone(),
+            vomp,
+            class_prior,
+            components,
+            sensor: cfg.sensor,
+            fits,
+        };
+        model.validate()?;
+        Ok(model)
+    }
+
+    /// Assemble a model from given parts (the class prior is computed from `vomp`). Checks
+    /// shapes, finiteness, symmetry, positive diagonals and within-class weights.
+    pub fn from_parts(
+        scene: Scene,
+        t_len: usize,
+        classes: Vec<Word>,
+        vomp: Vomp,
+        components: Vec<Component>,
+        sensor: SensorParams,
+    ) -> Result<HomotopicModel, ModelError> {
+        sensor.validate()?;
+        let class_prior = vomp.class_prior(&classes);
+        let model = HomotopicModel {
+            scene,
+            t_len,
+            classes,
+            vomp,
+            class_prior,
+            components,
+            sensor,
+            fits: Vec::new(),
+        };
+        model.validate()?;
+        Ok(model)
+    }
+
+    /// Consistency checks shared by construction and loading.
+    pub(crate) fn validate(&self) -> Result<(), ModelError> {
+        let bad = |reason: String| Err(ModelError::InvalidModel { reason });
+        let d = 2 * self.t_len;
+        if self.t_len < 2 {
+            return bad(format!("t_len = {}, need >= 2", self.t_len));
+        }
+        if self.classes.is_empty() {
+            return bad("no class".into());
+        }
+        if self.class_prior.len() != self.classes.len() {
+            return bad("class prior and classes differ in length".into());
+        }
+        if !self.class_prior.iter().all(|p| p.is_finite() && *p >= 0.0) || self.class_prior.iter().sum::<f64>() <= 0.0
+        {
+            return bad(format!("class prior {:?} is not a distribution", self.class_prior));
+        }
+        for h in &self.classes {
+            check_word(h, self.vomp.n_obstacles())?;
+        }
+        if self.vomp.n_obstacles() != self.scene.n_obstacles() {
+            return bad(format!(
+                "VOMP alphabet has {} obstacles, scene {} has {}",
+                self.vomp.n_obstacles(),
+                self.scene.name,
+                self.scene.n_obstacles()
+            ));
+        }
+        let mut wsum = vec![0.0; self.classes.len()];
+        for (i, c) in self.components.iter().enumerate() {
+            if c.class >= self.classes.len() {
+                return bad(format!("component {i} has class {} of {}", c.class, self.classes.len()));
+            }
+            if c.mean.len() != d || c.cov.shape() != (d, d) {
+                return bad(format!(
+                    "component {i}: mean length {} and covariance {:?}, expected {d} and ({d}, {d})",
+                    c.mean.len(),
+                    c.cov.shape()
+                ));
+            }
+            if !(c.weight_in_class.is_finite() && c.weight_in_class >= 0.0) {
+                return bad(format!("component {i} has weight {}", c.weight_in_class));
+            }
+            if !c.mean.iter().all(|v| v.is_finite()) || !c.cov.iter().all(|v| v.is_finite()) {
+                return bad(format!("component {i} has a non-finite mean or covariance entry"));
+            }
+            let scale = c.cov.diagonal().amax();
+            for j in 0..d {
+                if !(c.cov[(j, j)] > 0.0) {
+                    return bad(format!("component {i}: covariance diagonal {j} is {}", c.cov[(j, j)]));
+                }
+                for k in 0..j {
+                    if (c.cov[(j, k)] - c.cov[(k, j)]).abs() > 1e-9 * scale {
+                        return bad(format!("component {i}: covariance is not symmetric at ({j}, {k})"));
+                    }
+                }
+            }
+            wsum[c.class] += c.weight_in_class;
+        }
+        for (k, s) in wsum.iter().enumerate() {
+            if (s - 1.0).abs() > 1e-9 {
+                return bad(format!("within-class weights of class {} sum to {s}", self.classes[k]));
+            }
+        }
+        Ok(())
+    }
+
+    /// The scene (rays are used for the partial signature of the measurements).
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Scene name.
+    pub fn scene_name(&self) -> &str {
+        &self.scene.name
+    }
+
+    /// Samples per trajectory `T`.
+    pub fn t_len(&self) -> usize {
+        self.t_len
+    }
+
+    /// Dimension `2T` of the trajectory vector.
+    pub fn dim(&self) -> usize {
+        2 * self.t_len
+    }
+
+    /// Class words.
+    pub fn classes(&self) -> &[Word] {
+        &self.classes
+    }
+
+    /// The fitted suffix tree.
+    pub fn vomp(&self) -> &Vomp {
+        &self.vomp
+    }
+
+    /// `P(h)` normalised over the classes.
+    pub fn class_prior(&self) -> &[f64] {
+        &self.class_prior
+    }
+
+    /// The Gaussian components, grouped by class.
+    pub fn components(&self) -> &[Component] {
+        &self.components
+    }
+
+    /// Number of components `K`.
+    pub fn n_components(&self) -> usize {
+        self.components.len()
+    }
+
+    /// Sensor parameters.
+    pub fn sensor(&self) -> &SensorParams {
+        &self.sensor
+    }
+
+    /// Replace the sensor parameters (validated).
+    pub fn set_sensor(&mut self, sensor: SensorParams) -> Result<(), ModelError> {
+        sensor.validate()?;
+        self.sensor = sensor;
+        Ok(())
+    }
+
+    /// EM diagnostics per class (empty for models built with `from_parts`).
+    pub fn fits(&self) -> &[ClassFit] {
+        &self.fits
+    }
+
+    /// Prior mixture weights `pi_c = P(h_c) w_{c|h_c}` (sum to 1).
+    pub fn prior_weights(&self) -> Vec<f64> {
+        self.components
+            .iter()
+            .map(|c| self.class_prior[c.class] * c.weight_in_class)
+            .collect()
+    }
+
+    /// Indices of the components of class `h`.
+    pub fn components_of(&self, h: usize) -> impl Iterator<Item = usize> + '_ {
+        self.components
+            .iter()
+            .enumerate()
+            .filter(move |(_, c)| c.class == h)
+            .map(|(i, _)| i)
+    }
+
+    /// Write the model to `path` (see [`super::file`] for the format).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), ModelError> {
+        super::file::save(self, path.as_ref())
+    }
+
+    /// Read a model written by [`HomotopicModel::save`].
+    pub fn load(path: impl AsRef<Path>) -> Result<HomotopicModel, ModelError> {
+        super::file::load(path.as_ref())
+    }
+}
