@@ -15,6 +15,7 @@ __all__ = [
     "DataNotFoundError",
     "ModelFileError",
     "InvalidActionError",
+    "ResetNeededError",
     "InternalError",
 ]
 
@@ -45,6 +46,10 @@ class ModelFileError(HigEnvError, ValueError):
 
 class InvalidActionError(InvalidArgumentError):
     """An action outside the action space (NaN, out of range, wrong shape)."""
+
+
+class ResetNeededError(HigEnvError, RuntimeError):
+    """``step`` before ``reset``, or after the episode ended."""
 
 
 class InternalError(HigEnvError, RuntimeError):

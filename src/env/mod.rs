@@ -12,6 +12,7 @@
 pub mod action;
 pub mod batch;
 pub mod config;
+mod belief_impl;
 mod error;
 pub mod gain;
 pub mod obs;
@@ -20,6 +21,7 @@ pub mod rng;
 pub mod single;
 
 pub use batch::{Autoreset, BatchEnv, BatchOut};
+pub use belief_impl::{sensor_model, GROUND_TRUTH_NOISE};
 pub use config::{ActionMode, EnvConfig, RewardMode};
 pub use error::EnvError;
 pub use obs::{ObsField, ObsLayout};

@@ -4,9 +4,10 @@
 //!
 //! | key | length | bounds | content |
 //! |---|---|---|---|
-//! | `class_belief` | H | [0, 1] | posterior probability of each class |
+//! | `class_belief` | H | [0, 1] | posterior probability of each class (the mixture's class marginal) |
 //! | `detected` | 1 | {0, 1} | the last measurement was a detection |
 //! | `gain_map` | ny * nx | [0, 1] | expected gain of sensing at each grid cell at t + 1, divided by its maximum (masked cells 0; all 0 at t = T - 1); only when the gain map is on |
+//! | `homotopic_belief` | H | [0, 1] | `p(h \| rho_t)`, the class belief of the partial signature alone |
 //! | `n_measurements` | 1 | [0, 1] | measurements taken so far (t = 0 included) / T |
 //! | `pred_cov` | 6 | [0, 1] x2, [-1, 1] | MAP component's covariance at t then t + 1: `sd_x / (sd_x + hx)`, `sd_y / (sd_y + hy)`, correlation |
 //! | `pred_mean` | 4 | [-1, 1] | MAP component's mean at t then t + 1, normalised like the robot, clipped |
@@ -66,6 +67,7 @@ impl ObsLayout {
         if gain_cells > 0 {
             push("gain_map", vec![0.0; gain_cells], vec![1.0; gain_cells]);
         }
+        push("homotopic_belief", vec![0.0; n_classes], vec![1.0; n_classes]);
         push("n_measurements", vec![0.0], vec![1.0]);
         let cov_lo = vec![0.0, 0.0, -1.0, 0.0, 0.0, -1.0];
         push("pred_cov", cov_lo, vec![1.0; 6]);
@@ -150,6 +152,8 @@ fn correlation(s: &Matrix2<f64>) -> f32 {
 pub struct ObsInput<'a, B: Posterior> {
     /// The belief.
     pub belief: &'a B,
+    /// Its class marginal.
+    pub class_belief: &'a [f64],
     /// Robot position.
     pub robot: [f64; 2],
     /// Time index.
@@ -175,7 +179,7 @@ pub fn write<B: Posterior>(layout: &ObsLayout, norm: &Normaliser, inp: &ObsInput
         let o = &mut out[f.offset..f.offset + f.len];
         match f.name {
             "class_belief" => {
-                for (dst, &v) in o.iter_mut().zip(b.class_belief()) {
+                for (dst, &v) in o.iter_mut().zip(inp.class_belief) {
                     *dst = unit(v);
                 }
             }
@@ -188,6 +192,11 @@ pub fn write<B: Posterior>(layout: &ObsLayout, norm: &Normaliser, inp: &ObsInput
                     }
                 } else {
                     o.fill(0.0);
+                }
+            }
+            "homotopic_belief" => {
+                for (dst, &v) in o.iter_mut().zip(b.homotopic_belief()) {
+                    *dst = unit(v);
                 }
             }
             "n_measurements" => o[0] = unit(inp.n_measurements as f64 / inp.t_len as f64),
@@ -240,7 +249,7 @@ mod tests {
             off += f.len;
         }
         assert_eq!(off, l.len);
-        assert_eq!(l.len, 13 + 1 + 144 + 1 + 6 + 4 + 3 + 39);
+        assert_eq!(l.len, 13 + 1 + 144 + 13 + 1 + 6 + 4 + 3 + 39);
         assert!(ObsLayout::new(2, 2, 0).field("gain_map").is_none());
     }
 

@@ -18,8 +18,12 @@ pub trait Posterior: MixtureView + Clone + Send + Sync {
     fn update(&mut self, robot: Point, t: usize, z: Option<Point>) -> Result<(), String>;
     /// Normalised component weights (length `n_components`).
     fn weights(&self) -> &[f64];
-    /// Posterior probability of each class (length `classes().len()`, sums to 1).
-    fn class_belief(&self) -> &[f64];
+    /// The homotopic belief `p(h | rho_t)` over the classes (SPEC section 4): the `b_rho` of
+    /// the information gain and of the homotopic reward.
+    fn homotopic_belief(&self) -> &[f64];
+    /// Posterior class probabilities `sum_{c in h} w_c` (the mixture's class marginal), written
+    /// into `out` (length `classes().len()`).
+    fn class_belief_into(&self, out: &mut [f64]);
     /// The reduced partial signature of the detections so far.
     fn rho(&self) -> &Word;
     /// True when the last update found no class compatible with `rho` (the belief was kept).

@@ -20,7 +20,7 @@
 //!   adds `1/2 ln det(I + P_c,t / r)` to `I_c`, with `P_c,t` the component's posterior
 //!   covariance of `y_t` before the detection and `r = sigma0^2 + alpha |x - z|`.
 
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 
 use nalgebra::Vector2;
 
@@ -58,6 +58,7 @@ pub struct EnvShared<B: Posterior> {
     pub points: Vec<Vector2<f64>>,
     /// Class words as the paper prints them, in class order.
     pub class_names: Vec<String>,
+    ground_truth: Vec<OnceLock<Vec<f64>>>,
 }
 
 impl<B: Posterior> EnvShared<B> {
@@ -97,7 +98,9 @@ impl<B: Posterior> EnvShared<B> {
             })
             .collect();
         let class_names = prior.classes().iter().map(|w| w.to_string()).collect();
+        let ground_truth = (0..data.len()).map(|_| OnceLock::new()).collect();
         Ok(EnvShared {
+            ground_truth,
             config,
             scene,
             prior,
@@ -113,6 +116,12 @@ impl<B: Posterior> EnvShared<B> {
     /// Trajectory length T.
     pub fn t_len(&self) -> usize {
         self.prior.t_len()
+    }
+
+    /// Component weights of the ground-truth mixture of trajectory `i` (computed once, then
+    /// cached; see [`Posterior::ground_truth_weights`]).
+    pub fn ground_truth_weights(&self, i: usize) -> &[f64] {
+        self.ground_truth[i].get_or_init(|| self.prior.ground_truth_weights(&self.data.trajectories[i]))
     }
 
     /// The gain kind that matches the reward mode.
@@ -181,6 +190,7 @@ pub struct TrackingEnv<B: Posterior> {
     gain: Vec<f64>,
     kls: Vec<(i32, f64)>,
     old_class: Vec<f64>,
+    class_belief: Vec<f64>,
     info: Vec<f64>,
 }
 
@@ -200,6 +210,7 @@ impl<B: Posterior> TrackingEnv<B> {
             gain: vec![0.0; g],
             kls: Vec::with_capacity(2 * shared.scene.n_obstacles()),
             old_class: vec![0.0; h],
+            class_belief: vec![0.0; h],
             info: vec![0.0; k],
             shared,
         }
@@ -326,7 +337,7 @@ impl<B: Posterior> TrackingEnv<B> {
                 }
             }
         } else {
-            self.old_class.copy_from_slice(self.belief.class_belief());
+            self.old_class.copy_from_slice(self.belief.homotopic_belief());
         }
         self.belief
             .update(robot, t, z)
@@ -336,7 +347,7 @@ impl<B: Posterior> TrackingEnv<B> {
             new_total - old_total
         } else {
             self.belief
-                .class_belief()
+                .homotopic_belief()
                 .iter()
                 .zip(&self.old_class)
                 .filter(|(&p, _)| p > 0.0)
@@ -357,7 +368,7 @@ impl<B: Posterior> TrackingEnv<B> {
                 if kind == GainKind::Homotopic {
                     letter_kls_into(
                         sh.prior.classes(),
-                        self.belief.class_belief(),
+                        self.belief.homotopic_belief(),
                         self.belief.rho(),
                         sh.scene.n_obstacles(),
                         &mut self.kls,
@@ -378,8 +389,10 @@ impl<B: Posterior> TrackingEnv<B> {
                 self.gain.fill(0.0);
             }
         }
+        self.belief.class_belief_into(&mut self.class_belief);
         let inp = ObsInput {
             belief: &self.belief,
+            class_belief: &self.class_belief,
             robot: ep.robot,
             t: ep.t,
             t_len: sh.t_len(),
@@ -446,9 +459,15 @@ impl<B: Posterior> TrackingEnv<B> {
         self.belief.ood()
     }
 
-    /// Index of the most probable class.
+    /// Index of the most probable class (by the mixture's class marginal, as of the last
+    /// observation).
     pub fn map_class(&self) -> usize {
-        crate::eval::argmax(self.belief.class_belief()).unwrap_or(0)
+        crate::eval::argmax(&self.class_belief).unwrap_or(0)
+    }
+
+    /// The mixture's class marginal as of the last observation.
+    pub fn class_belief(&self) -> &[f64] {
+        &self.class_belief
     }
 
     /// The true class word of the episode's trajectory, as the paper prints it.
@@ -475,11 +494,11 @@ impl<B: Posterior> TrackingEnv<B> {
         let weights = self.belief.weights();
         let best = crate::eval::argmax(weights).unwrap_or(0);
         let de = crate::eval::displacement_errors(&self.belief, best, truth);
-        let gt = self.belief.ground_truth_weights(truth);
+        let gt = self.shared.ground_truth_weights(ep.trajectory);
         let n_detections = ep.measurements.iter().filter(|m| m.z.is_some()).count();
         Ok(EpisodeMetrics {
             ade: crate::eval::mean(&de),
-            weight_kld: crate::eval::weight_kld(&gt, weights),
+            weight_kld: crate::eval::weight_kld(gt, weights),
             success: ep.measurements.iter().any(|m| m.t > 0 && m.z.is_some()),
             n_measurements: ep.measurements.len(),
             n_detections,
@@ -490,7 +509,8 @@ impl<B: Posterior> TrackingEnv<B> {
     pub fn heap_bytes(&self) -> usize {
         let f = std::mem::size_of::<f64>();
         self.belief.heap_bytes()
-            + (self.gain.capacity() + self.old_class.capacity() + self.info.capacity()) * f
+            + (self.gain.capacity() + self.old_class.capacity() + self.class_belief.capacity() + self.info.capacity())
+                * f
             + self.kls.capacity() * std::mem::size_of::<(i32, f64)>()
             + self
                 .ep
@@ -588,7 +608,7 @@ mod tests {
     }
 
     #[test]
-    fn homotopic_reward_is_the_class_belief_kl() {
+    fn homotopic_reward_is_the_homotopic_belief_kl() {
         let sh = shared(EnvConfig::default(), 30, 2);
         let mut env = TrackingEnv::new(sh.clone());
         let mut o = vec![0.0; env.obs_len()];
@@ -597,9 +617,9 @@ mod tests {
             env.reset(seed, Some(seed as usize % 6), &mut o).unwrap();
             // Follow the target closely so detections happen, always sensing.
             for _ in 0..29 {
-                let before = env.belief().class_belief().to_vec();
+                let before = env.belief().homotopic_belief().to_vec();
                 let r = env.step(9 + 1, &[], &mut o).unwrap();
-                let after = env.belief().class_belief();
+                let after = env.belief().homotopic_belief();
                 let kl: f64 = after
                     .iter()
                     .zip(&before)
@@ -688,7 +708,7 @@ mod tests {
                 env.step(10, &[], &mut o).unwrap();
             }
             let b = env.belief();
-            let kls = letter_kls(b.classes(), b.class_belief(), b.rho(), sh.scene.n_obstacles());
+            let kls = letter_kls(b.classes(), b.homotopic_belief(), b.rho(), sh.scene.n_obstacles());
             let t = env.t();
             let cube = heatcube::build(b, &sh.scene, &sh.config.sensor, sh.gain_kind(), &kls, t + 1..t + 2);
             let want = cube.grid_slice(t + 1, sh.scene.grid.len());

@@ -32,6 +32,7 @@ pub struct StubBelief {
     logw: Vec<f64>,
     weights: Vec<f64>,
     class_belief: Vec<f64>,
+    homotopic: Vec<f64>,
     sig: PartialSignature,
 }
 
@@ -56,6 +57,13 @@ impl StubBelief {
         self.class_belief.fill(0.0);
         for (c, w) in self.comps.iter().zip(&self.weights) {
             self.class_belief[c.class] += w;
+        }
+        let rho = self.sig.word();
+        let n = self.classes.iter().filter(|h| rho.is_prefix_of(h)).count();
+        if n > 0 {
+            for (b, h) in self.homotopic.iter_mut().zip(&self.classes) {
+                *b = if rho.is_prefix_of(h) { 1.0 / n as f64 } else { 0.0 };
+            }
         }
     }
 }
@@ -124,8 +132,11 @@ impl Posterior for StubBelief {
     fn weights(&self) -> &[f64] {
         &self.weights
     }
-    fn class_belief(&self) -> &[f64] {
-        &self.class_belief
+    fn homotopic_belief(&self) -> &[f64] {
+        &self.homotopic
+    }
+    fn class_belief_into(&self, out: &mut [f64]) {
+        out.copy_from_slice(&self.class_belief);
     }
     fn rho(&self) -> &Word {
         self.sig.word()
@@ -170,6 +181,7 @@ pub fn shared(config: EnvConfig, t_len: usize, n_per_class: usize) -> Arc<EnvSha
         logw: comps.iter().map(|c| c.prior.ln()).collect(),
         weights: vec![0.0; k],
         class_belief: vec![0.0; classes.len()],
+        homotopic: vec![0.0; classes.len()],
         classes: classes.clone(),
         comps,
         sig: PartialSignature::new(),

@@ -46,6 +46,18 @@ impl ToPyErr for crate::data::DataError {
     }
 }
 
+impl ToPyErr for crate::env::EnvError {
+    fn class(&self) -> &'static str {
+        use crate::env::EnvError as E;
+        match self {
+            E::InvalidAction { .. } => "InvalidActionError",
+            E::NotReset | E::EpisodeOver { .. } => "ResetNeededError",
+            E::Belief { .. } => "InternalError",
+            _ => "InvalidArgumentError",
+        }
+    }
+}
+
 /// Convert any core error to its named Python exception.
 pub(crate) fn to_py_err<E: ToPyErr + std::fmt::Display>(e: E) -> PyErr {
     Python::attach(|py| named(py, e.class(), e.to_string()))

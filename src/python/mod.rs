@@ -4,6 +4,7 @@
 
 mod convert;
 mod data;
+mod env;
 mod errors;
 mod scene;
 
@@ -18,6 +19,9 @@ mod _core {
     #[pymodule_export]
     use super::data::{load_dataset, load_implicit_crowds};
 
+    #[pymodule_export]
+    use super::env::{PyBatchCore, PyEnvModel, PyTrackingCore};
+
     use pyo3::prelude::*;
 
     #[pymodule_init]
@@ -31,4 +35,5 @@ mod _core {
 fn _assert_send_sync() {
     fn is<T: Send + Sync>() {}
     is::<crate::Scene>();
+    is::<crate::env::TrackingEnv<crate::belief::Belief>>();
 }

@@ -1,0 +1,697 @@
+//! `hig_env._core.EnvModel`, `TrackingCore` and `BatchCore`: the environment state machine
+//! behind `hig_env.envs`. Observations are written into caller-provided NumPy buffers; the
+//! GIL is released around every reset and step.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use numpy::ndarray::Array2;
+use numpy::{
+    IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3, PyReadwriteArray1,
+    PyReadwriteArray2,
+};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use super::convert::points_to_array;
+use super::errors::{guard, named, to_py_err};
+use super::scene::PyScene;
+use crate::belief::{Belief, HomotopicModel, ModelConfig, ModelError};
+use crate::data::{DataSource, Dataset};
+use crate::env::{ActionMode, Autoreset, BatchEnv, BatchOut, EnvConfig, EnvShared, RewardMode, TrackingEnv};
+use crate::gain::MixtureView;
+use crate::Word;
+
+fn model_err(py: Python<'_>, e: ModelError) -> PyErr {
+    let class = if e.is_file_format() {
+        "ModelFileError"
+    } else {
+        "InvalidArgumentError"
+    };
+    named(py, class, e.to_string())
+}
+
+fn dataset_from(
+    py: Python<'_>,
+    what: &str,
+    scene: &str,
+    trajectories: &PyReadonlyArray3<'_, f64>,
+    class_index: &PyReadonlyArray1<'_, i64>,
+    classes: &[Word],
+    source: DataSource,
+) -> PyResult<Dataset> {
+    let a = trajectories.as_array();
+    let (n, t_len, two) = a.dim();
+    if two != 2 {
+        return Err(named(
+            py,
+            "InvalidArgumentError",
+            format!("{what} trajectories must have shape (N, T, 2), got {:?}", a.shape()),
+        ));
+    }
+    let idx = class_index.as_array();
+    if idx.len() != n {
+        return Err(named(
+            py,
+            "InvalidArgumentError",
+            format!("{what}: {} class indices for {n} trajectories", idx.len()),
+        ));
+    }
+    let mut class_of = Vec::with_capacity(n);
+    for (i, &k) in idx.iter().enumerate() {
+        if k < 0 || k as usize >= classes.len() {
+            return Err(named(
+                py,
+                "InvalidArgumentError",
+                format!("{what}: class index {k} of trajectory {i} is out of range"),
+            ));
+        }
+        class_of.push(k as usize);
+    }
+    let trajectories = (0..n)
+        .map(|i| (0..t_len).map(|t| [a[[i, t, 0]], a[[i, t, 1]]]).collect())
+        .collect();
+    Ok(Dataset {
+        scene: scene.to_string(),
+        t_len,
+        trajectories,
+        class_of,
+        classes: classes.to_vec(),
+        source,
+    })
+}
+
+/// Write `model` to `path` atomically (a temporary file renamed over it), so processes
+/// building the same env at once never read a half-written file.
+fn save_atomic(model: &HomotopicModel, path: &Path) -> Result<(), ModelError> {
+    if let Some(dir) = path.parent() {
+        let _ = std::fs::create_dir_all(dir);
+    }
+    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
+    model.save(&tmp)?;
+    if std::fs::rename(&tmp, path).is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    Ok(())
+}
+
+/// The shared state of tracking envs: fitted model, prior belief, the split's trajectories
+/// and the configuration.
+#[pyclass(module = "hig_env._core", name = "EnvModel", frozen)]
+pub struct PyEnvModel {
+    shared: Arc<EnvShared<Belief>>,
+    from_cache: bool,
+}
+
+#[pymethods]
+impl PyEnvModel {
+    /// Fit (or load from `model_path`) the model on the training split and set up envs over
+    /// the `split` trajectories. A model file that cannot be read (corrupt, other format
+    /// version, other classes) is refitted and rewritten.
+    #[staticmethod]
+    #[pyo3(signature = (
+        scene, classes, train_trajectories, train_class_index, split_trajectories, split_class_index,
+        source, *, model_path = None, reward_mode = "homotopic", measurement_cost = 0.0,
+        action_mode = "discrete", gain_map = true, n_components = None, model_seed = 0
+    ))]
+    #[allow(clippy::too_many_arguments)]
+    fn build(
+        py: Python<'_>,
+        scene: PyRef<'_, PyScene>,
+        classes: Vec<Vec<i32>>,
+        train_trajectories: PyReadonlyArray3<'_, f64>,
+        train_class_index: PyReadonlyArray1<'_, i64>,
+        split_trajectories: PyReadonlyArray3<'_, f64>,
+        split_class_index: PyReadonlyArray1<'_, i64>,
+        source: Option<String>,
+        model_path: Option<PathBuf>,
+        reward_mode: &str,
+        measurement_cost: f64,
+        action_mode: &str,
+        gain_map: bool,
+        n_components: Option<usize>,
+        model_seed: u64,
+    ) -> PyResult<Self> {
+        let scene = scene.inner.clone();
+        let classes = classes
+            .into_iter()
+            .map(Word::new)
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(to_py_err)?;
+        let src = match source {
+            Some(p) => DataSource::Real(p),
+            None => DataSource::Synthetic,
+        };
+        let train = dataset_from(
+            py,
+            "train",
+            &scene.name,
+            &train_trajectories,
+            &train_class_index,
+            &classes,
+            src.clone(),
+        )?;
+        let split = dataset_from(
+            py,
+            "split",
+            &scene.name,
+            &split_trajectories,
+            &split_class_index,
+            &classes,
+            src,
+        )?;
+        let config = EnvConfig {
+            reward_mode: reward_mode.parse().map_err(to_py_err)?,
+            measurement_cost,
+            action_mode: action_mode.parse().map_err(to_py_err)?,
+            gain_map,
+            ..EnvConfig::default()
+        };
+        config.validate().map_err(to_py_err)?;
+        let cfg = ModelConfig {
+            n_components,
+            seed: model_seed,
+            ..ModelConfig::default()
+        };
+        let (model, from_cache) = guard(|| {
+            py.detach(|| -> Result<(HomotopicModel, bool), ModelError> {
+                if let Some(p) = model_path.as_deref() {
+                    if let Ok(m) = HomotopicModel::load(p) {
+                        if m.classes() == classes.as_slice() && m.t_len() == train.t_len && m.scene_name() == scene.name
+                        {
+                            return Ok((m, true));
+                        }
+                    }
+                }
+                let m = HomotopicModel::fit_with_scene(&train, scene.clone(), &cfg)?;
+                if let Some(p) = model_path.as_deref() {
+                    save_atomic(&m, p)?;
+                }
+                Ok((m, false))
+            })
+            .map_err(|e| model_err(py, e))
+        })?;
+        let shared = EnvShared::from_model(config, Arc::new(model), Arc::new(split)).map_err(to_py_err)?;
+        Ok(PyEnvModel {
+            shared: Arc::new(shared),
+            from_cache,
+        })
+    }
+
+    /// True when the model was read from `model_path` instead of fitted.
+    #[getter]
+    fn model_cached(&self) -> bool {
+        self.from_cache
+    }
+
+    /// Length of the flat observation.
+    #[getter]
+    fn obs_len(&self) -> usize {
+        self.shared.layout.len
+    }
+
+    /// Fields of the flat observation: `(name, offset, length, low, high)`.
+    #[allow(clippy::type_complexity)]
+    fn obs_fields<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> Vec<(&'static str, usize, usize, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>)> {
+        self.shared
+            .layout
+            .fields
+            .iter()
+            .map(|f| {
+                (
+                    f.name,
+                    f.offset,
+                    f.len,
+                    PyArray1::from_slice(py, &f.low),
+                    PyArray1::from_slice(py, &f.high),
+                )
+            })
+            .collect()
+    }
+
+    /// Trajectory length T.
+    #[getter]
+    fn t_len(&self) -> usize {
+        self.shared.t_len()
+    }
+
+    /// Number of trajectories in the split.
+    #[getter]
+    fn n_trajectories(&self) -> usize {
+        self.shared.data.len()
+    }
+
+    /// Number of mixture components K.
+    #[getter]
+    fn n_components(&self) -> usize {
+        self.shared.prior.n_components()
+    }
+
+    /// Class words as the paper prints them.
+    #[getter]
+    fn class_names(&self) -> Vec<String> {
+        self.shared.class_names.clone()
+    }
+
+    /// Class of each component.
+    #[getter]
+    fn component_classes(&self) -> Vec<usize> {
+        (0..self.shared.prior.n_components())
+            .map(|c| self.shared.prior.class_of(c))
+            .collect()
+    }
+
+    /// The scene.
+    #[getter]
+    fn scene(&self) -> PyScene {
+        PyScene {
+            inner: (*self.shared.scene).clone(),
+        }
+    }
+
+    /// `"discrete"` or `"continuous"`.
+    #[getter]
+    fn action_mode(&self) -> &'static str {
+        match self.shared.config.action_mode {
+            ActionMode::Discrete => "discrete",
+            ActionMode::Continuous => "continuous",
+        }
+    }
+
+    /// `"homotopic"` or `"metric"`.
+    #[getter]
+    fn reward_mode(&self) -> &'static str {
+        match self.shared.config.reward_mode {
+            RewardMode::Homotopic => "homotopic",
+            RewardMode::Metric => "metric",
+        }
+    }
+
+    /// Robot speed, metres per step.
+    #[getter]
+    fn robot_speed(&self) -> f64 {
+        self.shared.config.robot_speed
+    }
+
+    /// Sensor detection length scale r (m).
+    #[getter]
+    fn sensor_range(&self) -> f64 {
+        self.shared.config.sensor.range
+    }
+
+    /// The split's trajectories, `(N, T, 2)`.
+    fn trajectories<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, numpy::PyArray3<f64>>> {
+        let d = &self.shared.data;
+        let flat: Vec<f64> = d.trajectories.iter().flatten().flat_map(|p| [p[0], p[1]]).collect();
+        let a = numpy::ndarray::Array3::from_shape_vec((d.len(), d.t_len, 2), flat)
+            .map_err(|e| named(py, "InternalError", e.to_string()))?;
+        Ok(a.into_pyarray(py))
+    }
+}
+
+fn status(env: &TrackingEnv<Belief>) -> (usize, bool, usize, bool, usize) {
+    (
+        env.t(),
+        env.detected(),
+        env.measurements().len(),
+        env.ood(),
+        env.map_class(),
+    )
+}
+
+/// One tracking env.
+#[pyclass(module = "hig_env._core", name = "TrackingCore")]
+pub struct PyTrackingCore {
+    env: TrackingEnv<Belief>,
+}
+
+type StepTuple = (f64, bool, usize, bool, usize, bool, usize);
+
+#[pymethods]
+impl PyTrackingCore {
+    #[new]
+    fn new(model: PyRef<'_, PyEnvModel>) -> Self {
+        PyTrackingCore {
+            env: TrackingEnv::new(model.shared.clone()),
+        }
+    }
+
+    /// Start an episode with `seed` (and trajectory index, or None for a seeded choice);
+    /// writes the first observation into `out` (float32, length `obs_len`). Returns
+    /// `(t, detected, n_measurements, ood, map_class)`.
+    #[pyo3(signature = (seed, trajectory, out))]
+    fn reset(
+        &mut self,
+        py: Python<'_>,
+        seed: u64,
+        trajectory: Option<usize>,
+        mut out: PyReadwriteArray1<'_, f32>,
+    ) -> PyResult<(usize, bool, usize, bool, usize)> {
+        let buf = out.as_slice_mut().map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        let env = &mut self.env;
+        guard(|| py.detach(|| env.reset(seed, trajectory, buf)).map_err(to_py_err))?;
+        Ok(status(&self.env))
+    }
+
+    /// Step with discrete action `a`; writes the observation into `out`. Returns
+    /// `(reward, terminated, t, detected, n_measurements, ood, map_class)`.
+    fn step_discrete(&mut self, py: Python<'_>, a: i64, mut out: PyReadwriteArray1<'_, f32>) -> PyResult<StepTuple> {
+        let buf = out.as_slice_mut().map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        let env = &mut self.env;
+        let o = guard(|| py.detach(|| env.step(a, &[], buf)).map_err(to_py_err))?;
+        let (t, d, n, ood, m) = status(&self.env);
+        Ok((o.reward, o.terminated, t, d, n, ood, m))
+    }
+
+    /// Step with continuous action `a` (float32, shape (3,)); as `step_discrete`.
+    fn step_continuous(
+        &mut self,
+        py: Python<'_>,
+        a: PyReadonlyArray1<'_, f32>,
+        mut out: PyReadwriteArray1<'_, f32>,
+    ) -> PyResult<StepTuple> {
+        let act = a.as_slice().map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        let buf = out.as_slice_mut().map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        let env = &mut self.env;
+        let o = guard(|| py.detach(|| env.step(0, act, buf)).map_err(to_py_err))?;
+        let (t, d, n, ood, m) = status(&self.env);
+        Ok((o.reward, o.terminated, t, d, n, ood, m))
+    }
+
+    /// `(t, detected, n_measurements, ood, map_class)`.
+    fn status(&self) -> (usize, bool, usize, bool, usize) {
+        status(&self.env)
+    }
+
+    /// The episode seed.
+    #[getter]
+    fn episode_seed(&self) -> PyResult<u64> {
+        self.env.seed().map_err(to_py_err)
+    }
+
+    /// Index of the episode's trajectory in the split.
+    #[getter]
+    fn trajectory_index(&self) -> PyResult<usize> {
+        self.env.trajectory_index().map_err(to_py_err)
+    }
+
+    /// The true class word of the episode's trajectory.
+    #[getter]
+    fn true_signature(&self) -> PyResult<String> {
+        self.env.true_signature().map_err(to_py_err)
+    }
+
+    /// Current time index.
+    #[getter]
+    fn t(&self) -> usize {
+        self.env.t()
+    }
+
+    /// Robot position `(x, y)`.
+    #[getter]
+    fn robot(&self) -> PyResult<(f64, f64)> {
+        self.env.robot().map(|p| (p[0], p[1])).map_err(to_py_err)
+    }
+
+    /// The episode's true trajectory, `(T, 2)`.
+    fn trajectory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let tr = self.env.trajectory().map_err(to_py_err)?;
+        Ok(points_to_array(py, tr))
+    }
+
+    /// Measurements so far: `(t, (x, y) of the robot, (zx, zy) or None)`.
+    #[allow(clippy::type_complexity)]
+    fn measurements(&self) -> Vec<(usize, (f64, f64), Option<(f64, f64)>)> {
+        self.env
+            .measurements()
+            .iter()
+            .map(|m| (m.t, (m.robot[0], m.robot[1]), m.z.map(|z| (z[0], z[1]))))
+            .collect()
+    }
+
+    /// Evaluation metrics of the episode so far: `ade`, `weight_kld`, `success`,
+    /// `n_measurements`, `n_detections`.
+    fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let env = &self.env;
+        let m = guard(|| py.detach(|| env.metrics()).map_err(to_py_err))?;
+        let d = PyDict::new(py);
+        d.set_item("ade", m.ade)?;
+        d.set_item("weight_kld", m.weight_kld)?;
+        d.set_item("success", m.success)?;
+        d.set_item("n_measurements", m.n_measurements)?;
+        d.set_item("n_detections", m.n_detections)?;
+        Ok(d)
+    }
+
+    /// The Discrete(18) action mask (True = valid).
+    fn action_mask<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
+        let mut m = [true; crate::env::action::N_DISCRETE];
+        self.env.action_mask(&mut m).map_err(to_py_err)?;
+        Ok(PyArray1::from_slice(py, &m))
+    }
+
+    /// Unnormalised expected gain of sensing at each grid cell at t + 1, `(ny, nx)`.
+    fn gain_map<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let g = &self.env.shared().scene.grid;
+        let v = self.env.gain_map();
+        let v = if v.is_empty() { vec![0.0; g.len()] } else { v.to_vec() };
+        let a = Array2::from_shape_vec((g.ny(), g.nx()), v).map_err(|e| named(py, "InternalError", e.to_string()))?;
+        Ok(a.into_pyarray(py))
+    }
+
+    /// Component weights.
+    fn weights<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.env.belief().weights())
+    }
+
+    /// The mixture's class marginal.
+    fn class_belief<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.env.class_belief())
+    }
+
+    /// The homotopic belief `p(h | rho_t)`.
+    fn homotopic_belief<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.env.belief().homotopic_belief())
+    }
+
+    /// The partial signature of the detections, as the paper prints it.
+    #[getter]
+    fn rho(&self) -> String {
+        self.env.belief().rho().to_string()
+    }
+
+    /// Posterior means of component `c` at every time, `(T, 2)`.
+    fn component_means<'py>(&self, py: Python<'py>, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let m = self.env.belief().posterior_means(c).map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        Ok(points_to_array(py, m))
+    }
+}
+
+/// N tracking envs over one shared model, stepped in parallel.
+#[pyclass(module = "hig_env._core", name = "BatchCore")]
+pub struct PyBatchCore {
+    batch: BatchEnv<Belief>,
+}
+
+fn bad(py: Python<'_>, e: impl std::fmt::Display) -> PyErr {
+    named(py, "InvalidArgumentError", e.to_string())
+}
+
+#[pymethods]
+impl PyBatchCore {
+    /// `num_envs` envs; `autoreset` is `"next_step"` (Gymnasium) or `"same_step"`
+    /// (stable-baselines3); `max_episode_steps` truncates (None: never).
+    #[new]
+    #[pyo3(signature = (model, num_envs, autoreset = "next_step", max_episode_steps = None))]
+    fn new(
+        py: Python<'_>,
+        model: PyRef<'_, PyEnvModel>,
+        num_envs: usize,
+        autoreset: &str,
+        max_episode_steps: Option<usize>,
+    ) -> PyResult<Self> {
+        let mode = match autoreset {
+            "next_step" => Autoreset::NextStep,
+            "same_step" => Autoreset::SameStep,
+            other => {
+                return Err(bad(
+                    py,
+                    format!("autoreset must be \"next_step\" or \"same_step\", got {other:?}"),
+                ))
+            }
+        };
+        let batch = BatchEnv::new(model.shared.clone(), num_envs, mode, max_episode_steps).map_err(to_py_err)?;
+        Ok(PyBatchCore { batch })
+    }
+
+    /// Number of envs.
+    #[getter]
+    fn num_envs(&self) -> usize {
+        self.batch.len()
+    }
+
+    /// Reset the envs where `mask` (all if None) with `seeds` (uint64, N) and optional
+    /// trajectory indices (a list of int or None); writes their rows of `obs` (N, D).
+    #[pyo3(signature = (seeds, obs, trajectories = None, mask = None))]
+    fn reset(
+        &mut self,
+        py: Python<'_>,
+        seeds: PyReadonlyArray1<'_, u64>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        trajectories: Option<Vec<Option<usize>>>,
+        mask: Option<PyReadonlyArray1<'_, bool>>,
+    ) -> PyResult<()> {
+        let seeds = seeds.as_slice().map_err(|e| bad(py, e))?;
+        let mask = match &mask {
+            Some(m) => Some(m.as_slice().map_err(|e| bad(py, e))?),
+            None => None,
+        };
+        let obs = obs.as_slice_mut().map_err(|e| bad(py, e))?;
+        let batch = &mut self.batch;
+        guard(|| {
+            py.detach(|| batch.reset(seeds, trajectories.as_deref(), mask, obs))
+                .map_err(to_py_err)
+        })
+    }
+
+    /// Step every env with `actions` (int64 (N,) or float32 (N, 3)); `seeds` (uint64, N) are
+    /// used by envs reset in this step. Writes `obs` (N, D), `rewards` (float64), the flags
+    /// (bool) and, in same-step mode, `final_obs` (N, D).
+    #[pyo3(signature = (actions, seeds, obs, rewards, terminated, truncated, reset, final_obs = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn step(
+        &mut self,
+        py: Python<'_>,
+        actions: &Bound<'_, PyAny>,
+        seeds: PyReadonlyArray1<'_, u64>,
+        mut obs: PyReadwriteArray2<'_, f32>,
+        mut rewards: PyReadwriteArray1<'_, f64>,
+        mut terminated: PyReadwriteArray1<'_, bool>,
+        mut truncated: PyReadwriteArray1<'_, bool>,
+        mut reset: PyReadwriteArray1<'_, bool>,
+        final_obs: Option<PyReadwriteArray2<'_, f32>>,
+    ) -> PyResult<()> {
+        let cont_arr: Option<PyReadonlyArray2<'_, f32>> = actions.extract().ok();
+        let disc_arr: Option<PyReadonlyArray1<'_, i64>> = if cont_arr.is_none() {
+            actions.extract().ok()
+        } else {
+            None
+        };
+        let continuous: &[f32] = match &cont_arr {
+            Some(a) => a.as_slice().map_err(|e| bad(py, e))?,
+            None => &[],
+        };
+        let discrete: &[i64] = match &disc_arr {
+            Some(a) => a.as_slice().map_err(|e| bad(py, e))?,
+            None => &[],
+        };
+        if cont_arr.is_none() && disc_arr.is_none() {
+            return Err(named(
+                py,
+                "InvalidActionError",
+                "actions must be an int64 array of shape (N,) or a float32 array of shape (N, 3)".into(),
+            ));
+        }
+        let seeds = seeds.as_slice().map_err(|e| bad(py, e))?;
+        let mut final_obs = final_obs;
+        let fin: &mut [f32] = match final_obs.as_mut() {
+            Some(f) => f.as_slice_mut().map_err(|e| bad(py, e))?,
+            None => &mut [],
+        };
+        let out = BatchOut {
+            obs: obs.as_slice_mut().map_err(|e| bad(py, e))?,
+            rewards: rewards.as_slice_mut().map_err(|e| bad(py, e))?,
+            terminated: terminated.as_slice_mut().map_err(|e| bad(py, e))?,
+            truncated: truncated.as_slice_mut().map_err(|e| bad(py, e))?,
+            reset: reset.as_slice_mut().map_err(|e| bad(py, e))?,
+            final_obs: fin,
+        };
+        let batch = &mut self.batch;
+        guard(|| {
+            py.detach(|| batch.step(discrete, continuous, seeds, out))
+                .map_err(to_py_err)
+        })
+    }
+
+    /// Per-env `(t, detected, n_measurements, ood, map_class)` as five arrays.
+    #[allow(clippy::type_complexity)]
+    fn status<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (
+        Bound<'py, PyArray1<i64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<i64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<i64>>,
+    ) {
+        let n = self.batch.len();
+        let (mut t, mut d, mut m, mut o, mut c) = (
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+            Vec::with_capacity(n),
+        );
+        for i in 0..n {
+            if let Some(e) = self.batch.env(i) {
+                let s = status(e);
+                t.push(s.0 as i64);
+                d.push(s.1);
+                m.push(s.2 as i64);
+                o.push(s.3);
+                c.push(s.4 as i64);
+            }
+        }
+        (
+            PyArray1::from_vec(py, t),
+            PyArray1::from_vec(py, d),
+            PyArray1::from_vec(py, m),
+            PyArray1::from_vec(py, o),
+            PyArray1::from_vec(py, c),
+        )
+    }
+
+    /// The true class word of env `i`'s trajectory.
+    fn true_signature(&self, py: Python<'_>, i: usize) -> PyResult<String> {
+        let e = self.batch.env(i).ok_or_else(|| bad(py, format!("env index {i} out of range")))?;
+        e.true_signature().map_err(to_py_err)
+    }
+
+    /// Episode seed of env `i`.
+    fn episode_seed(&self, py: Python<'_>, i: usize) -> PyResult<u64> {
+        let e = self.batch.env(i).ok_or_else(|| bad(py, format!("env index {i} out of range")))?;
+        e.seed().map_err(to_py_err)
+    }
+
+    /// Evaluation metrics of env `i`'s episode (see `TrackingCore.metrics`).
+    fn metrics<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
+        let e = self.batch.env(i).ok_or_else(|| bad(py, format!("env index {i} out of range")))?;
+        let m = guard(|| py.detach(|| e.metrics()).map_err(to_py_err))?;
+        let d = PyDict::new(py);
+        d.set_item("ade", m.ade)?;
+        d.set_item("weight_kld", m.weight_kld)?;
+        d.set_item("success", m.success)?;
+        d.set_item("n_measurements", m.n_measurements)?;
+        d.set_item("n_detections", m.n_detections)?;
+        Ok(d)
+    }
+
+    /// Discrete action masks, `(N, 18)` bool.
+    fn action_masks<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<bool>>> {
+        let n = self.batch.len();
+        let mut m = vec![true; n * crate::env::action::N_DISCRETE];
+        self.batch.action_masks(&mut m).map_err(to_py_err)?;
+        let a = Array2::from_shape_vec((n, crate::env::action::N_DISCRETE), m).map_err(|e| bad(py, e))?;
+        Ok(a.into_pyarray(py))
+    }
+
+    /// Mean heap bytes per env beyond the shared model.
+    #[getter]
+    fn heap_bytes_per_env(&self) -> usize {
+        self.batch.heap_bytes_per_env()
+    }
+}
