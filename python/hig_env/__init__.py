@@ -11,6 +11,7 @@ from ._core import Scene, __version__, format_word, parse_word
 from .errors import HigEnvError
 
 __all__ = [
+    "ENV_IDS",
     "HigEnvError",
     "Scene",
     "__version__",
@@ -19,3 +20,37 @@ __all__ = [
     "format_word",
     "parse_word",
 ]
+
+
+def _register_envs() -> None:
+    """Register ``HomotopicTracking-{ATC,THOR,Sim3..Sim7}-v0`` with Gymnasium."""
+    from gymnasium.envs.registration import register, registry
+
+    for name, scene in _ENV_IDS.items():
+        env_id = f"HomotopicTracking-{name}-v0"
+        if env_id in registry:
+            continue
+        register(
+            id=env_id,
+            entry_point="hig_env.envs.tracking:HomotopicTrackingEnv",
+            vector_entry_point="hig_env.envs.vector:HomotopicTrackingVectorEnv",
+            max_episode_steps=100,
+            kwargs={"scene": scene},
+        )
+
+
+#: Registered env ids (suffix of ``HomotopicTracking-<name>-v0``) and their scenes.
+_ENV_IDS = {
+    "ATC": "atc",
+    "THOR": "thor",
+    "Sim3": "sim3",
+    "Sim4": "sim4",
+    "Sim5": "sim5",
+    "Sim6": "sim6",
+    "Sim7": "sim7",
+}
+
+#: The registered env ids.
+ENV_IDS = [f"HomotopicTracking-{name}-v0" for name in _ENV_IDS]
+
+_register_envs()

@@ -17,6 +17,7 @@ __all__ = [
     "InvalidActionError",
     "ResetNeededError",
     "InternalError",
+    "SyntheticDataWarning",
 ]
 
 
@@ -54,3 +55,7 @@ class ResetNeededError(HigEnvError, RuntimeError):
 
 class InternalError(HigEnvError, RuntimeError):
     """A bug inside the core; please report it with the message."""
+
+
+class SyntheticDataWarning(UserWarning):
+    """An env or dataset fell back to the built-in synthetic data (no real data configured)."""

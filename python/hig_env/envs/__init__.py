@@ -1,0 +1,8 @@
+"""Gymnasium environments of hig_env: the single env and its batched vector form."""
+
+from __future__ import annotations
+
+from .tracking import HomotopicTrackingEnv
+from .vector import HomotopicTrackingVectorEnv
+
+__all__ = ["HomotopicTrackingEnv", "HomotopicTrackingVectorEnv"]

@@ -1,0 +1,181 @@
+"""Building the shared core of tracking envs: dataset, fitted model (cached on disk), spaces."""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import warnings
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+
+from .. import _core, datasets
+from ..errors import InvalidArgumentError, SyntheticDataWarning
+
+#: Version of the model-cache key; bump when the fitted model changes for the same inputs.
+MODEL_CACHE_VERSION = 1
+
+_SCENES = ("atc", "thor", "sim3", "sim4", "sim5", "sim6", "sim7")
+_MEMO: OrderedDict[tuple[Any, ...], tuple[_core.EnvModel, str]] = OrderedDict()
+_MEMO_SIZE = 8
+
+
+@dataclass(frozen=True)
+class EnvSettings:
+    """Validated keyword arguments of a tracking env."""
+
+    scene: str
+    include_empty: bool
+    reward_mode: str
+    measurement_cost: float
+    action_mode: str
+    data_dir: str | None
+    split: str
+    seed_dataset: int
+    t_len: int
+    gain_map: bool
+    cache: bool
+
+    @classmethod
+    def from_kwargs(
+        cls,
+        scene: str = "atc",
+        include_empty: bool = False,
+        reward_mode: str = "homotopic",
+        measurement_cost: float = 0.0,
+        action_mode: str = "discrete",
+        data_dir: str | os.PathLike[str] | None = None,
+        split: str = "train",
+        seed_dataset: int = 0,
+        t_len: int = 100,
+        gain_map: bool = True,
+        cache: bool = True,
+    ) -> EnvSettings:
+        def choice(name: str, v: Any, options: tuple[str, ...]) -> str:
+            if not isinstance(v, str) or v not in options:
+                raise InvalidArgumentError(f"{name} must be one of {options}, got {v!r}")
+            return v
+
+        def flag(name: str, v: Any) -> bool:
+            if not isinstance(v, (bool, np.bool_)):
+                raise InvalidArgumentError(f"{name} must be a bool, got {v!r}")
+            return bool(v)
+
+        def integer(name: str, v: Any, lo: int) -> int:
+            if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, np.integer)) or v < lo:
+                raise InvalidArgumentError(f"{name} must be an integer >= {lo}, got {v!r}")
+            return int(v)
+
+        cost = measurement_cost
+        if isinstance(cost, (bool, np.bool_)) or not isinstance(cost, (int, float, np.floating)):
+            raise InvalidArgumentError(f"measurement_cost must be a number, got {cost!r}")
+        if not (np.isfinite(cost) and cost >= 0):
+            raise InvalidArgumentError(f"measurement_cost must be finite and >= 0, got {cost!r}")
+        return cls(
+            scene=choice("scene", scene.lower() if isinstance(scene, str) else scene, _SCENES),
+            include_empty=flag("include_empty", include_empty),
+            reward_mode=choice("reward_mode", reward_mode, ("homotopic", "metric")),
+            measurement_cost=float(cost),
+            action_mode=choice("action_mode", action_mode, ("discrete", "continuous")),
+            data_dir=None if data_dir is None else os.fspath(data_dir),
+            split=choice("split", split, ("train", "test")),
+            seed_dataset=integer("seed_dataset", seed_dataset, 0),
+            t_len=integer("t_len", t_len, 3),
+            gain_map=flag("gain_map", gain_map),
+            cache=flag("cache", cache),
+        )
+
+
+def cache_dir() -> Path:
+    """``$HIG_ENV_CACHE_DIR``, else the user cache directory of ``hig-env``."""
+    env = os.environ.get("HIG_ENV_CACHE_DIR")
+    if env:
+        return Path(env)
+    import platformdirs
+
+    return Path(platformdirs.user_cache_dir("hig-env"))
+
+
+def model_key(train: datasets.Dataset) -> str:
+    """Hash of everything the fitted model depends on: the training data and the model
+    settings (default components per class, seed 0), and the library version."""
+    h = hashlib.sha256()
+    h.update(f"hig-env-model-v{MODEL_CACHE_VERSION}-{_core.__version__}".encode())
+    h.update(train.scene.name.encode())
+    h.update(np.ascontiguousarray(train.trajectories, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(train.class_index, dtype=np.int64).tobytes())
+    h.update(repr([tuple(c) for c in train.classes]).encode())
+    return h.hexdigest()[:24]
+
+
+def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
+    """The shared env core and the data source (``"real"`` or ``"synthetic"``).
+
+    The model is fitted on the training split and cached on disk (and in this process), so
+    building the same env again is fast. Warns once per build when the data is synthetic.
+    """
+    s = settings
+    key_kw = (s.scene, s.include_empty, s.data_dir, s.seed_dataset, s.t_len)
+    memo_key = (*key_kw, s.split, s.reward_mode, s.measurement_cost, s.action_mode, s.gain_map)
+    hit = _MEMO.get(memo_key)
+    if hit is None:
+        load_kw: dict[str, Any] = dict(
+            include_empty=s.include_empty, data_dir=s.data_dir, seed=s.seed_dataset, t_len=s.t_len
+        )
+        train = datasets.load(s.scene, "train", **load_kw)
+        part = train if s.split == "train" else datasets.load(s.scene, s.split, **load_kw)
+        path = cache_dir() / "models" / f"{s.scene}-{model_key(train)}.model" if s.cache else None
+        model = _core.EnvModel.build(
+            train.scene,
+            [list(c) for c in train.classes],
+            np.ascontiguousarray(train.trajectories, dtype=np.float64),
+            np.ascontiguousarray(train.class_index, dtype=np.int64),
+            np.ascontiguousarray(part.trajectories, dtype=np.float64),
+            np.ascontiguousarray(part.class_index, dtype=np.int64),
+            train.data_path if train.source == "real" else None,
+            model_path=None if path is None else os.fspath(path),
+            reward_mode=s.reward_mode,
+            measurement_cost=s.measurement_cost,
+            action_mode=s.action_mode,
+            gain_map=s.gain_map,
+        )
+        hit = (model, train.source)
+        _MEMO[memo_key] = hit
+        while len(_MEMO) > _MEMO_SIZE:
+            _MEMO.popitem(last=False)
+    else:
+        _MEMO.move_to_end(memo_key)
+    if hit[1] == "synthetic":
+        warnings.warn(
+            f"hig_env: no real data configured for scene {s.scene!r}; using the built-in "
+            "synthetic dataset (set data_dir= or HIG_ENV_DATA for real data)",
+            SyntheticDataWarning,
+            stacklevel=3,
+        )
+    return hit
+
+
+def observation_space(model: _core.EnvModel) -> spaces.Dict:
+    """The Dict observation space, one float32 Box per field, bounds from the core."""
+    return spaces.Dict(
+        {
+            name: spaces.Box(low=low, high=high, shape=(n,), dtype=np.float32)
+            for name, _, n, low, high in model.obs_fields()
+        }
+    )
+
+
+def action_space(model: _core.EnvModel) -> spaces.Space[Any]:
+    """Discrete(18) or Box(-1, 1, (3,), float32)."""
+    if model.action_mode == "discrete":
+        return spaces.Discrete(18)
+    return spaces.Box(low=-1.0, high=1.0, shape=(3,), dtype=np.float32)
+
+
+def obs_slices(model: _core.EnvModel) -> list[tuple[str, slice]]:
+    """``(key, slice of the flat observation)`` per field."""
+    return [(name, slice(off, off + n)) for name, off, n, _, _ in model.obs_fields()]

@@ -1,0 +1,326 @@
+"""The single tracking environment, ``HomotopicTracking-*-v0``."""
+
+from __future__ import annotations
+
+import os
+from typing import Any, SupportsFloat
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+
+from .. import _core
+from ..errors import InvalidActionError, InvalidArgumentError
+from . import _build
+
+Obs = dict[str, npt.NDArray[np.float32]]
+
+
+class HomotopicTrackingEnv(gym.Env[Obs, Any]):
+    """Sparse active tracking of one pedestrian with a homotopic Gaussian-mixture belief.
+
+    ## Description
+
+    A sensing robot moves through a scene (the ATC mall, the THÖR room, or the simulated
+    rooms ``sim3`` .. ``sim7``) while a pedestrian, replayed from a dataset, walks around the
+    obstacles. The robot decides where to go and when to take a measurement. Its belief over the
+    pedestrian's whole trajectory is the homotopic Gaussian mixture of "Homotopic information
+    gain for sparse active target tracking" (Wakulicz et al.): one set of Gaussian components
+    per homotopy class, weighted by a variable-order Markov model over h-signature letters
+    (eqs. 1, 3) and conditioned exactly on every detection (eqs. 4-5, 11-12). One time step is
+    one sample of the resampled trajectory (T samples, 100 by default). All dynamics live in
+    the Rust core; this class only adapts it to Gymnasium.
+
+    ## Action Space
+
+    ``action_mode="discrete"`` (default): ``Discrete(18)``, ``a = m + 9 s``:
+
+    | a | move m | sense s |
+    |---|---|---|
+    | 0 / 9 | stay | no / yes |
+    | 1 / 10 | east (heading 0 deg) | no / yes |
+    | 2 .. 8 / 11 .. 17 | headings 45 .. 315 deg counter-clockwise | no / yes |
+
+    Every heading moves the full robot speed (1 m per step).
+
+    ``action_mode="continuous"``: ``Box(-1, 1, (3,), float32)`` = ``(vx, vy, s)``: the robot
+    moves ``speed * (vx, vy)``, with ``(vx, vy)`` rescaled to norm 1 when its norm exceeds 1, and
+    senses when ``s > 0``.
+
+    The robot cannot leave the domain: a move that would cross its boundary stops just inside
+    it (obstacles do not block the robot, which senses from above). ``action_masks()`` gives
+    the Discrete(18) mask for MaskablePPO (moves leaving the domain are masked). An action
+    outside the space (out of range, NaN or inf, wrong shape or dtype) raises
+    :class:`hig_env.errors.InvalidActionError` naming the value.
+
+    ## Observation Space
+
+    A ``Dict`` of float32 ``Box`` es (keys in Gymnasium's sorted order); H classes,
+    K components, a sensing grid of ny x nx cells. The bounds are exact.
+
+    | key | shape | bounds | meaning |
+    |---|---|---|---|
+    | ``class_belief`` | (H,) | [0, 1] | posterior class probabilities (sum of component weights per class) |
+    | ``detected`` | (1,) | {0, 1} | the last measurement detected the pedestrian |
+    | ``gain_map`` | (ny*nx,) | [0, 1] | expected information gain (homotopic, eqs. 6-8, or metric, eq. 14, per ``reward_mode``) of sensing at each grid cell at t+1, divided by its maximum; masked cells 0; all 0 at the last step |
+    | ``homotopic_belief`` | (H,) | [0, 1] | ``p(h \\| rho_t)``, the class belief of the partial signature of the detections (eq. 1) |
+    | ``n_measurements`` | (1,) | [0, 1] | measurements taken so far (the one at t = 0 included) / T |
+    | ``pred_cov`` | (6,) | [0, 1], [0, 1], [-1, 1] twice | covariance of the highest-weight component at t and t+1: ``sd_x / (sd_x + hx)``, ``sd_y / (sd_y + hy)``, correlation |
+    | ``pred_mean`` | (4,) | [-1, 1] | its mean at t and t+1, normalised like the robot, clipped |
+    | ``robot`` | (3,) | [-1, 1], [-1, 1], [0, 1] | robot ``(x - cx) / hx``, ``(y - cy) / hy``, time ``t / (T - 1)`` |
+    | ``weights`` | (K,) | [0, 1] | component weights |
+
+    ``(cx, cy)`` and ``(hx, hy)`` are the centre and half-widths of the domain's bounding box.
+    With ``gain_map=False`` the ``gain_map`` key is left out.
+
+    ## Rewards
+
+    Only a sensing action earns a reward; moving alone earns 0.
+
+    * ``reward_mode="homotopic"``: the realised homotopic information gain
+      ``KL(b_new || b_old)`` of the homotopic belief ``p(h | rho)`` caused by the measurement
+      (the realisation of eqs. 6-8; the old probabilities are floored at 1e-12 inside the
+      logarithm). It is 0 unless the detections reveal a new crossing of an obstacle ray.
+    * ``reward_mode="metric"``: the growth of the mixture's information about the trajectory,
+      ``sum_c w_c 1/2 ln det(Sigma_c,OO + R_O) / det(R_O)`` (eq. 14 over the measurement set;
+      a detection adds ``1/2 ln det(I + P_c,t / r)`` per component by the matrix determinant
+      lemma; a miss only moves the weights).
+
+    Both minus ``measurement_cost`` for every sensing action.
+
+    ## Starting State
+
+    ``reset`` picks a trajectory of the split (seeded; ``options={"trajectory": i}`` picks
+    trajectory ``i``), puts the robot at the pedestrian's first position plus (0.01, 0.01) m,
+    and takes the initial measurement at t = 0 (the paper's protocol). The detection
+    probability is ``A exp(-d^2 / 2 r^2)`` (eq. 9, A = 1, r = 4 m) and the noise
+    ``R(d) = (sigma0^2 + alpha d) I`` (eq. 2). Every random draw of an episode is a function of
+    the episode seed and the time step only, so a policy that senses at other times sees the
+    same measurement at the same (seed, t).
+
+    ## Episode End
+
+    Terminated when t reaches T - 1 (after T - 1 steps). Truncation is left to the
+    ``TimeLimit`` wrapper (``max_episode_steps = T``, a safety net that does not fire).
+    The final step's ``info`` adds the evaluation metrics: ``ade`` (average displacement error
+    of the highest-weight component), ``weight_kld`` (eq. 15, against the model conditioned on
+    the whole trajectory), ``success`` (a detection after t = 0) and ``n_detections``.
+    Every step's ``info`` holds ``t``, ``detected``, ``n_measurements``, ``true_signature`` and
+    ``map_signature`` (class words as the paper prints them, e.g. ``(+1,+2)``),
+    ``data_source`` (``"real"`` or ``"synthetic"``), ``ood`` (no class is compatible with the
+    partial signature) and ``trajectory`` (index in the split).
+
+    ## Arguments
+
+    | argument | default | meaning |
+    |---|---|---|
+    | ``scene`` | set by the id | ``"atc"``, ``"thor"``, ``"sim3"`` .. ``"sim7"`` |
+    | ``include_empty`` | False | keep the class ``()`` of paths crossing no ray (the paper's ablation) |
+    | ``reward_mode`` | ``"homotopic"`` | ``"homotopic"`` or ``"metric"`` |
+    | ``measurement_cost`` | 0.0 | subtracted per sensing action |
+    | ``action_mode`` | ``"discrete"`` | ``"discrete"`` or ``"continuous"`` |
+    | ``data_dir`` | None | real data folder; None: ``$HIG_ENV_DATA``, else synthetic data with a :class:`hig_env.errors.SyntheticDataWarning` |
+    | ``split`` | ``"train"`` | which split the episodes replay: ``"train"`` or ``"test"`` |
+    | ``seed_dataset`` | 0 | seed of the dataset split (and of the synthetic generator) |
+    | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
+    | ``t_len`` | 100 | points per trajectory T |
+    | ``gain_map`` | True | include the ``gain_map`` observation |
+
+    The model is fitted on the training split and cached in the user cache directory
+    (``$HIG_ENV_CACHE_DIR`` overrides it), so building an env again is fast.
+
+    ## Vectorized
+
+    ``gymnasium.make_vec(id, num_envs, vectorization_mode="vector_entry_point")`` gives
+    :class:`hig_env.envs.HomotopicTrackingVectorEnv`: all sub-envs share one model and are
+    stepped together in Rust threads with next-step autoreset; sub-env ``i`` seeded with
+    ``seed + i`` replays exactly the episodes of this env seeded with ``seed + i``.
+    :class:`hig_env.sb3.HigVecEnv` is the same batch as a stable-baselines3 ``VecEnv``.
+    In subprocess workers use the ``"hig_env:HomotopicTracking-ATC-v0"`` form, which imports
+    ``hig_env`` (and so registers the ids) before making the env.
+
+    ## Version History
+
+    * v0: initial version.
+
+    ## Example
+
+    >>> import gymnasium as gym
+    >>> import hig_env
+    >>> env = gym.make("HomotopicTracking-Sim3-v0", t_len=20)
+    >>> obs, info = env.reset(seed=0)
+    >>> sorted(obs)[:3]
+    ['class_belief', 'detected', 'gain_map']
+    >>> obs, reward, terminated, truncated, info = env.step(9)  # stay and sense
+    >>> info["t"], type(reward).__name__, terminated
+    (1, 'float', False)
+    """
+
+    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 8}
+
+    def __init__(
+        self,
+        scene: str = "atc",
+        include_empty: bool = False,
+        reward_mode: str = "homotopic",
+        measurement_cost: float = 0.0,
+        action_mode: str = "discrete",
+        data_dir: str | os.PathLike[str] | None = None,
+        split: str = "train",
+        seed_dataset: int = 0,
+        render_mode: str | None = None,
+        t_len: int = 100,
+        gain_map: bool = True,
+    ) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InvalidArgumentError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
+        self.settings = _build.EnvSettings.from_kwargs(
+            scene=scene,
+            include_empty=include_empty,
+            reward_mode=reward_mode,
+            measurement_cost=measurement_cost,
+            action_mode=action_mode,
+            data_dir=data_dir,
+            split=split,
+            seed_dataset=seed_dataset,
+            t_len=t_len,
+            gain_map=gain_map,
+        )
+        self.model, self.data_source = _build.build(self.settings)
+        self.core = _core.TrackingCore(self.model)
+        self.render_mode = render_mode
+        self.observation_space = _build.observation_space(self.model)
+        self.action_space = _build.action_space(self.model)
+        self._slices = _build.obs_slices(self.model)
+        self._obs_len = self.model.obs_len
+        self._class_names = self.model.class_names
+        self._discrete = self.model.action_mode == "discrete"
+        self._true_signature = ""
+        self._trajectory = -1
+        self._renderer: Any = None
+
+    # -- Gymnasium API -------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Obs, dict[str, Any]]:
+        super().reset(seed=seed)
+        trajectory = None
+        if options:
+            unknown = set(options) - {"trajectory"}
+            if unknown:
+                raise InvalidArgumentError(
+                    f"unknown reset options {sorted(unknown)}; the only option is 'trajectory'"
+                )
+            trajectory = options.get("trajectory")
+            if trajectory is not None:
+                if isinstance(trajectory, (bool, np.bool_)) or not isinstance(
+                    trajectory, (int, np.integer)
+                ):
+                    raise InvalidArgumentError(
+                        f"options['trajectory'] must be an int, got {trajectory!r}"
+                    )
+                if not 0 <= trajectory < self.model.n_trajectories:
+                    raise InvalidArgumentError(
+                        f"options['trajectory'] = {trajectory} is out of range: the split has "
+                        f"{self.model.n_trajectories} trajectories"
+                    )
+                trajectory = int(trajectory)
+        episode_seed = int(self.np_random.integers(2**63))
+        buf = np.empty(self._obs_len, dtype=np.float32)
+        status = self.core.reset(episode_seed, trajectory, buf)
+        self._true_signature = self.core.true_signature
+        self._trajectory = self.core.trajectory_index
+        if self._renderer is not None:
+            self._renderer.reset()
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(buf), self._info(status)
+
+    def step(self, action: Any) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
+        buf = np.empty(self._obs_len, dtype=np.float32)
+        if self._discrete:
+            out = self.core.step_discrete(self._discrete_action(action), buf)
+        else:
+            out = self.core.step_continuous(self._continuous_action(action), buf)
+        reward, terminated = float(out[0]), bool(out[1])
+        info = self._info(out[2:])
+        if terminated:
+            info.update(self.core.metrics())
+        if self.render_mode == "human":
+            self.render()
+        return self._obs(buf), reward, terminated, False, info
+
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        if self.render_mode is None:
+            gym.logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array' or 'human'"
+            )
+            return None
+        from .. import render as _render  # lazy: matplotlib only when rendering
+
+        if self._renderer is None:
+            self._renderer = _render.Renderer(self, human=self.render_mode == "human")
+        return self._renderer.draw()
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # -- extras --------------------------------------------------------------------------
+
+    def action_masks(self) -> npt.NDArray[np.bool_]:
+        """Discrete(18) mask for MaskablePPO: False for moves that would leave the domain."""
+        return self.core.action_mask()
+
+    # -- helpers -------------------------------------------------------------------------
+
+    def _obs(self, buf: npt.NDArray[np.float32]) -> Obs:
+        return {name: buf[sl] for name, sl in self._slices}
+
+    def _info(self, status: tuple[Any, ...]) -> dict[str, Any]:
+        t, detected, n_meas, ood, map_class = status
+        return {
+            "t": t,
+            "detected": detected,
+            "n_measurements": n_meas,
+            "true_signature": self._true_signature,
+            "map_signature": self._class_names[map_class],
+            "data_source": self.data_source,
+            "ood": ood,
+            "trajectory": self._trajectory,
+        }
+
+    @staticmethod
+    def _discrete_action(action: Any) -> int:
+        a = action
+        if isinstance(a, np.ndarray) and a.shape == () and np.issubdtype(a.dtype, np.integer):
+            a = a.item()
+        if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)):
+            raise InvalidActionError(
+                f"invalid action {action!r}: expected an integer in 0..17 (Discrete(18))"
+            )
+        if not 0 <= a < 18:
+            raise InvalidActionError(f"invalid action {int(a)}: discrete actions are 0..17")
+        return int(a)
+
+    @staticmethod
+    def _continuous_action(action: Any) -> npt.NDArray[np.float32]:
+        try:
+            a = np.asarray(action)
+        except Exception as e:  # noqa: BLE001 - anything that is not array-like
+            raise InvalidActionError(f"invalid action {action!r}: {e}") from None
+        if a.shape != (3,) or a.dtype.kind != "f":
+            raise InvalidActionError(
+                f"invalid action {action!r}: expected a float array of shape (3,), got "
+                f"dtype {a.dtype} and shape {a.shape}"
+            )
+        if not (np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)):
+            raise InvalidActionError(
+                f"invalid action {action!r}: every component must be finite and in [-1, 1]"
+            )
+        return np.ascontiguousarray(a, dtype=np.float32)

@@ -1,0 +1,268 @@
+"""The batched tracking env as a Gymnasium ``VectorEnv`` (next-step autoreset)."""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode
+from gymnasium.vector.utils import batch_space
+
+from .. import _core
+from ..errors import InvalidActionError, InvalidArgumentError
+from . import _build
+
+
+class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
+    """``num_envs`` tracking envs over one shared model, stepped together in Rust threads.
+
+    Same arguments as :class:`hig_env.envs.HomotopicTrackingEnv`, plus ``num_envs`` and
+    ``max_episode_steps`` (truncation, as ``TimeLimit``; None: episodes end only by
+    termination at t = T - 1). Autoreset is ``AutoresetMode.NEXT_STEP``: the step after a
+    sub-env's episode ended resets it (its action is ignored, reward 0, flags False).
+    ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i`` exactly as the single env's
+    ``reset(seed=s + i)``, so each sub-env replays the single env's episodes.
+    ``reset(options={"reset_mask": mask})`` resets only the masked sub-envs;
+    ``options={"trajectory": i or [i_0, ..]}`` picks trajectories. ``infos`` holds ``t``,
+    ``detected``, ``n_measurements``, ``ood``, ``map_signature`` and ``true_signature`` for every
+    sub-env, and ``ade``, ``weight_kld``, ``success``, ``n_detections`` for sub-envs whose episode
+    terminated in this step (with Gymnasium's ``_key`` masks).
+    """
+
+    metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        scene: str = "atc",
+        include_empty: bool = False,
+        reward_mode: str = "homotopic",
+        measurement_cost: float = 0.0,
+        action_mode: str = "discrete",
+        data_dir: str | os.PathLike[str] | None = None,
+        split: str = "train",
+        seed_dataset: int = 0,
+        render_mode: str | None = None,
+        t_len: int = 100,
+        gain_map: bool = True,
+    ) -> None:
+        if isinstance(num_envs, (bool, np.bool_)) or not isinstance(num_envs, (int, np.integer)):
+            raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        if num_envs < 1:
+            raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        if max_episode_steps is not None and (
+            not isinstance(max_episode_steps, (int, np.integer)) or max_episode_steps < 1
+        ):
+            raise InvalidArgumentError(
+                f"max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}"
+            )
+        if render_mode is not None:
+            raise InvalidArgumentError("the vector env does not render; use the single env")
+        self.settings = _build.EnvSettings.from_kwargs(
+            scene=scene,
+            include_empty=include_empty,
+            reward_mode=reward_mode,
+            measurement_cost=measurement_cost,
+            action_mode=action_mode,
+            data_dir=data_dir,
+            split=split,
+            seed_dataset=seed_dataset,
+            t_len=t_len,
+            gain_map=gain_map,
+        )
+        self.model, self.data_source = _build.build(self.settings)
+        self.num_envs = int(num_envs)
+        self.max_episode_steps = max_episode_steps
+        self.render_mode = None
+        self.core = _core.BatchCore(
+            self.model,
+            self.num_envs,
+            "next_step",
+            None if max_episode_steps is None else int(max_episode_steps),
+        )
+        self.single_observation_space = _build.observation_space(self.model)
+        self.single_action_space = _build.action_space(self.model)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._slices = _build.obs_slices(self.model)
+        self._d = self.model.obs_len
+        self._class_names = np.array(self.model.class_names, dtype=object)
+        self._discrete = self.model.action_mode == "discrete"
+        self._rngs: list[np.random.Generator | None] = [None] * self.num_envs
+        self._next_seeds = np.zeros(self.num_envs, dtype=np.uint64)
+        self._pending = np.zeros(self.num_envs, dtype=bool)
+        self._true_sig = np.array([""] * self.num_envs, dtype=object)
+        self._rew = np.zeros(self.num_envs, dtype=np.float64)
+
+    # -- seeding -------------------------------------------------------------------------
+
+    def _rng(self, i: int) -> np.random.Generator:
+        rng = self._rngs[i]
+        if rng is None:
+            rng, _ = seeding.np_random(None)
+            self._rngs[i] = rng
+        return rng
+
+    def _draw(self, i: int) -> int:
+        return int(self._rng(i).integers(2**63))
+
+    # -- VectorEnv API -------------------------------------------------------------------
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, npt.NDArray[np.float32]], dict[str, Any]]:
+        n = self.num_envs
+        if isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
+            super().reset(seed=int(seed))
+            seeds: list[int | None] = [int(seed) + i for i in range(n)]
+        elif seed is None:
+            seeds = [None] * n
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise InvalidArgumentError(f"reset got {len(seeds)} seeds for {n} envs")
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        traj = options.pop("trajectory", None)
+        if options:
+            raise InvalidArgumentError(
+                f"unknown reset options {sorted(options)}; known: 'reset_mask', 'trajectory'"
+            )
+        if mask is not None:
+            mask = np.asarray(mask)
+            if mask.shape != (n,) or mask.dtype != np.bool_:
+                raise InvalidArgumentError(
+                    f"options['reset_mask'] must be a bool array of shape ({n},), got "
+                    f"{mask.dtype} {mask.shape}"
+                )
+        trajectories: list[int | None] | None = None
+        if traj is not None:
+            items = [traj] * n if isinstance(traj, (int, np.integer)) else list(traj)
+            if len(items) != n:
+                raise InvalidArgumentError(f"options['trajectory'] has {len(items)} entries")
+            trajectories = [None if v is None else int(v) for v in items]
+        ep = np.zeros(n, dtype=np.uint64)
+        for i in range(n):
+            if mask is not None and not mask[i]:
+                continue
+            if seeds[i] is not None:
+                self._rngs[i], _ = seeding.np_random(seeds[i])
+            ep[i] = self._draw(i)
+        obs = np.zeros((n, self._d), dtype=np.float32)
+        if mask is not None:
+            obs[:] = self._last_obs if hasattr(self, "_last_obs") else 0.0
+        self.core.reset(ep, obs, trajectories, None if mask is None else mask.astype(bool))
+        for i in range(n):
+            if mask is None or mask[i]:
+                self._pending[i] = False
+                self._true_sig[i] = self.core.true_signature(i)
+        self._last_obs = obs
+        return self._obs(obs), self._infos(None)
+
+    def step(
+        self, actions: Any
+    ) -> tuple[
+        dict[str, npt.NDArray[np.float32]],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.bool_],
+        dict[str, Any],
+    ]:
+        n = self.num_envs
+        acts = self._actions(actions)
+        for i in np.flatnonzero(self._pending):
+            self._next_seeds[i] = self._draw(int(i))
+        obs = np.empty((n, self._d), dtype=np.float32)
+        rewards = np.zeros(n, dtype=np.float64)
+        terminated = np.zeros(n, dtype=np.bool_)
+        truncated = np.zeros(n, dtype=np.bool_)
+        reset = np.zeros(n, dtype=np.bool_)
+        self.core.step(acts, self._next_seeds, obs, rewards, terminated, truncated, reset)
+        for i in np.flatnonzero(reset):
+            self._true_sig[i] = self.core.true_signature(int(i))
+        self._pending = terminated | truncated
+        self._last_obs = obs
+        return self._obs(obs), rewards, terminated, truncated, self._infos(terminated)
+
+    def action_masks(self) -> npt.NDArray[np.bool_]:
+        """``(num_envs, 18)`` Discrete(18) masks (see the single env's ``action_masks``)."""
+        return self.core.action_masks()
+
+    def close_extras(self, **kwargs: Any) -> None:
+        pass
+
+    # -- helpers -------------------------------------------------------------------------
+
+    def _actions(self, actions: Any) -> npt.NDArray[Any]:
+        n = self.num_envs
+        try:
+            a = np.asarray(actions)
+        except Exception as e:  # noqa: BLE001
+            raise InvalidActionError(f"invalid actions {actions!r}: {e}") from None
+        if self._discrete:
+            if a.shape != (n,) or a.dtype.kind not in "iu":
+                raise InvalidActionError(
+                    f"invalid actions {actions!r}: expected integers of shape ({n},), got "
+                    f"{a.dtype} {a.shape}"
+                )
+            bad = np.flatnonzero((a < 0) | (a >= 18))
+            if bad.size:
+                i = int(bad[0])
+                raise InvalidActionError(f"invalid action {a[i]} (env {i}): actions are 0..17")
+            return np.ascontiguousarray(a, dtype=np.int64)
+        if a.shape != (n, 3) or a.dtype.kind != "f":
+            raise InvalidActionError(
+                f"invalid actions: expected floats of shape ({n}, 3), got {a.dtype} {a.shape}"
+            )
+        ok = np.isfinite(a).all(axis=1) & (np.abs(a) <= 1.0).all(axis=1)
+        if not ok.all():
+            i = int(np.flatnonzero(~ok)[0])
+            raise InvalidActionError(
+                f"invalid action {a[i]!r} (env {i}): components must be finite and in [-1, 1]"
+            )
+        return np.ascontiguousarray(a, dtype=np.float32)
+
+    def _obs(self, obs: npt.NDArray[np.float32]) -> dict[str, npt.NDArray[np.float32]]:
+        return {name: obs[:, sl] for name, sl in self._slices}
+
+    def _infos(self, terminated: npt.NDArray[np.bool_] | None) -> dict[str, Any]:
+        n = self.num_envs
+        t, det, nm, ood, mapc = self.core.status()
+        every = np.ones(n, dtype=np.bool_)
+        info: dict[str, Any] = {
+            "t": t,
+            "_t": every,
+            "detected": det,
+            "_detected": every,
+            "n_measurements": nm,
+            "_n_measurements": every,
+            "ood": ood,
+            "_ood": every,
+            "map_signature": self._class_names[mapc],
+            "_map_signature": every,
+            "true_signature": self._true_sig.copy(),
+            "_true_signature": every,
+            "data_source": np.array([self.data_source] * n, dtype=object),
+            "_data_source": every,
+        }
+        if terminated is not None and terminated.any():
+            idx = np.flatnonzero(terminated)
+            cols: dict[str, npt.NDArray[Any]] = {
+                "ade": np.zeros(n, dtype=np.float64),
+                "weight_kld": np.zeros(n, dtype=np.float64),
+                "success": np.zeros(n, dtype=np.bool_),
+                "n_detections": np.zeros(n, dtype=np.int64),
+            }
+            for i in idx:
+                m = self.core.metrics(int(i))
+                for k in cols:
+                    cols[k][i] = m[k]
+            for k, v in cols.items():
+                info[k] = v
+                info[f"_{k}"] = terminated.copy()
+        return info
