@@ -117,15 +117,15 @@ class Renderer:
             ax.plot(rob[:, 0], rob[:, 1], ".", color="tab:red", ms=4, zorder=6, alpha=0.6)
             det = np.array([m[2] for m in meas if m[2] is not None])
             if len(det):
-                ax.plot(det[:, 0], det[:, 1], "x", color="black", ms=6, zorder=7, label="detections")
+                ax.plot(
+                    det[:, 0], det[:, 1], "x", color="black", ms=6, zorder=7, label="detections"
+                )
         rx, ry = core.robot
         ax.plot(rx, ry, "s", color="tab:red", ms=8, zorder=8, label="robot")
         circle = _circle(rx, ry, self.env.model.sensor_range)
         ax.plot(circle[:, 0], circle[:, 1], color="tab:red", lw=0.6, alpha=0.5, zorder=8)
-        ax.set_title(
-            f"t = {t}   true {core.true_signature}   MAP {self.env.model.class_names[core.status()[4]]}",
-            fontsize=9,
-        )
+        map_sig = self.env.model.class_names[core.status()[4]]
+        ax.set_title(f"t = {t}   true {core.true_signature}   MAP {map_sig}", fontsize=9)
 
     def draw(self) -> npt.NDArray[np.uint8] | None:
         """Draw the current state; the RGB frame (off-screen) or None (a window)."""

@@ -22,7 +22,6 @@ from gymnasium.utils import seeding
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from . import _core
-from .envs import _build
 from .envs.vector import HomotopicTrackingVectorEnv
 
 __all__ = ["HigVecEnv"]
@@ -89,7 +88,9 @@ class HigVecEnv(VecEnv):
     def step_async(self, actions: npt.NDArray[Any]) -> None:
         self._actions = actions
 
-    def step_wait(self) -> tuple[Any, npt.NDArray[np.float32], npt.NDArray[np.bool_], list[dict[str, Any]]]:
+    def step_wait(
+        self,
+    ) -> tuple[Any, npt.NDArray[np.float32], npt.NDArray[np.bool_], list[dict[str, Any]]]:
         v = self._vec
         obs, rewards, terminated, truncated, infos = v.step(self._actions)
         dones = terminated | truncated
@@ -125,7 +126,11 @@ class HigVecEnv(VecEnv):
         setattr(self._vec, attr_name, value)
 
     def env_method(
-        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
     ) -> list[Any]:
         idx = list(self._get_indices(indices))
         if method_name == "action_masks":

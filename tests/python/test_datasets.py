@@ -9,9 +9,10 @@ import os
 from collections import Counter
 from pathlib import Path
 
-import hig_env
 import numpy as np
 import pytest
+
+import hig_env
 from hig_env import datasets
 from hig_env.errors import DataFormatError, DataNotFoundError, InvalidArgumentError
 

@@ -145,9 +145,12 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
 
     ## Example
 
+    With real data configured (``HIG_ENV_DATA`` or ``data_dir=``; otherwise the synthetic data
+    is used, with a warning):
+
     >>> import gymnasium as gym
     >>> import hig_env
-    >>> env = gym.make("HomotopicTracking-Sim3-v0", t_len=20)
+    >>> env = gym.make("HomotopicTracking-ATC-v0", t_len=20)
     >>> obs, info = env.reset(seed=0)
     >>> sorted(obs)[:3]
     ['class_belief', 'detected', 'gain_map']
