@@ -327,8 +327,7 @@ impl HomotopicModel {
         if self.class_prior.len() != self.classes.len() {
             return bad("class prior and classes differ in length".into());
         }
-        if !self.class_prior.iter().all(|p| p.is_finite() && *p >= 0.0) || self.class_prior.iter().sum::<f64>() <= 0.0
-        {
+        if !self.class_prior.iter().all(|p| p.is_finite() && *p >= 0.0) || self.class_prior.iter().sum::<f64>() <= 0.0 {
             return bad(format!("class prior {:?} is not a distribution", self.class_prior));
         }
         for h in &self.classes {

@@ -11,8 +11,8 @@
 
 pub mod action;
 pub mod batch;
-pub mod config;
 mod belief_impl;
+pub mod config;
 mod error;
 pub mod gain;
 pub mod obs;

@@ -28,9 +28,14 @@ pub trait Posterior: MixtureView + Clone + Send + Sync {
     fn rho(&self) -> &Word;
     /// True when the last update found no class compatible with `rho` (the belief was kept).
     fn ood(&self) -> bool;
+    /// What the ground-truth weights of every trajectory share (e.g. factorisations of the
+    /// prior covariances), built once per set of envs.
+    type GroundTruth: Send + Sync + std::fmt::Debug;
+    /// Build the shared part of the ground truth (called once, lazily).
+    fn ground_truth_prepare(&self) -> Self::GroundTruth;
     /// Component weights of the ground-truth mixture: the model conditioned on the whole
     /// `trajectory` (the reference of the weight KLD, paper eq. 15).
-    fn ground_truth_weights(&self, trajectory: &[Point]) -> Vec<f64>;
+    fn ground_truth_weights(&self, prepared: &Self::GroundTruth, trajectory: &[Point]) -> Vec<f64>;
     /// Heap memory held by this belief, in bytes (for the memory budget of batched envs).
     fn heap_bytes(&self) -> usize {
         0

@@ -59,6 +59,7 @@ pub struct EnvShared<B: Posterior> {
     /// Class words as the paper prints them, in class order.
     pub class_names: Vec<String>,
     ground_truth: Vec<OnceLock<Vec<f64>>>,
+    ground_truth_prepared: OnceLock<B::GroundTruth>,
 }
 
 impl<B: Posterior> EnvShared<B> {
@@ -101,6 +102,7 @@ impl<B: Posterior> EnvShared<B> {
         let ground_truth = (0..data.len()).map(|_| OnceLock::new()).collect();
         Ok(EnvShared {
             ground_truth,
+            ground_truth_prepared: OnceLock::new(),
             config,
             scene,
             prior,
@@ -121,7 +123,12 @@ impl<B: Posterior> EnvShared<B> {
     /// Component weights of the ground-truth mixture of trajectory `i` (computed once, then
     /// cached; see [`Posterior::ground_truth_weights`]).
     pub fn ground_truth_weights(&self, i: usize) -> &[f64] {
-        self.ground_truth[i].get_or_init(|| self.prior.ground_truth_weights(&self.data.trajectories[i]))
+        self.ground_truth[i].get_or_init(|| {
+            let prepared = self
+                .ground_truth_prepared
+                .get_or_init(|| self.prior.ground_truth_prepare());
+            self.prior.ground_truth_weights(prepared, &self.data.trajectories[i])
+        })
     }
 
     /// The gain kind that matches the reward mode.

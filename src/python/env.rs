@@ -215,7 +215,13 @@ impl PyEnvModel {
     fn obs_fields<'py>(
         &self,
         py: Python<'py>,
-    ) -> Vec<(&'static str, usize, usize, Bound<'py, PyArray1<f32>>, Bound<'py, PyArray1<f32>>)> {
+    ) -> Vec<(
+        &'static str,
+        usize,
+        usize,
+        Bound<'py, PyArray1<f32>>,
+        Bound<'py, PyArray1<f32>>,
+    )> {
         self.shared
             .layout
             .fields
@@ -350,7 +356,9 @@ impl PyTrackingCore {
         trajectory: Option<usize>,
         mut out: PyReadwriteArray1<'_, f32>,
     ) -> PyResult<(usize, bool, usize, bool, usize)> {
-        let buf = out.as_slice_mut().map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        let buf = out
+            .as_slice_mut()
+            .map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
         let env = &mut self.env;
         guard(|| py.detach(|| env.reset(seed, trajectory, buf)).map_err(to_py_err))?;
         Ok(status(&self.env))
@@ -359,7 +367,9 @@ impl PyTrackingCore {
     /// Step with discrete action `a`; writes the observation into `out`. Returns
     /// `(reward, terminated, t, detected, n_measurements, ood, map_class)`.
     fn step_discrete(&mut self, py: Python<'_>, a: i64, mut out: PyReadwriteArray1<'_, f32>) -> PyResult<StepTuple> {
-        let buf = out.as_slice_mut().map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        let buf = out
+            .as_slice_mut()
+            .map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
         let env = &mut self.env;
         let o = guard(|| py.detach(|| env.step(a, &[], buf)).map_err(to_py_err))?;
         let (t, d, n, ood, m) = status(&self.env);
@@ -373,8 +383,12 @@ impl PyTrackingCore {
         a: PyReadonlyArray1<'_, f32>,
         mut out: PyReadwriteArray1<'_, f32>,
     ) -> PyResult<StepTuple> {
-        let act = a.as_slice().map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
-        let buf = out.as_slice_mut().map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        let act = a
+            .as_slice()
+            .map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        let buf = out
+            .as_slice_mut()
+            .map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
         let env = &mut self.env;
         let o = guard(|| py.detach(|| env.step(0, act, buf)).map_err(to_py_err))?;
         let (t, d, n, ood, m) = status(&self.env);
@@ -485,7 +499,11 @@ impl PyTrackingCore {
 
     /// Posterior means of component `c` at every time, `(T, 2)`.
     fn component_means<'py>(&self, py: Python<'py>, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let m = self.env.belief().posterior_means(c).map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        let m = self
+            .env
+            .belief()
+            .posterior_means(c)
+            .map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
         Ok(points_to_array(py, m))
     }
 }
@@ -657,19 +675,28 @@ impl PyBatchCore {
 
     /// The true class word of env `i`'s trajectory.
     fn true_signature(&self, py: Python<'_>, i: usize) -> PyResult<String> {
-        let e = self.batch.env(i).ok_or_else(|| bad(py, format!("env index {i} out of range")))?;
+        let e = self
+            .batch
+            .env(i)
+            .ok_or_else(|| bad(py, format!("env index {i} out of range")))?;
         e.true_signature().map_err(to_py_err)
     }
 
     /// Episode seed of env `i`.
     fn episode_seed(&self, py: Python<'_>, i: usize) -> PyResult<u64> {
-        let e = self.batch.env(i).ok_or_else(|| bad(py, format!("env index {i} out of range")))?;
+        let e = self
+            .batch
+            .env(i)
+            .ok_or_else(|| bad(py, format!("env index {i} out of range")))?;
         e.seed().map_err(to_py_err)
     }
 
     /// Evaluation metrics of env `i`'s episode (see `TrackingCore.metrics`).
     fn metrics<'py>(&self, py: Python<'py>, i: usize) -> PyResult<Bound<'py, PyDict>> {
-        let e = self.batch.env(i).ok_or_else(|| bad(py, format!("env index {i} out of range")))?;
+        let e = self
+            .batch
+            .env(i)
+            .ok_or_else(|| bad(py, format!("env index {i} out of range")))?;
         let m = guard(|| py.detach(|| e.metrics()).map_err(to_py_err))?;
         let d = PyDict::new(py);
         d.set_item("ade", m.ade)?;
