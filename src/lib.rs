@@ -7,12 +7,14 @@
 //! 1. [`scene`]: the domain, its obstacles and one upward ray per obstacle.
 //! 2. [`homotopy`]: h-signature words of polylines (crossings of the rays), free-group
 //!    reduction and prefix compatibility.
+//! 3. [`planner`]: OPTW nodes from a heatcube, MCTS and the exact longest-path planner.
 //!
 //! Every public function validates its input and returns a `Result`; nothing here panics on
 //! user data.
 
 pub mod data;
 pub mod homotopy;
+pub mod planner;
 pub mod scene;
 
 #[cfg(feature = "python")]

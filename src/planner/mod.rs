@@ -1,0 +1,111 @@
+//! The orienteering planner of the paper (section V): OPTW nodes from a thresholded heatcube,
+//! Monte Carlo tree search over them (Algorithm 1, eq. 13), an exact longest-path planner over
+//! the same nodes, and the robot's straight-line travel for receding-horizon execution.
+//!
+//! * [`nodes`]: [`Heatcube`], [`Node`], thresholding and time windows.
+//! * [`mcts`]: UCT search with random rollouts ([`MctsConfig`]).
+//! * [`exact`]: the optimal path as a longest path in the time-ordered node DAG.
+//! * [`travel`]: [`Motion`], reachability and per-step positions.
+//!
+//! Receding horizon: plan from the robot state, travel to the plan's first node
+//! ([`travel::travel`]), sense at its time, rebuild the heatcube and plan again.
+
+mod error;
+pub mod exact;
+pub mod graph;
+pub mod mcts;
+pub mod nodes;
+pub mod travel;
+
+use rand::Rng;
+
+pub use error::PlannerError;
+pub use graph::Successors;
+pub use mcts::{Choice, Expansion, MctsConfig, Rollout};
+pub use nodes::{nodes_from_values, time_windows, Heatcube, Node, TimeWindow, DEFAULT_THRESHOLD};
+pub use travel::{reachable, travel, Motion};
+
+use crate::Point;
+
+/// The robot's state: position and time step (the root of the search).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotState {
+    /// Position, metres.
+    pub pos: Point,
+    /// Time step.
+    pub t: usize,
+}
+
+impl RobotState {
+    /// Check that the position is finite.
+    pub fn validate(&self) -> Result<(), PlannerError> {
+        if self.pos[0].is_finite() && self.pos[1].is_finite() {
+            Ok(())
+        } else {
+            Err(PlannerError::RobotState(self.pos))
+        }
+    }
+}
+
+/// A plan: the next node to visit and a complete path through it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// The node to execute next (`path[0]`).
+    pub first: Node,
+    /// A feasible path from the robot, in time order, starting with `first`.
+    pub path: Vec<Node>,
+    /// Return of `path`: the sum of its node values.
+    pub value: f64,
+    /// MCTS iterations run (0 for the exact planner).
+    pub iterations: usize,
+}
+
+/// A planner over OPTW nodes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Planner {
+    /// Monte Carlo tree search (the paper's planner).
+    Mcts(MctsConfig),
+    /// The exact longest-path planner.
+    Exact,
+}
+
+impl Default for Planner {
+    fn default() -> Self {
+        Planner::Mcts(MctsConfig::default())
+    }
+}
+
+impl Planner {
+    /// `"mcts"` (default [`MctsConfig`]) or `"exact"`.
+    pub fn from_name(name: &str) -> Result<Self, PlannerError> {
+        match name {
+            "mcts" => Ok(Planner::Mcts(MctsConfig::default())),
+            "exact" => Ok(Planner::Exact),
+            other => Err(PlannerError::UnknownPlanner(other.to_string())),
+        }
+    }
+
+    /// Name of the planner kind (`"mcts"` or `"exact"`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Planner::Mcts(_) => "mcts",
+            Planner::Exact => "exact",
+        }
+    }
+
+    /// Plan from `root` over `nodes` (sorted by time, as [`Heatcube::nodes`] returns them).
+    /// Only nodes reachable from the robot count. `None` when no node is reachable. The exact
+    /// planner ignores `rng`.
+    pub fn plan<R: Rng + ?Sized>(
+        &self,
+        root: RobotState,
+        nodes: &[Node],
+        motion: &Motion,
+        rng: &mut R,
+    ) -> Result<Option<Plan>, PlannerError> {
+        match self {
+            Planner::Mcts(cfg) => mcts::search(cfg, root, nodes, motion, rng),
+            Planner::Exact => exact::solve(root, nodes, motion),
+        }
+    }
+}
