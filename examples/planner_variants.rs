@@ -1,6 +1,6 @@
 //! MCTS variants against the exact planner on random ATC-like heatcubes.
 //!
-//! `cargo run --release --example planner_variants [instances]` prints, per variant, the ratio
+//! `cargo run --release --example planner_variants [instances] [variant]` prints, per variant, the ratio
 //! of the MCTS path's return to the optimum (mean, quantiles, share >= 0.95, share optimal), the
 //! same for the first action (its value plus the best continuation after it) and the time per
 //! planning call.
@@ -17,6 +17,7 @@ use rand_chacha::ChaCha8Rng;
 
 fn main() {
     let n_inst: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(300);
+    let only: Option<String> = std::env::args().nth(2);
     let cells = atc_cells();
     let m = Motion::default();
     let d = MctsConfig::default();
@@ -119,6 +120,9 @@ fn main() {
         "variant", "mean", "min", "p1", "p10", ">=.95", "opt", "first", "min", "p10", "ms/call"
     );
     for (name, cfg) in variants {
+        if only.as_deref().is_some_and(|o| o != name) {
+            continue;
+        }
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         let mut path = vec![];
         let mut first = vec![];

@@ -170,6 +170,8 @@ struct TreeNode {
     opt: u32,
     /// Parent tree index (`NONE` for the root).
     parent: u32,
+    /// Index of this node in its parent's child slice of the pools (`NONE` for the root).
+    slot: u32,
     /// Start of this node's child slice in the pools (`NONE` until first expanded).
     block: u32,
     /// Number of children already in the tree (the first `expanded` slots of the block).
@@ -220,6 +222,7 @@ pub(crate) fn search_dag<R: Rng + ?Sized>(config: &MctsConfig, dag: &Dag, rng: &
     tree.push(TreeNode {
         opt: NONE,
         parent: NONE,
+        slot: NONE,
         block: NONE,
         expanded: 0,
         degree: dag.root_succ.len() as u32,
@@ -227,8 +230,12 @@ pub(crate) fn search_dag<R: Rng + ?Sized>(config: &MctsConfig, dag: &Dag, rng: &
         total: 0.0,
         path_value: 0.0,
     });
+    let table = explore_table();
+    // Per child slot: kept-node index, tree index, mean return R / N', 1 / sqrt(N').
     let mut pool_opt: Vec<u32> = Vec::new();
     let mut pool_child: Vec<u32> = Vec::new();
+    let mut pool_mean: Vec<f64> = Vec::new();
+    let mut pool_isq: Vec<f64> = Vec::new();
     let mut rollout: Vec<u32> = Vec::new();
     let mut branch: Vec<u32> = Vec::new();
     // Best return and path seen per first node (indexed by kept-node index).
@@ -247,6 +254,8 @@ pub(crate) fn search_dag<R: Rng + ?Sized>(config: &MctsConfig, dag: &Dag, rng: &
                 let b = pool_opt.len();
                 pool_opt.extend_from_slice(dag.children_of(nd.opt));
                 pool_child.resize(pool_opt.len(), NONE);
+                pool_mean.resize(pool_opt.len(), 0.0);
+                pool_isq.resize(pool_opt.len(), 0.0);
                 tree[cur].block = b as u32;
                 b
             } else {
@@ -263,6 +272,7 @@ pub(crate) fn search_dag<R: Rng + ?Sized>(config: &MctsConfig, dag: &Dag, rng: &
                 tree.push(TreeNode {
                     opt,
                     parent: cur as u32,
+                    slot: k as u32,
                     block: NONE,
                     expanded: 0,
                     degree: dag.children(opt).len() as u32,
@@ -275,18 +285,22 @@ pub(crate) fn search_dag<R: Rng + ?Sized>(config: &MctsConfig, dag: &Dag, rng: &
                 break child;
             }
             // Every child has been visited at least once (when it was added).
-            let c = config.kappa * (2.0 * f64::from(nd.visits).ln()).sqrt();
-            let mut best = NONE;
+            if nd.degree == 1 {
+                cur = pool_child[block] as usize;
+                continue;
+            }
+            let c = config.kappa * table.sqrt_2ln(nd.visits);
+            let end = block + nd.degree as usize;
+            let mut best = block;
             let mut best_uct = f64::NEG_INFINITY;
-            for &ch in &pool_child[block..block + nd.degree as usize] {
-                let cn = &tree[ch as usize];
-                let n = f64::from(cn.visits);
-                let uct = cn.total / n + c / n.sqrt();
+            for (k, (m, q)) in pool_mean[block..end].iter().zip(&pool_isq[block..end]).enumerate() {
+                let uct = m + c * q;
                 if uct > best_uct {
                     best_uct = uct;
-                    best = ch;
+                    best = block + k;
                 }
             }
+            let best = pool_child[best];
             cur = best as usize;
         };
 
@@ -317,6 +331,11 @@ pub(crate) fn search_dag<R: Rng + ?Sized>(config: &MctsConfig, dag: &Dag, rng: &
             let nd = &mut tree[node as usize];
             nd.visits += 1;
             nd.total += ret;
+            if nd.slot != NONE {
+                let k = nd.slot as usize;
+                pool_mean[k] = nd.total / f64::from(nd.visits);
+                pool_isq[k] = table.inv_sqrt(nd.visits);
+            }
             if nd.parent == 0 {
                 first = nd.opt;
             }
@@ -358,6 +377,41 @@ pub(crate) fn search_dag<R: Rng + ?Sized>(config: &MctsConfig, dag: &Dag, rng: &
     }
     let i = chosen as usize;
     Some((best_by_first[i], std::mem::take(&mut best_path[i])))
+}
+
+/// Cached `sqrt(2 ln n)` and `1 / sqrt(n)` for small visit counts.
+struct ExploreTable {
+    sqrt_2ln: Vec<f64>,
+    inv_sqrt: Vec<f64>,
+}
+
+/// Visit counts below this are looked up, larger ones computed.
+const TABLE_LEN: usize = 1 << 13;
+
+impl ExploreTable {
+    #[inline]
+    fn sqrt_2ln(&self, n: u32) -> f64 {
+        match self.sqrt_2ln.get(n as usize) {
+            Some(&v) => v,
+            None => (2.0 * f64::from(n).ln()).sqrt(),
+        }
+    }
+
+    #[inline]
+    fn inv_sqrt(&self, n: u32) -> f64 {
+        match self.inv_sqrt.get(n as usize) {
+            Some(&v) => v,
+            None => 1.0 / f64::from(n).sqrt(),
+        }
+    }
+}
+
+fn explore_table() -> &'static ExploreTable {
+    static TABLE: std::sync::OnceLock<ExploreTable> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| ExploreTable {
+        sqrt_2ln: (0..TABLE_LEN).map(|n| (2.0 * (n.max(1) as f64).ln()).sqrt()).collect(),
+        inv_sqrt: (0..TABLE_LEN).map(|n| 1.0 / (n.max(1) as f64).sqrt()).collect(),
+    })
 }
 
 #[cfg(test)]

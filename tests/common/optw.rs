@@ -132,3 +132,42 @@ pub fn atc_like_state(rng: &mut ChaCha8Rng, cells: &[Point]) -> (RobotState, Hea
     let pos = cells[rng.random_range(0..cells.len())];
     (RobotState { pos, t: t_first - 1 }, cube)
 }
+
+/// The rows of `cube` from time `t0` on (`t0` inside the cube).
+pub fn slice_from(cube: &Heatcube, t0: usize) -> Heatcube {
+    let row = t0 - cube.t_first;
+    let n = cube.cells.len();
+    Heatcube::new(
+        t0,
+        cube.n_times - row,
+        cube.cells.clone(),
+        cube.values[row * n..].to_vec(),
+    )
+    .expect("valid slice")
+}
+
+/// The first cube (robot at a random cell, t = 0, cube from t = 1) from `seed` on whose node
+/// count after thresholding lies in `sizes`, with its nodes and the seed used.
+pub fn atc_like_with_nodes(
+    seed: u64,
+    sizes: std::ops::RangeInclusive<usize>,
+) -> (RobotState, Heatcube, Vec<Node>, u64) {
+    let cells = atc_cells();
+    for s in seed.. {
+        let mut rng = <ChaCha8Rng as rand::SeedableRng>::seed_from_u64(s);
+        let cube = atc_like_cube(&mut rng, &cells, 1);
+        let nodes = cube.nodes(0.8).expect("valid cube");
+        let root = RobotState {
+            pos: cells[rng.random_range(0..cells.len())],
+            t: 0,
+        };
+        let reachable = nodes
+            .iter()
+            .filter(|n| Motion::default().can_reach(root.pos, 0, n.pos, n.t))
+            .count();
+        if sizes.contains(&reachable) {
+            return (root, cube, nodes, s);
+        }
+    }
+    unreachable!("the seed space is unbounded")
+}
