@@ -7,7 +7,14 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 from __future__ import annotations
 
 from . import errors
-from ._core import Scene, __version__, format_word, parse_word
+from ._core import (
+    Scene,
+    __version__,
+    format_word,
+    heatcube_nodes,
+    parse_word,
+    plan_heatcube,
+)
 from .errors import HigEnvError
 
 __all__ = [
@@ -16,5 +23,7 @@ __all__ = [
     "__version__",
     "errors",
     "format_word",
+    "heatcube_nodes",
     "parse_word",
+    "plan_heatcube",
 ]

@@ -1,5 +1,7 @@
 """Type stubs of the compiled core ``hig_env._core``."""
 
+from typing import Literal, TypedDict
+
 import numpy as np
 import numpy.typing as npt
 
@@ -38,3 +40,33 @@ class Scene:
 
 def format_word(letters: list[int]) -> str: ...
 def parse_word(text: str) -> list[int]: ...
+
+class _Plan(TypedDict):
+    first: tuple[float, float, int]
+    path: list[tuple[float, float, int]]
+    value: float
+    first_cell: int
+    path_cells: list[int]
+    iterations: int
+
+def plan_heatcube(
+    values: npt.NDArray[np.float64],
+    cells: npt.NDArray[np.float64],
+    t_first: int,
+    robot: tuple[float, float],
+    t_now: int,
+    planner: Literal["mcts", "exact"] = "mcts",
+    iterations: int = 5000,
+    threshold: float = 0.8,
+    kappa: float = 1.0,
+    speed: float = 1.0,
+    seed: int = 0,
+    variant: Literal["tuned", "paper"] = "tuned",
+    rollout_epsilon: float | None = None,
+) -> _Plan | None: ...
+def heatcube_nodes(
+    values: npt.NDArray[np.float64],
+    cells: npt.NDArray[np.float64],
+    t_first: int,
+    threshold: float = 0.8,
+) -> dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int64]]: ...

@@ -35,6 +35,12 @@ impl ToPyErr for crate::homotopy::WordParseError {
     }
 }
 
+impl ToPyErr for crate::planner::PlannerError {
+    fn class(&self) -> &'static str {
+        "InvalidArgumentError"
+    }
+}
+
 /// Convert any core error to its named Python exception.
 pub(crate) fn to_py_err<E: ToPyErr + std::fmt::Display>(e: E) -> PyErr {
     Python::attach(|py| named(py, e.class(), e.to_string()))

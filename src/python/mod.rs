@@ -4,6 +4,7 @@
 
 mod convert;
 mod errors;
+mod planner;
 mod scene;
 
 use pyo3::prelude::*;
@@ -13,6 +14,9 @@ use pyo3::prelude::*;
 mod _core {
     #[pymodule_export]
     use super::scene::{format_word, parse_word, PyScene};
+
+    #[pymodule_export]
+    use super::planner::{heatcube_nodes, plan_heatcube};
 
     use pyo3::prelude::*;
 
