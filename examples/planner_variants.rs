@@ -1,6 +1,6 @@
 //! MCTS variants against the exact planner on random ATC-like heatcubes.
 //!
-//! `cargo run --release --example planner_variants [instances] [variant]` prints, per variant, the ratio
+//! `cargo run --release --example planner_variants [instances] [variant|all] [seed]` prints, per variant, the ratio
 //! of the MCTS path's return to the optimum (mean, quantiles, share >= 0.95, share optimal), the
 //! same for the first action (its value plus the best continuation after it) and the time per
 //! planning call.
@@ -17,7 +17,8 @@ use rand_chacha::ChaCha8Rng;
 
 fn main() {
     let n_inst: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(300);
-    let only: Option<String> = std::env::args().nth(2);
+    let only: Option<String> = std::env::args().nth(2).filter(|v| v != "all");
+    let seed: u64 = std::env::args().nth(3).and_then(|s| s.parse().ok()).unwrap_or(1);
     let cells = atc_cells();
     let m = Motion::default();
     let d = MctsConfig::default();
@@ -98,7 +99,7 @@ fn main() {
         ),
     ];
     let mut states: Vec<(RobotState, Vec<Node>, f64)> = vec![];
-    let mut inst_rng = ChaCha8Rng::seed_from_u64(1);
+    let mut inst_rng = ChaCha8Rng::seed_from_u64(seed);
     while states.len() < n_inst {
         let (root, cube) = atc_like_state(&mut inst_rng, &cells);
         let nodes = cube.nodes(DEFAULT_THRESHOLD).expect("valid cube");

@@ -89,9 +89,10 @@ pub enum Choice {
 
 /// Settings of the MCTS planner.
 ///
-/// [`MctsConfig::default`] is the tuned search (immediate successors, ordered expansion,
-/// epsilon-greedy rollouts, best-path choice; UCT with `kappa = 1` and 5000 iterations as in the
-/// paper); [`MctsConfig::paper`] is the search exactly as published.
+/// [`MctsConfig::default`] is the tuned search (immediate successors, ordered expansion, greedy
+/// rollouts with `epsilon = 0`, best-path choice; UCT with `kappa = 1` and 5000 iterations as in
+/// the paper), which draws no random numbers; [`MctsConfig::paper`] is the search exactly as
+/// published (random, seeded by the caller's generator).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MctsConfig {
     /// Iterations per planning call (`>= 1`).

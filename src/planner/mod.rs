@@ -95,7 +95,7 @@ impl Planner {
 
     /// Plan from `root` over `nodes` (sorted by time, as [`Heatcube::nodes`] returns them).
     /// Only nodes reachable from the robot count. `None` when no node is reachable. The exact
-    /// planner ignores `rng`.
+    /// planner and the default (deterministic) MCTS settings draw nothing from `rng`.
     pub fn plan<R: Rng + ?Sized>(
         &self,
         root: RobotState,
