@@ -5,7 +5,7 @@
 //! * [`nodes`]: [`Heatcube`], [`Node`], thresholding and time windows.
 //! * [`mcts`]: UCT search with random rollouts ([`MctsConfig`]).
 //! * [`exact`]: the optimal path as a longest path in the time-ordered node DAG.
-//! * [`travel`]: [`Motion`], reachability and per-step positions.
+//! * [`mod@travel`]: [`Motion`], reachability and per-step positions.
 //!
 //! Receding horizon: plan from the robot state, travel to the plan's first node
 //! ([`travel::travel`]), sense at its time, rebuild the heatcube and plan again.
