@@ -7,6 +7,7 @@
 //! 1. [`scene`]: the domain, its obstacles and one upward ray per obstacle.
 //! 2. [`homotopy`]: h-signature words of polylines (crossings of the rays), free-group
 //!    reduction and prefix compatibility.
+//! 3. [`planner`]: OPTW nodes from a heatcube, MCTS and the exact longest-path planner.
 //!
 //! Every public function validates its input and returns a `Result`; nothing here panics on
 //! user data.
@@ -15,6 +16,7 @@ pub mod data;
 pub mod eval;
 pub mod gain;
 pub mod homotopy;
+pub mod planner;
 pub mod scene;
 
 #[cfg(feature = "python")]

@@ -5,6 +5,7 @@
 mod convert;
 mod data;
 mod errors;
+mod planner;
 mod scene;
 
 use pyo3::prelude::*;
@@ -17,6 +18,8 @@ mod _core {
 
     #[pymodule_export]
     use super::data::{load_dataset, load_implicit_crowds};
+    #[pymodule_export]
+    use super::planner::{heatcube_nodes, plan_heatcube};
 
     use pyo3::prelude::*;
 
