@@ -7,14 +7,25 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 from __future__ import annotations
 
 from . import errors
-from ._core import Scene, __version__, format_word, parse_word
+from ._core import (
+    Belief,
+    HomotopicModel,
+    Scene,
+    __version__,
+    fit_gaussian_mixture,
+    format_word,
+    parse_word,
+)
 from .errors import HigEnvError
 
 __all__ = [
+    "Belief",
     "HigEnvError",
+    "HomotopicModel",
     "Scene",
     "__version__",
     "errors",
+    "fit_gaussian_mixture",
     "format_word",
     "parse_word",
 ]

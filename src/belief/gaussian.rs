@@ -117,13 +117,13 @@ pub type Sym2 = [f64; 3];
 #[inline]
 pub fn chol2(m: Sym2) -> Option<Sym2> {
     let [a, b, d] = m;
-    if !(a > 0.0) {
+    if a.is_nan() || a <= 0.0 {
         return None;
     }
     let l00 = a.sqrt();
     let l10 = b / l00;
     let s = d - l10 * l10;
-    if !(s > 0.0) {
+    if s.is_nan() || s <= 0.0 {
         return None;
     }
     Some([l00, l10, s.sqrt()])

@@ -327,8 +327,7 @@ impl HomotopicModel {
         if self.class_prior.len() != self.classes.len() {
             return bad("class prior and classes differ in length".into());
         }
-        if !self.class_prior.iter().all(|p| p.is_finite() && *p >= 0.0) || self.class_prior.iter().sum::<f64>() <= 0.0
-        {
+        if !self.class_prior.iter().all(|p| p.is_finite() && *p >= 0.0) || self.class_prior.iter().sum::<f64>() <= 0.0 {
             return bad(format!("class prior {:?} is not a distribution", self.class_prior));
         }
         for h in &self.classes {
@@ -362,7 +361,7 @@ impl HomotopicModel {
             }
             let scale = c.cov.diagonal().amax();
             for j in 0..d {
-                if !(c.cov[(j, j)] > 0.0) {
+                if c.cov[(j, j)].is_nan() || c.cov[(j, j)] <= 0.0 {
                     return bad(format!("component {i}: covariance diagonal {j} is {}", c.cov[(j, j)]));
                 }
                 for k in 0..j {

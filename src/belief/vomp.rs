@@ -82,7 +82,11 @@ pub struct Vomp {
 
 /// Validate a class word against the alphabet `±1..±n` and reduction.
 pub(crate) fn check_word(word: &Word, n_obstacles: usize) -> Result<(), ModelError> {
-    if let Some(&a) = word.letters().iter().find(|a| a.unsigned_abs() as usize > n_obstacles || **a == 0) {
+    if let Some(&a) = word
+        .letters()
+        .iter()
+        .find(|a| a.unsigned_abs() as usize > n_obstacles || **a == 0)
+    {
         return Err(ModelError::InvalidWord {
             word: word.to_string(),
             reason: format!("letter {a:+} is outside the alphabet ±1..±{n_obstacles}"),
@@ -161,7 +165,10 @@ impl Vomp {
             n as f64 / windows[s.len()] as f64
         };
         let mut nodes: BTreeMap<Vec<i32>, Vec<u64>> = BTreeMap::new();
-        nodes.insert(Vec::new(), all.get(&Vec::new()).cloned().unwrap_or_else(|| vec![0; n_sym]));
+        nodes.insert(
+            Vec::new(),
+            all.get(&Vec::new()).cloned().unwrap_or_else(|| vec![0; n_sym]),
+        );
         let mut stack: Vec<Vec<i32>> = all
             .keys()
             .filter(|k| k.len() == 1 && p_str(k) >= config.epsilon)
@@ -461,7 +468,10 @@ mod tests {
         let prior = v.class_prior(&classes);
         assert!((prior.iter().sum::<f64>() - 1.0).abs() < 1e-12);
         // Ordered like the training frequencies 40 > 25 > 20 > 15.
-        assert!(prior[0] > prior[1] && prior[1] > prior[2] && prior[2] > prior[3], "{prior:?}");
+        assert!(
+            prior[0] > prior[1] && prior[1] > prior[2] && prior[2] > prior[3],
+            "{prior:?}"
+        );
         // Words the training data make likely carry most of the mass.
         let mass: f64 = classes.iter().map(|h| v.prob(h)).sum();
         assert!(mass > 0.6, "{mass}");

@@ -35,6 +35,25 @@ impl ToPyErr for crate::homotopy::WordParseError {
     }
 }
 
+impl ToPyErr for crate::belief::ModelError {
+    fn class(&self) -> &'static str {
+        use crate::belief::ModelError as E;
+        match self {
+            E::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => "DataNotFoundError",
+            E::Io { .. } => "ModelFileError",
+            E::Scene(e) => e.class(),
+            e if e.is_file_format() => "ModelFileError",
+            _ => "InvalidArgumentError",
+        }
+    }
+}
+
+impl ToPyErr for crate::belief::BeliefError {
+    fn class(&self) -> &'static str {
+        "InvalidArgumentError"
+    }
+}
+
 /// Convert any core error to its named Python exception.
 pub(crate) fn to_py_err<E: ToPyErr + std::fmt::Display>(e: E) -> PyErr {
     Python::attach(|py| named(py, e.class(), e.to_string()))

@@ -2,6 +2,7 @@
 //!
 //! One file per Python-visible area; this file only declares the `hig_env._core` module.
 
+mod belief;
 mod convert;
 mod errors;
 mod scene;
@@ -13,6 +14,9 @@ use pyo3::prelude::*;
 mod _core {
     #[pymodule_export]
     use super::scene::{format_word, parse_word, PyScene};
+
+    #[pymodule_export]
+    use super::belief::{fit_gaussian_mixture, PyBelief, PyHomotopicModel};
 
     use pyo3::prelude::*;
 
@@ -27,4 +31,6 @@ mod _core {
 fn _assert_send_sync() {
     fn is<T: Send + Sync>() {}
     is::<crate::Scene>();
+    is::<crate::belief::Belief>();
+    is::<crate::belief::HomotopicModel>();
 }
