@@ -22,11 +22,17 @@ fn prepared() -> Belief {
 
 fn bench(c: &mut Criterion) {
     let base = prepared();
+    // The steady state of in-place updates (amortised growth): room for the next detection.
+    let fresh = || {
+        let mut b = base.clone();
+        b.reserve(1);
+        b
+    };
     let m0 = base.model().components()[0].mean.clone();
     let z = [m0[100] + 0.1, m0[101] + 0.1];
     c.bench_function("belief_update_detection_39c_T100_after10", |bch| {
         bch.iter_batched(
-            || base.clone(),
+            fresh,
             |mut b| {
                 black_box(b.update([z[0] + 1.5, z[1]], 50, Some(z)).unwrap());
                 b
@@ -36,7 +42,7 @@ fn bench(c: &mut Criterion) {
     });
     c.bench_function("belief_update_miss_39c_T100_after10", |bch| {
         bch.iter_batched(
-            || base.clone(),
+            fresh,
             |mut b| {
                 black_box(b.update([z[0] + 1.5, z[1]], 50, None).unwrap());
                 b

@@ -492,3 +492,58 @@ fn model_files_round_trip_and_fail_clearly() {
     assert!(matches!(e, ModelError::Io { .. }));
     assert!(e.to_string().contains("absent.hig"));
 }
+
+mod properties {
+    use super::*;
+    use hig_env::belief::gaussian::psd2;
+    use proptest::prelude::*;
+
+    fn small_model() -> Arc<HomotopicModel> {
+        static MODEL: std::sync::OnceLock<Arc<HomotopicModel>> = std::sync::OnceLock::new();
+        Arc::clone(MODEL.get_or_init(|| Arc::new(common::synthetic_model(5, 2, 20, 12))))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        #[test]
+        fn psd_projection(a in -5.0f64..5.0, b in -5.0f64..5.0, d in -5.0f64..5.0) {
+            let p = psd2([a, b, d]);
+            prop_assert!(p[0] >= -1e-12 && p[2] >= -1e-12);
+            prop_assert!(p[0] * p[2] - p[1] * p[1] >= -1e-9);
+            let q = psd2(p);
+            for i in 0..3 {
+                prop_assert!((p[i] - q[i]).abs() < 1e-9);
+            }
+        }
+
+        #[test]
+        fn any_measurement_sequence_keeps_a_proper_belief(
+            steps in proptest::collection::vec(
+                (0usize..3, -12.0f64..12.0, -12.0f64..12.0, proptest::option::of((-12.0f64..12.0, -12.0f64..12.0))),
+                1..25,
+            )
+        ) {
+            let model = small_model();
+            let mut b = Belief::new(Arc::clone(&model));
+            let mut t = 0;
+            for (dt, rx, ry, z) in steps {
+                t = (t + dt).min(19);
+                b.update([rx, ry], t, z.map(|(x, y)| [x, y])).unwrap();
+                let w = b.weights();
+                prop_assert!(w.iter().all(|v| v.is_finite() && *v >= 0.0));
+                prop_assert!((w.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+                let hb = b.homotopic_belief();
+                prop_assert!((hb.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+            }
+            for c in 0..model.n_components() {
+                let m = b.component_marginals(c).unwrap();
+                for s in 0..20 {
+                    let p = m.cov(s);
+                    prop_assert!(m.mean(s).iter().all(|v| v.is_finite()));
+                    prop_assert!(p[0] >= 0.0 && p[2] >= 0.0 && p[0] * p[2] - p[1] * p[1] >= -1e-12);
+                }
+            }
+        }
+    }
+}

@@ -103,6 +103,13 @@ impl PackedCholesky {
         }
     }
 
+    /// Reserve room for `rows` more rows.
+    pub fn reserve_rows(&mut self, rows: usize) {
+        let n = self.n;
+        let extra = rows * n + rows * (rows + 1) / 2;
+        self.data.reserve(extra);
+    }
+
     /// Approximate heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         self.data.capacity() * std::mem::size_of::<f64>()

@@ -233,6 +233,20 @@ impl Belief {
         }
     }
 
+    /// Pre-allocate room for `detections` more detections (the per-component factors grow
+    /// by two rows per detection; growth is amortised anyway, this only avoids reallocation
+    /// in a time-critical step).
+    pub fn reserve(&mut self, detections: usize) {
+        for st in &mut self.comps {
+            st.chol.reserve_rows(2 * detections);
+            st.alpha.reserve(2 * detections);
+        }
+        self.obs.reserve(2 * detections);
+        let k = self.model.n_components();
+        self.gammas.reserve(k * detections);
+        self.measurements.reserve(detections);
+    }
+
     /// Log weights from the stored sums plus `extra` per component (NaN treated as `-inf`).
     fn terms_sum(&self, extra: &[f64]) -> Vec<f64> {
         self.model
