@@ -40,6 +40,17 @@ fn bench(c: &mut Criterion) {
             BatchSize::SmallInput,
         )
     });
+    // The same on a belief whose buffers are exactly full (every factor reallocates).
+    c.bench_function("belief_update_detection_39c_T100_after10_realloc", |bch| {
+        bch.iter_batched(
+            || base.clone(),
+            |mut b| {
+                black_box(b.update([z[0] + 1.5, z[1]], 50, Some(z)).unwrap());
+                b
+            },
+            BatchSize::SmallInput,
+        )
+    });
     c.bench_function("belief_update_miss_39c_T100_after10", |bch| {
         bch.iter_batched(
             fresh,
