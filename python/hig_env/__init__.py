@@ -8,8 +8,11 @@ from __future__ import annotations
 
 from . import datasets, errors
 from ._core import (
+    Belief,
+    HomotopicModel,
     Scene,
     __version__,
+    fit_gaussian_mixture,
     format_word,
     heatcube_nodes,
     parse_word,
@@ -18,11 +21,14 @@ from ._core import (
 from .errors import HigEnvError
 
 __all__ = [
+    "Belief",
     "HigEnvError",
+    "HomotopicModel",
     "Scene",
     "__version__",
     "datasets",
     "errors",
+    "fit_gaussian_mixture",
     "format_word",
     "heatcube_nodes",
     "parse_word",

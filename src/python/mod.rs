@@ -2,6 +2,7 @@
 //!
 //! One file per Python-visible area; this file only declares the `hig_env._core` module.
 
+mod belief;
 mod convert;
 mod data;
 mod errors;
@@ -16,6 +17,8 @@ mod _core {
     #[pymodule_export]
     use super::scene::{format_word, parse_word, PyScene};
 
+    #[pymodule_export]
+    use super::belief::{fit_gaussian_mixture, PyBelief, PyHomotopicModel};
     #[pymodule_export]
     use super::data::{load_dataset, load_implicit_crowds};
     #[pymodule_export]
@@ -34,4 +37,6 @@ mod _core {
 fn _assert_send_sync() {
     fn is<T: Send + Sync>() {}
     is::<crate::Scene>();
+    is::<crate::belief::Belief>();
+    is::<crate::belief::HomotopicModel>();
 }

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import itertools
 
-import hig_env
 import numpy as np
 import pytest
+
+import hig_env
 from hig_env.errors import InvalidArgumentError
 
 
