@@ -65,6 +65,12 @@ impl Heatcube {
         self.values.iter().copied().fold(0.0, f64::max)
     }
 
+    /// OPTW nodes of the cube: `(cell, t)` pairs whose value is at least `threshold` times the
+    /// cube's maximum (see [`crate::planner::nodes_from_values`]).
+    pub fn nodes(&self, threshold: f64) -> Result<Vec<crate::planner::Node>, crate::planner::PlannerError> {
+        crate::planner::nodes_from_values(&self.values, self.n_times, &self.points, self.t_first, threshold)
+    }
+
     /// One time slice scattered onto the full grid (masked cells 0), length `grid.len()`.
     pub fn grid_slice(&self, t: usize, grid_len: usize) -> Vec<f64> {
         let mut out = vec![0.0; grid_len];
@@ -74,6 +80,26 @@ impl Heatcube {
         }
         out
     }
+}
+
+/// The heatcube of an online belief for every time after `t_now` (`t_now + 1 .. T - 1`):
+/// letter informations from the belief's class belief and partial signature, then [`build`].
+pub fn for_belief(belief: &crate::belief::Belief, kind: GainKind, t_now: usize) -> Heatcube {
+    let model = belief.model();
+    let scene = model.scene();
+    let kls = match kind {
+        GainKind::Homotopic => super::homotopic::letter_kls(
+            model.classes(),
+            belief.homotopic_belief(),
+            belief.rho(),
+            scene.n_obstacles(),
+        ),
+        GainKind::Metric => Vec::new(),
+    };
+    let t_end = model.t_len();
+    let t_first = (t_now + 1).min(t_end);
+    belief.prepare_marginals();
+    build(belief, scene, model.sensor(), kind, &kls, t_first..t_end)
 }
 
 /// Build the expected-gain cube over `times` (each `t >= 1` and `t < T`). `kls` are the letter

@@ -79,7 +79,7 @@ pub fn hig<M: MixtureView + ?Sized>(
                 return 0.0;
             }
             let (mu, s) = view.marginal(c, t);
-            w * sensor.gamma(xv, mu, &s) * g
+            w * super::gamma(sensor, xv, mu, &s) * g
         })
         .sum()
 }

@@ -28,7 +28,7 @@ pub fn mig<M: MixtureView + ?Sized>(view: &M, sensor: &SensorModel, x: [f64; 2],
             }
             let (mu, s) = view.marginal(c, t);
             let v = sensor.noise_var((xv - mu).norm());
-            w * sensor.gamma(xv, mu, &s) * gaussian_mi(&s, v)
+            w * super::gamma(sensor, xv, mu, &s) * gaussian_mi(&s, v)
         })
         .sum()
 }

@@ -15,6 +15,8 @@ use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 pub use heatcube::{GainKind, Heatcube};
 
+mod view;
+
 /// Read access to a Gaussian mixture over trajectories `y_0 .. y_{T-1}` in the plane.
 pub trait MixtureView {
     /// Number of components K.
@@ -31,47 +33,13 @@ pub trait MixtureView {
     fn joint(&self, c: usize, t: usize) -> (Vector4<f64>, Matrix4<f64>);
 }
 
-/// The sensor as the gain sees it (paper eqs. 2, 9, 10).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct SensorModel {
-    /// Peak detection probability A.
-    pub peak: f64,
-    /// Detection length scale r (m).
-    pub range: f64,
-    /// Noise growth alpha (m^2 per m of distance): `R(d) = (sigma0^2 + alpha d) I`.
-    pub alpha: f64,
-    /// Noise floor sigma0^2 (m^2).
-    pub sigma0_sq: f64,
-}
+/// The sensor model of the gains is the belief's (paper eqs. 2, 9, 10).
+pub use crate::belief::SensorParams as SensorModel;
 
-impl Default for SensorModel {
-    fn default() -> Self {
-        SensorModel {
-            peak: 1.0,
-            range: 4.0,
-            alpha: 0.01,
-            sigma0_sq: 1e-3,
-        }
-    }
-}
-
-impl SensorModel {
-    /// Measurement noise variance `sigma0^2 + alpha d` at distance `d` (eq. 2).
-    pub fn noise_var(&self, d: f64) -> f64 {
-        self.sigma0_sq + self.alpha * d
-    }
-
-    /// Detection probability of a target at distance `d`: `A exp(-d^2 / (2 r^2))` (eq. 9).
-    pub fn detect_prob(&self, d: f64) -> f64 {
-        self.peak * (-d * d / (2.0 * self.range * self.range)).exp()
-    }
-
-    /// Expected detection probability of a Gaussian target `N(mu, S)` from `x` (eq. 10):
-    /// `gamma = A det(S / r^2 + I)^(-1/2) exp(-1/2 (x - mu)^T (S + r^2 I)^(-1) (x - mu))`,
-    /// the exact integral of the detection model against the Gaussian.
-    pub fn gamma(&self, x: Vector2<f64>, mu: Vector2<f64>, s: &Matrix2<f64>) -> f64 {
-        GammaTerm::new(self, mu, s).eval(x)
-    }
+/// `gamma` of eq. 10 at `x` for the Gaussian `N(mu, S)`:
+/// `A det(S / r^2 + I)^(-1/2) exp(-1/2 (x - mu)^T (S + r^2 I)^(-1) (x - mu))`.
+pub fn gamma(sensor: &SensorModel, x: Vector2<f64>, mu: Vector2<f64>, s: &Matrix2<f64>) -> f64 {
+    GammaTerm::new(sensor, mu, s).eval(x)
 }
 
 /// Precomputed pieces of `gamma` for one Gaussian: evaluating it at many `x` costs one
@@ -94,7 +62,7 @@ impl GammaTerm {
         let det = a * d - b * b;
         let inv = [d / det, -b / det, a / det];
         // det(S / r^2 + I) = det(S + r^2 I) / r^4
-        let scale = sensor.peak / (det / (r2 * r2)).sqrt();
+        let scale = sensor.amplitude / (det / (r2 * r2)).sqrt();
         GammaTerm { mu, inv, scale }
     }
 
@@ -127,12 +95,15 @@ mod tests {
             .map(|_| {
                 let e = Vector2::new(StandardNormal.sample(&mut rng), StandardNormal.sample(&mut rng));
                 let y = mu + chol * e;
-                sensor.detect_prob((x - y).norm())
+                sensor.detection_prob([x[0], x[1]], [y[0], y[1]])
             })
             .sum::<f64>()
             / n as f64;
-        let g = sensor.gamma(x, mu, &s);
+        let g = gamma(&sensor, x, mu, &s);
         assert_relative_eq!(g, mc, max_relative = 0.01);
+        // The belief's own evaluation agrees.
+        let own = sensor.gamma([x[0], x[1]], [mu[0], mu[1]], [s[(0, 0)], s[(0, 1)], s[(1, 1)]]);
+        assert_relative_eq!(g, own, max_relative = 1e-12);
         let _: f64 = rng.random();
     }
 }

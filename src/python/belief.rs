@@ -20,6 +20,16 @@ use crate::{Point, Word};
 /// Per-component means and covariances returned to Python.
 type Blocks<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray3<f64>>);
 
+/// Run `f` catching a panic as a message (for work done with the GIL released).
+fn guard_plain<T>(f: impl FnOnce() -> T) -> Result<T, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|p| {
+        p.downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| p.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into())
+    })
+}
+
 fn invalid(py: Python<'_>, msg: String) -> PyErr {
     named(py, "InvalidArgumentError", msg)
 }
@@ -408,6 +418,35 @@ impl PyBelief {
             )
         })?;
         Ok(arr1(py, g.to_vec()))
+    }
+
+    /// Expected-gain heatcube for the times after `t_now` (default: the last measurement's time,
+    /// or 0): an array of shape (T - 1 - t_now, ny, nx) on the scene's sensing grid, NaN at
+    /// masked cells, and the first time it covers. `kind` is "homotopic" (eqs. 6-8) or
+    /// "metric" (eq. 14).
+    #[pyo3(signature = (kind = "homotopic", t_now = None))]
+    fn heatcube<'py>(
+        &self,
+        py: Python<'py>,
+        kind: &str,
+        t_now: Option<i64>,
+    ) -> PyResult<(Bound<'py, PyArray3<f64>>, usize)> {
+        let kind: crate::gain::GainKind = kind.parse().map_err(|e: String| invalid(py, e))?;
+        let t_now = match t_now {
+            Some(t) => self.time(py, t)?,
+            None => self.inner.measurements().last().map(|m| m.t).unwrap_or(0),
+        };
+        let b = &self.inner;
+        let cube = py.detach(|| guard_plain(|| crate::gain::heatcube::for_belief(b, kind, t_now)));
+        let cube = cube.map_err(|m| named(py, "InternalError", m))?;
+        let grid = &b.model().scene().grid;
+        let mut v = vec![f64::NAN; cube.n_times * grid.len()];
+        for t in 0..cube.n_times {
+            for (j, &cell) in cube.cells.iter().enumerate() {
+                v[t * grid.len() + cell] = cube.values[t * cube.cells.len() + j];
+            }
+        }
+        Ok((arr3(py, (cube.n_times, grid.ny(), grid.nx()), v), cube.t_first))
     }
 
     /// Posterior means (K, 2) and covariances (K, 2, 2) of every component at time t.

@@ -6,6 +6,7 @@ mod belief;
 mod convert;
 mod data;
 mod errors;
+mod gain;
 mod planner;
 mod scene;
 
@@ -21,6 +22,8 @@ mod _core {
     use super::belief::{fit_gaussian_mixture, PyBelief, PyHomotopicModel};
     #[pymodule_export]
     use super::data::{load_dataset, load_implicit_crowds};
+    #[pymodule_export]
+    use super::gain::crossing_probabilities;
     #[pymodule_export]
     use super::planner::{heatcube_nodes, plan_heatcube};
 

@@ -1,0 +1,217 @@
+"""Information gain and the heatcube on ATC, against independent NumPy/SciPy oracles."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import quad
+from scipy.stats import norm
+
+import hig_env
+from hig_env import datasets
+
+SENSOR_R = 4.0
+
+
+@pytest.fixture(scope="module")
+def atc(shared_data):
+    train = datasets.load("atc", split="train", data_dir=str(shared_data / "atc"))
+    test = datasets.load("atc", split="test", data_dir=str(shared_data / "atc"))
+    model = hig_env.HomotopicModel.fit(
+        train.trajectories, train.labels, "atc", n_components=3, seed=0
+    )
+    return model, test
+
+
+def initial_belief(model, traj):
+    b = hig_env.Belief(model)
+    b.update(traj[0] + 0.01, 0, traj[0])
+    return b
+
+
+def _integrate(f, lo: float, hi: float) -> float:
+    """Adaptive quadrature of a function of a standard normal variable over [lo, hi], clipped
+    to [-38, 38] where the density is non-zero in double precision."""
+    lo, hi = max(lo, -38.0), min(hi, 38.0)
+    if hi <= lo:
+        return 0.0
+    val, _ = quad(f, lo, hi, epsabs=1e-15, epsrel=1e-13, limit=200)
+    return val
+
+
+def x_crossings(u: float, v: float, r: float) -> tuple[float, float]:
+    """P(X < u, Y >= v) and P(X >= u, Y < v) for standard normals with correlation r, by
+    integrating phi(x) Phi(+-(r x - v) / sqrt(1 - r^2)) over x."""
+    if abs(r) > 1 - 1e-12:
+        y = lambda x: r * x  # noqa: E731  (Y is a deterministic function of X)
+        right = _integrate(lambda x: norm.pdf(x) * (y(x) >= v), -np.inf, u)
+        left = _integrate(lambda x: norm.pdf(x) * (y(x) < v), u, np.inf)
+        return right, left
+    s = np.sqrt(1 - r * r)
+    right = _integrate(lambda x: norm.pdf(x) * norm.cdf((r * x - v) / s), -np.inf, u)
+    left = _integrate(lambda x: norm.pdf(x) * norm.cdf((v - r * x) / s), u, np.inf)
+    return right, left
+
+
+def crossing_oracle(m, S, x, y0, top):
+    s1, s2 = np.sqrt(S[0, 0]), np.sqrt(S[2, 2])
+    u, v = (x - m[0]) / s1, (x - m[2]) / s2
+    r = np.clip(S[0, 2] / (s1 * s2), -1, 1)
+    right, left = x_crossings(u, v, r)
+    dx = m[2] - m[0]
+    f = np.clip((x - m[0]) / dx, 0, 1) if abs(dx) > 1e-12 else 0.5
+    w = np.array([1 - f, f])
+    my = w @ m[[1, 3]]
+    sy = np.sqrt(w @ S[np.ix_([1, 3], [1, 3])] @ w)
+    on_ray = max(norm.cdf((top - my) / sy) - norm.cdf((y0 - my) / sy), 0.0)
+    return right * on_ray, left * on_ray
+
+
+def reduce_push(word, letter):
+    word = list(word)
+    if word and word[-1] == -letter:
+        word.pop()
+    else:
+        word.append(letter)
+    return tuple(word)
+
+
+def letter_kls(classes, belief, rho, n_obstacles):
+    out = {}
+    for k in range(1, n_obstacles + 1):
+        for letter in (k, -k):
+            nxt = reduce_push(rho, letter)
+            mass = sum(b for h, b in zip(classes, belief, strict=True) if h[: len(nxt)] == nxt)
+            if 0 < mass < 1:
+                out[letter] = -np.log(mass)
+    return out
+
+
+def gamma_oracle(x, mu, S, r=SENSOR_R):
+    d = x - mu
+    A = S + r * r * np.eye(2)
+    return np.linalg.det(S / r**2 + np.eye(2)) ** -0.5 * np.exp(-0.5 * d @ np.linalg.solve(A, d))
+
+
+def hig_slice_oracle(model, belief, scene, t):
+    classes = [tuple(c) for c in model.classes]
+    kls = letter_kls(classes, belief.homotopic_belief, tuple(belief.rho), scene.n_obstacles)
+    w = belief.weights
+    jm, jS = belief.joint(t - 1)
+    mm, mS = belief.marginal(t)
+    G = np.zeros(len(w))
+    for c in range(len(w)):
+        for letter, kl in kls.items():
+            x, y0, top = scene.rays[abs(letter) - 1]
+            pr, pl = crossing_oracle(jm[c], jS[c], x, y0, top)
+            G[c] += kl * (pr if letter > 0 else pl)
+    gx, gy = np.meshgrid(scene.grid_x, scene.grid_y)
+    out = np.full(gx.shape, np.nan)
+    for iy, ix in zip(*np.nonzero(scene.grid_mask), strict=True):
+        x = np.array([gx[iy, ix], gy[iy, ix]])
+        out[iy, ix] = sum(
+            w[c] * G[c] * gamma_oracle(x, mm[c], mS[c]) for c in range(len(w)) if w[c] * G[c] > 0
+        )
+    return out
+
+
+def test_hig_slice_matches_numpy(atc):
+    model, test = atc
+    scene = hig_env.Scene.builtin("atc")
+    checked = 0
+    for i in range(4):
+        belief = initial_belief(model, test.trajectories[i])
+        cube, t_first = belief.heatcube("homotopic", 0)
+        assert t_first == 1 and cube.shape == (99, 12, 12)
+        assert np.all(np.isnan(cube) == ~scene.grid_mask[None])
+        assert np.nanmin(cube) >= 0.0
+        per_t = np.nansum(cube, axis=(1, 2))
+        if per_t.max() <= 0:
+            continue
+        t = t_first + int(np.argmax(per_t))
+        want = hig_slice_oracle(model, belief, scene, t)
+        got = cube[t - t_first]
+        scale = np.nanmax(want)
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * scale)
+        checked += 1
+    assert checked >= 2
+
+
+def test_crossing_probabilities_match_monte_carlo(atc):
+    model, test = atc
+    scene = hig_env.Scene.builtin("atc")
+    rng = np.random.default_rng(0)
+    n = 100_000
+    compared = 0
+    for i in range(3):
+        belief = initial_belief(model, test.trajectories[i])
+        means = belief.posterior_means()
+        for c in range(0, model.n_components, 5):
+            # A time where the component's mean passes one of the ray columns.
+            for k, (x, y0, top) in enumerate(scene.rays):
+                side = np.sign(means[c, :, 0] - x)
+                flips = np.flatnonzero(side[:-1] != side[1:])
+                if len(flips) == 0:
+                    continue
+                t = int(flips[0])
+                jm, jS = belief.joint(t)
+                m, S = jm[c], jS[c]
+                got = hig_env.crossing_probabilities(m, S, x, y0, top)
+                smp = rng.multivariate_normal(m, S, size=n)
+                f = np.clip((x - m[0]) / (m[2] - m[0]), 0, 1)
+                yc = (1 - f) * smp[:, 1] + f * smp[:, 3]
+                # The definition (SPEC 5, eq. 8) is a product: the x-crossing rectangle
+                # probability times the probability that the height at the crossing is on the
+                # ray. Estimate each factor from the samples.
+                on = np.mean((yc >= y0) & (yc <= top))
+                mc_r = np.mean((smp[:, 0] < x) & (smp[:, 2] >= x))
+                mc_l = np.mean((smp[:, 0] >= x) & (smp[:, 2] < x))
+                for p, q in zip(got, (mc_r * on, mc_l * on), strict=True):
+                    # Delta-method standard error of a product of two sample means.
+                    se = np.sqrt((q * (1 - q) + q * q) / n) + 1e-4
+                    assert abs(p - q) <= 3 * se, (k, c, t, p, q)
+                compared += 1
+                break
+    assert compared >= 5
+
+
+def test_hig_is_zero_when_the_class_is_known(atc):
+    model, test = atc
+    traj = test.trajectories[0]
+    b = hig_env.Belief(model)
+    for t in range(0, 100, 3):
+        b.update(traj[t], t, traj[t])
+    hb = b.homotopic_belief
+    cube, _ = b.heatcube("homotopic", 0)
+    if np.isclose(hb.max(), 1.0):
+        assert np.nanmax(cube) == 0.0
+    # The metric gain never vanishes this way, and both are non-negative.
+    mcube, _ = b.heatcube("metric", 0)
+    assert np.nanmin(mcube) >= 0.0 and np.nanmax(mcube) > 0.0
+
+
+def near_obstacle_fraction(cube, scene, radius=3.0):
+    gx, gy = np.meshgrid(scene.grid_x, scene.grid_y)
+    near = np.array(
+        [
+            [scene.distance_to_obstacles(x, y) <= radius for x, y in zip(rx, ry, strict=True)]
+            for rx, ry in zip(gx, gy, strict=True)
+        ]
+    )
+    mass = np.nansum(cube, axis=0)
+    return mass[near].sum() / mass.sum()
+
+
+def test_hig_is_sparser_than_mig(atc):
+    model, test = atc
+    scene = hig_env.Scene.builtin("atc")
+    fh, fm = [], []
+    for i in range(8):
+        belief = initial_belief(model, test.trajectories[i])
+        h, _ = belief.heatcube("homotopic", 0)
+        m, _ = belief.heatcube("metric", 0)
+        if np.nansum(h) > 0:
+            fh.append(near_obstacle_fraction(h, scene))
+            fm.append(near_obstacle_fraction(m, scene))
+    print(f"mass within 3 m of an obstacle: HIG {np.mean(fh):.3f}, MIG {np.mean(fm):.3f}")
+    assert np.mean(fh) > np.mean(fm)
