@@ -21,6 +21,7 @@ pub mod eval;
 pub mod gain;
 pub mod homotopy;
 pub mod planner;
+pub mod rng;
 pub mod scene;
 
 #[cfg(feature = "python")]
