@@ -7,6 +7,7 @@
 //! 1. [`scene`]: the domain, its obstacles and one upward ray per obstacle.
 //! 2. [`homotopy`]: h-signature words of polylines (crossings of the rays), free-group
 //!    reduction and prefix compatibility.
+//! 3. [`planner`]: OPTW nodes from a heatcube, MCTS and the exact longest-path planner.
 //! 3. [`data`]: trajectories and labelled datasets.
 //! 4. [`belief`]: the VOMP class prior, the homotopic Gaussian mixture, the sensor model and
 //!    the online posterior.
@@ -20,6 +21,8 @@ pub mod env;
 pub mod eval;
 pub mod gain;
 pub mod homotopy;
+pub mod planner;
+pub mod rng;
 pub mod scene;
 
 #[cfg(feature = "python")]

@@ -7,18 +7,35 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 from __future__ import annotations
 
 from . import datasets, errors
-from ._core import Scene, __version__, format_word, parse_word
+from ._core import (
+    Belief,
+    HomotopicModel,
+    Scene,
+    __version__,
+    crossing_probabilities,
+    fit_gaussian_mixture,
+    format_word,
+    heatcube_nodes,
+    parse_word,
+    plan_heatcube,
+)
 from .errors import HigEnvError
 
 __all__ = [
     "ENV_IDS",
+    "Belief",
     "HigEnvError",
+    "HomotopicModel",
     "Scene",
     "__version__",
+    "crossing_probabilities",
     "datasets",
     "errors",
+    "fit_gaussian_mixture",
     "format_word",
+    "heatcube_nodes",
     "parse_word",
+    "plan_heatcube",
 ]
 
 

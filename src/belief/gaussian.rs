@@ -103,6 +103,13 @@ impl PackedCholesky {
         }
     }
 
+    /// Reserve room for `rows` more rows.
+    pub fn reserve_rows(&mut self, rows: usize) {
+        let n = self.n;
+        let extra = rows * n + rows * (rows + 1) / 2;
+        self.data.reserve(extra);
+    }
+
     /// Approximate heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         self.data.capacity() * std::mem::size_of::<f64>()
@@ -117,13 +124,13 @@ pub type Sym2 = [f64; 3];
 #[inline]
 pub fn chol2(m: Sym2) -> Option<Sym2> {
     let [a, b, d] = m;
-    if !(a > 0.0) {
+    if a.is_nan() || a <= 0.0 {
         return None;
     }
     let l00 = a.sqrt();
     let l10 = b / l00;
     let s = d - l10 * l10;
-    if !(s > 0.0) {
+    if s.is_nan() || s <= 0.0 {
         return None;
     }
     Some([l00, l10, s.sqrt()])

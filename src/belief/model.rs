@@ -361,7 +361,7 @@ impl HomotopicModel {
             }
             let scale = c.cov.diagonal().amax();
             for j in 0..d {
-                if !(c.cov[(j, j)] > 0.0) {
+                if c.cov[(j, j)].is_nan() || c.cov[(j, j)] <= 0.0 {
                     return bad(format!("component {i}: covariance diagonal {j} is {}", c.cov[(j, j)]));
                 }
                 for k in 0..j {

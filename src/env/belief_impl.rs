@@ -3,12 +3,11 @@
 
 use std::sync::Arc;
 
-use nalgebra::{DMatrix, DVector, Matrix2, Matrix4, Vector2, Vector4};
+use nalgebra::{DMatrix, DVector};
 
 use super::{EnvConfig, EnvError, EnvShared, Posterior};
-use crate::belief::{homotopic_belief, Belief, DetectionModel, HomotopicModel, SensorParams};
+use crate::belief::{homotopic_belief, Belief, HomotopicModel};
 use crate::data::Dataset;
-use crate::gain::{MixtureView, SensorModel};
 use crate::scene::Point;
 use crate::Word;
 
@@ -38,27 +37,6 @@ impl GroundTruthFactors {
             })
             .collect();
         GroundTruthFactors { factors }
-    }
-}
-
-impl MixtureView for Belief {
-    fn n_components(&self) -> usize {
-        self.model().n_components()
-    }
-    fn t_len(&self) -> usize {
-        self.model().t_len()
-    }
-    fn weight(&self, c: usize) -> f64 {
-        self.weights().get(c).copied().unwrap_or(0.0)
-    }
-    fn class_of(&self, c: usize) -> usize {
-        self.model().components().get(c).map_or(0, |k| k.class)
-    }
-    fn marginal(&self, c: usize, t: usize) -> (Vector2<f64>, Matrix2<f64>) {
-        Belief::marginal(self, c, t).unwrap_or_else(|_| (Vector2::zeros(), Matrix2::identity()))
-    }
-    fn joint(&self, c: usize, t: usize) -> (Vector4<f64>, Matrix4<f64>) {
-        Belief::joint(self, c, t).unwrap_or_else(|_| (Vector4::zeros(), Matrix4::identity()))
     }
 }
 
@@ -147,30 +125,11 @@ impl Posterior for Belief {
     }
 }
 
-/// The gain module's view of the model's sensor (Gaussian detection, eqs. 2, 9, 10).
-pub fn sensor_model(p: &SensorParams) -> SensorModel {
-    SensorModel {
-        peak: p.amplitude,
-        range: p.range,
-        alpha: p.alpha,
-        sigma0_sq: p.sigma0_sq,
-    }
-}
-
 impl EnvShared<Belief> {
     /// Shared state of envs over `data` (a split) with the fitted `model`. The simulated sensor
-    /// of `config` is replaced by the model's, so the measurements and the belief agree; the
-    /// model's detection must be the Gaussian one (eq. 9).
+    /// of `config` is replaced by the model's, so the measurements and the belief agree.
     pub fn from_model(mut config: EnvConfig, model: Arc<HomotopicModel>, data: Arc<Dataset>) -> Result<Self, EnvError> {
-        let p = model.sensor();
-        if p.detection != DetectionModel::Gaussian {
-            return Err(EnvError::InvalidConfig {
-                field: "sensor.detection",
-                value: format!("{:?}", p.detection),
-                reason: "the env simulates the Gaussian detection model (eq. 9)".into(),
-            });
-        }
-        config.sensor = sensor_model(p);
+        config.sensor = *model.sensor();
         let scene = Arc::new(model.scene().clone());
         let prior = Belief::new(model);
         EnvShared::new(config, scene, prior, data)
@@ -180,7 +139,7 @@ impl EnvShared<Belief> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::belief::{Component, Vomp, VompConfig};
+    use crate::belief::{Component, SensorParams, Vomp, VompConfig};
     use crate::scene::Scene;
 
     /// Two straight-line classes in sim3 (below all obstacles, and over obstacle 2 only).

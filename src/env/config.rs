@@ -67,7 +67,7 @@ pub struct EnvConfig {
     pub action_mode: ActionMode,
     /// Robot speed, metres per time step (the paper: 1).
     pub robot_speed: f64,
-    /// The simulated sensor (detection `A exp(-d^2 / 2 r^2)`, noise `R(d)`).
+    /// The simulated sensor (detection `A exp(-d^2 / 2 r^2)` or a hard disc, noise `R(d)`).
     pub sensor: SensorModel,
     /// Robot start relative to the pedestrian's first position (the reference: (0.01, 0.01)).
     pub start_offset: [f64; 2],
@@ -110,18 +110,12 @@ impl EnvConfig {
         if !(self.robot_speed.is_finite() && self.robot_speed > 0.0) {
             return Err(bad("robot_speed", self.robot_speed, "must be finite and > 0"));
         }
-        let s = &self.sensor;
-        if !(s.peak > 0.0 && s.peak <= 1.0) {
-            return Err(bad("sensor.peak", s.peak, "must be in (0, 1]"));
-        }
-        if !(s.range.is_finite() && s.range > 0.0) {
-            return Err(bad("sensor.range", s.range, "must be finite and > 0"));
-        }
-        if !(s.alpha.is_finite() && s.alpha >= 0.0) {
-            return Err(bad("sensor.alpha", s.alpha, "must be finite and >= 0"));
-        }
-        if !(s.sigma0_sq.is_finite() && s.sigma0_sq > 0.0) {
-            return Err(bad("sensor.sigma0_sq", s.sigma0_sq, "must be finite and > 0"));
+        if let Err(e) = self.sensor.validate() {
+            return Err(EnvError::InvalidConfig {
+                field: "sensor",
+                value: format!("{:?}", self.sensor),
+                reason: e.to_string(),
+            });
         }
         for v in self.start_offset {
             if !v.is_finite() {

@@ -21,7 +21,7 @@ pub mod rng;
 pub mod single;
 
 pub use batch::{Autoreset, BatchEnv, BatchOut};
-pub use belief_impl::{sensor_model, GROUND_TRUTH_NOISE};
+pub use belief_impl::{GroundTruthFactors, GROUND_TRUTH_NOISE};
 pub use config::{ActionMode, EnvConfig, RewardMode};
 pub use error::EnvError;
 pub use obs::{ObsField, ObsLayout};

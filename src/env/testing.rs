@@ -102,10 +102,8 @@ impl Posterior for StubBelief {
     fn update(&mut self, robot: Point, t: usize, z: Option<Point>) -> Result<(), String> {
         for c in 0..self.comps.len() {
             let (mu, s) = self.marginal(c, t);
-            let g = self
-                .sensor
-                .gamma(Vector2::new(robot[0], robot[1]), mu, &s)
-                .clamp(1e-300, 1.0 - 1e-12);
+            let g =
+                crate::gain::gamma(&self.sensor, Vector2::new(robot[0], robot[1]), mu, &s).clamp(1e-300, 1.0 - 1e-12);
             match z {
                 None => self.logw[c] += (1.0 - g).ln(),
                 Some(z) => {

@@ -46,6 +46,19 @@ impl ToPyErr for crate::data::DataError {
     }
 }
 
+impl ToPyErr for crate::belief::ModelError {
+    fn class(&self) -> &'static str {
+        use crate::belief::ModelError as E;
+        match self {
+            E::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => "DataNotFoundError",
+            E::Io { .. } => "ModelFileError",
+            E::Scene(e) => e.class(),
+            e if e.is_file_format() => "ModelFileError",
+            _ => "InvalidArgumentError",
+        }
+    }
+}
+
 impl ToPyErr for crate::env::EnvError {
     fn class(&self) -> &'static str {
         use crate::env::EnvError as E;
@@ -55,6 +68,18 @@ impl ToPyErr for crate::env::EnvError {
             E::Belief { .. } => "InternalError",
             _ => "InvalidArgumentError",
         }
+    }
+}
+
+impl ToPyErr for crate::planner::PlannerError {
+    fn class(&self) -> &'static str {
+        "InvalidArgumentError"
+    }
+}
+
+impl ToPyErr for crate::belief::BeliefError {
+    fn class(&self) -> &'static str {
+        "InvalidArgumentError"
     }
 }
 

@@ -2,10 +2,13 @@
 //!
 //! One file per Python-visible area; this file only declares the `hig_env._core` module.
 
+mod belief;
 mod convert;
 mod data;
 mod env;
 mod errors;
+mod gain;
+mod planner;
 mod scene;
 
 use pyo3::prelude::*;
@@ -17,7 +20,13 @@ mod _core {
     use super::scene::{format_word, parse_word, PyScene};
 
     #[pymodule_export]
+    use super::belief::{fit_gaussian_mixture, PyBelief, PyHomotopicModel};
+    #[pymodule_export]
     use super::data::{load_dataset, load_implicit_crowds};
+    #[pymodule_export]
+    use super::gain::crossing_probabilities;
+    #[pymodule_export]
+    use super::planner::{heatcube_nodes, plan_heatcube};
 
     #[pymodule_export]
     use super::env::{PyBatchCore, PyEnvModel, PyTrackingCore};
@@ -36,4 +45,6 @@ fn _assert_send_sync() {
     fn is<T: Send + Sync>() {}
     is::<crate::Scene>();
     is::<crate::env::TrackingEnv<crate::belief::Belief>>();
+    is::<crate::belief::Belief>();
+    is::<crate::belief::HomotopicModel>();
 }

@@ -29,7 +29,8 @@ def stub_names() -> dict[str, set[str] | None]:
 
 
 def test_stub_matches_module():
-    stubs = stub_names()
+    # Underscored stub classes are typing helpers (TypedDicts), not module attributes.
+    stubs = {k: v for k, v in stub_names().items() if not k.startswith("_") or k == "__version__"}
     public = {n for n in dir(core) if not n.startswith("_")} | {"__version__"}
     assert set(stubs) == public, (
         f"stub-only {set(stubs) - public}, module-only {public - set(stubs)}"
