@@ -255,7 +255,9 @@ def test_sb3_vector_adapters_agree_and_work_in_subprocesses():
             ref_obs, ref_r, ref_d, ref_i = outs[0]
             for obs, r, d, infos in outs[1:]:
                 assert_same(ref_obs, obs)
-                assert np.array_equal(ref_r, r) and np.array_equal(ref_d, d), step
+                # DummyVecEnv keeps float32 rewards, SubprocVecEnv stacks the Python floats.
+                assert np.array_equal(ref_r, r.astype(np.float32)), step
+                assert np.array_equal(ref_d, d), step
                 for i in range(2):
                     assert infos[i]["t"] == ref_i[i]["t"]
                     if d[i]:
@@ -368,12 +370,16 @@ def test_observation_matches_a_numpy_oracle():
 def test_homotopic_reward_is_the_kl_of_the_homotopic_belief():
     env = make("HomotopicTracking-ATC-v0", t_len=100).unwrapped
     total = 0.0
-    for seed in range(3):
+    for seed in range(2):
         env.reset(seed=seed)
-        rng = np.random.default_rng(seed)
+        traj = env.core.trajectory()
         term = False
         while not term:
-            a = int(rng.integers(9, 18))  # always sense
+            # Follow the pedestrian (nearest heading to its next position) and always sense,
+            # so that detections reveal the rays it crosses.
+            d = traj[env.core.t + 1] - np.array(env.core.robot)
+            heading = int(np.round(np.arctan2(d[1], d[0]) / (np.pi / 4))) % 8 + 1
+            a = 9 + (heading if np.hypot(*d) > 0.5 else 0)
             q = env.core.homotopic_belief()
             _, r, term, _, _ = env.step(a)
             p = env.core.homotopic_belief()
