@@ -20,9 +20,13 @@ from ._core import (
     plan_heatcube,
 )
 from .errors import HigEnvError
+from .policies import GreedyPolicy, MCTSPolicy, RandomPolicy
 
 __all__ = [
     "ENV_IDS",
+    "GreedyPolicy",
+    "MCTSPolicy",
+    "RandomPolicy",
     "Belief",
     "HigEnvError",
     "HomotopicModel",

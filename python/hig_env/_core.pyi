@@ -1,7 +1,7 @@
 """Type stubs of the compiled core ``hig_env._core``."""
 
 import os
-from typing import Literal, TypedDict
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -189,7 +189,6 @@ def fit_gaussian_mixture(
     tol: float = 1e-3,
     max_iter: int = 100,
 ) -> dict[str, object]: ...
-
 def crossing_probabilities(
     mean: npt.NDArray[np.float64],
     cov: npt.NDArray[np.float64],
@@ -243,6 +242,8 @@ class EnvModel:
     @property
     def robot_speed(self) -> float: ...
     @property
+    def workspace(self) -> tuple[float, float, float, float]: ...
+    @property
     def sensor_range(self) -> float: ...
     def trajectories(self) -> npt.NDArray[np.float64]: ...
 
@@ -281,6 +282,25 @@ class TrackingCore:
     @property
     def rho(self) -> str: ...
     def component_means(self, c: int) -> npt.NDArray[np.float64]: ...
+    def plan(
+        self,
+        gain: str = "homotopic",
+        planner: str = "mcts",
+        iterations: int = 5000,
+        seed: int = 0,
+        threshold: float = 0.8,
+    ) -> tuple[float, float, int, float] | None: ...
+
+def reference_episode(
+    model: EnvModel,
+    seed: int,
+    trajectory: int,
+    gain: str = "homotopic",
+    planner: str = "mcts",
+    iterations: int = 5000,
+    plan_seed: int = 0,
+    threshold: float = 0.8,
+) -> dict[str, Any]: ...
 
 class BatchCore:
     def __init__(

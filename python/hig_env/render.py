@@ -36,7 +36,7 @@ class Renderer:
         self.human = human
         self.top_k = 3
         scene = env.model.scene
-        x0, x1, y0, y1 = scene.bounds
+        x0, x1, y0, y1 = env.model.workspace
         height = float(np.clip(width * (y1 - y0) / max(x1 - x0, 1e-9), 0.5 * width, 1.5 * width))
         size = (width, height + 0.5)
         if human and _interactive_backend():
@@ -58,7 +58,7 @@ class Renderer:
         self._reps = np.asarray(scene.representative_points)
         xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
         self._grid = (xs, ys, np.asarray(scene.grid_mask).reshape(len(ys), len(xs)))
-        self._bounds = scene.bounds
+        self._bounds = env.model.workspace
 
     def reset(self) -> None:
         """Start of a new episode (nothing kept between episodes)."""

@@ -8,9 +8,11 @@
 //!   rescaled to norm 1 when its norm exceeds 1 (so the robot never exceeds its speed);
 //!   sense when `s > 0`.
 //!
-//! The robot cannot leave the domain: a move whose segment would cross the boundary stops
-//! just inside it (1e-6 m before the first crossing). Obstacles do not block the robot (it
-//! senses from above, as in the paper's holonomic model).
+//! The robot moves in the scene's [`Workspace`]: the axis-aligned box that covers the walkable
+//! domain and the planner's sensing grid (the reference planner's sensing locations partly lie
+//! outside the drawn ATC boundary, and its robot moves straight to them). Obstacles and the
+//! walkable boundary do not block the robot (it senses from above, as in the paper's
+//! holonomic model); a move that would leave the box stops on its edge.
 
 use super::EnvError;
 use crate::scene::{Point, Scene};
@@ -77,67 +79,84 @@ pub fn decode_continuous(a: &[f32], speed: f64) -> Result<Decoded, EnvError> {
     })
 }
 
-/// Parameter `s` in `(0, 1]` of the first crossing of segment `p -> q` with an edge of the
-/// closed polygon, if any.
-fn first_crossing(poly: &[Point], p: Point, q: Point) -> Option<f64> {
-    let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
-    let n = poly.len();
-    let mut best: Option<f64> = None;
-    for i in 0..n {
-        let a = poly[i];
-        let b = poly[(i + 1) % n];
-        let (ex, ey) = (b[0] - a[0], b[1] - a[1]);
-        let den = dx * ey - dy * ex;
-        if den == 0.0 {
-            continue;
-        }
-        let (wx, wy) = (a[0] - p[0], a[1] - p[1]);
-        let s = (wx * ey - wy * ex) / den;
-        let u = (wx * dy - wy * dx) / den;
-        if s > 0.0 && s <= 1.0 && (0.0..=1.0).contains(&u) && best.map_or(true, |b| s < b) {
-            best = Some(s);
-        }
-    }
-    best
+/// The box the robot moves in: `[lo, hi]` per axis.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Workspace {
+    /// Lower corner.
+    pub lo: Point,
+    /// Upper corner.
+    pub hi: Point,
 }
 
-/// Where the robot ends when it tries to move from `p` by `delta` (see the module docs).
-/// From a point outside the domain (only possible at the start) the move is taken as is.
-pub fn clip_move(scene: &Scene, p: Point, delta: Point) -> Point {
-    let q = [p[0] + delta[0], p[1] + delta[1]];
-    if delta == [0.0, 0.0] || !scene.in_domain(p) {
-        return q;
+impl Workspace {
+    /// The bounding box of the scene's domain and of its sensing grid.
+    pub fn of_scene(scene: &Scene) -> Workspace {
+        let b = scene.bounds();
+        let (mut lo, mut hi) = ([b[0], b[2]], [b[1], b[3]]);
+        let g = &scene.grid;
+        for &x in &g.xs {
+            lo[0] = lo[0].min(x);
+            hi[0] = hi[0].max(x);
+        }
+        for &y in &g.ys {
+            lo[1] = lo[1].min(y);
+            hi[1] = hi[1].max(y);
+        }
+        Workspace { lo, hi }
     }
-    match first_crossing(&scene.boundary, p, q) {
-        None => q,
-        Some(s) => {
-            let len = (delta[0] * delta[0] + delta[1] * delta[1]).sqrt();
-            let s = (s - 1e-6 / len).max(0.0);
-            let r = [p[0] + s * delta[0], p[1] + s * delta[1]];
-            if scene.in_domain(r) {
-                r
-            } else {
-                p
+
+    /// `[xmin, xmax, ymin, ymax]`.
+    pub fn bounds(&self) -> [f64; 4] {
+        [self.lo[0], self.hi[0], self.lo[1], self.hi[1]]
+    }
+
+    /// True when `p` is inside the (closed) box.
+    pub fn contains(&self, p: Point) -> bool {
+        (0..2).all(|i| p[i] >= self.lo[i] && p[i] <= self.hi[i])
+    }
+
+    /// The largest `s` in `[0, 1]` with `p + s delta` inside the box (`p` inside).
+    fn reach(&self, p: Point, delta: Point) -> f64 {
+        let mut s: f64 = 1.0;
+        for i in 0..2 {
+            if delta[i] > 0.0 {
+                s = s.min((self.hi[i] - p[i]) / delta[i]);
+            } else if delta[i] < 0.0 {
+                s = s.min((self.lo[i] - p[i]) / delta[i]);
             }
         }
+        s.max(0.0)
+    }
+
+    /// Nearest point of the box.
+    pub fn clamp(&self, p: Point) -> Point {
+        [p[0].clamp(self.lo[0], self.hi[0]), p[1].clamp(self.lo[1], self.hi[1])]
     }
 }
 
-/// True when the full move from `p` by `delta` stays inside the domain (no boundary crossing).
-pub fn move_is_free(scene: &Scene, p: Point, delta: Point) -> bool {
-    if delta == [0.0, 0.0] {
-        return true;
-    }
+/// Where the robot ends when it tries to move from `p` by `delta`: the full move when it stays
+/// in the box, else the point where the segment meets the box's edge.
+pub fn clip_move(ws: &Workspace, p: Point, delta: Point) -> Point {
     let q = [p[0] + delta[0], p[1] + delta[1]];
-    first_crossing(&scene.boundary, p, q).is_none() && scene.in_domain(q)
+    if ws.contains(q) {
+        return q;
+    }
+    let p = ws.clamp(p);
+    let s = ws.reach(p, delta);
+    ws.clamp([p[0] + s * delta[0], p[1] + s * delta[1]])
+}
+
+/// True when the full move from `p` by `delta` stays in the box.
+pub fn move_is_free(ws: &Workspace, p: Point, delta: Point) -> bool {
+    ws.contains([p[0] + delta[0], p[1] + delta[1]])
 }
 
 /// The Discrete(18) action mask at `p`: entry `a` is true unless move `a % 9` would leave the
-/// domain. Stay (and stay-and-sense) is always valid.
-pub fn action_mask(scene: &Scene, p: Point, speed: f64, out: &mut [bool]) {
+/// workspace. Stay (and stay-and-sense) is always valid.
+pub fn action_mask(ws: &Workspace, p: Point, speed: f64, out: &mut [bool]) {
     for m in 0..N_MOVES {
         let d = move_direction(m);
-        let ok = move_is_free(scene, p, [d[0] * speed, d[1] * speed]) || m == 0;
+        let ok = m == 0 || move_is_free(ws, p, [d[0] * speed, d[1] * speed]);
         if m < out.len() {
             out[m] = ok;
         }
@@ -193,28 +212,33 @@ mod tests {
     }
 
     #[test]
-    fn moves_stay_in_the_domain() {
+    fn moves_stay_in_the_workspace() {
         let s = Scene::builtin("sim3").unwrap();
-        // Domain is [-10, 10]^2.
+        let ws = Workspace::of_scene(&s);
+        assert_eq!(ws.bounds(), [-10.0, 10.0, -10.0, 10.0]);
         let p = [9.5, 0.0];
-        let q = clip_move(&s, p, [1.0, 0.0]);
-        assert!(s.in_domain(q) && q[0] > 9.99 && q[0] < 10.0, "{q:?}");
-        assert!(!move_is_free(&s, p, [1.0, 0.0]));
-        assert!(move_is_free(&s, p, [-1.0, 0.0]));
+        let q = clip_move(&ws, p, [1.0, 0.0]);
+        assert_eq!(q, [10.0, 0.0]);
+        let q = clip_move(&ws, [9.5, 9.8], [0.6, 0.8]);
+        assert!((q[0] - 9.65).abs() < 1e-12 && q[1] == 10.0, "{q:?}");
+        assert!(!move_is_free(&ws, p, [1.0, 0.0]));
+        assert!(move_is_free(&ws, p, [-1.0, 0.0]));
         let mut mask = [false; 18];
-        action_mask(&s, [9.5, 9.5], 1.0, &mut mask);
+        action_mask(&ws, [9.5, 9.5], 1.0, &mut mask);
         // Every move with a +x or +y part is blocked, and so are their sense twins.
         assert_eq!(&mask[..9], &[true, false, false, false, false, true, true, true, false]);
         assert_eq!(&mask[..9], &mask[9..]);
-        assert!(crate::scene::geometry::contains(&s.boundary, q));
-        // ATC: random walks never leave.
+        // ATC: the box covers the sensing grid beyond the drawn boundary.
         let atc = Scene::builtin("atc").unwrap();
+        let ws = Workspace::of_scene(&atc);
+        for i in atc.grid.active() {
+            assert!(ws.contains(atc.grid.point(i)));
+        }
         let mut p = [-10.0, 0.0];
-        assert!(atc.in_domain(p));
         for k in 0..2000 {
             let d = move_direction(1 + (k * 7 + k / 13) % 8);
-            p = clip_move(&atc, p, d);
-            assert!(atc.in_domain(p), "left the domain at {p:?}");
+            p = clip_move(&ws, p, d);
+            assert!(ws.contains(p), "left the workspace at {p:?}");
         }
     }
 

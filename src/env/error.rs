@@ -52,6 +52,14 @@ pub enum EnvError {
         /// Given length.
         got: usize,
     },
+    /// Planning failed.
+    #[error("planning at t = {t} failed: {reason}")]
+    Planner {
+        /// Time index of the planning call.
+        t: usize,
+        /// The planner's message.
+        reason: String,
+    },
     /// The belief update failed.
     #[error("belief update at t = {t} failed: {reason}")]
     Belief {

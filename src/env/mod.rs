@@ -7,6 +7,7 @@
 //! * [`rng`]: stateless per-(seed, t) randomness, shared with the experiment runner.
 //! * [`single`]: [`TrackingEnv`], the single-episode state machine.
 //! * [`batch`]: [`BatchEnv`], N envs over one shared model, stepped in parallel.
+//! * [`reference`]: the paper's plan-travel-sense protocol run directly on the belief.
 //! * [`Posterior`]: what the env needs from the online belief.
 
 pub mod action;
@@ -17,6 +18,7 @@ mod error;
 pub mod gain;
 pub mod obs;
 mod posterior;
+pub mod reference;
 pub mod rng;
 pub mod single;
 
@@ -26,8 +28,9 @@ pub use config::{ActionMode, EnvConfig, RewardMode};
 pub use error::EnvError;
 pub use obs::{ObsField, ObsLayout};
 pub use posterior::Posterior;
+pub use reference::{plan_next, run_reference, PlanConfig, ReferenceEpisode};
 pub use rng::simulate_measurement;
-pub use single::{EnvShared, EpisodeMetrics, Measurement, StepOutcome, TrackingEnv};
+pub use single::{episode_metrics, EnvShared, EpisodeMetrics, Measurement, StepOutcome, TrackingEnv};
 
 #[cfg(test)]
 pub(crate) mod testing;

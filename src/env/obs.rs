@@ -14,7 +14,8 @@
 //! | `robot` | 3 | [-1, 1] x2, [0, 1] | robot x, y normalised by the scene box (`(x - cx) / hx`), time `t / (T - 1)` |
 //! | `weights` | K | [0, 1] | component weights |
 //!
-//! `(cx, cy)` is the centre of the domain's bounding box and `(hx, hy)` its half-widths. The
+//! `(cx, cy)` is the centre of the robot's workspace box (the bounding box of the domain and
+//! the sensing grid, see [`super::action::Workspace`]) and `(hx, hy)` its half-widths. The
 //! MAP component is the one with the largest weight; at `t = T - 1` "t + 1" means `t`.
 
 use nalgebra::Matrix2;

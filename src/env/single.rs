@@ -2,10 +2,9 @@
 //!
 //! * `reset(seed, trajectory)`: pick a trajectory of the split (`trajectory` or
 //!   [`super::rng::trajectory_index`] of the seed), put the robot at the pedestrian's first
-//!   position plus `start_offset` (the first position itself if that point is outside the
-//!   domain), reset the belief to the prior and take the initial measurement at t = 0 (the
-//!   paper's protocol).
-//! * `step(action)`: move (clipped to the domain, see [`super::action`]), advance t by one,
+//!   position plus `start_offset` (clamped to the workspace), reset the belief to the prior and
+//!   take the initial measurement at t = 0 (the paper's protocol).
+//! * `step(action)`: move (clipped to the workspace, see [`super::action`]), advance t by one,
 //!   measure if the action senses, update the belief and pay the reward; terminated at
 //!   t = T - 1.
 //!
@@ -24,7 +23,7 @@ use std::sync::{Arc, OnceLock};
 
 use nalgebra::Vector2;
 
-use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, Decoded};
+use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, Decoded, Workspace};
 use super::gain::{gain_slice_into, letter_kls_into};
 use super::obs::{self, Normaliser, ObsInput, ObsLayout};
 use super::rng::{simulate_measurement, trajectory_index};
@@ -50,7 +49,9 @@ pub struct EnvShared<B: Posterior> {
     pub data: Arc<Dataset>,
     /// Observation layout.
     pub layout: ObsLayout,
-    /// Position normaliser.
+    /// The box the robot moves in.
+    pub workspace: Workspace,
+    /// Position normaliser (of the workspace box).
     pub norm: Normaliser,
     /// Active sensing cells (grid indices) and their locations.
     pub cells: Vec<usize>,
@@ -89,7 +90,8 @@ impl<B: Posterior> EnvShared<B> {
         }
         let gain_cells = if config.gain_map { scene.grid.len() } else { 0 };
         let layout = ObsLayout::new(prior.classes().len(), prior.n_components(), gain_cells);
-        let norm = Normaliser::from_bounds(scene.bounds());
+        let workspace = Workspace::of_scene(&scene);
+        let norm = Normaliser::from_bounds(workspace.bounds());
         let cells = scene.grid.active();
         let points = cells
             .iter()
@@ -108,6 +110,7 @@ impl<B: Posterior> EnvShared<B> {
             prior,
             data,
             layout,
+            workspace,
             norm,
             cells,
             points,
@@ -175,6 +178,28 @@ pub struct EpisodeMetrics {
     pub n_measurements: usize,
     /// Detections among them.
     pub n_detections: usize,
+}
+
+/// Evaluation metrics (SPEC section 8) of an episode over trajectory `trajectory` of the split,
+/// with `belief` the current posterior and `measurements` the measurements taken.
+pub fn episode_metrics<B: Posterior>(
+    shared: &EnvShared<B>,
+    belief: &B,
+    trajectory: usize,
+    measurements: &[Measurement],
+) -> EpisodeMetrics {
+    let truth = &shared.data.trajectories[trajectory];
+    let weights = belief.weights();
+    let best = crate::eval::argmax(weights).unwrap_or(0);
+    let de = crate::eval::displacement_errors(belief, best, truth);
+    let gt = shared.ground_truth_weights(trajectory);
+    EpisodeMetrics {
+        ade: crate::eval::mean(&de),
+        weight_kld: crate::eval::weight_kld(gt, weights),
+        success: measurements.iter().any(|m| m.t > 0 && m.z.is_some()),
+        n_measurements: measurements.len(),
+        n_detections: measurements.iter().filter(|m| m.z.is_some()).count(),
+    }
 }
 
 #[derive(Debug, Clone)]
@@ -256,7 +281,7 @@ impl<B: Posterior> TrackingEnv<B> {
         let y0 = self.shared.data.trajectories[trajectory][0];
         let off = self.shared.config.start_offset;
         let start = [y0[0] + off[0], y0[1] + off[1]];
-        let robot = if self.shared.scene.in_domain(start) { start } else { y0 };
+        let robot = self.shared.workspace.clamp(start);
         self.belief.clone_from(&self.shared.prior);
         self.info.fill(0.0);
         let mut measurements = self.ep.take().map(|e| e.measurements).unwrap_or_default();
@@ -290,12 +315,12 @@ impl<B: Posterior> TrackingEnv<B> {
     pub fn step_decoded(&mut self, action: Decoded, out: &mut [f32]) -> Result<StepOutcome, EnvError> {
         self.check_out(out)?;
         let t_last = self.shared.t_len() - 1;
-        let scene = &self.shared.scene;
+        let ws = &self.shared.workspace;
         let ep = self.ep.as_mut().ok_or(EnvError::NotReset)?;
         if ep.done {
             return Err(EnvError::EpisodeOver { t: ep.t });
         }
-        ep.robot = clip_move(scene, ep.robot, action.delta);
+        ep.robot = clip_move(ws, ep.robot, action.delta);
         ep.t += 1;
         let terminated = ep.t >= t_last;
         ep.done = terminated;
@@ -490,26 +515,19 @@ impl<B: Posterior> TrackingEnv<B> {
     /// Discrete action mask at the robot's position (see [`super::action::action_mask`]).
     pub fn action_mask(&self, out: &mut [bool]) -> Result<(), EnvError> {
         let p = self.episode()?.robot;
-        action_mask(&self.shared.scene, p, self.shared.config.robot_speed, out);
+        action_mask(&self.shared.workspace, p, self.shared.config.robot_speed, out);
         Ok(())
     }
 
     /// Evaluation metrics of the episode so far (SPEC section 8).
     pub fn metrics(&self) -> Result<EpisodeMetrics, EnvError> {
         let ep = self.episode()?;
-        let truth = &self.shared.data.trajectories[ep.trajectory];
-        let weights = self.belief.weights();
-        let best = crate::eval::argmax(weights).unwrap_or(0);
-        let de = crate::eval::displacement_errors(&self.belief, best, truth);
-        let gt = self.shared.ground_truth_weights(ep.trajectory);
-        let n_detections = ep.measurements.iter().filter(|m| m.z.is_some()).count();
-        Ok(EpisodeMetrics {
-            ade: crate::eval::mean(&de),
-            weight_kld: crate::eval::weight_kld(gt, weights),
-            success: ep.measurements.iter().any(|m| m.t > 0 && m.z.is_some()),
-            n_measurements: ep.measurements.len(),
-            n_detections,
-        })
+        Ok(episode_metrics(
+            &self.shared,
+            &self.belief,
+            ep.trajectory,
+            &ep.measurements,
+        ))
     }
 
     /// Heap bytes held by this env beyond the shared state.

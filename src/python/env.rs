@@ -18,9 +18,21 @@ use super::errors::{guard, named, to_py_err};
 use super::scene::PyScene;
 use crate::belief::{Belief, HomotopicModel, ModelConfig, ModelError};
 use crate::data::{DataSource, Dataset};
-use crate::env::{ActionMode, Autoreset, BatchEnv, BatchOut, EnvConfig, EnvShared, RewardMode, TrackingEnv};
+use crate::env::{
+    plan_next, run_reference, ActionMode, Autoreset, BatchEnv, BatchOut, EnvConfig, EnvShared, PlanConfig, RewardMode,
+    TrackingEnv,
+};
 use crate::gain::MixtureView;
 use crate::Word;
+
+/// A measurement as Python sees it: `(t, (x, y) of the robot, (zx, zy) or None)`.
+type PyMeasurement = (usize, (f64, f64), Option<(f64, f64)>);
+
+fn py_measurements(ms: &[crate::env::Measurement]) -> Vec<PyMeasurement> {
+    ms.iter()
+        .map(|m| (m.t, (m.robot[0], m.robot[1]), m.z.map(|z| (z[0], z[1]))))
+        .collect()
+}
 
 fn model_err(py: Python<'_>, e: ModelError) -> PyErr {
     let class = if e.is_file_format() {
@@ -302,6 +314,14 @@ impl PyEnvModel {
         self.shared.config.robot_speed
     }
 
+    /// The box the robot moves in, `(xmin, xmax, ymin, ymax)`: the bounding box of the domain
+    /// and the sensing grid; observations normalise positions by it.
+    #[getter]
+    fn workspace(&self) -> (f64, f64, f64, f64) {
+        let b = self.shared.workspace.bounds();
+        (b[0], b[1], b[2], b[3])
+    }
+
     /// Sensor detection length scale r (m).
     #[getter]
     fn sensor_range(&self) -> f64 {
@@ -437,13 +457,8 @@ impl PyTrackingCore {
     }
 
     /// Measurements so far: `(t, (x, y) of the robot, (zx, zy) or None)`.
-    #[allow(clippy::type_complexity)]
-    fn measurements(&self) -> Vec<(usize, (f64, f64), Option<(f64, f64)>)> {
-        self.env
-            .measurements()
-            .iter()
-            .map(|m| (m.t, (m.robot[0], m.robot[1]), m.z.map(|z| (z[0], z[1]))))
-            .collect()
+    fn measurements(&self) -> Vec<PyMeasurement> {
+        py_measurements(self.env.measurements())
     }
 
     /// Evaluation metrics of the episode so far: `ade`, `weight_kld`, `success`,
@@ -497,6 +512,31 @@ impl PyTrackingCore {
         self.env.belief().rho().to_string()
     }
 
+    /// Plan from the current belief and robot state: build the heatcube of the remaining
+    /// times (`gain`: "homotopic" or "metric"), threshold it to nodes, and run the planner
+    /// (`planner`: "mcts" or "exact"; the generator at time t is `step_rng(seed, t, Planner)`).
+    /// Returns the first node `(x, y, t, value)`, or None when no node is reachable.
+    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = 5000, seed = 0, threshold = 0.8))]
+    fn plan(
+        &self,
+        py: Python<'_>,
+        gain: &str,
+        planner: &str,
+        iterations: usize,
+        seed: u64,
+        threshold: f64,
+    ) -> PyResult<Option<(f64, f64, usize, f64)>> {
+        let cfg = PlanConfig::new(gain, planner, iterations, threshold, seed).map_err(to_py_err)?;
+        let env = &self.env;
+        let robot = env.robot().map_err(to_py_err)?;
+        let speed = env.shared().config.robot_speed;
+        let node = guard(|| {
+            py.detach(|| plan_next(env.belief(), robot, env.t(), speed, &cfg))
+                .map_err(to_py_err)
+        })?;
+        Ok(node.map(|n| (n.pos[0], n.pos[1], n.t, n.value)))
+    }
+
     /// Posterior means of component `c` at every time, `(T, 2)`.
     fn component_means<'py>(&self, py: Python<'py>, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let m = self
@@ -506,6 +546,44 @@ impl PyTrackingCore {
             .map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
         Ok(points_to_array(py, m))
     }
+}
+
+/// The paper's protocol (plan, travel straight to the first node, sense at its time, repeat)
+/// run directly on the belief for trajectory `trajectory` with measurement seed `seed`.
+/// Returns `{"measurements": [(t, (x, y), (zx, zy) or None)], "nodes": [(x, y, t, value)],
+/// "metrics": {...}}`.
+#[pyfunction]
+#[pyo3(signature = (model, seed, trajectory, gain = "homotopic", planner = "mcts", iterations = 5000, plan_seed = 0, threshold = 0.8))]
+#[allow(clippy::too_many_arguments)]
+pub fn reference_episode<'py>(
+    py: Python<'py>,
+    model: PyRef<'_, PyEnvModel>,
+    seed: u64,
+    trajectory: usize,
+    gain: &str,
+    planner: &str,
+    iterations: usize,
+    plan_seed: u64,
+    threshold: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let cfg = PlanConfig::new(gain, planner, iterations, threshold, plan_seed).map_err(to_py_err)?;
+    let shared = model.shared.clone();
+    let ep = guard(|| {
+        py.detach(|| run_reference(&shared, seed, trajectory, &cfg))
+            .map_err(to_py_err)
+    })?;
+    let d = PyDict::new(py);
+    d.set_item("measurements", py_measurements(&ep.measurements))?;
+    let nodes: Vec<(f64, f64, usize, f64)> = ep.nodes.iter().map(|n| (n.pos[0], n.pos[1], n.t, n.value)).collect();
+    d.set_item("nodes", nodes)?;
+    let m = PyDict::new(py);
+    m.set_item("ade", ep.metrics.ade)?;
+    m.set_item("weight_kld", ep.metrics.weight_kld)?;
+    m.set_item("success", ep.metrics.success)?;
+    m.set_item("n_measurements", ep.metrics.n_measurements)?;
+    m.set_item("n_detections", ep.metrics.n_detections)?;
+    d.set_item("metrics", m)?;
+    Ok(d)
 }
 
 /// N tracking envs over one shared model, stepped in parallel.

@@ -29,7 +29,7 @@ mod _core {
     use super::planner::{heatcube_nodes, plan_heatcube};
 
     #[pymodule_export]
-    use super::env::{PyBatchCore, PyEnvModel, PyTrackingCore};
+    use super::env::{reference_episode, PyBatchCore, PyEnvModel, PyTrackingCore};
 
     use pyo3::prelude::*;
 

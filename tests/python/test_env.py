@@ -327,7 +327,7 @@ def test_bad_arguments_and_options():
 def test_observation_matches_a_numpy_oracle():
     env = make("HomotopicTracking-ATC-v0").unwrapped
     core, scene = env.core, env.model.scene
-    x0, x1, y0, y1 = scene.bounds
+    x0, x1, y0, y1 = env.model.workspace
     cx, cy, hx, hy = (x0 + x1) / 2, (y0 + y1) / 2, (x1 - x0) / 2, (y1 - y0) / 2
     mask = np.asarray(scene.grid_mask).ravel()
     obs, info = env.reset(seed=2)
@@ -419,7 +419,7 @@ def test_measurements_depend_only_on_seed_and_time():
     assert ma[7] == mb[1]
 
 
-def test_action_masks_block_exactly_the_moves_that_leave_the_domain():
+def test_action_masks_block_exactly_the_moves_that_leave_the_workspace():
     env = make("HomotopicTracking-ATC-v0", t_len=100).unwrapped
     env.reset(seed=0)
     rng = np.random.default_rng(0)
@@ -433,7 +433,10 @@ def test_action_masks_block_exactly_the_moves_that_leave_the_domain():
             heading = int(rng.integers(1, 9))
         p0 = np.array(env.core.robot)
         _, _, term, _, _ = env.step(heading)
-        d = np.linalg.norm(np.array(env.core.robot) - p0)
+        p1 = np.array(env.core.robot)
+        d = np.linalg.norm(p1 - p0)
+        x0, x1, y0, y1 = env.model.workspace
+        assert x0 <= p1[0] <= x1 and y0 <= p1[1] <= y1
         if m[heading]:
             assert d == pytest.approx(1.0, abs=1e-9)
         else:

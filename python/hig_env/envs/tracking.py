@@ -47,9 +47,12 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     moves ``speed * (vx, vy)``, with ``(vx, vy)`` rescaled to norm 1 when its norm exceeds 1, and
     senses when ``s > 0``.
 
-    The robot cannot leave the domain: a move that would cross its boundary stops just inside
-    it (obstacles do not block the robot, which senses from above). ``action_masks()`` gives
-    the Discrete(18) mask for MaskablePPO (moves leaving the domain are masked). An action
+    The robot moves in the scene's workspace, the axis-aligned box covering the walkable domain
+    and the planner's sensing grid (``env.unwrapped.model.workspace``); a move that would leave
+    it stops on its edge. Obstacles and the walkable boundary do not block the robot, which
+    senses from above, as in the paper (some of the reference planner's ATC sensing locations
+    lie outside the drawn boundary). ``action_masks()`` gives the Discrete(18) mask for
+    MaskablePPO (moves leaving the workspace are masked). An action
     outside the space (out of range, NaN or inf, wrong shape or dtype) raises
     :class:`hig_env.errors.InvalidActionError` naming the value.
 
@@ -70,7 +73,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     | ``robot`` | (3,) | [-1, 1], [-1, 1], [0, 1] | robot ``(x - cx) / hx``, ``(y - cy) / hy``, time ``t / (T - 1)`` |
     | ``weights`` | (K,) | [0, 1] | component weights |
 
-    ``(cx, cy)`` and ``(hx, hy)`` are the centre and half-widths of the domain's bounding box.
+    ``(cx, cy)`` and ``(hx, hy)`` are the centre and half-widths of the workspace box.
     With ``gain_map=False`` the ``gain_map`` key is left out.
 
     ## Rewards
@@ -91,7 +94,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     ## Starting State
 
     ``reset`` picks a trajectory of the split (seeded; ``options={"trajectory": i}`` picks
-    trajectory ``i``), puts the robot at the pedestrian's first position plus (0.01, 0.01) m,
+    trajectory ``i``), puts the robot at the pedestrian's first position plus (0.01, 0.01) m
+    (clamped to the workspace),
     and takes the initial measurement at t = 0 (the paper's protocol). The detection
     probability is ``A exp(-d^2 / 2 r^2)`` (eq. 9, A = 1, r = 4 m) and the noise
     ``R(d) = (sigma0^2 + alpha d) I`` (eq. 2). Every random draw of an episode is a function of

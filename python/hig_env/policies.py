@@ -1,0 +1,183 @@
+"""Reference policies that act through a tracking env's own action interface.
+
+Each policy is built on an env (a ``gymnasium.make`` result or the bare env) and maps the
+current observation and info to an action of that env's action space, so MCTS, greedy,
+random and learned agents are compared on exactly the same env. Call :meth:`Policy.reset`
+after every ``env.reset`` (or use :func:`run_episode`).
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+
+from .errors import InvalidArgumentError
+
+__all__ = ["GreedyPolicy", "MCTSPolicy", "Policy", "RandomPolicy", "run_episode"]
+
+
+def _heading(delta: npt.NDArray[np.float64]) -> int:
+    """Discrete move (1..8) whose heading is nearest to ``delta``."""
+    a = np.arctan2(delta[1], delta[0]) % (2 * np.pi)
+    return int(np.round(a / (np.pi / 4))) % 8 + 1
+
+
+class Policy:
+    """Base class: holds the env, its core and its action mode."""
+
+    def __init__(self, env: gym.Env) -> None:
+        self.env = env
+        self.base = env.unwrapped
+        if not hasattr(self.base, "core") or not hasattr(self.base, "model"):
+            raise InvalidArgumentError("policies need a hig_env tracking env")
+        self.core = self.base.core
+        self.discrete = self.base.model.action_mode == "discrete"
+        self.speed = float(self.base.model.robot_speed)
+
+    def reset(self) -> None:
+        """Forget the previous episode (call after ``env.reset``)."""
+
+    def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
+        """The action for the current state."""
+        raise NotImplementedError
+
+    def __call__(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
+        return self.act(obs, info)
+
+    def _move(self, target: tuple[float, float] | None, sense: bool) -> Any:
+        """Action that moves straight toward ``target`` (None: stay) and senses or not."""
+        rx, ry = self.core.robot
+        delta = np.zeros(2) if target is None else np.array([target[0] - rx, target[1] - ry])
+        if self.discrete:
+            dist = float(np.hypot(*delta))
+            m = 0 if dist < 0.5 * self.speed else _heading(delta)
+            return np.int64(m + 9 * int(sense))
+        v = delta / self.speed
+        n = float(np.hypot(*v))
+        if n > 1.0:
+            v = v / n
+        return np.array([v[0], v[1], 1.0 if sense else -1.0], dtype=np.float32)
+
+
+class RandomPolicy(Policy):
+    """Uniformly random actions from a private copy of the action space (seeded)."""
+
+    def __init__(self, env: gym.Env, seed: int | None = None) -> None:
+        super().__init__(env)
+        self.space = copy.deepcopy(env.action_space)
+        self.space.seed(seed)
+
+    def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
+        return self.space.sample()
+
+
+class GreedyPolicy(Policy):
+    """Move toward the best cell of the current expected-gain map (the gain of sensing at
+    t + 1), and sense when the gain at the grid cell nearest to where the robot will be is at
+    least ``threshold`` times the map's maximum (and the maximum is above ``min_gain``)."""
+
+    def __init__(self, env: gym.Env, threshold: float = 0.5, min_gain: float = 1e-6) -> None:
+        super().__init__(env)
+        if not 0.0 <= threshold <= 1.0:
+            raise InvalidArgumentError(f"threshold must be in [0, 1], got {threshold!r}")
+        self.threshold = float(threshold)
+        self.min_gain = float(min_gain)
+        scene = self.base.model.scene
+        xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
+        gx, gy = np.meshgrid(xs, ys)
+        self._cells = np.c_[gx.ravel(), gy.ravel()]
+        self._active = np.asarray(scene.grid_mask).ravel()
+
+    def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
+        g = np.asarray(self.core.gain_map(), dtype=float).ravel()
+        g = np.where(self._active, g, 0.0)
+        best = float(g.max()) if g.size else 0.0
+        if best <= self.min_gain:
+            return self._move(None, False)
+        target = self._cells[int(np.argmax(g))]
+        rx, ry = self.core.robot
+        delta = target - np.array([rx, ry])
+        dist = float(np.hypot(*delta))
+        nxt = np.array([rx, ry]) + (delta if dist <= self.speed else delta * self.speed / dist)
+        act = np.flatnonzero(self._active)
+        near = act[int(np.argmin(np.sum((self._cells[act] - nxt) ** 2, axis=1)))]
+        sense = bool(g[near] >= self.threshold * best)
+        return self._move((float(target[0]), float(target[1])), sense)
+
+
+class MCTSPolicy(Policy):
+    """The paper's planner (SPEC section 6) acting through the env.
+
+    At the start and after every measurement it asks the core for a plan from the current
+    belief (heatcube of ``gain``, nodes above ``threshold`` of its maximum, ``planner`` =
+    ``"mcts"`` with ``iterations`` per call or ``"exact"``) and travels straight to the plan's
+    first node, sensing only at that node's time. In continuous mode the velocity points at
+    the node (capped at the robot's speed), so the robot arrives exactly as the planner's
+    straight-line travel does; in discrete mode it takes the heading nearest to the node's
+    direction (staying when within half a step). When no node is reachable it stays without
+    sensing until the episode ends. The planner's generator at time t is derived from
+    ``(seed, t)``, so the policy is deterministic.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        gain: str = "homotopic",
+        planner: str = "mcts",
+        iterations: int = 5000,
+        threshold: float = 0.8,
+        seed: int = 0,
+    ) -> None:
+        super().__init__(env)
+        if gain not in ("homotopic", "metric"):
+            raise InvalidArgumentError(f"gain must be 'homotopic' or 'metric', got {gain!r}")
+        if planner not in ("mcts", "exact"):
+            raise InvalidArgumentError(f"planner must be 'mcts' or 'exact', got {planner!r}")
+        self.gain, self.planner = gain, planner
+        self.iterations, self.threshold, self.seed = int(iterations), float(threshold), int(seed)
+        self.target: tuple[float, float, int, float] | None = None
+        self._replan = True
+        self.nodes: list[tuple[float, float, int, float]] = []
+
+    def reset(self) -> None:
+        self.target = None
+        self._replan = True
+        self.nodes = []
+
+    def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
+        t = self.core.t
+        if self._replan or (self.target is not None and self.target[2] <= t):
+            self.target = self.core.plan(
+                self.gain, self.planner, self.iterations, self.seed, self.threshold
+            )
+            self._replan = False
+            if self.target is not None:
+                self.nodes.append(self.target)
+        if self.target is None:
+            return self._move(None, False)
+        x, y, t_node, _ = self.target
+        sense = t + 1 == t_node
+        if sense:
+            self._replan = True
+        return self._move((x, y), sense)
+
+
+def run_episode(
+    env: gym.Env,
+    policy: Policy,
+    seed: int | None = None,
+    options: dict[str, Any] | None = None,
+) -> tuple[float, dict[str, Any]]:
+    """Run one episode of ``policy`` in ``env``; the total reward and the last info."""
+    obs, info = env.reset(seed=seed, options=options)
+    policy.reset()
+    total, done = 0.0, False
+    while not done:
+        obs, r, term, trunc, info = env.step(policy(obs, info))
+        total += float(r)
+        done = term or trunc
+    return total, info

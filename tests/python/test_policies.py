@@ -1,0 +1,121 @@
+"""Reference policies through the env, against the core's own plan-travel-sense protocol."""
+
+from __future__ import annotations
+
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from conftest import shared_data_dir
+
+import hig_env
+from hig_env import _core
+from hig_env.errors import DataNotFoundError, SyntheticDataWarning
+from hig_env.policies import run_episode
+
+
+def make(**kw):
+    shared = shared_data_dir()
+    if shared.is_dir():
+        kw.setdefault("data_dir", str(shared))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        try:
+            return gym.make("HomotopicTracking-ATC-v0", split="test", **kw)
+        except DataNotFoundError as e:
+            pytest.skip(f"no data available ({e})")
+
+
+@pytest.mark.parametrize(
+    ("gain", "planner"), [("homotopic", "mcts"), ("metric", "mcts"), ("homotopic", "exact")]
+)
+def test_mcts_through_the_env_equals_the_reference_protocol(gain, planner):
+    env = make(action_mode="continuous", reward_mode=gain)
+    policy = hig_env.MCTSPolicy(env, gain=gain, planner=planner, iterations=1000, seed=3)
+    core = env.unwrapped.core
+    n_sensed = 0
+    for seed in range(4):
+        _, info = run_episode(env, policy, seed=seed)
+        ref = _core.reference_episode(
+            env.unwrapped.model,
+            core.episode_seed,
+            core.trajectory_index,
+            gain=gain,
+            planner=planner,
+            iterations=1000,
+            plan_seed=3,
+        )
+        got, want = core.measurements(), ref["measurements"]
+        assert [m[0] for m in got] == [m[0] for m in want], seed
+        for (_, rg, zg), (_, rw, zw) in zip(got, want, strict=True):
+            # The env's continuous action is float32, so the robot arrives within ~1e-6 m.
+            np.testing.assert_allclose(rg, rw, atol=1e-4)
+            assert (zg is None) == (zw is None)
+            if zg is not None:
+                np.testing.assert_allclose(zg, zw, atol=1e-4)
+        assert [n[2] for n in policy.nodes] == [n[2] for n in ref["nodes"]]
+        m = ref["metrics"]
+        assert info["success"] == m["success"] and info["n_measurements"] == m["n_measurements"]
+        assert info["n_detections"] == m["n_detections"]
+        assert info["ade"] == pytest.approx(m["ade"], rel=1e-5, abs=1e-6)
+        assert info["weight_kld"] == pytest.approx(m["weight_kld"], rel=1e-4, abs=1e-6)
+        n_sensed += len(got)
+    assert n_sensed > 4  # the planner did choose nodes
+
+
+def test_discrete_mcts_takes_the_heading_nearest_to_its_target():
+    env = make()
+    policy = hig_env.MCTSPolicy(env, iterations=500, seed=0)
+    core = env.unwrapped.core
+    obs, info = env.reset(seed=1)
+    policy.reset()
+    checked, done = 0, False
+    while not done:
+        a = int(policy(obs, info))
+        if policy.target is not None:
+            x, y, t_node, _ = policy.target
+            assert (a >= 9) == (core.t + 1 == t_node)
+            d = np.array([x, y]) - np.array(core.robot)
+            move = a % 9
+            if np.hypot(*d) < 0.5:
+                assert move == 0
+            else:
+                want = np.degrees(np.arctan2(d[1], d[0])) % 360
+                got = (move - 1) * 45.0
+                assert min(abs(want - got), 360 - abs(want - got)) <= 22.5 + 1e-9
+                checked += 1
+        obs, _, term, trunc, info = env.step(a)
+        done = term or trunc
+    assert checked > 0
+
+
+def test_greedy_and_random_policies_act_in_the_action_space():
+    for mode in ("discrete", "continuous"):
+        env = make(action_mode=mode, t_len=30)
+        for policy in (hig_env.GreedyPolicy(env), hig_env.RandomPolicy(env, seed=0)):
+            obs, info = env.reset(seed=0)
+            policy.reset()
+            done = False
+            while not done:
+                a = policy(obs, info)
+                assert env.action_space.contains(a)
+                obs, _, term, trunc, info = env.step(a)
+                done = term or trunc
+    # Greedy heads for the best cell of the gain map.
+    env = make(t_len=30)
+    greedy = hig_env.GreedyPolicy(env, threshold=0.0)
+    core = env.unwrapped.core
+    obs, info = env.reset(seed=2)
+    scene = env.unwrapped.model.scene
+    gx, gy = np.meshgrid(np.asarray(scene.grid_x), np.asarray(scene.grid_y))
+    g = np.asarray(core.gain_map())
+    if g.max() > 0:
+        best = np.array([gx.ravel()[g.argmax()], gy.ravel()[g.argmax()]])
+        a = int(greedy(obs, info))
+        d = best - np.array(core.robot)
+        assert a >= 9  # threshold 0: always senses while there is gain
+        if np.hypot(*d) >= 0.5:
+            want = np.degrees(np.arctan2(d[1], d[0])) % 360
+            got = (a % 9 - 1) * 45.0
+            assert min(abs(want - got), 360 - abs(want - got)) <= 22.5 + 1e-9
