@@ -163,3 +163,52 @@ class Renderer:
 def _circle(x: float, y: float, r: float, n: int = 48) -> npt.NDArray[np.float64]:
     a = np.linspace(0.0, 2 * np.pi, n)
     return np.c_[x + r * np.cos(a), y + r * np.sin(a)]
+
+
+def save_frames(out_dir: str, steps: int = 40, seed: int = 1, **env_kwargs: Any) -> list[str]:
+    """Render one frame per registered scene after ``steps`` steps of the MCTS policy and save
+    them as ``<out_dir>/env_<scene>.png``; scenes without data are skipped. Returns the paths."""
+    import os
+    import warnings
+
+    import gymnasium as gym
+    import matplotlib.image as mpimg
+
+    import hig_env
+
+    from .errors import DataNotFoundError, SyntheticDataWarning
+
+    os.makedirs(out_dir, exist_ok=True)
+    paths = []
+    for env_id in hig_env.ENV_IDS:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SyntheticDataWarning)
+            try:
+                env = gym.make(env_id, render_mode="rgb_array", split="test", **env_kwargs)
+            except DataNotFoundError:
+                continue
+        policy = hig_env.MCTSPolicy(env, iterations=1000)
+        obs, info = env.reset(seed=seed)
+        policy.reset()
+        for _ in range(steps):
+            obs, _, term, trunc, info = env.step(policy(obs, info))
+            if term or trunc:
+                break
+        frame = env.render()
+        path = os.path.join(out_dir, f"env_{env.unwrapped.settings.scene}.png")
+        mpimg.imsave(path, frame)
+        env.close()
+        paths.append(path)
+    return paths
+
+
+if __name__ == "__main__":
+    import argparse
+
+    p = argparse.ArgumentParser(description="Save one rendered frame per scene.")
+    p.add_argument("--out", default="docs/img")
+    p.add_argument("--data-dir", default=None)
+    a = p.parse_args()
+    kw = {"data_dir": a.data_dir} if a.data_dir else {}
+    for path in save_frames(a.out, **kw):
+        print(path)
