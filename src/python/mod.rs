@@ -45,6 +45,7 @@ fn _assert_send_sync() {
     fn is<T: Send + Sync>() {}
     is::<crate::Scene>();
     is::<crate::env::TrackingEnv<crate::belief::Belief>>();
+    is::<crate::env::BatchEnv<crate::belief::Belief>>();
     is::<crate::belief::Belief>();
     is::<crate::belief::HomotopicModel>();
 }

@@ -220,6 +220,8 @@ def test_vector_env_matches_single_envs(action_mode):
             if te:
                 assert infos["_ade"][i] and infos["ade"][i] == info["ade"]
             done[i] = te or tr
+    # The model is shared: each extra env holds only its belief and buffers.
+    assert vec.core.heap_bytes_per_env < 1 << 20
     # reset_mask resets only the masked sub-envs.
     before = {k: v.copy() for k, v in obs.items()}
     obs2, _ = vec.reset(options={"reset_mask": np.array([False, True, False])})
