@@ -7,7 +7,7 @@
 //! * [`rng`]: stateless per-(seed, t) randomness, shared with the experiment runner.
 //! * [`single`]: [`TrackingEnv`], the single-episode state machine.
 //! * [`batch`]: [`BatchEnv`], N envs over one shared model, stepped in parallel.
-//! * [`reference`]: the paper's plan-travel-sense protocol run directly on the belief.
+//! * [`mod@reference`]: the paper's plan-travel-sense protocol run directly on the belief.
 //! * [`Posterior`]: what the env needs from the online belief.
 
 pub mod action;

@@ -11,7 +11,7 @@ use crate::Word;
 /// and resets an episode's belief with `clone_from`, so an implementation whose buffers keep
 /// their capacity avoids allocation after the first episode.
 pub trait Posterior: MixtureView + Clone + Send + Sync {
-    /// Class words in class-index order (the order of [`Posterior::class_belief`]).
+    /// Class words in class-index order (the order of [`Posterior::homotopic_belief`]).
     fn classes(&self) -> &[Word];
     /// Condition on the measurement taken at time `t` from `robot`: `Some(z)` a detection at
     /// `z`, `None` a miss. Measurements arrive in time order.

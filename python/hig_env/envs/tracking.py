@@ -105,7 +105,9 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     ## Episode End
 
     Terminated when t reaches T - 1 (after T - 1 steps). Truncation is left to the
-    ``TimeLimit`` wrapper (``max_episode_steps = T``, a safety net that does not fire).
+    ``TimeLimit`` wrapper (the ids register ``max_episode_steps = 100``, the default T, a
+    safety net that does not fire; pass ``max_episode_steps=`` to ``gymnasium.make`` with a
+    ``t_len`` above 101).
     The final step's ``info`` adds the evaluation metrics: ``ade`` (average displacement error
     of the highest-weight component), ``weight_kld`` (eq. 15, against the model conditioned on
     the whole trajectory), ``success`` (a detection after t = 0) and ``n_detections``.
