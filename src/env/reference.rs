@@ -3,7 +3,7 @@
 //!
 //! From the robot's state: build the heatcube of the remaining times from the belief
 //! ([`crate::gain::heatcube::for_belief`]), threshold it to OPTW nodes, plan, travel in a
-//! straight line to the plan's first node ([`crate::planner::travel`]), measure there at its
+//! straight line to the plan's first node ([`crate::planner::travel()`]), measure there at its
 //! time, update the belief and plan again, until no node is reachable or t = T - 1. The
 //! measurement at `(seed, t)` is [`super::simulate_measurement`], the planner's generator at
 //! time t is `step_rng(plan_seed, t, Stream::Planner)`.
