@@ -497,3 +497,24 @@ def test_docstring_example(monkeypatch):
 
     res = doctest.testmod(tracking, optionflags=doctest.ELLIPSIS)
     assert res.attempted > 0 and res.failed == 0
+
+
+def test_sb3_algorithms_learn_on_the_env_and_the_batch():
+    from sb3_contrib import MaskablePPO
+    from sb3_contrib.common.maskable.utils import get_action_masks
+    from stable_baselines3 import SAC
+
+    from hig_env.sb3 import HigVecEnv
+
+    env = make("HomotopicTracking-ATC-v0")
+    kw = {**data_kwargs("HomotopicTracking-ATC-v0"), "t_len": T}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        batch = HigVecEnv(4, env_id="HomotopicTracking-ATC-v0", **kw)
+    for venv in (env, batch):
+        model = MaskablePPO("MultiInputPolicy", venv, n_steps=8, batch_size=16, n_epochs=1)
+        model.learn(32)
+        masks = get_action_masks(model.get_env())
+        assert masks.shape[1] == 18 and masks.dtype == np.bool_
+    cont = make("HomotopicTracking-ATC-v0", action_mode="continuous")
+    SAC("MultiInputPolicy", cont, learning_starts=8, buffer_size=64, batch_size=8).learn(16)
