@@ -6,7 +6,7 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 
 from __future__ import annotations
 
-from . import errors
+from . import errors, synthetic
 from ._core import Scene, __version__, format_word, parse_word
 from .errors import HigEnvError
 
@@ -17,4 +17,5 @@ __all__ = [
     "errors",
     "format_word",
     "parse_word",
+    "synthetic",
 ]

@@ -1,5 +1,7 @@
 """Type stubs of the compiled core ``hig_env._core``."""
 
+from collections.abc import Callable
+
 import numpy as np
 import numpy.typing as npt
 
@@ -38,3 +40,16 @@ class Scene:
 
 def format_word(letters: list[int]) -> str: ...
 def parse_word(text: str) -> list[int]: ...
+
+def generate_synthetic(
+    scene_name: str,
+    seed: int,
+    n_walkers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    cache: bool = True,
+) -> list[tuple[str, npt.NDArray[np.float64], npt.NDArray[np.float64]]]: ...
+def synthetic_cache_path(scene_name: str, seed: int, n_walkers: int | None = None) -> str | None: ...
+def synthetic_cache_status(scene_name: str, seed: int, n_walkers: int | None = None) -> str: ...
+def synthetic_config(
+    scene_name: str, n_walkers: int | None = None
+) -> tuple[float, int, int, int, str]: ...

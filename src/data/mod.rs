@@ -1,5 +1,7 @@
 //! Pedestrian data: raw tracks, resampled trajectories, labelled datasets and splits.
 
+pub mod synthetic;
+
 use serde::{Deserialize, Serialize};
 
 use crate::{Point, Word};

@@ -35,6 +35,17 @@ impl ToPyErr for crate::homotopy::WordParseError {
     }
 }
 
+impl ToPyErr for crate::data::synthetic::SyntheticError {
+    fn class(&self) -> &'static str {
+        use crate::data::synthetic::SyntheticError as E;
+        match self {
+            E::UnknownScene { .. } => "UnknownSceneError",
+            E::NoRoutes { .. } => "InternalError",
+            _ => "InvalidArgumentError",
+        }
+    }
+}
+
 /// Convert any core error to its named Python exception.
 pub(crate) fn to_py_err<E: ToPyErr + std::fmt::Display>(e: E) -> PyErr {
     Python::attach(|py| named(py, e.class(), e.to_string()))

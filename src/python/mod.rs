@@ -5,6 +5,7 @@
 mod convert;
 mod errors;
 mod scene;
+mod synthetic;
 
 use pyo3::prelude::*;
 
@@ -13,6 +14,8 @@ use pyo3::prelude::*;
 mod _core {
     #[pymodule_export]
     use super::scene::{format_word, parse_word, PyScene};
+    #[pymodule_export]
+    use super::synthetic::{generate_synthetic, synthetic_cache_path, synthetic_cache_status, synthetic_config};
 
     use pyo3::prelude::*;
 
