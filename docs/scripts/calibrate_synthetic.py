@@ -15,10 +15,9 @@ from __future__ import annotations
 
 import collections
 
+import hig_env
 import numpy as np
 from realdata import path_length, real_atc, real_thor
-
-import hig_env
 
 GAP = {"atc": 1.0, "thor": 0.6}
 PAD = {"atc": 0.5, "thor": 0.3}
@@ -120,7 +119,8 @@ def describe(name, tracks):
         lo, hi = np.percentile(d, [5, 95])
         pa = at(closed, seg, cum, ref + lo - PAD[name])
         pb = at(closed, seg, cum, ref + hi + PAD[name])
-        print(f"    [[{pa[0]:.2f}, {pa[1]:.2f}], [{pb[0]:.2f}, {pb[1]:.2f}]], // {j}: {len(sv)} end points")
+        ends = f"[[{pa[0]:.2f}, {pa[1]:.2f}], [{pb[0]:.2f}, {pb[1]:.2f}]]"
+        print(f"    {ends}, // {j}: {len(sv)} end points")
     index = {k: j for j, k in enumerate(big)}
     rows = collections.Counter()
     for i, w in enumerate(words):

@@ -5,7 +5,7 @@ with their track counts, the rest are grey). For ATC and THÖR the cleaned real 
 read from the shared data folder, see ``realdata.py``) are drawn beside the synthetic ones
 cleaned the same way (right), the synthetic ones subsampled at random to the number of real
 tracks so that densities compare. For the simulated scenes at most ``PER_CLASS`` tracks per
-class are drawn.
+class are drawn (and as many again, in grey, of all classes outside the legend).
 
     python docs/scripts/plot_data.py [scene ...]
 """
@@ -19,12 +19,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
+import hig_env  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from realdata import REPO, clean_atc, clean_thor, real_atc, real_thor  # noqa: E402
-
-import hig_env  # noqa: E402
 from hig_env import synthetic  # noqa: E402
+from realdata import REPO, clean_atc, clean_thor, real_atc, real_thor  # noqa: E402
 
 PER_CLASS = 25
 TOP = 14
@@ -59,10 +58,17 @@ def draw_tracks(ax, scene, tracks, colours, title, rng, per_class=None, total=No
     if total is not None:
         order = order[:total]
     shown = Counter()
+    grey = 0
     for i in order:
         w = words[i]
-        if per_class is not None and shown[w] >= per_class:
-            continue
+        if per_class is not None:
+            # Classes outside the legend share one budget of grey tracks.
+            if w not in colours:
+                if grey >= 2 * per_class:
+                    continue
+                grey += 1
+            elif shown[w] >= per_class:
+                continue
         shown[w] += 1
         xy = tracks[i]
         c = colours.get(w, (0.75, 0.75, 0.75))
@@ -86,7 +92,14 @@ def legend(fig, colours, counts_list, labels):
         n = " / ".join(str(cnt.get(w, 0)) for cnt in counts_list)
         handles.append(plt.Line2D([], [], color=c, lw=2, label=f"{w}  {n}"))
     title = "class  " + " / ".join(labels)
-    fig.legend(handles=handles, loc="center right", fontsize=7, title=title, title_fontsize=7, frameon=False)
+    fig.legend(
+        handles=handles,
+        loc="center right",
+        fontsize=7,
+        title=title,
+        title_fontsize=7,
+        frameon=False,
+    )
 
 
 def plot(name: str, rng) -> Path:
@@ -95,10 +108,17 @@ def plot(name: str, rng) -> Path:
     if name in ("atc", "thor"):
         if name == "atc":
             real = [xy for _, _, xy in real_atc(scene)]
-            syn = [xy for _, _, xy in clean_atc([(0, np.arange(len(p), dtype=float), p) for p in syn], scene)]
+            syn = [
+                xy
+                for _, _, xy in clean_atc(
+                    [(0, np.arange(len(p), dtype=float), p) for p in syn], scene
+                )
+            ]
         else:
             real = [xy for _, _, xy in real_thor()]
-            syn = [xy for _, _, xy in clean_thor([(0, np.arange(len(p), dtype=float), p) for p in syn])]
+            syn = [
+                xy for _, _, xy in clean_thor([(0, np.arange(len(p), dtype=float), p) for p in syn])
+            ]
         wide = name == "atc"
         fig, axes = plt.subplots(1, 2, figsize=(17, 4.6) if wide else (13, 6.2))
         real_counts = Counter(words_of(scene, real))

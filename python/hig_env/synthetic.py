@@ -79,13 +79,13 @@ def generate(
         if bar is None:
             from tqdm.auto import tqdm
 
-            bar = tqdm(total=total, desc=f"synthetic {scene}", unit="session", delay=0.5, leave=False)
+            bar = tqdm(
+                total=total, desc=f"synthetic {scene}", unit="session", delay=0.5, leave=False
+            )
         bar.update(done - bar.n)
 
     try:
-        raw = _core.generate_synthetic(
-            scene, seed, n_walkers, report if progress else None, cache
-        )
+        raw = _core.generate_synthetic(scene, seed, n_walkers, report if progress else None, cache)
     finally:
         if bar is not None:
             bar.close()

@@ -23,20 +23,18 @@ import os
 from collections import Counter
 from pathlib import Path
 
+import hig_env
 import numpy as np
 import pytest
-from scipy.stats import ks_2samp
-
-import hig_env
 from hig_env import synthetic
+from scipy.stats import ks_2samp
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = Path(os.environ.get("HIG_ENV_SHARED_DATA", REPO.parent / "shared" / "data"))
 ATC_DIR = DATA / "atc" / "online-mod_1hz_20121024"
 THOR_CSV = DATA / "thor" / "thor3_exp-3-run-2.csv"
 
-# Measured values (seed 0, default walkers), kept here so that a regression shows up as a
-# failing bound rather than as drifting numbers; see docs/DATA.md.
+# Acceptance bounds; the measured values (seed 0, default walkers) are in docs/DATA.md.
 BOUNDS = {"speed_rel": 0.10, "ks": 0.20, "tv": 0.25}
 
 
@@ -114,7 +112,8 @@ def compare(name: str, real, syn):
 
 
 def synthetic_tracks(name: str):
-    return [(t.times, t.points) for t in synthetic.generate(name, seed=0, progress=False)]
+    tracks = synthetic.generate(name, seed=0, progress=False, cache=False)
+    return [(t.times, t.points) for t in tracks]
 
 
 def check(m):

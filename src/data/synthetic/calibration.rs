@@ -287,8 +287,8 @@ fn table(list: &[(&str, usize, usize, u32)]) -> Vec<Route> {
 fn atc() -> SyntheticConfig {
     SyntheticConfig {
         scene: "atc".into(),
-        // 13 classes x 120 tracks (100 train + 20 test) with the floor below: ~150 per class.
-        n_walkers: 4000,
+        // 13 classes x 120 tracks (100 train + 20 test): the floor below aims at 180 per class.
+        n_walkers: 4400,
         // The real data is sampled at 1 Hz.
         dt: 1.0,
         sim_dt: 0.2,
@@ -297,7 +297,7 @@ fn atc() -> SyntheticConfig {
         routes: RouteChoice::Table {
             routes: table(&ATC_ROUTES),
             class_weights: weights(&ATC_CLASSES),
-            floor: 0.04,
+            floor: 0.045,
             floor_classes: 13,
         },
         // Real: mean per-track speed (path length / duration) 1.148 m/s, std 0.277 m/s.
@@ -328,8 +328,9 @@ fn atc() -> SyntheticConfig {
 fn thor() -> SyntheticConfig {
     SyntheticConfig {
         scene: "thor".into(),
-        // 6 classes x 60 tracks (48 train + 12 test) with the floor below: ~75 per class.
-        n_walkers: 1000,
+        // 6 classes x 60 tracks (48 train + 12 test): the floor below aims at 112 per class
+        // (about a quarter of the (+2,+3) routes end up in a neighbouring class).
+        n_walkers: 1500,
         // The real data is sampled at 2.5 Hz.
         dt: 0.4,
         sim_dt: 0.2,

@@ -272,24 +272,26 @@ impl<'n, 'a> Router<'n, 'a> {
 
     /// Draw one walker's route: `(plan, intended class)`.
     pub fn draw(&self, rng: &mut ChaCha8Rng) -> Result<(Plan, Word), Miss> {
-        let mut miss = Miss::Route;
-        for _ in 0..8 {
-            let r = match &self.cfg.routes {
-                RouteChoice::Table { .. } => self.draw_table(rng),
-                RouteChoice::Logit {
-                    entries,
-                    exits,
-                    temperature,
-                    slack,
-                    class_weights,
-                } => self.draw_logit(rng, entries, exits, *temperature, *slack, class_weights),
-            };
-            match r {
-                Ok((plan, w)) => return Ok((self.vary(plan, &w, rng), w)),
-                Err(m) => miss = m,
+        let (plan, w) = match &self.cfg.routes {
+            RouteChoice::Table { .. } => self.draw_table(rng)?,
+            RouteChoice::Logit {
+                entries,
+                exits,
+                temperature,
+                slack,
+                class_weights,
+            } => {
+                let mut last = Err(Miss::Route);
+                for _ in 0..8 {
+                    last = self.draw_logit(rng, entries, exits, *temperature, *slack, class_weights);
+                    if last.is_ok() {
+                        break;
+                    }
+                }
+                last?
             }
-        }
-        Err(miss)
+        };
+        Ok((self.vary(plan, &w, rng), w))
     }
 
     fn straight_enough(&self, plan: &Plan) -> bool {
@@ -302,21 +304,27 @@ impl<'n, 'a> Router<'n, 'a> {
         self.straight_enough(plan) && shortest.is_some_and(|l| plan.length() <= (1.0 + self.cfg.max_detour) * l + 1e-9)
     }
 
+    /// Table choice: the class is drawn once, then a row of it; points on the row's gates are
+    /// redrawn until the route of the class between them is plausible (a gate may straddle a
+    /// ray, so only part of it suits the class). Only a row that fails 12 times is replaced by
+    /// another row of the class, so failures barely shift the class and row shares.
     fn draw_table(&self, rng: &mut ChaCha8Rng) -> Result<(Plan, Word), Miss> {
         let t = self.table.as_ref().ok_or(Miss::Route)?;
         let c = pick(&t.class_cdf, rng);
         let (rows, rcdf) = &t.rows[c];
-        let (from, to) = rows[pick(rcdf, rng)];
         let word = &t.classes[c];
         let mut miss = Miss::Route;
-        for _ in 0..6 {
-            let (Some(s), Some(g)) = (self.gate_point(from, rng), self.gate_point(to, rng)) else {
-                miss = Miss::Point;
-                continue;
-            };
-            if let Some(plan) = self.nav.plan_word(s, g, &word.0) {
-                if self.plausible(&plan, self.nav.shortest_length(s, g)) {
-                    return Ok((plan, word.clone()));
+        for _ in 0..4 {
+            let (from, to) = rows[pick(rcdf, rng)];
+            for _ in 0..12 {
+                let (Some(s), Some(g)) = (self.gate_point(from, rng), self.gate_point(to, rng)) else {
+                    miss = Miss::Point;
+                    continue;
+                };
+                if let Some(plan) = self.nav.plan_word(s, g, &word.0) {
+                    if self.plausible(&plan, self.nav.shortest_length(s, g)) {
+                        return Ok((plan, word.clone()));
+                    }
                 }
             }
         }
