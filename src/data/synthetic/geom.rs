@@ -24,8 +24,9 @@ pub(crate) fn cross(a: Point, b: Point) -> f64 {
     a[0] * b[1] - a[1] * b[0]
 }
 
+/// Euclidean length (plain `sqrt(x^2 + y^2)`: coordinates are metres, far from overflow).
 pub(crate) fn norm(a: Point) -> f64 {
-    a[0].hypot(a[1])
+    (a[0] * a[0] + a[1] * a[1]).sqrt()
 }
 
 pub(crate) fn dist(a: Point, b: Point) -> f64 {

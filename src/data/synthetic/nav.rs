@@ -7,15 +7,16 @@
 //! between them enters no inflated obstacle and stays at least the wall clearance from the
 //! boundary. Every edge carries the ray crossings (letters) of its segment.
 //!
-//! * [`Nav::plan_word`]: shortest path whose reduced h-signature is a given word: Dijkstra
-//!   (A* with the Euclidean heuristic) over states `(node, i)`, where `i` letters of the target
-//!   are matched; an edge letter either matches the next target letter, cancels the last
-//!   matched one, or is not allowed (the reduced word so far must stay a prefix of the target).
+//! Both searches are A* (Euclidean heuristic, so the first time a state is taken from the queue
+//! its cost is optimal) over states `(node, reduced word so far)`:
+//!
+//! * [`Nav::plan_word`]: shortest path whose reduced h-signature is a given word; the reduced
+//!   word so far may leave the target's prefixes by at most [`EXCURSION`] letters.
 //! * [`Nav::plan_classes`]: shortest path of every class reachable within `slack` metres of the
-//!   shortest path overall: the same search over states `(node, reduced word so far)`.
+//!   shortest path overall.
 
 use std::cmp::Ordering;
-use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::collections::{BinaryHeap, HashMap};
 
 use super::geom::{
     ccw, convex_hull, dist, inflate_convex, inside_convex, ring_distance, scale, segment_clear_of_ring,
@@ -28,11 +29,27 @@ use crate::{Point, Scene, Word};
 /// Tolerance of the boundary simplification used for planning and guarding, metres.
 pub(crate) const WALL_SIMPLIFY_TOL: f64 = 0.05;
 
+/// How many letters the reduced word of a partial route may go beyond the target's prefixes
+/// in [`Nav::plan_word`].
+pub(crate) const EXCURSION: usize = 1;
+
+/// Callback of [`Nav::explore`]: `(f, Some((word, cost, node path)) at the goal)` -> go on?
+type Visit<'v> = dyn FnMut(f64, Option<(&Word, f64, &[usize])>) -> bool + 'v;
+
 #[derive(Debug, Clone)]
 struct Edge {
     to: usize,
     len: f64,
     letters: Vec<i32>,
+}
+
+/// The connections of a start `s` and a goal `g` to the graph (computed once per pair).
+#[derive(Debug, Clone)]
+pub(crate) struct Links {
+    s: Point,
+    g: Point,
+    from_s: Vec<Edge>,
+    to_g: Vec<Option<Edge>>,
 }
 
 /// A planned route: polyline from start to goal and, for each point, the unit direction in
@@ -201,6 +218,11 @@ impl<'a> Nav<'a> {
     }
 
     /// Edges from `s` (to nodes and directly to `g`) and, per node, the edge to `g`.
+    pub fn links(&self, s: Point, g: Point) -> Links {
+        let (from_s, to_g) = self.connect(s, g);
+        Links { s, g, from_s, to_g }
+    }
+
     fn connect(&self, s: Point, g: Point) -> (Vec<Edge>, Vec<Option<Edge>>) {
         let m = self.nodes.len();
         let (ws, wg) = (self.endpoint_wall(s), self.endpoint_wall(g));
@@ -271,65 +293,163 @@ impl<'a> Nav<'a> {
     }
 
     /// Shortest route from `s` to `g` whose reduced h-signature is `target` (reduced).
+    ///
+    /// The reduced word so far may leave the target's prefixes by at most [`EXCURSION`]
+    /// letters that are cancelled later (a route squeezing past an obstacle next to another's
+    /// ray crosses that ray twice).
+    #[cfg(test)]
     pub fn plan_word(&self, s: Point, g: Point, target: &[i32]) -> Option<Plan> {
+        self.plan_word_via(&self.links(s, g), target)
+    }
+
+    /// [`Nav::plan_word`] with precomputed links.
+    pub fn plan_word_via(&self, links: &Links, target: &[i32]) -> Option<Plan> {
+        let (s, g) = (links.s, links.g);
+        let allow = |w: &Word| {
+            let common = w.0.iter().zip(target).take_while(|(a, b)| a == b).count();
+            w.len() - common <= EXCURSION
+        };
+        let mut out = None;
+        self.explore(links, target.len() + EXCURSION, 200_000, &allow, &mut |_, goal| {
+            if let Some((w, _, vs)) = goal {
+                if w.0 == target {
+                    out = Some(self.plan_from_nodes(vs, s, g));
+                    return false;
+                }
+            }
+            true
+        });
+        out
+    }
+
+    /// The shortest route of each homotopy class whose shortest route is at most `slack`
+    /// longer than the shortest overall, as `(reduced word, length, plan)` in order of length.
+    /// Words longer than `max_len` letters are not followed; the search stops after
+    /// `max_states` states.
+    pub fn plan_classes(
+        &self,
+        s: Point,
+        g: Point,
+        slack: f64,
+        max_len: usize,
+        max_states: usize,
+    ) -> Vec<(Word, f64, Plan)> {
+        let mut found: Vec<(Word, f64, Plan)> = Vec::new();
+        let mut l_min = f64::INFINITY;
+        self.explore(&self.links(s, g), max_len, max_states, &|_| true, &mut |f, goal| {
+            if f > l_min + slack {
+                return false;
+            }
+            if let Some((w, cost, vs)) = goal {
+                if !found.iter().any(|(x, _, _)| x == w) {
+                    l_min = l_min.min(cost);
+                    found.push((w.clone(), cost, self.plan_from_nodes(vs, s, g)));
+                }
+            }
+            true
+        });
+        found
+    }
+
+    /// A* over states `(node, reduced word so far)`, in order of `f = cost + |x - g|`.
+    ///
+    /// `visit(f, goal)` is called for every popped state, with `(word, cost, node path)` when
+    /// the state is at the goal (goal states are not expanded); the search stops when it
+    /// returns false. Only words accepted by `allow` and at most `max_len` long are followed.
+    fn explore(
+        &self,
+        links: &Links,
+        max_len: usize,
+        max_states: usize,
+        allow: &dyn Fn(&Word) -> bool,
+        visit: &mut Visit<'_>,
+    ) {
         let m = self.nodes.len();
-        let (from_s, to_g) = self.connect(s, g);
-        let layers = target.len() + 1;
-        let n_states = (m + 2) * layers;
-        let mut best = vec![f64::INFINITY; n_states];
-        let mut parent = vec![usize::MAX; n_states];
-        let mut closed = vec![false; n_states];
+        let (s, g) = (links.s, links.g);
+        let (from_s, to_g) = (&links.from_s, &links.to_g);
+        let mut words: Vec<Word> = vec![Word::empty()];
+        let mut word_id: HashMap<Word, usize> = HashMap::from([(Word::empty(), 0)]);
+        // State records: (node, word, cost, parent record); best record per word and node.
+        let mut recs: Vec<(usize, usize, f64, usize)> = vec![(m, 0, 0.0, usize::MAX)];
+        let mut best: Vec<Vec<usize>> = vec![vec![usize::MAX; m + 2]];
+        best[0][m] = 0;
         let mut heap = BinaryHeap::new();
-        let start = m * layers;
-        best[start] = 0.0;
         heap.push(Entry {
             f: dist(s, g),
-            state: start,
+            state: 0,
         });
-        let goal = (m + 1) * layers + target.len();
-        while let Some(Entry { f: _, state }) = heap.pop() {
-            if state == goal {
-                break;
+        let mut pushes: Vec<(usize, usize, f64)> = Vec::new();
+        while let Some(Entry { f, state }) = heap.pop() {
+            let (v, w, gv, _) = recs[state];
+            if best[w][v] != state {
+                continue; // superseded
             }
-            if std::mem::replace(&mut closed[state], true) {
+            if v == m + 1 {
+                let mut vs = vec![];
+                let mut st = state;
+                while st != usize::MAX {
+                    vs.push(recs[st].0);
+                    st = recs[st].3;
+                }
+                vs.reverse();
+                if !visit(f, Some((&words[w], gv, &vs))) {
+                    return;
+                }
                 continue;
             }
-            let (v, i) = (state / layers, state % layers);
-            let gv = best[state];
-            self.for_edges(v, &from_s, &to_g, |e| {
-                let Some(j) = advance(i, &e.letters, target) else {
+            if !visit(f, None) || recs.len() >= max_states {
+                return;
+            }
+            pushes.clear();
+            self.for_edges(v, from_s, to_g, |e| {
+                if e.letters.is_empty() {
+                    pushes.push((e.to, w, gv + e.len));
                     return;
+                }
+                let mut nw = words[w].clone();
+                for &l in &e.letters {
+                    nw.push_reduced(l);
+                }
+                if nw.len() > max_len || !allow(&nw) {
+                    return;
+                }
+                let wid = match word_id.get(&nw) {
+                    Some(&id) => id,
+                    None => {
+                        words.push(nw.clone());
+                        word_id.insert(nw, words.len() - 1);
+                        best.push(vec![usize::MAX; m + 2]);
+                        words.len() - 1
+                    }
                 };
-                let next = e.to * layers + j;
-                let cand = gv + e.len;
-                if cand < best[next] - 1e-12 {
-                    best[next] = cand;
-                    parent[next] = state;
-                    let h = dist(self.node_point(e.to, s, g), g);
+                pushes.push((e.to, wid, gv + e.len));
+            });
+            for &(to, wid, cand) in &pushes {
+                let r = best[wid][to];
+                if r == usize::MAX || cand < recs[r].2 - 1e-12 {
+                    recs.push((to, wid, cand, state));
+                    best[wid][to] = recs.len() - 1;
+                    let h = dist(self.node_point(to, s, g), g);
                     heap.push(Entry {
                         f: cand + h,
-                        state: next,
+                        state: recs.len() - 1,
                     });
                 }
-            });
+            }
         }
-        if !best[goal].is_finite() {
-            return None;
-        }
-        let mut vs = vec![];
-        let mut st = goal;
-        while st != usize::MAX {
-            vs.push(st / layers);
-            st = parent[st];
-        }
-        vs.reverse();
-        Some(self.plan_from_nodes(&vs, s, g))
     }
 
     /// Length of the shortest route from `s` to `g` of any class (`None`: unreachable).
+    #[cfg(test)]
     pub fn shortest_length(&self, s: Point, g: Point) -> Option<f64> {
+        self.shortest_length_via(&self.links(s, g))
+    }
+
+    /// [`Nav::shortest_length`] with precomputed links.
+    pub fn shortest_length_via(&self, links: &Links) -> Option<f64> {
         let m = self.nodes.len();
-        let (from_s, to_g) = self.connect(s, g);
+        let (s, g) = (links.s, links.g);
+        let (from_s, to_g) = (&links.from_s, &links.to_g);
         let mut best = vec![f64::INFINITY; m + 2];
         let mut closed = vec![false; m + 2];
         let mut heap = BinaryHeap::new();
@@ -346,7 +466,7 @@ impl<'a> Nav<'a> {
                 continue;
             }
             let gv = best[v];
-            self.for_edges(v, &from_s, &to_g, |e| {
+            self.for_edges(v, from_s, to_g, |e| {
                 let cand = gv + e.len;
                 if cand < best[e.to] - 1e-12 {
                     best[e.to] = cand;
@@ -359,93 +479,6 @@ impl<'a> Nav<'a> {
             });
         }
         None
-    }
-
-    /// The shortest route of each homotopy class whose shortest route is at most `slack`
-    /// longer than the shortest overall, as `(reduced word, length, plan)` in order of length.
-    /// Words longer than `max_len` letters are not followed; the search stops after
-    /// `max_states` states.
-    pub fn plan_classes(
-        &self,
-        s: Point,
-        g: Point,
-        slack: f64,
-        max_len: usize,
-        max_states: usize,
-    ) -> Vec<(Word, f64, Plan)> {
-        let m = self.nodes.len();
-        let (from_s, to_g) = self.connect(s, g);
-        let mut words: Vec<Word> = vec![Word::empty()];
-        let mut word_id: HashMap<Word, usize> = HashMap::from([(Word::empty(), 0)]);
-        // State records: (node, word, cost, parent record).
-        let mut recs: Vec<(usize, usize, f64, usize)> = vec![(m, 0, 0.0, usize::MAX)];
-        let mut best: HashMap<(usize, usize), usize> = HashMap::from([((m, 0), 0)]);
-        let mut heap = BinaryHeap::new();
-        heap.push(Entry {
-            f: dist(s, g),
-            state: 0,
-        });
-        let mut found: Vec<(Word, f64, Plan)> = Vec::new();
-        let mut done_words: HashSet<usize> = HashSet::new();
-        let mut l_min = f64::INFINITY;
-        while let Some(Entry { f, state }) = heap.pop() {
-            if f > l_min + slack {
-                break;
-            }
-            let (v, w, gv, _) = recs[state];
-            if best.get(&(v, w)) != Some(&state) {
-                continue; // superseded
-            }
-            if v == m + 1 {
-                if done_words.insert(w) {
-                    l_min = l_min.min(gv);
-                    let mut vs = vec![];
-                    let mut st = state;
-                    while st != usize::MAX {
-                        vs.push(recs[st].0);
-                        st = recs[st].3;
-                    }
-                    vs.reverse();
-                    found.push((words[w].clone(), gv, self.plan_from_nodes(&vs, s, g)));
-                }
-                continue;
-            }
-            if recs.len() >= max_states {
-                break;
-            }
-            let mut pushes: Vec<(usize, Word, f64)> = Vec::new();
-            self.for_edges(v, &from_s, &to_g, |e| {
-                let mut nw = words[w].clone();
-                for &l in &e.letters {
-                    nw.push_reduced(l);
-                }
-                if nw.len() <= max_len {
-                    pushes.push((e.to, nw, gv + e.len));
-                }
-            });
-            for (to, nw, cand) in pushes {
-                let wid = match word_id.get(&nw) {
-                    Some(&id) => id,
-                    None => {
-                        words.push(nw.clone());
-                        word_id.insert(nw, words.len() - 1);
-                        words.len() - 1
-                    }
-                };
-                let key = (to, wid);
-                let better = best.get(&key).map_or(true, |&r| cand < recs[r].2 - 1e-12);
-                if better {
-                    recs.push((to, wid, cand, state));
-                    best.insert(key, recs.len() - 1);
-                    let h = dist(self.node_point(to, s, g), g);
-                    heap.push(Entry {
-                        f: cand + h,
-                        state: recs.len() - 1,
-                    });
-                }
-            }
-        }
-        found
     }
 
     /// Reduced h-signature of a polyline.
@@ -485,34 +518,9 @@ impl<'a> Nav<'a> {
     }
 }
 
-/// Matched-prefix length after the letters of one edge, or `None` when the reduced word would
-/// stop being a prefix of `target`.
-fn advance(mut i: usize, letters: &[i32], target: &[i32]) -> Option<usize> {
-    for &l in letters {
-        if i < target.len() && l == target[i] {
-            i += 1;
-        } else if i > 0 && l == -target[i - 1] {
-            i -= 1;
-        } else {
-            return None;
-        }
-    }
-    Some(i)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn advance_tracks_prefix() {
-        let t = [1, 2, 3];
-        assert_eq!(advance(0, &[1], &t), Some(1));
-        assert_eq!(advance(1, &[2, -2], &t), Some(1));
-        assert_eq!(advance(1, &[3], &t), None);
-        assert_eq!(advance(3, &[], &t), Some(3));
-        assert_eq!(advance(0, &[-1], &t), None);
-    }
 
     #[test]
     fn sim3_words_are_realised() {
@@ -538,6 +546,38 @@ mod tests {
         let loop_route = nav.plan_word(s, g, &[-1]).expect("a loop exists");
         assert_eq!(nav.word_of(&loop_route.points).0, vec![-1]);
         assert!(loop_route.length() > shortest + 5.0);
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+
+        /// Between any two free points of a simulated scene, every class route found has the
+        /// word it claims, keeps clear of the inflated obstacles, and is found again (with the
+        /// same length) by the single-word search.
+        #[test]
+        fn class_routes_are_sound(
+            k in 0usize..5,
+            sy in -6.0f64..6.0,
+            gx in -9.5f64..9.5,
+            gy in -9.5f64..9.5,
+        ) {
+            let name = ["sim3", "sim4", "sim5", "sim6", "sim7"][k];
+            let scene = Scene::builtin(name).unwrap();
+            let nav = Nav::new(&scene, 0.6, 0.3);
+            let (s, g) = ([-9.8, sy], [gx, gy]);
+            proptest::prop_assume!(nav.point_ok(g, 0.3) && nav.point_ok(s, 0.1));
+            let classes = nav.plan_classes(s, g, 6.0, scene.n_obstacles() + 2, 200_000);
+            proptest::prop_assert!(!classes.is_empty());
+            let shortest = nav.shortest_length(s, g).unwrap();
+            proptest::prop_assert!((classes[0].1 - shortest).abs() < 1e-9);
+            for (w, len, plan) in &classes {
+                proptest::prop_assert_eq!(&nav.word_of(&plan.points), w);
+                proptest::prop_assert!(nav.polyline_ok(&plan.points));
+                proptest::prop_assert!(*len <= shortest + 6.0 + 1e-9);
+                let again = nav.plan_word(s, g, &w.0).unwrap();
+                proptest::prop_assert!((again.length() - len).abs() < 1e-6);
+            }
+        }
     }
 
     #[test]

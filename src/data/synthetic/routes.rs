@@ -299,9 +299,13 @@ impl<'n, 'a> Router<'n, 'a> {
         dist(a, b) >= self.cfg.min_straightness * plan.length()
     }
 
-    /// Straight enough, and at most `1 + max_detour` times the shortest route of any class.
+    /// At least 1 m long, straight enough, and at most `1 + max_detour` times the shortest
+    /// route of any class.
     fn plausible(&self, plan: &Plan, shortest: Option<f64>) -> bool {
-        self.straight_enough(plan) && shortest.is_some_and(|l| plan.length() <= (1.0 + self.cfg.max_detour) * l + 1e-9)
+        let len = plan.length();
+        len >= 1.0
+            && self.straight_enough(plan)
+            && shortest.is_some_and(|l| len <= (1.0 + self.cfg.max_detour) * l + 1e-9)
     }
 
     /// Table choice: the class is drawn once, then a row of it; points on the row's gates are
@@ -321,8 +325,12 @@ impl<'n, 'a> Router<'n, 'a> {
                     miss = Miss::Point;
                     continue;
                 };
-                if let Some(plan) = self.nav.plan_word(s, g, &word.0) {
-                    if self.plausible(&plan, self.nav.shortest_length(s, g)) {
+                let links = self.nav.links(s, g);
+                let Some(shortest) = self.nav.shortest_length_via(&links) else {
+                    continue;
+                };
+                if let Some(plan) = self.nav.plan_word_via(&links, &word.0) {
+                    if self.plausible(&plan, Some(shortest)) {
                         return Ok((plan, word.clone()));
                     }
                 }
