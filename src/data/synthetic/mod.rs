@@ -9,14 +9,16 @@
 //! * an entry point and an exit point on the scene's gates (boundary stretches), a little inside
 //!   the domain;
 //! * a homotopy class and a route of that class: the shortest path of the class in a
-//!   visibility graph around the obstacles inflated by a clearance ([`nav`]), chosen by a
+//!   visibility graph around the obstacles inflated by a clearance (module `nav`), chosen by a
 //!   calibrated route table or a logit route-choice model ([`RouteChoice`]), then varied per
 //!   walker (corners passed wider, long legs bent);
 //! * a preferred speed from a truncated normal distribution;
 //!
 //! and the session is a crowd simulation (route following with Ornstein-Uhlenbeck heading and
-//! pace noise, ORCA avoidance between simultaneous walkers; see [`walk`]). Positions are
-//! sampled every `dt` seconds. Every output track is checked: all samples inside the domain
+//! pace noise, ORCA avoidance between simultaneous walkers; module `walk`). Positions are
+//! sampled every `dt` seconds. Track ids read `<scene>-s<seed>-c<session>-w<walker>`; times
+//! are seconds on the session's clock (walkers of one session share it), and tracks come in
+//! order of session, then of arrival. Every output track is checked: all samples inside the domain
 //! and outside every obstacle (`Scene::obstacle_at`), first and last sample within 2 m of the
 //! boundary; a track that fails is dropped and counted in [`GenerationStats`].
 //!
