@@ -6,7 +6,7 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 
 from __future__ import annotations
 
-from . import datasets, errors
+from . import datasets, errors, synthetic
 from ._core import (
     Belief,
     HomotopicModel,
@@ -40,6 +40,7 @@ __all__ = [
     "heatcube_nodes",
     "parse_word",
     "plan_heatcube",
+    "synthetic",
 ]
 
 

@@ -1,6 +1,7 @@
 """Type stubs of the compiled core ``hig_env._core``."""
 
 import os
+from collections.abc import Callable
 from typing import Any, Literal, TypedDict
 
 import numpy as np
@@ -345,3 +346,18 @@ class BatchCore:
     def action_masks(self) -> npt.NDArray[np.bool_]: ...
     @property
     def heap_bytes_per_env(self) -> int: ...
+
+def generate_synthetic(
+    scene_name: str,
+    seed: int,
+    n_walkers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    cache: bool = True,
+) -> list[tuple[str, npt.NDArray[np.float64], npt.NDArray[np.float64]]]: ...
+def synthetic_cache_path(
+    scene_name: str, seed: int, n_walkers: int | None = None
+) -> str | None: ...
+def synthetic_cache_status(scene_name: str, seed: int, n_walkers: int | None = None) -> str: ...
+def synthetic_config(
+    scene_name: str, n_walkers: int | None = None
+) -> tuple[float, int, int, int, str]: ...

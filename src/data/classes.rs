@@ -68,6 +68,23 @@ impl ClassConfig {
         }
     }
 
+    /// Defaults for the synthetic dataset of a scene: the paper's class sizes, which the
+    /// generator supplies (ATC: 13 classes of 100 train / 20 test; THÖR: 6 classes; simulated
+    /// scenes as [`ClassConfig::sim`]).
+    pub fn synthetic_for_scene(scene: &Scene) -> ClassConfig {
+        match scene.name.as_str() {
+            "atc" => ClassConfig {
+                min_class_count: 90,
+                ..Self::atc()
+            },
+            "thor" => ClassConfig {
+                min_class_count: 70,
+                ..Self::thor()
+            },
+            _ => Self::sim(),
+        }
+    }
+
     /// Check the values.
     pub fn validate(&self) -> Result<(), DataError> {
         if self.min_class_count == 0 {
