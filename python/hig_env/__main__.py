@@ -24,11 +24,32 @@ def _demo(_args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_arguments(p: argparse.ArgumentParser) -> None:
+    from .bench import add_arguments
+
+    add_arguments(p)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from .bench import main as bench_main
+
+    return bench_main(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hig_env", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("demo", help="print the built-in scenes and sample h-signatures")
     p.set_defaults(func=_demo)
+    p = sub.add_parser(
+        "bench",
+        help="benchmark MCTS, greedy, random and a trained model on the same test episodes",
+        description="Run MCTS (homotopic and metric gain), greedy, random and optionally a "
+        "trained stable-baselines3 model on the same test episodes; print a table and write "
+        "plots to an output folder.",
+    )
+    _bench_arguments(p)
+    p.set_defaults(func=_bench)
     args = parser.parse_args(argv)
     return int(args.func(args))
 

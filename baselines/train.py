@@ -1,0 +1,430 @@
+"""Train a stable-baselines3 agent on a hig-env tracking env.
+
+    python baselines/train.py --algo ppo --env HomotopicTracking-Sim3-v0 --timesteps 200000 \\
+        --config baselines/configs/ppo.yml --seed 0 --out runs/ppo-sim3
+
+Hyperparameters come from an rl-baselines3-zoo style YAML file (one per algorithm, keyed by
+env id, with a ``default`` entry; see ``baselines/configs/ppo.yml``). Training envs replay the
+training split, are seeded (env ``i`` of the batch gets ``seed + i``) and Monitor-wrapped with
+the env's end-of-episode metrics as info keywords; ``EvalCallback`` evaluates the
+deterministic policy on ``--eval-episodes`` training-split episodes with other seeds every
+``--eval-freq`` env steps (the test split is kept for ``baselines/evaluate.py``), and
+``CheckpointCallback`` saves every ``--save-freq`` env steps. The vectorised env is the env's
+own batched stable-baselines3 adapter (:class:`hig_env.sb3.HigVecEnv`, one Rust batch) unless
+``--vec-env dummy`` or ``subproc`` asks for SB3's own.
+
+Writes into ``--out``: ``final_model.zip``, ``best_model.zip``, ``evaluations.npz``,
+``checkpoints/``, ``train.monitor.csv`` (or ``monitor/`` for dummy/subproc),
+``config.yml`` (the resolved hyperparameters and the command), ``vecnormalize.pkl`` when
+``normalize`` is on, and ``learning_curve.png``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+import warnings
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+import hig_env  # noqa: F401 - registers the env ids
+from hig_env.bench import EPISODE_METRICS
+from hig_env.errors import SyntheticDataWarning
+
+ALGOS = ("ppo", "dqn", "a2c", "maskable-ppo")
+CONFIG_DIR = Path(__file__).resolve().parent / "configs"
+#: Keys of a YAML entry that are not arguments of the algorithm.
+SPECIAL_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "policy_kwargs")
+
+
+def algo_class(algo: str) -> Any:
+    """The SB3 class of ``algo``."""
+    if algo == "maskable-ppo":
+        from sb3_contrib import MaskablePPO
+
+        return MaskablePPO
+    import stable_baselines3 as sb3
+
+    try:
+        return {"ppo": sb3.PPO, "dqn": sb3.DQN, "a2c": sb3.A2C}[algo]
+    except KeyError:
+        raise SystemExit(f"unknown algorithm {algo!r}; choose from {', '.join(ALGOS)}") from None
+
+
+def load_hyperparams(path: str | os.PathLike[str], env_id: str) -> dict[str, Any]:
+    """The ``default`` entry of the YAML file with the ``env_id`` entry laid over it."""
+    with open(path) as f:
+        conf = yaml.safe_load(f) or {}
+    if not isinstance(conf, dict):
+        raise SystemExit(f"{path}: expected a mapping of env ids to hyperparameters")
+    key = env_id.split(":")[-1]
+    if "default" not in conf and key not in conf:
+        raise SystemExit(f"{path}: no entry for {key!r} and no 'default' entry")
+    hp = dict(conf.get("default") or {})
+    own = dict(conf.get(key) or {})
+    if "env_kwargs" in own and "env_kwargs" in hp:
+        own["env_kwargs"] = {**(hp["env_kwargs"] or {}), **(own["env_kwargs"] or {})}
+    hp.update(own)
+    return hp
+
+
+def linear_schedule(start: float) -> Any:
+    """``lin_<x>``: the value decays linearly from x (start of training) to 0."""
+
+    def schedule(progress_remaining: float) -> float:
+        return progress_remaining * start
+
+    return schedule
+
+
+def _eval_dict(text: str) -> Any:
+    """Evaluate an rl-zoo ``"dict(...)"`` string (only ``dict`` and ``torch.nn`` are known)."""
+    import torch.nn as nn
+
+    return eval(text, {"__builtins__": {}}, {"dict": dict, "nn": nn})  # noqa: S307
+
+
+def algo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
+    """The algorithm's keyword arguments: everything but :data:`SPECIAL_KEYS`, schedules
+    resolved, ``policy_kwargs`` evaluated."""
+    out: dict[str, Any] = {}
+    for k, v in hp.items():
+        if k in SPECIAL_KEYS:
+            continue
+        if isinstance(v, str) and v.startswith("lin_"):
+            v = linear_schedule(float(v[4:]))
+        out[k] = v
+    pk = hp.get("policy_kwargs")
+    if pk:
+        out["policy_kwargs"] = _eval_dict(pk) if isinstance(pk, str) else dict(pk)
+    return out
+
+
+def _parse_pairs(pairs: list[str] | None, what: str) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for p in pairs or []:
+        if "=" not in p:
+            raise SystemExit(f"{what}: expected key=value, got {p!r}")
+        k, v = p.split("=", 1)
+        out[k.strip()] = yaml.safe_load(v)
+    return out
+
+
+def make_vec(
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    vec_env: str,
+    env_kwargs: dict[str, Any],
+    monitor: Path,
+    split: str = "train",
+) -> Any:
+    """``n_envs`` Monitor-wrapped, seeded envs of ``env_id`` on ``split``."""
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
+
+    kwargs = {**env_kwargs, "split": split}
+    if vec_env == "native":
+        from hig_env.sb3 import HigVecEnv
+
+        venv = VecMonitor(
+            HigVecEnv(n_envs, env_id=env_id.split(":")[-1], **kwargs),
+            filename=os.fspath(monitor),
+            info_keywords=EPISODE_METRICS,
+        )
+        venv.seed(seed)
+        return venv
+    gym_id = env_id if ":" in env_id else f"hig_env:{env_id}"
+    monitor.mkdir(parents=True, exist_ok=True)
+    return make_vec_env(
+        gym_id,
+        n_envs=n_envs,
+        seed=seed,
+        env_kwargs=kwargs,
+        monitor_dir=os.fspath(monitor),
+        monitor_kwargs={"info_keywords": EPISODE_METRICS},
+        vec_env_cls=SubprocVecEnv if vec_env == "subproc" else DummyVecEnv,
+    )
+
+
+def _normalize_kwargs(value: Any) -> dict[str, Any] | None:
+    if value in (None, False):
+        return None
+    if value is True:
+        return {}
+    if isinstance(value, str):
+        return dict(_eval_dict(value))
+    return dict(value)
+
+
+def train(
+    algo: str,
+    env_id: str,
+    timesteps: int | None = None,
+    config: str | os.PathLike[str] | None = None,
+    seed: int = 0,
+    out: str | os.PathLike[str] | None = None,
+    vec_env: str = "native",
+    n_envs: int | None = None,
+    eval_freq: int = 10_000,
+    eval_episodes: int = 20,
+    save_freq: int = 50_000,
+    tensorboard: bool = False,
+    hyperparams: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    device: str = "cpu",
+    verbose: int = 1,
+    command: str | None = None,
+) -> Path:
+    """Train and save; returns the output folder (see the module docstring)."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+    from stable_baselines3.common.utils import set_random_seed
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    cls = algo_class(algo)
+    config = Path(config) if config else CONFIG_DIR / f"{algo}.yml"
+    hp = load_hyperparams(config, env_id)
+    hp.update(hyperparams or {})
+    if env_kwargs:
+        hp["env_kwargs"] = {**(hp.get("env_kwargs") or {}), **env_kwargs}
+    if n_envs is not None:
+        hp["n_envs"] = n_envs
+    if timesteps is not None:
+        hp["n_timesteps"] = timesteps
+    n_envs_ = int(hp.get("n_envs", 1))
+    total = int(float(hp.get("n_timesteps", 1e5)))
+    ekw = dict(hp.get("env_kwargs") or {})
+    scene = env_id.split(":")[-1].removeprefix("HomotopicTracking-").removesuffix("-v0")
+    out_dir = Path(out) if out else Path("runs") / f"{algo}-{scene.lower()}-s{seed}"
+    out_dir.mkdir(parents=True, exist_ok=True)
+
+    set_random_seed(seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        venv = make_vec(env_id, n_envs_, seed, vec_env, ekw, out_dir / "train")
+        n_eval_envs = max(1, min(n_envs_, eval_episodes))
+        eval_venv = make_vec(
+            env_id, n_eval_envs, seed + 10_000, vec_env, ekw, out_dir / "eval", split="train"
+        )
+    norm = _normalize_kwargs(hp.get("normalize"))
+    if norm is not None:
+        venv = VecNormalize(venv, **norm)
+        eval_venv = VecNormalize(
+            eval_venv,
+            training=False,
+            norm_reward=False,
+            **{k: v for k, v in norm.items() if k not in ("training", "norm_reward")},
+        )
+
+    tb = None
+    if tensorboard:
+        try:
+            import tensorboard as _tb  # noqa: F401
+        except ImportError:
+            raise SystemExit("--tensorboard needs the tensorboard package installed") from None
+        tb = os.fspath(out_dir / "tb")
+    model = cls(
+        hp.get("policy", "MultiInputPolicy"),
+        venv,
+        seed=seed,
+        device=device,
+        verbose=verbose,
+        tensorboard_log=tb,
+        **algo_kwargs(hp),
+    )
+
+    if algo == "maskable-ppo":
+        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as EvalCb
+    else:
+        EvalCb = EvalCallback  # noqa: N806
+    callbacks = CallbackList(
+        [
+            EvalCb(
+                eval_venv,
+                n_eval_episodes=eval_episodes,
+                eval_freq=max(eval_freq // n_envs_, 1),
+                log_path=os.fspath(out_dir),
+                best_model_save_path=os.fspath(out_dir),
+                deterministic=True,
+                verbose=verbose,
+            ),
+            CheckpointCallback(
+                save_freq=max(save_freq // n_envs_, 1),
+                save_path=os.fspath(out_dir / "checkpoints"),
+                name_prefix=algo,
+                save_vecnormalize=norm is not None,
+            ),
+        ]
+    )
+    resolved = {
+        "algo": algo,
+        "env_id": env_id,
+        "seed": seed,
+        "vec_env": vec_env,
+        "eval_freq": eval_freq,
+        "eval_episodes": eval_episodes,
+        "save_freq": save_freq,
+        "config_file": os.fspath(config),
+        "command": command,
+        "hyperparams": {**hp, "n_timesteps": total, "n_envs": n_envs_},
+        "env_kwargs": ekw,
+    }
+    (out_dir / "config.yml").write_text(yaml.safe_dump(resolved, sort_keys=False))
+    t0 = time.perf_counter()
+    model.learn(total_timesteps=total, callback=callbacks, progress_bar=False)
+    elapsed = time.perf_counter() - t0
+    model.save(out_dir / "final_model.zip")
+    if norm is not None:
+        venv.save(os.fspath(out_dir / "vecnormalize.pkl"))
+    venv.close()
+    eval_venv.close()
+    timing = {"timesteps": int(model.num_timesteps), "seconds": elapsed}
+    timing["steps_per_second"] = timing["timesteps"] / max(elapsed, 1e-9)
+    (out_dir / "timing.json").write_text(json.dumps(timing, indent=2) + "\n")
+    plot_learning_curve(out_dir, title=f"{algo.upper()} on {env_id}")
+    if verbose:
+        print(
+            f"trained {algo} on {env_id}: {timing['timesteps']} steps in {elapsed:.0f} s "
+            f"({timing['steps_per_second']:.0f} steps/s); outputs in {out_dir.resolve()}/"
+        )
+    return out_dir
+
+
+def _monitor_frames(out_dir: Path, name: str) -> list[Any]:
+    """Rows of the Monitor CSV files of ``name`` (``train.monitor.csv`` or ``name/*.csv``)."""
+    import csv
+
+    files = [out_dir / f"{name}.monitor.csv"]
+    files += sorted((out_dir / name).glob("*.monitor.csv")) if (out_dir / name).is_dir() else []
+    rows: list[dict[str, str]] = []
+    for f in files:
+        if f.is_file():
+            with open(f) as fh:
+                first = fh.readline()
+                if not first.startswith("#"):
+                    fh.seek(0)
+                rows += list(csv.DictReader(fh))
+    rows.sort(key=lambda r: float(r["t"]))
+    return rows
+
+
+def _rolling(x: np.ndarray, n: int) -> np.ndarray:
+    """Mean of the last ``n`` values (of all values so far for the first ``n - 1``)."""
+    if len(x) == 0:
+        return x
+    c = np.cumsum(np.r_[0.0, x])
+    i = np.arange(1, len(x) + 1)
+    lo = np.maximum(i - n, 0)
+    return (c[i] - c[lo]) / (i - lo)
+
+
+def plot_learning_curve(out_dir: str | os.PathLike[str], title: str = "") -> Path:
+    """``learning_curve.png``: the return of training episodes (rolling mean over 100) and the
+    periodic evaluations (mean and standard deviation), and the training episodes' success
+    rate and measurements per episode."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    out_dir = Path(out_dir)
+    rows = _monitor_frames(out_dir, "train")
+    fig = Figure(figsize=(10, 3.8), dpi=110)
+    FigureCanvasAgg(fig)
+    ax1 = fig.add_subplot(1, 2, 1)
+    ax2 = fig.add_subplot(1, 2, 2)
+    if rows:
+        steps = np.cumsum([float(r["l"]) for r in rows])
+        ret = np.array([float(r["r"]) for r in rows])
+        ax1.plot(
+            steps, _rolling(ret, 100), color="tab:blue", lw=1.2, label="training (rolling 100)"
+        )
+        succ = np.array([r.get("success", "") in ("True", "1", "1.0") for r in rows], float)
+        meas = np.array([float(r.get("n_measurements") or "nan") for r in rows])
+        ax2.plot(steps, 100 * _rolling(succ, 100), color="tab:green", lw=1.2, label="success %")
+        ax2.set_ylabel("success % (rolling 100)", fontsize=8, color="tab:green")
+        ax2.set_ylim(0, 105)
+        ax3 = ax2.twinx()
+        ax3.plot(steps, _rolling(meas, 100), color="tab:purple", lw=1.2)
+        ax3.set_ylabel("measurements per episode", fontsize=8, color="tab:purple")
+        ax3.tick_params(labelsize=7)
+    ev = out_dir / "evaluations.npz"
+    if ev.is_file():
+        d = np.load(ev)
+        mean, std = d["results"].mean(axis=1), d["results"].std(axis=1)
+        ax1.errorbar(
+            d["timesteps"],
+            mean,
+            yerr=std,
+            color="tab:red",
+            fmt="o-",
+            ms=3,
+            lw=1,
+            capsize=2,
+            label="evaluation (mean, sd)",
+        )
+    for ax in (ax1, ax2):
+        ax.set_xlabel("env steps", fontsize=8)
+        ax.tick_params(labelsize=7)
+    ax1.set_ylabel("episode return", fontsize=8)
+    ax1.legend(fontsize=7)
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    path = out_dir / "learning_curve.png"
+    fig.savefig(path)
+    return path
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--algo", required=True, choices=ALGOS)
+    p.add_argument("--env", default="HomotopicTracking-ATC-v0", help="env id")
+    p.add_argument("--timesteps", type=int, default=None, help="overrides n_timesteps")
+    p.add_argument("--config", default=None, help="YAML file (default configs/<algo>.yml)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default=None, help="output folder (default runs/<algo>-<env>-s<seed>)")
+    p.add_argument("--vec-env", default="native", choices=("native", "dummy", "subproc"))
+    p.add_argument("--n-envs", type=int, default=None, help="overrides n_envs")
+    p.add_argument("--eval-freq", type=int, default=10_000, help="env steps between evaluations")
+    p.add_argument("--eval-episodes", type=int, default=20)
+    p.add_argument("--save-freq", type=int, default=50_000, help="env steps between checkpoints")
+    p.add_argument("--tensorboard", action="store_true", help="log to <out>/tb")
+    p.add_argument("--hyperparams", nargs="*", help="overrides, key=value (YAML values)")
+    p.add_argument("--env-kwargs", nargs="*", help="env arguments, key=value (YAML values)")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--device", default="cpu")
+    p.add_argument("--verbose", type=int, default=1)
+    a = p.parse_args(argv)
+    import torch
+
+    torch.set_num_threads(a.threads)
+    train(
+        a.algo,
+        a.env,
+        timesteps=a.timesteps,
+        config=a.config,
+        seed=a.seed,
+        out=a.out,
+        vec_env=a.vec_env,
+        n_envs=a.n_envs,
+        eval_freq=a.eval_freq,
+        eval_episodes=a.eval_episodes,
+        save_freq=a.save_freq,
+        tensorboard=a.tensorboard,
+        hyperparams=_parse_pairs(a.hyperparams, "--hyperparams"),
+        env_kwargs=_parse_pairs(a.env_kwargs, "--env-kwargs"),
+        device=a.device,
+        verbose=a.verbose,
+        command=" ".join(
+            ["python", "baselines/train.py", *(argv if argv is not None else sys.argv[1:])]
+        ),
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
