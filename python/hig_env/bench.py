@@ -768,6 +768,14 @@ def write_records(result: BenchResult, out_dir: str | os.PathLike[str]) -> list[
 # -- markdown sections --------------------------------------------------------------------------
 
 
+#: The start of a new ``docs/RESULTS.md``.
+RESULTS_PREAMBLE = """# Results
+
+Sections of this file are written by scripts; each lies between `<!-- name:begin -->` and
+`<!-- name:end -->` markers and is replaced only by its own script.
+"""
+
+
 def update_markdown_section(
     path: str | os.PathLike[str], key: str, title: str, body: str, preamble: str = ""
 ) -> None:

@@ -1,0 +1,303 @@
+"""Reproduce the paper's evaluation: both planners on every scene, with and without ``()``.
+
+    python baselines/reproduce_paper.py --data-dir ../shared/data
+
+For each scene (Sim-3 .. Sim-7, ATC, THÖR), with the empty class ``()`` left out and kept,
+MCTS with the homotopic gain ("Ours") and with the metric gain ("Metric") track every test
+trajectory once, through the env (``action_mode="continuous"``, so the robot travels to each
+planned node in a straight line as the paper's planner assumes; 5000 iterations per
+replanning, node threshold 0.8; episode ``i`` has reset seed ``seed + i``, trajectory ``i``).
+The paper's protocol: plan, travel to the first node, sense at its time, update, replan.
+
+With ``--data-dir``, ATC and THÖR use the real data there and are also run on the built-in
+synthetic data; the simulated scenes always use the synthetic generator (the Implicit-Crowds
+outputs of the paper's scenarios are not available). The results (success rates next to the
+paper's Table III, median measurements next to the numbers quoted in its text, mean ADE, mean
+weight KLD and wall time) replace the "Paper reproduction" section of ``docs/RESULTS.md``
+(between its markers); the rest of the file is left as it is.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from hig_env import bench
+
+REPO = Path(__file__).resolve().parents[1]
+SCENES = ("Sim3", "Sim4", "Sim5", "Sim6", "Sim7", "ATC", "THOR")
+LABELS = {
+    "Sim3": "Sim-3",
+    "Sim4": "Sim-4",
+    "Sim5": "Sim-5",
+    "Sim6": "Sim-6",
+    "Sim7": "Sim-7",
+    "ATC": "ATC",
+    "THOR": "THÖR",
+}
+PLANNERS = (("Ours", "mcts-homotopic"), ("Metric", "mcts-metric"))
+
+#: Table III of the paper: success rates (%), per scene, without and with the class ().
+PAPER_SUCCESS = {
+    (False, "Ours"): dict(Sim3=100, Sim4=100, Sim5=100, Sim6=99, Sim7=91, ATC=81, THOR=100),
+    (False, "Metric"): dict(Sim3=100, Sim4=100, Sim5=100, Sim6=99, Sim7=98, ATC=95, THOR=100),
+    (True, "Ours"): dict(Sim3=96.67, Sim4=100, Sim5=98.9, Sim6=90, Sim7=91, ATC=85, THOR=81),
+    (True, "Metric"): dict(Sim3=100, Sim4=100, Sim5=100, Sim6=99, Sim7=98, ATC=94, THOR=99),
+}
+#: Median measurements per tracking experiment quoted in the paper's text (without ()).
+PAPER_MEDIAN_MEAS = {"Ours": dict(Sim3=4, ATC=4, THOR=3), "Metric": dict(Sim3=7, ATC=9, THOR=22)}
+#: Homotopy classes H of the paper's Table I.
+PAPER_H = dict(Sim3=4, Sim4=6, Sim5=7, Sim6=11, Sim7=12, ATC=13, THOR=6)
+
+
+def run_all(
+    data_dir: str | None,
+    seed: int = 0,
+    iterations: int = 5000,
+    max_episodes: int | None = None,
+    scenes: tuple[str, ...] = SCENES,
+) -> list[dict[str, Any]]:
+    """One row per (scene, data source, empty class in or out, planner)."""
+    cases = []
+    for scene in scenes:
+        sources: list[str | None] = [None]
+        if data_dir and scene in ("ATC", "THOR"):
+            sources = [data_dir, None]
+        for src in sources:
+            for empty in (False, True):
+                cases.append((scene, src, empty))
+    envs = []
+    for scene, src, empty in cases:
+        kw: dict[str, Any] = {"action_mode": "continuous", "include_empty": empty}
+        if src is not None:
+            kw["data_dir"] = src
+        env = bench.make_env(f"HomotopicTracking-{scene}-v0", **kw)
+        n = int(env.unwrapped.model.n_trajectories)
+        envs.append((scene, src, empty, env, n if max_episodes is None else min(n, max_episodes)))
+    from tqdm.auto import tqdm
+
+    total = sum(len(PLANNERS) * n for *_, n in envs)
+    rows = []
+    with tqdm(total=total, unit="ep", desc="paper reproduction", dynamic_ncols=True) as bar:
+        for scene, _src, empty, env, n in envs:
+            base = env.unwrapped
+            plan = bench.episode_plan(n, int(base.model.n_trajectories), seed)
+            for label, name in PLANNERS:
+                bar.set_postfix_str(f"{scene} {'with ()' if empty else 'no ()'} {label}")
+                policy = bench.make_policy(name, env, iterations=iterations, seed=seed)
+                recs = bench.run_policy(env, policy, name, plan, bar)
+                s = bench.summarize(name, recs)
+                s.update(
+                    scene=scene,
+                    source=str(base.data_source),
+                    include_empty=empty,
+                    planner=label,
+                    n_test=int(base.model.n_trajectories),
+                    n_classes=len(base.model.class_names),
+                    n_components=int(base.model.n_components),
+                )
+                rows.append(s)
+    return rows
+
+
+def _fmt(v: float, digits: int = 1) -> str:
+    if v != v:  # NaN
+        return "-"
+    return f"{v:.{digits}f}".rstrip("0").rstrip(".") if digits else f"{v:.0f}"
+
+
+def _columns(rows: list[dict[str, Any]]) -> list[tuple[str, str]]:
+    """(scene, source) pairs in table order."""
+    seen: list[tuple[str, str]] = []
+    for r in rows:
+        key = (r["scene"], r["source"])
+        if key not in seen:
+            seen.append(key)
+    return seen
+
+
+def _head(cols: list[tuple[str, str]], empty: bool) -> str:
+    names = []
+    for scene, src in cols:
+        name = LABELS[scene] + ("∅" if empty else "")
+        if scene in ("ATC", "THOR"):
+            name += f" ({src})"
+        names.append(name)
+    return "| | " + " | ".join(names) + " |\n|---|" + "---|" * len(cols)
+
+
+def _get(rows: list[dict[str, Any]], scene: str, src: str, empty: bool, planner: str) -> dict:
+    for r in rows:
+        if (r["scene"], r["source"], r["include_empty"], r["planner"]) == (
+            scene,
+            src,
+            empty,
+            planner,
+        ):
+            return r
+    raise KeyError((scene, src, empty, planner))
+
+
+def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
+    """The Markdown body of the "Paper reproduction" section."""
+    cols = _columns(rows)
+    out = [
+        f"Generated by `{meta['command']}` on {meta['date']} (commit `{meta['commit']}`), "
+        f"{meta['machine']}; {meta['seconds']:.0f} s in total.",
+        "",
+        "Protocol: each test trajectory of a scene tracked once (episode i: reset seed "
+        f"{meta['seed']} + i, trajectory i) by MCTS with the homotopic gain (Ours) and with the "
+        f"metric gain (Metric), {meta['iterations']} iterations per replanning, node threshold "
+        "0.8, continuous actions (straight-line travel to each planned node), through the env; "
+        "the initial measurement at t = 0 is counted. Success: a detection after t = 0. The "
+        "simulated scenes use the built-in synthetic generator (the paper's Implicit-Crowds "
+        "outputs are not available); ATC and THÖR are run on the real data (`real`) and on the "
+        "synthetic data (`synthetic`). Columns marked ∅ keep the class () of paths crossing no "
+        "ray. Paper numbers are from its Table III and its text; they are not tuned for.",
+        "",
+        "Episodes (test trajectories) and homotopy classes H per scene (paper's H in brackets):",
+        "",
+        _head(cols, False),
+    ]
+    for label, empty in (("episodes, no ()", False), ("episodes, with ()", True)):
+        cells = [str(_get(rows, s, src, empty, "Ours")["episodes"]) for s, src in cols]
+        out.append(f"| {label} | " + " | ".join(cells) + " |")
+    cells = [f"{_get(rows, s, src, False, 'Ours')['n_classes']} ({PAPER_H[s]})" for s, src in cols]
+    out.append("| H, no () | " + " | ".join(cells) + " |")
+    cells = [str(_get(rows, s, src, True, "Ours")["n_classes"]) for s, src in cols]
+    out.append("| H, with () | " + " | ".join(cells) + " |")
+    for empty in (False, True):
+        title = "with h=()" if empty else "without h=()"
+        out += ["", f"**Success rate (%), datasets {title}** (paper Table III)", ""]
+        out.append(_head(cols, empty))
+        for label, _ in PLANNERS:
+            paper = PAPER_SUCCESS[(empty, label)]
+            out.append(
+                f"| {label}, paper | " + " | ".join(_fmt(paper[s], 2) for s, _ in cols) + " |"
+            )
+            ours = [_fmt(_get(rows, s, src, empty, label)["success_pct"]) for s, src in cols]
+            out.append(f"| {label}, hig-env | " + " | ".join(ours) + " |")
+    for empty in (False, True):
+        title = "with h=()" if empty else "without h=()"
+        out += ["", f"**Median measurements per episode, {title}**", ""]
+        out.append(_head(cols, empty))
+        for label, _ in PLANNERS:
+            if not empty:
+                paper = PAPER_MEDIAN_MEAS[label]
+                cells = [_fmt(paper[s], 0) if s in paper else "-" for s, _ in cols]
+                out.append(f"| {label}, paper | " + " | ".join(cells) + " |")
+            ours = [
+                _fmt(_get(rows, s, src, empty, label)["median_measurements"], 1) for s, src in cols
+            ]
+            out.append(f"| {label}, hig-env | " + " | ".join(ours) + " |")
+    for empty in (False, True):
+        title = "with h=()" if empty else "without h=()"
+        out += [
+            "",
+            f"**Mean ADE [m] over all episodes (over the successful ones), mean weight KLD "
+            f"(eq. 15) and median wall time per episode [ms], {title}**",
+            "",
+            _head(cols, empty),
+        ]
+        for label, _ in PLANNERS:
+            ade = [
+                f"{r['mean_ade']:.2f} ({r['mean_ade_success']:.2f})"
+                for r in (_get(rows, s, src, empty, label) for s, src in cols)
+            ]
+            out.append(f"| {label}, ADE | " + " | ".join(ade) + " |")
+        for label, _ in PLANNERS:
+            kld = [f"{_get(rows, s, src, empty, label)['mean_weight_kld']:.2f}" for s, src in cols]
+            out.append(f"| {label}, KLD | " + " | ".join(kld) + " |")
+        for label, _ in PLANNERS:
+            wall = [
+                f"{1000 * _get(rows, s, src, empty, label)['median_wall_s']:.1f}" for s, src in cols
+            ]
+            out.append(f"| {label}, wall | " + " | ".join(wall) + " |")
+    out += [
+        "",
+        "The paper reports ADE and wall time only as figures (its Figs. 5-9: metric ADE "
+        "slightly lower, homotopic runtime far lower, about a minute per trajectory in the "
+        "authors' code).",
+    ]
+    return "\n".join(out)
+
+
+def _commit() -> str:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=REPO,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def _machine() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("--data-dir", default=None, help="real ATC/THÖR data (also run synthetic)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--iterations", type=int, default=5000)
+    p.add_argument("--max-episodes", type=int, default=None, help="cap per scene (default: all)")
+    p.add_argument("--scenes", default=",".join(SCENES))
+    p.add_argument("--results", default=os.fspath(REPO / "docs" / "RESULTS.md"))
+    p.add_argument("--json", default=None, help="also write the rows as JSON here")
+    a = p.parse_args(argv)
+    t0 = time.perf_counter()
+    rows = run_all(
+        a.data_dir,
+        seed=a.seed,
+        iterations=a.iterations,
+        max_episodes=a.max_episodes,
+        scenes=tuple(s.strip() for s in a.scenes.split(",") if s.strip()),
+    )
+    meta = {
+        "command": " ".join(
+            [
+                "python",
+                "baselines/reproduce_paper.py",
+                *(argv if argv is not None else sys.argv[1:]),
+            ]
+        ),
+        "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
+        "commit": _commit(),
+        "machine": _machine(),
+        "seconds": time.perf_counter() - t0,
+        "seed": a.seed,
+        "iterations": a.iterations,
+    }
+    body = render(rows, meta)
+    bench.update_markdown_section(
+        a.results, "paper-reproduction", "Paper reproduction", body, bench.RESULTS_PREAMBLE
+    )
+    if a.json:
+        Path(a.json).write_text(json.dumps({"meta": meta, "rows": rows}, indent=2) + "\n")
+    print(body)
+    print(f"\nupdated the 'Paper reproduction' section of {a.results}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
