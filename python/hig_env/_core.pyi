@@ -3,6 +3,9 @@
 import os
 from typing import Any, Literal, TypedDict
 
+from typing import Literal, TypedDict
+from collections.abc import Callable
+
 import numpy as np
 import numpy.typing as npt
 
@@ -345,3 +348,18 @@ class BatchCore:
     def action_masks(self) -> npt.NDArray[np.bool_]: ...
     @property
     def heap_bytes_per_env(self) -> int: ...
+
+def generate_synthetic(
+    scene_name: str,
+    seed: int,
+    n_walkers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    cache: bool = True,
+) -> list[tuple[str, npt.NDArray[np.float64], npt.NDArray[np.float64]]]: ...
+def synthetic_cache_path(
+    scene_name: str, seed: int, n_walkers: int | None = None
+) -> str | None: ...
+def synthetic_cache_status(scene_name: str, seed: int, n_walkers: int | None = None) -> str: ...
+def synthetic_config(
+    scene_name: str, n_walkers: int | None = None
+) -> tuple[float, int, int, int, str]: ...

@@ -23,6 +23,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use super::cache::{self, CachePolicy};
+use super::classes::ClassConfig;
 use super::loaders::implicit_crowds;
 use super::loaders::{find_files, load_file, load_path, sniff, Format};
 use super::split::{build_dataset_from, DatasetConfig};
@@ -33,7 +34,7 @@ use crate::Scene;
 pub const DATA_ENV: &str = "HIG_ENV_DATA";
 
 /// Version of the synthetic generator's output, part of the cache key of synthetic datasets.
-pub const SYNTHETIC_GENERATOR_VERSION: u32 = 0;
+pub const SYNTHETIC_GENERATOR_VERSION: u32 = super::synthetic::GENERATOR_VERSION;
 
 /// Where the tracks of a dataset come from.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -264,15 +265,13 @@ pub fn tracks_for(scene: &Scene, source: &TrackSource) -> Result<SourceTracks, D
 
 /// The synthetic generator's tracks for `scene`. Not available in this build: reports
 /// [`DataError::NoData`] naming `HIG_ENV_DATA`.
-fn synthetic_tracks(scene: &Scene, _seed: u64) -> Result<Vec<Track>, DataError> {
-    Err(DataError::NoData {
-        scene: scene.name.clone(),
-        reason: format!(
-            "no real data configured (pass data_dir or set {DATA_ENV} to a folder holding {}/) \
-             and the synthetic generator is not available in this build",
-            scene_folder(&scene.name)
-        ),
-    })
+fn synthetic_tracks(scene: &Scene, seed: u64) -> Result<Vec<Track>, DataError> {
+    super::synthetic::SyntheticConfig::for_scene(&scene.name)
+        .and_then(|cfg| super::synthetic::generate(scene, &cfg, seed))
+        .map_err(|e| DataError::Synthetic {
+            scene: scene.name.clone(),
+            message: e.to_string(),
+        })
 }
 
 /// A request for a dataset: where from, how built, and the cache.
@@ -351,7 +350,26 @@ pub fn load_dataset(scene: &Scene, req: &LoadRequest) -> Result<(Dataset, Datase
         req.test_data_dir.as_deref(),
         req.config.seed,
     )?;
-    load_from_source(scene, &source, &req.config, &req.cache)
+    // Synthetic data is plentiful: unless the caller chose class sizes, use the paper's.
+    let defaults = ClassConfig::for_scene(scene);
+    let cfg = match source {
+        TrackSource::Synthetic { .. }
+            if req.config.classes
+                == ClassConfig {
+                    include_empty: req.config.classes.include_empty,
+                    ..defaults
+                } =>
+        {
+            let mut cfg = req.config.clone();
+            cfg.classes = ClassConfig {
+                include_empty: req.config.classes.include_empty,
+                ..ClassConfig::synthetic_for_scene(scene)
+            };
+            cfg
+        }
+        _ => req.config.clone(),
+    };
+    load_from_source(scene, &source, &cfg, &req.cache)
 }
 
 /// Build (or read from the cache) the datasets of an already resolved source.
@@ -448,10 +466,12 @@ mod tests {
             resolve_source_with("sim3", None, None, None, 9).unwrap(),
             TrackSource::Synthetic { seed: 9 }
         );
-        // Synthetic tracks are not available: a NoData error naming HIG_ENV_DATA.
+        // Synthetic tracks come from the built-in generator, deterministically.
         let scene = Scene::builtin("sim3").unwrap();
-        let e = tracks_for(&scene, &TrackSource::Synthetic { seed: 0 }).unwrap_err();
-        assert!(e.to_string().contains(DATA_ENV), "{e}");
+        let a = tracks_for(&scene, &TrackSource::Synthetic { seed: 0 }).unwrap();
+        let b = tracks_for(&scene, &TrackSource::Synthetic { seed: 0 }).unwrap();
+        assert!(!a.train.is_empty());
+        assert_eq!(a.train, b.train);
     }
 
     fn sim_output(n: usize) -> String {

@@ -10,6 +10,7 @@ mod errors;
 mod gain;
 mod planner;
 mod scene;
+mod synthetic;
 
 use pyo3::prelude::*;
 
@@ -18,6 +19,8 @@ use pyo3::prelude::*;
 mod _core {
     #[pymodule_export]
     use super::scene::{format_word, parse_word, PyScene};
+    #[pymodule_export]
+    use super::synthetic::{generate_synthetic, synthetic_cache_path, synthetic_cache_status, synthetic_config};
 
     #[pymodule_export]
     use super::belief::{fit_gaussian_mixture, PyBelief, PyHomotopicModel};
