@@ -1,10 +1,8 @@
 """Type stubs of the compiled core ``hig_env._core``."""
 
 import os
-from typing import Any, Literal, TypedDict
-
-from typing import Literal, TypedDict
 from collections.abc import Callable
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 import numpy.typing as npt
