@@ -167,7 +167,8 @@ def _circle(x: float, y: float, r: float, n: int = 48) -> npt.NDArray[np.float64
 
 def save_frames(out_dir: str, steps: int = 40, seed: int = 1, **env_kwargs: Any) -> list[str]:
     """Render one frame per registered scene after ``steps`` steps of the MCTS policy and save
-    them as ``<out_dir>/env_<scene>.png``; scenes without data are skipped. Returns the paths."""
+    them as ``<out_dir>/env_<scene>.png``. A ``data_dir`` without data for a scene falls back to
+    its synthetic data; scenes without any data are skipped. Returns the paths."""
     import os
     import warnings
 
@@ -181,12 +182,18 @@ def save_frames(out_dir: str, steps: int = 40, seed: int = 1, **env_kwargs: Any)
     os.makedirs(out_dir, exist_ok=True)
     paths = []
     for env_id in hig_env.ENV_IDS:
+        env = None
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SyntheticDataWarning)
-            try:
-                env = gym.make(env_id, render_mode="rgb_array", split="test", **env_kwargs)
-            except DataNotFoundError:
-                continue
+            # Real data where the given folder has it, else the synthetic data of the scene.
+            for kw in (env_kwargs, {k: v for k, v in env_kwargs.items() if k != "data_dir"}):
+                try:
+                    env = gym.make(env_id, render_mode="rgb_array", split="test", **kw)
+                    break
+                except DataNotFoundError:
+                    continue
+        if env is None:
+            continue
         policy = hig_env.MCTSPolicy(env, iterations=1000)
         obs, info = env.reset(seed=seed)
         policy.reset()
