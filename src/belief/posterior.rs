@@ -374,8 +374,12 @@ impl Belief {
             in_weights,
         });
         self.gammas.extend_from_slice(&gammas);
-        for c in &mut self.cache {
-            c.take();
+        // A miss changes only the weights: the components' posteriors, and so the cached
+        // marginals, depend on the detections alone.
+        if z.is_some() {
+            for c in &mut self.cache {
+                c.take();
+            }
         }
         Ok(UpdateInfo {
             detected: z.is_some(),

@@ -3,9 +3,10 @@ geometry oracle, the disk cache and its repair, progress reporting and errors.""
 
 from __future__ import annotations
 
-import hig_env
 import numpy as np
 import pytest
+
+import hig_env
 from hig_env import _core, synthetic
 from hig_env.errors import InvalidArgumentError, UnknownSceneError
 

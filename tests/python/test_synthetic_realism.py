@@ -23,11 +23,12 @@ import os
 from collections import Counter
 from pathlib import Path
 
-import hig_env
 import numpy as np
 import pytest
-from hig_env import synthetic
 from scipy.stats import ks_2samp
+
+import hig_env
+from hig_env import synthetic
 
 REPO = Path(__file__).resolve().parents[2]
 DATA = Path(os.environ.get("HIG_ENV_SHARED_DATA", REPO.parent / "shared" / "data"))
