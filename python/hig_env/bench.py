@@ -114,10 +114,8 @@ def _guess_algo(path: Path) -> list[str]:
             data = json.loads(z.read("data").decode())
     except Exception:  # noqa: BLE001 - an unreadable file falls through to plain trying
         return list(_ALGOS)
-    policy = str(data.get("policy_class", {}).get(":serialized:", "")) + json.dumps(
-        data.get("policy_class", "")
-    )
-    if "Maskable" in policy or "maskable" in policy:
+    policy = json.dumps(data.get("policy_class", ""))  # holds the policy's module name
+    if "maskable" in policy.lower():
         first = "maskable-ppo"
     elif "exploration_rate" in data or "target_update_interval" in data:
         first = "dqn"
