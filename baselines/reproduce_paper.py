@@ -243,7 +243,7 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
 def _commit() -> str:
     try:
         return subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"],
+            ["git", "describe", "--always", "--dirty"],
             cwd=REPO,
             capture_output=True,
             text=True,
