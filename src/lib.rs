@@ -11,6 +11,7 @@
 //! 3. [`data`]: trajectories and labelled datasets.
 //! 4. [`belief`]: the VOMP class prior, the homotopic Gaussian mixture, the sensor model and
 //!    the online posterior.
+//! 5. [`experiment`]: the paper's tracking experiment on test trajectories, with its metrics.
 //!
 //! Every public function validates its input and returns a `Result`; nothing here panics on
 //! user data.
@@ -18,6 +19,7 @@
 pub mod belief;
 pub mod data;
 pub mod eval;
+pub mod experiment;
 pub mod gain;
 pub mod homotopy;
 pub mod planner;

@@ -14,7 +14,7 @@ use super::bvn::{bvn_lower, norm_cdf};
 use crate::scene::Ray;
 
 /// Smallest standard deviation used (m); below it a coordinate is treated as known.
-const SD_FLOOR: f64 = 1e-9;
+pub(crate) const SD_FLOOR: f64 = 1e-9;
 
 /// Probabilities of crossing `ray` rightwards (`+k`) and leftwards (`-k`) between t and t+1,
 /// for a component with joint mean `m` and covariance `s` over `(x_t, y_t, x_{t+1}, y_{t+1})`.

@@ -83,7 +83,9 @@ impl Heatcube {
 }
 
 /// The heatcube of an online belief for every time after `t_now` (`t_now + 1 .. T - 1`):
-/// letter informations from the belief's class belief and partial signature, then [`build`].
+/// letter informations from the belief's class belief and partial signature, then the cube as
+/// [`build`] gives it, evaluated by [`super::fast::build_for_belief`] (equal within `1e-15` of
+/// the cube's maximum).
 pub fn for_belief(belief: &crate::belief::Belief, kind: GainKind, t_now: usize) -> Heatcube {
     let model = belief.model();
     let scene = model.scene();
@@ -99,7 +101,7 @@ pub fn for_belief(belief: &crate::belief::Belief, kind: GainKind, t_now: usize) 
     let t_end = model.t_len();
     let t_first = (t_now + 1).min(t_end);
     belief.prepare_marginals();
-    build(belief, scene, model.sensor(), kind, &kls, t_first..t_end)
+    super::fast::build_for_belief(belief, scene, model.sensor(), kind, &kls, t_first..t_end)
 }
 
 /// Build the expected-gain cube over `times` (each `t >= 1` and `t < T`). `kls` are the letter
@@ -119,39 +121,9 @@ pub fn build<M: MixtureView + ?Sized>(
     let t_first = times.start;
     let n_times = times.len();
     let mut values = vec![0.0; n_times * n_cells];
-    for (row, t) in values.chunks_mut(n_cells.max(1)).zip(times) {
-        if n_cells == 0 {
-            break;
-        }
-        for c in 0..view.n_components() {
-            let w = view.weight(c);
-            if w <= 0.0 {
-                continue;
-            }
-            let a = match kind {
-                GainKind::Homotopic => w * expected_kl(view, c, t - 1, &scene.rays, kls),
-                GainKind::Metric => w,
-            };
-            if a <= 0.0 {
-                continue;
-            }
-            let (mu, s) = view.marginal(c, t);
-            let g = GammaTerm::new(sensor, mu, &s);
-            match kind {
-                GainKind::Homotopic => {
-                    for (v, x) in row.iter_mut().zip(&xs) {
-                        *v += a * g.eval(*x);
-                    }
-                }
-                GainKind::Metric => {
-                    for (v, x) in row.iter_mut().zip(&xs) {
-                        let gam = g.eval(*x);
-                        if gam > 0.0 {
-                            *v += a * gam * gaussian_mi(&s, sensor.noise_var((x - mu).norm()));
-                        }
-                    }
-                }
-            }
+    if n_cells > 0 {
+        for (row, t) in values.chunks_mut(n_cells).zip(times) {
+            fill_row(view, scene, sensor, kind, kls, &xs, row, t);
         }
     }
     Heatcube {
@@ -161,6 +133,51 @@ pub fn build<M: MixtureView + ?Sized>(
         cells,
         points,
         values,
+    }
+}
+
+/// Add the gain of every component at time `t` to `row` (one value per cell at `xs`): the
+/// reference evaluation, one (component, time) pair after the other.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn fill_row<M: MixtureView + ?Sized>(
+    view: &M,
+    scene: &Scene,
+    sensor: &SensorModel,
+    kind: GainKind,
+    kls: &[(i32, f64)],
+    xs: &[Vector2<f64>],
+    row: &mut [f64],
+    t: usize,
+) {
+    for c in 0..view.n_components() {
+        let w = view.weight(c);
+        if w <= 0.0 {
+            continue;
+        }
+        let a = match kind {
+            GainKind::Homotopic => w * expected_kl(view, c, t - 1, &scene.rays, kls),
+            GainKind::Metric => w,
+        };
+        if a <= 0.0 {
+            continue;
+        }
+        let (mu, s) = view.marginal(c, t);
+        let g = GammaTerm::new(sensor, mu, &s);
+        match kind {
+            GainKind::Homotopic => {
+                for (v, x) in row.iter_mut().zip(xs) {
+                    *v += a * g.eval(*x);
+                }
+            }
+            GainKind::Metric => {
+                for (v, x) in row.iter_mut().zip(xs) {
+                    let gam = g.eval(*x);
+                    if gam > 0.0 {
+                        *v += a * gam * gaussian_mi(&s, sensor.noise_var((x - mu).norm()));
+                    }
+                }
+            }
+        }
     }
 }
 

@@ -7,6 +7,7 @@
 
 pub mod bvn;
 pub mod crossing;
+pub mod fast;
 pub mod heatcube;
 pub mod homotopic;
 pub mod metric;

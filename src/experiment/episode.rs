@@ -1,0 +1,373 @@
+//! One tracking episode: the paper's protocol on one test trajectory.
+//!
+//! 1. The robot starts at `y_0 + start_offset` and measures at `t = 0`.
+//! 2. From the current belief, the heatcube of expected gain over the sensing grid for the
+//!    times `t + 1 .. T - 1` ([`crate::gain::heatcube::for_belief`]) is thresholded into OPTW
+//!    nodes; the planner plans from the robot's state.
+//! 3. The robot travels to the plan's first node (straight line at full speed, then waits;
+//!    [`crate::planner::travel`]), measures at the node's time, and the belief is updated.
+//! 4. Back to 2, until no node is above the threshold, none is reachable, or `t = T - 1`.
+//!
+//! Randomness is stateless per step ([`crate::rng::step_rng`]) from the episode seed: the
+//! measurement at time `t` draws from `step_rng(seed, t, Stream::Measurement)` through
+//! [`SensorParams::simulate`] (detection with probability `A exp(-d^2 / (2 r^2))` from the
+//! true position, noise `R(d)`), and the planner at a replanning at time `t` draws from
+//! `step_rng(seed, t, Stream::Planner)`. Whoever drives the same protocol step by step gets the
+//! same measurements.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use crate::belief::{Belief, HomotopicModel, SensorParams};
+use crate::eval;
+use crate::gain::heatcube;
+use crate::gain::homotopic::kl_divergence;
+use crate::planner::{travel, Node, RobotState};
+use crate::rng::{step_rng, Stream};
+use crate::{Point, Word};
+
+use super::truth::ground_truth_belief;
+use super::{ExperimentConfig, ExperimentError};
+
+/// One sensing action and the belief after it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasurementRecord {
+    /// Time step.
+    pub t: usize,
+    /// Robot position.
+    pub robot: Point,
+    /// The detection, or `None` for a miss.
+    pub z: Option<Point>,
+    /// Posterior class probabilities `sum_{c in h} w_c` after the update.
+    pub class_belief: Vec<f64>,
+    /// Posterior component weights after the update.
+    pub weights: Vec<f64>,
+    /// Partial signature of the detections after the update.
+    pub rho: Word,
+    /// Whether `rho` was out of distribution (no class compatible).
+    pub ood: bool,
+    /// The realised homotopic reward `KL(b_new || b_old)` of the homotopic belief
+    /// `p(h | rho)` (0 when `rho` did not change; infinite if the new belief has mass where the
+    /// old had none).
+    pub kl_reward: f64,
+}
+
+impl MeasurementRecord {
+    /// True for a detection.
+    pub fn detected(&self) -> bool {
+        self.z.is_some()
+    }
+}
+
+/// One replanning.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReplanRecord {
+    /// Robot time when planning.
+    pub t: usize,
+    /// Robot position when planning.
+    pub robot: Point,
+    /// Number of OPTW nodes above the threshold.
+    pub n_nodes: usize,
+    /// Maximum of the heatcube (the nodes' values are normalised by it).
+    pub cube_max: f64,
+    /// The node executed next.
+    pub target: Node,
+    /// Return of the acting planner's path (sum of normalised node values).
+    pub value: f64,
+    /// Nodes on the acting planner's path.
+    pub path_len: usize,
+    /// Returns of the planners of [`ExperimentConfig::compare`] on the same nodes, in order.
+    pub compared: Vec<f64>,
+    /// Seconds spent building the heatcube and its nodes.
+    pub heatcube_seconds: f64,
+    /// Seconds spent by the acting planner.
+    pub plan_seconds: f64,
+}
+
+/// Why an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum StopReason {
+    /// The robot reached `t = T - 1`.
+    End,
+    /// The heatcube had no positive value (nothing left to learn).
+    NoNode,
+    /// No node above the threshold was reachable.
+    Unreachable,
+    /// [`ExperimentConfig::max_replans`] was reached.
+    MaxReplans,
+}
+
+impl StopReason {
+    /// `"end"`, `"no_node"`, `"unreachable"` or `"max_replans"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            StopReason::End => "end",
+            StopReason::NoNode => "no_node",
+            StopReason::Unreachable => "unreachable",
+            StopReason::MaxReplans => "max_replans",
+        }
+    }
+}
+
+/// The outcome and metrics of one episode (paper section VI, SPEC section 8).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeResult {
+    /// The episode seed.
+    pub seed: u64,
+    /// At least one detection after the initial measurement.
+    pub success: bool,
+    /// Sensing actions, the initial one at `t = 0` included.
+    pub n_measurements: usize,
+    /// Detections among them.
+    pub n_detections: usize,
+    /// Replannings (planner calls that produced a plan).
+    pub n_replans: usize,
+    /// Why the episode ended.
+    pub stop: StopReason,
+    /// Every measurement in time order.
+    pub measurements: Vec<MeasurementRecord>,
+    /// Every replanning in time order.
+    pub replans: Vec<ReplanRecord>,
+    /// Robot position at every time from 0 to the last measurement.
+    pub robot_path: Vec<Point>,
+    /// The final MAP component `c* = argmax_c w_c`.
+    pub map_component: usize,
+    /// `DE(t) = |y_t - mu_{c*, t}|` of the final posterior, for every `t`.
+    pub de: Vec<f64>,
+    /// `ADE`, the mean of `de`.
+    pub ade: f64,
+    /// Reduced signature of the test trajectory.
+    pub true_signature: Word,
+    /// Class word of the final MAP component.
+    pub map_signature: Word,
+    /// Class word of the ground-truth mixture's heaviest component (empty without ground truth).
+    pub truth_map_signature: Option<Word>,
+    /// Weight KLD (eq. 15) between the ground-truth weights and the weights after each
+    /// measurement (empty without ground truth).
+    pub weight_kld: Vec<f64>,
+    /// Hershey-Olsen variational divergence (eq. 16) of the ground truth from the final
+    /// posterior, per-time marginals averaged over `t` (NaN without ground truth).
+    pub variational_divergence: f64,
+    /// Seconds of the episode (measurements, belief updates, heatcubes, planning, travel).
+    pub wall_time: f64,
+    /// Seconds of the evaluation (ground truth and metrics), not included in `wall_time`.
+    pub eval_time: f64,
+}
+
+impl EpisodeResult {
+    /// The result with its timing fields zeroed (for comparing runs).
+    pub fn without_timing(&self) -> EpisodeResult {
+        let mut r = self.clone();
+        r.wall_time = 0.0;
+        r.eval_time = 0.0;
+        for p in &mut r.replans {
+            p.heatcube_seconds = 0.0;
+            p.plan_seconds = 0.0;
+        }
+        r
+    }
+}
+
+fn check_truth(model: &HomotopicModel, truth: &[Point], index: usize) -> Result<(), ExperimentError> {
+    if truth.len() != model.t_len() {
+        return Err(ExperimentError::Trajectory {
+            index,
+            reason: format!("{} points, the model has T = {}", truth.len(), model.t_len()),
+        });
+    }
+    if let Some((t, p)) = truth
+        .iter()
+        .enumerate()
+        .find(|(_, p)| !(p[0].is_finite() && p[1].is_finite()))
+    {
+        return Err(ExperimentError::Trajectory {
+            index,
+            reason: format!("point {t} is not finite: {p:?}"),
+        });
+    }
+    Ok(())
+}
+
+/// `model` with the sensor of `cfg` (shared as is when there is no override).
+pub(crate) fn prepare_model(
+    model: &Arc<HomotopicModel>,
+    sensor: Option<SensorParams>,
+) -> Result<Arc<HomotopicModel>, ExperimentError> {
+    match sensor {
+        Some(s) if s != *model.sensor() => {
+            let mut m = (**model).clone();
+            m.set_sensor(s)?;
+            Ok(Arc::new(m))
+        }
+        _ => Ok(Arc::clone(model)),
+    }
+}
+
+/// Run one episode on the test trajectory `truth` (length `T` of the model) with episode seed
+/// `cfg.seed` (see the module documentation for the protocol and the random streams).
+pub fn run_episode(
+    model: &Arc<HomotopicModel>,
+    truth: &[Point],
+    cfg: &ExperimentConfig,
+) -> Result<EpisodeResult, ExperimentError> {
+    cfg.validate()?;
+    let model = prepare_model(model, cfg.sensor)?;
+    run_prepared(&model, truth, cfg, cfg.seed, 0)
+}
+
+fn measure(
+    belief: &mut Belief,
+    sensor: &SensorParams,
+    truth: &[Point],
+    robot: Point,
+    t: usize,
+    seed: u64,
+) -> Result<MeasurementRecord, ExperimentError> {
+    let mut rng = step_rng(seed, t, Stream::Measurement);
+    let z = sensor.simulate(robot, truth[t], &mut rng);
+    let before = belief.homotopic_belief().to_vec();
+    let info = belief
+        .update(robot, t, z)
+        .map_err(|source| ExperimentError::Belief { t, source })?;
+    let kl_reward = if info.rho_changed {
+        kl_divergence(belief.homotopic_belief(), &before)
+    } else {
+        0.0
+    };
+    Ok(MeasurementRecord {
+        t,
+        robot,
+        z,
+        class_belief: belief.class_belief(),
+        weights: belief.weights().to_vec(),
+        rho: info.rho,
+        ood: info.ood,
+        kl_reward,
+    })
+}
+
+/// The episode loop and metrics on a model that already carries the experiment's sensor.
+pub(crate) fn run_prepared(
+    model: &Arc<HomotopicModel>,
+    truth: &[Point],
+    cfg: &ExperimentConfig,
+    seed: u64,
+    index: usize,
+) -> Result<EpisodeResult, ExperimentError> {
+    check_truth(model, truth, index)?;
+    let t_len = model.t_len();
+    let sensor = *model.sensor();
+    let clock = Instant::now();
+
+    let mut belief = Belief::new(Arc::clone(model));
+    let start = [truth[0][0] + cfg.start_offset[0], truth[0][1] + cfg.start_offset[1]];
+    let mut robot = RobotState { pos: start, t: 0 };
+    let mut robot_path = vec![start];
+    let mut measurements = vec![measure(&mut belief, &sensor, truth, start, 0, seed)?];
+    let mut replans = Vec::new();
+    let stop = loop {
+        if robot.t + 1 >= t_len {
+            break StopReason::End;
+        }
+        if cfg.max_replans.is_some_and(|m| replans.len() >= m) {
+            break StopReason::MaxReplans;
+        }
+        let t0 = Instant::now();
+        let cube = heatcube::for_belief(&belief, cfg.gain, robot.t);
+        let planner_err = |source| ExperimentError::Planner { t: robot.t, source };
+        let nodes = cube.nodes(cfg.threshold).map_err(planner_err)?;
+        let heatcube_seconds = t0.elapsed().as_secs_f64();
+        if nodes.is_empty() {
+            break StopReason::NoNode;
+        }
+        let t1 = Instant::now();
+        let mut rng = step_rng(seed, robot.t, Stream::Planner);
+        let plan = cfg
+            .planner
+            .plan(robot, &nodes, &cfg.motion, &mut rng)
+            .map_err(planner_err)?;
+        let plan_seconds = t1.elapsed().as_secs_f64();
+        let Some(plan) = plan else {
+            break StopReason::Unreachable;
+        };
+        let compared = cfg
+            .compare
+            .iter()
+            .map(|p| {
+                let mut rng = step_rng(seed, robot.t, Stream::Planner);
+                p.plan(robot, &nodes, &cfg.motion, &mut rng)
+                    .map(|o| o.map_or(0.0, |q| q.value))
+            })
+            .collect::<Result<Vec<f64>, _>>()
+            .map_err(planner_err)?;
+        let steps = travel(robot, &plan.first, &cfg.motion).map_err(planner_err)?;
+        robot_path.extend(steps);
+        replans.push(ReplanRecord {
+            t: robot.t,
+            robot: robot.pos,
+            n_nodes: nodes.len(),
+            cube_max: cube.max(),
+            target: plan.first,
+            value: plan.value,
+            path_len: plan.path.len(),
+            compared,
+            heatcube_seconds,
+            plan_seconds,
+        });
+        robot = RobotState {
+            pos: plan.first.pos,
+            t: plan.first.t,
+        };
+        measurements.push(measure(&mut belief, &sensor, truth, robot.pos, robot.t, seed)?);
+    };
+    let wall_time = clock.elapsed().as_secs_f64();
+
+    let clock = Instant::now();
+    belief.prepare_marginals();
+    let map_component = eval::argmax(belief.weights()).unwrap_or(0);
+    let de = eval::displacement_errors(&belief, map_component, truth);
+    let ade = eval::mean(&de);
+    let class_word = |c: usize| model.classes()[model.components()[c].class].clone();
+    let true_signature = model
+        .scene()
+        .reduced_signature(truth)
+        .map_err(|e| ExperimentError::Trajectory {
+            index,
+            reason: e.to_string(),
+        })?;
+    let (weight_kld, variational_divergence, truth_map_signature) = if cfg.ground_truth {
+        let gt = ground_truth_belief(model, truth).map_err(|source| ExperimentError::Belief { t: 0, source })?;
+        let kld = measurements
+            .iter()
+            .map(|m| eval::weight_kld(gt.weights(), &m.weights))
+            .collect();
+        let dvar = eval::trajectory_variational_divergence(&gt, &belief);
+        let gt_map = eval::argmax(gt.weights()).map(class_word);
+        (kld, dvar, gt_map)
+    } else {
+        (Vec::new(), f64::NAN, None)
+    };
+    let n_detections = measurements.iter().filter(|m| m.detected()).count();
+    let success = measurements.iter().skip(1).any(|m| m.detected());
+    Ok(EpisodeResult {
+        seed,
+        success,
+        n_measurements: measurements.len(),
+        n_detections,
+        n_replans: replans.len(),
+        stop,
+        measurements,
+        replans,
+        robot_path,
+        map_component,
+        de,
+        ade,
+        true_signature,
+        map_signature: class_word(map_component),
+        truth_map_signature,
+        weight_kld,
+        variational_divergence,
+        wall_time,
+        eval_time: clock.elapsed().as_secs_f64(),
+    })
+}

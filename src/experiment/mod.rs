@@ -1,0 +1,21 @@
+//! The tracking experiment of the paper (section VI): one test trajectory through the whole
+//! protocol (initial measurement, heatcube, OPTW nodes, plan, travel, sense, update, replan)
+//! and its evaluation metrics (SPEC section 8), and batches of episodes in parallel.
+//!
+//! * [`ExperimentConfig`] (module [`mod@config`]).
+//! * [`run_episode`], [`EpisodeResult`] and its per-measurement and per-replanning records
+//!   (module [`mod@episode`]).
+//! * The ground-truth mixture of the metrics (module [`mod@truth`]).
+//! * [`run_batch`] (rayon), [`episode_seed`], [`summarize`] (module [`mod@batch`]).
+
+pub mod batch;
+pub mod config;
+pub mod episode;
+mod error;
+pub mod truth;
+
+pub use batch::{episode_seed, median, run_batch, run_batch_indices, summarize, Summary};
+pub use config::ExperimentConfig;
+pub use episode::{run_episode, EpisodeResult, MeasurementRecord, ReplanRecord, StopReason};
+pub use error::ExperimentError;
+pub use truth::ground_truth_belief;

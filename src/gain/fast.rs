@@ -1,0 +1,307 @@
+//! The heatcube of an online belief, evaluated fast with a certified error bound.
+//!
+//! The values are those of the reference evaluation [`super::heatcube::build`] (the same
+//! formulas, in the same order) except that terms too small to matter are left out, and the
+//! sum of every left-out term is bounded: each value differs from the reference by at most
+//! `ROW_EPS = 1e-15` times the cube's maximum (a few units in the last place of the maximum),
+//! so the OPTW nodes are the same. A time row whose bound is not met is recomputed by the
+//! reference evaluation.
+//!
+//! Each heatcube entry is `sum_c a_c(t) gamma_c(x, t) f_c(x, t)` with `0 <= gamma_c <= s_c(t)`,
+//! `s_c = A det(Sigma_c,t / r^2 + I)^(-1/2)` (eq. 10), so a (component, time) pair contributes at
+//! most `B_c(t) = a_c(t) s_c(t) max_x f_c` at any cell. Left out are:
+//!
+//! * HIG, ray crossings that are negligible before any bivariate normal is evaluated: with
+//!   `u = (a - mu_x,t) / sd_x,t` and `v = (a - mu_x,t+1) / sd_x,t+1`, a crossing of the ray at
+//!   `x = a` in either direction needs `x_t` and `x_{t+1}` on opposite sides, so both
+//!   probabilities are at most `Phi(-Z0)` when `u, v > Z0` or `u, v < -Z0` (`Z0 = 10`,
+//!   `Phi(-10) < 7.7e-24`); the bound `w_c s_c (KL_+k + KL_-k) Phi(-Z0)` is charged to the row.
+//! * HIG, pairs whose weight makes them negligible: `w_c s_c sum_i KL_i < 1e-20` of the largest
+//!   such bound of the cube (charged to the row).
+//! * Both gains, pairs with `B_c(t) < tau` and single cells where
+//!   `a_c s_c e^{-q/2} max f_c < tau` (`q` the quadratic form of `gamma`), with
+//!   `tau = 1e-17 M_lb` and `M_lb <= max H` the largest single-pair contribution of the three
+//!   pairs of largest `B` (each entry is a sum of non-negative terms, so any one term is a lower
+//!   bound of the maximum). Each pair charges at most `tau` per row.
+//!
+//! Marginals are read from [`ComponentMarginals`] directly; the 4 x 4 joint of `(y_t, y_{t+1})`
+//! is used as is when a hand-written Cholesky factorisation shows it clearly positive definite
+//! (every pivot above `1e-12` of the largest diagonal entry) and otherwise taken from
+//! [`Belief::joint`], which projects it to the nearest PSD matrix, as the reference does.
+
+use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
+
+use super::bvn::norm_cdf;
+use super::crossing::{crossing_probs, SD_FLOOR};
+use super::heatcube::{build, fill_row, GainKind, Heatcube};
+use super::metric::gaussian_mi;
+use super::{GammaTerm, SensorModel};
+use crate::belief::{Belief, ComponentMarginals};
+use crate::scene::{Point, Scene};
+
+/// Standard scores beyond which a crossing is negligible.
+const Z0: f64 = 10.0;
+/// Relative bound of the left-out terms per row (fraction of the cube's maximum).
+const ROW_EPS: f64 = 1e-15;
+/// Pair and cell threshold, as a fraction of the lower bound of the maximum.
+const TAU_REL: f64 = 1e-17;
+/// HIG pairs left out for their weight, as a fraction of the largest weight bound.
+const WEIGHT_REL: f64 = 1e-20;
+
+/// `gamma` of a component at one time, with its 2 x 2 covariance.
+type GammaAt = (GammaTerm, Matrix2<f64>);
+
+/// One (component, time) pair that contributes.
+struct Pair {
+    g: GammaTerm,
+    /// `a_c(t)`: `w_c G_c(t - 1)` for HIG, `w_c` for MIG.
+    a: f64,
+    /// `max_x f_c`: 1 for HIG, the mutual information at the noise floor for MIG.
+    fmax: f64,
+    /// 2 x 2 covariance at t (MIG).
+    s: Matrix2<f64>,
+}
+
+impl Pair {
+    fn bound(&self) -> f64 {
+        self.a * self.g.scale * self.fmax
+    }
+}
+
+/// Is the symmetric 4 x 4 matrix clearly positive definite (every Cholesky pivot above
+/// `1e-12` of the largest diagonal entry)?
+fn clearly_pd(s: &Matrix4<f64>) -> bool {
+    let scale = (0..4).map(|i| s[(i, i)]).fold(0.0, f64::max);
+    if !(scale > 0.0 && scale.is_finite()) {
+        return false;
+    }
+    let floor = 1e-12 * scale;
+    let mut l = [[0.0f64; 4]; 4];
+    for j in 0..4 {
+        let mut d = s[(j, j)];
+        for lk in &l[j][..j] {
+            d -= lk * lk;
+        }
+        if d.is_nan() || d <= floor {
+            return false;
+        }
+        let dj = d.sqrt();
+        l[j][j] = dj;
+        for i in j + 1..4 {
+            let mut v = s[(i, j)];
+            for (a, b) in l[i][..j].iter().zip(&l[j][..j]) {
+                v -= a * b;
+            }
+            l[i][j] = v / dj;
+        }
+    }
+    true
+}
+
+/// Mean and covariance of `(x_t, y_t, x_{t+1}, y_{t+1})`, as [`Belief::joint`] gives them.
+fn joint(belief: &Belief, m: &ComponentMarginals, c: usize, t: usize) -> Option<(Vector4<f64>, Matrix4<f64>)> {
+    let (a, b, x) = (m.cov(t), m.cov(t + 1), m.cross(t));
+    let (m0, m1) = (m.mean(t), m.mean(t + 1));
+    #[rustfmt::skip]
+    let cov = Matrix4::new(
+        a[0], a[1], x[0], x[1],
+        a[1], a[2], x[2], x[3],
+        x[0], x[2], b[0], b[1],
+        x[1], x[3], b[1], b[2],
+    );
+    if clearly_pd(&cov) {
+        Some((Vector4::new(m0[0], m0[1], m1[0], m1[1]), cov))
+    } else {
+        belief.joint(c, t).ok()
+    }
+}
+
+/// `G_c(t) = sum_i P_c(i; t -> t+1) KL_i` as [`super::homotopic::expected_kl`], leaving out rays
+/// that cannot be crossed (see the module documentation); returns `G` and the bound of what was
+/// left out (before the factor `w_c s_c`).
+fn expected_kl_bounded(m: &Vector4<f64>, s: &Matrix4<f64>, scene: &Scene, kls: &[(i32, f64)]) -> (f64, f64) {
+    let s1 = s[(0, 0)].max(0.0).sqrt().max(SD_FLOOR);
+    let s2 = s[(2, 2)].max(0.0).sqrt().max(SD_FLOOR);
+    let tail = norm_cdf(-Z0);
+    let mut g = 0.0;
+    let mut left_out = 0.0;
+    let mut last_ray = usize::MAX;
+    let mut probs = (0.0, 0.0);
+    let mut skip = false;
+    for &(letter, kl) in kls {
+        let k = letter.unsigned_abs() as usize - 1;
+        if k != last_ray {
+            let a = scene.rays[k].origin[0];
+            let (u, v) = ((a - m[0]) / s1, (a - m[2]) / s2);
+            skip = (u > Z0 && v > Z0) || (u < -Z0 && v < -Z0);
+            if !skip {
+                probs = crossing_probs(m, s, &scene.rays[k]);
+            }
+            last_ray = k;
+        }
+        if skip {
+            left_out += kl * tail;
+        } else {
+            g += kl * if letter > 0 { probs.0 } else { probs.1 };
+        }
+    }
+    (g, left_out)
+}
+
+/// The heatcube of `belief` over `times` (each `t >= 1`, `t < T`), equal to
+/// [`super::heatcube::build`] on the belief within `1e-15` of the cube's maximum (see the
+/// module documentation). `kls` are the letter informations (unused for MIG).
+pub fn build_for_belief(
+    belief: &Belief,
+    scene: &Scene,
+    sensor: &SensorModel,
+    kind: GainKind,
+    kls: &[(i32, f64)],
+    times: std::ops::Range<usize>,
+) -> Heatcube {
+    let cells = scene.grid.active();
+    let points: Vec<Point> = cells.iter().map(|&i| scene.grid.point(i)).collect();
+    let xs: Vec<Vector2<f64>> = points.iter().map(|p| Vector2::new(p[0], p[1])).collect();
+    let n_cells = cells.len();
+    let t_first = times.start;
+    let n_times = times.len();
+    let k = belief.model().n_components();
+    let margs: Vec<&ComponentMarginals> = (0..k).filter_map(|c| belief.component_marginals(c).ok()).collect();
+    if n_cells == 0 || margs.len() != k || (kind == GainKind::Homotopic && kls.is_empty()) {
+        return build(belief, scene, sensor, kind, kls, times);
+    }
+    let mut values = vec![0.0; n_times * n_cells];
+    let weights = belief.weights();
+    let sum_kl: f64 = kls.iter().map(|(_, kl)| kl).sum();
+
+    // Pass 1: the amplitude of every (component, time) pair and what is left out per row.
+    let gammas: Vec<Vec<Option<GammaAt>>> = times
+        .clone()
+        .map(|t| {
+            (0..k)
+                .map(|c| {
+                    if weights[c] <= 0.0 {
+                        return None;
+                    }
+                    let (mu, s) = (margs[c].mean(t), margs[c].cov(t));
+                    let s = Matrix2::new(s[0], s[1], s[1], s[2]);
+                    Some((GammaTerm::new(sensor, Vector2::new(mu[0], mu[1]), &s), s))
+                })
+                .collect()
+        })
+        .collect();
+    let weight_cut = match kind {
+        GainKind::Homotopic => {
+            let ub = gammas
+                .iter()
+                .flatten()
+                .enumerate()
+                .filter_map(|(i, g)| g.as_ref().map(|(g, _)| weights[i % k] * g.scale * sum_kl))
+                .fold(0.0, f64::max);
+            WEIGHT_REL * ub
+        }
+        GainKind::Metric => 0.0,
+    };
+    let mut left_out = vec![0.0f64; n_times];
+    let mut pairs: Vec<Vec<Pair>> = Vec::with_capacity(n_times);
+    for ((r, t), row_g) in times.clone().enumerate().zip(&gammas) {
+        let mut row = Vec::new();
+        for (c, entry) in row_g.iter().enumerate() {
+            let Some((g, s)) = entry else { continue };
+            let w = weights[c];
+            let (a, fmax) = match kind {
+                GainKind::Homotopic => {
+                    let ub = w * g.scale * sum_kl;
+                    if ub < weight_cut {
+                        left_out[r] += ub;
+                        continue;
+                    }
+                    let Some((m, s4)) = joint(belief, margs[c], c, t - 1) else {
+                        continue;
+                    };
+                    let (gk, lo) = expected_kl_bounded(&m, &s4, scene, kls);
+                    left_out[r] += w * g.scale * lo;
+                    (w * gk, 1.0)
+                }
+                GainKind::Metric => (w, gaussian_mi(s, sensor.sigma0_sq)),
+            };
+            if a <= 0.0 {
+                continue;
+            }
+            row.push(Pair { g: *g, a, fmax, s: *s });
+        }
+        pairs.push(row);
+    }
+
+    // A lower bound of the maximum: the largest single-pair term of the three largest pairs.
+    let mut top: Vec<(f64, usize, usize)> = pairs
+        .iter()
+        .enumerate()
+        .flat_map(|(r, row)| row.iter().enumerate().map(move |(i, p)| (p.bound(), r, i)))
+        .collect();
+    top.sort_by(|x, y| y.0.total_cmp(&x.0));
+    let mut m_lb = 0.0f64;
+    for &(_, r, i) in top.iter().take(3) {
+        let p = &pairs[r][i];
+        for x in &xs {
+            let gam = p.g.eval(*x);
+            let v = match kind {
+                GainKind::Homotopic => p.a * gam,
+                GainKind::Metric => p.a * gam * gaussian_mi(&p.s, sensor.noise_var((x - p.g.mu).norm())),
+            };
+            m_lb = m_lb.max(v);
+        }
+    }
+    let tau = TAU_REL * m_lb;
+
+    // Pass 2: the entries, in the reference order, without the negligible terms.
+    for ((r, row), row_pairs) in values.chunks_mut(n_cells).enumerate().zip(&pairs) {
+        for p in row_pairs {
+            let b = p.bound();
+            if b < tau {
+                left_out[r] += b;
+                continue;
+            }
+            let q_cut = if tau > 0.0 { 2.0 * (b / tau).ln() } else { f64::INFINITY };
+            let inv = p.g.inv;
+            let mut cut = false;
+            for (v, x) in row.iter_mut().zip(&xs) {
+                let (dx, dy) = (x[0] - p.g.mu[0], x[1] - p.g.mu[1]);
+                let q = inv[0] * dx * dx + 2.0 * inv[1] * dx * dy + inv[2] * dy * dy;
+                if q > q_cut {
+                    cut = true;
+                    continue;
+                }
+                let gam = p.g.scale * (-0.5 * q).exp();
+                match kind {
+                    GainKind::Homotopic => *v += p.a * gam,
+                    GainKind::Metric => {
+                        if gam > 0.0 {
+                            *v += p.a * gam * gaussian_mi(&p.s, sensor.noise_var((x - p.g.mu).norm()));
+                        }
+                    }
+                }
+            }
+            if cut {
+                left_out[r] += tau;
+            }
+        }
+    }
+
+    // Rows whose left-out terms are not negligible are recomputed by the reference evaluation.
+    let max = values.iter().copied().fold(0.0, f64::max);
+    for ((r, row), t) in values.chunks_mut(n_cells).enumerate().zip(times) {
+        if left_out[r] > ROW_EPS * max {
+            row.fill(0.0);
+            fill_row(belief, scene, sensor, kind, kls, &xs, row, t);
+        }
+    }
+    Heatcube {
+        kind,
+        t_first,
+        n_times,
+        cells,
+        points,
+        values,
+    }
+}

@@ -1,0 +1,337 @@
+//! The tracking experiment end to end: on a small synthetic dataset (always) and on real ATC
+//! (skipped when the shared data is absent); and the fast heatcube against the reference.
+
+#[path = "common/atc.rs"]
+mod atc;
+mod common;
+
+use std::sync::Arc;
+
+use hig_env::belief::{Belief, HomotopicModel, ModelConfig};
+use hig_env::experiment::{
+    episode_seed, ground_truth_belief, run_batch, run_batch_indices, run_episode, summarize, EpisodeResult,
+    ExperimentConfig, ExperimentError, StopReason,
+};
+use hig_env::gain::heatcube::{build, for_belief};
+use hig_env::gain::homotopic::letter_kls;
+use hig_env::gain::GainKind;
+use hig_env::planner::{MctsConfig, Planner};
+use hig_env::rng::{step_rng, Stream};
+use hig_env::{eval, Point};
+
+/// A sim3 model (N_C = 1, T = 40) fitted on synthetic walks, and test walks drawn apart.
+fn sim3() -> (Arc<HomotopicModel>, Vec<Vec<Point>>) {
+    let train = common::sim3_walks(240, 40, 8, 1);
+    let model = HomotopicModel::fit(&train, &ModelConfig::default()).unwrap();
+    let test = common::sim3_walks(200, 40, 1, 2);
+    // Up to three walks of each of the model's classes.
+    let mut keep = Vec::new();
+    for h in model.classes() {
+        keep.extend(
+            test.trajectories
+                .iter()
+                .zip(&test.class_of)
+                .filter(|(_, &k)| test.classes[k] == *h)
+                .map(|(t, _)| t.clone())
+                .take(3),
+        );
+    }
+    assert!(keep.len() >= 8, "{} test walks in the model's classes", keep.len());
+    (Arc::new(model), keep)
+}
+
+fn comparing(gain: GainKind, planner: Planner) -> ExperimentConfig {
+    ExperimentConfig {
+        gain,
+        planner,
+        seed: 11,
+        compare: vec![
+            Planner::Exact,
+            Planner::Mcts(MctsConfig::default()),
+            Planner::Mcts(MctsConfig::paper()),
+        ],
+        ..ExperimentConfig::default()
+    }
+}
+
+fn strip(rs: &[EpisodeResult]) -> Vec<EpisodeResult> {
+    rs.iter().map(EpisodeResult::without_timing).collect()
+}
+
+/// Invariants of one episode's record.
+fn check_episode(model: &HomotopicModel, truth: &[Point], r: &EpisodeResult, cfg: &ExperimentConfig) {
+    let t_len = model.t_len();
+    assert_eq!(r.n_measurements, r.measurements.len());
+    assert_eq!(r.n_replans, r.replans.len());
+    assert_eq!(
+        r.n_measurements,
+        r.n_replans + 1,
+        "one measurement per replanning plus t = 0"
+    );
+    assert_eq!(r.n_detections, r.measurements.iter().filter(|m| m.z.is_some()).count());
+    assert_eq!(r.success, r.measurements[1..].iter().any(|m| m.z.is_some()));
+    assert_eq!(r.measurements[0].t, 0);
+    let start = [truth[0][0] + cfg.start_offset[0], truth[0][1] + cfg.start_offset[1]];
+    assert_eq!(r.measurements[0].robot, start);
+    for w in r.measurements.windows(2) {
+        assert!(w[1].t > w[0].t, "measurement times strictly increase");
+    }
+    let last = r.measurements.last().unwrap();
+    assert_eq!(r.robot_path.len(), last.t + 1);
+    for m in &r.measurements {
+        assert_eq!(r.robot_path[m.t], m.robot);
+        // The measurement is reproducible from the stateless stream of its time.
+        let mut rng = step_rng(r.seed, m.t, Stream::Measurement);
+        assert_eq!(model.sensor().simulate(m.robot, truth[m.t], &mut rng), m.z);
+        let s: f64 = m.weights.iter().sum();
+        assert!((s - 1.0).abs() < 1e-9);
+        assert!((m.class_belief.iter().sum::<f64>() - 1.0).abs() < 1e-9);
+        assert!(m.kl_reward >= 0.0);
+    }
+    for p in r.robot_path.windows(2) {
+        let d = (p[1][0] - p[0][0]).hypot(p[1][1] - p[0][1]);
+        assert!(d <= cfg.motion.step_length() + 1e-9, "robot step {d} m");
+    }
+    for (p, m) in r.replans.iter().zip(&r.measurements[1..]) {
+        assert_eq!(p.target.t, m.t);
+        assert_eq!(p.target.pos, m.robot);
+        assert!(p.n_nodes >= 1 && p.value > 0.0 && p.cube_max > 0.0);
+    }
+    match r.stop {
+        StopReason::End => assert_eq!(last.t, t_len - 1),
+        _ => assert!(last.t < t_len - 1 || r.stop == StopReason::MaxReplans),
+    }
+    assert_eq!(r.de.len(), t_len);
+    assert!(r.de.iter().all(|d| d.is_finite() && *d >= 0.0));
+    assert!((r.ade - eval::mean(&r.de)).abs() < 1e-12);
+    assert_eq!(r.map_component, eval::argmax(&last.weights).unwrap());
+    let comp = &model.components()[r.map_component];
+    assert_eq!(r.map_signature, model.classes()[comp.class]);
+    assert_eq!(r.true_signature, model.scene().reduced_signature(truth).unwrap());
+    assert_eq!(r.weight_kld.len(), r.n_measurements);
+    assert!(r.weight_kld.iter().all(|k| k.is_finite() && *k >= -1e-9));
+    assert!(r.variational_divergence.is_finite());
+}
+
+#[test]
+fn synthetic_episodes_are_sane_and_exact_dominates_mcts() {
+    let (model, tests) = sim3();
+    let mut n_success = 0;
+    let mut n_replans = 0;
+    for gain in [GainKind::Homotopic, GainKind::Metric] {
+        let cfg = comparing(gain, Planner::Mcts(MctsConfig::default()));
+        let res = run_batch(&model, &tests, &cfg).unwrap();
+        assert_eq!(res.len(), tests.len());
+        for (i, (r, truth)) in res.iter().zip(&tests).enumerate() {
+            assert_eq!(r.seed, episode_seed(cfg.seed, i));
+            check_episode(&model, truth, r, &cfg);
+            n_success += r.success as usize;
+            for p in &r.replans {
+                n_replans += 1;
+                let (exact, tuned, paper) = (p.compared[0], p.compared[1], p.compared[2]);
+                assert!(exact >= tuned - 1e-9 && exact >= paper - 1e-9, "{p:?}");
+                assert!(exact >= p.value - 1e-9);
+                // The acting planner is the tuned MCTS: the same search gives the same return.
+                assert_eq!(tuned, p.value);
+            }
+        }
+        let s = summarize(&res);
+        assert_eq!(s.episodes, tests.len());
+        assert!(s.median_measurements >= 1.0);
+    }
+    assert!(n_replans > 20, "{n_replans} replannings");
+    assert!(n_success > tests.len(), "{n_success} successes over two gains");
+}
+
+#[test]
+fn batches_are_reproducible_whatever_the_thread_count() {
+    let (model, tests) = sim3();
+    let cfg = ExperimentConfig {
+        gain: GainKind::Metric,
+        planner: Planner::Mcts(MctsConfig::paper()),
+        seed: 5,
+        ..ExperimentConfig::default()
+    };
+    let pool = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+    let one = pool(1).install(|| run_batch(&model, &tests, &cfg).unwrap());
+    let three = pool(3).install(|| run_batch(&model, &tests, &cfg).unwrap());
+    let again = run_batch(&model, &tests, &cfg).unwrap();
+    assert_eq!(strip(&one), strip(&three));
+    assert_eq!(strip(&one), strip(&again));
+    // A trajectory gets the same episode in any subset, and run_episode with the episode seed
+    // reproduces it.
+    let sub = run_batch_indices(&model, &tests, &[3, 1], &cfg).unwrap();
+    assert_eq!(sub[0].without_timing(), one[3].without_timing());
+    assert_eq!(sub[1].without_timing(), one[1].without_timing());
+    let single = run_episode(
+        &model,
+        &tests[3],
+        &ExperimentConfig {
+            seed: episode_seed(cfg.seed, 3),
+            ..cfg.clone()
+        },
+    )
+    .unwrap();
+    assert_eq!(single.without_timing(), one[3].without_timing());
+    // Another seed gives other measurements.
+    let other = run_batch(&model, &tests, &ExperimentConfig { seed: 6, ..cfg.clone() }).unwrap();
+    assert_ne!(strip(&other), strip(&one));
+}
+
+#[test]
+fn exact_planner_runs_and_limits_hold() {
+    let (model, tests) = sim3();
+    let cfg = comparing(GainKind::Homotopic, Planner::Exact);
+    let r = run_episode(&model, &tests[0], &cfg).unwrap();
+    for p in &r.replans {
+        assert_eq!(p.value, p.compared[0]);
+    }
+    check_episode(&model, &tests[0], &r, &cfg);
+    let capped = ExperimentConfig {
+        max_replans: Some(1),
+        gain: GainKind::Metric,
+        ..cfg.clone()
+    };
+    let r = run_episode(&model, &tests[0], &capped).unwrap();
+    assert!(r.n_replans <= 1);
+    assert!(r.n_replans == 0 || r.stop == StopReason::MaxReplans);
+    let bad = ExperimentConfig {
+        threshold: 1.5,
+        ..cfg.clone()
+    };
+    assert!(matches!(
+        run_episode(&model, &tests[0], &bad),
+        Err(ExperimentError::InvalidConfig { field: "threshold", .. })
+    ));
+    assert!(matches!(
+        run_episode(&model, &tests[0][..10], &cfg),
+        Err(ExperimentError::Trajectory { .. })
+    ));
+    let mut nan = tests[0].clone();
+    nan[4][1] = f64::NAN;
+    assert!(matches!(
+        run_episode(&model, &nan, &cfg),
+        Err(ExperimentError::Trajectory { .. })
+    ));
+    assert!(run_batch_indices(&model, &tests, &[99], &cfg).is_err());
+}
+
+#[test]
+fn ground_truth_recovers_the_class_and_metrics_vanish_on_it() {
+    let (model, tests) = sim3();
+    let mut right = 0;
+    for y in &tests {
+        let gt = ground_truth_belief(&model, y).unwrap();
+        let c = eval::argmax(gt.weights()).unwrap();
+        let h = &model.classes()[model.components()[c].class];
+        let truth = model.scene().reduced_signature(y).unwrap();
+        right += (*h == truth) as usize;
+        // Conditioned on every point: the MAP mean follows the trajectory closely.
+        let de = eval::displacement_errors(&gt, c, y);
+        assert!(eval::mean(&de) < 0.1, "ADE of the ground truth {}", eval::mean(&de));
+        assert!(eval::weight_kld(gt.weights(), gt.weights()).abs() < 1e-12);
+        assert!(eval::trajectory_variational_divergence(&gt, &gt).abs() < 1e-9);
+    }
+    // The class is the likelihood's call among the classes compatible with the whole signature
+    // (a class and its extensions), so a few walks near a ray may go to a neighbouring class.
+    assert!(right * 10 >= tests.len() * 7, "{right} of {}", tests.len());
+}
+
+/// The fast heatcube equals the reference within 1e-15 of the maximum, with the same nodes.
+fn check_fast_cube(belief: &Belief, t_now: usize) -> usize {
+    let model = belief.model();
+    let scene = model.scene();
+    let mut n = 0;
+    for kind in [GainKind::Homotopic, GainKind::Metric] {
+        let fast = for_belief(belief, kind, t_now);
+        let kls = match kind {
+            GainKind::Homotopic => letter_kls(
+                model.classes(),
+                belief.homotopic_belief(),
+                belief.rho(),
+                scene.n_obstacles(),
+            ),
+            GainKind::Metric => Vec::new(),
+        };
+        let slow = build(belief, scene, model.sensor(), kind, &kls, t_now + 1..model.t_len());
+        assert_eq!(
+            (fast.t_first, fast.n_times, &fast.cells),
+            (slow.t_first, slow.n_times, &slow.cells)
+        );
+        let max = slow.max();
+        let diff = fast
+            .values
+            .iter()
+            .zip(&slow.values)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            diff <= 2e-15 * max,
+            "{kind:?} at t = {t_now}: max diff {diff:e}, cube max {max:e}"
+        );
+        assert_eq!(fast.nodes(0.8).unwrap(), slow.nodes(0.8).unwrap());
+        assert_eq!(fast.nodes(0.3).unwrap(), slow.nodes(0.3).unwrap());
+        n += (max > 0.0) as usize;
+    }
+    n
+}
+
+#[test]
+fn fast_heatcube_matches_the_reference_on_atc() {
+    let (model, tests, real) = atc::atc_model_and_tests();
+    println!("ATC model: {}", if real { "real data" } else { "synthetic stand-in" });
+    let mut nonzero = 0;
+    for (i, y) in tests.iter().enumerate().take(if real { 12 } else { 6 }) {
+        let mut b = Belief::new(Arc::clone(&model));
+        let mut t = 0;
+        b.update([y[0][0] + 0.01, y[0][1] + 0.01], 0, Some(y[0])).unwrap();
+        nonzero += check_fast_cube(&b, 0);
+        // Sparse detections and misses along the trajectory, as an episode would take them.
+        for (k, dt) in [7usize, 13, 9, 21, 17].into_iter().enumerate() {
+            t += dt + i % 3;
+            if t >= model.t_len() - 1 {
+                break;
+            }
+            let z = if (k + i) % 4 == 3 { None } else { Some(y[t]) };
+            b.update([y[t][0] + 1.5, y[t][1] - 0.5], t, z).unwrap();
+            nonzero += check_fast_cube(&b, t);
+        }
+    }
+    assert!(nonzero > 20, "{nonzero} non-zero cubes");
+}
+
+#[test]
+fn fast_heatcube_matches_the_reference_on_the_synthetic_model() {
+    let (model, tests) = sim3();
+    for y in tests.iter().take(4) {
+        let mut b = Belief::new(Arc::clone(&model));
+        check_fast_cube(&b, 0);
+        for t in [0, 6, 11, 25] {
+            b.update([y[t][0] + 0.5, y[t][1]], t, Some(y[t])).unwrap();
+            check_fast_cube(&b, t);
+        }
+    }
+}
+
+#[test]
+fn real_atc_episodes() {
+    let Some((model, tests)) = atc::real_atc() else {
+        println!("SKIPPED: shared ATC data not found (set HIG_ENV_SHARED_DATA)");
+        return;
+    };
+    assert_eq!(model.n_components(), 39);
+    let idx: Vec<usize> = (0..tests.len()).step_by(tests.len() / 6).take(6).collect();
+    for gain in [GainKind::Homotopic, GainKind::Metric] {
+        let cfg = comparing(gain, Planner::Mcts(MctsConfig::default()));
+        let res = run_batch_indices(&model, &tests, &idx, &cfg).unwrap();
+        for (r, &i) in res.iter().zip(&idx) {
+            check_episode(&model, &tests[i], r, &cfg);
+            for p in &r.replans {
+                assert!(p.compared[0] >= p.compared[1] - 1e-9 && p.compared[0] >= p.compared[2] - 1e-9);
+            }
+        }
+        let s = summarize(&res);
+        println!("ATC {gain:?}: {s:?}");
+        assert!(s.success_pct > 0.0);
+    }
+}
