@@ -6,7 +6,7 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 
 from __future__ import annotations
 
-from . import datasets, errors
+from . import datasets, errors, experiment
 from ._core import (
     Belief,
     HomotopicModel,
@@ -20,6 +20,7 @@ from ._core import (
     plan_heatcube,
 )
 from .errors import HigEnvError
+from .experiment import run_experiment, summarize
 
 __all__ = [
     "Belief",
@@ -30,9 +31,12 @@ __all__ = [
     "crossing_probabilities",
     "datasets",
     "errors",
+    "experiment",
     "fit_gaussian_mixture",
     "format_word",
     "heatcube_nodes",
     "parse_word",
     "plan_heatcube",
+    "run_experiment",
+    "summarize",
 ]

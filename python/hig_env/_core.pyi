@@ -197,3 +197,22 @@ def crossing_probabilities(
     y0: float,
     top: float = ...,
 ) -> tuple[float, float]: ...
+
+def run_episodes(
+    model: HomotopicModel,
+    trajectories: npt.NDArray[np.float64],
+    indices: list[int] | None = None,
+    *,
+    gain: str = "homotopic",
+    planner: str = "mcts",
+    iterations: int = 5000,
+    threshold: float = 0.8,
+    seed: int = 0,
+    compare: list[str] = ...,
+    ground_truth: bool = True,
+    detection: str | None = None,
+    sensor_range: float | None = None,
+    max_replans: int | None = None,
+    speed: float = 1.0,
+) -> list[dict[str, object]]: ...
+def episode_seed(seed: int, index: int) -> int: ...

@@ -148,7 +148,8 @@ pub struct EpisodeResult {
     /// Hershey-Olsen variational divergence (eq. 16) of the ground truth from the final
     /// posterior, per-time marginals averaged over `t` (NaN without ground truth).
     pub variational_divergence: f64,
-    /// Seconds of the episode (measurements, belief updates, heatcubes, planning, travel).
+    /// Seconds of the episode (measurements, belief updates, heatcubes, planning, travel; the
+    /// planners of [`ExperimentConfig::compare`] excluded).
     pub wall_time: f64,
     /// Seconds of the evaluation (ground truth and metrics), not included in `wall_time`.
     pub eval_time: f64,
@@ -265,6 +266,7 @@ pub(crate) fn run_prepared(
     let mut robot_path = vec![start];
     let mut measurements = vec![measure(&mut belief, &sensor, truth, start, 0, seed)?];
     let mut replans = Vec::new();
+    let mut compare_seconds = 0.0;
     let stop = loop {
         if robot.t + 1 >= t_len {
             break StopReason::End;
@@ -290,6 +292,7 @@ pub(crate) fn run_prepared(
         let Some(plan) = plan else {
             break StopReason::Unreachable;
         };
+        let t2 = Instant::now();
         let compared = cfg
             .compare
             .iter()
@@ -300,6 +303,7 @@ pub(crate) fn run_prepared(
             })
             .collect::<Result<Vec<f64>, _>>()
             .map_err(planner_err)?;
+        compare_seconds += t2.elapsed().as_secs_f64();
         let steps = travel(robot, &plan.first, &cfg.motion).map_err(planner_err)?;
         robot_path.extend(steps);
         replans.push(ReplanRecord {
@@ -320,7 +324,7 @@ pub(crate) fn run_prepared(
         };
         measurements.push(measure(&mut belief, &sensor, truth, robot.pos, robot.t, seed)?);
     };
-    let wall_time = clock.elapsed().as_secs_f64();
+    let wall_time = clock.elapsed().as_secs_f64() - compare_seconds;
 
     let clock = Instant::now();
     belief.prepare_marginals();

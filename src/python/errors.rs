@@ -71,6 +71,15 @@ impl ToPyErr for crate::belief::BeliefError {
     }
 }
 
+impl ToPyErr for crate::experiment::ExperimentError {
+    fn class(&self) -> &'static str {
+        match self {
+            crate::experiment::ExperimentError::Model(e) => e.class(),
+            _ => "InvalidArgumentError",
+        }
+    }
+}
+
 /// Convert any core error to its named Python exception.
 pub(crate) fn to_py_err<E: ToPyErr + std::fmt::Display>(e: E) -> PyErr {
     Python::attach(|py| named(py, e.class(), e.to_string()))

@@ -6,6 +6,7 @@ mod belief;
 mod convert;
 mod data;
 mod errors;
+mod experiment;
 mod gain;
 mod planner;
 mod scene;
@@ -22,6 +23,8 @@ mod _core {
     use super::belief::{fit_gaussian_mixture, PyBelief, PyHomotopicModel};
     #[pymodule_export]
     use super::data::{load_dataset, load_implicit_crowds};
+    #[pymodule_export]
+    use super::experiment::{episode_seed, run_episodes};
     #[pymodule_export]
     use super::gain::crossing_probabilities;
     #[pymodule_export]

@@ -39,7 +39,7 @@ fn node_tuple(n: &Node) -> (f64, f64, usize) {
 }
 
 /// The planner named by `planner` / `variant` with the given settings.
-fn make_planner(
+pub(crate) fn make_planner(
     planner: &str,
     variant: &str,
     iterations: usize,

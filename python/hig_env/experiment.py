@@ -1,0 +1,312 @@
+"""The paper's tracking experiment (section VI) on the test split of a scene.
+
+For each test trajectory, a robot starts at the pedestrian's first position plus (0.01, 0.01)
+m and measures at t = 0; then it repeatedly builds the heatcube of expected information gain
+(homotopic or metric) from its belief, thresholds it to orienteering nodes, plans (MCTS or the
+exact longest-path planner), travels to the plan's first node at 1 m per step, measures at
+that node's time and updates the belief, until no node is left or reachable or t = T - 1.
+
+:func:`run_experiment` returns one dict per episode; :func:`summarize` gives the columns of the
+paper's comparison (success %, median measurements, mean ADE, median wall time) and
+:func:`planner_ratios` how close each compared planner came to the exact optimum.
+
+The model is fitted on the training split and cached on disk (``HIG_ENV_CACHE_DIR`` or the
+user cache directory, ``models/``), keyed by the training data and the model settings.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import _core, datasets
+from ._core import HomotopicModel, format_word
+from .errors import HigEnvError, InvalidArgumentError
+
+__all__ = [
+    "fit_model",
+    "format_summary",
+    "planner_ratios",
+    "run_experiment",
+    "summarize",
+]
+
+_MODEL_CACHE_VERSION = 1
+_GAINS = ("homotopic", "metric")
+_PLANNERS = ("mcts", "exact")
+_VARIANTS = ("tuned", "paper")
+
+
+def _cache_dir() -> Path | None:
+    env = os.environ.get("HIG_ENV_CACHE_DIR")
+    if env:
+        return Path(env)
+    try:
+        import platformdirs
+    except ImportError:  # pragma: no cover - platformdirs is a dependency
+        return None
+    return Path(platformdirs.user_cache_dir("hig-env", appauthor=False))
+
+
+def _model_key(train: datasets.Dataset, n_components: int | None, seed: int) -> str:
+    h = hashlib.sha256()
+    h.update(f"v{_MODEL_CACHE_VERSION}/{_core.__version__}/{train.scene.name}".encode())
+    h.update(f"/{n_components}/{seed}/".encode())
+    h.update(np.ascontiguousarray(train.trajectories, dtype=np.float64).tobytes())
+    h.update(repr(train.labels).encode())
+    return h.hexdigest()[:24]
+
+
+def fit_model(
+    train: datasets.Dataset,
+    n_components: int | None = None,
+    seed: int = 0,
+    cache: bool | str | os.PathLike[str] = True,
+) -> HomotopicModel:
+    """The homotopic model fitted on ``train`` (N_C per scene by default: ATC 3, THÖR 4, sim 1),
+    read from the on-disk cache when the same data and settings were fitted before.
+
+    ``cache``: True for the user cache directory, False for none, or a directory.
+    """
+    if cache is True:
+        root = _cache_dir()
+    elif cache is False:
+        root = None
+    else:
+        root = Path(os.fspath(cache))
+    path = None
+    if root is not None:
+        key = _model_key(train, n_components, seed)
+        path = root / "models" / f"{train.scene.name}-{key}.model"
+        if path.is_file():
+            try:
+                return HomotopicModel.load(str(path))
+            except HigEnvError:
+                pass  # corrupt or from another format version: refit and overwrite
+    model = HomotopicModel.fit(
+        train.trajectories, train.labels, train.scene.name, n_components=n_components, seed=seed
+    )
+    if path is not None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+            os.close(fd)
+            model.save(tmp)
+            os.replace(tmp, path)
+        except OSError:
+            pass  # the cache is an optimisation only
+    return model
+
+
+def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
+    if value not in allowed:
+        raise InvalidArgumentError(f"{name} must be one of {allowed}, got {value!r}")
+    return str(value)
+
+
+def _planner_name(planner: str, variant: str) -> str:
+    if planner == "exact":
+        return "exact"
+    return "mcts" if variant == "tuned" else "mcts-paper"
+
+
+def run_experiment(
+    scene: str,
+    gain: str = "homotopic",
+    planner: str = "mcts",
+    episodes: int | None = None,
+    seed: int = 0,
+    data_dir: str | os.PathLike[str] | None = None,
+    test_data_dir: str | os.PathLike[str] | None = None,
+    iterations: int = 5000,
+    threshold: float = 0.8,
+    include_empty: bool = False,
+    variant: str = "tuned",
+    *,
+    compare: tuple[str, ...] | list[str] = (),
+    ground_truth: bool = True,
+    n_components: int | None = None,
+    dataset_seed: int = 0,
+    detection: str | None = None,
+    sensor_range: float | None = None,
+    max_replans: int | None = None,
+    cache: bool | str | os.PathLike[str] = True,
+) -> list[dict[str, Any]]:
+    """Run the tracking experiment on the test split of ``scene``.
+
+    Args:
+        scene: a built-in scene name (``"atc"``, ``"thor"``, ``"sim3"`` .. ``"sim7"``).
+        gain: ``"homotopic"`` (HIG, eqs. 6-8) or ``"metric"`` (MIG, eq. 14).
+        planner: ``"mcts"`` or ``"exact"`` (longest path over the time-ordered nodes).
+        episodes: number of test trajectories (a seeded random subset, sorted); None: all.
+        seed: experiment seed; episode ``i`` uses ``hig_env._core.episode_seed(seed, i)`` for
+            its measurement and planner streams, whatever subset it is run in.
+        data_dir, test_data_dir: real data as for :func:`hig_env.datasets.load`;
+            ``test_data_dir`` takes the test trajectories from other files than the training
+            data (other hours or days).
+        iterations: MCTS iterations per replanning.
+        threshold: node threshold, fraction of the heatcube's maximum.
+        include_empty: keep the class ``()`` (the paper's ablation).
+        variant: MCTS settings, ``"tuned"`` (default) or ``"paper"`` (Algorithm 1 as published).
+        compare: planners also run at every replanning on the same nodes, e.g.
+            ``("exact", "mcts", "mcts-paper")``; their returns are in ``replan_compared``.
+        ground_truth: compute the ground-truth mixture and the metrics that need it.
+        n_components: Gaussian components per class (default per scene).
+        dataset_seed: seed of the train/test split and of the model fit.
+        detection: simulated and modelled detection, ``"gaussian"`` (default, paper eq. 9) or
+            ``"hard_disc"`` (the reference code's simulated sensor; the belief keeps eq. 10).
+        sensor_range: sensing radius r in metres (default 4).
+        max_replans: stop an episode after this many replannings.
+        cache: model cache, as for :func:`fit_model`.
+
+    Returns:
+        One dict per episode with ``index`` (in the test split), ``success``,
+        ``n_measurements`` (the initial one included), ``n_detections``, ``n_replans``,
+        ``stop``, ``ade``, ``de`` (T,), ``wall_time`` and ``eval_time`` (s),
+        ``true_signature`` and ``map_signature`` (tuples; also ``*_str`` as the paper writes
+        them), ``truth_map_signature``, ``weight_kld`` (one per measurement),
+        ``variational_divergence``, per-measurement arrays (``measurement_t``,
+        ``measurement_robot``, ``measurement_z`` with NaN for misses, ``detected``,
+        ``weights``, ``class_belief``, ``kl_reward``, ``ood``, ``rho``), per-replanning arrays
+        (``replan_t``, ``replan_nodes``, ``replan_value``, ``replan_cube_max``,
+        ``replan_compared``, ``heatcube_seconds``, ``plan_seconds``) and ``robot_path``, plus
+        ``gain``, ``planner``, ``variant`` and ``scene``.
+    """
+    gain = _choice("gain", gain, _GAINS)
+    planner = _choice("planner", planner, _PLANNERS)
+    variant = _choice("variant", variant, _VARIANTS)
+    for name, v in (("iterations", iterations), ("seed", seed)):
+        if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 0:
+            raise InvalidArgumentError(f"{name} must be a non-negative integer, got {v!r}")
+    if iterations < 1:
+        raise InvalidArgumentError(f"iterations must be >= 1, got {iterations}")
+    compare_names = [str(c) for c in compare]
+    common = dict(
+        data_dir=data_dir,
+        test_data_dir=test_data_dir,
+        include_empty=include_empty,
+        seed=dataset_seed,
+    )
+    train = datasets.load(scene, split="train", **common)
+    test = datasets.load(scene, split="test", **common)
+    model = fit_model(train, n_components=n_components, seed=dataset_seed, cache=cache)
+    n = len(test)
+    if episodes is None:
+        indices = list(range(n))
+    else:
+        if not isinstance(episodes, (int, np.integer)) or isinstance(episodes, bool):
+            raise InvalidArgumentError(f"episodes must be an integer or None, got {episodes!r}")
+        if not 1 <= episodes <= n:
+            raise InvalidArgumentError(
+                f"episodes must be in 1..{n} (the size of the test split), got {episodes}"
+            )
+        rng = np.random.default_rng(seed)
+        indices = sorted(int(i) for i in rng.choice(n, size=int(episodes), replace=False))
+    results = _core.run_episodes(
+        model,
+        np.ascontiguousarray(test.trajectories, dtype=np.float64),
+        indices,
+        gain=gain,
+        planner=_planner_name(planner, variant),
+        iterations=int(iterations),
+        threshold=float(threshold),
+        seed=int(seed),
+        compare=compare_names,
+        ground_truth=bool(ground_truth),
+        detection=detection,
+        sensor_range=sensor_range,
+        max_replans=max_replans,
+    )
+    for r in results:
+        r["scene"] = scene
+        r["gain"] = gain
+        r["planner"] = planner
+        r["variant"] = variant
+        r["compare"] = list(compare_names)
+        r["data_source"] = test.source
+        r["true_signature_str"] = format_word(list(r["true_signature"]))
+        r["map_signature_str"] = format_word(list(r["map_signature"]))
+    return results
+
+
+def summarize(results: list[dict[str, Any]]) -> dict[str, float]:
+    """The paper's comparison columns over a list of episode results.
+
+    ``success_pct`` (at least one detection after t = 0), ``median_measurements``,
+    ``mean_ade`` over the successful episodes (the reference evaluation drops failures) and
+    ``mean_ade_all`` over all, ``median_wall_time`` (s), ``class_accuracy_pct`` (final MAP
+    class = true class), ``mean_detections`` and ``episodes``.
+    """
+    n = len(results)
+    if n == 0:
+        raise InvalidArgumentError("summarize needs at least one result")
+    ok = np.array([bool(r["success"]) for r in results])
+    ade = np.array([float(r["ade"]) for r in results])
+    meas = np.array([int(r["n_measurements"]) for r in results])
+    wall = np.array([float(r["wall_time"]) for r in results])
+    right = np.array([tuple(r["map_signature"]) == tuple(r["true_signature"]) for r in results])
+    det = np.array([int(r["n_detections"]) for r in results])
+    return {
+        "episodes": float(n),
+        "success_pct": 100.0 * float(ok.mean()),
+        "median_measurements": float(np.median(meas)),
+        "mean_ade": float(ade[ok].mean()) if ok.any() else float("nan"),
+        "mean_ade_all": float(ade.mean()),
+        "median_wall_time": float(np.median(wall)),
+        "class_accuracy_pct": 100.0 * float(right.mean()),
+        "mean_detections": float(det.mean()),
+    }
+
+
+def planner_ratios(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """How close each compared planner came to the exact optimum over every replanning of
+    ``results`` (which must have been run with ``"exact"`` in ``compare``): for each other
+    compared planner, the mean and minimum of its return over the exact return, the share of
+    replannings at >= 95 % and at the optimum (within 1e-9), and the number of replannings."""
+    if not results:
+        raise InvalidArgumentError("planner_ratios needs at least one result")
+    names = list(results[0].get("compare", []))
+    if "exact" not in names:
+        raise InvalidArgumentError("the results were not run with 'exact' in compare")
+    e = names.index("exact")
+    rows = [np.asarray(r["replan_compared"], dtype=np.float64) for r in results]
+    rows = [x for x in rows if x.size]
+    if not rows:
+        return {}
+    table = np.concatenate(rows, axis=0)
+    exact = table[:, e]
+    keep = exact > 0
+    out: dict[str, dict[str, float]] = {}
+    for j, name in enumerate(names):
+        if j == e:
+            continue
+        ratio = table[keep, j] / exact[keep]
+        out[name] = {
+            "mean": float(ratio.mean()) if ratio.size else float("nan"),
+            "min": float(ratio.min()) if ratio.size else float("nan"),
+            "share_95": 100.0 * float((ratio >= 0.95 - 1e-12).mean()) if ratio.size else 0.0,
+            "share_optimal": 100.0 * float((ratio >= 1.0 - 1e-9).mean()) if ratio.size else 0.0,
+            "replannings": float(ratio.size),
+        }
+    return out
+
+
+def format_summary(rows: list[tuple[str, dict[str, float]]]) -> str:
+    """A text table of ``(label, summarize(...))`` rows."""
+    head = (
+        f"{'method':<26} {'episodes':>8} {'success %':>9} {'median meas.':>12} "
+        f"{'mean ADE (m)':>12} {'ADE all (m)':>11} {'class acc. %':>12} {'median wall (s)':>15}"
+    )
+    lines = [head, "-" * len(head)]
+    for label, s in rows:
+        lines.append(
+            f"{label:<26} {int(s['episodes']):>8d} {s['success_pct']:>9.1f} "
+            f"{s['median_measurements']:>12.1f} {s['mean_ade']:>12.2f} {s['mean_ade_all']:>11.2f} "
+            f"{s['class_accuracy_pct']:>12.1f} {s['median_wall_time']:>15.4f}"
+        )
+    return "\n".join(lines)

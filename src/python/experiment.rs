@@ -1,0 +1,229 @@
+//! `hig_env._core.run_episodes`: the tracking experiment on test trajectories (wrapped by
+//! `hig_env.experiment.run_experiment`).
+
+use numpy::ndarray::{Array1, Array2};
+use numpy::{IntoPyArray, PyReadonlyArray3};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyTuple};
+
+use super::belief::PyHomotopicModel;
+use super::convert::points_to_array;
+use super::errors::{guard, named, to_py_err};
+use super::planner::make_planner;
+use crate::belief::DetectionModel;
+use crate::experiment::{run_batch_indices, EpisodeResult, ExperimentConfig};
+use crate::gain::GainKind;
+use crate::planner::Planner;
+use crate::{Point, Word};
+
+fn invalid(py: Python<'_>, msg: String) -> PyErr {
+    named(py, "InvalidArgumentError", msg)
+}
+
+/// A planner named `"exact"`, `"mcts"` (tuned) or `"mcts-paper"`.
+fn named_planner(py: Python<'_>, name: &str, iterations: usize) -> PyResult<Planner> {
+    let (kind, variant) = match name {
+        "exact" => ("exact", "tuned"),
+        "mcts" | "mcts-tuned" => ("mcts", "tuned"),
+        "mcts-paper" => ("mcts", "paper"),
+        other => {
+            return Err(invalid(
+                py,
+                format!("planner {other:?} is not one of \"exact\", \"mcts\", \"mcts-paper\""),
+            ))
+        }
+    };
+    make_planner(kind, variant, iterations, 1.0, None).map_err(to_py_err)
+}
+
+fn word<'py>(py: Python<'py>, w: &Word) -> PyResult<Bound<'py, PyTuple>> {
+    PyTuple::new(py, w.letters())
+}
+
+fn mat<'py>(py: Python<'py>, rows: usize, cols: usize, v: Vec<f64>) -> PyResult<Bound<'py, PyAny>> {
+    let a = Array2::from_shape_vec((rows, cols), v).map_err(|e| named(py, "InternalError", format!("shape: {e}")))?;
+    Ok(a.into_pyarray(py).into_any())
+}
+
+/// One episode's result as a dict of Python scalars, tuples and NumPy arrays.
+fn result_dict<'py>(py: Python<'py>, index: usize, r: &EpisodeResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("index", index)?;
+    d.set_item("seed", r.seed)?;
+    d.set_item("success", r.success)?;
+    d.set_item("n_measurements", r.n_measurements)?;
+    d.set_item("n_detections", r.n_detections)?;
+    d.set_item("n_replans", r.n_replans)?;
+    d.set_item("stop", r.stop.name())?;
+    d.set_item("ade", r.ade)?;
+    d.set_item("de", Array1::from_vec(r.de.clone()).into_pyarray(py))?;
+    d.set_item("map_component", r.map_component)?;
+    d.set_item("true_signature", word(py, &r.true_signature)?)?;
+    d.set_item("map_signature", word(py, &r.map_signature)?)?;
+    d.set_item(
+        "truth_map_signature",
+        r.truth_map_signature.as_ref().map(|w| word(py, w)).transpose()?,
+    )?;
+    d.set_item("weight_kld", Array1::from_vec(r.weight_kld.clone()).into_pyarray(py))?;
+    d.set_item("variational_divergence", r.variational_divergence)?;
+    d.set_item("wall_time", r.wall_time)?;
+    d.set_item("eval_time", r.eval_time)?;
+    d.set_item("robot_path", points_to_array(py, &r.robot_path))?;
+
+    let ms = &r.measurements;
+    let n = ms.len();
+    d.set_item(
+        "measurement_t",
+        ms.iter().map(|m| m.t as i64).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    let robots: Vec<Point> = ms.iter().map(|m| m.robot).collect();
+    d.set_item("measurement_robot", points_to_array(py, &robots))?;
+    let zs: Vec<Point> = ms.iter().map(|m| m.z.unwrap_or([f64::NAN, f64::NAN])).collect();
+    d.set_item("measurement_z", points_to_array(py, &zs))?;
+    d.set_item(
+        "detected",
+        ms.iter().map(|m| m.z.is_some()).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    let k = ms.first().map_or(0, |m| m.weights.len());
+    d.set_item(
+        "weights",
+        mat(py, n, k, ms.iter().flat_map(|m| m.weights.clone()).collect())?,
+    )?;
+    let h = ms.first().map_or(0, |m| m.class_belief.len());
+    d.set_item(
+        "class_belief",
+        mat(py, n, h, ms.iter().flat_map(|m| m.class_belief.clone()).collect())?,
+    )?;
+    d.set_item(
+        "kl_reward",
+        ms.iter().map(|m| m.kl_reward).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    d.set_item("ood", ms.iter().map(|m| m.ood).collect::<Vec<_>>().into_pyarray(py))?;
+    d.set_item(
+        "rho",
+        ms.iter().map(|m| word(py, &m.rho)).collect::<PyResult<Vec<_>>>()?,
+    )?;
+
+    let ps = &r.replans;
+    d.set_item(
+        "replan_t",
+        ps.iter().map(|p| p.t as i64).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    d.set_item(
+        "replan_nodes",
+        ps.iter().map(|p| p.n_nodes as i64).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    d.set_item(
+        "replan_value",
+        ps.iter().map(|p| p.value).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    d.set_item(
+        "replan_cube_max",
+        ps.iter().map(|p| p.cube_max).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    let nc = ps.first().map_or(0, |p| p.compared.len());
+    d.set_item(
+        "replan_compared",
+        mat(py, ps.len(), nc, ps.iter().flat_map(|p| p.compared.clone()).collect())?,
+    )?;
+    d.set_item(
+        "heatcube_seconds",
+        ps.iter()
+            .map(|p| p.heatcube_seconds)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
+    )?;
+    d.set_item(
+        "plan_seconds",
+        ps.iter().map(|p| p.plan_seconds).collect::<Vec<_>>().into_pyarray(py),
+    )?;
+    Ok(d)
+}
+
+/// Run the tracking experiment of `model` on the test trajectories `trajectories[indices]`
+/// (all when `indices` is None), one episode each with seed `episode_seed(seed, index)`, in
+/// parallel with the GIL released. Returns one dict per episode, in the order of `indices`.
+#[pyfunction]
+#[pyo3(signature = (
+    model, trajectories, indices = None, *, gain = "homotopic", planner = "mcts", iterations = 5000,
+    threshold = 0.8, seed = 0, compare = Vec::new(), ground_truth = true, detection = None,
+    sensor_range = None, max_replans = None, speed = 1.0
+))]
+#[allow(clippy::too_many_arguments)]
+pub fn run_episodes<'py>(
+    py: Python<'py>,
+    model: &PyHomotopicModel,
+    trajectories: PyReadonlyArray3<'py, f64>,
+    indices: Option<Vec<usize>>,
+    gain: &str,
+    planner: &str,
+    iterations: usize,
+    threshold: f64,
+    seed: u64,
+    compare: Vec<String>,
+    ground_truth: bool,
+    detection: Option<&str>,
+    sensor_range: Option<f64>,
+    max_replans: Option<usize>,
+    speed: f64,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    guard(|| {
+        let gain: GainKind = gain.parse().map_err(|e: String| invalid(py, e))?;
+        let acting = named_planner(py, planner, iterations)?;
+        let compare = compare
+            .iter()
+            .map(|p| named_planner(py, p, iterations))
+            .collect::<PyResult<Vec<_>>>()?;
+        let a = trajectories.as_array();
+        let (n, t_len, two) = a.dim();
+        if two != 2 {
+            return Err(invalid(
+                py,
+                format!("trajectories must have shape (N, T, 2), got {:?}", a.shape()),
+            ));
+        }
+        let trajs: Vec<Vec<Point>> = (0..n)
+            .map(|i| (0..t_len).map(|t| [a[[i, t, 0]], a[[i, t, 1]]]).collect())
+            .collect();
+        let indices = indices.unwrap_or_else(|| (0..n).collect());
+        let mut sensor = *model.inner.sensor();
+        match detection {
+            None => {}
+            Some("gaussian") => sensor.detection = DetectionModel::Gaussian,
+            Some("hard_disc") => sensor.detection = DetectionModel::HardDisc,
+            Some(other) => {
+                return Err(invalid(
+                    py,
+                    format!("detection must be \"gaussian\" or \"hard_disc\", got {other:?}"),
+                ))
+            }
+        }
+        if let Some(r) = sensor_range {
+            sensor.range = r;
+        }
+        let motion = crate::planner::Motion::new(speed, 1.0).map_err(to_py_err)?;
+        let cfg = ExperimentConfig {
+            gain,
+            planner: acting,
+            threshold,
+            motion,
+            seed,
+            sensor: Some(sensor),
+            max_replans,
+            compare,
+            ground_truth,
+            ..ExperimentConfig::default()
+        };
+        let m = &model.inner;
+        let res = py
+            .detach(|| run_batch_indices(m, &trajs, &indices, &cfg))
+            .map_err(to_py_err)?;
+        res.iter().zip(&indices).map(|(r, &i)| result_dict(py, i, r)).collect()
+    })
+}
+
+/// Seed of episode `index` of an experiment seeded `seed` (as `run_episodes` uses it).
+#[pyfunction]
+pub fn episode_seed(seed: u64, index: usize) -> u64 {
+    crate::experiment::episode_seed(seed, index)
+}
