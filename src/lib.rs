@@ -18,6 +18,7 @@
 
 pub mod belief;
 pub mod data;
+pub mod env;
 pub mod eval;
 pub mod experiment;
 pub mod gain;

@@ -6,7 +6,7 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 
 from __future__ import annotations
 
-from . import datasets, errors, experiment
+from . import datasets, errors, experiment, synthetic
 from ._core import (
     Belief,
     HomotopicModel,
@@ -21,8 +21,13 @@ from ._core import (
 )
 from .errors import HigEnvError
 from .experiment import run_experiment, summarize
+from .policies import GreedyPolicy, MCTSPolicy, RandomPolicy
 
 __all__ = [
+    "ENV_IDS",
+    "GreedyPolicy",
+    "MCTSPolicy",
+    "RandomPolicy",
     "Belief",
     "HigEnvError",
     "HomotopicModel",
@@ -39,4 +44,39 @@ __all__ = [
     "plan_heatcube",
     "run_experiment",
     "summarize",
+    "synthetic",
 ]
+
+
+def _register_envs() -> None:
+    """Register ``HomotopicTracking-{ATC,THOR,Sim3..Sim7}-v0`` with Gymnasium."""
+    from gymnasium.envs.registration import register, registry
+
+    for name, scene in _ENV_IDS.items():
+        env_id = f"HomotopicTracking-{name}-v0"
+        if env_id in registry:
+            continue
+        register(
+            id=env_id,
+            entry_point="hig_env.envs.tracking:HomotopicTrackingEnv",
+            vector_entry_point="hig_env.envs.vector:HomotopicTrackingVectorEnv",
+            max_episode_steps=100,
+            kwargs={"scene": scene},
+        )
+
+
+#: Registered env ids (suffix of ``HomotopicTracking-<name>-v0``) and their scenes.
+_ENV_IDS = {
+    "ATC": "atc",
+    "THOR": "thor",
+    "Sim3": "sim3",
+    "Sim4": "sim4",
+    "Sim5": "sim5",
+    "Sim6": "sim6",
+    "Sim7": "sim7",
+}
+
+#: The registered env ids.
+ENV_IDS = [f"HomotopicTracking-{name}-v0" for name in _ENV_IDS]
+
+_register_envs()

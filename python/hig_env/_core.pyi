@@ -1,7 +1,8 @@
 """Type stubs of the compiled core ``hig_env._core``."""
 
 import os
-from typing import Literal, TypedDict
+from collections.abc import Callable
+from typing import Any, Literal, TypedDict
 
 import numpy as np
 import numpy.typing as npt
@@ -189,7 +190,6 @@ def fit_gaussian_mixture(
     tol: float = 1e-3,
     max_iter: int = 100,
 ) -> dict[str, object]: ...
-
 def crossing_probabilities(
     mean: npt.NDArray[np.float64],
     cov: npt.NDArray[np.float64],
@@ -197,6 +197,170 @@ def crossing_probabilities(
     y0: float,
     top: float = ...,
 ) -> tuple[float, float]: ...
+
+class EnvModel:
+    @staticmethod
+    def build(
+        scene: Scene,
+        classes: list[list[int]],
+        train_trajectories: npt.NDArray[np.float64],
+        train_class_index: npt.NDArray[np.int64],
+        split_trajectories: npt.NDArray[np.float64],
+        split_class_index: npt.NDArray[np.int64],
+        source: str | None,
+        *,
+        model_path: str | None = None,
+        reward_mode: str = "homotopic",
+        measurement_cost: float = 0.0,
+        action_mode: str = "discrete",
+        gain_map: bool = True,
+        n_components: int | None = None,
+        model_seed: int = 0,
+    ) -> EnvModel: ...
+    @property
+    def model_cached(self) -> bool: ...
+    @property
+    def obs_len(self) -> int: ...
+    def obs_fields(
+        self,
+    ) -> list[tuple[str, int, int, npt.NDArray[np.float32], npt.NDArray[np.float32]]]: ...
+    @property
+    def t_len(self) -> int: ...
+    @property
+    def n_trajectories(self) -> int: ...
+    @property
+    def n_components(self) -> int: ...
+    @property
+    def class_names(self) -> list[str]: ...
+    @property
+    def component_classes(self) -> list[int]: ...
+    @property
+    def scene(self) -> Scene: ...
+    @property
+    def action_mode(self) -> str: ...
+    @property
+    def reward_mode(self) -> str: ...
+    @property
+    def robot_speed(self) -> float: ...
+    @property
+    def workspace(self) -> tuple[float, float, float, float]: ...
+    @property
+    def sensor_range(self) -> float: ...
+    def trajectories(self) -> npt.NDArray[np.float64]: ...
+
+class TrackingCore:
+    def __init__(self, model: EnvModel) -> None: ...
+    def reset(
+        self, seed: int, trajectory: int | None, out: npt.NDArray[np.float32]
+    ) -> tuple[int, bool, int, bool, int]: ...
+    def step_discrete(
+        self, a: int, out: npt.NDArray[np.float32]
+    ) -> tuple[float, bool, int, bool, int, bool, int]: ...
+    def step_continuous(
+        self, a: npt.NDArray[np.float32], out: npt.NDArray[np.float32]
+    ) -> tuple[float, bool, int, bool, int, bool, int]: ...
+    def status(self) -> tuple[int, bool, int, bool, int]: ...
+    @property
+    def episode_seed(self) -> int: ...
+    @property
+    def trajectory_index(self) -> int: ...
+    @property
+    def true_signature(self) -> str: ...
+    @property
+    def t(self) -> int: ...
+    @property
+    def robot(self) -> tuple[float, float]: ...
+    def trajectory(self) -> npt.NDArray[np.float64]: ...
+    def measurements(
+        self,
+    ) -> list[tuple[int, tuple[float, float], tuple[float, float] | None]]: ...
+    def metrics(self) -> dict[str, float | bool | int]: ...
+    def action_mask(self) -> npt.NDArray[np.bool_]: ...
+    def gain_map(self) -> npt.NDArray[np.float64]: ...
+    def weights(self) -> npt.NDArray[np.float64]: ...
+    def class_belief(self) -> npt.NDArray[np.float64]: ...
+    def homotopic_belief(self) -> npt.NDArray[np.float64]: ...
+    @property
+    def rho(self) -> str: ...
+    def component_means(self, c: int) -> npt.NDArray[np.float64]: ...
+    def plan(
+        self,
+        gain: str = "homotopic",
+        planner: str = "mcts",
+        iterations: int = 5000,
+        seed: int = 0,
+        threshold: float = 0.8,
+    ) -> tuple[float, float, int, float] | None: ...
+
+def reference_episode(
+    model: EnvModel,
+    seed: int,
+    trajectory: int,
+    gain: str = "homotopic",
+    planner: str = "mcts",
+    iterations: int = 5000,
+    plan_seed: int = 0,
+    threshold: float = 0.8,
+) -> dict[str, Any]: ...
+
+class BatchCore:
+    def __init__(
+        self,
+        model: EnvModel,
+        num_envs: int,
+        autoreset: str = "next_step",
+        max_episode_steps: int | None = None,
+    ) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    def reset(
+        self,
+        seeds: npt.NDArray[np.uint64],
+        obs: npt.NDArray[np.float32],
+        trajectories: list[int | None] | None = None,
+        mask: npt.NDArray[np.bool_] | None = None,
+    ) -> None: ...
+    def step(
+        self,
+        actions: npt.NDArray[np.int64] | npt.NDArray[np.float32],
+        seeds: npt.NDArray[np.uint64],
+        obs: npt.NDArray[np.float32],
+        rewards: npt.NDArray[np.float64],
+        terminated: npt.NDArray[np.bool_],
+        truncated: npt.NDArray[np.bool_],
+        reset: npt.NDArray[np.bool_],
+        final_obs: npt.NDArray[np.float32] | None = None,
+    ) -> None: ...
+    def status(
+        self,
+    ) -> tuple[
+        npt.NDArray[np.int64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.int64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.int64],
+    ]: ...
+    def true_signature(self, i: int) -> str: ...
+    def episode_seed(self, i: int) -> int: ...
+    def metrics(self, i: int) -> dict[str, float | bool | int]: ...
+    def action_masks(self) -> npt.NDArray[np.bool_]: ...
+    @property
+    def heap_bytes_per_env(self) -> int: ...
+
+def generate_synthetic(
+    scene_name: str,
+    seed: int,
+    n_walkers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    cache: bool = True,
+) -> list[tuple[str, npt.NDArray[np.float64], npt.NDArray[np.float64]]]: ...
+def synthetic_cache_path(
+    scene_name: str, seed: int, n_walkers: int | None = None
+) -> str | None: ...
+def synthetic_cache_status(scene_name: str, seed: int, n_walkers: int | None = None) -> str: ...
+def synthetic_config(
+    scene_name: str, n_walkers: int | None = None
+) -> tuple[float, int, int, int, str]: ...
 
 def run_episodes(
     model: HomotopicModel,

@@ -15,7 +15,9 @@ __all__ = [
     "DataNotFoundError",
     "ModelFileError",
     "InvalidActionError",
+    "ResetNeededError",
     "InternalError",
+    "SyntheticDataWarning",
 ]
 
 
@@ -47,5 +49,13 @@ class InvalidActionError(InvalidArgumentError):
     """An action outside the action space (NaN, out of range, wrong shape)."""
 
 
+class ResetNeededError(HigEnvError, RuntimeError):
+    """``step`` before ``reset``, or after the episode ended."""
+
+
 class InternalError(HigEnvError, RuntimeError):
     """A bug inside the core; please report it with the message."""
+
+
+class SyntheticDataWarning(UserWarning):
+    """An env or dataset fell back to the built-in synthetic data (no real data configured)."""

@@ -25,6 +25,8 @@ pub use resample::Resampling;
 pub use source::{load_dataset, tracks_for, LoadRequest, TrackSource};
 pub use split::{build_dataset, build_dataset_from, DatasetConfig};
 
+pub mod synthetic;
+
 use serde::{Deserialize, Serialize};
 
 use crate::{Point, Word};

@@ -59,6 +59,18 @@ impl ToPyErr for crate::belief::ModelError {
     }
 }
 
+impl ToPyErr for crate::env::EnvError {
+    fn class(&self) -> &'static str {
+        use crate::env::EnvError as E;
+        match self {
+            E::InvalidAction { .. } => "InvalidActionError",
+            E::NotReset | E::EpisodeOver { .. } => "ResetNeededError",
+            E::Belief { .. } => "InternalError",
+            _ => "InvalidArgumentError",
+        }
+    }
+}
+
 impl ToPyErr for crate::planner::PlannerError {
     fn class(&self) -> &'static str {
         "InvalidArgumentError"
@@ -75,6 +87,17 @@ impl ToPyErr for crate::experiment::ExperimentError {
     fn class(&self) -> &'static str {
         match self {
             crate::experiment::ExperimentError::Model(e) => e.class(),
+            _ => "InvalidArgumentError",
+        }
+    }
+}
+
+impl ToPyErr for crate::data::synthetic::SyntheticError {
+    fn class(&self) -> &'static str {
+        use crate::data::synthetic::SyntheticError as E;
+        match self {
+            E::UnknownScene { .. } => "UnknownSceneError",
+            E::NoRoutes { .. } => "InternalError",
             _ => "InvalidArgumentError",
         }
     }

@@ -5,11 +5,13 @@
 mod belief;
 mod convert;
 mod data;
+mod env;
 mod errors;
 mod experiment;
 mod gain;
 mod planner;
 mod scene;
+mod synthetic;
 
 use pyo3::prelude::*;
 
@@ -18,6 +20,8 @@ use pyo3::prelude::*;
 mod _core {
     #[pymodule_export]
     use super::scene::{format_word, parse_word, PyScene};
+    #[pymodule_export]
+    use super::synthetic::{generate_synthetic, synthetic_cache_path, synthetic_cache_status, synthetic_config};
 
     #[pymodule_export]
     use super::belief::{fit_gaussian_mixture, PyBelief, PyHomotopicModel};
@@ -29,6 +33,9 @@ mod _core {
     use super::gain::crossing_probabilities;
     #[pymodule_export]
     use super::planner::{heatcube_nodes, plan_heatcube};
+
+    #[pymodule_export]
+    use super::env::{reference_episode, PyBatchCore, PyEnvModel, PyTrackingCore};
 
     use pyo3::prelude::*;
 
@@ -43,6 +50,8 @@ mod _core {
 fn _assert_send_sync() {
     fn is<T: Send + Sync>() {}
     is::<crate::Scene>();
+    is::<crate::env::TrackingEnv<crate::belief::Belief>>();
+    is::<crate::env::BatchEnv<crate::belief::Belief>>();
     is::<crate::belief::Belief>();
     is::<crate::belief::HomotopicModel>();
 }
