@@ -335,3 +335,39 @@ fn real_atc_episodes() {
         assert!(s.success_pct > 0.0);
     }
 }
+
+#[test]
+fn runner_and_env_reference_protocol_take_the_same_measurements() {
+    use hig_env::data::cache::CachePolicy;
+    use hig_env::data::{load_dataset, LoadRequest};
+    use hig_env::env::{run_reference, EnvConfig, EnvShared, PlanConfig};
+    let scene = hig_env::Scene::builtin("sim3").unwrap();
+    let mut req = LoadRequest::for_scene(&scene);
+    req.config.cleaning.t_len = 30;
+    req.cache = CachePolicy::Off;
+    req.data_dir = None;
+    let (train, test) = load_dataset(&scene, &req).expect("synthetic sim3 data");
+    let model = Arc::new(HomotopicModel::fit(&train, &ModelConfig::default()).unwrap());
+    let shared = EnvShared::from_model(EnvConfig::default(), Arc::clone(&model), Arc::new(test.clone())).unwrap();
+    let mut compared = 0;
+    for (gain, name) in [(GainKind::Homotopic, "homotopic"), (GainKind::Metric, "metric")] {
+        for i in (0..test.len()).step_by((test.len() / 5).max(1)).take(5) {
+            let seed = episode_seed(17, i);
+            let plan = PlanConfig::new(name, "mcts", 5000, 0.8, seed).unwrap();
+            let reference = run_reference(&shared, seed, i, &plan).unwrap();
+            let cfg = ExperimentConfig {
+                gain,
+                seed,
+                ground_truth: false,
+                ..ExperimentConfig::default()
+            };
+            let ours = run_episode(&model, &test.trajectories[i], &cfg).unwrap();
+            let a: Vec<(usize, Point, Option<Point>)> = ours.measurements.iter().map(|m| (m.t, m.robot, m.z)).collect();
+            let b: Vec<(usize, Point, Option<Point>)> =
+                reference.measurements.iter().map(|m| (m.t, m.robot, m.z)).collect();
+            assert_eq!(a, b, "{name} trajectory {i}");
+            compared += a.len();
+        }
+    }
+    assert!(compared > 20);
+}
