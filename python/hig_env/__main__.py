@@ -33,6 +33,7 @@ def _experiment(args: argparse.Namespace) -> int:
     compare = ["exact", "mcts", "mcts-paper"] if args.compare else []
     rows = []
     dumped = []
+    sources = set()
     for gain in args.gain:
         for planner in args.planner:
             res = run_experiment(
@@ -52,6 +53,7 @@ def _experiment(args: argparse.Namespace) -> int:
             )
             label = f"{gain} / {planner}" + (f" ({args.variant})" if planner == "mcts" else "")
             rows.append((label, summarize(res)))
+            sources.update(str(r["data_source"]) for r in res)
             if args.compare:
                 for name, q in planner_ratios(res).items():
                     print(
@@ -64,8 +66,7 @@ def _experiment(args: argparse.Namespace) -> int:
                     {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
                     for r in res
                 )
-    source = "real" if args.data_dir else "default source"
-    print(f"scene {args.scene} ({source}), seed {args.seed}")
+    print(f"scene {args.scene} ({', '.join(sorted(sources))} data), seed {args.seed}")
     print(format_summary(rows))
     if args.json:
         with open(args.json, "w") as f:

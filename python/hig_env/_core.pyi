@@ -361,7 +361,6 @@ def synthetic_cache_status(scene_name: str, seed: int, n_walkers: int | None = N
 def synthetic_config(
     scene_name: str, n_walkers: int | None = None
 ) -> tuple[float, int, int, int, str]: ...
-
 def run_episodes(
     model: HomotopicModel,
     trajectories: npt.NDArray[np.float64],
