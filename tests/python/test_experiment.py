@@ -285,3 +285,21 @@ def test_command_line_prints_the_summary(atc_dir, cache, capsys, tmp_path):
     import json
 
     assert len(json.loads(out_json.read_text())) == 4
+
+
+def test_test_trajectories_from_other_files(atc_dir, tmp_path):
+    folder = f"{atc_dir}/online-mod_1hz_20121024"
+    train_file, test_file = f"{folder}/atc-1024-10_train.csv", f"{folder}/atc-1024-12_test.csv"
+    res = run_experiment(
+        "atc",
+        episodes=2,
+        data_dir=train_file,
+        test_data_dir=test_file,
+        ground_truth=False,
+        cache=tmp_path,
+    )
+    test = datasets.load("atc", split="test", data_dir=train_file, test_data_dir=test_file)
+    for r in res:
+        y = test.trajectories[r["index"]]
+        np.testing.assert_allclose(r["measurement_robot"][0], y[0] + 0.01)
+        assert r["weight_kld"].size == 0 and np.isnan(r["variational_divergence"])
