@@ -74,6 +74,18 @@ def _experiment(args: argparse.Namespace) -> int:
     return 0
 
 
+def _bench_arguments(p: argparse.ArgumentParser) -> None:
+    from .bench import add_arguments
+
+    add_arguments(p)
+
+
+def _bench(args: argparse.Namespace) -> int:
+    from .bench import main as bench_main
+
+    return bench_main(args)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m hig_env", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
@@ -99,6 +111,15 @@ def main(argv: list[str] | None = None) -> int:
     )
     e.add_argument("--json", default=None, help="write every episode's result to this file")
     e.set_defaults(func=_experiment)
+    p = sub.add_parser(
+        "bench",
+        help="benchmark MCTS, greedy, random and a trained model on the same test episodes",
+        description="Run MCTS (homotopic and metric gain), greedy, random and optionally a "
+        "trained stable-baselines3 model on the same test episodes; print a table and write "
+        "plots to an output folder.",
+    )
+    _bench_arguments(p)
+    p.set_defaults(func=_bench)
     args = parser.parse_args(argv)
     return int(args.func(args))
 
