@@ -83,6 +83,15 @@ impl ToPyErr for crate::belief::BeliefError {
     }
 }
 
+impl ToPyErr for crate::experiment::ExperimentError {
+    fn class(&self) -> &'static str {
+        match self {
+            crate::experiment::ExperimentError::Model(e) => e.class(),
+            _ => "InvalidArgumentError",
+        }
+    }
+}
+
 impl ToPyErr for crate::data::synthetic::SyntheticError {
     fn class(&self) -> &'static str {
         use crate::data::synthetic::SyntheticError as E;
