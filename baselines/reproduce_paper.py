@@ -4,11 +4,12 @@
 
 For each scene (Sim-3 .. Sim-7, ATC, THÖR), with the empty class ``()`` left out and kept,
 MCTS with the homotopic gain ("Ours") and with the metric gain ("Metric") track every test
-trajectory once (``--repeats R``: R times, with other seeds), through the env
-(``action_mode="continuous"``, so the robot travels to each planned node in a straight line
-as the paper's planner assumes; 5000 iterations per replanning, node threshold 0.8; episode
-``i`` has reset seed ``seed + i``, trajectory ``i mod N``).
-The paper's protocol: plan, travel to the first node, sense at its time, update, replan.
+trajectory once (``--repeats R``: R times, with other seeds) with the paper's protocol (plan,
+travel straight to the first node, sense at its time, update, replan; 5000 iterations per
+replanning, node threshold 0.8). ``--runner experiment`` (the default where present) runs it
+with :func:`hig_env.run_experiment`; ``--runner env`` drives the env with
+:class:`hig_env.MCTSPolicy` (``action_mode="continuous"``, so the robot travels to each node
+in a straight line; episode ``i`` has reset seed ``seed + i``, trajectory ``i mod N``).
 
 With ``--data-dir``, ATC and THÖR use the real data there and are also run on the built-in
 synthetic data; the simulated scenes always use the synthetic generator (the Implicit-Crowds
@@ -31,6 +32,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+import hig_env
 from hig_env import bench
 
 REPO = Path(__file__).resolve().parents[1]
@@ -59,17 +61,8 @@ PAPER_MEDIAN_MEAS = {"Ours": dict(Sim3=4, ATC=4, THOR=3), "Metric": dict(Sim3=7,
 PAPER_H = dict(Sim3=4, Sim4=6, Sim5=7, Sim6=11, Sim7=12, ATC=13, THOR=6)
 
 
-def run_all(
-    data_dir: str | None,
-    seed: int = 0,
-    iterations: int = 5000,
-    max_episodes: int | None = None,
-    scenes: tuple[str, ...] = SCENES,
-    repeats: int = 1,
-) -> list[dict[str, Any]]:
-    """One row per (scene, data source, empty class in or out, planner); every test
-    trajectory is tracked ``repeats`` times (other seeds: other sensor noise and detection
-    draws), at most ``max_episodes`` episodes per scene."""
+def _cases(scenes: tuple[str, ...], data_dir: str | None) -> list[tuple[str, str | None, bool]]:
+    """(scene, real data folder or None for synthetic, empty class kept) in table order."""
     cases = []
     for scene in scenes:
         sources: list[str | None] = [None]
@@ -78,20 +71,35 @@ def run_all(
         for src in sources:
             for empty in (False, True):
                 cases.append((scene, src, empty))
+    return cases
+
+
+def run_env(
+    data_dir: str | None,
+    seed: int = 0,
+    iterations: int = 5000,
+    max_episodes: int | None = None,
+    scenes: tuple[str, ...] = SCENES,
+    repeats: int = 1,
+) -> list[dict[str, Any]]:
+    """One row per (scene, data source, empty class in or out, planner), driving the env with
+    :class:`hig_env.MCTSPolicy` (continuous actions). Every test trajectory is tracked
+    ``repeats`` times (episode i: reset seed ``seed + i``, trajectory ``i mod N``), at most
+    ``max_episodes`` episodes per scene."""
     envs = []
-    for scene, src, empty in cases:
+    for scene, src, empty in _cases(scenes, data_dir):
         kw: dict[str, Any] = {"action_mode": "continuous", "include_empty": empty}
         if src is not None:
             kw["data_dir"] = src
         env = bench.make_env(f"HomotopicTracking-{scene}-v0", **kw)
         n = int(env.unwrapped.model.n_trajectories) * repeats
-        envs.append((scene, src, empty, env, n if max_episodes is None else min(n, max_episodes)))
+        envs.append((scene, empty, env, n if max_episodes is None else min(n, max_episodes)))
     from tqdm.auto import tqdm
 
     total = sum(len(PLANNERS) * n for *_, n in envs)
     rows = []
     with tqdm(total=total, unit="ep", desc="paper reproduction", dynamic_ncols=True) as bar:
-        for scene, _src, empty, env, n in envs:
+        for scene, empty, env, n in envs:
             base = env.unwrapped
             plan = bench.episode_plan(n, int(base.model.n_trajectories), seed)
             for label, name in PLANNERS:
@@ -99,6 +107,7 @@ def run_all(
                 policy = bench.make_policy(name, env, iterations=iterations, seed=seed)
                 recs = bench.run_policy(env, policy, name, plan, bar)
                 s = bench.summarize(name, recs)
+                right = [r.map_signature == r.true_signature for r in recs]
                 s.update(
                     scene=scene,
                     source=str(base.data_source),
@@ -106,10 +115,79 @@ def run_all(
                     planner=label,
                     n_test=int(base.model.n_trajectories),
                     n_classes=len(base.model.class_names),
-                    n_components=int(base.model.n_components),
+                    class_accuracy_pct=100.0 * sum(right) / len(right),
                 )
                 rows.append(s)
     return rows
+
+
+def run_with_experiment(
+    data_dir: str | None,
+    seed: int = 0,
+    iterations: int = 5000,
+    max_episodes: int | None = None,
+    scenes: tuple[str, ...] = SCENES,
+    repeats: int = 1,
+) -> list[dict[str, Any]]:
+    """The same rows from :func:`hig_env.run_experiment` (the paper's protocol run on the
+    belief directly): repeat ``k`` is ``run_experiment(..., seed=seed + k)`` over every test
+    trajectory (or a seeded subset of ``max_episodes // repeats``)."""
+    import numpy as np
+    from tqdm.auto import tqdm
+
+    from hig_env import datasets, run_experiment
+
+    cases = _cases(scenes, data_dir)
+    rows = []
+    with tqdm(
+        total=len(cases) * len(PLANNERS) * repeats, unit="run", desc="paper reproduction"
+    ) as bar:
+        for scene, src, empty in cases:
+            test = datasets.load(scene.lower(), "test", data_dir=src, include_empty=empty)
+            n = len(test)
+            per_run = None if max_episodes is None else max(1, min(n, max_episodes // repeats))
+            for label, name in PLANNERS:
+                bar.set_postfix_str(f"{scene} {'with ()' if empty else 'no ()'} {label}")
+                gain = name.split("-")[1]
+                res: list[dict[str, Any]] = []
+                for k in range(repeats):
+                    res += run_experiment(
+                        scene.lower(),
+                        gain=gain,
+                        episodes=per_run,
+                        seed=seed + k,
+                        data_dir=src,
+                        iterations=iterations,
+                        include_empty=empty,
+                    )
+                    bar.update(1)
+                ok = np.array([bool(r["success"]) for r in res])
+                ade = np.array([float(r["ade"]) for r in res])
+                kld = [float(np.asarray(r["weight_kld"])[-1]) for r in res]
+                right = [tuple(r["map_signature"]) == tuple(r["true_signature"]) for r in res]
+                rows.append(
+                    {
+                        "policy": name,
+                        "episodes": len(res),
+                        "success_pct": 100.0 * float(ok.mean()),
+                        "median_measurements": float(np.median([r["n_measurements"] for r in res])),
+                        "mean_ade": float(ade.mean()),
+                        "mean_ade_success": float(ade[ok].mean()) if ok.any() else float("nan"),
+                        "mean_weight_kld": float(np.mean(kld)),
+                        "median_wall_s": float(np.median([r["wall_time"] for r in res])),
+                        "class_accuracy_pct": 100.0 * float(np.mean(right)),
+                        "scene": scene,
+                        "source": str(test.source),
+                        "include_empty": empty,
+                        "planner": label,
+                        "n_test": n,
+                        "n_classes": len(test.classes),
+                    }
+                )
+    return rows
+
+
+RUNNERS = {"experiment": run_with_experiment, "env": run_env}
 
 
 def _fmt(v: float, digits: int = 1) -> str:
@@ -157,13 +235,12 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         f"Generated by `{meta['command']}` on {meta['date']} (commit `{meta['commit']}`), "
         f"{meta['machine']}; {meta['seconds']:.0f} s in total.",
         "",
-        f"Protocol: each test trajectory of a scene tracked {meta['repeats']} time(s) "
-        f"(episode i: reset seed {meta['seed']} + i, trajectory i mod N for N test "
-        "trajectories, so the repeats differ in sensor noise and detection draws) by MCTS "
+        f"Protocol: each test trajectory of a scene tracked {meta['repeats']} time(s) by MCTS "
         "with the homotopic gain (Ours) and with the metric gain (Metric), "
-        f"{meta['iterations']} iterations per replanning, node threshold "
-        "0.8, continuous actions (straight-line travel to each planned node), through the env; "
-        "the initial measurement at t = 0 is counted. Success: a detection after t = 0. The "
+        f"{meta['iterations']} iterations per replanning, node threshold 0.8: plan, travel "
+        "straight to the first node, sense at its time, update, replan. "
+        + RUNNER_TEXT[meta["runner"]].format(seed=meta["seed"])
+        + " The initial measurement at t = 0 is counted. Success: a detection after t = 0. The "
         "simulated scenes use the built-in synthetic generator (the paper's Implicit-Crowds "
         "outputs are not available); ATC and THÖR are run on the real data (`real`) and on the "
         "synthetic data (`synthetic`). Columns marked ∅ keep the class () of paths crossing no "
@@ -212,8 +289,9 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         title = "with h=()" if empty else "without h=()"
         out += [
             "",
-            f"**Mean ADE [m] over all episodes (over the successful ones), mean weight KLD "
-            f"(eq. 15) and median wall time per episode [ms], {title}**",
+            f"**Mean ADE [m] over all episodes (over the successful ones), mean final weight "
+            f"KLD (eq. 15), final class accuracy (%) and median wall time per episode [ms], "
+            f"{title}**",
             "",
             _head(cols, empty),
         ]
@@ -227,6 +305,11 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
             kld = [f"{_get(rows, s, src, empty, label)['mean_weight_kld']:.2f}" for s, src in cols]
             out.append(f"| {label}, KLD | " + " | ".join(kld) + " |")
         for label, _ in PLANNERS:
+            acc = [
+                f"{_get(rows, s, src, empty, label)['class_accuracy_pct']:.1f}" for s, src in cols
+            ]
+            out.append(f"| {label}, class acc. | " + " | ".join(acc) + " |")
+        for label, _ in PLANNERS:
             wall = [
                 f"{1000 * _get(rows, s, src, empty, label)['median_wall_s']:.1f}" for s, src in cols
             ]
@@ -238,6 +321,15 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "authors' code).",
     ]
     return "\n".join(out)
+
+
+RUNNER_TEXT = {
+    "experiment": "Runner: `hig_env.run_experiment` (the protocol on the belief directly; "
+    "repeat k uses experiment seed {seed} + k; the wall time is the episode's own, without the "
+    "ground-truth metrics).",
+    "env": "Runner: `hig_env.MCTSPolicy` through the env with continuous actions (episode i: "
+    "reset seed {seed} + i, trajectory i mod N; the wall time includes the env's Python layer).",
+}
 
 
 def _commit() -> str:
@@ -275,9 +367,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scenes", default=",".join(SCENES))
     p.add_argument("--results", default=os.fspath(REPO / "docs" / "RESULTS.md"))
     p.add_argument("--json", default=None, help="also write the rows as JSON here")
+    p.add_argument(
+        "--runner",
+        choices=tuple(RUNNERS),
+        default="experiment" if hasattr(hig_env, "run_experiment") else "env",
+        help="hig_env.run_experiment (default where present) or MCTSPolicy through the env",
+    )
     a = p.parse_args(argv)
     t0 = time.perf_counter()
-    rows = run_all(
+    rows = RUNNERS[a.runner](
         a.data_dir,
         seed=a.seed,
         iterations=a.iterations,
@@ -300,6 +398,7 @@ def main(argv: list[str] | None = None) -> int:
         "seed": a.seed,
         "iterations": a.iterations,
         "repeats": a.repeats,
+        "runner": a.runner,
     }
     body = render(rows, meta)
     bench.update_markdown_section(
