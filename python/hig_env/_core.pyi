@@ -361,3 +361,7 @@ def synthetic_cache_status(scene_name: str, seed: int, n_walkers: int | None = N
 def synthetic_config(
     scene_name: str, n_walkers: int | None = None
 ) -> tuple[float, int, int, int, str]: ...
+
+# Self-test of the panic guard (for the test suite): always raises
+# hig_env.errors.InternalError, never PanicException.
+def _force_internal_error() -> None: ...

@@ -2,7 +2,9 @@
 
 Every error the library raises on purpose derives from :class:`HigEnvError`. Errors about a
 bad argument are also :class:`ValueError`, errors about a missing file are also
-:class:`FileNotFoundError`, so ordinary ``except`` clauses keep working.
+:class:`FileNotFoundError`, a file that exists but cannot be read is an :class:`OSError`, so
+ordinary ``except`` clauses keep working. No panic of the Rust core reaches Python: a bug
+inside the core surfaces as :class:`InternalError`.
 """
 
 from __future__ import annotations
@@ -13,6 +15,7 @@ __all__ = [
     "UnknownSceneError",
     "DataFormatError",
     "DataNotFoundError",
+    "FileAccessError",
     "ModelFileError",
     "InvalidActionError",
     "ResetNeededError",
@@ -39,6 +42,11 @@ class DataFormatError(HigEnvError, ValueError):
 
 class DataNotFoundError(HigEnvError, FileNotFoundError):
     """A data file or folder does not exist."""
+
+
+class FileAccessError(HigEnvError, OSError):
+    """A file or folder exists but cannot be read or written (permissions, a folder where a
+    file is expected, a failing disk); the message names the path and the system's reason."""
 
 
 class ModelFileError(HigEnvError, ValueError):

@@ -175,6 +175,14 @@ pub enum BeliefError {
         /// The value given.
         value: [f64; 2],
     },
+    /// A coordinate beyond `±MAX_COORD` (1e150 m), where the update's products overflow.
+    #[error("{what} {value:?} is out of range: coordinates must lie within ±1e150 m")]
+    TooLarge {
+        /// `robot` or `measurement`.
+        what: &'static str,
+        /// The value given.
+        value: [f64; 2],
+    },
     /// A component index out of range.
     #[error("component {c} is out of range: the model has {n} components")]
     ComponentOutOfRange {

@@ -23,6 +23,9 @@ use super::ModelError;
 use crate::data::Dataset;
 use crate::{Scene, Word};
 
+/// Largest trajectory length a model may have (its covariances are `2T x 2T`).
+pub const MAX_T_LEN: usize = 100_000;
+
 /// One Gaussian component of the homotopic mixture.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Component {
@@ -33,7 +36,52 @@ pub struct Component {
     /// Mean, length `2T`, interleaved `x, y` per time.
     pub mean: DVector<f64>,
     /// Covariance, `2T x 2T`, symmetric positive definite (ridge included).
+    #[serde(deserialize_with = "checked_matrix")]
     pub cov: DMatrix<f64>,
+}
+
+/// Read a matrix stored in nalgebra's serde layout `(data, nrows, ncols)`, refusing sizes whose
+/// product overflows or differs from the data length (nalgebra's own reader multiplies
+/// unchecked, which a damaged model file could overflow).
+fn checked_matrix<'de, D: serde::Deserializer<'de>>(de: D) -> Result<DMatrix<f64>, D::Error> {
+    let (data, nrows, ncols): (Vec<f64>, usize, usize) = Deserialize::deserialize(de)?;
+    match nrows.checked_mul(ncols) {
+        Some(n) if n == data.len() => Ok(DMatrix::from_vec(nrows, ncols, data)),
+        _ => Err(serde::de::Error::custom(format!(
+            "a {nrows} x {ncols} matrix with {} entries",
+            data.len()
+        ))),
+    }
+}
+
+/// Consistency of a scene read from a model file: finite coordinates, polygons of at least
+/// three vertices, obstacles numbered 1..n with one ray each from their representative
+/// point, and a sensing-grid mask of one entry per cell.
+fn check_stored_scene(s: &Scene) -> Result<(), String> {
+    let finite = |p: &[f64; 2]| p[0].is_finite() && p[1].is_finite();
+    if s.boundary.len() < 3 || !s.boundary.iter().all(finite) {
+        return Err("scene boundary is not a finite polygon".into());
+    }
+    if s.rays.len() != s.obstacles.len() {
+        return Err(format!(
+            "scene has {} obstacles but {} rays",
+            s.obstacles.len(),
+            s.rays.len()
+        ));
+    }
+    for (i, (o, r)) in s.obstacles.iter().zip(&s.rays).enumerate() {
+        if o.id != i + 1 || r.obstacle != o.id || r.origin != o.rep || !r.top.is_finite() {
+            return Err(format!("scene obstacle {} and its ray are inconsistent", i + 1));
+        }
+        if o.polygon.len() < 3 || !o.polygon.iter().all(finite) || !finite(&o.rep) {
+            return Err(format!("scene obstacle {} is not a finite polygon", i + 1));
+        }
+    }
+    let g = &s.grid;
+    if !g.xs.iter().chain(&g.ys).all(|v| v.is_finite()) || g.xs.len().checked_mul(g.ys.len()) != Some(g.mask.len()) {
+        return Err("scene sensing grid is inconsistent".into());
+    }
+    Ok(())
 }
 
 /// Diagnostics of the EM fit of one class.
@@ -317,10 +365,12 @@ impl HomotopicModel {
     /// Consistency checks shared by construction and loading.
     pub(crate) fn validate(&self) -> Result<(), ModelError> {
         let bad = |reason: String| Err(ModelError::InvalidModel { reason });
-        let d = 2 * self.t_len;
-        if self.t_len < 2 {
-            return bad(format!("t_len = {}, need >= 2", self.t_len));
+        if self.t_len < 2 || self.t_len > MAX_T_LEN {
+            return bad(format!("t_len = {}, need 2 ..= {MAX_T_LEN}", self.t_len));
         }
+        let d = 2 * self.t_len;
+        check_stored_scene(&self.scene).or_else(bad)?;
+        self.vomp.check_stored().or_else(bad)?;
         if self.classes.is_empty() {
             return bad("no class".into());
         }
@@ -377,6 +427,7 @@ impl HomotopicModel {
                 return bad(format!("within-class weights of class {} sum to {s}", self.classes[k]));
             }
         }
+        self.sensor.validate()?;
         Ok(())
     }
 

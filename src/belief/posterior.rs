@@ -51,6 +51,10 @@
 
 use std::sync::{Arc, OnceLock};
 
+/// Largest coordinate magnitude (m) a measurement or robot position may have: beyond it the
+/// squares and products of the update could overflow to infinity and then NaN.
+pub const MAX_COORD: f64 = 1e150;
+
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 use super::gaussian::{chol2, log_normal2, psd2, PackedCholesky, Sym2};
@@ -286,6 +290,11 @@ impl Belief {
                     what: "measurement",
                     value: z,
                 });
+            }
+        }
+        for (what, p) in [("robot", Some(robot)), ("measurement", z)] {
+            if let Some(value) = p.filter(|p| p[0].abs() > MAX_COORD || p[1].abs() > MAX_COORD) {
+                return Err(BeliefError::TooLarge { what, value });
             }
         }
         if let Some(last) = self.measurements.last() {

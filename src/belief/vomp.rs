@@ -324,6 +324,34 @@ impl Vomp {
         self.config
     }
 
+    /// Consistency of a tree read from a file: every node holds one count per symbol
+    /// (`2 n + 1`), the counts of a node sum without overflow, contexts use letters of the
+    /// alphabet (or the start marker first) and the root exists.
+    pub(crate) fn check_stored(&self) -> Result<(), String> {
+        let n_sym = 2 * self.n_obstacles + 1;
+        if !self.nodes.contains_key(&[][..]) {
+            return Err("the VOMP tree has no root".into());
+        }
+        for (ctx, counts) in &self.nodes {
+            if counts.len() != n_sym {
+                return Err(format!(
+                    "VOMP context {ctx:?} has {} counts, the alphabet has {n_sym} symbols",
+                    counts.len()
+                ));
+            }
+            if counts.iter().try_fold(0u64, |s, &c| s.checked_add(c)).is_none() {
+                return Err(format!("VOMP context {ctx:?}: counts overflow"));
+            }
+            let bad_letter = |(i, &a): (usize, &i32)| {
+                (a == START && i != 0) || (a != START && a.unsigned_abs() as usize > self.n_obstacles)
+            };
+            if ctx.len() > self.config.depth || ctx.iter().enumerate().any(bad_letter) {
+                return Err(format!("VOMP context {ctx:?} is not a context of the alphabet"));
+            }
+        }
+        Ok(())
+    }
+
     /// The contexts of the tree (oldest symbol first; `0` is the start marker), root first.
     pub fn contexts(&self) -> Vec<Vec<i32>> {
         self.nodes.keys().cloned().collect()

@@ -153,7 +153,7 @@ fn no_data(scene: &str, path: &Path) -> DataError {
     DataError::NoData {
         scene: scene.to_string(),
         reason: format!(
-            "no {} files under {} (looked in {}/{} and in the folder itself)",
+            "no file of the expected format ({}) under {} (looked in {}/{} and in the folder itself)",
             scene_formats(scene)
                 .iter()
                 .map(|f| f.name())

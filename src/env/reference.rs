@@ -35,7 +35,9 @@ impl PlanConfig {
     /// `gain` (`"homotopic"`/`"metric"`), `planner` (`"mcts"`/`"exact"`), MCTS iterations.
     pub fn new(gain: &str, planner: &str, iterations: usize, threshold: f64, seed: u64) -> Result<Self, EnvError> {
         let bad = |field: &'static str, value: String, reason: String| EnvError::InvalidConfig { field, value, reason };
-        let gain: GainKind = gain.parse().map_err(|e: String| bad("gain", gain.to_string(), e))?;
+        let gain: GainKind = gain
+            .parse()
+            .map_err(|e: crate::gain::GainError| bad("gain", gain.to_string(), e.to_string()))?;
         let planner =
             match Planner::from_name(planner).map_err(|e| bad("planner", planner.to_string(), e.to_string()))? {
                 Planner::Mcts(cfg) => {

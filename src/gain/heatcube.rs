@@ -25,14 +25,14 @@ pub enum GainKind {
 }
 
 impl std::str::FromStr for GainKind {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = super::GainError;
+    fn from_str(s: &str) -> Result<Self, super::GainError> {
         match s {
             "homotopic" => Ok(GainKind::Homotopic),
             "metric" => Ok(GainKind::Metric),
-            other => Err(format!(
-                "unknown gain kind {other:?}; expected \"homotopic\" or \"metric\""
-            )),
+            other => Err(super::GainError::UnknownKind {
+                value: other.to_string(),
+            }),
         }
     }
 }

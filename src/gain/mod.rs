@@ -13,7 +13,10 @@ pub mod metric;
 
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
+pub use error::GainError;
 pub use heatcube::{GainKind, Heatcube};
+
+mod error;
 
 mod view;
 

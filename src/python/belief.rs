@@ -20,16 +20,6 @@ use crate::{Point, Word};
 /// Per-component means and covariances returned to Python.
 type Blocks<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray3<f64>>);
 
-/// Run `f` catching a panic as a message (for work done with the GIL released).
-fn guard_plain<T>(f: impl FnOnce() -> T) -> Result<T, String> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)).map_err(|p| {
-        p.downcast_ref::<&str>()
-            .map(|s| s.to_string())
-            .or_else(|| p.downcast_ref::<String>().cloned())
-            .unwrap_or_else(|| "unknown panic".into())
-    })
-}
-
 fn invalid(py: Python<'_>, msg: String) -> PyErr {
     named(py, "InvalidArgumentError", msg)
 }
@@ -58,6 +48,21 @@ fn arr4<'py>(py: Python<'py>, shape: (usize, usize, usize, usize), v: Vec<f64>) 
 
 fn word_tuple<'py>(py: Python<'py>, w: &Word) -> PyResult<Bound<'py, PyTuple>> {
     PyTuple::new(py, w.letters())
+}
+
+/// The two numbers of a point argument, or `InvalidArgumentError` naming the count.
+fn pair(py: Python<'_>, what: &str, v: &[f64]) -> PyResult<[f64; 2]> {
+    match v {
+        [a, b] => Ok([*a, *b]),
+        _ => Err(invalid(
+            py,
+            format!(
+                "{what} must be a point (x, y), got {} number{}",
+                v.len(),
+                if v.len() == 1 { "" } else { "s" }
+            ),
+        )),
+    }
 }
 
 fn finite_point(py: Python<'_>, what: &str, p: [f64; 2]) -> PyResult<Point> {
@@ -140,23 +145,20 @@ impl PyHomotopicModel {
             seed,
             ..ModelConfig::default()
         };
-        let model = py
-            .detach(|| std::panic::catch_unwind(|| HomotopicModel::fit(&ds, &cfg)))
-            .map_err(|_| named(py, "InternalError", "internal error in hig_env core during fit".into()))?
-            .map_err(to_py_err)?;
+        let model = guard(|| py.detach(|| HomotopicModel::fit(&ds, &cfg)).map_err(to_py_err))?;
         Ok(PyHomotopicModel { inner: Arc::new(model) })
     }
 
     /// Write the model to a file.
     fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
         let m = Arc::clone(&self.inner);
-        py.detach(|| m.save(&path)).map_err(to_py_err)
+        guard(|| py.detach(|| m.save(&path)).map_err(to_py_err))
     }
 
     /// Read a model file written by `save`.
     #[staticmethod]
     fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
-        let m = py.detach(|| HomotopicModel::load(&path)).map_err(to_py_err)?;
+        let m = guard(|| py.detach(|| HomotopicModel::load(&path)).map_err(to_py_err))?;
         Ok(PyHomotopicModel { inner: Arc::new(m) })
     }
 
@@ -232,9 +234,11 @@ impl PyHomotopicModel {
         arr3(py, (m.n_components(), d, d), v)
     }
 
-    /// P(h) of any word under the VOMP (end symbol included).
-    fn word_probability(&self, letters: Vec<i32>) -> f64 {
-        self.inner.vomp().prob(&Word(letters))
+    /// P(h) of any word under the VOMP (end symbol included); 0 for a word that is not
+    /// reduced or uses a letter outside the scene's alphabet.
+    fn word_probability(&self, letters: Vec<i32>) -> PyResult<f64> {
+        let w = Word::new(letters).map_err(to_py_err)?;
+        guard(|| Ok(self.inner.vomp().prob(&w)))
     }
 
     /// Sensor parameters as a dict.
@@ -310,13 +314,13 @@ impl PyBelief {
     fn update<'py>(
         &mut self,
         py: Python<'py>,
-        x: [f64; 2],
+        x: Vec<f64>,
         t: i64,
-        z: Option<[f64; 2]>,
+        z: Option<Vec<f64>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let t = self.time(py, t)?;
-        let x = finite_point(py, "x", x)?;
-        let z = z.map(|z| finite_point(py, "z", z)).transpose()?;
+        let x = finite_point(py, "x", pair(py, "x", &x)?)?;
+        let z = z.map(|z| finite_point(py, "z", pair(py, "z", &z)?)).transpose()?;
         let info = guard(|| self.inner.update(x, t, z).map_err(to_py_err))?;
         info_dict(py, &info)
     }
@@ -431,14 +435,13 @@ impl PyBelief {
         kind: &str,
         t_now: Option<i64>,
     ) -> PyResult<(Bound<'py, PyArray3<f64>>, usize)> {
-        let kind: crate::gain::GainKind = kind.parse().map_err(|e: String| invalid(py, e))?;
+        let kind: crate::gain::GainKind = kind.parse().map_err(to_py_err)?;
         let t_now = match t_now {
             Some(t) => self.time(py, t)?,
             None => self.inner.measurements().last().map(|m| m.t).unwrap_or(0),
         };
         let b = &self.inner;
-        let cube = py.detach(|| guard_plain(|| crate::gain::heatcube::for_belief(b, kind, t_now)));
-        let cube = cube.map_err(|m| named(py, "InternalError", m))?;
+        let cube = guard(|| Ok(py.detach(|| crate::gain::heatcube::for_belief(b, kind, t_now))))?;
         let grid = &b.model().scene().grid;
         let mut v = vec![f64::NAN; cube.n_times * grid.len()];
         for t in 0..cube.n_times {
@@ -453,9 +456,11 @@ impl PyBelief {
     fn marginal<'py>(&self, py: Python<'py>, t: i64) -> PyResult<Blocks<'py>> {
         let t = self.time(py, t)?;
         let b = &self.inner;
-        py.detach(|| b.prepare_marginals());
         let k = b.model().n_components();
-        let ms = b.marginals_at(t).map_err(to_py_err)?;
+        let ms = guard(|| {
+            py.detach(|| b.prepare_marginals());
+            b.marginals_at(t).map_err(to_py_err)
+        })?;
         let means = ms.iter().flat_map(|(m, _)| *m).collect();
         let covs = ms.iter().flat_map(|(_, s)| [s[0], s[1], s[1], s[2]]).collect();
         Ok((arr2(py, (k, 2), means), arr3(py, (k, 2, 2), covs)))
@@ -465,43 +470,52 @@ impl PyBelief {
     fn joint<'py>(&self, py: Python<'py>, t: i64) -> PyResult<Blocks<'py>> {
         let t = self.time(py, t)?;
         let b = &self.inner;
-        py.detach(|| b.prepare_marginals());
         let k = b.model().n_components();
         let mut means = Vec::with_capacity(4 * k);
         let mut covs = Vec::with_capacity(16 * k);
-        for c in 0..k {
-            let (m, s) = b.joint(c, t).map_err(to_py_err)?;
-            means.extend(m.iter());
-            covs.extend(s.transpose().iter());
-        }
+        guard(|| {
+            py.detach(|| b.prepare_marginals());
+            for c in 0..k {
+                let (m, s) = b.joint(c, t).map_err(to_py_err)?;
+                means.extend(m.iter());
+                covs.extend(s.transpose().iter());
+            }
+            Ok(())
+        })?;
         Ok((arr2(py, (k, 4), means), arr3(py, (k, 4, 4), covs)))
     }
 
     /// Posterior means of every component at every time, shape (K, T, 2).
     fn posterior_means<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let b = &self.inner;
-        py.detach(|| b.prepare_marginals());
         let (k, t_len) = (b.model().n_components(), b.model().t_len());
         let mut v = Vec::with_capacity(k * t_len * 2);
-        for c in 0..k {
-            v.extend(b.posterior_means(c).map_err(to_py_err)?.iter().flatten());
-        }
+        guard(|| {
+            py.detach(|| b.prepare_marginals());
+            for c in 0..k {
+                v.extend(b.posterior_means(c).map_err(to_py_err)?.iter().flatten());
+            }
+            Ok(())
+        })?;
         Ok(arr3(py, (k, t_len, 2), v))
     }
 
     /// Posterior 2 x 2 covariances of every component at every time, shape (K, T, 2, 2).
     fn posterior_covariances<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray4<f64>>> {
         let b = &self.inner;
-        py.detach(|| b.prepare_marginals());
         let (k, t_len) = (b.model().n_components(), b.model().t_len());
         let mut v = Vec::with_capacity(k * t_len * 4);
-        for c in 0..k {
-            let m = b.component_marginals(c).map_err(to_py_err)?;
-            for t in 0..t_len {
-                let s = m.cov(t);
-                v.extend([s[0], s[1], s[1], s[2]]);
+        guard(|| {
+            py.detach(|| b.prepare_marginals());
+            for c in 0..k {
+                let m = b.component_marginals(c).map_err(to_py_err)?;
+                for t in 0..t_len {
+                    let s = m.cov(t);
+                    v.extend([s[0], s[1], s[1], s[2]]);
+                }
             }
-        }
+            Ok(())
+        })?;
         Ok(arr4(py, (k, t_len, 2, 2), v))
     }
 
@@ -569,12 +583,13 @@ pub fn fit_gaussian_mixture<'py>(
         tol,
         max_iter,
     };
-    let fit = py
-        .detach(|| {
+    let fit = guard(|| {
+        py.detach(|| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             fit_gmm(&xt, &cfg, &mut rng, "data")
         })
-        .map_err(to_py_err)?;
+        .map_err(to_py_err)
+    })?;
     let d = PyDict::new(py);
     params_dict(py, &d, "", &fit.params)?;
     params_dict(py, &d, "init_", &fit.init)?;

@@ -154,7 +154,7 @@ pub fn load_dataset<'py>(
         test_fraction,
         resampling,
     };
-    let config = configure(py, &scene, o)?;
+    let config = guard(|| configure(py, &scene, o))?;
     let cache = match cache {
         None => CachePolicy::Default,
         Some(p) if p.as_os_str().is_empty() => CachePolicy::Off,
@@ -191,15 +191,17 @@ pub fn load_implicit_crowds<'py>(
     test_fraction: Option<f64>,
     resampling: Option<String>,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
-    let sc = crate::data::loaders::implicit_crowds::load_scenario(&scenario).map_err(data_err)?;
     let name = scenario
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "scenario".into());
-    let scene = sc.to_scene(&name).map_err(|source| {
-        data_err(DataError::Scene {
-            file: scenario.display().to_string(),
-            source,
+    let scene = guard(|| {
+        let sc = crate::data::loaders::implicit_crowds::load_scenario(&scenario).map_err(data_err)?;
+        sc.to_scene(&name).map_err(|source| {
+            data_err(DataError::Scene {
+                file: scenario.display().to_string(),
+                source,
+            })
         })
     })?;
     let o = Overrides {
@@ -212,7 +214,7 @@ pub fn load_implicit_crowds<'py>(
         test_fraction,
         resampling,
     };
-    let config = configure(py, &scene, o)?;
+    let config = guard(|| configure(py, &scene, o))?;
     let (scene, train, test) = guard(|| {
         py.detach(|| source::load_implicit_crowds(&scenario, &output, Some(&config)))
             .map_err(data_err)

@@ -34,13 +34,8 @@ fn py_measurements(ms: &[crate::env::Measurement]) -> Vec<PyMeasurement> {
         .collect()
 }
 
-fn model_err(py: Python<'_>, e: ModelError) -> PyErr {
-    let class = if e.is_file_format() {
-        "ModelFileError"
-    } else {
-        "InvalidArgumentError"
-    };
-    named(py, class, e.to_string())
+fn model_err(e: ModelError) -> PyErr {
+    to_py_err(e)
 }
 
 fn dataset_from(
@@ -94,17 +89,16 @@ fn dataset_from(
 }
 
 /// Write `model` to `path` atomically (a temporary file renamed over it), so processes
-/// building the same env at once never read a half-written file.
-fn save_atomic(model: &HomotopicModel, path: &Path) -> Result<(), ModelError> {
+/// building the same env at once never read a half-written file. The file is only a cache:
+/// when it cannot be written (a read-only or full cache folder) the env is built all the same.
+fn save_atomic(model: &HomotopicModel, path: &Path) {
     if let Some(dir) = path.parent() {
         let _ = std::fs::create_dir_all(dir);
     }
     let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    model.save(&tmp)?;
-    if std::fs::rename(&tmp, path).is_err() {
+    if model.save(&tmp).is_err() || std::fs::rename(&tmp, path).is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
-    Ok(())
 }
 
 /// The shared state of tracking envs: fitted model, prior belief, the split's trajectories
@@ -197,13 +191,13 @@ impl PyEnvModel {
                 }
                 let m = HomotopicModel::fit_with_scene(&train, scene.clone(), &cfg)?;
                 if let Some(p) = model_path.as_deref() {
-                    save_atomic(&m, p)?;
+                    save_atomic(&m, p);
                 }
                 Ok((m, false))
             })
-            .map_err(|e| model_err(py, e))
+            .map_err(model_err)
         })?;
-        let shared = EnvShared::from_model(config, Arc::new(model), Arc::new(split)).map_err(to_py_err)?;
+        let shared = guard(|| EnvShared::from_model(config, Arc::new(model), Arc::new(split)).map_err(to_py_err))?;
         Ok(PyEnvModel {
             shared: Arc::new(shared),
             from_cache,
@@ -478,7 +472,7 @@ impl PyTrackingCore {
     /// The Discrete(18) action mask (True = valid).
     fn action_mask<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let mut m = [true; crate::env::action::N_DISCRETE];
-        self.env.action_mask(&mut m).map_err(to_py_err)?;
+        guard(|| self.env.action_mask(&mut m).map_err(to_py_err))?;
         Ok(PyArray1::from_slice(py, &m))
     }
 
@@ -526,7 +520,7 @@ impl PyTrackingCore {
         seed: u64,
         threshold: f64,
     ) -> PyResult<Option<(f64, f64, usize, f64)>> {
-        let cfg = PlanConfig::new(gain, planner, iterations, threshold, seed).map_err(to_py_err)?;
+        let cfg = guard(|| PlanConfig::new(gain, planner, iterations, threshold, seed).map_err(to_py_err))?;
         let env = &self.env;
         let robot = env.robot().map_err(to_py_err)?;
         let speed = env.shared().config.robot_speed;
@@ -539,11 +533,8 @@ impl PyTrackingCore {
 
     /// Posterior means of component `c` at every time, `(T, 2)`.
     fn component_means<'py>(&self, py: Python<'py>, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let m = self
-            .env
-            .belief()
-            .posterior_means(c)
-            .map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
+        let env = &self.env;
+        let m = guard(|| env.belief().posterior_means(c).map_err(to_py_err))?;
         Ok(points_to_array(py, m))
     }
 }
@@ -566,7 +557,7 @@ pub fn reference_episode<'py>(
     plan_seed: u64,
     threshold: f64,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let cfg = PlanConfig::new(gain, planner, iterations, threshold, plan_seed).map_err(to_py_err)?;
+    let cfg = guard(|| PlanConfig::new(gain, planner, iterations, threshold, plan_seed).map_err(to_py_err))?;
     let shared = model.shared.clone();
     let ep = guard(|| {
         py.detach(|| run_reference(&shared, seed, trajectory, &cfg))
@@ -619,7 +610,8 @@ impl PyBatchCore {
                 ))
             }
         };
-        let batch = BatchEnv::new(model.shared.clone(), num_envs, mode, max_episode_steps).map_err(to_py_err)?;
+        let batch =
+            guard(|| BatchEnv::new(model.shared.clone(), num_envs, mode, max_episode_steps).map_err(to_py_err))?;
         Ok(PyBatchCore { batch })
     }
 
@@ -789,7 +781,7 @@ impl PyBatchCore {
     fn action_masks<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray2<bool>>> {
         let n = self.batch.len();
         let mut m = vec![true; n * crate::env::action::N_DISCRETE];
-        self.batch.action_masks(&mut m).map_err(to_py_err)?;
+        guard(|| self.batch.action_masks(&mut m).map_err(to_py_err))?;
         let a = Array2::from_shape_vec((n, crate::env::action::N_DISCRETE), m).map_err(|e| bad(py, e))?;
         Ok(a.into_pyarray(py))
     }

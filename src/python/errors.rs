@@ -39,7 +39,8 @@ impl ToPyErr for crate::data::DataError {
     fn class(&self) -> &'static str {
         use crate::data::DataError as E;
         match self {
-            E::NotFound { .. } | E::NoData { .. } | E::Io { .. } => "DataNotFoundError",
+            E::NotFound { .. } | E::NoData { .. } => "DataNotFoundError",
+            E::Io { .. } => "FileAccessError",
             E::InvalidConfig { .. } | E::NoClasses { .. } | E::Synthetic { .. } => "InvalidArgumentError",
             _ => "DataFormatError",
         }
@@ -51,7 +52,7 @@ impl ToPyErr for crate::belief::ModelError {
         use crate::belief::ModelError as E;
         match self {
             E::Io { source, .. } if source.kind() == std::io::ErrorKind::NotFound => "DataNotFoundError",
-            E::Io { .. } => "ModelFileError",
+            E::Io { .. } => "FileAccessError",
             E::Scene(e) => e.class(),
             e if e.is_file_format() => "ModelFileError",
             _ => "InvalidArgumentError",
@@ -68,6 +69,12 @@ impl ToPyErr for crate::env::EnvError {
             E::Belief { .. } => "InternalError",
             _ => "InvalidArgumentError",
         }
+    }
+}
+
+impl ToPyErr for crate::gain::GainError {
+    fn class(&self) -> &'static str {
+        "InvalidArgumentError"
     }
 }
 
@@ -115,4 +122,13 @@ pub(crate) fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
             }))
         }
     }
+}
+
+/// Self-test of the panic guard: panics inside a guarded call, so Python sees
+/// `hig_env.errors.InternalError` (never `PanicException`). Exposed as
+/// `hig_env._core._force_internal_error` for the test suite only.
+#[pyfunction]
+#[pyo3(name = "_force_internal_error")]
+pub fn force_internal_error(py: Python<'_>) -> PyResult<()> {
+    guard(|| py.detach(|| -> PyResult<()> { panic!("forced internal error (self-test of the panic guard)") }))
 }

@@ -4,7 +4,7 @@ use nalgebra::{Matrix4, Vector4};
 use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
-use super::errors::named;
+use super::errors::{guard, named};
 use crate::gain::crossing::crossing_probs;
 use crate::scene::Ray;
 
@@ -48,5 +48,5 @@ pub fn crossing_probabilities(
         origin: [x, y0],
         top,
     };
-    Ok(crossing_probs(&mv, &sv, &ray))
+    guard(|| Ok(crossing_probs(&mv, &sv, &ray)))
 }

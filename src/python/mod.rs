@@ -32,6 +32,9 @@ mod _core {
     use super::planner::{heatcube_nodes, plan_heatcube};
 
     #[pymodule_export]
+    use super::errors::force_internal_error;
+
+    #[pymodule_export]
     use super::env::{reference_episode, PyBatchCore, PyEnvModel, PyTrackingCore};
 
     use pyo3::prelude::*;

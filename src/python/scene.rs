@@ -5,7 +5,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::prelude::*;
 
 use super::convert::{points_from_array, points_to_array};
-use super::errors::{guard, to_py_err};
+use super::errors::{guard, named, to_py_err};
 use crate::{Scene, Word};
 
 /// A scene: domain boundary, numbered obstacles, their upward rays and the sensing grid.
@@ -20,7 +20,7 @@ impl PyScene {
     /// A built-in scene: `atc`, `thor`, `sim3` .. `sim7`.
     #[staticmethod]
     fn builtin(name: &str) -> PyResult<Self> {
-        Scene::builtin(name).map(|inner| PyScene { inner }).map_err(to_py_err)
+        guard(|| Scene::builtin(name).map(|inner| PyScene { inner }).map_err(to_py_err))
     }
 
     /// Names of the built-in scenes.
@@ -117,23 +117,27 @@ impl PyScene {
     }
 
     /// True when the point is inside the domain and outside every obstacle.
-    fn is_free(&self, x: f64, y: f64) -> bool {
-        self.inner.is_free([x, y])
+    fn is_free(&self, py: Python<'_>, x: f64, y: f64) -> PyResult<bool> {
+        let p = finite_xy(py, x, y)?;
+        guard(|| Ok(self.inner.is_free(p)))
     }
 
     /// The obstacle number (1-based) containing the point, or None.
-    fn obstacle_at(&self, x: f64, y: f64) -> Option<usize> {
-        self.inner.obstacle_at([x, y])
+    fn obstacle_at(&self, py: Python<'_>, x: f64, y: f64) -> PyResult<Option<usize>> {
+        let p = finite_xy(py, x, y)?;
+        guard(|| Ok(self.inner.obstacle_at(p)))
     }
 
     /// Distance from the point to the domain boundary.
-    fn distance_to_boundary(&self, x: f64, y: f64) -> f64 {
-        self.inner.distance_to_boundary([x, y])
+    fn distance_to_boundary(&self, py: Python<'_>, x: f64, y: f64) -> PyResult<f64> {
+        let p = finite_xy(py, x, y)?;
+        guard(|| Ok(self.inner.distance_to_boundary(p)))
     }
 
     /// Distance from the point to the nearest obstacle (0 inside one).
-    fn distance_to_obstacles(&self, x: f64, y: f64) -> f64 {
-        self.inner.distance_to_obstacles([x, y])
+    fn distance_to_obstacles(&self, py: Python<'_>, x: f64, y: f64) -> PyResult<f64> {
+        let p = finite_xy(py, x, y)?;
+        guard(|| Ok(self.inner.distance_to_obstacles(p)))
     }
 
     fn __repr__(&self) -> String {
@@ -147,14 +151,27 @@ impl PyScene {
     }
 }
 
+/// The point `(x, y)`, or `InvalidArgumentError` when a coordinate is NaN or infinite.
+fn finite_xy(py: Python<'_>, x: f64, y: f64) -> PyResult<crate::Point> {
+    if x.is_finite() && y.is_finite() {
+        Ok([x, y])
+    } else {
+        Err(named(
+            py,
+            "InvalidArgumentError",
+            format!("point ({x}, {y}) is not finite"),
+        ))
+    }
+}
+
 /// Format a word the way the paper writes it, e.g. `(+1,+2,-2)`.
 #[pyfunction]
 pub fn format_word(letters: Vec<i32>) -> PyResult<String> {
-    Word::new(letters).map(|w| w.to_string()).map_err(to_py_err)
+    guard(|| Word::new(letters).map(|w| w.to_string()).map_err(to_py_err))
 }
 
 /// Parse a word written as `(+1,-2)` into a tuple of letters.
 #[pyfunction]
 pub fn parse_word(text: &str) -> PyResult<Vec<i32>> {
-    text.parse::<Word>().map(|w| w.0).map_err(to_py_err)
+    guard(|| text.parse::<Word>().map(|w| w.0).map_err(to_py_err))
 }

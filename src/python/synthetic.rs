@@ -13,13 +13,15 @@ use crate::Scene;
 type PyTrack<'py> = (String, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
 
 fn config(scene_name: &str, n_walkers: Option<usize>) -> PyResult<(Scene, SyntheticConfig)> {
-    let scene = Scene::builtin(scene_name).map_err(to_py_err)?;
-    let mut cfg = SyntheticConfig::for_scene(scene_name).map_err(to_py_err)?;
-    if let Some(n) = n_walkers {
-        cfg = cfg.with_walkers(n);
-    }
-    cfg.validate().map_err(to_py_err)?;
-    Ok((scene, cfg))
+    guard(|| {
+        let scene = Scene::builtin(scene_name).map_err(to_py_err)?;
+        let mut cfg = SyntheticConfig::for_scene(scene_name).map_err(to_py_err)?;
+        if let Some(n) = n_walkers {
+            cfg = cfg.with_walkers(n);
+        }
+        cfg.validate().map_err(to_py_err)?;
+        Ok((scene, cfg))
+    })
 }
 
 /// Synthetic tracks of a built-in scene as a list of `(id, times (N,), points (N, 2))`.
@@ -75,7 +77,7 @@ pub fn generate_synthetic<'py>(
 #[pyo3(signature = (scene_name, seed, n_walkers = None))]
 pub fn synthetic_cache_status(scene_name: &str, seed: u64, n_walkers: Option<usize>) -> PyResult<String> {
     let (_, cfg) = config(scene_name, n_walkers)?;
-    Ok(synthetic::cache::probe(&cfg, seed))
+    guard(|| Ok(synthetic::cache::probe(&cfg, seed)))
 }
 
 /// Path of the cache file of `(scene_name, seed, n_walkers)`, or None without a cache folder.

@@ -1,0 +1,132 @@
+"""Soak test: many env steps in one process, sampling the resident memory, to show that memory
+does not grow with the number of steps (no leak in the core, the binding or the Python layer).
+
+Not part of the test suite (it runs for minutes). Example (numbers in docs/BENCHMARKS.md):
+
+    python benches/soak.py --steps 1000000 --num-envs 16 --sample-every 50000
+
+Random discrete actions, half of them sense, autoreset episodes of T = ``--t-len`` steps; the
+vector env steps its sub-envs in Rust threads, ``--num-envs 1`` uses the single env instead.
+Also checks every observation and reward for NaN. Prints one line per sample and a summary:
+the RSS after warm-up, at the end, and the least-squares slope of RSS against steps over the
+samples after warm-up (KiB per 100,000 steps).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import sys
+import time
+import warnings
+
+import gymnasium as gym
+import numpy as np
+
+import hig_env  # noqa: F401  (registers the ids)
+from hig_env.errors import SyntheticDataWarning
+
+
+def rss_kib() -> int:
+    """Current resident set size in KiB (``/proc/self/status``; peak RSS elsewhere)."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=1_000_000, help="total env steps")
+    ap.add_argument("--num-envs", type=int, default=16, help="sub-envs (1: the single env)")
+    ap.add_argument("--scene", default="sim3", help="env id suffix scene (default sim3)")
+    ap.add_argument("--data-dir", default=None, help="real data folder (ATC/THOR)")
+    ap.add_argument("--t-len", type=int, default=100)
+    ap.add_argument("--sample-every", type=int, default=50_000, help="steps between samples")
+    ap.add_argument("--warmup", type=float, default=0.1, help="share of steps before the baseline")
+    ap.add_argument("--max-seconds", type=float, default=None, help="stop early after this long")
+    ap.add_argument("--json", default=None, help="write the samples and summary here")
+    a = ap.parse_args(argv)
+
+    names = {"atc": "ATC", "thor": "THOR"}
+    env_id = f"HomotopicTracking-{names.get(a.scene, a.scene.capitalize())}-v0"
+    kw = {"t_len": a.t_len}
+    if a.data_dir:
+        kw["data_dir"] = a.data_dir
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        if a.num_envs == 1:
+            env = gym.make(env_id, max_episode_steps=a.t_len + 10, **kw)
+        else:
+            env = gym.make_vec(
+                env_id, num_envs=a.num_envs, vectorization_mode="vector_entry_point", **kw
+            )
+    n = a.num_envs
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=0)
+    samples: list[tuple[int, int, float]] = []
+    t0 = time.perf_counter()
+    steps = 0
+    next_sample = 0
+    nan_seen = 0
+    episodes = 0
+    while steps < a.steps:
+        if steps >= next_sample:
+            samples.append((steps, rss_kib(), time.perf_counter() - t0))
+            s, r, el = samples[-1]
+            print(f"steps {s:>9,}  rss {r / 1024:8.1f} MiB  {el:7.1f} s", flush=True)
+            next_sample += a.sample_every
+            if a.max_seconds is not None and el > a.max_seconds:
+                break
+        if n == 1:
+            obs, r, term, trunc, _ = env.step(int(rng.integers(18)))
+            bad = not np.isfinite(r) or any(not np.isfinite(v).all() for v in obs.values())
+            if term or trunc:
+                obs, _ = env.reset()
+                episodes += 1
+        else:
+            obs, r, term, trunc, _ = env.step(rng.integers(0, 18, size=n))
+            bad = not np.isfinite(r).all() or any(not np.isfinite(v).all() for v in obs.values())
+            episodes += int(np.count_nonzero(term | trunc))
+        nan_seen += int(bad)
+        steps += n
+    samples.append((steps, rss_kib(), time.perf_counter() - t0))
+    env.close()
+
+    elapsed = samples[-1][2]
+    after = [s for s in samples if s[0] >= a.warmup * steps] or samples[-1:]
+    x = np.array([s[0] for s in after], float)
+    y = np.array([s[1] for s in after], float)
+    slope = float(np.polyfit(x, y, 1)[0]) * 1e5 if len(after) >= 2 else 0.0
+    summary = {
+        "env_id": env_id,
+        "num_envs": n,
+        "t_len": a.t_len,
+        "steps": steps,
+        "episodes": episodes,
+        "seconds": round(elapsed, 1),
+        "steps_per_s": round(steps / elapsed) if elapsed > 0 else None,
+        "rss_start_mib": round(samples[0][1] / 1024, 1),
+        "rss_after_warmup_mib": round(after[0][1] / 1024, 1),
+        "rss_end_mib": round(samples[-1][1] / 1024, 1),
+        "rss_max_after_warmup_mib": round(max(y) / 1024, 1),
+        "slope_kib_per_100k_steps": round(slope, 2),
+        "nan_steps": nan_seen,
+        "python": sys.version.split()[0],
+        "cpus": os.cpu_count(),
+    }
+    print(json.dumps(summary, indent=2))
+    if a.json:
+        with open(a.json, "w", encoding="utf-8") as f:
+            json.dump({"summary": summary, "samples": samples}, f, indent=1)
+    return 1 if nan_seen else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
