@@ -8,8 +8,9 @@ Not part of the test suite (it runs for minutes). Example (numbers in docs/BENCH
 Random discrete actions, half of them sense, autoreset episodes of T = ``--t-len`` steps; the
 vector env steps its sub-envs in Rust threads, ``--num-envs 1`` uses the single env instead.
 Also checks every observation and reward for NaN. Prints one line per sample and a summary:
-the RSS after warm-up, at the end, and the least-squares slope of RSS against steps over the
-samples after warm-up (KiB per 100,000 steps).
+the resident memory (RSS) and its anonymous part (heap; what a leak grows) after warm-up and at
+the end, and the least-squares slope of the anonymous RSS against steps over the samples after
+warm-up (KiB per 100,000 steps).
 """
 
 from __future__ import annotations
@@ -29,16 +30,26 @@ import hig_env  # noqa: F401  (registers the ids)
 from hig_env.errors import SyntheticDataWarning
 
 
-def rss_kib() -> int:
-    """Current resident set size in KiB (``/proc/self/status``; peak RSS elsewhere)."""
+def rss_kib() -> tuple[int, int]:
+    """``(resident set size, its anonymous part)`` in KiB from ``/proc/self/status``.
+
+    The anonymous part (heap and stacks) is what a leak grows; the file-backed rest (the
+    mapped libraries) can shrink when the system reclaims pages. Off Linux both are the peak
+    RSS.
+    """
+    got: dict[str, int] = {}
     try:
         with open("/proc/self/status", encoding="ascii") as f:
             for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1])
+                key = line.split(":")[0]
+                if key in ("VmRSS", "RssAnon"):
+                    got[key] = int(line.split()[1])
     except OSError:
         pass
-    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+    if "VmRSS" not in got:
+        peak = int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+        return peak, peak
+    return got["VmRSS"], got.get("RssAnon", got["VmRSS"])
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -70,7 +81,7 @@ def main(argv: list[str] | None = None) -> int:
     n = a.num_envs
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
-    samples: list[tuple[int, int, float]] = []
+    samples: list[tuple[int, int, int, float]] = []
     t0 = time.perf_counter()
     steps = 0
     next_sample = 0
@@ -78,9 +89,13 @@ def main(argv: list[str] | None = None) -> int:
     episodes = 0
     while steps < a.steps:
         if steps >= next_sample:
-            samples.append((steps, rss_kib(), time.perf_counter() - t0))
-            s, r, el = samples[-1]
-            print(f"steps {s:>9,}  rss {r / 1024:8.1f} MiB  {el:7.1f} s", flush=True)
+            samples.append((steps, *rss_kib(), time.perf_counter() - t0))
+            s, r, anon, el = samples[-1]
+            print(
+                f"steps {s:>10,}  rss {r / 1024:7.1f} MiB  "
+                f"anon {anon / 1024:7.1f} MiB  {el:7.1f} s",
+                flush=True,
+            )
             next_sample += a.sample_every
             if a.max_seconds is not None and el > a.max_seconds:
                 break
@@ -96,13 +111,13 @@ def main(argv: list[str] | None = None) -> int:
             episodes += int(np.count_nonzero(term | trunc))
         nan_seen += int(bad)
         steps += n
-    samples.append((steps, rss_kib(), time.perf_counter() - t0))
+    samples.append((steps, *rss_kib(), time.perf_counter() - t0))
     env.close()
 
-    elapsed = samples[-1][2]
+    elapsed = samples[-1][3]
     after = [s for s in samples if s[0] >= a.warmup * steps] or samples[-1:]
     x = np.array([s[0] for s in after], float)
-    y = np.array([s[1] for s in after], float)
+    y = np.array([s[2] for s in after], float)
     slope = float(np.polyfit(x, y, 1)[0]) * 1e5 if len(after) >= 2 else 0.0
     summary = {
         "env_id": env_id,
@@ -113,10 +128,12 @@ def main(argv: list[str] | None = None) -> int:
         "seconds": round(elapsed, 1),
         "steps_per_s": round(steps / elapsed) if elapsed > 0 else None,
         "rss_start_mib": round(samples[0][1] / 1024, 1),
-        "rss_after_warmup_mib": round(after[0][1] / 1024, 1),
         "rss_end_mib": round(samples[-1][1] / 1024, 1),
-        "rss_max_after_warmup_mib": round(max(y) / 1024, 1),
-        "slope_kib_per_100k_steps": round(slope, 2),
+        "anon_start_mib": round(samples[0][2] / 1024, 1),
+        "anon_after_warmup_mib": round(after[0][2] / 1024, 1),
+        "anon_end_mib": round(samples[-1][2] / 1024, 1),
+        "anon_max_after_warmup_mib": round(max(y) / 1024, 1),
+        "anon_slope_kib_per_100k_steps": round(slope, 2),
         "nan_steps": nan_seen,
         "python": sys.version.split()[0],
         "cpus": os.cpu_count(),

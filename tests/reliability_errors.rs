@@ -151,6 +151,22 @@ fn model_file_errors_name_the_file_and_what_is_wrong() {
     let e = file::from_bytes(&v, p).unwrap_err();
     assert_eq!(e.to_string(), "model file dir/m.model is corrupt: checksum mismatch");
     assert!(e.is_file_format());
+    // A header announcing u64::MAX payload bytes is a truncated file (the expected size
+    // saturates instead of overflowing).
+    let mut v = bytes[..file::HEADER_LEN].to_vec();
+    v[12..20].copy_from_slice(&u64::MAX.to_le_bytes());
+    let e = file::from_bytes(&v, p).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            ModelError::Truncated {
+                expected: u64::MAX,
+                found: 28,
+                ..
+            }
+        ),
+        "{e:?}"
+    );
     let dir = tempfile::tempdir().unwrap();
     let e = hig_env::belief::HomotopicModel::load(dir.path()).unwrap_err();
     assert!(matches!(e, ModelError::Io { .. }) && !e.is_file_format(), "{e:?}");
@@ -373,7 +389,16 @@ fn synthetic_config_errors_name_the_field() {
         .with_walkers(0)
         .validate()
         .unwrap_err();
-    assert_eq!(e.to_string(), "invalid synthetic config: n_walkers = 0");
+    assert_eq!(
+        e.to_string(),
+        "invalid synthetic config: n_walkers = 0 (must be 1 ..= 1000000)"
+    );
+    let e = SyntheticConfig::for_scene("sim3")
+        .unwrap()
+        .with_walkers(2_000_000)
+        .validate()
+        .unwrap_err();
+    assert!(e.to_string().contains("n_walkers = 2000000"), "{e}");
     let sim4 = Scene::builtin("sim4").unwrap();
     let cfg = SyntheticConfig::for_scene("sim3").unwrap().with_walkers(5);
     let e = hig_env::data::synthetic::generate(&sim4, &cfg, 0).unwrap_err();

@@ -50,7 +50,10 @@ fn model_with(ys: &[f64], cov: impl Fn(usize) -> DMatrix<f64>, sensor: SensorPar
             cov: cov(k),
         })
         .collect();
-    let words: Vec<Word> = classes.iter().flat_map(|h| std::iter::repeat_n(h.clone(), 5)).collect();
+    let words: Vec<Word> = classes
+        .iter()
+        .flat_map(|h| std::iter::repeat(h.clone()).take(5))
+        .collect();
     let vomp = Vomp::fit(&words, scene.n_obstacles(), VompConfig::default()).unwrap();
     HomotopicModel::from_parts(scene, T, classes, vomp, components, sensor).unwrap()
 }

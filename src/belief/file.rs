@@ -86,7 +86,7 @@ pub fn from_bytes(bytes: &[u8], path: &Path) -> Result<HomotopicModel, ModelErro
     if (payload.len() as u64) < len {
         return Err(ModelError::Truncated {
             path: path_buf(),
-            expected: HEADER_LEN as u64 + len,
+            expected: (HEADER_LEN as u64).saturating_add(len),
             found: bytes.len() as u64,
         });
     }

@@ -23,8 +23,9 @@ use super::ModelError;
 use crate::data::Dataset;
 use crate::{Scene, Word};
 
-/// Largest trajectory length a model may have (its covariances are `2T x 2T`).
-pub const MAX_T_LEN: usize = 100_000;
+/// Largest trajectory length a model may have: its covariances are `2T x 2T`, 32 MB per
+/// component at T = 1000 (the paper uses T = 100).
+pub const MAX_T_LEN: usize = 1000;
 
 /// One Gaussian component of the homotopic mixture.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -224,9 +225,9 @@ impl HomotopicModel {
                 reason: "the dataset has no trajectory".into(),
             });
         }
-        if t_len < 2 {
+        if !(2..=MAX_T_LEN).contains(&t_len) {
             return Err(ModelError::InconsistentData {
-                reason: format!("t_len = {t_len}, need at least 2 samples per trajectory"),
+                reason: format!("t_len = {t_len}, need 2 ..= {MAX_T_LEN} samples per trajectory"),
             });
         }
         if dataset.class_of.len() != dataset.len() {

@@ -587,6 +587,20 @@ fn bad(py: Python<'_>, e: impl std::fmt::Display) -> PyErr {
     named(py, "InvalidArgumentError", e.to_string())
 }
 
+/// Refuse a 2-D buffer that is not C-contiguous: its flat slice would not be in row order
+/// (a Fortran-ordered array is contiguous too, but column by column).
+fn c_order<T: numpy::Element, D: numpy::ndarray::Dimension>(
+    py: Python<'_>,
+    what: &str,
+    a: &numpy::PyReadonlyArray<'_, T, D>,
+) -> PyResult<()> {
+    if a.as_array().is_standard_layout() {
+        Ok(())
+    } else {
+        Err(bad(py, format!("{what} must be a C-contiguous array")))
+    }
+}
+
 #[pymethods]
 impl PyBatchCore {
     /// `num_envs` envs; `autoreset` is `"next_step"` (Gymnasium) or `"same_step"`
@@ -637,6 +651,7 @@ impl PyBatchCore {
             Some(m) => Some(m.as_slice().map_err(|e| bad(py, e))?),
             None => None,
         };
+        c_order(py, "obs", &obs)?;
         let obs = obs.as_slice_mut().map_err(|e| bad(py, e))?;
         let batch = &mut self.batch;
         guard(|| {
@@ -669,7 +684,10 @@ impl PyBatchCore {
             None
         };
         let continuous: &[f32] = match &cont_arr {
-            Some(a) => a.as_slice().map_err(|e| bad(py, e))?,
+            Some(a) => {
+                c_order(py, "actions", a)?;
+                a.as_slice().map_err(|e| bad(py, e))?
+            }
             None => &[],
         };
         let discrete: &[i64] = match &disc_arr {
@@ -686,9 +704,13 @@ impl PyBatchCore {
         let seeds = seeds.as_slice().map_err(|e| bad(py, e))?;
         let mut final_obs = final_obs;
         let fin: &mut [f32] = match final_obs.as_mut() {
-            Some(f) => f.as_slice_mut().map_err(|e| bad(py, e))?,
+            Some(f) => {
+                c_order(py, "final_obs", f)?;
+                f.as_slice_mut().map_err(|e| bad(py, e))?
+            }
             None => &mut [],
         };
+        c_order(py, "obs", &obs)?;
         let out = BatchOut {
             obs: obs.as_slice_mut().map_err(|e| bad(py, e))?,
             rewards: rewards.as_slice_mut().map_err(|e| bad(py, e))?,

@@ -40,7 +40,9 @@ for ep in range(2):
         obs, r, term, trunc, info = env.step(int(rng.integers(18)))
         add(obs); add(r); add(term)
         done = term
-vec = gym.make_vec("HomotopicTracking-Sim3-v0", num_envs=4, vectorization_mode="vector_entry_point", **kw)
+vec = gym.make_vec(
+    "HomotopicTracking-Sim3-v0", num_envs=4, vectorization_mode="vector_entry_point", **kw
+)
 obs, _ = vec.reset(seed=5)
 add(obs)
 for _ in range(30):

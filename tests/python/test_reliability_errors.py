@@ -50,7 +50,9 @@ def test_every_error_is_a_higenverror_and_its_builtin(cls, builtin):
 
 
 def test_a_forced_panic_surfaces_as_internal_error():
-    with pytest.raises(InternalError, match="internal error in hig_env core: forced internal error"):
+    with pytest.raises(
+        InternalError, match="internal error in hig_env core: forced internal error"
+    ):
         _core._force_internal_error()
     # `except Exception` catches it (PyO3's PanicException derives from BaseException only).
     try:
@@ -175,20 +177,44 @@ def load_atc(d: Path, scene: str = "atc") -> None:
 @pytest.mark.parametrize(
     ("scene", "text", "line", "pattern"),
     [
-        ("atc", ATC_RAW + "1351040401.0,9551000,-22100,2548,1650,781,1.9\n", 2,
-         r"line 2: 7 columns, expected 8 \(an ATC raw day CSV"),
-        ("atc", ATC_RAW + "1351040401.0,9551000,abc,2548,1650,781,1.9,1.9\n", 2,
-         r'line 2: column 3 \(x\): "abc" is not a finite number'),
-        ("atc", ATC_RAW + "1351040401.0,9551000,nan,2548,1650,781,1.9,1.9\n", 2,
-         r'line 2: column 3 \(x\): "nan" is not a finite number'),
-        ("atc", ATC_RAW + "1351040401.0,9551000,-22100,2548", 2,
-         r"line 2: truncated line \(4 of 8 fields\)"),
-        ("atc", ATC_1HZ + "1351040401.0,9551000,-22.1,inf,0.7,1.9\n", 2,
-         r'line 2: column 4 \(y\): "inf" is not a finite number'),
+        (
+            "atc",
+            ATC_RAW + "1351040401.0,9551000,-22100,2548,1650,781,1.9\n",
+            2,
+            r"line 2: 7 columns, expected 8 \(an ATC raw day CSV",
+        ),
+        (
+            "atc",
+            ATC_RAW + "1351040401.0,9551000,abc,2548,1650,781,1.9,1.9\n",
+            2,
+            r'line 2: column 3 \(x\): "abc" is not a finite number',
+        ),
+        (
+            "atc",
+            ATC_RAW + "1351040401.0,9551000,nan,2548,1650,781,1.9,1.9\n",
+            2,
+            r'line 2: column 3 \(x\): "nan" is not a finite number',
+        ),
+        (
+            "atc",
+            ATC_RAW + "1351040401.0,9551000,-22100,2548",
+            2,
+            r"line 2: truncated line \(4 of 8 fields\)",
+        ),
+        (
+            "atc",
+            ATC_1HZ + "1351040401.0,9551000,-22.1,inf,0.7,1.9\n",
+            2,
+            r'line 2: column 4 \(y\): "inf" is not a finite number',
+        ),
         ("atc", ATC_1HZ + ATC_RAW, 2, r"line 2: 8 columns, expected 6 \(an ATC 1 Hz CSV"),
         ("thor", THOR + "0.4,30001,1.9,-1.8\n", 2, r"line 2: 4 columns, expected 6 \(a THÖR CSV"),
-        ("thor", THOR + "0.4,30001,1.9,-1.8,1.1,x\n", 2,
-         r'line 2: column 6 \(motion angle\): "x" is not a finite number'),
+        (
+            "thor",
+            THOR + "0.4,30001,1.9,-1.8,1.1,x\n",
+            2,
+            r'line 2: column 6 \(motion angle\): "x" is not a finite number',
+        ),
     ],
 )
 def test_malformed_data_files_name_the_file_and_line(tmp_path, scene, text, line, pattern):
@@ -201,8 +227,13 @@ def test_malformed_data_files_name_the_file_and_line(tmp_path, scene, text, line
 
 
 def test_binary_data_file_is_a_format_error(tmp_path):
+    (tmp_path / "scenario.txt").write_bytes(b"-10 10\n\xff\xfe\x00\n")
+    (tmp_path / "output.txt").write_text("1,2,3,4,\n", encoding="utf-8")
+    with pytest.raises(DataFormatError, match=r"scenario.txt: line 1: .*binary data \(not UTF-8"):
+        hig_env.datasets.load_implicit_crowds(tmp_path / "scenario.txt", tmp_path / "output.txt")
+    # In a data folder, a binary file is not taken for data (the folder then has none).
     (tmp_path / "data.csv").write_bytes(b"1351040400.0,9551000,\xff\xfe\x00,2.5,0.7,1.9\n")
-    with pytest.raises(DataFormatError, match=r"binary data \(not UTF-8 text\)"):
+    with pytest.raises(DataNotFoundError, match="no file of the expected format"):
         load_atc(tmp_path)
 
 
@@ -226,18 +257,37 @@ OUTPUT = "-9.0,0.0,-8.7,0.1,-8.4,0.2,\n9.0,1.0,8.7,1.0,8.4,1.1,\n"
 @pytest.mark.parametrize(
     ("scenario", "output", "cls", "pattern"),
     [
-        (SCENARIO.replace("-10 10\n-10", "10 -10\n-10", 1), OUTPUT, DataFormatError,
-         r"scenario.txt: line 1: xmax = .*the upper bound must exceed the lower bound 10"),
-        (SCENARIO.replace("\n2\n", "\n5\n"), OUTPUT, DataFormatError,
-         r"scenario.txt: line \d+: file ends early"),
-        (SCENARIO.replace("\n2\n", "\n-2\n"), OUTPUT, DataFormatError,
-         r"scenario.txt: line 3: .*must be a non-negative whole number"),
-        (SCENARIO, "-9.0,0.0,-8.7,\n", DataFormatError,
-         r"output.txt: line 1: coordinates = \"3 values\""),
-        (SCENARIO, "-9.0,0.0,-8.7,0.1", DataFormatError,
-         r"output.txt: line 1: truncated line"),
-        (SCENARIO, OUTPUT + "1,2,3,4,\n", DataFormatError,
-         r"output.txt: line 3: line count = \"3\": not a whole number of runs of the 2 agents"),
+        (
+            SCENARIO.replace("-10 10\n-10", "10 -10\n-10", 1),
+            OUTPUT,
+            DataFormatError,
+            r"scenario.txt: line 1: xmax = .*the upper bound must exceed the lower bound 10",
+        ),
+        (
+            SCENARIO.replace("\n1\n0 0 0 2 4", "\n3\n0 0 0 2 4"),
+            OUTPUT,
+            DataFormatError,
+            r"scenario.txt: line 7: file ends early",
+        ),
+        (
+            SCENARIO.replace("\n2\n", "\n-2\n"),
+            OUTPUT,
+            DataFormatError,
+            r"scenario.txt: line 3: .*must be a non-negative whole number",
+        ),
+        (
+            SCENARIO,
+            "-9.0,0.0,-8.7,\n",
+            DataFormatError,
+            r"output.txt: line 1: coordinates = \"3 values\"",
+        ),
+        (SCENARIO, "-9.0,0.0,-8.7,0.1", DataFormatError, r"output.txt: line 1: truncated line"),
+        (
+            SCENARIO,
+            OUTPUT + "1,2,3,4,\n",
+            DataFormatError,
+            r"output.txt: line 3: line count = \"3\": not a whole number of runs of the 2 agents",
+        ),
         (SCENARIO, "", DataFormatError, r"output.txt: line 1: the file is empty"),
     ],
 )

@@ -86,8 +86,11 @@ def test_bad_discrete_action(disc, action, pattern):
         (np.array([0, np.inf, 0], np.float32), "every component must be finite and in"),
         (np.array([0, 0, -np.inf]), "every component must be finite and in"),
         (np.array([1.5, 0, 0], np.float32), r"every component must be finite and in \[-1, 1\]"),
-        (np.zeros(2, np.float32), r"expected a float array of shape \(3,\), got dtype float32 and "
-         r"shape \(2,\)"),
+        (
+            np.zeros(2, np.float32),
+            r"expected a float array of shape \(3,\), got dtype float32 and "
+            r"shape \(2,\)",
+        ),
         (np.zeros((1, 3), np.float32), r"got dtype float32 and shape \(1, 3\)"),
         (np.zeros(3, np.int64), r"got dtype int64 and shape \(3,\)"),
         (np.zeros(3, bool), r"got dtype bool and shape \(3,\)"),
@@ -106,9 +109,13 @@ def test_core_rejects_bad_actions_without_the_python_checks(disc, cont):
     with pytest.raises(InvalidActionError, match="invalid action 99: discrete actions are 0..17"):
         disc.core.step_discrete(99, buf)
     cbuf = np.empty(cont.model.obs_len, np.float32)
-    with pytest.raises(InvalidActionError, match=r"component NaN is not a finite value in \[-1, 1\]"):
+    with pytest.raises(
+        InvalidActionError, match=r"component NaN is not a finite value in \[-1, 1\]"
+    ):
         cont.core.step_continuous(np.array([np.nan, 0, 0], np.float32), cbuf)
-    with pytest.raises(InvalidActionError, match=r"continuous actions have shape \(3,\), got length 4"):
+    with pytest.raises(
+        InvalidActionError, match=r"continuous actions have shape \(3,\), got length 4"
+    ):
         cont.core.step_continuous(np.zeros(4, np.float32), cbuf)
     with pytest.raises(InvalidArgumentError, match=r"buffer .* has length 3, expected"):
         disc.core.step_discrete(0, np.empty(3, np.float32))
@@ -121,7 +128,9 @@ def test_step_before_reset_and_after_the_end():
     env.reset(seed=1)
     for _ in range(T - 1):
         env.step(0)
-    with pytest.raises(ResetNeededError, match=f"step called after the episode ended at t = {T - 1}"):
+    with pytest.raises(
+        ResetNeededError, match=f"step called after the episode ended at t = {T - 1}"
+    ):
         env.step(0)
 
 
@@ -156,8 +165,14 @@ def test_bad_vector_actions_discrete():
             vec.step(acts)
     # The batch core checks too: float64 (N,) is neither int64 (N,) nor float32 (N, 3).
     n, d = 3, vec.model.obs_len
-    args = (np.zeros(n, np.uint64), np.empty((n, d), np.float32), np.zeros(n), np.zeros(n, bool),
-            np.zeros(n, bool), np.zeros(n, bool))
+    args = (
+        np.zeros(n, np.uint64),
+        np.empty((n, d), np.float32),
+        np.zeros(n),
+        np.zeros(n, bool),
+        np.zeros(n, bool),
+        np.zeros(n, bool),
+    )
     with pytest.raises(InvalidActionError, match=r"actions must be an int64 array of shape \(N,\)"):
         vec.core.step(np.zeros(n), *args)
     with pytest.raises(InvalidActionError, match="invalid action 40"):
@@ -178,7 +193,9 @@ def test_bad_vector_actions_continuous():
             match=rf"invalid action .* \(env {i}\): components must be finite and in \[-1, 1\]",
         ):
             vec.step(a)
-    with pytest.raises(InvalidActionError, match=r"expected floats of shape \(3, 3\), got float32 \(3,"):
+    with pytest.raises(
+        InvalidActionError, match=r"expected floats of shape \(3, 3\), got float32 \(3,"
+    ):
         vec.step(np.zeros((3, 2), np.float32))
     with pytest.raises(InvalidActionError, match=r"expected floats of shape \(3, 3\), got int64"):
         vec.step(np.zeros((3, 3), np.int64))
@@ -192,29 +209,50 @@ def test_bad_vector_actions_continuous():
 @pytest.mark.parametrize(
     ("kw", "cls", "pattern"),
     [
-        ({"scene": "mars"}, InvalidArgumentError, r"scene must be one of \('atc', 'thor'.*got 'mars'"),
+        (
+            {"scene": "mars"},
+            InvalidArgumentError,
+            r"scene must be one of \('atc', 'thor'.*got 'mars'",
+        ),
         ({"scene": 3}, InvalidArgumentError, "scene must be one of .* got 3"),
         ({"t_len": 2}, InvalidArgumentError, "t_len must be an integer >= 3, got 2"),
         ({"t_len": 1}, InvalidArgumentError, "t_len must be an integer >= 3, got 1"),
         ({"t_len": -5}, InvalidArgumentError, "t_len must be an integer >= 3, got -5"),
         ({"t_len": 10.0}, InvalidArgumentError, r"t_len must be an integer >= 3, got 10.0"),
-        ({"measurement_cost": -0.1}, InvalidArgumentError, "measurement_cost must be finite and >= 0"),
-        ({"measurement_cost": float("nan")}, InvalidArgumentError, "measurement_cost must be finite"),
+        (
+            {"measurement_cost": -0.1},
+            InvalidArgumentError,
+            "measurement_cost must be finite and >= 0",
+        ),
+        (
+            {"measurement_cost": float("nan")},
+            InvalidArgumentError,
+            "measurement_cost must be finite",
+        ),
         ({"measurement_cost": "1"}, InvalidArgumentError, "measurement_cost must be a number"),
         ({"reward_mode": "kl"}, InvalidArgumentError, r"reward_mode must be one of \('homotopic'"),
         ({"action_mode": "box"}, InvalidArgumentError, r"action_mode must be one of \('discrete'"),
         ({"split": "val"}, InvalidArgumentError, r"split must be one of \('train', 'test'\)"),
-        ({"render_mode": "ansi"}, InvalidArgumentError, "render_mode must be one of"),
         ({"gain_map": "yes"}, InvalidArgumentError, "gain_map must be a bool, got 'yes'"),
         ({"include_empty": 1}, InvalidArgumentError, "include_empty must be a bool, got 1"),
         ({"seed_dataset": -1}, InvalidArgumentError, "seed_dataset must be an integer >= 0"),
-        ({"data_dir": "/nonexistent/folder"}, hig_env.errors.DataNotFoundError,
-         "/nonexistent/folder: no such file or folder"),
+        (
+            {"data_dir": "/nonexistent/folder"},
+            hig_env.errors.DataNotFoundError,
+            "/nonexistent/folder: no such file or folder",
+        ),
     ],
 )
 def test_bad_env_kwargs(kw, cls, pattern):
     with pytest.raises(cls, match=pattern):
         quiet_make(**kw)
+
+
+def test_bad_render_mode():
+    from hig_env.envs.tracking import HomotopicTrackingEnv
+
+    with pytest.raises(InvalidArgumentError, match=r"render_mode must be one of \['human', 'rgb_"):
+        HomotopicTrackingEnv(scene="sim3", t_len=T, render_mode="ansi")
 
 
 @pytest.mark.parametrize(
@@ -234,6 +272,20 @@ def test_bad_vector_kwargs(kw, pattern):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SyntheticDataWarning)
             HomotopicTrackingVectorEnv(scene="sim3", **{"t_len": T, **kw})
+
+
+def test_batch_core_rejects_fortran_ordered_buffers(disc):
+    n, d = 2, disc.model.obs_len
+    core = _core.BatchCore(disc.model, n)
+    seeds = np.zeros(n, np.uint64)
+    with pytest.raises(InvalidArgumentError, match="obs must be a C-contiguous array"):
+        core.reset(seeds, np.zeros((d, n), np.float32).T)
+    core.reset(seeds, np.zeros((n, d), np.float32))
+    flags = [np.zeros(n, bool) for _ in range(3)]
+    with pytest.raises(InvalidArgumentError, match="actions must be a C-contiguous array"):
+        core.step(
+            np.zeros((3, n), np.float32).T, seeds, np.zeros((n, d), np.float32), np.zeros(n), *flags
+        )
 
 
 def test_batch_core_rejects_zero_envs_and_bad_autoreset(disc):
@@ -263,33 +315,47 @@ def sim3_train():
 def build(ds, trajs, idx, classes, split=None, **kw):
     st, si = (trajs, idx) if split is None else split
     return _core.EnvModel.build(
-        ds.scene, classes, np.ascontiguousarray(trajs, np.float64),
-        np.ascontiguousarray(idx, np.int64), np.ascontiguousarray(st, np.float64),
-        np.ascontiguousarray(si, np.int64), None, **kw,
+        ds.scene,
+        classes,
+        np.ascontiguousarray(trajs, np.float64),
+        np.ascontiguousarray(idx, np.int64),
+        np.ascontiguousarray(st, np.float64),
+        np.ascontiguousarray(si, np.int64),
+        None,
+        **kw,
     )
 
 
 def test_empty_dataset_is_a_clear_error(sim3_train):
     ds = sim3_train
     classes = [list(c) for c in ds.classes]
-    with pytest.raises(InvalidArgumentError, match="cannot fit a model: the dataset has no trajectory"):
+    with pytest.raises(
+        InvalidArgumentError, match="cannot fit a model: the dataset has no trajectory"
+    ):
         build(ds, ds.trajectories[:0], ds.class_index[:0], classes)
     with pytest.raises(
         InvalidArgumentError, match="dataset does not match the model: the split has no trajectory"
     ):
-        build(ds, ds.trajectories, ds.class_index, classes,
-              split=(ds.trajectories[:0], ds.class_index[:0]))
+        build(
+            ds,
+            ds.trajectories,
+            ds.class_index,
+            classes,
+            split=(ds.trajectories[:0], ds.class_index[:0]),
+        )
 
 
 @pytest.mark.parametrize(
     ("mutate", "pattern"),
     [
-        (lambda x, i: (x[:, :1], i), "t_len = 1, need at least 2 samples per trajectory"),
+        (lambda x, i: (x[:, :1], i), "t_len = 1, need 2 ..= 1000 samples per trajectory"),
         (lambda x, i: (x[..., :1], i), r"train trajectories must have shape \(N, T, 2\)"),
         (lambda x, i: (x, i[:-1]), "train: .* class indices for .* trajectories"),
         (lambda x, i: (x, i + 100), "train: class index 10[0-3] of trajectory 0 is out of range"),
-        (lambda x, i: (np.where(np.arange(x.size).reshape(x.shape) == 5, np.nan, x), i),
-         r"trajectory 0 has a non-finite coordinate at sample 2: \[.*NaN\]"),
+        (
+            lambda x, i: (np.where(np.arange(x.size).reshape(x.shape) == 5, np.nan, x), i),
+            r"trajectory 0 has a non-finite coordinate at sample 2: \[.*NaN\]",
+        ),
     ],
 )
 def test_malformed_datasets_are_clear_errors(sim3_train, mutate, pattern):
@@ -353,8 +419,14 @@ CUBE = np.array([[0.1, 0.5, 1.0], [0.2, 0.9, 0.3]])
 
 
 def plan(**kw: Any) -> Any:
-    args: dict[str, Any] = {"values": CUBE, "cells": CELLS, "t_first": 1, "robot": (0.0, 0.0),
-                            "t_now": 0, "iterations": 50}
+    args: dict[str, Any] = {
+        "values": CUBE,
+        "cells": CELLS,
+        "t_first": 1,
+        "robot": (0.0, 0.0),
+        "t_now": 0,
+        "iterations": 50,
+    }
     args.update(kw)
     return _core.plan_heatcube(**args)
 
@@ -362,11 +434,18 @@ def plan(**kw: Any) -> Any:
 @pytest.mark.parametrize(
     ("kw", "pattern"),
     [
-        ({"values": np.array([[0.1, np.nan, 1.0], [0.2, 0.9, 0.3]])},
-         r"heatcube value at time 1 \(row 0\), cell 1 is NaN; values must be finite and >= 0"),
-        ({"values": np.array([[0.1, 0.5, 1.0], [0.2, -0.9, 0.3]])},
-         r"heatcube value at time 2 \(row 1\), cell 1 is -0.9"),
-        ({"values": np.ones((2, 4))}, r"values must have shape \(n_times, n_cells\) with n_cells = 3"),
+        (
+            {"values": np.array([[0.1, np.nan, 1.0], [0.2, 0.9, 0.3]])},
+            r"heatcube value at time 1 \(row 0\), cell 1 is NaN; values must be finite and >= 0",
+        ),
+        (
+            {"values": np.array([[0.1, 0.5, 1.0], [0.2, -0.9, 0.3]])},
+            r"heatcube value at time 2 \(row 1\), cell 1 is -0.9",
+        ),
+        (
+            {"values": np.ones((2, 4))},
+            r"values must have shape \(n_times, n_cells\) with n_cells = 3",
+        ),
         ({"cells": np.array([[0.0, 0.0], [np.inf, 0.0], [0.0, 4.0]])}, r"cells\[1\] is not finite"),
         ({"cells": np.zeros((3, 3))}, r"cells must have shape \(N, 2\), got \[3, 3\]"),
         ({"threshold": 1.5}, r"threshold must be a finite number in \[0, 1\], got 1.5"),
@@ -388,9 +467,11 @@ def test_bad_planner_arguments(kw, pattern):
 
 
 def test_planner_with_good_arguments_still_plans():
-    out = plan()
+    out = plan(speed=5.0)
     assert out is not None and out["first"][2] >= 1
-    with pytest.raises(InvalidArgumentError, match=r"threshold must be a finite number in \[0, 1\]"):
+    with pytest.raises(
+        InvalidArgumentError, match=r"threshold must be a finite number in \[0, 1\]"
+    ):
         _core.heatcube_nodes(CUBE, CELLS, 1, threshold=-0.1)
 
 
@@ -411,8 +492,12 @@ def belief(disc):
     rng = np.random.default_rng(0)
     xs = np.linspace(-9, 9, 5)
     scene = _core.Scene.builtin("sim3")
-    trajs = np.array([np.stack([xs, y + 0.1 * rng.standard_normal(5)], 1)
-                      for y in (-6.0, -6.0, -6.0, -1.0, -1.0, -1.0)])
+    trajs = np.array(
+        [
+            np.stack([xs, y + 0.1 * rng.standard_normal(5)], 1)
+            for y in (-6.0, -6.0, -6.0, -1.0, -1.0, -1.0)
+        ]
+    )
     m = _core.HomotopicModel.fit(trajs, [scene.signature(t) for t in trajs], "sim3")
     return _core.Belief(m)
 
@@ -439,8 +524,10 @@ def test_belief_update_out_of_order(belief):
     belief.update((0.0, 0.0), 3)
     with pytest.raises(
         InvalidArgumentError,
-        match=re.escape("measurement at time 1 arrives after one at time 3; measurements must "
-                        "come in non-decreasing time"),
+        match=re.escape(
+            "measurement at time 1 arrives after one at time 3; measurements must "
+            "come in non-decreasing time"
+        ),
     ):
         belief.update((0.0, 0.0), 1)
     with pytest.raises(InvalidArgumentError, match=r"measurement 7 does not exist \(1 so far\)"):
@@ -463,7 +550,7 @@ def test_bad_word_arguments():
 def test_bad_scene_queries():
     s = _core.Scene.builtin("sim3")
     for f in (s.is_free, s.obstacle_at, s.distance_to_boundary, s.distance_to_obstacles):
-        with pytest.raises(InvalidArgumentError, match=r"point \(nan, 0\) is not finite"):
+        with pytest.raises(InvalidArgumentError, match=r"point \(NaN, 0\) is not finite"):
             f(float("nan"), 0.0)
         with pytest.raises(InvalidArgumentError, match=r"point \(0, inf\) is not finite"):
             f(0.0, float("inf"))

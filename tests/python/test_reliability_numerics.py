@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 import hig_env
 from hig_env import _core
-from hig_env.errors import SyntheticDataWarning
+from hig_env.errors import InvalidArgumentError, SyntheticDataWarning
 
 T = 10
 
@@ -32,8 +32,9 @@ ENVS: dict[tuple[str, str], gym.Env] = {}
 def env_for(action_mode: str, reward_mode: str) -> gym.Env:
     key = (action_mode, reward_mode)
     if key not in ENVS:
-        ENVS[key] = quiet_make(action_mode=action_mode, reward_mode=reward_mode,
-                               measurement_cost=0.01)
+        ENVS[key] = quiet_make(
+            action_mode=action_mode, reward_mode=reward_mode, measurement_cost=0.01
+        )
     return ENVS[key]
 
 
@@ -142,7 +143,12 @@ def test_belief_with_huge_and_far_measurements_stays_finite(sim3):
         [list(sim3.classes[k]) for k in sim3.class_index[keep]],
         "sim3",
     )
-    for z in [(1e12, -1e12), (1e200, 1e200), (-1e300, 1e300)]:
+    for z in [(1e200, 1e200), (-1e300, 0.0)]:
+        with pytest.raises(InvalidArgumentError, match=r"coordinates must lie within ±1e150 m"):
+            _core.Belief(m).update((0.0, 0.0), 2, z)
+        with pytest.raises(InvalidArgumentError, match=r"robot .* is out of range"):
+            _core.Belief(m).update(z, 2)
+    for z in [(1e12, -1e12), (1e100, 1e100), (-1e150, 1e150)]:
         b = _core.Belief(m)
         b.update((0.0, 0.0), 0, sim3.trajectories[0, 0])
         b.update((0.0, 0.0), 2, z)

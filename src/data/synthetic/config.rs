@@ -159,6 +159,9 @@ pub struct SyntheticConfig {
     pub chunk_walkers: usize,
 }
 
+/// Most walkers one generator run may simulate (a bound on its time and memory).
+pub const MAX_WALKERS: usize = 1_000_000;
+
 impl SyntheticConfig {
     /// The calibrated config of a built-in scene (`atc`, `thor`, `sim3` .. `sim7`).
     pub fn for_scene(name: &str) -> Result<SyntheticConfig, SyntheticError> {
@@ -186,8 +189,8 @@ impl SyntheticConfig {
         };
         let pos = |x: f64| x.is_finite() && x > 0.0;
         let nonneg = |x: f64| x.is_finite() && x >= 0.0;
-        if self.n_walkers == 0 {
-            return bad("n_walkers", "0".into());
+        if self.n_walkers == 0 || self.n_walkers > MAX_WALKERS {
+            return bad("n_walkers", format!("{} (must be 1 ..= {MAX_WALKERS})", self.n_walkers));
         }
         if !pos(self.dt) {
             return bad("dt", self.dt.to_string());
