@@ -361,6 +361,24 @@ def synthetic_cache_status(scene_name: str, seed: int, n_walkers: int | None = N
 def synthetic_config(
     scene_name: str, n_walkers: int | None = None
 ) -> tuple[float, int, int, int, str]: ...
+def run_episodes(
+    model: HomotopicModel,
+    trajectories: npt.NDArray[np.float64],
+    indices: list[int] | None = None,
+    *,
+    gain: str = "homotopic",
+    planner: str = "mcts",
+    iterations: int = 5000,
+    threshold: float = 0.8,
+    seed: int = 0,
+    compare: list[str] = ...,
+    ground_truth: bool = True,
+    detection: str | None = None,
+    sensor_range: float | None = None,
+    max_replans: int | None = None,
+    speed: float = 1.0,
+) -> list[dict[str, object]]: ...
+def episode_seed(seed: int, index: int) -> int: ...
 
 # Self-test of the panic guard (for the test suite): always raises
 # hig_env.errors.InternalError, never PanicException.
