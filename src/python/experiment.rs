@@ -168,7 +168,7 @@ pub fn run_episodes<'py>(
     speed: f64,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     guard(|| {
-        let gain: GainKind = gain.parse().map_err(|e: String| invalid(py, e))?;
+        let gain: GainKind = gain.parse().map_err(to_py_err)?;
         let acting = named_planner(py, planner, iterations)?;
         let compare = compare
             .iter()

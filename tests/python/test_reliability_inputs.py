@@ -562,3 +562,47 @@ def test_bad_crossing_probability_arguments():
         hig_env.crossing_probabilities(np.zeros(3), np.eye(4), 0.0, 0.0)
     with pytest.raises(InvalidArgumentError, match="mean, cov, x and y0 must be finite"):
         hig_env.crossing_probabilities(np.zeros(4), np.eye(4) * np.nan, 0.0, 0.0)
+
+
+# -- experiment runner -----------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def small_model(sim3_train):
+    ds = sim3_train
+    return _core.HomotopicModel.fit(
+        np.ascontiguousarray(ds.trajectories), [list(ds.classes[k]) for k in ds.class_index], "sim3"
+    )
+
+
+@pytest.mark.parametrize(
+    ("kw", "pattern"),
+    [
+        ({"gain": "kl"}, 'unknown gain kind "kl"; expected "homotopic" or "metric"'),
+        ({"planner": "astar"}, "astar"),
+        ({"detection": "cone"}, 'detection must be "gaussian" or "hard_disc", got "cone"'),
+        ({"sensor_range": -1.0}, "sensor.range = -1: must be finite and > 0"),
+        ({"speed": -1.0}, "invalid planner setting speed = -1: must be finite and > 0"),
+        ({"threshold": 2.0}, "threshold"),
+        (
+            {"indices": [0, 10**6]},
+            "invalid experiment setting indices = 1000000: only 3 trajectories",
+        ),
+    ],
+)
+def test_bad_experiment_arguments(sim3_train, small_model, kw, pattern):
+    trajs = np.ascontiguousarray(sim3_train.trajectories[:3])
+    with pytest.raises(InvalidArgumentError, match=pattern):
+        _core.run_episodes(small_model, trajs, iterations=20, **kw)
+
+
+def test_bad_experiment_trajectories(sim3_train, small_model):
+    trajs = np.ascontiguousarray(sim3_train.trajectories[:2])
+    with pytest.raises(InvalidArgumentError, match=r"trajectories must have shape \(N, T, 2\)"):
+        _core.run_episodes(small_model, np.ascontiguousarray(trajs[..., :1]), iterations=20)
+    bad = trajs.copy()
+    bad[1, 3, 0] = np.nan
+    with pytest.raises(InvalidArgumentError, match="test trajectory 1: "):
+        _core.run_episodes(small_model, bad, iterations=20)
+    with pytest.raises(InvalidArgumentError, match="test trajectory 0: "):
+        _core.run_episodes(small_model, np.ascontiguousarray(trajs[:, :5]), iterations=20)
