@@ -346,6 +346,14 @@ class BatchCore:
     def action_masks(self) -> npt.NDArray[np.bool_]: ...
     @property
     def heap_bytes_per_env(self) -> int: ...
+    def metrics_batch(
+        self, mask: npt.NDArray[np.bool_]
+    ) -> tuple[
+        npt.NDArray[np.float64],
+        npt.NDArray[np.float64],
+        npt.NDArray[np.bool_],
+        npt.NDArray[np.int64],
+    ]: ...
 
 def generate_synthetic(
     scene_name: str,

@@ -79,7 +79,7 @@ class HigVecEnv(VecEnv):
         trajectories = [opts.get("trajectory") for opts in self._options]
         options = {"trajectory": trajectories} if any(t is not None for t in trajectories) else None
         obs, infos = v.reset(options=options)
-        self.reset_infos = [self._info_at(infos, i) for i in range(self.num_envs)]
+        self.reset_infos = self._split_infos(infos, self.num_envs)
         self._reset_seeds()
         self._reset_options()
         self._elapsed[:] = 0
@@ -94,7 +94,7 @@ class HigVecEnv(VecEnv):
         v = self._vec
         obs, rewards, terminated, truncated, infos = v.step(self._actions)
         dones = terminated | truncated
-        out = [self._info_at(infos, i) for i in range(self.num_envs)]
+        out = self._split_infos(infos, self.num_envs)
         if dones.any():
             flat = v._last_obs.copy()
             for i in np.flatnonzero(dones):
@@ -104,8 +104,9 @@ class HigVecEnv(VecEnv):
             flat[dones] = v._last_obs[dones]
             v._last_obs = flat
             obs = v._obs(flat)
+            fresh = self._split_infos(reset_infos, self.num_envs)
             for i in np.flatnonzero(dones):
-                self.reset_infos[i] = self._info_at(reset_infos, int(i))
+                self.reset_infos[i] = fresh[i]
         return obs, rewards.astype(np.float32), dones, out
 
     def close(self) -> None:
@@ -149,14 +150,28 @@ class HigVecEnv(VecEnv):
     # -- helpers -------------------------------------------------------------------------
 
     @staticmethod
-    def _info_at(infos: dict[str, Any], i: int) -> dict[str, Any]:
-        out: dict[str, Any] = {}
+    def _split_infos(infos: dict[str, Any], n: int) -> list[dict[str, Any]]:
+        """The per-env dicts of a Gymnasium vector info dict: env ``i`` gets key ``k`` when
+        ``infos["_k"][i]`` is True (or there is no mask), as a Python scalar. Each column is
+        converted once (``tolist``) and the keys every env has are zipped in one pass."""
+        keys: list[str] = []
+        cols: list[list[Any]] = []
+        partial: list[tuple[str, list[Any], list[int]]] = []
         for k, v in infos.items():
             if k.startswith("_"):
                 continue
+            vals = v.tolist() if isinstance(v, np.ndarray) else list(v)
             mask = infos.get(f"_{k}")
-            if mask is not None and not mask[i]:
-                continue
-            x = v[i]
-            out[k] = x.item() if isinstance(x, np.generic) else x
+            if mask is None or bool(np.all(mask)):
+                keys.append(k)
+                cols.append(vals)
+            else:
+                partial.append((k, vals, np.flatnonzero(mask).tolist()))
+        rows = zip(*cols, strict=True)
+        out = (
+            [dict(zip(keys, row, strict=True)) for row in rows] if keys else [{} for _ in range(n)]
+        )
+        for k, vals, idx in partial:
+            for i in idx:
+                out[i][k] = vals[i]
         return out

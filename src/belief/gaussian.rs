@@ -7,10 +7,51 @@ pub const LN_2PI: f64 = 1.837_877_066_409_345_5;
 
 /// A lower-triangular `n x n` factor `L` stored row by row (row `i` holds `L[i, 0..=i]`), so
 /// that appending rows (a new observed coordinate) is a push at the end.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Default, PartialEq)]
 pub struct PackedCholesky {
     n: usize,
     data: Vec<f64>,
+}
+
+impl Clone for PackedCholesky {
+    fn clone(&self) -> Self {
+        PackedCholesky {
+            n: self.n,
+            data: self.data.clone(),
+        }
+    }
+
+    /// Reuses the allocation of `self`.
+    fn clone_from(&mut self, src: &Self) {
+        self.n = src.n;
+        self.data.clone_from(&src.data);
+    }
+}
+
+/// `sum_j r[j] * b[j]` over the pairs of `b` (both entries at once), with four partial sums
+/// (`j mod 4`) combined as `(s0 + s1) + (s2 + s3)`: independent accumulation chains, a fixed
+/// summation order. Every triangular solve of the belief goes through this one kernel, so
+/// the same numbers come out of every path.
+#[inline]
+fn dot_pairs(r: &[f64], b: &[[f64; 2]]) -> [f64; 2] {
+    let mut acc = [[0.0f64; 2]; 4];
+    let rc = r.chunks_exact(4);
+    let bc = b.chunks_exact(4);
+    let (rr, br) = (rc.remainder(), bc.remainder());
+    for (r4, b4) in rc.zip(bc) {
+        for k in 0..4 {
+            acc[k][0] += r4[k] * b4[k][0];
+            acc[k][1] += r4[k] * b4[k][1];
+        }
+    }
+    for (&rv, bv) in rr.iter().zip(br) {
+        acc[0][0] += rv * bv[0];
+        acc[0][1] += rv * bv[1];
+    }
+    [
+        (acc[0][0] + acc[1][0]) + (acc[2][0] + acc[3][0]),
+        (acc[0][1] + acc[1][1]) + (acc[2][1] + acc[3][1]),
+    ]
 }
 
 impl PackedCholesky {
@@ -22,6 +63,12 @@ impl PackedCholesky {
     /// Dimension `n`.
     pub fn dim(&self) -> usize {
         self.n
+    }
+
+    /// Back to `0 x 0`, keeping the allocation.
+    pub fn clear(&mut self) {
+        self.n = 0;
+        self.data.clear();
     }
 
     /// Row `i`: `L[i, 0..=i]`.
@@ -72,14 +119,21 @@ impl PackedCholesky {
 
     /// Solve `L Y = B` in place for two right-hand sides stored as pairs `B[i] = [b_i0, b_i1]`.
     pub fn forward_solve2(&self, b: &mut [[f64; 2]]) {
-        for i in 0..self.n {
+        self.forward_solve2_from(b, 0);
+    }
+
+    /// Finish a two-column forward solve whose first `start` rows are already solved: rows
+    /// `start..n` of `L Y = B` (`b` has length `n`), `y_i = (b_i - L[i, ..i] y[..i]) / L[i, i]`.
+    /// Because the factor grows by rows, the solved rows of `L^{-1} B` stay valid when rows
+    /// are appended to `L` (and to `B`): only the new rows need solving.
+    pub fn forward_solve2_from(&self, b: &mut [[f64; 2]], start: usize) {
+        debug_assert_eq!(b.len(), self.n);
+        for i in start..self.n {
             let r = self.row(i);
-            let (mut s0, mut s1) = (b[i][0], b[i][1]);
-            for j in 0..i {
-                s0 -= r[j] * b[j][0];
-                s1 -= r[j] * b[j][1];
-            }
-            b[i] = [s0 / r[i], s1 / r[i]];
+            let (done, rest) = b.split_at_mut(i);
+            let dot = dot_pairs(&r[..i], done);
+            let inv = 1.0 / r[i];
+            rest[0] = [(rest[0][0] - dot[0]) * inv, (rest[0][1] - dot[1]) * inv];
         }
     }
 

@@ -136,16 +136,149 @@ impl ComponentMarginals {
     }
 }
 
-#[derive(Debug, Clone, Default)]
+/// No time (an empty column pair).
+const NO_TIME: usize = usize::MAX;
+
+/// The two whitened columns `W_c[:, 2t..2t+2] = L_c^{-1} Sigma_c,O (2t, 2t+1)` of one time `t`,
+/// solved for the first `rows.len()` observed coordinates. The factor grows by rows, so a
+/// detection only adds rows to solve (`O(k)`), never invalidates the solved ones.
+#[derive(Debug, Default)]
+struct ColumnPair {
+    t: usize,
+    rows: Vec<[f64; 2]>,
+}
+
+impl Clone for ColumnPair {
+    fn clone(&self) -> Self {
+        ColumnPair {
+            t: self.t,
+            rows: self.rows.clone(),
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        self.t = src.t;
+        self.rows.clone_from(&src.rows);
+    }
+}
+
+/// Posterior marginals of one component at the times `(t, t + 1)` of the step window.
+#[derive(Debug, Clone, Copy)]
+struct WindowMarginals {
+    /// The window's first time (`NO_TIME`: none, or out of date).
+    t: usize,
+    means: [Point; 2],
+    blocks: [Sym2; 2],
+    cross: [f64; 4],
+}
+
+impl Default for WindowMarginals {
+    fn default() -> Self {
+        WindowMarginals {
+            t: NO_TIME,
+            means: [[0.0; 2]; 2],
+            blocks: [[0.0; 3]; 2],
+            cross: [0.0; 4],
+        }
+    }
+}
+
+#[derive(Debug, Default)]
 struct ComponentState {
     chol: PackedCholesky,
     alpha: Vec<f64>,
     log_lik: f64,
     log_detect: f64,
+    /// Column pairs of two consecutive times (slot `t mod 2`).
+    pairs: [ColumnPair; 2],
+}
+
+impl Clone for ComponentState {
+    fn clone(&self) -> Self {
+        ComponentState {
+            chol: self.chol.clone(),
+            alpha: self.alpha.clone(),
+            log_lik: self.log_lik,
+            log_detect: self.log_detect,
+            pairs: self.pairs.clone(),
+        }
+    }
+
+    fn clone_from(&mut self, src: &Self) {
+        self.chol.clone_from(&src.chol);
+        self.alpha.clone_from(&src.alpha);
+        self.log_lik = src.log_lik;
+        self.log_detect = src.log_detect;
+        self.pairs[0].clone_from(&src.pairs[0]);
+        self.pairs[1].clone_from(&src.pairs[1]);
+    }
+}
+
+/// Gather the prior covariances `Sigma (2t, o), Sigma (2t + 1, o)` of the observed coordinates
+/// `obs[start..]` (column-major `cs`, dimension `d`) onto `rows` and finish the solve.
+fn extend_pair(chol: &PackedCholesky, pair: &mut ColumnPair, cs: &[f64], d: usize, obs: &[usize], t: usize) {
+    if pair.t != t {
+        pair.t = t;
+        pair.rows.clear();
+    }
+    let start = pair.rows.len();
+    if start < obs.len() {
+        let (c0, c1) = (&cs[2 * t * d..(2 * t + 1) * d], &cs[(2 * t + 1) * d..(2 * t + 2) * d]);
+        pair.rows.extend(obs[start..].iter().map(|&o| [c0[o], c1[o]]));
+        chol.forward_solve2_from(&mut pair.rows, start);
+    }
+}
+
+/// Posterior mean and (PSD-projected) 2 x 2 covariance of `y_t` from its whitened columns:
+/// `mu_t + W_t^T alpha` and `Sigma_tt - W_t^T W_t`.
+fn pair_marginal(comp: &super::Component, d: usize, t: usize, rows: &[[f64; 2]], alpha: &[f64]) -> (Point, Sym2) {
+    let cs = comp.cov.as_slice();
+    let tx = 2 * t;
+    let mut m = [comp.mean[tx], comp.mean[tx + 1]];
+    let mut p = [cs[tx * d + tx], cs[(tx + 1) * d + tx], cs[(tx + 1) * d + tx + 1]];
+    for (vi, &a) in rows.iter().zip(alpha) {
+        m[0] += vi[0] * a;
+        m[1] += vi[1] * a;
+        p[0] -= vi[0] * vi[0];
+        p[1] -= vi[0] * vi[1];
+        p[2] -= vi[1] * vi[1];
+    }
+    (m, psd2(p))
+}
+
+/// Posterior cross-covariance of `y_t` and `y_{t+1}` from their whitened columns `a`, `b`.
+fn pair_cross(comp: &super::Component, d: usize, t: usize, a: &[[f64; 2]], b: &[[f64; 2]]) -> [f64; 4] {
+    let cs = comp.cov.as_slice();
+    let at = |r: usize, col: usize| cs[col * d + r];
+    let tx = 2 * t;
+    let mut x4 = [at(tx, tx + 2), at(tx, tx + 3), at(tx + 1, tx + 2), at(tx + 1, tx + 3)];
+    for (u, v) in a.iter().zip(b) {
+        x4[0] -= u[0] * v[0];
+        x4[1] -= u[0] * v[1];
+        x4[2] -= u[1] * v[0];
+        x4[3] -= u[1] * v[1];
+    }
+    x4
+}
+
+/// Scratch buffers of an update (kept to avoid allocating in the step loop).
+#[derive(Debug, Default)]
+struct Scratch {
+    terms: Vec<f64>,
+    gammas: Vec<f64>,
+    log_weights: Vec<f64>,
+    weights: Vec<f64>,
+    homotopic: Vec<f64>,
+    rho_before: Vec<i32>,
+}
+
+impl Clone for Scratch {
+    fn clone(&self) -> Self {
+        Scratch::default()
+    }
 }
 
 /// The online posterior over a pedestrian's trajectory (see the module documentation).
-#[derive(Clone)]
 pub struct Belief {
     model: Arc<HomotopicModel>,
     measurements: Vec<Measurement>,
@@ -158,6 +291,56 @@ pub struct Belief {
     log_weights: Vec<f64>,
     weights: Vec<f64>,
     cache: Vec<OnceLock<ComponentMarginals>>,
+    /// Per component, the marginals of the step window (see [`Belief::prepare_window`]).
+    window: Vec<WindowMarginals>,
+    scratch: Scratch,
+}
+
+impl Clone for Belief {
+    fn clone(&self) -> Self {
+        Belief {
+            model: Arc::clone(&self.model),
+            measurements: self.measurements.clone(),
+            gammas: self.gammas.clone(),
+            obs: self.obs.clone(),
+            comps: self.comps.clone(),
+            rho: self.rho.clone(),
+            homotopic: self.homotopic.clone(),
+            ood: self.ood,
+            log_weights: self.log_weights.clone(),
+            weights: self.weights.clone(),
+            cache: self.cache.clone(),
+            window: self.window.clone(),
+            scratch: Scratch::default(),
+        }
+    }
+
+    /// Copies `src` into `self`, reusing the buffers of `self` (an env resetting its belief
+    /// to the prior every episode allocates nothing once its buffers have grown).
+    fn clone_from(&mut self, src: &Self) {
+        if !Arc::ptr_eq(&self.model, &src.model) {
+            self.model = Arc::clone(&src.model);
+        }
+        self.measurements.clone_from(&src.measurements);
+        self.gammas.clone_from(&src.gammas);
+        self.obs.clone_from(&src.obs);
+        self.comps.clone_from(&src.comps);
+        self.rho.clone_from(&src.rho);
+        self.homotopic.clone_from(&src.homotopic);
+        self.ood = src.ood;
+        self.log_weights.clone_from(&src.log_weights);
+        self.weights.clone_from(&src.weights);
+        self.cache.resize_with(src.cache.len(), OnceLock::new);
+        for (dst, s) in self.cache.iter_mut().zip(&src.cache) {
+            match s.get() {
+                Some(m) => *dst = OnceLock::from(m.clone()),
+                None => {
+                    dst.take();
+                }
+            }
+        }
+        self.window.clone_from(&src.window);
+    }
 }
 
 impl std::fmt::Debug for Belief {
@@ -173,22 +356,53 @@ impl std::fmt::Debug for Belief {
     }
 }
 
-/// Normalise log weights with log-sum-exp; `None` when no entry is finite.
-fn normalise(lw: &[f64]) -> Option<Vec<f64>> {
+/// Normalise log weights with log-sum-exp into `out`; false (and `out` unspecified) when no
+/// entry is finite.
+fn normalise_into(lw: &[f64], out: &mut Vec<f64>) -> bool {
     let m = lw
         .iter()
         .copied()
         .filter(|v| v.is_finite())
         .fold(f64::NEG_INFINITY, f64::max);
     if !m.is_finite() {
-        return None;
+        return false;
     }
-    let e: Vec<f64> = lw
-        .iter()
-        .map(|&v| if v.is_finite() { (v - m).exp() } else { 0.0 })
-        .collect();
-    let s: f64 = e.iter().sum();
-    Some(e.into_iter().map(|v| v / s).collect())
+    out.clear();
+    out.extend(lw.iter().map(|&v| if v.is_finite() { (v - m).exp() } else { 0.0 }));
+    let s: f64 = out.iter().sum();
+    for v in out.iter_mut() {
+        *v /= s;
+    }
+    true
+}
+
+/// [`homotopic_belief`] for a reduced `rho`, written into `out`; false when out of
+/// distribution (then `out` is unspecified).
+fn homotopic_belief_into(prior: &[f64], classes: &[Word], rho: &Word, out: &mut Vec<f64>) -> bool {
+    debug_assert!(rho.is_reduced());
+    out.clear();
+    out.extend(
+        prior
+            .iter()
+            .zip(classes)
+            .map(|(&p, h)| if rho.is_prefix_of(h) { p } else { 0.0 }),
+    );
+    let s: f64 = out.iter().sum();
+    if !(s > 0.0 && s.is_finite()) {
+        return false;
+    }
+    for v in out.iter_mut() {
+        *v /= s;
+    }
+    true
+}
+
+/// What an update did, without the partial signature (see [`UpdateInfo`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct UpdateFlags {
+    pub ood: bool,
+    pub degenerate: bool,
+    pub rho_changed: bool,
 }
 
 impl Belief {
@@ -207,29 +421,47 @@ impl Belief {
             log_weights: Vec::new(),
             weights: Vec::new(),
             cache: (0..k).map(|_| OnceLock::new()).collect(),
+            window: vec![WindowMarginals::default(); k],
+            scratch: Scratch::default(),
         };
         b.reset();
         b
     }
 
-    /// Forget every measurement and return to the prior.
+    /// Forget every measurement and return to the prior (keeping the buffers).
     pub fn reset(&mut self) {
         let model = Arc::clone(&self.model);
         self.measurements.clear();
         self.gammas.clear();
         self.obs.clear();
         for s in &mut self.comps {
-            *s = ComponentState::default();
+            s.chol.clear();
+            s.alpha.clear();
+            s.log_lik = 0.0;
+            s.log_detect = 0.0;
+            for p in &mut s.pairs {
+                p.t = NO_TIME;
+                p.rows.clear();
+            }
         }
-        self.rho = PartialSignature::new();
+        self.rho.clone_from(&PartialSignature::new());
         self.ood = false;
         // The class prior is a validated distribution, so the empty word is always compatible.
         self.homotopic = homotopic_belief(model.class_prior(), model.classes(), &Word::empty())
             .unwrap_or_else(|| model.class_prior().to_vec());
-        self.log_weights = self.terms_sum(&vec![0.0; model.n_components()]);
-        self.weights = normalise(&self.log_weights).unwrap_or_else(|| model.prior_weights());
+        let mut lw = std::mem::take(&mut self.log_weights);
+        self.terms_sum_into(None, &mut lw);
+        self.log_weights = lw;
+        let mut w = std::mem::take(&mut self.weights);
+        if !normalise_into(&self.log_weights, &mut w) {
+            w = model.prior_weights();
+        }
+        self.weights = w;
         for c in &mut self.cache {
             c.take();
+        }
+        for w in &mut self.window {
+            w.t = NO_TIME;
         }
     }
 
@@ -240,6 +472,9 @@ impl Belief {
         for st in &mut self.comps {
             st.chol.reserve_rows(2 * detections);
             st.alpha.reserve(2 * detections);
+            for p in &mut st.pairs {
+                p.rows.reserve(2 * detections);
+            }
         }
         self.obs.reserve(2 * detections);
         let k = self.model.n_components();
@@ -247,30 +482,52 @@ impl Belief {
         self.measurements.reserve(detections);
     }
 
-    /// Log weights from the stored sums plus `extra` per component (NaN treated as `-inf`).
-    fn terms_sum(&self, extra: &[f64]) -> Vec<f64> {
-        self.model
-            .components()
-            .iter()
-            .zip(&self.comps)
-            .zip(extra)
-            .map(|((comp, st), e)| {
-                let v = comp.weight_in_class.ln() + self.homotopic[comp.class].ln() + st.log_lik + st.log_detect + e;
-                if v.is_nan() {
-                    f64::NEG_INFINITY
-                } else {
-                    v
-                }
-            })
-            .collect()
+    /// Log weights from the stored sums plus `extra` per component (0 when `None`; NaN
+    /// treated as `-inf`), written into `out`.
+    fn terms_sum_into(&self, extra: Option<&[f64]>, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend(
+            self.model
+                .components()
+                .iter()
+                .zip(&self.comps)
+                .enumerate()
+                .map(|(c, (comp, st))| {
+                    let e = extra.map_or(0.0, |x| x[c]);
+                    let v =
+                        comp.weight_in_class.ln() + self.homotopic[comp.class].ln() + st.log_lik + st.log_detect + e;
+                    if v.is_nan() {
+                        f64::NEG_INFINITY
+                    } else {
+                        v
+                    }
+                }),
+        );
     }
 
     /// Add the measurement taken by a robot at `robot` at time `t`: a detection `Some(z)` or a
     /// miss `None`. Conditions every component on a detection, recomputes the weights from all
     /// evidence and updates `rho` (see the module documentation).
     pub fn update(&mut self, robot: Point, t: usize, z: Option<Point>) -> Result<UpdateInfo, BeliefError> {
-        let model = Arc::clone(&self.model);
-        let t_len = model.t_len();
+        let f = self.update_in_place(robot, t, z)?;
+        Ok(UpdateInfo {
+            detected: z.is_some(),
+            ood: f.ood,
+            degenerate: f.degenerate,
+            rho: self.rho.word().clone(),
+            rho_changed: f.rho_changed,
+        })
+    }
+
+    /// [`Belief::update`] without building the [`UpdateInfo`] (no allocation once the buffers
+    /// have grown).
+    pub(crate) fn update_in_place(
+        &mut self,
+        robot: Point,
+        t: usize,
+        z: Option<Point>,
+    ) -> Result<UpdateFlags, BeliefError> {
+        let t_len = self.model.t_len();
         if t >= t_len {
             return Err(BeliefError::TimeOutOfRange { t, t_len });
         }
@@ -293,33 +550,24 @@ impl Belief {
                 return Err(BeliefError::TimeOrder { t, last: last.t });
             }
         }
+        let model: &HomotopicModel = &self.model;
         let sensor = *model.sensor();
         let noise = z.map_or(0.0, |z| sensor.noise_var_at(robot, z));
         let d = model.dim();
         let tx = 2 * t;
-        let n = self.obs.len();
         let k_comp = model.n_components();
-        let mut terms = vec![0.0; k_comp];
-        let mut gammas = vec![0.0; k_comp];
-        let mut v = vec![[0.0f64; 2]; n];
+        let mut terms = std::mem::take(&mut self.scratch.terms);
+        let mut gammas = std::mem::take(&mut self.scratch.gammas);
+        terms.clear();
+        terms.resize(k_comp, 0.0);
+        gammas.clear();
+        gammas.resize(k_comp, 0.0);
         for (c, comp) in model.components().iter().enumerate() {
             let st = &mut self.comps[c];
-            let cs = comp.cov.as_slice();
-            let (c0, c1) = (&cs[tx * d..(tx + 1) * d], &cs[(tx + 1) * d..(tx + 2) * d]);
-            for (vi, &o) in v.iter_mut().zip(&self.obs) {
-                *vi = [c0[o], c1[o]];
-            }
-            st.chol.forward_solve2(&mut v);
-            let mut m = [comp.mean[tx], comp.mean[tx + 1]];
-            let mut p = [c0[tx], c1[tx], c1[tx + 1]];
-            for (vi, &a) in v.iter().zip(&st.alpha) {
-                m[0] += vi[0] * a;
-                m[1] += vi[1] * a;
-                p[0] -= vi[0] * vi[0];
-                p[1] -= vi[0] * vi[1];
-                p[2] -= vi[1] * vi[1];
-            }
-            let p = psd2(p);
+            // v = L^{-1} Sigma_O,t: the whitened columns of time t (kept for the step window).
+            extend_pair(&st.chol, &mut st.pairs[t & 1], comp.cov.as_slice(), d, &self.obs, t);
+            let v = &st.pairs[t & 1].rows;
+            let (m, p) = pair_marginal(comp, d, t, v, &st.alpha);
             let lg = sensor.log_gamma(robot, m, p);
             let g = lg.exp();
             gammas[c] = g;
@@ -330,42 +578,51 @@ impl Belief {
                 let l = chol2(s).unwrap_or([sd, 0.0, sd]);
                 let (ll, a) = log_normal2([z[0] - m[0], z[1] - m[1]], l);
                 st.log_lik += ll;
-                st.chol.push_rows2(&v, l);
+                st.chol.push_rows2(v, l);
                 st.alpha.extend_from_slice(&a);
             }
         }
-        let before = self.rho.word().clone();
+        let mut rho_changed = false;
         if let Some(zp) = z {
+            self.scratch.rho_before.clone_from(&self.rho.word().0);
             self.obs.push(tx);
             self.obs.push(tx + 1);
             self.rho.push(model.scene(), zp);
+            rho_changed = self.rho.word().letters() != self.scratch.rho_before.as_slice();
         }
-        let rho_changed = *self.rho.word() != before;
-        match homotopic_belief(model.class_prior(), model.classes(), self.rho.word()) {
-            Some(b) => {
-                self.homotopic = b;
+        // The homotopic belief depends on rho alone.
+        if rho_changed {
+            let mut b = std::mem::take(&mut self.scratch.homotopic);
+            if homotopic_belief_into(model.class_prior(), model.classes(), self.rho.word(), &mut b) {
+                std::mem::swap(&mut self.homotopic, &mut b);
                 self.ood = false;
+            } else {
+                self.ood = true;
             }
-            None => self.ood = true,
+            self.scratch.homotopic = b;
         }
         let mut in_weights = true;
         let mut degenerate = false;
-        let lw = self.terms_sum(&terms);
-        if let Some(w) = normalise(&lw) {
+        let mut lw = std::mem::take(&mut self.scratch.log_weights);
+        let mut w = std::mem::take(&mut self.scratch.weights);
+        self.terms_sum_into(Some(&terms), &mut lw);
+        if normalise_into(&lw, &mut w) {
             for (st, tm) in self.comps.iter_mut().zip(&terms) {
                 st.log_detect += tm;
             }
-            self.log_weights = lw;
-            self.weights = w;
+            std::mem::swap(&mut self.log_weights, &mut lw);
+            std::mem::swap(&mut self.weights, &mut w);
         } else {
             degenerate = true;
             in_weights = false;
-            let lw = self.terms_sum(&vec![0.0; k_comp]);
-            if let Some(w) = normalise(&lw) {
-                self.log_weights = lw;
-                self.weights = w;
+            self.terms_sum_into(None, &mut lw);
+            if normalise_into(&lw, &mut w) {
+                std::mem::swap(&mut self.log_weights, &mut lw);
+                std::mem::swap(&mut self.weights, &mut w);
             }
         }
+        self.scratch.log_weights = lw;
+        self.scratch.weights = w;
         self.measurements.push(Measurement {
             robot,
             t,
@@ -374,18 +631,21 @@ impl Belief {
             in_weights,
         });
         self.gammas.extend_from_slice(&gammas);
+        self.scratch.terms = terms;
+        self.scratch.gammas = gammas;
         // A miss changes only the weights: the components' posteriors, and so the cached
         // marginals, depend on the detections alone.
         if z.is_some() {
             for c in &mut self.cache {
                 c.take();
             }
+            for w in &mut self.window {
+                w.t = NO_TIME;
+            }
         }
-        Ok(UpdateInfo {
-            detected: z.is_some(),
+        Ok(UpdateFlags {
             ood: self.ood,
             degenerate,
-            rho: self.rho.word().clone(),
             rho_changed,
         })
     }
@@ -406,63 +666,94 @@ impl Belief {
         Ok(())
     }
 
-    /// Compute the marginals of component `c` at every time (`O(k^2 T)`).
+    /// Compute the marginals of component `c` at every time (`O(k^2 T)`), one column pair
+    /// `W_t = L^{-1} Sigma_O,t` after the other (the same kernel and order as the update and
+    /// the step window, so every path gives the same numbers).
     fn compute_marginals(&self, c: usize) -> ComponentMarginals {
         let comp = &self.model.components()[c];
         let st = &self.comps[c];
         let d = self.model.dim();
         let t_len = self.model.t_len();
-        let cs = comp.cov.as_slice();
         let n = self.obs.len();
-        // W = L^{-1} Sigma_O: (row-major n x D); row i starts as column obs[i] of Sigma.
-        let mut w = vec![0.0; n * d];
-        for (i, &o) in self.obs.iter().enumerate() {
-            w[i * d..(i + 1) * d].copy_from_slice(&cs[o * d..(o + 1) * d]);
-        }
-        st.chol.forward_solve_rows(&mut w, d);
-        let mut mean: Vec<f64> = comp.mean.iter().copied().collect();
-        for (i, &a) in st.alpha.iter().enumerate() {
-            for (m, &wv) in mean.iter_mut().zip(&w[i * d..(i + 1) * d]) {
-                *m += a * wv;
+        let mut prev = ColumnPair {
+            t: NO_TIME,
+            rows: Vec::with_capacity(n),
+        };
+        let mut cur = ColumnPair {
+            t: NO_TIME,
+            rows: Vec::with_capacity(n),
+        };
+        let mut means = Vec::with_capacity(t_len);
+        let mut blocks = Vec::with_capacity(t_len);
+        let mut cross = Vec::with_capacity(t_len.saturating_sub(1));
+        let cs = comp.cov.as_slice();
+        for t in 0..t_len {
+            extend_pair(&st.chol, &mut cur, cs, d, &self.obs, t);
+            let (m, p) = pair_marginal(comp, d, t, &cur.rows, &st.alpha);
+            means.push(m);
+            blocks.push(p);
+            if t > 0 {
+                cross.push(pair_cross(comp, d, t - 1, &prev.rows, &cur.rows));
             }
+            std::mem::swap(&mut prev, &mut cur);
         }
-        let at = |r: usize, col: usize| cs[col * d + r];
-        let mut blocks: Vec<Sym2> = (0..t_len)
-            .map(|t| [at(2 * t, 2 * t), at(2 * t, 2 * t + 1), at(2 * t + 1, 2 * t + 1)])
-            .collect();
-        let mut cross: Vec<[f64; 4]> = (0..t_len - 1)
-            .map(|t| {
-                [
-                    at(2 * t, 2 * t + 2),
-                    at(2 * t, 2 * t + 3),
-                    at(2 * t + 1, 2 * t + 2),
-                    at(2 * t + 1, 2 * t + 3),
-                ]
-            })
-            .collect();
-        for i in 0..n {
-            let row = &w[i * d..(i + 1) * d];
-            for (t, b) in blocks.iter_mut().enumerate() {
-                let (x, y) = (row[2 * t], row[2 * t + 1]);
-                b[0] -= x * x;
-                b[1] -= x * y;
-                b[2] -= y * y;
+        ComponentMarginals { means, blocks, cross }
+    }
+
+    /// Compute the marginals at `t` and `t + 1` and their cross-covariance (the step window:
+    /// what one env step reads) of every component, or only of those with a weight above 0
+    /// when `weighted_only` (the others add nothing to a gain and are not the MAP component).
+    /// Costs `O(k^2)` per component for a new time and `O(k)` for the rows a detection added.
+    /// [`Belief::marginal`] and [`Belief::joint`] read the window until the next detection;
+    /// other (component, time) pairs fall back to the all-times cache. Does nothing for
+    /// `t >= T`.
+    pub fn prepare_window(&mut self, t: usize, weighted_only: bool) {
+        let model: &HomotopicModel = &self.model;
+        let t_len = model.t_len();
+        if t >= t_len {
+            return;
+        }
+        let d = model.dim();
+        let next = t + 1 < t_len;
+        for (c, comp) in model.components().iter().enumerate() {
+            if self.window[c].t == t || (weighted_only && self.weights[c] <= 0.0) {
+                continue;
             }
-            for (t, x4) in cross.iter_mut().enumerate() {
-                let (x0, y0, x1, y1) = (row[2 * t], row[2 * t + 1], row[2 * t + 2], row[2 * t + 3]);
-                x4[0] -= x0 * x1;
-                x4[1] -= x0 * y1;
-                x4[2] -= y0 * x1;
-                x4[3] -= y0 * y1;
+            let st = &mut self.comps[c];
+            let cs = comp.cov.as_slice();
+            extend_pair(&st.chol, &mut st.pairs[t & 1], cs, d, &self.obs, t);
+            if next {
+                extend_pair(&st.chol, &mut st.pairs[(t + 1) & 1], cs, d, &self.obs, t + 1);
             }
+            let w = &mut self.window[c];
+            let a = &st.pairs[t & 1].rows;
+            let (m0, b0) = pair_marginal(comp, d, t, a, &st.alpha);
+            w.means[0] = m0;
+            w.blocks[0] = b0;
+            if next {
+                let b = &st.pairs[(t + 1) & 1].rows;
+                let (m1, b1) = pair_marginal(comp, d, t + 1, b, &st.alpha);
+                w.means[1] = m1;
+                w.blocks[1] = b1;
+                w.cross = pair_cross(comp, d, t, a, b);
+            }
+            w.t = t;
         }
-        for b in &mut blocks {
-            *b = psd2(*b);
-        }
-        ComponentMarginals {
-            means: (0..t_len).map(|t| [mean[2 * t], mean[2 * t + 1]]).collect(),
-            blocks,
-            cross,
+    }
+
+    /// Mean and covariance of `y_t` under `c` from the step window, if it holds `t`.
+    #[inline]
+    fn window_marginal(&self, c: usize, t: usize) -> Option<(Point, Sym2)> {
+        let w = &self.window[c];
+        let w0 = w.t;
+        if w0 == NO_TIME {
+            None
+        } else if t == w0 {
+            Some((w.means[0], w.blocks[0]))
+        } else if t == w0 + 1 && t < self.model.t_len() {
+            Some((w.means[1], w.blocks[1]))
+        } else {
+            None
         }
     }
 
@@ -483,8 +774,14 @@ impl Belief {
     /// Posterior mean and 2 x 2 covariance of `y_t` under component `c`.
     pub fn marginal(&self, c: usize, t: usize) -> Result<(Vector2<f64>, Matrix2<f64>), BeliefError> {
         self.check_t(t)?;
-        let m = self.component_marginals(c)?;
-        let (mu, s) = (m.mean(t), m.cov(t));
+        self.check_c(c)?;
+        let (mu, s) = match self.window_marginal(c, t) {
+            Some(v) => v,
+            None => {
+                let m = self.component_marginals(c)?;
+                (m.mean(t), m.cov(t))
+            }
+        };
         Ok((Vector2::new(mu[0], mu[1]), Matrix2::new(s[0], s[1], s[1], s[2])))
     }
 
@@ -498,9 +795,15 @@ impl Belief {
                 t_len: self.model.t_len(),
             });
         }
-        let m = self.component_marginals(c)?;
-        let (a, b, x) = (m.cov(t), m.cov(t + 1), m.cross(t));
-        let (m0, m1) = (m.mean(t), m.mean(t + 1));
+        self.check_c(c)?;
+        let w = &self.window[c];
+        let ((a, b, x), (m0, m1)) = match w.t {
+            w0 if w0 == t => ((w.blocks[0], w.blocks[1], w.cross), (w.means[0], w.means[1])),
+            _ => {
+                let m = self.component_marginals(c)?;
+                ((m.cov(t), m.cov(t + 1), m.cross(t)), (m.mean(t), m.mean(t + 1)))
+            }
+        };
         #[rustfmt::skip]
         let cov = Matrix4::new(
             a[0], a[1], x[0], x[1],
@@ -622,8 +925,19 @@ impl Belief {
         let per_comp: usize = self
             .comps
             .iter()
-            .map(|s| s.chol.heap_bytes() + s.alpha.capacity() * f)
+            .map(|s| {
+                s.chol.heap_bytes()
+                    + s.alpha.capacity() * f
+                    + s.pairs.iter().map(|p| p.rows.capacity() * 2 * f).sum::<usize>()
+            })
             .sum();
+        let scratch = (self.scratch.terms.capacity()
+            + self.scratch.gammas.capacity()
+            + self.scratch.log_weights.capacity()
+            + self.scratch.weights.capacity()
+            + self.scratch.homotopic.capacity())
+            * f
+            + self.scratch.rho_before.capacity() * std::mem::size_of::<i32>();
         let cache: usize = self
             .cache
             .iter()
@@ -631,6 +945,8 @@ impl Belief {
             .map(|m| m.means.capacity() * 2 * f + m.blocks.capacity() * 3 * f + m.cross.capacity() * 4 * f)
             .sum();
         per_comp
+            + scratch
+            + self.window.capacity() * std::mem::size_of::<WindowMarginals>()
             + cache
             + self.measurements.capacity() * std::mem::size_of::<Measurement>()
             + (self.gammas.capacity() + self.homotopic.capacity() + 2 * self.weights.capacity()) * f

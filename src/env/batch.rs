@@ -275,6 +275,17 @@ impl<B: Posterior> BatchEnv<B> {
         Ok(())
     }
 
+    /// Evaluation metrics of the envs where `mask[i]` (None elsewhere, and for envs never
+    /// reset), computed in parallel.
+    pub fn metrics_where(&self, mask: &[bool]) -> Result<Vec<Option<super::EpisodeMetrics>>, EnvError> {
+        self.check("metrics_mask", mask.len(), self.len())?;
+        self.slots
+            .par_iter()
+            .zip(mask.par_iter())
+            .map(|(s, &m)| if m { s.env.metrics().map(Some) } else { Ok(None) })
+            .collect()
+    }
+
     /// Heap bytes held by the envs beyond the shared state (mean per env).
     pub fn heap_bytes_per_env(&self) -> usize {
         self.slots.iter().map(|s| s.env.heap_bytes()).sum::<usize>() / self.len()

@@ -45,7 +45,10 @@ impl Posterior for Belief {
         self.model().classes()
     }
     fn update(&mut self, robot: Point, t: usize, z: Option<Point>) -> Result<(), String> {
-        Belief::update(self, robot, t, z).map(|_| ()).map_err(|e| e.to_string())
+        self.update_in_place(robot, t, z).map(|_| ()).map_err(|e| e.to_string())
+    }
+    fn prepare(&mut self, t: usize, all_components: bool) {
+        self.prepare_window(t, !all_components);
     }
     fn weights(&self) -> &[f64] {
         Belief::weights(self)

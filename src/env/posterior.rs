@@ -36,6 +36,11 @@ pub trait Posterior: MixtureView + Clone + Send + Sync {
     /// Component weights of the ground-truth mixture: the model conditioned on the whole
     /// `trajectory` (the reference of the weight KLD, paper eq. 15).
     fn ground_truth_weights(&self, prepared: &Self::GroundTruth, trajectory: &[Point]) -> Vec<f64>;
+    /// Get ready to be read at times `t` and `t + 1` (the step window): the env calls this
+    /// before reading marginals and joints of those times, so an implementation can compute
+    /// just them, for every component (`all_components`) or only for those of positive
+    /// weight. Reads of other components and times must still work. Default: nothing to do.
+    fn prepare(&mut self, _t: usize, _all_components: bool) {}
     /// Heap memory held by this belief, in bytes (for the memory budget of batched envs).
     fn heap_bytes(&self) -> usize {
         0

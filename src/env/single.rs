@@ -360,6 +360,7 @@ impl<B: Posterior> TrackingEnv<B> {
         let metric = sh.config.reward_mode == RewardMode::Metric;
         let mut old_total = 0.0;
         if metric {
+            self.belief.prepare(t, true);
             old_total = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
             if let Some(z) = z {
                 let r = sensor.noise_var(((robot[0] - z[0]).powi(2) + (robot[1] - z[1]).powi(2)).sqrt());
@@ -393,6 +394,7 @@ impl<B: Posterior> TrackingEnv<B> {
     fn write_obs(&mut self, out: &mut [f32]) {
         let sh = &self.shared;
         let Some(ep) = self.ep.as_ref() else { return };
+        self.belief.prepare(ep.t, false);
         if sh.config.gain_map {
             let t_next = ep.t + 1;
             if t_next < sh.t_len() {

@@ -16,19 +16,26 @@ use crate::scene::Ray;
 /// Smallest standard deviation used (m); below it a coordinate is treated as known.
 const SD_FLOOR: f64 = 1e-9;
 
+/// Standard scores beyond which an event is treated as impossible: `Phi(-Z_NEGLIGIBLE) < 7.7e-24`.
+pub const Z_NEGLIGIBLE: f64 = 10.0;
+
 /// Probabilities of crossing `ray` rightwards (`+k`) and leftwards (`-k`) between t and t+1,
 /// for a component with joint mean `m` and covariance `s` over `(x_t, y_t, x_{t+1}, y_{t+1})`.
+///
+/// Cheap bounds come before the bivariate normal: with `u = (a - mu_x,t) / sd_x,t` and
+/// `v = (a - mu_x,t+1) / sd_x,t+1`, a crossing in either direction needs `x_t` and `x_{t+1}` on
+/// opposite sides of `a`, so both probabilities are below `Phi(-Z_NEGLIGIBLE)` when `u` and
+/// `v` are both beyond `±Z_NEGLIGIBLE` on the same side; likewise when the crossing height is
+/// more than `Z_NEGLIGIBLE` standard deviations off the ray. Both are then returned as 0
+/// (the full evaluation would give 0 up to rounding: `1 - Phi(10)` is far below the `1e-16`
+/// resolution of the distribution functions near 1).
 pub fn crossing_probs(m: &Vector4<f64>, s: &Matrix4<f64>, ray: &Ray) -> (f64, f64) {
     let a = ray.origin[0];
     let s1 = s[(0, 0)].max(0.0).sqrt().max(SD_FLOOR);
     let s2 = s[(2, 2)].max(0.0).sqrt().max(SD_FLOOR);
     let u = (a - m[0]) / s1;
     let v = (a - m[2]) / s2;
-    let rho = (s[(0, 2)] / (s1 * s2)).clamp(-1.0, 1.0);
-    let both_left = bvn_lower(u, v, rho);
-    let right = (norm_cdf(u) - both_left).max(0.0);
-    let left = (norm_cdf(v) - both_left).max(0.0);
-    if right + left <= 0.0 {
+    if (u > Z_NEGLIGIBLE && v > Z_NEGLIGIBLE) || (u < -Z_NEGLIGIBLE && v < -Z_NEGLIGIBLE) {
         return (0.0, 0.0);
     }
     let dx = m[2] - m[0];
@@ -41,7 +48,18 @@ pub fn crossing_probs(m: &Vector4<f64>, s: &Matrix4<f64>, ray: &Ray) -> (f64, f6
     let mean_y = w0 * m[1] + w1 * m[3];
     let var_y = w0 * w0 * s[(1, 1)] + w1 * w1 * s[(3, 3)] + 2.0 * w0 * w1 * s[(1, 3)];
     let sd_y = var_y.max(0.0).sqrt().max(SD_FLOOR);
-    let on_ray = (norm_cdf((ray.top - mean_y) / sd_y) - norm_cdf((ray.origin[1] - mean_y) / sd_y)).max(0.0);
+    let (lo, hi) = ((ray.origin[1] - mean_y) / sd_y, (ray.top - mean_y) / sd_y);
+    if lo > Z_NEGLIGIBLE || hi < -Z_NEGLIGIBLE {
+        return (0.0, 0.0);
+    }
+    let on_ray = (norm_cdf(hi) - norm_cdf(lo)).max(0.0);
+    if on_ray <= 0.0 {
+        return (0.0, 0.0);
+    }
+    let rho = (s[(0, 2)] / (s1 * s2)).clamp(-1.0, 1.0);
+    let both_left = bvn_lower(u, v, rho);
+    let right = (norm_cdf(u) - both_left).max(0.0);
+    let left = (norm_cdf(v) - both_left).max(0.0);
     (right * on_ray, left * on_ray)
 }
 
@@ -102,6 +120,67 @@ mod tests {
                 assert!((p - q).abs() <= 3.0 * se + 2e-3, "analytic {p} vs MC {q}");
             }
         }
+    }
+
+    /// The evaluation without the cheap bounds.
+    fn unbounded(m: &Vector4<f64>, s: &Matrix4<f64>, ray: &Ray) -> (f64, f64) {
+        let a = ray.origin[0];
+        let s1 = s[(0, 0)].max(0.0).sqrt().max(SD_FLOOR);
+        let s2 = s[(2, 2)].max(0.0).sqrt().max(SD_FLOOR);
+        let (u, v) = ((a - m[0]) / s1, (a - m[2]) / s2);
+        let rho = (s[(0, 2)] / (s1 * s2)).clamp(-1.0, 1.0);
+        let both_left = bvn_lower(u, v, rho);
+        let right = (norm_cdf(u) - both_left).max(0.0);
+        let left = (norm_cdf(v) - both_left).max(0.0);
+        let dx = m[2] - m[0];
+        let frac = if dx.abs() > 1e-12 {
+            ((a - m[0]) / dx).clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
+        let (w0, w1) = (1.0 - frac, frac);
+        let mean_y = w0 * m[1] + w1 * m[3];
+        let var_y = w0 * w0 * s[(1, 1)] + w1 * w1 * s[(3, 3)] + 2.0 * w0 * w1 * s[(1, 3)];
+        let sd_y = var_y.max(0.0).sqrt().max(SD_FLOOR);
+        let on_ray = (norm_cdf((ray.top - mean_y) / sd_y) - norm_cdf((ray.origin[1] - mean_y) / sd_y)).max(0.0);
+        (right * on_ray, left * on_ray)
+    }
+
+    #[test]
+    fn cheap_bounds_change_nothing_above_rounding() {
+        let ray = Ray {
+            obstacle: 1,
+            origin: [0.0, 0.0],
+            top: 10.0,
+        };
+        let mut skipped = 0;
+        let mut s = Matrix4::identity() * 0.25;
+        for (i, j, c) in [(0, 2, 0.24), (1, 3, 0.2), (0, 1, 0.05), (2, 3, 0.05)] {
+            s[(i, j)] = c;
+            s[(j, i)] = c;
+        }
+        for kx in -60..=60 {
+            for ky in -30..=30 {
+                let x0 = kx as f64 * 0.1;
+                let y = ky as f64 * 0.2;
+                for dx in [-0.9, -0.3, 0.0, 0.4, 1.0] {
+                    let m = Vector4::new(x0, y, x0 + dx, y + 0.1);
+                    let (a, b) = crossing_probs(&m, &s, &ray);
+                    let (fa, fb) = unbounded(&m, &s, &ray);
+                    assert!(
+                        (a - fa).abs() <= 1e-15 && (b - fb).abs() <= 1e-15,
+                        "{m:?}: {a} {b} vs {fa} {fb}"
+                    );
+                    if a == 0.0 && b == 0.0 && fa + fb > 0.0 {
+                        skipped += 1;
+                    }
+                    if fa + fb > 1e-12 {
+                        assert_eq!((a, b), (fa, fb), "{m:?}");
+                    }
+                }
+            }
+        }
+        assert!(skipped > 0);
     }
 
     #[test]

@@ -77,11 +77,28 @@ impl Scene {
 
 /// The partial signature `rho_t` of a growing polyline, kept reduced as points arrive
 /// (the paper's rough path through the measurements, joined in time order).
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Default, PartialEq)]
 pub struct PartialSignature {
     last: Option<Point>,
     word: Word,
     scratch: Vec<i32>,
+}
+
+impl Clone for PartialSignature {
+    fn clone(&self) -> Self {
+        PartialSignature {
+            last: self.last,
+            word: self.word.clone(),
+            scratch: self.scratch.clone(),
+        }
+    }
+
+    /// Reuses the buffers of `self`.
+    fn clone_from(&mut self, src: &Self) {
+        self.last = src.last;
+        self.word.0.clone_from(&src.word.0);
+        self.scratch.clone_from(&src.scratch);
+    }
 }
 
 impl PartialSignature {

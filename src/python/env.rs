@@ -799,4 +799,39 @@ impl PyBatchCore {
     fn heap_bytes_per_env(&self) -> usize {
         self.batch.heap_bytes_per_env()
     }
+
+    /// Evaluation metrics of the envs where `mask` (bool, N), computed in parallel with the
+    /// GIL released: `(ade, weight_kld, success, n_detections)` as four (N,) arrays, zero
+    /// where the mask is False.
+    #[allow(clippy::type_complexity)]
+    fn metrics_batch<'py>(
+        &self,
+        py: Python<'py>,
+        mask: PyReadonlyArray1<'_, bool>,
+    ) -> PyResult<(
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<bool>>,
+        Bound<'py, PyArray1<i64>>,
+    )> {
+        let mask = mask.as_slice().map_err(|e| bad(py, e))?;
+        let batch = &self.batch;
+        let ms = guard(|| py.detach(|| batch.metrics_where(mask)).map_err(to_py_err))?;
+        let n = ms.len();
+        let (mut ade, mut kld, mut ok, mut det) = (vec![0.0; n], vec![0.0; n], vec![false; n], vec![0i64; n]);
+        for (i, m) in ms.iter().enumerate() {
+            if let Some(m) = m {
+                ade[i] = m.ade;
+                kld[i] = m.weight_kld;
+                ok[i] = m.success;
+                det[i] = m.n_detections as i64;
+            }
+        }
+        Ok((
+            PyArray1::from_vec(py, ade),
+            PyArray1::from_vec(py, kld),
+            PyArray1::from_vec(py, ok),
+            PyArray1::from_vec(py, det),
+        ))
+    }
 }

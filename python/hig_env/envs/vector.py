@@ -98,6 +98,8 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         self._pending = np.zeros(self.num_envs, dtype=bool)
         self._true_sig = np.array([""] * self.num_envs, dtype=object)
         self._rew = np.zeros(self.num_envs, dtype=np.float64)
+        self._every = np.ones(self.num_envs, dtype=np.bool_)
+        self._source = np.full(self.num_envs, self.data_source, dtype=object)
 
     # -- seeding -------------------------------------------------------------------------
 
@@ -231,9 +233,9 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         return {name: obs[:, sl] for name, sl in self._slices}
 
     def _infos(self, terminated: npt.NDArray[np.bool_] | None) -> dict[str, Any]:
-        n = self.num_envs
         t, det, nm, ood, mapc = self.core.status()
-        every = np.ones(n, dtype=np.bool_)
+        # One shared mask for the keys every sub-env has (a fresh copy per call).
+        every = self._every.copy()
         info: dict[str, Any] = {
             "t": t,
             "_t": every,
@@ -247,22 +249,18 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             "_map_signature": every,
             "true_signature": self._true_sig.copy(),
             "_true_signature": every,
-            "data_source": np.array([self.data_source] * n, dtype=object),
+            "data_source": self._source.copy(),
             "_data_source": every,
         }
         if terminated is not None and terminated.any():
-            idx = np.flatnonzero(terminated)
-            cols: dict[str, npt.NDArray[Any]] = {
-                "ade": np.zeros(n, dtype=np.float64),
-                "weight_kld": np.zeros(n, dtype=np.float64),
-                "success": np.zeros(n, dtype=np.bool_),
-                "n_detections": np.zeros(n, dtype=np.int64),
-            }
-            for i in idx:
-                m = self.core.metrics(int(i))
-                for k in cols:
-                    cols[k][i] = m[k]
-            for k, v in cols.items():
+            # The metrics of every finished episode at once, in parallel in Rust.
+            ade, kld, success, n_det = self.core.metrics_batch(terminated)
+            for k, v in (
+                ("ade", ade),
+                ("weight_kld", kld),
+                ("success", success),
+                ("n_detections", n_det),
+            ):
                 info[k] = v
                 info[f"_{k}"] = terminated.copy()
         return info

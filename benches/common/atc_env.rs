@@ -1,0 +1,72 @@
+//! The ATC env of the env benches and of `examples/env_profile.rs`: the model fitted on the
+//! real ATC training split of the shared data folder when present (else on the synthetic ATC
+//! data), the env replaying the training split as `HomotopicTracking-ATC-v0` does by default.
+//! The fitted model is kept in `target/bench-models/` so repeated runs do not refit it.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use hig_env::belief::Belief;
+use hig_env::belief::{HomotopicModel, ModelConfig};
+use hig_env::data::{load_dataset, Dataset, LoadRequest};
+use hig_env::env::{EnvConfig, EnvShared};
+use hig_env::Scene;
+
+/// The shared real-data folder: `$HIG_ENV_SHARED_DATA`, else `shared/data` beside the
+/// repository (or one of its parents).
+pub fn shared_data() -> Option<PathBuf> {
+    if let Some(d) = std::env::var_os("HIG_ENV_SHARED_DATA") {
+        return Some(PathBuf::from(d)).filter(|p| p.is_dir());
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .ancestors()
+        .skip(1)
+        .map(|a| a.join("shared").join("data"))
+        .find(|p| p.is_dir())
+}
+
+/// The (train, test) datasets of `scene` (real when the shared folder holds the scene) and
+/// whether they are real.
+pub fn datasets(scene: &str) -> (Dataset, Dataset, bool) {
+    let sc = Scene::builtin(scene).expect("built-in scene");
+    let mut req = LoadRequest::for_scene(&sc);
+    let dir = shared_data().filter(|d| d.join(scene).is_dir());
+    let real = dir.is_some();
+    req.data_dir = dir;
+    let (train, test) = load_dataset(&sc, &req).expect("dataset");
+    (train, test, real)
+}
+
+/// The model of `scene` fitted on `train` (default settings), cached under `target/`.
+pub fn model(scene: &str, train: &Dataset, real: bool) -> Arc<HomotopicModel> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("target")
+        .join("bench-models");
+    let kind = if real { "real" } else { "synthetic" };
+    let path = dir.join(format!("{scene}-{kind}-{}.model", train.len()));
+    if let Ok(m) = HomotopicModel::load(&path) {
+        if m.classes() == train.classes.as_slice() && m.t_len() == train.t_len {
+            return Arc::new(m);
+        }
+    }
+    let m = HomotopicModel::fit(train, &ModelConfig::default()).expect("model fit");
+    let _ = std::fs::create_dir_all(&dir);
+    let _ = m.save(&path);
+    Arc::new(m)
+}
+
+/// Shared state of envs of `scene` over its training split with `config`; prints what it is.
+pub fn shared(scene: &str, config: EnvConfig) -> Arc<EnvShared<Belief>> {
+    let (train, _test, real) = datasets(scene);
+    let m = model(scene, &train, real);
+    eprintln!(
+        "{scene} env on {} data: {} trajectories, {} classes, {} components, T = {}",
+        if real { "real" } else { "synthetic" },
+        train.len(),
+        m.classes().len(),
+        m.n_components(),
+        m.t_len()
+    );
+    Arc::new(EnvShared::from_model(config, m, Arc::new(train)).expect("env shared state"))
+}

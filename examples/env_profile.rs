@@ -1,0 +1,135 @@
+//! Drive the ATC env for profiling and quick throughput numbers (core only, no Python).
+//!
+//! ```text
+//! cargo run --release --example env_profile -- [single|batch|sense|move|always] [STEPS] [NUM_ENVS]
+//! ```
+//!
+//! * `single`: one env, uniformly random Discrete(18) actions (half of them sense), resets
+//!   included, the default;
+//! * `batch`: `NUM_ENVS` envs (default 64) stepped together by [`BatchEnv`] (rayon threads,
+//!   `RAYON_NUM_THREADS` sets how many), `STEPS` counts sub-env steps;
+//! * `sense` / `move`: one env that always senses / never senses (random headings);
+//! * `always`: one env that follows the pedestrian and senses at every step (the detection-heavy
+//!   worst case of the belief's memory).
+//!
+//! Prints steps per second and the heap held per env. Under `valgrind --tool=callgrind` use a
+//! small `STEPS` (a few thousand).
+
+#[path = "../benches/common/atc_env.rs"]
+mod atc_env;
+
+use std::time::Instant;
+
+use hig_env::env::{Autoreset, BatchEnv, BatchOut, EnvConfig, TrackingEnv};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let mode = args.get(1).map_or("single", |s| s.as_str()).to_string();
+    let steps: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(20_000);
+    let n_envs: usize = args.get(3).and_then(|s| s.parse().ok()).unwrap_or(64);
+    let sh = atc_env::shared("atc", EnvConfig::default());
+    let d = sh.layout.len;
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    if mode == "batch" {
+        let mut batch = BatchEnv::new(sh.clone(), n_envs, Autoreset::NextStep, None).unwrap();
+        let seeds: Vec<u64> = (0..n_envs as u64).collect();
+        let mut obs = vec![0.0f32; n_envs * d];
+        let (mut rew, mut term, mut trunc, mut reset) = (
+            vec![0.0; n_envs],
+            vec![false; n_envs],
+            vec![false; n_envs],
+            vec![false; n_envs],
+        );
+        batch.reset(&seeds, None, None, &mut obs).unwrap();
+        let calls = steps.div_ceil(n_envs);
+        let acts: Vec<Vec<i64>> = (0..64)
+            .map(|_| (0..n_envs).map(|_| rng.random_range(0..18)).collect())
+            .collect();
+        let t0 = Instant::now();
+        for k in 0..calls {
+            let out = BatchOut {
+                obs: &mut obs,
+                rewards: &mut rew,
+                terminated: &mut term,
+                truncated: &mut trunc,
+                reset: &mut reset,
+                final_obs: &mut [],
+            };
+            batch.step(&acts[k % 64], &[], &seeds, out).unwrap();
+        }
+        let dt = t0.elapsed().as_secs_f64();
+        println!(
+            "batch {n_envs} envs, {} threads: {:.0} sub-env steps/s ({} steps in {dt:.3} s), heap/env {} KiB",
+            rayon::current_num_threads(),
+            (calls * n_envs) as f64 / dt,
+            calls * n_envs,
+            batch.heap_bytes_per_env() / 1024
+        );
+        return;
+    }
+    let mut env = TrackingEnv::new(sh.clone());
+    let mut o = vec![0.0f32; d];
+    let mut seed = 0u64;
+    env.reset(seed, None, &mut o).unwrap();
+    let mut peak = env.heap_bytes();
+    let (mut nz, mut nz_big, mut nd, mut dead) = (0usize, 0usize, 0usize, 0usize);
+    let t0 = Instant::now();
+    for _ in 0..steps {
+        let a: i64 = match mode.as_str() {
+            "sense" => rng.random_range(9..18),
+            "move" => rng.random_range(0..9),
+            "always" => {
+                // Head towards the pedestrian's next position and sense.
+                let y = env.trajectory().unwrap()[(env.t() + 1).min(sh.t_len() - 1)];
+                let p = env.robot().unwrap();
+                let (dx, dy) = (y[0] - p[0], y[1] - p[1]);
+                if dx.hypot(dy) < 0.5 {
+                    9
+                } else {
+                    let k = ((dy.atan2(dx) / std::f64::consts::FRAC_PI_4).round() as i64).rem_euclid(8);
+                    10 + k
+                }
+            }
+            _ => rng.random_range(0..18),
+        };
+        let r = env.step(a, &[], &mut o).unwrap();
+        if std::env::var_os("COUNT_W").is_some() {
+            let w = env.belief().weights();
+            nz += w.iter().filter(|&&x| x > 0.0).count();
+            nz_big += w.iter().filter(|&&x| x > 1e-12).count();
+            nd += env.belief().n_detections();
+            let hb = env.belief().homotopic_belief();
+            dead += env
+                .belief()
+                .model()
+                .components()
+                .iter()
+                .filter(|c| hb[c.class] <= 0.0)
+                .count();
+        }
+        if r.terminated {
+            peak = peak.max(env.heap_bytes());
+            seed += 1;
+            env.reset(seed, None, &mut o).unwrap();
+        }
+    }
+    let dt = t0.elapsed().as_secs_f64();
+    if std::env::var_os("COUNT_W").is_some() {
+        println!(
+            "mean components with w > 0: {:.1}, w > 1e-12: {:.1}, mean detections {:.1}, ruled out by rho {:.1}",
+            nz as f64 / steps as f64,
+            nz_big as f64 / steps as f64,
+            nd as f64 / steps as f64,
+            dead as f64 / steps as f64
+        );
+    }
+    peak = peak.max(env.heap_bytes());
+    println!(
+        "{mode}: {:.0} steps/s ({steps} steps in {dt:.3} s, {} episodes), peak heap/env {} KiB",
+        steps as f64 / dt,
+        seed + 1,
+        peak / 1024
+    );
+}
