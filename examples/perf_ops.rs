@@ -1,0 +1,137 @@
+//! Instruction counts of the SPEC section 9 operations on the ATC env: one operation run `N`
+//! times inside `measured`, for
+//!
+//! ```text
+//! valgrind --tool=callgrind --toggle-collect='*measured*' \
+//!     target/release/examples/perf_ops OP N
+//! ```
+//!
+//! (instructions per operation = collected / N). `OP` is one of `heatcube_hig`, `heatcube_mig`
+//! (the cube after the initial detection, marginal cache cold), `update_detection`,
+//! `update_miss` (belief with 10 detections), `replan` (heatcube + nodes + MCTS 5000 at t = 0),
+//! `episode` (the paper's protocol, MCTS 5000, trajectories 0, 1, ..), `env_single` (random
+//! Discrete(18) steps, resets included), `env_batch64` (batched steps of 64 envs, one thread
+//! under callgrind). Without valgrind it prints the wall time per operation.
+
+#[path = "../benches/common/atc_env.rs"]
+mod atc_env;
+
+use std::hint::black_box;
+use std::sync::Arc;
+use std::time::Instant;
+
+use hig_env::belief::Belief;
+use hig_env::env::{
+    plan_next, run_reference, Autoreset, BatchEnv, BatchOut, EnvConfig, EnvShared, PlanConfig, TrackingEnv,
+};
+use hig_env::gain::heatcube::for_belief;
+use hig_env::gain::GainKind;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+struct Inputs {
+    sh: Arc<EnvShared<Belief>>,
+    beliefs: Vec<Belief>,
+    acts: Vec<i64>,
+}
+
+#[inline(never)]
+fn measured(op: &str, n: usize, inp: &mut Inputs) {
+    let sh = inp.sh.clone();
+    let truth = &sh.data.trajectories[0];
+    let cfg = PlanConfig::new("homotopic", "mcts", 5000, 0.8, 3).unwrap();
+    match op {
+        "heatcube_hig" | "heatcube_mig" => {
+            let kind = if op == "heatcube_hig" {
+                GainKind::Homotopic
+            } else {
+                GainKind::Metric
+            };
+            for b in &inp.beliefs {
+                black_box(for_belief(b, kind, 0));
+            }
+        }
+        "update_detection" | "update_miss" => {
+            let z = truth[50];
+            let det = (op == "update_detection").then_some(z);
+            for b in &mut inp.beliefs {
+                black_box(b.update([z[0] + 1.5, z[1]], 50, det).unwrap());
+            }
+        }
+        "replan" => {
+            let robot = [truth[0][0] + 0.01, truth[0][1] + 0.01];
+            for b in &inp.beliefs {
+                black_box(plan_next(b, robot, 0, sh.config.robot_speed, &cfg).unwrap());
+            }
+        }
+        "episode" => {
+            for i in 0..n {
+                black_box(run_reference(&sh, i as u64, i % sh.data.len(), &cfg).unwrap());
+            }
+        }
+        "env_single" => {
+            let mut env = TrackingEnv::new(sh.clone());
+            let mut o = vec![0.0f32; sh.layout.len];
+            let mut seed = 0;
+            env.reset(seed, None, &mut o).unwrap();
+            for k in 0..n {
+                if env.step(inp.acts[k % inp.acts.len()], &[], &mut o).unwrap().terminated {
+                    seed += 1;
+                    env.reset(seed, None, &mut o).unwrap();
+                }
+            }
+        }
+        "env_batch64" => {
+            let m = 64;
+            let d = sh.layout.len;
+            let mut batch = BatchEnv::new(sh.clone(), m, Autoreset::NextStep, None).unwrap();
+            let seeds: Vec<u64> = (0..m as u64).collect();
+            let mut obs = vec![0.0f32; m * d];
+            let (mut rew, mut term, mut trunc, mut reset) =
+                (vec![0.0; m], vec![false; m], vec![false; m], vec![false; m]);
+            batch.reset(&seeds, None, None, &mut obs).unwrap();
+            for k in 0..n {
+                let off = (k * m) % (inp.acts.len() - m);
+                let out = BatchOut {
+                    obs: &mut obs,
+                    rewards: &mut rew,
+                    terminated: &mut term,
+                    truncated: &mut trunc,
+                    reset: &mut reset,
+                    final_obs: &mut [],
+                };
+                batch.step(&inp.acts[off..off + m], &[], &seeds, out).unwrap();
+            }
+        }
+        other => panic!("unknown operation {other:?}"),
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let op = args.get(1).map_or("env_single", |s| s.as_str()).to_string();
+    let n: usize = args.get(2).and_then(|s| s.parse().ok()).unwrap_or(100);
+    let sh = atc_env::shared("atc", EnvConfig::default());
+    let truth = sh.data.trajectories[0].clone();
+    let mut b0 = sh.prior.clone();
+    b0.update([truth[0][0] + 0.01, truth[0][1] + 0.01], 0, Some(truth[0])).unwrap();
+    let beliefs = match op.as_str() {
+        "heatcube_hig" | "heatcube_mig" | "replan" => vec![b0; n],
+        "update_detection" | "update_miss" => {
+            let mut b = sh.prior.clone();
+            for t in (0..50).step_by(5) {
+                b.update([truth[t][0] + 1.0, truth[t][1]], t, Some(truth[t])).unwrap();
+            }
+            b.reserve(1);
+            vec![b; n]
+        }
+        _ => Vec::new(),
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let acts = (0..4096).map(|_| rng.random_range(0..18)).collect();
+    let mut inp = Inputs { sh, beliefs, acts };
+    let t0 = Instant::now();
+    measured(&op, n, &mut inp);
+    let dt = t0.elapsed().as_secs_f64();
+    println!("{op}: {n} x in {dt:.3} s, {:.3} us each", dt / n as f64 * 1e6);
+}
