@@ -14,7 +14,7 @@ use super::bvn::{bvn_lower, norm_cdf};
 use crate::scene::Ray;
 
 /// Smallest standard deviation used (m); below it a coordinate is treated as known.
-const SD_FLOOR: f64 = 1e-9;
+pub(crate) const SD_FLOOR: f64 = 1e-9;
 
 /// Standard scores beyond which an event is treated as impossible: `Phi(-Z_NEGLIGIBLE) < 7.7e-24`.
 pub const Z_NEGLIGIBLE: f64 = 10.0;
