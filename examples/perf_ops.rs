@@ -114,7 +114,8 @@ fn main() {
     let sh = atc_env::shared("atc", EnvConfig::default());
     let truth = sh.data.trajectories[0].clone();
     let mut b0 = sh.prior.clone();
-    b0.update([truth[0][0] + 0.01, truth[0][1] + 0.01], 0, Some(truth[0])).unwrap();
+    b0.update([truth[0][0] + 0.01, truth[0][1] + 0.01], 0, Some(truth[0]))
+        .unwrap();
     let beliefs = match op.as_str() {
         "heatcube_hig" | "heatcube_mig" | "replan" => vec![b0; n],
         "update_detection" | "update_miss" => {
