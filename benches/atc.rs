@@ -37,7 +37,8 @@ fn bench(c: &mut Criterion) {
 
     // Heatcubes after the initial detection at t = 0.
     let mut b0 = prior.clone();
-    b0.update([truth[0][0] + 0.01, truth[0][1] + 0.01], 0, Some(truth[0])).unwrap();
+    b0.update([truth[0][0] + 0.01, truth[0][1] + 0.01], 0, Some(truth[0]))
+        .unwrap();
     let mut g = c.benchmark_group("heatcube");
     g.sample_size(20).measurement_time(Duration::from_secs(3));
     for (name, kind) in [("hig_t0", GainKind::Homotopic), ("mig_t0", GainKind::Metric)] {
@@ -50,7 +51,11 @@ fn bench(c: &mut Criterion) {
         );
         // A fresh clone per iteration, so the marginal cache is rebuilt as after an update.
         g.bench_function(name, |bch| {
-            bch.iter_batched(|| b0.clone(), |b| black_box(for_belief(&b, kind, 0)), BatchSize::SmallInput)
+            bch.iter_batched(
+                || b0.clone(),
+                |b| black_box(for_belief(&b, kind, 0)),
+                BatchSize::SmallInput,
+            )
         });
     }
     g.finish();
@@ -105,7 +110,13 @@ fn bench(c: &mut Criterion) {
     let planner = Planner::default();
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     g.bench_function("mcts5000_only", |bch| {
-        bch.iter(|| black_box(planner.plan(RobotState { pos: robot, t: 0 }, &nodes, &motion, &mut rng).unwrap()))
+        bch.iter(|| {
+            black_box(
+                planner
+                    .plan(RobotState { pos: robot, t: 0 }, &nodes, &motion, &mut rng)
+                    .unwrap(),
+            )
+        })
     });
     g.finish();
 

@@ -8,7 +8,8 @@
 //!
 //! (instructions per operation = collected / N). `OP` is one of `heatcube_hig`, `heatcube_mig`
 //! (the cube after the initial detection, marginal cache cold), `update_detection`,
-//! `update_miss` (belief with 10 detections), `replan` (heatcube + nodes + MCTS 5000 at t = 0),
+//! `update_miss` (belief with 10 detections), `all_marginals` (every component's marginals at
+//! every time, the cache a heatcube reads, on that belief), `replan` (heatcube + nodes + MCTS 5000 at t = 0),
 //! `episode` (the paper's protocol, MCTS 5000, trajectories 0, 1, ..), `env_single` (random
 //! Discrete(18) steps, resets included), `env_batch64` (batched steps of 64 envs, one thread
 //! under callgrind). Without valgrind it prints the wall time per operation.
@@ -48,7 +49,18 @@ fn measured(op: &str, n: usize, inp: &mut Inputs) {
                 GainKind::Metric
             };
             for b in &inp.beliefs {
-                black_box(for_belief(b, kind, 0));
+                let cube = black_box(for_belief(b, kind, 0));
+                if std::env::var_os("PERF_OPS_PRINT").is_some() {
+                    let nz = cube.values.iter().filter(|&&v| v > 0.0).count();
+                    let sum: f64 = cube.values.iter().sum();
+                    println!("cube max {:e} sum {:e} nonzero {nz}", cube.max(), sum);
+                    println!("weights {:?}", &b.weights()[..6]);
+                }
+            }
+        }
+        "all_marginals" => {
+            for b in &inp.beliefs {
+                b.prepare_marginals();
             }
         }
         "update_detection" | "update_miss" => {
@@ -56,6 +68,15 @@ fn measured(op: &str, n: usize, inp: &mut Inputs) {
             let det = (op == "update_detection").then_some(z);
             for b in &mut inp.beliefs {
                 black_box(b.update([z[0] + 1.5, z[1]], 50, det).unwrap());
+            }
+        }
+        "update_miss_seq" => {
+            // Each belief gets misses at t = 50 .. 99 (a new time every update, caches warm):
+            // 50 updates per belief; the time printed is per belief.
+            for b in &mut inp.beliefs {
+                for (t, z) in truth.iter().enumerate().skip(50) {
+                    black_box(b.update([z[0] + 1.5, z[1]], t, None).unwrap());
+                }
             }
         }
         "replan" => {
@@ -114,16 +135,24 @@ fn main() {
     let sh = atc_env::shared("atc", EnvConfig::default());
     let truth = sh.data.trajectories[0].clone();
     let mut b0 = sh.prior.clone();
-    b0.update([truth[0][0] + 0.01, truth[0][1] + 0.01], 0, Some(truth[0])).unwrap();
+    b0.update([truth[0][0] + 0.01, truth[0][1] + 0.01], 0, Some(truth[0]))
+        .unwrap();
     let beliefs = match op.as_str() {
         "heatcube_hig" | "heatcube_mig" | "replan" => vec![b0; n],
-        "update_detection" | "update_miss" => {
+        "update_detection" | "update_miss" | "all_marginals" | "update_miss_seq" => {
             let mut b = sh.prior.clone();
             for t in (0..50).step_by(5) {
                 b.update([truth[t][0] + 1.0, truth[t][1]], t, Some(truth[t])).unwrap();
             }
-            b.reserve(1);
-            vec![b; n]
+            {
+                (0..n)
+                    .map(|_| {
+                        let mut c = b.clone();
+                        c.reserve(50);
+                        c
+                    })
+                    .collect()
+            }
         }
         _ => Vec::new(),
     };

@@ -28,32 +28,6 @@ impl Clone for PackedCholesky {
     }
 }
 
-/// `sum_j r[j] * b[j]` over the pairs of `b` (both entries at once), with four partial sums
-/// (`j mod 4`) combined as `(s0 + s1) + (s2 + s3)`: independent accumulation chains, a fixed
-/// summation order. Every triangular solve of the belief goes through this one kernel, so
-/// the same numbers come out of every path.
-#[inline]
-fn dot_pairs(r: &[f64], b: &[[f64; 2]]) -> [f64; 2] {
-    let mut acc = [[0.0f64; 2]; 4];
-    let rc = r.chunks_exact(4);
-    let bc = b.chunks_exact(4);
-    let (rr, br) = (rc.remainder(), bc.remainder());
-    for (r4, b4) in rc.zip(bc) {
-        for k in 0..4 {
-            acc[k][0] += r4[k] * b4[k][0];
-            acc[k][1] += r4[k] * b4[k][1];
-        }
-    }
-    for (&rv, bv) in rr.iter().zip(br) {
-        acc[0][0] += rv * bv[0];
-        acc[0][1] += rv * bv[1];
-    }
-    [
-        (acc[0][0] + acc[1][0]) + (acc[2][0] + acc[3][0]),
-        (acc[0][1] + acc[1][1]) + (acc[2][1] + acc[3][1]),
-    ]
-}
-
 impl PackedCholesky {
     /// An empty `0 x 0` factor.
     pub fn new() -> Self {
@@ -123,22 +97,59 @@ impl PackedCholesky {
     }
 
     /// Finish a two-column forward solve whose first `start` rows are already solved: rows
-    /// `start..n` of `L Y = B` (`b` has length `n`), `y_i = (b_i - L[i, ..i] y[..i]) / L[i, i]`.
-    /// Because the factor grows by rows, the solved rows of `L^{-1} B` stay valid when rows
-    /// are appended to `L` (and to `B`): only the new rows need solving.
+    /// `start..n` of `L Y = B` (`b` has length `n`). Because the factor grows by rows, the
+    /// solved rows of `L^{-1} B` stay valid when rows are appended to `L` (and to `B`): only the
+    /// new rows need solving.
+    ///
+    /// Every entry is `y_i = (b_i - L[i, 0] y_0 - L[i, 1] y_1 - ... - L[i, i-1] y_{i-1}) * (1 / L[i, i])`,
+    /// subtracted in that order, exactly as [`PackedCholesky::forward_solve_rows`] does column by
+    /// column, so both give the same numbers. Rows are solved four at a time: their sums over
+    /// the already solved rows run side by side (eight independent chains instead of two).
     pub fn forward_solve2_from(&self, b: &mut [[f64; 2]], start: usize) {
         debug_assert_eq!(b.len(), self.n);
-        for i in start..self.n {
+        let n = self.n;
+        let mut i = start;
+        while i + 4 <= n {
+            let (r0, r1, r2, r3) = (self.row(i), self.row(i + 1), self.row(i + 2), self.row(i + 3));
+            let (done, block) = b.split_at_mut(i);
+            let mut s = [block[0], block[1], block[2], block[3]];
+            for ((((y, &l0), &l1), &l2), &l3) in done.iter().zip(&r0[..i]).zip(&r1[..i]).zip(&r2[..i]).zip(&r3[..i]) {
+                s[0][0] -= l0 * y[0];
+                s[0][1] -= l0 * y[1];
+                s[1][0] -= l1 * y[0];
+                s[1][1] -= l1 * y[1];
+                s[2][0] -= l2 * y[0];
+                s[2][1] -= l2 * y[1];
+                s[3][0] -= l3 * y[0];
+                s[3][1] -= l3 * y[1];
+            }
+            // The triangle inside the block, in the same order.
+            for (k, r) in [r0, r1, r2, r3].into_iter().enumerate() {
+                let mut v = s[k];
+                for (kk, y) in block[..k].iter().enumerate() {
+                    v[0] -= r[i + kk] * y[0];
+                    v[1] -= r[i + kk] * y[1];
+                }
+                let inv = 1.0 / r[i + k];
+                block[k] = [v[0] * inv, v[1] * inv];
+            }
+            i += 4;
+        }
+        for i in i..n {
             let r = self.row(i);
             let (done, rest) = b.split_at_mut(i);
-            let dot = dot_pairs(&r[..i], done);
+            let mut v = rest[0];
+            for (y, &l) in done.iter().zip(&r[..i]) {
+                v[0] -= l * y[0];
+                v[1] -= l * y[1];
+            }
             let inv = 1.0 / r[i];
-            rest[0] = [(rest[0][0] - dot[0]) * inv, (rest[0][1] - dot[1]) * inv];
+            rest[0] = [v[0] * inv, v[1] * inv];
         }
     }
 
     /// Solve `L Y = B` in place, `B` an `n x width` row-major matrix (row `i` at
-    /// `b[i * width..(i + 1) * width]`).
+    /// `b[i * width..(i + 1) * width]`), in the order of [`PackedCholesky::forward_solve2_from`].
     pub fn forward_solve_rows(&self, b: &mut [f64], width: usize) {
         for i in 0..self.n {
             let r = self.row(i);

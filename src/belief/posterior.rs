@@ -215,7 +215,8 @@ impl Clone for ComponentState {
 }
 
 /// Gather the prior covariances `Sigma (2t, o), Sigma (2t + 1, o)` of the observed coordinates
-/// `obs[start..]` (column-major `cs`, dimension `d`) onto `rows` and finish the solve.
+/// `obs[start..]` (from column `o` of the column-major `cs`, dimension `d`, as the all-times
+/// cache does) onto `rows` and finish the solve.
 fn extend_pair(chol: &PackedCholesky, pair: &mut ColumnPair, cs: &[f64], d: usize, obs: &[usize], t: usize) {
     if pair.t != t {
         pair.t = t;
@@ -223,8 +224,8 @@ fn extend_pair(chol: &PackedCholesky, pair: &mut ColumnPair, cs: &[f64], d: usiz
     }
     let start = pair.rows.len();
     if start < obs.len() {
-        let (c0, c1) = (&cs[2 * t * d..(2 * t + 1) * d], &cs[(2 * t + 1) * d..(2 * t + 2) * d]);
-        pair.rows.extend(obs[start..].iter().map(|&o| [c0[o], c1[o]]));
+        pair.rows
+            .extend(obs[start..].iter().map(|&o| [cs[o * d + 2 * t], cs[o * d + 2 * t + 1]]));
         chol.forward_solve2_from(&mut pair.rows, start);
     }
 }
@@ -666,38 +667,66 @@ impl Belief {
         Ok(())
     }
 
-    /// Compute the marginals of component `c` at every time (`O(k^2 T)`), one column pair
-    /// `W_t = L^{-1} Sigma_O,t` after the other (the same kernel and order as the update and
-    /// the step window, so every path gives the same numbers).
+    /// Compute the marginals of component `c` at every time (`O(k^2 T)`): all of
+    /// `W = L^{-1} Sigma_O,:` at once, in the arithmetic order of the update and the step window
+    /// (so every path gives the same numbers).
     fn compute_marginals(&self, c: usize) -> ComponentMarginals {
         let comp = &self.model.components()[c];
         let st = &self.comps[c];
         let d = self.model.dim();
         let t_len = self.model.t_len();
-        let n = self.obs.len();
-        let mut prev = ColumnPair {
-            t: NO_TIME,
-            rows: Vec::with_capacity(n),
-        };
-        let mut cur = ColumnPair {
-            t: NO_TIME,
-            rows: Vec::with_capacity(n),
-        };
-        let mut means = Vec::with_capacity(t_len);
-        let mut blocks = Vec::with_capacity(t_len);
-        let mut cross = Vec::with_capacity(t_len.saturating_sub(1));
         let cs = comp.cov.as_slice();
-        for t in 0..t_len {
-            extend_pair(&st.chol, &mut cur, cs, d, &self.obs, t);
-            let (m, p) = pair_marginal(comp, d, t, &cur.rows, &st.alpha);
-            means.push(m);
-            blocks.push(p);
-            if t > 0 {
-                cross.push(pair_cross(comp, d, t - 1, &prev.rows, &cur.rows));
-            }
-            std::mem::swap(&mut prev, &mut cur);
+        let n = self.obs.len();
+        // W = L^{-1} Sigma_O: (row-major n x D); row i starts as column obs[i] of Sigma.
+        let mut w = vec![0.0; n * d];
+        for (i, &o) in self.obs.iter().enumerate() {
+            w[i * d..(i + 1) * d].copy_from_slice(&cs[o * d..(o + 1) * d]);
         }
-        ComponentMarginals { means, blocks, cross }
+        st.chol.forward_solve_rows(&mut w, d);
+        let mut mean: Vec<f64> = comp.mean.iter().copied().collect();
+        for (i, &a) in st.alpha.iter().enumerate() {
+            for (m, &wv) in mean.iter_mut().zip(&w[i * d..(i + 1) * d]) {
+                *m += a * wv;
+            }
+        }
+        let at = |r: usize, col: usize| cs[col * d + r];
+        let mut blocks: Vec<Sym2> = (0..t_len)
+            .map(|t| [at(2 * t, 2 * t), at(2 * t, 2 * t + 1), at(2 * t + 1, 2 * t + 1)])
+            .collect();
+        let mut cross: Vec<[f64; 4]> = (0..t_len - 1)
+            .map(|t| {
+                [
+                    at(2 * t, 2 * t + 2),
+                    at(2 * t, 2 * t + 3),
+                    at(2 * t + 1, 2 * t + 2),
+                    at(2 * t + 1, 2 * t + 3),
+                ]
+            })
+            .collect();
+        for i in 0..n {
+            let row = &w[i * d..(i + 1) * d];
+            for (t, b) in blocks.iter_mut().enumerate() {
+                let (x, y) = (row[2 * t], row[2 * t + 1]);
+                b[0] -= x * x;
+                b[1] -= x * y;
+                b[2] -= y * y;
+            }
+            for (t, x4) in cross.iter_mut().enumerate() {
+                let (x0, y0, x1, y1) = (row[2 * t], row[2 * t + 1], row[2 * t + 2], row[2 * t + 3]);
+                x4[0] -= x0 * x1;
+                x4[1] -= x0 * y1;
+                x4[2] -= y0 * x1;
+                x4[3] -= y0 * y1;
+            }
+        }
+        for b in &mut blocks {
+            *b = psd2(*b);
+        }
+        ComponentMarginals {
+            means: (0..t_len).map(|t| [mean[2 * t], mean[2 * t + 1]]).collect(),
+            blocks,
+            cross,
+        }
     }
 
     /// Compute the marginals at `t` and `t + 1` and their cross-covariance (the step window:
