@@ -17,6 +17,11 @@ outputs of the paper's scenarios are not available). The results (success rates 
 paper's Table III, median measurements next to the numbers quoted in its text, mean ADE, mean
 weight KLD and wall time) replace the "Paper reproduction" section of ``docs/RESULTS.md``
 (between its markers); the rest of the file is left as it is.
+
+``--n-components paper,auto`` (the default) runs every case with the paper's fixed number of
+Gaussian components per class (ATC 3, THÖR 4, sim 1; relative ridge 1e-6) and with the
+cross-validated choice (``n_components="auto"``, ridge chosen the same way), side by side;
+a single value (``paper``, ``auto`` or an integer) runs only that model.
 """
 
 from __future__ import annotations
@@ -75,6 +80,30 @@ def _cases(scenes: tuple[str, ...], data_dir: str | None) -> list[tuple[str, str
     return cases
 
 
+def parse_n_components(text: str) -> list[int | str]:
+    """``"paper,auto"`` -> ``["paper", "auto"]``; integers are converted."""
+    out: list[int | str] = []
+    for part in (p.strip() for p in text.split(",")):
+        if not part:
+            continue
+        if part in ("paper", "auto"):
+            out.append(part)
+        elif part.isdigit() and int(part) >= 1:
+            out.append(int(part))
+        else:
+            raise SystemExit(f"--n-components: {part!r} is not 'paper', 'auto' or an integer >= 1")
+    if not out:
+        raise SystemExit("--n-components needs at least one value")
+    return out
+
+
+def model_kwargs(n_components: int | str) -> dict[str, Any]:
+    """Model settings of one ``--n-components`` value: a fixed count keeps the paper's ridge."""
+    if n_components == "auto":
+        return {"n_components": "auto", "reg_covar": "auto"}
+    return {"n_components": n_components, "reg_covar": 1e-6}
+
+
 def run_env(
     data_dir: str | None,
     seed: int = 0,
@@ -82,6 +111,7 @@ def run_env(
     max_episodes: int | None = None,
     scenes: tuple[str, ...] = SCENES,
     repeats: int = 1,
+    n_components: tuple[int | str, ...] = ("paper",),
 ) -> list[dict[str, Any]]:
     """One row per (scene, data source, empty class in or out, planner), driving the env with
     :class:`hig_env.MCTSPolicy` (continuous actions). Every test trajectory is tracked
@@ -89,18 +119,21 @@ def run_env(
     ``max_episodes`` episodes per scene."""
     envs = []
     for scene, src, empty in _cases(scenes, data_dir):
-        kw: dict[str, Any] = {"action_mode": "continuous", "include_empty": empty}
-        if src is not None:
-            kw["data_dir"] = src
-        env = bench.make_env(f"HomotopicTracking-{scene}-v0", **kw)
-        n = int(env.unwrapped.model.n_trajectories) * repeats
-        envs.append((scene, empty, env, n if max_episodes is None else min(n, max_episodes)))
+        for nc in n_components:
+            kw: dict[str, Any] = {"action_mode": "continuous", "include_empty": empty}
+            kw.update(model_kwargs(nc))
+            if src is not None:
+                kw["data_dir"] = src
+            env = bench.make_env(f"HomotopicTracking-{scene}-v0", **kw)
+            n = int(env.unwrapped.model.n_trajectories) * repeats
+            cap = n if max_episodes is None else min(n, max_episodes)
+            envs.append((scene, empty, nc, env, cap))
     from tqdm.auto import tqdm
 
     total = sum(len(PLANNERS) * n for *_, n in envs)
     rows = []
     with tqdm(total=total, unit="ep", desc="paper reproduction", dynamic_ncols=True) as bar:
-        for scene, empty, env, n in envs:
+        for scene, empty, nc, env, n in envs:
             base = env.unwrapped
             plan = bench.episode_plan(n, int(base.model.n_trajectories), seed)
             for label, name in PLANNERS:
@@ -114,6 +147,7 @@ def run_env(
                     source=str(base.data_source),
                     include_empty=empty,
                     planner=label,
+                    n_components=str(nc),
                     n_test=int(base.model.n_trajectories),
                     n_classes=len(base.model.class_names),
                     class_accuracy_pct=100.0 * sum(right) / len(right),
@@ -129,6 +163,7 @@ def run_with_experiment(
     max_episodes: int | None = None,
     scenes: tuple[str, ...] = SCENES,
     repeats: int = 1,
+    n_components: tuple[int | str, ...] = ("paper",),
 ) -> list[dict[str, Any]]:
     """The same rows from :func:`hig_env.run_experiment` (the paper's protocol run on the
     belief directly): repeat ``k`` is ``run_experiment(..., seed=seed + k)`` over every test
@@ -140,10 +175,9 @@ def run_with_experiment(
 
     cases = _cases(scenes, data_dir)
     rows = []
-    with tqdm(
-        total=len(cases) * len(PLANNERS) * repeats, unit="run", desc="paper reproduction"
-    ) as bar:
-        for scene, src, empty in cases:
+    total = len(cases) * len(PLANNERS) * repeats * len(n_components)
+    with tqdm(total=total, unit="run", desc="paper reproduction") as bar:
+        for (scene, src, empty), nc in ((c, nc) for c in cases for nc in n_components):
             test = datasets.load(scene.lower(), "test", data_dir=src, include_empty=empty)
             n = len(test)
             per_run = None if max_episodes is None else max(1, min(n, max_episodes // repeats))
@@ -160,6 +194,7 @@ def run_with_experiment(
                         data_dir=src,
                         iterations=iterations,
                         include_empty=empty,
+                        **model_kwargs(nc),
                     )
                     bar.update(1)
                 ok = np.array([bool(r["success"]) for r in res])
@@ -181,8 +216,14 @@ def run_with_experiment(
                         "source": str(test.source),
                         "include_empty": empty,
                         "planner": label,
+                        "n_components": str(nc),
                         "n_test": n,
                         "n_classes": len(test.classes),
+                        **{
+                            k: v
+                            for k, v in hig_env.summarize(res).items()
+                            if k in ("coverage_map_pct", "coverage_mix_pct", "pred_loglik")
+                        },
                     }
                 )
     return rows
@@ -217,16 +258,32 @@ def _head(cols: list[tuple[str, str]], empty: bool) -> str:
     return "| | " + " | ".join(names) + " |\n|---|" + "---|" * len(cols)
 
 
-def _get(rows: list[dict[str, Any]], scene: str, src: str, empty: bool, planner: str) -> dict:
+def _variants(rows: list[dict[str, Any]]) -> list[str]:
+    """The ``--n-components`` values of the rows, in run order."""
+    seen: list[str] = []
+    for r in rows:
+        if r.get("n_components", "paper") not in seen:
+            seen.append(r.get("n_components", "paper"))
+    return seen
+
+
+def _get(
+    rows: list[dict[str, Any]],
+    scene: str,
+    src: str,
+    empty: bool,
+    planner: str,
+    nc: str | None = None,
+) -> dict:
     for r in rows:
         if (r["scene"], r["source"], r["include_empty"], r["planner"]) == (
             scene,
             src,
             empty,
             planner,
-        ):
+        ) and (nc is None or r.get("n_components", "paper") == nc):
             return r
-    raise KeyError((scene, src, empty, planner))
+    raise KeyError((scene, src, empty, planner, nc))
 
 
 def _row(label: str, cells: Iterable[str]) -> str:
@@ -237,6 +294,10 @@ def _row(label: str, cells: Iterable[str]) -> str:
 def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
     """The Markdown body of the "Paper reproduction" section."""
     cols = _columns(rows)
+    variants = _variants(rows)
+
+    def tag(nc: str) -> str:
+        return "" if len(variants) == 1 else f" (N_C {nc})"
     out = [
         f"Generated by `{meta['command']}` on {meta['date']} (commit `{meta['commit']}`), "
         f"{meta['machine']}; {meta['seconds']:.0f} s in total.",
@@ -274,8 +335,11 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         for label, _ in PLANNERS:
             paper = PAPER_SUCCESS[(empty, label)]
             out.append(_row(f"{label}, paper", (_fmt(paper[s], 2) for s, _ in cols)))
-            ours = [_fmt(_get(rows, s, src, empty, label)["success_pct"]) for s, src in cols]
-            out.append(_row(f"{label}, hig-env", ours))
+            for nc in variants:
+                ours = [
+                    _fmt(_get(rows, s, src, empty, label, nc)["success_pct"]) for s, src in cols
+                ]
+                out.append(_row(f"{label}{tag(nc)}, hig-env", ours))
     for empty in (False, True):
         title = "with h=()" if empty else "without h=()"
         out += ["", f"**Median measurements per episode, {title}**", ""]
@@ -285,17 +349,21 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
                 paper = PAPER_MEDIAN_MEAS[label]
                 cells = [_fmt(paper[s], 0) if s in paper else "-" for s, _ in cols]
                 out.append(_row(f"{label}, paper", cells))
-            ours = [
-                _fmt(_get(rows, s, src, empty, label)["median_measurements"], 1) for s, src in cols
-            ]
-            out.append(_row(f"{label}, hig-env", ours))
+            for nc in variants:
+                ours = [
+                    _fmt(_get(rows, s, src, empty, label, nc)["median_measurements"], 1)
+                    for s, src in cols
+                ]
+                out.append(_row(f"{label}{tag(nc)}, hig-env", ours))
     for empty in (False, True):
         title = "with h=()" if empty else "without h=()"
         out += [
             "",
             f"**Mean ADE [m] over all episodes (over the successful ones), mean final weight "
-            f"KLD (eq. 15), final class accuracy (%) and median wall time per episode [ms], "
-            f"{title}**",
+            f"KLD (eq. 15), final class accuracy (%), median wall time per episode [ms], "
+            f"coverage of the nominal 95 % posterior-predictive region of the MAP component and "
+            f"of the mixture (%) and prior predictive log-likelihood per point of the test "
+            f"tracks [nats], {title}**",
             "",
             _head(cols, empty),
         ]
@@ -304,10 +372,14 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
             ("KLD", lambda r: f"{r['mean_weight_kld']:.2f}"),
             ("class acc.", lambda r: f"{r['class_accuracy_pct']:.1f}"),
             ("wall", lambda r: f"{1000 * r['median_wall_s']:.1f}"),
+            ("coverage MAP %", lambda r: _fmt(r.get("coverage_map_pct", float("nan")))),
+            ("coverage mix. %", lambda r: _fmt(r.get("coverage_mix_pct", float("nan")))),
+            ("pred. loglik", lambda r: _fmt(r.get("pred_loglik", float("nan")), 2)),
         ):
             for label, _ in PLANNERS:
-                cells = [cell(_get(rows, s, src, empty, label)) for s, src in cols]
-                out.append(_row(f"{label}, {what}", cells))
+                for nc in variants:
+                    cells = [cell(_get(rows, s, src, empty, label, nc)) for s, src in cols]
+                    out.append(_row(f"{label}{tag(nc)}, {what}", cells))
     out += [
         "",
         "The paper reports ADE and wall time only as figures (its Figs. 5-9: metric ADE "
@@ -362,6 +434,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--results", default=os.fspath(REPO / "docs" / "RESULTS.md"))
     p.add_argument("--json", default=None, help="also write the rows as JSON here")
     p.add_argument(
+        "--n-components",
+        default="paper,auto",
+        help="components per class, comma-separated: 'paper' (fixed, the paper's), 'auto' "
+        "(cross-validated) or an integer; several run side by side (default: paper,auto)",
+    )
+    p.add_argument(
         "--runner",
         choices=tuple(RUNNERS),
         default="experiment" if hasattr(hig_env, "run_experiment") else "env",
@@ -376,6 +454,7 @@ def main(argv: list[str] | None = None) -> int:
         max_episodes=a.max_episodes,
         repeats=a.repeats,
         scenes=tuple(s.strip() for s in a.scenes.split(",") if s.strip()),
+        n_components=tuple(parse_n_components(a.n_components)),
     )
     meta = {
         "command": " ".join(

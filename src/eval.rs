@@ -9,8 +9,16 @@
 //!   marginals of each time, averaged over time:
 //!   `D_var(f || g) = sum_a pi_a ln( sum_a' pi_a' e^{-KL(f_a || f_a')} / sum_b w_b e^{-KL(f_a || g_b)} )`,
 //!   with both sums taken in log space (no floor).
+//! * Calibration (docs/DESIGN.md, "Calibration"): whether a true position lies in the
+//!   nominal `level` region of a planar Gaussian, `(y - mu)^T S^{-1} (y - mu) <= chi2_2(level)
+//!   = -2 ln(1 - level)` ([`in_gaussian_region`]), or in the highest-density region of a
+//!   planar mixture, `{x : p(x) >= c}` with `c` the `1 - level` quantile of `p(X)` for
+//!   `X ~ p` estimated from seeded samples ([`in_mixture_hpd`]).
 
 use nalgebra::{Matrix2, Vector2};
+use rand::RngExt;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::StandardNormal;
 
 use crate::gain::MixtureView;
 use crate::Point;
@@ -115,6 +123,80 @@ pub fn trajectory_variational_divergence<F: MixtureView + ?Sized, G: MixtureView
     sum / t_len as f64
 }
 
+/// `chi2_2(level) = -2 ln(1 - level)`, the `level` quantile of the chi-square law with two
+/// degrees of freedom (5.991 for 0.95).
+pub fn chi2_2_quantile(level: f64) -> f64 {
+    -2.0 * (1.0 - level).ln()
+}
+
+/// Squared Mahalanobis distance `(y - mu)^T S^{-1} (y - mu)` of a planar point (infinite when
+/// `S` is singular).
+pub fn mahalanobis2(y: Point, mu: &Vector2<f64>, s: &Matrix2<f64>) -> f64 {
+    let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
+    if !(det > 0.0) {
+        return f64::INFINITY;
+    }
+    let (dx, dy) = (y[0] - mu[0], y[1] - mu[1]);
+    (s[(1, 1)] * dx * dx - (s[(0, 1)] + s[(1, 0)]) * dx * dy + s[(0, 0)] * dy * dy) / det
+}
+
+/// Whether `y` lies in the `level` ellipse of `N(mu, S)`.
+pub fn in_gaussian_region(y: Point, mu: &Vector2<f64>, s: &Matrix2<f64>, level: f64) -> bool {
+    mahalanobis2(y, mu, s) <= chi2_2_quantile(level)
+}
+
+/// `ln p(x)` of a planar mixture (weights need not be normalised).
+pub fn mixture_log_density(mix: &Mixture2, x: Point) -> f64 {
+    let (w, m, s) = mix;
+    let total: f64 = w.iter().sum();
+    log_sum_exp((0..w.len()).map(|i| {
+        let det = s[i].determinant();
+        (w[i] / total).ln() - 0.5 * mahalanobis2(x, &m[i], &s[i]) - 0.5 * det.ln() - crate::belief::gaussian::LN_2PI
+    }))
+}
+
+/// Whether `y` lies in the `level` highest-density region of the planar mixture `mix`: `y` is
+/// inside when `p(y)` is at least the `1 - level` quantile of `p(X)` over `samples` draws
+/// `X ~ mix` from `rng` (exactly the ellipse test for a single component).
+pub fn in_mixture_hpd(y: Point, mix: &Mixture2, level: f64, samples: usize, rng: &mut ChaCha8Rng) -> bool {
+    let (w, m, s) = mix;
+    if w.len() == 1 {
+        return in_gaussian_region(y, &m[0], &s[0], level);
+    }
+    let total: f64 = w.iter().sum();
+    let chols: Vec<[f64; 3]> = s
+        .iter()
+        .map(|c| {
+            let l00 = c[(0, 0)].max(0.0).sqrt();
+            let l10 = if l00 > 0.0 { c[(1, 0)] / l00 } else { 0.0 };
+            let l11 = (c[(1, 1)] - l10 * l10).max(0.0).sqrt();
+            [l00, l10, l11]
+        })
+        .collect();
+    let mut dens: Vec<f64> = (0..samples)
+        .map(|_| {
+            let u = rng.random::<f64>() * total;
+            let mut acc = 0.0;
+            let mut k = w.len() - 1;
+            for (i, wi) in w.iter().enumerate() {
+                acc += wi;
+                if u < acc {
+                    k = i;
+                    break;
+                }
+            }
+            let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
+            let l = chols[k];
+            let x = [m[k][0] + l[0] * a, m[k][1] + l[1] * a + l[2] * b];
+            mixture_log_density(mix, x)
+        })
+        .collect();
+    dens.sort_by(f64::total_cmp);
+    let q = ((1.0 - level) * samples as f64).floor() as usize;
+    let threshold = dens[q.min(samples.saturating_sub(1))];
+    mixture_log_density(mix, y) >= threshold
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -143,5 +225,24 @@ mod tests {
         assert_eq!(argmax(&[0.1, 0.5, 0.5]), Some(1));
         assert_eq!(argmax(&[]), None);
         assert_relative_eq!(weight_kld(&[0.5, 0.5], &[0.5, 0.5]), 0.0);
+    }
+
+    #[test]
+    fn regions() {
+        use rand::SeedableRng;
+        assert_relative_eq!(chi2_2_quantile(0.95), 5.991_464_547_107_979, epsilon = 1e-12);
+        let mu = Vector2::new(1.0, -1.0);
+        let s = Matrix2::new(4.0, 1.0, 1.0, 2.0);
+        let inv = s.try_inverse().unwrap();
+        let y = [2.5, 0.3];
+        let d = Vector2::new(y[0] - mu[0], y[1] - mu[1]);
+        assert_relative_eq!(mahalanobis2(y, &mu, &s), d.dot(&(inv * d)), epsilon = 1e-12);
+        // Two far-apart equal components: the HPD region is the union of the two ellipses.
+        let mix: Mixture2 = (vec![0.5, 0.5], vec![mu, mu + Vector2::new(100.0, 0.0)], vec![s, s]);
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        assert!(in_mixture_hpd([101.0, -1.0], &mix, 0.95, 2000, &mut rng));
+        assert!(!in_mixture_hpd([50.0, -1.0], &mix, 0.95, 2000, &mut rng));
+        assert!(!in_mixture_hpd([1.0, 6.0], &mix, 0.95, 2000, &mut rng));
+        assert!(in_mixture_hpd([1.0, 1.0], &mix, 0.95, 2000, &mut rng));
     }
 }

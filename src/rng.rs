@@ -17,6 +17,8 @@ pub enum Stream {
     Episode = 3,
     /// Policies' own randomness (random and greedy baselines).
     Policy = 4,
+    /// Monte Carlo of the evaluation metrics (the mixture's highest-density region).
+    Evaluation = 5,
 }
 
 /// SplitMix64 finaliser: a bijective 64-bit mix.

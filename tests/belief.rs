@@ -392,12 +392,11 @@ fn beliefs_share_the_model_and_stay_small() {
 fn fit_on_synthetic_walks() {
     let ds = common::sim3_walks(400, 30, 15, 1);
     assert!(ds.classes.len() >= 3, "{:?}", ds.classes);
-    let model = HomotopicModel::fit(&ds, &ModelConfig::default()).unwrap();
+    let model = HomotopicModel::fit(&ds, &ModelConfig::paper()).unwrap();
     assert_eq!(model.n_components(), ds.classes.len()); // sim: one component per class
     let cfg = ModelConfig {
-        n_components: Some(2),
         seed: 3,
-        ..ModelConfig::default()
+        ..ModelConfig::fixed(2)
     };
     let m2 = HomotopicModel::fit(&ds, &cfg).unwrap();
     assert_eq!(m2.n_components(), 2 * ds.classes.len());
@@ -413,10 +412,7 @@ fn fit_on_synthetic_walks() {
         assert!(f.ridge > 0.0 && f.ridge < 1e-3);
     }
     // A class with fewer samples than components is a clear error.
-    let cfg = ModelConfig {
-        n_components: Some(10_000),
-        ..ModelConfig::default()
-    };
+    let cfg = ModelConfig::fixed(10_000);
     assert!(matches!(
         HomotopicModel::fit(&ds, &cfg),
         Err(ModelError::TooFewSamples { .. })

@@ -34,7 +34,7 @@ pub fn model(scene: &str, train: &Dataset, real: bool) -> Arc<HomotopicModel> {
     model_with(scene, train, real, None)
 }
 
-/// [`model`] with `n_c` components per class (None: the scene's default).
+/// [`model`] with `n_c` components per class and the paper's ridge (None: the default, chosen per class).
 pub fn model_with(scene: &str, train: &Dataset, real: bool, n_c: Option<usize>) -> Arc<HomotopicModel> {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("target")
@@ -47,10 +47,7 @@ pub fn model_with(scene: &str, train: &Dataset, real: bool, n_c: Option<usize>) 
             return Arc::new(m);
         }
     }
-    let cfg = ModelConfig {
-        n_components: n_c,
-        ..ModelConfig::default()
-    };
+    let cfg = n_c.map_or_else(ModelConfig::default, ModelConfig::fixed);
     let m = HomotopicModel::fit(train, &cfg).expect("model fit");
     let _ = std::fs::create_dir_all(&dir);
     let _ = m.save(&path);

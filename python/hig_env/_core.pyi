@@ -101,14 +101,34 @@ def heatcube_nodes(
     threshold: float = 0.8,
 ) -> dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int64]]: ...
 
+class _SelectionCandidate(TypedDict):
+    n_components: int
+    ridge: float
+    cv_loglik: float
+
+# One class's model selection ("class" is a keyword, hence the functional form).
+_ClassSelection = TypedDict(
+    "_ClassSelection",
+    {
+        "class": tuple[int, ...],
+        "n_tracks": int,
+        "method": str,
+        "n_components": int,
+        "ridge": float,
+        "ridge_abs": float,
+        "folds": int,
+        "candidates": list[_SelectionCandidate],
+    },
+)
+
 class HomotopicModel:
     @staticmethod
     def fit(
         trajectories: npt.NDArray[np.float64],
         labels: list[tuple[int, ...]],
         scene: str,
-        n_components: int | None = None,
-        reg_covar: float = 1e-6,
+        n_components: int | str | None = None,
+        reg_covar: float | str | None = None,
         seed: int = 0,
         reg_relative: bool = True,
         tol: float = 1e-3,
@@ -125,6 +145,9 @@ class HomotopicModel:
     def classes(self) -> list[tuple[int, ...]]: ...
     @property
     def n_components(self) -> int: ...
+    @property
+    def selection(self) -> list[_ClassSelection]: ...
+    def log_likelihood(self, trajectories: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]: ...
     @property
     def component_class(self) -> npt.NDArray[np.int64]: ...
     @property
@@ -214,7 +237,8 @@ class EnvModel:
         measurement_cost: float = 0.0,
         action_mode: str = "discrete",
         gain_map: bool = True,
-        n_components: int | None = None,
+        n_components: int | str | None = None,
+        reg_covar: float | str | None = None,
         model_seed: int = 0,
     ) -> EnvModel: ...
     @property
@@ -382,11 +406,21 @@ def run_episodes(
     seed: int = 0,
     compare: list[str] = ...,
     ground_truth: bool = True,
+    calibration: bool = True,
     detection: str | None = None,
     sensor_range: float | None = None,
     max_replans: int | None = None,
     speed: float = 1.0,
 ) -> list[dict[str, object]]: ...
+def in_predictive_region(
+    weights: npt.NDArray[np.float64],
+    means: npt.NDArray[np.float64],
+    covariances: npt.NDArray[np.float64],
+    points: npt.NDArray[np.float64],
+    level: float = 0.95,
+    samples: int = 1000,
+    seed: int = 0,
+) -> npt.NDArray[np.bool_]: ...
 def episode_seed(seed: int, index: int) -> int: ...
 
 # Self-test of the panic guard (for the test suite): always raises

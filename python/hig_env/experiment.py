@@ -29,6 +29,7 @@ from ._core import HomotopicModel, format_word
 from .errors import HigEnvError, InvalidArgumentError
 
 __all__ = [
+    "check_model_choice",
     "fit_model",
     "format_summary",
     "planner_ratios",
@@ -36,7 +37,7 @@ __all__ = [
     "summarize",
 ]
 
-_MODEL_CACHE_VERSION = 1
+_MODEL_CACHE_VERSION = 2
 _GAINS = ("homotopic", "metric")
 _PLANNERS = ("mcts", "exact")
 _VARIANTS = ("tuned", "paper")
@@ -53,10 +54,50 @@ def _cache_dir() -> Path | None:
     return Path(platformdirs.user_cache_dir("hig-env", appauthor=False))
 
 
-def _model_key(train: datasets.Dataset, n_components: int | None, seed: int) -> str:
+def check_model_choice(n_components: Any, reg_covar: Any) -> tuple[int | str, float | str]:
+    """Validated ``n_components`` (a positive integer, ``"auto"`` or ``"paper"``) and
+    ``reg_covar`` (a finite number >= 0 or ``"auto"``); a bad value raises
+    :class:`InvalidArgumentError` naming the argument and the value."""
+    if isinstance(n_components, str):
+        if n_components not in ("auto", "paper"):
+            raise InvalidArgumentError(
+                f'n_components must be a positive integer, "auto" or "paper", got {n_components!r}'
+            )
+    elif (
+        not isinstance(n_components, (int, np.integer))
+        or isinstance(n_components, (bool, np.bool_))
+        or n_components < 1
+    ):
+        raise InvalidArgumentError(
+            f'n_components must be a positive integer, "auto" or "paper", got {n_components!r}'
+        )
+    else:
+        n_components = int(n_components)
+    if isinstance(reg_covar, str):
+        if reg_covar != "auto":
+            raise InvalidArgumentError(
+                f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
+            )
+    elif (
+        not isinstance(reg_covar, (int, float, np.integer, np.floating))
+        or isinstance(reg_covar, (bool, np.bool_))
+        or not np.isfinite(reg_covar)
+        or reg_covar < 0
+    ):
+        raise InvalidArgumentError(
+            f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
+        )
+    else:
+        reg_covar = float(reg_covar)
+    return n_components, reg_covar
+
+
+def _model_key(
+    train: datasets.Dataset, n_components: int | str, reg_covar: float | str, seed: int
+) -> str:
     h = hashlib.sha256()
     h.update(f"v{_MODEL_CACHE_VERSION}/{_core.__version__}/{train.scene.name}".encode())
-    h.update(f"/{n_components}/{seed}/".encode())
+    h.update(f"/{n_components}/{reg_covar!r}/{seed}/".encode())
     h.update(np.ascontiguousarray(train.trajectories, dtype=np.float64).tobytes())
     h.update(repr(train.labels).encode())
     return h.hexdigest()[:24]
@@ -64,15 +105,23 @@ def _model_key(train: datasets.Dataset, n_components: int | None, seed: int) -> 
 
 def fit_model(
     train: datasets.Dataset,
-    n_components: int | None = None,
+    n_components: int | str = "auto",
     seed: int = 0,
     cache: bool | str | os.PathLike[str] = True,
+    *,
+    reg_covar: float | str = "auto",
 ) -> HomotopicModel:
-    """The homotopic model fitted on ``train`` (N_C per scene by default: ATC 3, THÖR 4, sim 1),
-    read from the on-disk cache when the same data and settings were fitted before.
+    """The homotopic model fitted on ``train``, read from the on-disk cache when the same data
+    and settings were fitted before.
 
-    ``cache``: True for the user cache directory, False for none, or a directory.
+    ``n_components``: components per class, ``"auto"`` (default: chosen per class by 5-fold
+    cross-validated held-out log-likelihood, see ``HomotopicModel.selection``), ``"paper"``
+    (the paper's per-scene value: ATC 3, THÖR 4, sim 1) or a positive integer.
+    ``reg_covar``: relative covariance ridge, ``"auto"`` (default: chosen per class the same
+    way) or a number >= 0 (the paper's is 1e-6). ``cache``: True for the user cache
+    directory, False for none, or a directory.
     """
+    n_components, reg_covar = check_model_choice(n_components, reg_covar)
     if cache is True:
         root = _cache_dir()
     elif cache is False:
@@ -81,7 +130,7 @@ def fit_model(
         root = Path(os.fspath(cache))
     path = None
     if root is not None:
-        key = _model_key(train, n_components, seed)
+        key = _model_key(train, n_components, reg_covar, seed)
         path = root / "models" / f"{train.scene.name}-{key}.model"
         if path.is_file():
             try:
@@ -89,7 +138,12 @@ def fit_model(
             except HigEnvError:
                 pass  # corrupt or from another format version: refit and overwrite
     model = HomotopicModel.fit(
-        train.trajectories, train.labels, train.scene.name, n_components=n_components, seed=seed
+        train.trajectories,
+        train.labels,
+        train.scene.name,
+        n_components=n_components,
+        reg_covar=reg_covar,
+        seed=seed,
     )
     if path is not None:
         try:
@@ -130,7 +184,8 @@ def run_experiment(
     *,
     compare: tuple[str, ...] | list[str] = (),
     ground_truth: bool = True,
-    n_components: int | None = None,
+    n_components: int | str = "auto",
+    reg_covar: float | str = "auto",
     dataset_seed: int = 0,
     detection: str | None = None,
     sensor_range: float | None = None,
@@ -156,7 +211,9 @@ def run_experiment(
         compare: planners also run at every replanning on the same nodes, e.g.
             ``("exact", "mcts", "mcts-paper")``; their returns are in ``replan_compared``.
         ground_truth: compute the ground-truth mixture and the metrics that need it.
-        n_components: Gaussian components per class (default per scene).
+        n_components: Gaussian components per class: ``"auto"`` (default, chosen per class by
+            cross-validation), ``"paper"`` (ATC 3, THÖR 4, sim 1) or a positive integer.
+        reg_covar: relative covariance ridge, ``"auto"`` (default) or a number >= 0.
         dataset_seed: seed of the train/test split and of the model fit.
         detection: simulated and modelled detection, ``"gaussian"`` (default, paper eq. 9) or
             ``"hard_disc"`` (the reference code's simulated sensor; the belief keeps eq. 10).
@@ -170,7 +227,12 @@ def run_experiment(
         ``stop``, ``ade``, ``de`` (T,), ``wall_time`` and ``eval_time`` (s),
         ``true_signature`` and ``map_signature`` (tuples; also ``*_str`` as the paper writes
         them), ``truth_map_signature``, ``weight_kld`` (one per measurement),
-        ``variational_divergence``, per-measurement arrays (``measurement_t``,
+        ``variational_divergence``, the calibration metrics ``coverage_map`` and
+        ``coverage_mix`` (share of the ``coverage_pairs`` (measurement, later time) pairs whose
+        true position lies in the nominal 95 % region of the MAP component's and of the
+        mixture's posterior 2-D marginal), ``prior_loglik`` (ln p of the test trajectory under
+        the prior model, nats) and ``prior_loglik_per_point`` (divided by T), per-measurement
+        arrays (``measurement_t``,
         ``measurement_robot``, ``measurement_z`` with NaN for misses, ``detected``,
         ``weights``, ``class_belief``, ``kl_reward``, ``ood``, ``rho``), per-replanning arrays
         (``replan_t``, ``replan_nodes``, ``replan_value``, ``replan_cube_max``,
@@ -194,7 +256,9 @@ def run_experiment(
     )
     train = datasets.load(scene, split="train", **common)
     test = datasets.load(scene, split="test", **common)
-    model = fit_model(train, n_components=n_components, seed=dataset_seed, cache=cache)
+    model = fit_model(
+        train, n_components=n_components, reg_covar=reg_covar, seed=dataset_seed, cache=cache
+    )
     n = len(test)
     if episodes is None:
         indices = list(range(n))
@@ -240,7 +304,10 @@ def summarize(results: list[dict[str, Any]]) -> dict[str, float]:
     ``success_pct`` (at least one detection after t = 0), ``median_measurements``,
     ``mean_ade`` over the successful episodes (the reference evaluation drops failures) and
     ``mean_ade_all`` over all, ``median_wall_time`` (s), ``class_accuracy_pct`` (final MAP
-    class = true class), ``mean_detections`` and ``episodes``.
+    class = true class), ``mean_detections``, ``episodes`` and, when the results carry them,
+    the calibration columns ``coverage_map_pct`` / ``coverage_mix_pct`` (pooled over every
+    (measurement, later time) pair of every episode) and ``pred_loglik`` (mean prior
+    log-likelihood per 2-D point of the test trajectories, nats).
     """
     n = len(results)
     if n == 0:
@@ -260,6 +327,27 @@ def summarize(results: list[dict[str, Any]]) -> dict[str, float]:
         "median_wall_time": float(np.median(wall)),
         "class_accuracy_pct": 100.0 * float(right.mean()),
         "mean_detections": float(det.mean()),
+        **_calibration_columns(results),
+    }
+
+
+def _calibration_columns(results: list[dict[str, Any]]) -> dict[str, float]:
+    if not all("coverage_pairs" in r for r in results):
+        return {}
+    pairs = np.array([int(r["coverage_pairs"]) for r in results], dtype=np.float64)
+    total = float(pairs.sum())
+
+    def pooled(key: str) -> float:
+        if total == 0:
+            return float("nan")
+        inside = sum(float(r[key]) * p for r, p in zip(results, pairs, strict=False) if p > 0)
+        return 100.0 * inside / total
+
+    ll = np.array([float(r["prior_loglik_per_point"]) for r in results])
+    return {
+        "coverage_map_pct": pooled("coverage_map"),
+        "coverage_mix_pct": pooled("coverage_mix"),
+        "pred_loglik": float(ll.mean()) if np.isfinite(ll).all() else float("nan"),
     }
 
 
@@ -302,11 +390,20 @@ def format_summary(rows: list[tuple[str, dict[str, float]]]) -> str:
         f"{'method':<26} {'episodes':>8} {'success %':>9} {'median meas.':>12} "
         f"{'mean ADE (m)':>12} {'ADE all (m)':>11} {'class acc. %':>12} {'median wall (s)':>15}"
     )
+    calib = all("coverage_map_pct" in s for _, s in rows)
+    if calib:
+        head += f" {'coverage_map %':>14} {'coverage_mix %':>14} {'pred. loglik':>12}"
     lines = [head, "-" * len(head)]
     for label, s in rows:
-        lines.append(
+        line = (
             f"{label:<26} {int(s['episodes']):>8d} {s['success_pct']:>9.1f} "
             f"{s['median_measurements']:>12.1f} {s['mean_ade']:>12.2f} {s['mean_ade_all']:>11.2f} "
             f"{s['class_accuracy_pct']:>12.1f} {s['median_wall_time']:>15.4f}"
         )
+        if calib:
+            line += (
+                f" {s['coverage_map_pct']:>14.1f} {s['coverage_mix_pct']:>14.1f}"
+                f" {s['pred_loglik']:>12.3f}"
+            )
+        lines.append(line)
     return "\n".join(lines)

@@ -84,7 +84,7 @@ pub fn mean_log_likelihood(xt: &DMatrix<f64>, params: &GmmParams) -> Option<f64>
 }
 
 /// Per-sample `ln sum_k w_k N_k` and the per-component weighted log densities (`K` rows).
-fn weighted_log_prob(xt: &DMatrix<f64>, params: &GmmParams) -> Option<(Vec<f64>, Vec<Vec<f64>>)> {
+pub(crate) fn weighted_log_prob(xt: &DMatrix<f64>, params: &GmmParams) -> Option<(Vec<f64>, Vec<Vec<f64>>)> {
     let mut rows = Vec::with_capacity(params.weights.len());
     for ((w, m), c) in params.weights.iter().zip(&params.means).zip(&params.covariances) {
         let mut lp = log_densities(xt, m, c)?;

@@ -20,7 +20,7 @@ use super::{HomotopicModel, ModelError};
 /// Magic bytes at the start of every model file.
 pub const MAGIC: [u8; 8] = *b"HIGMODEL";
 /// Format version written and read by this build.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Header length in bytes.
 pub const HEADER_LEN: usize = 28;
 

@@ -6,6 +6,8 @@
 //! * [`em`]: EM for full-covariance Gaussian mixtures (the per-class fit).
 //! * [`model`]: [`HomotopicModel`], fitted from a [`crate::data::Dataset`], saved to files
 //!   ([`file`]).
+//! * [`select`]: per-class choice of the number of components and the ridge by
+//!   cross-validated held-out log-likelihood.
 //! * [`sensor`]: detection probability, component-wise `gamma_c`, noise `R(d)`.
 //! * [`posterior`]: [`Belief`], exact Gaussian conditioning on the detections with weights
 //!   recomputed from all evidence.
@@ -16,11 +18,13 @@ pub mod file;
 pub mod gaussian;
 pub mod model;
 pub mod posterior;
+pub mod select;
 pub mod sensor;
 pub mod vomp;
 
 pub use error::{BeliefError, ModelError};
-pub use model::{default_components_per_class, ClassFit, Component, HomotopicModel, ModelConfig};
+pub use model::{default_components_per_class, ClassFit, Component, HomotopicModel, ModelConfig, PAPER_RIDGE};
 pub use posterior::{Belief, ComponentMarginals, Measurement, UpdateInfo, WeightTerms};
+pub use select::{Candidate, ClassSelection, ComponentCount, Ridge, SelectionConfig, SelectionMethod};
 pub use sensor::{DetectionModel, SensorParams};
 pub use vomp::{compatible_mass, homotopic_belief, is_compatible, Vomp, VompConfig};

@@ -17,11 +17,12 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::em::{fit_gmm, EmConfig, GmmFit};
+use super::select::{select_class, ClassRequest, ClassSelection, ComponentCount, Ridge, SelectionConfig};
 use super::sensor::SensorParams;
 use super::vomp::{check_word, Vomp, VompConfig};
 use super::ModelError;
 use crate::data::Dataset;
-use crate::{Scene, Word};
+use crate::{Point, Scene, Word};
 
 /// Largest trajectory length a model may have: its covariances are `2T x 2T`, 32 MB per
 /// component at T = 1000 (the paper uses T = 100).
@@ -98,25 +99,32 @@ pub struct ClassFit {
     pub converged: bool,
     /// Final mean training log-likelihood.
     pub lower_bound: f64,
+    /// How `N_C` and the ridge of the class were chosen, with the criterion's values.
+    pub selection: ClassSelection,
 }
 
 /// Settings of [`HomotopicModel::fit`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct ModelConfig {
-    /// Components per class `N_C`; `None` takes the scene's default
-    /// ([`default_components_per_class`]: sim 1, ATC 3, THÖR 4).
-    pub n_components: Option<usize>,
-    /// Covariance ridge (added to the diagonal). With `reg_relative` it is multiplied by the
-    /// data scale of the class (its mean per-coordinate variance, in m^2).
-    pub reg_covar: f64,
-    /// Whether `reg_covar` is relative to the data scale (default) or absolute.
+    /// Components per class `N_C`: chosen per class by cross-validation (`Auto`, the default;
+    /// [`super::select`]), the scene's paper value (`Paper`, [`default_components_per_class`]:
+    /// sim 1, ATC 3, THÖR 4) or a fixed count.
+    pub n_components: ComponentCount,
+    /// Covariance ridge (added to the diagonal): chosen per class from
+    /// [`SelectionConfig::ridges`] (`Auto`, the default) or fixed. With `reg_relative` it is
+    /// multiplied by the data scale of the class (its mean per-coordinate variance, in m^2).
+    pub reg_covar: Ridge,
+    /// Whether the ridge is relative to the data scale (default) or absolute.
     pub reg_relative: bool,
     /// EM tolerance on the mean log-likelihood.
     pub tol: f64,
     /// EM iteration limit.
     pub max_iter: usize,
-    /// Seed of the k-means++ initialisation (class `k` uses ChaCha8 stream `k` of this seed).
+    /// Seed of the k-means++ initialisation (class `k` uses ChaCha8 stream `k` of this seed)
+    /// and of the cross-validation folds.
     pub seed: u64,
+    /// Cross-validation settings of the `Auto` choices.
+    pub selection: SelectionConfig,
     /// Suffix-tree settings.
     pub vomp: VompConfig,
     /// Sensor parameters stored with the model.
@@ -126,14 +134,38 @@ pub struct ModelConfig {
 impl Default for ModelConfig {
     fn default() -> Self {
         ModelConfig {
-            n_components: None,
-            reg_covar: 1e-6,
+            n_components: ComponentCount::Auto,
+            reg_covar: Ridge::Auto,
             reg_relative: true,
             tol: 1e-3,
             max_iter: 100,
             seed: 0,
+            selection: SelectionConfig::default(),
             vomp: VompConfig::default(),
             sensor: SensorParams::default(),
+        }
+    }
+}
+
+/// The paper's fixed ridge (relative), for reproductions with a fixed `N_C`.
+pub const PAPER_RIDGE: f64 = 1e-6;
+
+impl ModelConfig {
+    /// The paper's settings: the scene's fixed `N_C` and the fixed relative ridge 1e-6.
+    pub fn paper() -> Self {
+        ModelConfig {
+            n_components: ComponentCount::Paper,
+            reg_covar: Ridge::Fixed(PAPER_RIDGE),
+            ..ModelConfig::default()
+        }
+    }
+
+    /// `k` components per class and the paper's fixed ridge.
+    pub fn fixed(k: usize) -> Self {
+        ModelConfig {
+            n_components: ComponentCount::Fixed(k),
+            reg_covar: Ridge::Fixed(PAPER_RIDGE),
+            ..ModelConfig::default()
         }
     }
 }
@@ -188,13 +220,16 @@ impl HomotopicModel {
     /// (classes in parallel with rayon).
     pub fn fit_with_scene(dataset: &Dataset, scene: Scene, cfg: &ModelConfig) -> Result<HomotopicModel, ModelError> {
         cfg.sensor.validate()?;
-        if !(cfg.reg_covar.is_finite() && cfg.reg_covar >= 0.0) {
-            return Err(ModelError::InvalidConfig {
-                field: "reg_covar",
-                value: cfg.reg_covar.to_string(),
-                reason: "must be finite and >= 0".into(),
-            });
+        if let Ridge::Fixed(r) = cfg.reg_covar {
+            if !(r.is_finite() && r >= 0.0) {
+                return Err(ModelError::InvalidConfig {
+                    field: "reg_covar",
+                    value: r.to_string(),
+                    reason: "must be finite and >= 0, or auto".into(),
+                });
+            }
         }
+        cfg.selection.validate()?;
         if !(cfg.tol.is_finite() && cfg.tol > 0.0) {
             return Err(ModelError::InvalidConfig {
                 field: "tol",
@@ -209,16 +244,22 @@ impl HomotopicModel {
                 reason: "must be >= 1".into(),
             });
         }
-        let n_c = cfg
-            .n_components
-            .unwrap_or_else(|| default_components_per_class(&scene.name));
-        if n_c == 0 {
-            return Err(ModelError::InvalidConfig {
-                field: "n_components",
-                value: "0".into(),
-                reason: "must be >= 1".into(),
-            });
-        }
+        let fixed_nc = match cfg.n_components {
+            ComponentCount::Auto => None,
+            ComponentCount::Paper => Some(default_components_per_class(&scene.name)),
+            ComponentCount::Fixed(0) => {
+                return Err(ModelError::InvalidConfig {
+                    field: "n_components",
+                    value: "0".into(),
+                    reason: "must be >= 1".into(),
+                })
+            }
+            ComponentCount::Fixed(k) => Some(k),
+        };
+        let fixed_ridge = match cfg.reg_covar {
+            Ridge::Auto => None,
+            Ridge::Fixed(r) => Some(r),
+        };
         let t_len = dataset.t_len;
         if dataset.is_empty() {
             return Err(ModelError::EmptyData {
@@ -281,37 +322,63 @@ impl HomotopicModel {
         let class_prior = vomp.class_prior(&dataset.classes);
 
         let d = 2 * t_len;
-        let fitted: Vec<(GmmFit, f64)> = members
+        let fitted: Vec<(GmmFit, ClassSelection)> = members
             .par_iter()
             .enumerate()
             .map(|(k, idx)| {
                 let xt = DMatrix::from_fn(d, idx.len(), |r, c| dataset.trajectories[idx[c]][r / 2][r % 2]);
                 let scale = data_scale(&xt);
-                let ridge = if cfg.reg_relative {
-                    cfg.reg_covar * if scale > 0.0 { scale } else { 1.0 }
+                let ridge_scale = if cfg.reg_relative {
+                    if scale > 0.0 {
+                        scale
+                    } else {
+                        1.0
+                    }
                 } else {
-                    cfg.reg_covar
+                    1.0
                 };
+                let label = dataset.classes[k].to_string();
+                if let Some(n_c) = fixed_nc {
+                    if idx.len() < n_c {
+                        return Err(ModelError::TooFewSamples {
+                            class: label,
+                            n_samples: idx.len(),
+                            n_components: n_c,
+                        });
+                    }
+                }
+                let selection = select_class(
+                    &xt,
+                    &ClassRequest {
+                        n_components: fixed_nc,
+                        ridge: fixed_ridge,
+                        ridge_scale,
+                        config: &cfg.selection,
+                        tol: cfg.tol,
+                        seed: cfg.seed ^ crate::rng::mix64(k as u64 + 1),
+                    },
+                )?;
                 let em = EmConfig {
-                    n_components: n_c,
-                    ridge,
+                    n_components: selection.n_components,
+                    ridge: selection.ridge_abs,
                     tol: cfg.tol,
                     max_iter: cfg.max_iter,
                 };
                 let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
                 rng.set_stream(k as u64);
-                fit_gmm(&xt, &em, &mut rng, &dataset.classes[k].to_string()).map(|f| (f, ridge))
+                fit_gmm(&xt, &em, &mut rng, &label).map(|f| (f, selection))
             })
             .collect::<Result<_, _>>()?;
-        let mut components = Vec::with_capacity(n_c * fitted.len());
+        let mut components = Vec::with_capacity(fitted.iter().map(|(_, s)| s.n_components).sum());
         let mut fits = Vec::with_capacity(fitted.len());
-        for (k, (fit, ridge)) in fitted.into_iter().enumerate() {
+        for (k, (fit, selection)) in fitted.into_iter().enumerate() {
             fits.push(ClassFit {
                 n_samples: members[k].len(),
-                ridge,
+                ridge: selection.ridge_abs,
                 n_iter: fit.n_iter,
                 converged: fit.converged,
                 lower_bound: fit.lower_bound,
+                selection,
             });
             let p = fit.params;
             for ((w, mean), cov) in p.weights.into_iter().zip(p.means).zip(p.covariances) {
@@ -512,6 +579,12 @@ impl HomotopicModel {
         &self.fits
     }
 
+    /// The model selection of every class (`N_C`, ridge, criterion values; empty for models
+    /// built with `from_parts`).
+    pub fn selection(&self) -> impl Iterator<Item = &ClassSelection> + '_ {
+        self.fits.iter().map(|f| &f.selection)
+    }
+
     /// Prior mixture weights `pi_c = P(h_c) w_{c|h_c}` (sum to 1).
     pub fn prior_weights(&self) -> Vec<f64> {
         self.components
@@ -527,6 +600,37 @@ impl HomotopicModel {
             .enumerate()
             .filter(move |(_, c)| c.class == h)
             .map(|(i, _)| i)
+    }
+
+    /// Prior predictive log-likelihood of each trajectory (length `T`),
+    /// `ln p(Y) = ln sum_c pi_c N(Y; mu_c, Sigma_c)` (paper eq. 3 with the prior weights
+    /// [`Self::prior_weights`]), in nats.
+    pub fn log_likelihoods(&self, tracks: &[&[Point]]) -> Result<Vec<f64>, ModelError> {
+        let d = self.dim();
+        if let Some((i, t)) = tracks.iter().enumerate().find(|(_, t)| t.len() != self.t_len) {
+            return Err(ModelError::InconsistentData {
+                reason: format!("trajectory {i} has {} samples, the model has T = {}", t.len(), self.t_len),
+            });
+        }
+        let xt = DMatrix::from_fn(d, tracks.len(), |r, c| tracks[c][r / 2][r % 2]);
+        let pi = self.prior_weights();
+        let mut rows: Vec<Vec<f64>> = Vec::new();
+        for (c, comp) in self.components.iter().enumerate() {
+            if pi[c] <= 0.0 {
+                continue;
+            }
+            let mut lp = super::em::log_densities(&xt, &comp.mean, &comp.cov).ok_or_else(|| ModelError::InvalidModel {
+                reason: format!("covariance of component {c} is not positive definite"),
+            })?;
+            let lw = pi[c].ln();
+            for v in &mut lp {
+                *v += lw;
+            }
+            rows.push(lp);
+        }
+        Ok((0..tracks.len())
+            .map(|i| crate::eval::log_sum_exp(rows.iter().map(|r| r[i])))
+            .collect())
     }
 
     /// Write the model to `path` (see [`super::file`] for the format).

@@ -46,10 +46,44 @@ pub fn run_batch_indices(
         });
     }
     let model = prepare_model(model, cfg.sensor)?;
+    let prior_loglik = prior_logliks(&model, trajectories, indices, cfg)?;
     indices
         .par_iter()
-        .map(|&i| run_prepared(&model, &trajectories[i], cfg, episode_seed(cfg.seed, i), i))
+        .zip(prior_loglik)
+        .map(|(&i, ll)| run_prepared(&model, &trajectories[i], cfg, episode_seed(cfg.seed, i), i, ll))
         .collect()
+}
+
+/// The prior predictive log-likelihood of `trajectories[indices]` (NaN for all without
+/// [`ExperimentConfig::calibration`] or for a trajectory of the wrong length, which its episode
+/// reports).
+pub(crate) fn prior_logliks(
+    model: &HomotopicModel,
+    trajectories: &[Vec<Point>],
+    indices: &[usize],
+    cfg: &ExperimentConfig,
+) -> Result<Vec<f64>, ExperimentError> {
+    let t_len = model.t_len();
+    let ok: Vec<&[Point]> = indices
+        .iter()
+        .map(|&i| trajectories[i].as_slice())
+        .filter(|t| t.len() == t_len && t.iter().all(|p| p[0].is_finite() && p[1].is_finite()))
+        .collect();
+    if !cfg.calibration || ok.is_empty() {
+        return Ok(vec![f64::NAN; indices.len()]);
+    }
+    let mut values = model.log_likelihoods(&ok)?.into_iter();
+    Ok(indices
+        .iter()
+        .map(|&i| {
+            let t = &trajectories[i];
+            if t.len() == t_len && t.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
+                values.next().unwrap_or(f64::NAN)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect())
 }
 
 /// Summary statistics of a batch (the columns of the paper's comparison).

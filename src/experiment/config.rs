@@ -34,6 +34,9 @@ pub struct ExperimentConfig {
     /// Compute the ground-truth mixture and the metrics that need it (weight KLD, variational
     /// divergence). Costs about as much as the episode itself on ATC.
     pub ground_truth: bool,
+    /// Compute the calibration metrics (posterior-predictive coverage, prior predictive
+    /// log-likelihood; [`super::calibration`]).
+    pub calibration: bool,
 }
 
 impl Default for ExperimentConfig {
@@ -49,6 +52,7 @@ impl Default for ExperimentConfig {
             max_replans: None,
             compare: Vec::new(),
             ground_truth: true,
+            calibration: true,
         }
     }
 }

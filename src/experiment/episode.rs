@@ -149,6 +149,12 @@ pub struct EpisodeResult {
     /// Hershey-Olsen variational divergence (eq. 16) of the ground truth from the final
     /// posterior, per-time marginals averaged over `t` (NaN without ground truth).
     pub variational_divergence: f64,
+    /// Coverage of the nominal 95 % posterior-predictive regions after each measurement
+    /// ([`super::calibration`]; no pairs without [`ExperimentConfig::calibration`]).
+    pub coverage: super::Coverage,
+    /// Prior predictive log-likelihood of the test trajectory, nats (NaN without
+    /// [`ExperimentConfig::calibration`]); per 2-D point it is this divided by `T`.
+    pub prior_loglik: f64,
     /// Seconds of the episode (measurements, belief updates, heatcubes, planning, travel; the
     /// planners of [`ExperimentConfig::compare`] excluded).
     pub wall_time: f64,
@@ -214,7 +220,9 @@ pub fn run_episode(
 ) -> Result<EpisodeResult, ExperimentError> {
     cfg.validate()?;
     let model = prepare_model(model, cfg.sensor)?;
-    run_prepared(&model, truth, cfg, cfg.seed, 0)
+    check_truth(&model, truth, 0)?;
+    let ll = super::batch::prior_logliks(&model, &[truth.to_vec()], &[0], cfg)?[0];
+    run_prepared(&model, truth, cfg, cfg.seed, 0, ll)
 }
 
 fn measure(
@@ -436,6 +444,7 @@ pub(crate) fn run_prepared(
     cfg: &ExperimentConfig,
     seed: u64,
     index: usize,
+    prior_loglik: f64,
 ) -> Result<EpisodeResult, ExperimentError> {
     check_truth(model, truth, index)?;
     let clock = Instant::now();
@@ -479,6 +488,12 @@ pub(crate) fn run_prepared(
     } else {
         (Vec::new(), f64::NAN, None)
     };
+    let coverage = if cfg.calibration {
+        super::calibration::coverage(model, truth, &measurements, seed)
+            .map_err(|(t, source)| ExperimentError::Belief { t, source })?
+    } else {
+        super::Coverage::default()
+    };
     let n_detections = measurements.iter().filter(|m| m.detected()).count();
     let success = measurements.iter().skip(1).any(|m| m.detected());
     Ok(EpisodeResult {
@@ -499,6 +514,8 @@ pub(crate) fn run_prepared(
         truth_map_signature,
         weight_kld,
         variational_divergence,
+        coverage,
+        prior_loglik,
         wall_time,
         eval_time: clock.elapsed().as_secs_f64(),
     })

@@ -7,14 +7,18 @@
 //!   the protocol loop itself ([`run_protocol`]) and one replanning ([`replan`]), which the
 //!   env's reference policy shares (module [`mod@episode`]).
 //! * The ground-truth mixture of the metrics (module [`mod@truth`]).
+//! * Calibration metrics: coverage of the posterior-predictive regions and the prior
+//!   predictive log-likelihood (module [`mod@calibration`]).
 //! * [`run_batch`] (rayon), [`episode_seed`], [`summarize`] (module [`mod@batch`]).
 
 pub mod batch;
+pub mod calibration;
 pub mod config;
 pub mod episode;
 mod error;
 pub mod truth;
 
+pub use calibration::Coverage;
 pub use batch::{episode_seed, median, run_batch, run_batch_indices, summarize, Summary};
 pub use config::ExperimentConfig;
 pub use episode::{

@@ -7,13 +7,13 @@ use nalgebra::DMatrix;
 use numpy::ndarray::{Array1, Array2, Array3, Array4};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyArray4, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
-use pyo3::types::{PyDict, PyTuple};
+use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use super::errors::{guard, named, to_py_err};
 use crate::belief::em::{fit_gmm, EmConfig, GmmParams};
-use crate::belief::{Belief, HomotopicModel, ModelConfig, UpdateInfo};
+use crate::belief::{Belief, ComponentCount, HomotopicModel, ModelConfig, Ridge, UpdateInfo};
 use crate::data::{DataSource, Dataset};
 use crate::{Point, Word};
 
@@ -22,6 +22,51 @@ type Blocks<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray3<f64>>);
 
 fn invalid(py: Python<'_>, msg: String) -> PyErr {
     named(py, "InvalidArgumentError", msg)
+}
+
+/// `n_components`: a positive integer, `"auto"` or `"paper"`.
+pub(crate) fn component_count(py: Python<'_>, v: &Bound<'_, PyAny>) -> PyResult<ComponentCount> {
+    let bad = |shown: String| {
+        invalid(
+            py,
+            format!("n_components must be a positive integer, \"auto\" or \"paper\", got {shown}"),
+        )
+    };
+    if let Ok(s) = v.cast::<PyString>() {
+        let s = s.to_str()?;
+        return s
+            .parse::<ComponentCount>()
+            .ok()
+            .filter(|c| !matches!(c, ComponentCount::Fixed(_)))
+            .ok_or_else(|| bad(format!("{s:?}")));
+    }
+    if v.is_instance_of::<PyBool>() {
+        return Err(bad(v.repr()?.to_string()));
+    }
+    match v.extract::<i64>() {
+        Ok(k) if k >= 1 => Ok(ComponentCount::Fixed(k as usize)),
+        _ => Err(bad(v.repr()?.to_string())),
+    }
+}
+
+/// `reg_covar`: a finite number >= 0 or `"auto"`.
+pub(crate) fn ridge_choice(py: Python<'_>, v: &Bound<'_, PyAny>) -> PyResult<Ridge> {
+    let bad = |shown: String| invalid(py, format!("reg_covar must be a finite number >= 0 or \"auto\", got {shown}"));
+    if let Ok(s) = v.cast::<PyString>() {
+        let s = s.to_str()?;
+        return if s == "auto" {
+            Ok(Ridge::Auto)
+        } else {
+            Err(bad(format!("{s:?}")))
+        };
+    }
+    if v.is_instance_of::<PyBool>() {
+        return Err(bad(v.repr()?.to_string()));
+    }
+    match v.extract::<f64>() {
+        Ok(r) if r.is_finite() && r >= 0.0 => Ok(Ridge::Fixed(r)),
+        _ => Err(bad(v.repr()?.to_string())),
+    }
 }
 
 fn arr1<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
@@ -84,7 +129,7 @@ pub struct PyHomotopicModel {
 impl PyHomotopicModel {
     /// Fit on trajectories of shape (N, T, 2) with one class word per trajectory.
     #[staticmethod]
-    #[pyo3(signature = (trajectories, labels, scene, n_components = None, reg_covar = 1e-6, seed = 0,
+    #[pyo3(signature = (trajectories, labels, scene, n_components = None, reg_covar = None, seed = 0,
                         reg_relative = true, tol = 1e-3, max_iter = 100))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
@@ -92,8 +137,8 @@ impl PyHomotopicModel {
         trajectories: PyReadonlyArray3<'_, f64>,
         labels: Vec<Vec<i32>>,
         scene: &str,
-        n_components: Option<usize>,
-        reg_covar: f64,
+        n_components: Option<Bound<'_, PyAny>>,
+        reg_covar: Option<Bound<'_, PyAny>>,
         seed: u64,
         reg_relative: bool,
         tol: f64,
@@ -136,6 +181,11 @@ impl PyHomotopicModel {
             classes,
             source: DataSource::Synthetic,
         };
+        let n_components = n_components
+            .map(|v| component_count(py, &v))
+            .transpose()?
+            .unwrap_or_default();
+        let reg_covar = reg_covar.map(|v| ridge_choice(py, &v)).transpose()?.unwrap_or_default();
         let cfg = ModelConfig {
             n_components,
             reg_covar,
@@ -184,6 +234,71 @@ impl PyHomotopicModel {
     #[getter]
     fn n_components(&self) -> usize {
         self.inner.n_components()
+    }
+
+    /// The model selection of every class: a list of dicts (class, n_tracks, method,
+    /// n_components, ridge, ridge_abs, folds, candidates: a list of dicts n_components, ridge,
+    /// cv_loglik). Empty for a model built from parts.
+    #[getter]
+    fn selection<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        let out = PyList::empty(py);
+        for (h, f) in self.inner.fits().iter().enumerate() {
+            let s = &f.selection;
+            let d = PyDict::new(py);
+            d.set_item("class", word_tuple(py, &self.inner.classes()[h])?)?;
+            d.set_item("n_tracks", f.n_samples)?;
+            d.set_item("method", s.method.name())?;
+            d.set_item("n_components", s.n_components)?;
+            d.set_item("ridge", s.ridge)?;
+            d.set_item("ridge_abs", s.ridge_abs)?;
+            d.set_item("folds", s.folds)?;
+            let cands = PyList::empty(py);
+            for c in &s.candidates {
+                let cd = PyDict::new(py);
+                cd.set_item("n_components", c.n_components)?;
+                cd.set_item("ridge", c.ridge)?;
+                cd.set_item("cv_loglik", c.cv_loglik)?;
+                cands.append(cd)?;
+            }
+            d.set_item("candidates", cands)?;
+            out.append(d)?;
+        }
+        Ok(out)
+    }
+
+    /// Prior predictive log-likelihood ln p(Y) (nats) of each trajectory of shape (N, T, 2).
+    fn log_likelihood<'py>(
+        &self,
+        py: Python<'py>,
+        trajectories: PyReadonlyArray3<'_, f64>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let a = trajectories.as_array();
+        let (n, t_len, two) = a.dim();
+        if two != 2 || t_len != self.inner.t_len() {
+            return Err(invalid(
+                py,
+                format!(
+                    "trajectories must have shape (N, {}, 2), got {:?}",
+                    self.inner.t_len(),
+                    a.shape()
+                ),
+            ));
+        }
+        if let Some(((i, t, j), v)) = a.indexed_iter().find(|(_, v)| !v.is_finite()) {
+            return Err(invalid(py, format!("trajectories[{i}, {t}, {j}] is not finite: {v}")));
+        }
+        let trajs: Vec<Vec<Point>> = (0..n)
+            .map(|i| (0..t_len).map(|t| [a[[i, t, 0]], a[[i, t, 1]]]).collect())
+            .collect();
+        let m = Arc::clone(&self.inner);
+        let v = guard(|| {
+            py.detach(|| {
+                let refs: Vec<&[Point]> = trajs.iter().map(|t| t.as_slice()).collect();
+                m.log_likelihoods(&refs)
+            })
+            .map_err(to_py_err)
+        })?;
+        Ok(arr1(py, v))
     }
 
     /// Class index of every component, shape (K,).

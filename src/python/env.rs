@@ -118,7 +118,7 @@ impl PyEnvModel {
     #[pyo3(signature = (
         scene, classes, train_trajectories, train_class_index, split_trajectories, split_class_index,
         source, *, model_path = None, reward_mode = "homotopic", measurement_cost = 0.0,
-        action_mode = "discrete", gain_map = true, n_components = None, model_seed = 0
+        action_mode = "discrete", gain_map = true, n_components = None, reg_covar = None, model_seed = 0
     ))]
     #[allow(clippy::too_many_arguments)]
     fn build(
@@ -135,7 +135,8 @@ impl PyEnvModel {
         measurement_cost: f64,
         action_mode: &str,
         gain_map: bool,
-        n_components: Option<usize>,
+        n_components: Option<Bound<'_, PyAny>>,
+        reg_covar: Option<Bound<'_, PyAny>>,
         model_seed: u64,
     ) -> PyResult<Self> {
         let scene = scene.inner.clone();
@@ -174,8 +175,17 @@ impl PyEnvModel {
             ..EnvConfig::default()
         };
         config.validate().map_err(to_py_err)?;
+        let n_components = n_components
+            .map(|v| super::belief::component_count(py, &v))
+            .transpose()?
+            .unwrap_or_default();
+        let reg_covar = reg_covar
+            .map(|v| super::belief::ridge_choice(py, &v))
+            .transpose()?
+            .unwrap_or_default();
         let cfg = ModelConfig {
             n_components,
+            reg_covar,
             seed: model_seed,
             ..ModelConfig::default()
         };

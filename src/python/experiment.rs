@@ -2,7 +2,7 @@
 //! `hig_env.experiment.run_experiment`).
 
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyReadonlyArray3};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
@@ -66,6 +66,12 @@ fn result_dict<'py>(py: Python<'py>, index: usize, r: &EpisodeResult) -> PyResul
     )?;
     d.set_item("weight_kld", Array1::from_vec(r.weight_kld.clone()).into_pyarray(py))?;
     d.set_item("variational_divergence", r.variational_divergence)?;
+    d.set_item("coverage_pairs", r.coverage.pairs)?;
+    d.set_item("coverage_map", r.coverage.map_share())?;
+    d.set_item("coverage_mix", r.coverage.mix_share())?;
+    d.set_item("prior_loglik", r.prior_loglik)?;
+    let t_len = r.de.len().max(1) as f64;
+    d.set_item("prior_loglik_per_point", r.prior_loglik / t_len)?;
     d.set_item("wall_time", r.wall_time)?;
     d.set_item("eval_time", r.eval_time)?;
     d.set_item("robot_path", points_to_array(py, &r.robot_path))?;
@@ -146,7 +152,7 @@ fn result_dict<'py>(py: Python<'py>, index: usize, r: &EpisodeResult) -> PyResul
 #[pyfunction]
 #[pyo3(signature = (
     model, trajectories, indices = None, *, gain = "homotopic", planner = "mcts", iterations = 5000,
-    threshold = 0.8, seed = 0, compare = Vec::new(), ground_truth = true, detection = None,
+    threshold = 0.8, seed = 0, compare = Vec::new(), ground_truth = true, calibration = true, detection = None,
     sensor_range = None, max_replans = None, speed = 1.0
 ))]
 #[allow(clippy::too_many_arguments)]
@@ -162,6 +168,7 @@ pub fn run_episodes<'py>(
     seed: u64,
     compare: Vec<String>,
     ground_truth: bool,
+    calibration: bool,
     detection: Option<&str>,
     sensor_range: Option<f64>,
     max_replans: Option<usize>,
@@ -212,6 +219,7 @@ pub fn run_episodes<'py>(
             max_replans,
             compare,
             ground_truth,
+            calibration,
             ..ExperimentConfig::default()
         };
         let m = &model.inner;
@@ -226,4 +234,61 @@ pub fn run_episodes<'py>(
 #[pyfunction]
 pub fn episode_seed(seed: u64, index: usize) -> u64 {
     crate::experiment::episode_seed(seed, index)
+}
+
+/// Whether each of `points` (N, 2) lies in the nominal `level` region of the planar mixture
+/// (`weights` (K,), `means` (K, 2), `covariances` (K, 2, 2)): its highest-density region,
+/// estimated from `samples` seeded draws, or the chi-square ellipse for one component (the
+/// test of the coverage metrics).
+#[pyfunction]
+#[pyo3(signature = (weights, means, covariances, points, level = 0.95, samples = 1000, seed = 0))]
+#[allow(clippy::too_many_arguments)]
+pub fn in_predictive_region<'py>(
+    py: Python<'py>,
+    weights: PyReadonlyArray1<'py, f64>,
+    means: PyReadonlyArray2<'py, f64>,
+    covariances: PyReadonlyArray3<'py, f64>,
+    points: PyReadonlyArray2<'py, f64>,
+    level: f64,
+    samples: usize,
+    seed: u64,
+) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    let w = weights.as_array();
+    let m = means.as_array();
+    let c = covariances.as_array();
+    let p = points.as_array();
+    let k = w.len();
+    if k == 0 || m.dim() != (k, 2) || c.dim() != (k, 2, 2) || p.dim().1 != 2 {
+        return Err(invalid(
+            py,
+            format!(
+                "need weights (K,), means (K, 2), covariances (K, 2, 2), points (N, 2); got {:?}, {:?}, {:?}, {:?}",
+                w.shape(),
+                m.shape(),
+                c.shape(),
+                p.shape()
+            ),
+        ));
+    }
+    if !(level > 0.0 && level < 1.0) {
+        return Err(invalid(py, format!("level must be in (0, 1), got {level}")));
+    }
+    if samples == 0 {
+        return Err(invalid(py, "samples must be >= 1, got 0".into()));
+    }
+    if !w.iter().all(|v| v.is_finite() && *v >= 0.0) || w.sum() <= 0.0 {
+        return Err(invalid(py, format!("weights must be >= 0 with a positive sum, got {w}")));
+    }
+    let mix: crate::eval::Mixture2 = (
+        w.to_vec(),
+        (0..k).map(|i| nalgebra::Vector2::new(m[[i, 0]], m[[i, 1]])).collect(),
+        (0..k)
+            .map(|i| nalgebra::Matrix2::new(c[[i, 0, 0]], c[[i, 0, 1]], c[[i, 1, 0]], c[[i, 1, 1]]))
+            .collect(),
+    );
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+    let inside: Vec<bool> = (0..p.dim().0)
+        .map(|i| crate::eval::in_mixture_hpd([p[[i, 0]], p[[i, 1]]], &mix, level, samples, &mut rng))
+        .collect();
+    Ok(Array1::from_vec(inside).into_pyarray(py))
 }

@@ -28,7 +28,7 @@ mod _core {
     #[pymodule_export]
     use super::data::{load_dataset, load_implicit_crowds};
     #[pymodule_export]
-    use super::experiment::{episode_seed, run_episodes};
+    use super::experiment::{episode_seed, in_predictive_region, run_episodes};
     #[pymodule_export]
     use super::gain::crossing_probabilities;
     #[pymodule_export]

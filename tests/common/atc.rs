@@ -31,10 +31,7 @@ pub fn atc_datasets() -> Option<(Dataset, Dataset)> {
 /// trajectories, if the data is there.
 pub fn real_atc() -> Option<(Arc<HomotopicModel>, Vec<Vec<Point>>)> {
     let (train, test) = atc_datasets()?;
-    let cfg = ModelConfig {
-        n_components: Some(3),
-        ..ModelConfig::default()
-    };
+    let cfg = ModelConfig::fixed(3);
     let model = HomotopicModel::fit(&train, &cfg).ok()?;
     Some((Arc::new(model), test.trajectories))
 }

@@ -131,7 +131,7 @@ def test_model_file_trailing_bytes(model_bytes, tmp_path):
 
 def test_model_file_wrong_version(model_bytes, tmp_path):
     b = model_bytes[:8] + struct.pack("<I", 7) + model_bytes[12:]
-    with pytest.raises(ModelFileError, match="has format version 7; this build reads version 1"):
+    with pytest.raises(ModelFileError, match="has format version 7; this build reads version 2"):
         _core.HomotopicModel.load(write(tmp_path, b))
 
 

@@ -17,7 +17,7 @@ from .. import _core, datasets
 from ..errors import InvalidArgumentError, SyntheticDataWarning
 
 #: Version of the model-cache key; bump when the fitted model changes for the same inputs.
-MODEL_CACHE_VERSION = 1
+MODEL_CACHE_VERSION = 2
 
 _SCENES = ("atc", "thor", "sim3", "sim4", "sim5", "sim6", "sim7")
 _MEMO: OrderedDict[tuple[Any, ...], tuple[_core.EnvModel, str]] = OrderedDict()
@@ -39,6 +39,8 @@ class EnvSettings:
     t_len: int
     gain_map: bool
     cache: bool
+    n_components: int | str = "auto"
+    reg_covar: float | str = "auto"
 
     @classmethod
     def from_kwargs(
@@ -55,6 +57,8 @@ class EnvSettings:
         t_len: Any,
         gain_map: Any,
         cache: Any = True,
+        n_components: Any = "auto",
+        reg_covar: Any = "auto",
     ) -> EnvSettings:
         """Validated settings from an env constructor's arguments (their defaults are the
         constructors'). A bad value raises :class:`InvalidArgumentError` naming the argument."""
@@ -74,6 +78,9 @@ class EnvSettings:
                 raise InvalidArgumentError(f"{name} must be an integer >= {lo}, got {v!r}")
             return int(v)
 
+        from ..experiment import check_model_choice
+
+        n_components, reg_covar = check_model_choice(n_components, reg_covar)
         cost = measurement_cost
         if isinstance(cost, (bool, np.bool_)) or not isinstance(cost, (int, float, np.floating)):
             raise InvalidArgumentError(f"measurement_cost must be a number, got {cost!r}")
@@ -91,6 +98,8 @@ class EnvSettings:
             t_len=integer("t_len", t_len, 3),
             gain_map=flag("gain_map", gain_map),
             cache=flag("cache", cache),
+            n_components=n_components,
+            reg_covar=reg_covar,
         )
 
 
@@ -109,11 +118,14 @@ def cache_dir() -> Path:
     return Path(platformdirs.user_cache_dir("hig-env"))
 
 
-def model_key(train: datasets.Dataset) -> str:
+def model_key(
+    train: datasets.Dataset, n_components: int | str = "auto", reg_covar: float | str = "auto"
+) -> str:
     """Hash of everything the fitted model depends on: the training data and the model
-    settings (default components per class, seed 0), and the library version."""
+    settings (components per class, ridge, seed 0), and the library version."""
     h = hashlib.sha256()
     h.update(f"hig-env-model-v{MODEL_CACHE_VERSION}-{_core.__version__}".encode())
+    h.update(f"/{n_components}/{reg_covar!r}/".encode())
     h.update(train.scene.name.encode())
     h.update(np.ascontiguousarray(train.trajectories, dtype=np.float64).tobytes())
     h.update(np.ascontiguousarray(train.class_index, dtype=np.int64).tobytes())
@@ -137,7 +149,8 @@ def load_split(settings: EnvSettings, split: str) -> datasets.Dataset:
 
 def model_path(settings: EnvSettings, train: datasets.Dataset) -> Path:
     """Where the model of the settings' scene fitted on ``train`` is cached on disk."""
-    return cache_dir() / "models" / f"{settings.scene}-{model_key(train)}.model"
+    key = model_key(train, settings.n_components, settings.reg_covar)
+    return cache_dir() / "models" / f"{settings.scene}-{key}.model"
 
 
 def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
@@ -147,7 +160,15 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
     building the same env again is fast. Warns once per build when the data is synthetic.
     """
     s = settings
-    key_kw = (s.scene, s.include_empty, s.data_dir, s.seed_dataset, s.t_len)
+    key_kw = (
+        s.scene,
+        s.include_empty,
+        s.data_dir,
+        s.seed_dataset,
+        s.t_len,
+        s.n_components,
+        s.reg_covar,
+    )
     memo_key = (*key_kw, s.split, s.reward_mode, s.measurement_cost, s.action_mode, s.gain_map)
     hit = _MEMO.get(memo_key)
     if hit is None:
@@ -167,6 +188,8 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
             measurement_cost=s.measurement_cost,
             action_mode=s.action_mode,
             gain_map=s.gain_map,
+            n_components=s.n_components,
+            reg_covar=s.reg_covar,
         )
         hit = (model, train.source)
         _MEMO[memo_key] = hit

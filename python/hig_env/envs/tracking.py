@@ -131,6 +131,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
     | ``t_len`` | 100 | points per trajectory T |
     | ``gain_map`` | True | include the ``gain_map`` observation |
+    | ``n_components`` | ``"auto"`` | Gaussian components per class of the fitted model: ``"auto"`` (chosen per class by cross-validated held-out log-likelihood), ``"paper"`` (ATC 3, THÖR 4, sim 1) or a positive integer |
+    | ``reg_covar`` | ``"auto"`` | relative covariance ridge of the model: ``"auto"`` (chosen the same way) or a number >= 0 (the paper's is 1e-6) |
 
     The model is fitted on the training split and cached in the user cache directory
     (``$HIG_ENV_CACHE_DIR`` overrides it), so building an env again is fast.
@@ -180,6 +182,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         render_mode: str | None = None,
         t_len: int = 100,
         gain_map: bool = True,
+        n_components: int | str = "auto",
+        reg_covar: float | str = "auto",
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError(
@@ -197,6 +201,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             seed_dataset=seed_dataset,
             t_len=t_len,
             gain_map=gain_map,
+            n_components=n_components,
+            reg_covar=reg_covar,
         )
         self.model, self.data_source = _build.build(self.settings)
         self.core = _core.TrackingCore(self.model)

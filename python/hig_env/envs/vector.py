@@ -50,6 +50,8 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         render_mode: str | None = None,
         t_len: int = 100,
         gain_map: bool = True,
+        n_components: int | str = "auto",
+        reg_covar: float | str = "auto",
     ) -> None:
         if not _build.is_int(num_envs) or num_envs < 1:
             raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
@@ -72,6 +74,8 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             seed_dataset=seed_dataset,
             t_len=t_len,
             gain_map=gain_map,
+            n_components=n_components,
+            reg_covar=reg_covar,
         )
         self.model, self.data_source = _build.build(self.settings)
         self.num_envs = int(num_envs)

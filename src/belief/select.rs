@@ -1,0 +1,558 @@
+//! Model selection per class (docs/DESIGN.md, "Model selection"): the number of Gaussian
+//! components `N_C` and the covariance ridge `lambda` of one class are chosen by K-fold
+//! cross-validated held-out predictive log-likelihood of the class's tracks,
+//!
+//! `CV(N_C, lambda) = 1/n sum_f sum_{i in fold f} ln p(Y_i | theta_{-f}(N_C, lambda))`,
+//!
+//! with `theta_{-f}` the mixture fitted by EM on the other folds (seeded fold assignment), and
+//! the one-standard-error rule: the smallest `N_C` whose best `CV` is within one paired
+//! standard error of the overall best is taken (ties go to the simpler model).
+//!
+//! Cost. All tracks of a class lie in the affine span of its `n` tracks, of dimension
+//! `r <= min(n - 1, 2T)`. A mixture fitted by EM with covariances `S_c + lambda I` on points of
+//! that span has its means in the span and `S_c` supported on it, so in an orthonormal basis
+//! `P` of the span (from the eigenvectors of the class's Gram matrix) the `2T`-dimensional
+//! density of any track of the class is exactly
+//!
+//! `ln N_{2T}(Y; mu, S + lambda I) = ln N_r(P^T (Y - m); P^T (mu - m), P^T S P + lambda I_r)
+//!                                   - (2T - r) / 2 ln(2 pi lambda)`,
+//!
+//! so every fold-wise fit and evaluation runs in `r` dimensions (about 80 instead of 200 for a
+//! class of 100 tracks at T = 100). `N_C = 1` is fitted in closed form once per fold and
+//! evaluated at every ridge of the grid; for `N_C >= 2` EM runs once per fold at the ridge
+//! chosen for `N_C = 1` (at most [`SelectionConfig::max_iter`] iterations), and the ridge
+//! grid is then profiled at the converged responsibilities (means and weights do not depend on
+//! the ridge; the covariance of ridge `lambda` is the M-step scatter plus `lambda I`).
+
+use std::str::FromStr;
+
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::em::{fit_gmm, log_densities, weighted_log_prob, EmConfig};
+use super::gaussian::LN_2PI;
+use super::ModelError;
+use crate::rng::mix64;
+
+/// How many components a class gets.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ComponentCount {
+    /// Chosen per class by cross-validation (the default).
+    #[default]
+    Auto,
+    /// The paper's fixed count for the scene (ATC 3, THÖR 4, sim 1).
+    Paper,
+    /// This many components in every class.
+    Fixed(usize),
+}
+
+impl FromStr for ComponentCount {
+    type Err = ModelError;
+
+    /// `"auto"`, `"paper"` or a positive integer.
+    fn from_str(s: &str) -> Result<Self, ModelError> {
+        match s {
+            "auto" => Ok(ComponentCount::Auto),
+            "paper" => Ok(ComponentCount::Paper),
+            _ => match s.parse::<usize>() {
+                Ok(k) if k >= 1 => Ok(ComponentCount::Fixed(k)),
+                _ => Err(ModelError::InvalidConfig {
+                    field: "n_components",
+                    value: format!("{s:?}"),
+                    reason: "must be a positive integer, \"auto\" or \"paper\"".into(),
+                }),
+            },
+        }
+    }
+}
+
+impl std::fmt::Display for ComponentCount {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ComponentCount::Auto => write!(f, "auto"),
+            ComponentCount::Paper => write!(f, "paper"),
+            ComponentCount::Fixed(k) => write!(f, "{k}"),
+        }
+    }
+}
+
+/// The covariance ridge of every class.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Ridge {
+    /// Chosen per class by cross-validation from [`SelectionConfig::ridges`] (the default).
+    #[default]
+    Auto,
+    /// This ridge (relative to the class's data scale when `reg_relative`).
+    Fixed(f64),
+}
+
+impl std::fmt::Display for Ridge {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Ridge::Auto => write!(f, "auto"),
+            Ridge::Fixed(v) => write!(f, "{v:e}"),
+        }
+    }
+}
+
+/// Settings of the cross-validated selection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SelectionConfig {
+    /// Largest `N_C` tried.
+    pub max_components: usize,
+    /// Number of folds `K` (fewer for a class with fewer tracks: leave-one-out).
+    pub folds: usize,
+    /// The ridge grid (relative to the data scale when `reg_relative`).
+    pub ridges: Vec<f64>,
+    /// `N_C` is only tried when the smallest training part of a fold has at least this many
+    /// tracks per component.
+    pub min_tracks_per_component: usize,
+    /// EM iteration limit of the fold-wise fits.
+    pub max_iter: usize,
+}
+
+impl Default for SelectionConfig {
+    fn default() -> Self {
+        SelectionConfig {
+            max_components: 4,
+            folds: 5,
+            ridges: vec![1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1],
+            min_tracks_per_component: 10,
+            max_iter: 30,
+        }
+    }
+}
+
+impl SelectionConfig {
+    /// Check every field.
+    pub fn validate(&self) -> Result<(), ModelError> {
+        let bad = |field: &'static str, value: String, reason: &str| {
+            Err(ModelError::InvalidConfig {
+                field,
+                value,
+                reason: reason.into(),
+            })
+        };
+        if self.max_components == 0 {
+            return bad("selection.max_components", "0".into(), "must be >= 1");
+        }
+        if self.folds < 2 {
+            return bad("selection.folds", self.folds.to_string(), "must be >= 2");
+        }
+        if self.ridges.is_empty() {
+            return bad("selection.ridges", "[]".into(), "needs at least one ridge");
+        }
+        if let Some(r) = self.ridges.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
+            return bad("selection.ridges", r.to_string(), "every ridge must be finite and > 0");
+        }
+        if self.min_tracks_per_component == 0 {
+            return bad("selection.min_tracks_per_component", "0".into(), "must be >= 1");
+        }
+        if self.max_iter == 0 {
+            return bad("selection.max_iter", "0".into(), "must be >= 1");
+        }
+        Ok(())
+    }
+}
+
+/// How a class's `N_C` and ridge were set.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum SelectionMethod {
+    /// Both were given.
+    Fixed,
+    /// Chosen by cross-validation.
+    CrossValidation,
+    /// The class has too few tracks to cross-validate what was asked: one component (or the
+    /// given count) and the largest ridge of the grid (or the given ridge).
+    TooSmall,
+}
+
+impl SelectionMethod {
+    /// `"fixed"`, `"cv"` or `"too_small"`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            SelectionMethod::Fixed => "fixed",
+            SelectionMethod::CrossValidation => "cv",
+            SelectionMethod::TooSmall => "too_small",
+        }
+    }
+}
+
+/// One evaluated `(N_C, ridge)` pair.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Candidate {
+    /// Components.
+    pub n_components: usize,
+    /// Ridge, as configured (relative when `reg_relative`).
+    pub ridge: f64,
+    /// Mean held-out log-likelihood per track, nats (NaN when a fold's fit failed).
+    pub cv_loglik: f64,
+}
+
+/// The selection of one class, stored with the model.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassSelection {
+    /// How the values were set.
+    pub method: SelectionMethod,
+    /// The chosen `N_C`.
+    pub n_components: usize,
+    /// The chosen ridge, as configured (relative when `reg_relative`).
+    pub ridge: f64,
+    /// The ridge added to the covariance diagonals (m^2).
+    pub ridge_abs: f64,
+    /// Folds used (0 when nothing was cross-validated).
+    pub folds: usize,
+    /// Every evaluated candidate, `N_C` ascending then ridge ascending.
+    pub candidates: Vec<Candidate>,
+}
+
+/// What to select for one class.
+#[derive(Debug, Clone, Copy)]
+pub struct ClassRequest<'a> {
+    /// `Some(k)`: fixed `N_C`; `None`: choose.
+    pub n_components: Option<usize>,
+    /// `Some(r)`: fixed ridge (as configured); `None`: choose from the grid.
+    pub ridge: Option<f64>,
+    /// Multiplier from a configured ridge to the absolute ridge (the data scale, or 1).
+    pub ridge_scale: f64,
+    /// Selection settings.
+    pub config: &'a SelectionConfig,
+    /// EM tolerance.
+    pub tol: f64,
+    /// Seed of the fold assignment and of the fold-wise k-means++.
+    pub seed: u64,
+}
+
+/// Coordinates of the centred tracks (columns of `xt`) in an orthonormal basis of their span:
+/// `r x n` with `r <= min(n - 1, D)` (`xt` centred itself when `n > D`).
+fn span_coordinates(xt: &DMatrix<f64>) -> DMatrix<f64> {
+    let (d, n) = xt.shape();
+    let mean = xt.column_mean();
+    let mut xc = xt.clone();
+    for mut col in xc.column_iter_mut() {
+        col -= &mean;
+    }
+    if n > d {
+        return xc;
+    }
+    let gram = xc.transpose() * &xc;
+    let eig = SymmetricEigen::new(gram);
+    let top = eig.eigenvalues.amax();
+    let keep: Vec<usize> = (0..n).filter(|&i| eig.eigenvalues[i] > top * 1e-12).collect();
+    // Z = Lambda^{1/2} A^T: row j is sqrt(e_j) times eigenvector j.
+    DMatrix::from_fn(keep.len(), n, |j, i| {
+        let e = eig.eigenvalues[keep[j]];
+        e.sqrt() * eig.eigenvectors[(i, keep[j])]
+    })
+}
+
+fn columns(z: &DMatrix<f64>, idx: &[usize]) -> DMatrix<f64> {
+    DMatrix::from_fn(z.nrows(), idx.len(), |r, c| z[(r, idx[c])])
+}
+
+/// Held-out log-likelihoods per track of one candidate, filled fold by fold.
+struct Scores {
+    n_components: usize,
+    ridge: f64,
+    per_track: Vec<f64>,
+}
+
+impl Scores {
+    fn mean(&self) -> f64 {
+        self.per_track.iter().sum::<f64>() / self.per_track.len() as f64
+    }
+}
+
+/// Select `N_C` and the ridge for the class whose tracks are the columns of `xt` (`2T x n`).
+pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSelection, ModelError> {
+    let cfg = req.config;
+    let (d, n) = xt.shape();
+    let largest = cfg.ridges.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if let (Some(k), Some(r)) = (req.n_components, req.ridge) {
+        return Ok(ClassSelection {
+            method: SelectionMethod::Fixed,
+            n_components: k,
+            ridge: r,
+            ridge_abs: r * req.ridge_scale,
+            folds: 0,
+            candidates: Vec::new(),
+        });
+    }
+    let folds = cfg.folds.min(n);
+    let n_train_min = n - n.div_ceil(folds.max(1));
+    let too_small = |k: usize, r: f64| ClassSelection {
+        method: SelectionMethod::TooSmall,
+        n_components: k,
+        ridge: r,
+        ridge_abs: r * req.ridge_scale,
+        folds: 0,
+        candidates: Vec::new(),
+    };
+    let fixed_k = req.n_components;
+    if folds < 2 || fixed_k.is_some_and(|k| n_train_min < k) {
+        return Ok(too_small(fixed_k.unwrap_or(1), req.ridge.unwrap_or(largest)));
+    }
+    let ridges: Vec<f64> = match req.ridge {
+        Some(r) => vec![r],
+        None => cfg.ridges.clone(),
+    };
+    let ks: Vec<usize> = match fixed_k {
+        Some(k) => vec![k],
+        None => (1..=cfg.max_components)
+            .filter(|&k| k == 1 || n_train_min >= cfg.min_tracks_per_component * k)
+            .collect(),
+    };
+
+    let z = span_coordinates(xt);
+    let r_dim = z.nrows();
+    // Density of the (D - r) directions outside the span, per track, for ridge `lam` (m^2).
+    let outside = |lam: f64| {
+        if r_dim == d {
+            0.0
+        } else if lam > 0.0 {
+            -0.5 * (d - r_dim) as f64 * (LN_2PI + lam.ln())
+        } else {
+            f64::NEG_INFINITY
+        }
+    };
+    let mut order: Vec<usize> = (0..n).collect();
+    order.shuffle(&mut ChaCha8Rng::seed_from_u64(mix64(req.seed)));
+    let mut fold_of = vec![0; n];
+    for (pos, &i) in order.iter().enumerate() {
+        fold_of[i] = pos % folds;
+    }
+    let split = |f: usize| -> (Vec<usize>, Vec<usize>) { (0..n).partition(|&i| fold_of[i] != f) };
+    let new_scores = |k: usize| -> Vec<Scores> {
+        ridges
+            .iter()
+            .map(|&ridge| Scores {
+                n_components: k,
+                ridge,
+                per_track: vec![f64::NAN; n],
+            })
+            .collect()
+    };
+
+    // N_C = 1 in closed form, every ridge.
+    let mut one = new_scores(1);
+    for f in 0..folds {
+        let (train, test) = split(f);
+        let zt = columns(&z, &train);
+        let zh = columns(&z, &test);
+        let mean: DVector<f64> = zt.column_mean();
+        let mut c = zt.clone();
+        for mut col in c.column_iter_mut() {
+            col -= &mean;
+        }
+        let scatter = (&c * c.transpose()) / train.len() as f64;
+        for s in one.iter_mut() {
+            let lam = s.ridge * req.ridge_scale;
+            let mut cov = scatter.clone();
+            for j in 0..r_dim {
+                cov[(j, j)] += lam;
+            }
+            let off = outside(lam);
+            match log_densities(&zh, &mean, &cov) {
+                Some(lp) if off.is_finite() => {
+                    for (&i, v) in test.iter().zip(lp) {
+                        s.per_track[i] = v + off;
+                    }
+                }
+                _ => {
+                    for &i in &test {
+                        s.per_track[i] = f64::NAN;
+                    }
+                }
+            }
+        }
+    }
+    let best_of = |list: &[Scores]| -> Option<usize> {
+        (0..list.len())
+            .filter(|&j| list[j].mean().is_finite())
+            .fold(None, |b: Option<usize>, j| match b {
+                Some(bj) if list[bj].mean() >= list[j].mean() => b,
+                _ => Some(j),
+            })
+    };
+    let base_ridge = best_of(&one).map_or(largest, |j| one[j].ridge);
+    let mut all: Vec<Vec<Scores>> = Vec::new();
+    for &k in &ks {
+        if k == 1 {
+            all.push(std::mem::take(&mut one));
+            continue;
+        }
+        let mut list = new_scores(k);
+        // EM at the ridge chosen for N_C = 1 (or the fixed ridge), then the grid profiled.
+        let em_ridge = req.ridge.unwrap_or(base_ridge);
+        let em_lam = em_ridge * req.ridge_scale;
+        for f in 0..folds {
+            let (train, test) = split(f);
+            let zt = columns(&z, &train);
+            let zh = columns(&z, &test);
+            let em = EmConfig {
+                n_components: k,
+                ridge: em_lam,
+                tol: req.tol,
+                max_iter: cfg.max_iter,
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(mix64(req.seed ^ mix64(((f as u64) << 16) | k as u64)));
+            let fit = fit_gmm(&zt, &em, &mut rng, "fold");
+            for s in list.iter_mut() {
+                let lam = s.ridge * req.ridge_scale;
+                let off = outside(lam);
+                let lp = fit.as_ref().ok().and_then(|fit| {
+                    let mut p = fit.params.clone();
+                    for cov in &mut p.covariances {
+                        for j in 0..r_dim {
+                            cov[(j, j)] += lam - em_lam;
+                        }
+                    }
+                    weighted_log_prob(&zh, &p).map(|(norm, _)| norm)
+                });
+                match lp {
+                    Some(lp) if off.is_finite() => {
+                        for (&i, v) in test.iter().zip(lp) {
+                            s.per_track[i] = v + off;
+                        }
+                    }
+                    _ => {
+                        for &i in &test {
+                            s.per_track[i] = f64::NAN;
+                        }
+                    }
+                }
+            }
+        }
+        all.push(list);
+    }
+
+    // The best candidate, then the one-standard-error rule over N_C.
+    let bests: Vec<Option<usize>> = all.iter().map(|l| best_of(l)).collect();
+    let overall = (0..all.len())
+        .filter_map(|g| bests[g].map(|j| (g, j)))
+        .fold(None, |b: Option<(usize, usize)>, (g, j)| match b {
+            Some((bg, bj)) if all[bg][bj].mean() >= all[g][j].mean() => b,
+            _ => Some((g, j)),
+        });
+    let candidates: Vec<Candidate> = all
+        .iter()
+        .flatten()
+        .map(|s| Candidate {
+            n_components: s.n_components,
+            ridge: s.ridge,
+            cv_loglik: s.mean(),
+        })
+        .collect();
+    let Some((bg, bj)) = overall else {
+        // No candidate could be evaluated (every fold fit failed).
+        let mut sel = too_small(fixed_k.unwrap_or(1), req.ridge.unwrap_or(largest));
+        sel.candidates = candidates;
+        sel.folds = folds;
+        return Ok(sel);
+    };
+    let mut chosen = (bg, bj);
+    for g in 0..bg {
+        let Some(j) = bests[g] else { continue };
+        let diff: Vec<f64> = all[bg][bj]
+            .per_track
+            .iter()
+            .zip(&all[g][j].per_track)
+            .map(|(a, b)| a - b)
+            .collect();
+        let m = diff.iter().sum::<f64>() / n as f64;
+        let var = diff.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1).max(1) as f64;
+        if m <= (var / n as f64).sqrt() {
+            chosen = (g, j);
+            break;
+        }
+    }
+    let s = &all[chosen.0][chosen.1];
+    Ok(ClassSelection {
+        method: SelectionMethod::CrossValidation,
+        n_components: s.n_components,
+        ridge: s.ridge,
+        ridge_abs: s.ridge * req.ridge_scale,
+        folds,
+        candidates,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_distr::{Distribution, StandardNormal};
+
+    /// `n` points in `d` dimensions from `centres.len()` well-separated isotropic clusters.
+    fn clusters(n: usize, d: usize, centres: &[f64], seed: u64) -> DMatrix<f64> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        DMatrix::from_fn(d, n, |i, j| {
+            let c = centres[j % centres.len()];
+            let z: f64 = StandardNormal.sample(&mut rng);
+            c * (1.0 + 0.2 * i as f64) + z
+        })
+    }
+
+    fn request(cfg: &SelectionConfig) -> ClassRequest<'_> {
+        ClassRequest {
+            n_components: None,
+            ridge: None,
+            ridge_scale: 1.0,
+            config: cfg,
+            tol: 1e-3,
+            seed: 11,
+        }
+    }
+
+    #[test]
+    fn picks_the_true_number_of_clusters() {
+        let cfg = SelectionConfig::default();
+        let one = select_class(&clusters(240, 6, &[0.0], 1), &request(&cfg)).unwrap();
+        assert_eq!(one.method, SelectionMethod::CrossValidation);
+        assert_eq!(one.n_components, 1, "{one:?}");
+        let three = select_class(&clusters(240, 6, &[-12.0, 0.0, 12.0], 2), &request(&cfg)).unwrap();
+        assert_eq!(three.n_components, 3, "{three:?}");
+        assert_eq!(three.candidates.len(), 4 * cfg.ridges.len());
+        // Deterministic for a seed.
+        let again = select_class(&clusters(240, 6, &[-12.0, 0.0, 12.0], 2), &request(&cfg)).unwrap();
+        assert_eq!(three, again);
+    }
+
+    #[test]
+    fn span_coordinates_keep_distances() {
+        // 5 tracks in 12 dimensions: 4-dimensional span, pairwise distances preserved.
+        let x = clusters(5, 12, &[0.0, 3.0], 4);
+        let z = span_coordinates(&x);
+        assert_eq!(z.shape(), (4, 5));
+        for a in 0..5 {
+            for b in 0..5 {
+                let dx = (x.column(a) - x.column(b)).norm();
+                let dz = (z.column(a) - z.column(b)).norm();
+                assert!((dx - dz).abs() < 1e-9 * (1.0 + dx), "{dx} vs {dz}");
+            }
+        }
+    }
+
+    #[test]
+    fn small_classes_and_fixed_values() {
+        let cfg = SelectionConfig::default();
+        let x = clusters(1, 4, &[0.0], 5);
+        let s = select_class(&x, &request(&cfg)).unwrap();
+        assert_eq!((s.method, s.n_components, s.ridge), (SelectionMethod::TooSmall, 1, 1e-1));
+        // 30 tracks: 24 per training part, N_C = 2 needs 20, N_C = 3 needs 30.
+        let x = clusters(30, 4, &[0.0], 6);
+        let s = select_class(&x, &request(&cfg)).unwrap();
+        let ks: Vec<usize> = s.candidates.iter().map(|c| c.n_components).collect();
+        assert_eq!(*ks.iter().max().unwrap(), 2);
+        let mut fixed = request(&cfg);
+        fixed.n_components = Some(2);
+        fixed.ridge = Some(1e-3);
+        let s = select_class(&x, &fixed).unwrap();
+        assert_eq!((s.method, s.n_components, s.ridge, s.folds), (SelectionMethod::Fixed, 2, 1e-3, 0));
+        assert!("autox".parse::<ComponentCount>().unwrap_err().to_string().contains("n_components"));
+        assert!("0".parse::<ComponentCount>().is_err());
+        assert_eq!("3".parse::<ComponentCount>().unwrap(), ComponentCount::Fixed(3));
+    }
+}

@@ -1,0 +1,262 @@
+"""Model selection (``n_components="auto"``) and the calibration metrics, against NumPy/SciPy
+oracles."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.special import logsumexp
+from scipy.stats import chi2, multivariate_normal
+
+import hig_env
+from hig_env import _core
+from hig_env.errors import InvalidArgumentError
+from hig_env.experiment import fit_model, format_summary
+
+
+def clustered_tracks(rng: np.random.Generator, n: int, centres: list[float], t_len: int = 3):
+    """Tracks of ``t_len`` points (dimension 2 t_len) from isotropic clusters offset along y."""
+    k = len(centres)
+    base = np.stack([np.linspace(-8.0, 8.0, t_len), np.zeros(t_len)], axis=-1)
+    out = np.repeat(base[None], n, axis=0)
+    for i in range(n):
+        out[i, :, 1] += centres[i % k]
+    return out + 0.3 * rng.standard_normal(out.shape)
+
+
+def two_class_data(seed: int = 0):
+    """Class (1,) from three well-separated clusters, class (-1,) from one."""
+    rng = np.random.default_rng(seed)
+    a = clustered_tracks(rng, 240, [-6.0, 0.0, 6.0])
+    b = clustered_tracks(rng, 240, [3.0])
+    trajs = np.concatenate([a, b])
+    labels = [(1,)] * len(a) + [(-1,)] * len(b)
+    return trajs, labels
+
+
+def test_auto_picks_the_true_number_of_components():
+    trajs, labels = two_class_data()
+    model = hig_env.HomotopicModel.fit(trajs, labels, "sim3", seed=3)
+    sel = {s["class"]: s for s in model.selection}
+    assert sel[(1,)]["n_components"] == 3, sel[(1,)]
+    assert sel[(-1,)]["n_components"] == 1, sel[(-1,)]
+    for s in sel.values():
+        assert s["method"] == "cv"
+        assert s["folds"] == 5
+        assert s["n_tracks"] == 240
+        ks = sorted({c["n_components"] for c in s["candidates"]})
+        assert ks == [1, 2, 3, 4]
+        assert s["ridge"] in {c["ridge"] for c in s["candidates"]}
+        assert s["ridge_abs"] > 0
+        assert all(np.isfinite(c["cv_loglik"]) for c in s["candidates"])
+    # The model has the chosen components per class.
+    counts = np.bincount(model.component_class, minlength=2)
+    classes = model.classes
+    for h, s in sel.items():
+        assert counts[classes.index(h)] == s["n_components"]
+    # For the three-cluster class, the chosen candidate beats every single-Gaussian one.
+    s = sel[(1,)]
+    best_one = max(c["cv_loglik"] for c in s["candidates"] if c["n_components"] == 1)
+    chosen = [
+        c["cv_loglik"]
+        for c in s["candidates"]
+        if c["n_components"] == 3 and c["ridge"] == s["ridge"]
+    ]
+    assert chosen[0] > best_one + 1.0
+
+
+def test_selection_is_deterministic_and_survives_save(tmp_path):
+    trajs, labels = two_class_data(1)
+    a = hig_env.HomotopicModel.fit(trajs, labels, "sim3", seed=5)
+    b = hig_env.HomotopicModel.fit(trajs, labels, "sim3", seed=5)
+    assert a.selection == b.selection
+    np.testing.assert_array_equal(a.means, b.means)
+    path = tmp_path / "m.model"
+    a.save(str(path))
+    c = hig_env.HomotopicModel.load(str(path))
+    assert c.selection == a.selection
+
+
+def test_fixed_values_are_kept():
+    trajs, labels = two_class_data(2)
+    m = hig_env.HomotopicModel.fit(trajs, labels, "sim3", n_components=2, reg_covar=1e-6)
+    assert [s["method"] for s in m.selection] == ["fixed", "fixed"]
+    assert [s["n_components"] for s in m.selection] == [2, 2]
+    assert all(s["candidates"] == [] for s in m.selection)
+    # Fixed N_C, ridge chosen: only that N_C is cross-validated.
+    m = hig_env.HomotopicModel.fit(trajs, labels, "sim3", n_components=2)
+    for s in m.selection:
+        assert s["method"] == "cv" and {c["n_components"] for c in s["candidates"]} == {2}
+    # "paper" is the scene's fixed count (sim 1).
+    m = hig_env.HomotopicModel.fit(trajs, labels, "sim3", n_components="paper", reg_covar=1e-6)
+    assert m.n_components == 2
+
+
+def test_small_classes_get_one_component():
+    rng = np.random.default_rng(4)
+    trajs = np.concatenate(
+        [clustered_tracks(rng, 200, [-6.0, 6.0]), clustered_tracks(rng, 1, [0.0])]
+    )
+    labels = [(1,)] * 200 + [(-1,)]
+    m = hig_env.HomotopicModel.fit(trajs, labels, "sim3")
+    sel = {s["class"]: s for s in m.selection}
+    assert sel[(-1,)]["method"] == "too_small"
+    assert sel[(-1,)]["n_components"] == 1
+    assert sel[(1,)]["n_components"] == 2
+
+
+def test_held_out_log_likelihood_against_scipy():
+    trajs, labels = two_class_data(6)
+    rng = np.random.default_rng(0)
+    test = np.concatenate(
+        [clustered_tracks(rng, 20, [-6.0, 0.0, 6.0]), clustered_tracks(rng, 10, [3.0])]
+    )
+    model = hig_env.HomotopicModel.fit(trajs, labels, "sim3", seed=0)
+    got = model.log_likelihood(test)
+    x = test.reshape(len(test), -1)
+    comps = [
+        np.log(w) + multivariate_normal(mean=m.reshape(-1), cov=c).logpdf(x)
+        for w, m, c in zip(model.weights, model.means, model.covariances, strict=False)
+    ]
+    want = logsumexp(np.array(comps), axis=0)
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-8)
+
+
+def test_held_out_log_likelihood_against_scikit_learn():
+    sklearn_mixture = pytest.importorskip("sklearn.mixture")
+    rng = np.random.default_rng(7)
+    trajs = clustered_tracks(rng, 300, [-6.0, 0.0, 6.0])
+    labels = [(1,)] * len(trajs)
+    test = clustered_tracks(rng, 30, [-6.0, 0.0, 6.0])
+    model = hig_env.HomotopicModel.fit(trajs, labels, "sim3")
+    k = model.n_components
+    gm = sklearn_mixture.GaussianMixture(n_components=k, covariance_type="full")
+    gm.weights_ = model.weights
+    gm.means_ = model.means.reshape(k, -1)
+    gm.covariances_ = model.covariances
+    gm.precisions_cholesky_ = np.array(
+        [np.linalg.inv(np.linalg.cholesky(c)).T for c in model.covariances]
+    )
+    np.testing.assert_allclose(
+        model.log_likelihood(test), gm.score_samples(test.reshape(len(test), -1)), rtol=1e-9
+    )
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"n_components": 0}, "n_components must be a positive integer.*got 0"),
+        ({"n_components": "autox"}, "n_components must be .*got 'autox'"),
+        ({"n_components": True}, "n_components must be .*got True"),
+        ({"n_components": 2.5}, "n_components must be .*got 2.5"),
+        ({"reg_covar": -1.0}, "reg_covar must be a finite number >= 0.*got -1.0"),
+        ({"reg_covar": "big"}, "reg_covar must be .*got 'big'"),
+        ({"reg_covar": float("nan")}, "reg_covar must be .*got nan"),
+    ],
+)
+def test_bad_values_name_the_field(kwargs, match):
+    trajs, labels = two_class_data(8)
+    with pytest.raises(InvalidArgumentError, match=match):
+        hig_env.HomotopicModel.fit(trajs, labels, "sim3", **kwargs)
+    train = hig_env.datasets.load("sim3", "train")
+    with pytest.raises(InvalidArgumentError, match=match):
+        fit_model(train, cache=False, **kwargs)
+    with pytest.raises(InvalidArgumentError, match=match):
+        hig_env.HomotopicTrackingEnv(scene="sim3", **kwargs)
+
+
+def test_log_likelihood_shape_errors():
+    trajs, labels = two_class_data(9)
+    m = hig_env.HomotopicModel.fit(trajs, labels, "sim3", n_components=1, reg_covar=1e-6)
+    with pytest.raises(InvalidArgumentError, match=r"shape \(N, 3, 2\)"):
+        m.log_likelihood(np.zeros((2, 4, 2)))
+    bad = trajs[:2].copy()
+    bad[1, 2, 0] = np.nan
+    with pytest.raises(InvalidArgumentError, match=r"trajectories\[1, 2, 0\] is not finite"):
+        m.log_likelihood(bad)
+
+
+# ---------------------------------------------------------------- predictive regions
+
+
+def test_single_gaussian_region_is_the_chi2_ellipse():
+    rng = np.random.default_rng(0)
+    mu = np.array([1.0, -2.0])
+    cov = np.array([[2.0, 0.6], [0.6, 0.5]])
+    pts = mu + rng.standard_normal((400, 2)) * 2.5
+    got = _core.in_predictive_region(np.ones(1), mu[None], cov[None], pts, level=0.95)
+    d = pts - mu
+    maha = np.einsum("ni,ij,nj->n", d, np.linalg.inv(cov), d)
+    np.testing.assert_array_equal(got, maha <= chi2.ppf(0.95, df=2))
+    got80 = _core.in_predictive_region(np.ones(1), mu[None], cov[None], pts, level=0.8)
+    np.testing.assert_array_equal(got80, maha <= chi2.ppf(0.8, df=2))
+
+
+def mixture_logpdf(x, w, m, c):
+    return logsumexp(
+        np.array(
+            [
+                np.log(wi) + multivariate_normal(mean=mi, cov=ci).logpdf(x)
+                for wi, mi, ci in zip(w, m, c, strict=False)
+            ]
+        ),
+        axis=0,
+    )
+
+
+def test_mixture_region_is_the_highest_density_region():
+    rng = np.random.default_rng(1)
+    w = np.array([0.6, 0.3, 0.1])
+    m = np.array([[0.0, 0.0], [3.0, 1.0], [-4.0, 2.0]])
+    c = np.array([np.eye(2), [[1.0, 0.5], [0.5, 1.0]], 0.3 * np.eye(2)])
+    # Oracle threshold from many NumPy samples: c_95 = 5 % quantile of ln p(X), X ~ p.
+    n = 200_000
+    k = rng.choice(3, size=n, p=w)
+    samples = np.empty((n, 2))
+    for j in range(3):
+        idx = np.flatnonzero(k == j)
+        samples[idx] = rng.multivariate_normal(m[j], c[j], size=len(idx))
+    threshold = np.quantile(mixture_logpdf(samples, w, m, c), 0.05)
+    pts = rng.uniform(-7.0, 7.0, size=(600, 2))
+    lp = mixture_logpdf(pts, w, m, c)
+    got = _core.in_predictive_region(w, m, c, pts, samples=4000, seed=3)
+    # Away from the boundary the region agrees with the oracle.
+    clear = np.abs(lp - threshold) > 0.15
+    np.testing.assert_array_equal(got[clear], lp[clear] >= threshold)
+    # And it holds about 95 % of the mixture's own draws.
+    share = _core.in_predictive_region(w, m, c, samples[:3000], samples=4000, seed=4).mean()
+    assert 0.93 < share < 0.97
+    with pytest.raises(InvalidArgumentError, match="level must be in"):
+        _core.in_predictive_region(w, m, c, pts, level=1.0)
+
+
+def test_episode_coverage_against_a_replay():
+    train = hig_env.datasets.load("sim3", "train")
+    test = hig_env.datasets.load("sim3", "test")
+    model = fit_model(train, cache=False)
+    res = hig_env.run_experiment("sim3", planner="exact", episodes=3, cache=False, seed=2)
+    q = chi2.ppf(0.95, df=2)
+    for r in res:
+        truth = test.trajectories[r["index"]]
+        b = hig_env.Belief(model)
+        inside = pairs = 0
+        for t, robot, z in zip(r["measurement_t"], r["measurement_robot"], r["measurement_z"], strict=False):
+            b.update(tuple(robot), int(t), None if np.isnan(z[0]) else tuple(z))
+            c = int(np.argmax(b.weights))
+            for s in range(int(t) + 1, model.t_len):
+                mu, cov = b.marginal(s)
+                d = truth[s] - mu[c]
+                inside += d @ np.linalg.solve(cov[c], d) <= q
+                pairs += 1
+        assert r["coverage_pairs"] == pairs
+        assert r["coverage_map"] == pytest.approx(inside / pairs, abs=1e-12)
+        assert 0.0 <= r["coverage_mix"] <= 1.0
+        ll = model.log_likelihood(truth[None])[0]
+        assert r["prior_loglik"] == pytest.approx(ll, rel=1e-9)
+        assert r["prior_loglik_per_point"] == pytest.approx(ll / model.t_len, rel=1e-9)
+    s = hig_env.summarize(res)
+    pooled = sum(r["coverage_map"] * r["coverage_pairs"] for r in res) / sum(
+        r["coverage_pairs"] for r in res
+    )
+    assert s["coverage_map_pct"] == pytest.approx(100.0 * pooled)
+    assert "coverage_map %" in format_summary([("x", s)])
