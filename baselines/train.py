@@ -11,7 +11,9 @@ deterministic policy on ``--eval-episodes`` training-split episodes with other s
 ``--eval-freq`` env steps (the test split is kept for ``baselines/evaluate.py``), and
 ``CheckpointCallback`` saves every ``--save-freq`` env steps. The vectorised env is the env's
 own batched stable-baselines3 adapter (:class:`hig_env.sb3.HigVecEnv`, one Rust batch) unless
-``--vec-env dummy`` or ``subproc`` asks for SB3's own.
+``--vec-env dummy`` or ``subproc`` asks for SB3's own. ``--env-kwargs obs_mode=flat`` trains on
+the env's flat observation with ``MlpPolicy`` (the Dict observation takes
+``MultiInputPolicy``).
 
 Writes into ``--out``: ``final_model.zip``, ``best_model.zip``, ``evaluations.npz``,
 ``checkpoints/``, ``train.monitor.csv`` (or ``monitor/`` for dummy/subproc),
@@ -229,8 +231,15 @@ def train(
         except ImportError:
             raise SystemExit("--tensorboard needs the tensorboard package installed") from None
         tb = os.fspath(out_dir / "tb")
+    # A Dict observation takes SB3's MultiInputPolicy; the flat one (obs_mode="flat") a plain
+    # MlpPolicy, whatever the YAML's default entry says.
+    flat = ekw.get("obs_mode") == "flat"
+    policy = hp.get("policy", "MlpPolicy" if flat else "MultiInputPolicy")
+    if flat and policy == "MultiInputPolicy":
+        policy = "MlpPolicy"
+    hp["policy"] = policy
     model = cls(
-        hp.get("policy", "MultiInputPolicy"),
+        policy,
         venv,
         seed=seed,
         device=device,

@@ -6,7 +6,7 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 
 from __future__ import annotations
 
-from . import datasets, errors, experiment, synthetic
+from . import datasets, envs, errors, experiment, synthetic
 from ._core import (
     Belief,
     HomotopicModel,
@@ -35,6 +35,7 @@ __all__ = [
     "__version__",
     "crossing_probabilities",
     "datasets",
+    "envs",
     "errors",
     "experiment",
     "fit_gaussian_mixture",
@@ -49,8 +50,14 @@ __all__ = [
 
 
 def _register_envs() -> None:
-    """Register ``HomotopicTracking-{ATC,THOR,Sim3..Sim7}-v0`` with Gymnasium."""
+    """Register ``HomotopicTracking-{ATC,THOR,Sim3..Sim7}-v0`` with Gymnasium.
+
+    The step limit is :class:`hig_env.envs.EpisodeEnd`'s, which follows ``t_len`` (the spec's
+    ``max_episode_steps`` is T for ``gymnasium.make(id, t_len=T)``) and puts the episode
+    metrics in ``info`` on truncation too; so no ``TimeLimit`` is registered."""
     from gymnasium.envs.registration import register, registry
+
+    from .envs.wrappers import episode_end_spec
 
     for name, scene in _ENV_IDS.items():
         env_id = f"HomotopicTracking-{name}-v0"
@@ -60,7 +67,8 @@ def _register_envs() -> None:
             id=env_id,
             entry_point="hig_env.envs.tracking:HomotopicTrackingEnv",
             vector_entry_point="hig_env.envs.vector:HomotopicTrackingVectorEnv",
-            max_episode_steps=100,
+            max_episode_steps=None,
+            additional_wrappers=(episode_end_spec(),),
             kwargs={"scene": scene},
         )
 

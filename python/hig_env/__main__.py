@@ -25,53 +25,9 @@ def _demo(_args: argparse.Namespace) -> int:
 
 
 def _experiment(args: argparse.Namespace) -> int:
-    """Run the tracking experiment for every (gain, planner) asked for and print the summary."""
-    import json
+    from .experiment_cli import main as experiment_main
 
-    from .experiment import format_summary, planner_ratios, run_experiment, summarize
-
-    compare = ["exact", "mcts", "mcts-paper"] if args.compare else []
-    rows = []
-    dumped = []
-    sources = set()
-    for gain in args.gain:
-        for planner in args.planner:
-            res = run_experiment(
-                args.scene,
-                gain=gain,
-                planner=planner,
-                episodes=args.episodes,
-                seed=args.seed,
-                data_dir=args.data_dir,
-                test_data_dir=args.test_data_dir,
-                iterations=args.iterations,
-                threshold=args.threshold,
-                include_empty=args.include_empty,
-                variant=args.variant,
-                compare=compare,
-                detection=args.detection,
-            )
-            label = f"{gain} / {planner}" + (f" ({args.variant})" if planner == "mcts" else "")
-            rows.append((label, summarize(res)))
-            sources.update(str(r["data_source"]) for r in res)
-            if args.compare:
-                for name, q in planner_ratios(res).items():
-                    print(
-                        f"{label}: {name} / exact over {int(q['replannings'])} replannings: "
-                        f"mean {q['mean']:.4f}, min {q['min']:.3f}, >= 95 % in "
-                        f"{q['share_95']:.1f} %, optimal in {q['share_optimal']:.1f} %"
-                    )
-            if args.json:
-                dumped.extend(
-                    {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in r.items()}
-                    for r in res
-                )
-    print(f"scene {args.scene} ({', '.join(sorted(sources))} data), seed {args.seed}")
-    print(format_summary(rows))
-    if args.json:
-        with open(args.json, "w") as f:
-            json.dump(dumped, f)
-    return 0
+    return experiment_main(args)
 
 
 def _bench_arguments(p: argparse.ArgumentParser) -> None:
@@ -86,30 +42,28 @@ def _bench(args: argparse.Namespace) -> int:
     return bench_main(args)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The ``python -m hig_env`` parser with its three commands."""
+    from ._core import __version__
+    from .experiment_cli import add_arguments as experiment_arguments
+
     parser = argparse.ArgumentParser(prog="python -m hig_env", description=__doc__)
+    parser.add_argument("--version", action="version", version=f"hig-env {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
-    p = sub.add_parser("demo", help="print the built-in scenes and sample h-signatures")
-    p.set_defaults(func=_demo)
-    e = sub.add_parser("experiment", help="run the paper's tracking experiment, print a summary")
-    e.add_argument("--scene", default="atc")
-    e.add_argument("--gain", nargs="+", default=["homotopic"], choices=["homotopic", "metric"])
-    e.add_argument("--planner", nargs="+", default=["mcts"], choices=["mcts", "exact"])
-    e.add_argument("--variant", default="tuned", choices=["tuned", "paper"])
-    e.add_argument("--episodes", type=int, default=None, help="test trajectories (default all)")
-    e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--data-dir", default=None)
-    e.add_argument("--test-data-dir", default=None)
-    e.add_argument("--iterations", type=int, default=5000)
-    e.add_argument("--threshold", type=float, default=0.8)
-    e.add_argument("--include-empty", action="store_true")
-    e.add_argument("--detection", default=None, choices=["gaussian", "hard_disc"])
-    e.add_argument(
-        "--compare",
-        action="store_true",
-        help="also run exact and both MCTS variants at every replanning and report the ratios",
+    p = sub.add_parser(
+        "demo",
+        help="print the built-in scenes and sample h-signatures",
+        description="Print the built-in scenes and the h-signatures of a few straight walks.",
     )
-    e.add_argument("--json", default=None, help="write every episode's result to this file")
+    p.set_defaults(func=_demo)
+    e = sub.add_parser(
+        "experiment",
+        help="run the paper's tracking experiment, print a summary and write a folder",
+        description="Run the paper's tracking experiment (section VI) on every test "
+        "trajectory for each gain and planner asked for; print the summary table and write "
+        "episodes.csv, episodes.jsonl, summary.json, table.txt and plots to an output folder.",
+    )
+    experiment_arguments(e)
     e.set_defaults(func=_experiment)
     p = sub.add_parser(
         "bench",
@@ -120,8 +74,21 @@ def main(argv: list[str] | None = None) -> int:
     )
     _bench_arguments(p)
     p.set_defaults(func=_bench)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run a command; a bad option or a failing run prints one ``error:`` line and exits
+    with status 2 (argparse's convention)."""
+    from .errors import HigEnvError
+
+    parser = build_parser()
     args = parser.parse_args(argv)
-    return int(args.func(args))
+    try:
+        return int(args.func(args))
+    except HigEnvError as e:
+        message = " ".join(str(e).split())
+        parser.exit(2, f"{parser.prog} {args.command}: error: {message}\n")
 
 
 if __name__ == "__main__":

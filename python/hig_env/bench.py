@@ -39,7 +39,7 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from .errors import InvalidArgumentError, SyntheticDataWarning
+from .errors import InvalidArgumentError, MissingDependencyError, SyntheticDataWarning
 from .policies import GreedyPolicy, MCTSPolicy, Policy, RandomPolicy, run_episode
 
 __all__ = [
@@ -126,9 +126,23 @@ def _guess_algo(path: Path) -> list[str]:
     return [first, *(a for a in _ALGOS if a != first)]
 
 
+def require_train_extra(what: str = "a trained model") -> None:
+    """Raise :class:`MissingDependencyError` naming the extra to install when
+    stable-baselines3 or PyYAML (the ``train`` extra) is missing."""
+    import importlib.util
+
+    missing = [m for m in ("stable_baselines3", "yaml") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise MissingDependencyError(
+            f"{what} needs {' and '.join(missing)}, which the 'bench' extra does not install: "
+            "pip install '.[train]' (or 'hig-env[train]')"
+        )
+
+
 def load_model(path: str | os.PathLike[str], device: str = "cpu") -> tuple[Any, str]:
     """Load a stable-baselines3 model zip of any of PPO, MaskablePPO, A2C or DQN; returns
     ``(model, algorithm name)``. The algorithms are tried in turn, the likeliest first."""
+    require_train_extra()
     p = Path(path)
     if not p.exists() and p.with_suffix(".zip").exists():
         p = p.with_suffix(".zip")
@@ -170,7 +184,8 @@ class SB3Policy(Policy):
 
     ``model.predict(obs, deterministic=deterministic)`` on the env's own observation (after the
     saved ``VecNormalize`` statistics, if the model was trained with them); MaskablePPO gets
-    the env's ``action_masks()``.
+    the env's ``action_masks()``. A model trained on flat observations (``obs_mode="flat"`` or
+    behind ``FlattenObservation``) plays a Dict env through ``gymnasium.spaces.flatten``.
     """
 
     def __init__(
@@ -181,7 +196,15 @@ class SB3Policy(Policy):
         normalize: Callable[[Any], Any] | None = None,
     ) -> None:
         super().__init__(env)
-        if model.observation_space != self.base.observation_space:
+        space = self.base.observation_space
+        self.flatten: gym.spaces.Space[Any] | None = None
+        if (
+            model.observation_space != space
+            and isinstance(space, gym.spaces.Dict)
+            and model.observation_space == gym.spaces.flatten_space(space)
+        ):
+            self.flatten = space
+        elif model.observation_space != space:
             raise InvalidArgumentError(
                 "the model was trained on another observation space than this env's: "
                 f"{model.observation_space} vs {self.base.observation_space}"
@@ -197,6 +220,8 @@ class SB3Policy(Policy):
         self.masked = type(model).__name__ == "MaskablePPO"
 
     def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
+        if self.flatten is not None:
+            obs = gym.spaces.flatten(self.flatten, obs)
         o = self.normalize(obs) if self.normalize is not None else obs
         kw = {"action_masks": self.base.action_masks()} if self.masked else {}
         action, _ = self.model.predict(o, deterministic=self.deterministic, **kw)
@@ -205,7 +230,7 @@ class SB3Policy(Policy):
 
 #: Env arguments that change the observation or action space: a model is evaluated with the
 #: values it was trained with.
-SPACE_KWARGS = ("action_mode", "gain_map", "t_len", "include_empty", "scene")
+SPACE_KWARGS = ("action_mode", "gain_map", "t_len", "include_empty", "scene", "obs_mode")
 
 
 def model_env_kwargs(model: str | os.PathLike[str]) -> dict[str, Any]:
@@ -284,13 +309,6 @@ class EpisodeRecord:
         return {k: getattr(self, k) for k in keys}
 
 
-def _displacement_errors(core: Any) -> npt.NDArray[np.float64]:
-    w = np.asarray(core.weights())
-    mu = np.asarray(core.component_means(int(np.argmax(w))))
-    truth = np.asarray(core.trajectory())
-    return np.linalg.norm(truth - mu, axis=1)
-
-
 def episode_plan(n_episodes: int, n_trajectories: int, seed: int = 0) -> list[tuple[int, int, int]]:
     """``(episode, reset seed, trajectory)`` of the benchmark's episodes: seed ``seed + i``,
     trajectory ``i mod n_trajectories`` (every test trajectory once before any repeats)."""
@@ -331,7 +349,7 @@ def run_policy(
                 wall_time=wall,
                 true_signature=str(info["true_signature"]),
                 map_signature=str(info["map_signature"]),
-                de=_displacement_errors(core),
+                de=np.asarray(core.displacement_errors()),
                 measurements=list(core.measurements()),
             )
         )
@@ -352,6 +370,9 @@ class BenchResult:
     iterations: int
     records: dict[str, list[EpisodeRecord]]
     env: gym.Env | None = field(default=None, repr=False)
+    #: The scene (``hig_env.Scene``) and the robot's workspace box, for the plots.
+    scene: Any = field(default=None, repr=False)
+    workspace: tuple[float, float, float, float] | None = None
 
     def summary(self) -> list[dict[str, Any]]:
         """:func:`summarize` of every policy, in run order."""
@@ -445,6 +466,7 @@ def run_bench(
     """
     kwargs = dict(env_kwargs or {})
     if model is not None:
+        require_train_extra("bench --model")
         trained = model_env_kwargs(model)
         for k in SPACE_KWARGS:
             if k in trained and kwargs.get(k, trained[k]) != trained[k]:
@@ -498,42 +520,12 @@ def run_bench(
         iterations=iterations,
         records=records,
         env=env,
+        scene=base.model.scene,
+        workspace=tuple(base.model.workspace),
     )
 
 
 # -- plots ------------------------------------------------------------------------------------
-
-
-def _figure(w: float, h: float) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(w, h), dpi=110)
-    FigureCanvasAgg(fig)
-    return fig
-
-
-_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
-
-
-def _draw_scene(ax: Any, scene: Any, rays: bool = True) -> None:
-    b = np.asarray(scene.boundary)
-    ax.plot(np.r_[b[:, 0], b[:1, 0]], np.r_[b[:, 1], b[:1, 1]], color="black", lw=0.8)
-    for p in scene.obstacles:
-        p = np.asarray(p)
-        ax.fill(p[:, 0], p[:, 1], facecolor="0.35", edgecolor="black", lw=0.5, zorder=3)
-    if rays:
-        for x, y0, y1 in np.asarray(scene.rays):
-            ax.plot([x, x], [y0, y1], color="0.5", lw=0.5, ls=":", zorder=2)
-
-
-def _limits(ax: Any, bounds: tuple[float, float, float, float]) -> None:
-    x0, x1, y0, y1 = bounds
-    pad = 0.02 * max(x1 - x0, y1 - y0)
-    ax.set_xlim(x0 - pad, x1 + pad)
-    ax.set_ylim(y0 - pad, y1 + pad)
-    ax.set_aspect("equal", adjustable="box")
-    ax.tick_params(labelsize=7)
 
 
 def _grid_shape(n: int, max_cols: int = 3) -> tuple[int, int]:
@@ -544,18 +536,33 @@ def _grid_shape(n: int, max_cols: int = 3) -> tuple[int, int]:
 def plot_measurements(result: BenchResult, path: Path) -> Path:
     """Histogram of measurements per episode, one panel per policy (paper Figs. 5a-7a)."""
     names = list(result.records)
+    from matplotlib.ticker import MaxNLocator
+
+    from .drawing import COLORS, agg_figure
+
     rows, cols = _grid_shape(len(names))
-    fig = _figure(3.3 * cols, 2.5 * rows)
-    for k, name in enumerate(names):
-        ax = fig.add_subplot(rows, cols, k + 1)
-        n = np.array([r.n_measurements for r in result.records[name]])
-        bins = np.arange(n.min() - 0.5, n.max() + 1.5, max(1, int(np.ceil((np.ptp(n) + 1) / 40))))
-        ax.hist(n, bins=bins, color=_COLORS[k % len(_COLORS)], alpha=0.85)
+    fig = agg_figure(3.3 * cols, 2.5 * rows)
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False).ravel()
+    counts = {name: np.array([r.n_measurements for r in result.records[name]]) for name in names}
+    lo = min(int(c.min()) for c in counts.values())
+    hi = max(int(c.max()) for c in counts.values())
+    # One set of integer bins for every panel, so the shared x axis compares them.
+    width = max(1, int(np.ceil((hi - lo + 1) / 40)))
+    bins = np.arange(lo - 0.5, hi + width + 0.5, width)
+    for k, ax in enumerate(axes):
+        if k >= len(names):
+            ax.set_visible(False)
+            continue
+        name = names[k]
+        n = counts[name]
+        ax.hist(n, bins=bins, color=COLORS[k % len(COLORS)], alpha=0.85)
         ax.axvline(np.median(n), color="black", lw=1, ls="--")
         ax.set_title(f"{name} (median {np.median(n):g})", fontsize=9)
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+        ax.tick_params(labelsize=7, labelbottom=True)
         ax.set_xlabel("measurements per episode", fontsize=8)
         ax.set_ylabel("episodes", fontsize=8)
-        ax.tick_params(labelsize=7)
     fig.suptitle(
         f"{result.env_id}: measurements per episode ({result.data_source} data)", fontsize=10
     )
@@ -566,16 +573,18 @@ def plot_measurements(result: BenchResult, path: Path) -> Path:
 
 def plot_displacement_error(result: BenchResult, path: Path) -> Path:
     """Median ``DE(t)`` with the interquartile band per policy (paper Figs. 5b-7b)."""
-    fig = _figure(6.5, 3.8)
+    from .drawing import COLORS, agg_figure
+
+    fig = agg_figure(6.5, 3.8)
     ax = fig.add_subplot(1, 1, 1)
     for k, (name, recs) in enumerate(result.records.items()):
         de = np.stack([r.de for r in recs])
         q1, med, q3 = np.percentile(de, [25, 50, 75], axis=0)
         t = np.arange(de.shape[1])
-        c = _COLORS[k % len(_COLORS)]
+        c = COLORS[k % len(COLORS)]
         ax.plot(t, med, color=c, lw=1.6, label=f"{name} (ADE {de.mean():.2f} m)")
         ax.fill_between(t, q1, q3, color=c, alpha=0.18, lw=0)
-    ax.set_xlabel("t", fontsize=9)
+    ax.set_xlabel("time step t", fontsize=9)
     ax.set_ylabel("DE(t) [m]", fontsize=9)
     ax.set_title(
         f"{result.env_id}: displacement error, median and interquartile range", fontsize=10
@@ -590,42 +599,57 @@ def plot_displacement_error(result: BenchResult, path: Path) -> Path:
 
 def plot_sensing_heatmap(result: BenchResult, path: Path) -> Path:
     """Where each policy senses (all episodes, the initial measurement at t = 0 left out):
-    visit counts on ~1 m bins, like the paper's Fig. 1."""
-    env = result.env
-    assert env is not None
-    scene = env.unwrapped.model.scene
-    bounds = env.unwrapped.model.workspace
+    measurements per ~1 m cell, like the paper's Fig. 1; every panel on one colour scale."""
+    from matplotlib.colors import LogNorm
+
+    from .drawing import agg_figure, draw_scene, set_limits
+
+    scene, bounds = result.scene, result.workspace
+    assert scene is not None and bounds is not None
     x0, x1, y0, y1 = bounds
     step = max(0.5, max(x1 - x0, y1 - y0) / 60.0)
     xe = np.arange(x0, x1 + step, step)
     ye = np.arange(y0, y1 + step, step)
     names = list(result.records)
-    rows, cols = _grid_shape(len(names), max_cols=2 if (x1 - x0) > 1.3 * (y1 - y0) else 3)
-    aspect = (y1 - y0) / max(x1 - x0, 1e-9)
-    fig = _figure(4.8 * cols, (4.8 * aspect + 0.5) * rows + 0.4)
-    for k, name in enumerate(names):
-        ax = fig.add_subplot(rows, cols, k + 1)
+    hists, pts_of = {}, {}
+    for name in names:
         pts = np.array(
             [m[1] for r in result.records[name] for m in r.measurements if m[0] > 0]
         ).reshape(-1, 2)
-        h, _, _ = np.histogram2d(pts[:, 0], pts[:, 1], bins=(xe, ye))
-        img = np.ma.masked_equal(h.T, 0)
+        pts_of[name] = pts
+        hists[name] = np.histogram2d(pts[:, 0], pts[:, 1], bins=(xe, ye))[0]
+    vmax = max(1.0, max(float(h.max()) for h in hists.values()))
+    norm = LogNorm(vmin=1.0, vmax=max(vmax, 1.0 + 1e-9))
+    rows, cols = _grid_shape(len(names), max_cols=2 if (x1 - x0) > 1.3 * (y1 - y0) else 3)
+    aspect = (y1 - y0) / max(x1 - x0, 1e-9)
+    fig = agg_figure(4.8 * cols + 0.8, (4.8 * aspect + 0.6) * rows + 0.4)
+    im = None
+    axes = []
+    for k, name in enumerate(names):
+        ax = fig.add_subplot(rows, cols, k + 1)
+        axes.append(ax)
         im = ax.imshow(
-            img,
+            np.ma.masked_equal(hists[name].T, 0),
             origin="lower",
             extent=(xe[0], xe[-1], ye[0], ye[-1]),
             cmap="inferno_r",
+            norm=norm,
             interpolation="nearest",
             zorder=1,
         )
-        _draw_scene(ax, scene, rays=False)
-        _limits(ax, bounds)
+        draw_scene(ax, scene, rays=False)
+        set_limits(ax, bounds)
         n_ep = len(result.records[name])
-        ax.set_title(f"{name}: {len(pts)} measurements in {n_ep} episodes", fontsize=9)
-        cb = fig.colorbar(im, ax=ax, fraction=0.035, pad=0.02)
-        cb.ax.tick_params(labelsize=7)
-    fig.suptitle(f"{result.env_id}: sensing locations (visits per cell)", fontsize=10)
-    fig.tight_layout()
+        ax.set_title(f"{name}: {len(pts_of[name])} measurements in {n_ep} episodes", fontsize=9)
+    fig.suptitle(
+        f"{result.env_id}: sensing locations ({result.data_source} data, t = 0 left out)",
+        fontsize=10,
+    )
+    fig.tight_layout(rect=(0, 0, 0.9, 1))
+    cax = fig.add_axes((0.92, 0.15, 0.015, 0.7))
+    cb = fig.colorbar(im, cax=cax)
+    cb.set_label(f"measurements per {step:.2g} m x {step:.2g} m cell (log scale)", fontsize=8)
+    cb.ax.tick_params(labelsize=7)
     fig.savefig(path)
     return path
 
@@ -648,7 +672,8 @@ def plot_heatcube(result: BenchResult, path: Path, policy: str | None = None) ->
     from ._core import Belief
 
     env = result.env
-    assert env is not None
+    if env is None:
+        return None
     model = _homotopic_model(env)
     if model is None:
         return None
@@ -663,10 +688,9 @@ def plot_heatcube(result: BenchResult, path: Path, policy: str | None = None) ->
     belief = Belief(model)
     belief.update(first[1], first[0], first[2])
     scene = env.unwrapped.model.scene
-    xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
-    dx = (xs[1] - xs[0]) / 2 if len(xs) > 1 else 0.5
-    dy = (ys[1] - ys[0]) / 2 if len(ys) > 1 else 0.5
-    extent = (xs[0] - dx, xs[-1] + dx, ys[0] - dy, ys[-1] + dy)
+    from .drawing import agg_figure, draw_scene, grid_extent, set_limits
+
+    extent = grid_extent(np.asarray(scene.grid_x), np.asarray(scene.grid_y))
     cubes = {kind: belief.heatcube(kind, 0) for kind in ("homotopic", "metric")}
     n_times = cubes["homotopic"][0].shape[0]
     t_first = cubes["homotopic"][1]
@@ -674,7 +698,7 @@ def plot_heatcube(result: BenchResult, path: Path, policy: str | None = None) ->
     bounds = env.unwrapped.model.workspace
     aspect = (bounds[3] - bounds[2]) / max(bounds[1] - bounds[0], 1e-9)
     panel = 2.9
-    fig = _figure(4 * panel + 0.8, 2 * (panel * aspect + 0.45) + 0.5)
+    fig = agg_figure(4 * panel + 0.8, 2 * (panel * aspect + 0.45) + 0.5)
     fig.subplots_adjust(left=0.04, right=0.93, bottom=0.06, top=0.86, wspace=0.18, hspace=0.32)
     for row, kind in enumerate(("homotopic", "metric")):
         cube, t0 = cubes[kind]
@@ -692,10 +716,10 @@ def plot_heatcube(result: BenchResult, path: Path, policy: str | None = None) ->
                 interpolation="nearest",
                 zorder=1,
             )
-            _draw_scene(ax, scene)
+            draw_scene(ax, scene)
             ax.plot(truth[: t + 1, 0], truth[: t + 1, 1], color="white", lw=1.0, zorder=5)
             ax.plot(*truth[t], "o", color="red", ms=4, zorder=6)
-            _limits(ax, bounds)
+            set_limits(ax, bounds)
             ax.set_title(f"{kind} gain, t = {t}", fontsize=8)
         cax = fig.add_axes((0.945, 0.52 - 0.45 * row, 0.012, 0.32))
         fig.colorbar(im, cax=cax).ax.tick_params(labelsize=7)
@@ -785,27 +809,69 @@ def update_markdown_section(
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    """The ``bench`` command's arguments."""
-    p.add_argument("--env", default=DEFAULT_ENV, help=f"env id (default {DEFAULT_ENV})")
+    """The ``bench`` command's arguments (bad values are argparse errors, exit code 2)."""
+    from . import cli_types as ct
+
+    p.add_argument(
+        "--env", default=DEFAULT_ENV, type=ct.env_id, help="env id (default %(default)s)"
+    )
     p.add_argument(
         "--episodes",
-        type=int,
+        type=ct.positive_int,
         default=None,
         help="episodes per policy (default: every test trajectory once)",
     )
     p.add_argument(
         "--policies",
-        default=",".join(DEFAULT_POLICIES),
-        help=f"comma-separated, from {', '.join(POLICY_NAMES)} (default %(default)s)",
+        default=list(DEFAULT_POLICIES),
+        type=ct.comma_list(POLICY_NAMES, "policy"),
+        help=f"comma-separated, from {', '.join(POLICY_NAMES)} "
+        f"(default {','.join(DEFAULT_POLICIES)})",
     )
-    p.add_argument("--model", default=None, help="a trained SB3 model zip to add")
+    p.add_argument(
+        "--model",
+        default=None,
+        type=ct.existing_file,
+        help="a trained stable-baselines3 PPO, A2C, DQN or MaskablePPO zip to add "
+        "(needs the train extra: pip install 'hig-env[train]')",
+    )
     p.add_argument("--out", default=None, help="output folder (default hig-bench/<env>-<time>)")
-    p.add_argument("--seed", type=int, default=0, help="seed of episode 0 (default 0)")
-    p.add_argument("--iterations", type=int, default=5000, help="MCTS iterations per replanning")
-    p.add_argument("--include-empty", action="store_true", help="keep the class () (ablation)")
-    p.add_argument("--reward-mode", default="homotopic", choices=("homotopic", "metric"))
-    p.add_argument("--action-mode", default="discrete", choices=("discrete", "continuous"))
-    p.add_argument("--data-dir", default=None, help="real data folder (default $HIG_ENV_DATA)")
+    p.add_argument(
+        "--seed", type=ct.non_negative_int, default=0, help="seed of episode 0 (default 0)"
+    )
+    p.add_argument(
+        "--iterations",
+        type=ct.positive_int,
+        default=5000,
+        help="MCTS iterations per replanning (default %(default)s)",
+    )
+    p.add_argument(
+        "--include-empty", action="store_true", help="keep the class () (the paper's ablation)"
+    )
+    p.add_argument(
+        "--reward-mode",
+        default="homotopic",
+        choices=("homotopic", "metric"),
+        help="the env's reward (default %(default)s)",
+    )
+    p.add_argument(
+        "--action-mode",
+        default="discrete",
+        choices=("discrete", "continuous"),
+        help="the env's action space (default %(default)s)",
+    )
+    p.add_argument(
+        "--obs-mode",
+        default=None,
+        choices=("dict", "flat"),
+        help="the env's observation layout (default dict, or the model's)",
+    )
+    p.add_argument(
+        "--data-dir",
+        default=None,
+        type=ct.existing_dir,
+        help="real data folder (default $HIG_ENV_DATA, else synthetic data)",
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -825,12 +891,14 @@ def env_kwargs_from(args: argparse.Namespace) -> dict[str, Any]:
     }
     if args.data_dir:
         kw["data_dir"] = args.data_dir
+    if getattr(args, "obs_mode", None):
+        kw["obs_mode"] = args.obs_mode
     return kw
 
 
 def main(args: argparse.Namespace) -> int:
     """Run the benchmark from parsed arguments; print the table and where the files went."""
-    policies = [p.strip() for p in args.policies.split(",") if p.strip()]
+    policies = list(args.policies)
     t0 = time.perf_counter()
     result = run_bench(
         args.env,

@@ -19,6 +19,7 @@ __all__ = [
     "ModelFileError",
     "InvalidActionError",
     "ResetNeededError",
+    "MissingDependencyError",
     "InternalError",
     "SyntheticDataWarning",
 ]
@@ -59,6 +60,10 @@ class InvalidActionError(InvalidArgumentError):
 
 class ResetNeededError(HigEnvError, RuntimeError):
     """``step`` before ``reset``, or after the episode ended."""
+
+
+class MissingDependencyError(HigEnvError, ImportError):
+    """An optional dependency is not installed; the message names the extra to install."""
 
 
 class InternalError(HigEnvError, RuntimeError):

@@ -136,6 +136,7 @@ def run_experiment(
     sensor_range: float | None = None,
     max_replans: int | None = None,
     cache: bool | str | os.PathLike[str] = True,
+    progress: Any = None,
 ) -> list[dict[str, Any]]:
     """Run the tracking experiment on the test split of ``scene``.
 
@@ -163,6 +164,9 @@ def run_experiment(
         sensor_range: sensing radius r in metres (default 4).
         max_replans: stop an episode after this many replannings.
         cache: model cache, as for :func:`fit_model`.
+        progress: a progress bar (``tqdm``) advanced by the number of episodes done; the
+            episodes then run in chunks (the results are the same: an episode's streams
+            depend only on ``seed`` and its index).
 
     Returns:
         One dict per episode with ``index`` (in the test split), ``success``,
@@ -207,21 +211,29 @@ def run_experiment(
             )
         rng = np.random.default_rng(seed)
         indices = sorted(int(i) for i in rng.choice(n, size=int(episodes), replace=False))
-    results = _core.run_episodes(
-        model,
-        np.ascontiguousarray(test.trajectories, dtype=np.float64),
-        indices,
-        gain=gain,
-        planner=_planner_name(planner, variant),
-        iterations=int(iterations),
-        threshold=float(threshold),
-        seed=int(seed),
-        compare=compare_names,
-        ground_truth=bool(ground_truth),
-        detection=detection,
-        sensor_range=sensor_range,
-        max_replans=max_replans,
-    )
+    trajectories = np.ascontiguousarray(test.trajectories, dtype=np.float64)
+    # Chunks of about 2 % of the episodes (at least 2, one per core) for the progress bar.
+    step = len(indices) if progress is None else max(2, len(indices) // 50)
+    results = []
+    for start in range(0, len(indices), max(step, 1)):
+        chunk = indices[start : start + step]
+        results += _core.run_episodes(
+            model,
+            trajectories,
+            chunk,
+            gain=gain,
+            planner=_planner_name(planner, variant),
+            iterations=int(iterations),
+            threshold=float(threshold),
+            seed=int(seed),
+            compare=compare_names,
+            ground_truth=bool(ground_truth),
+            detection=detection,
+            sensor_range=sensor_range,
+            max_replans=max_replans,
+        )
+        if progress is not None:
+            progress.update(len(chunk))
     for r in results:
         r["scene"] = scene
         r["gain"] = gain

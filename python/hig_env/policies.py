@@ -15,15 +15,10 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
+from . import _core
 from .errors import InvalidArgumentError
 
 __all__ = ["GreedyPolicy", "MCTSPolicy", "Policy", "RandomPolicy", "run_episode"]
-
-
-def _heading(delta: npt.NDArray[np.float64]) -> int:
-    """Discrete move (1..8) whose heading is nearest to ``delta``."""
-    a = np.arctan2(delta[1], delta[0]) % (2 * np.pi)
-    return int(np.round(a / (np.pi / 4))) % 8 + 1
 
 
 class Policy:
@@ -53,9 +48,8 @@ class Policy:
         rx, ry = self.core.robot
         delta = np.zeros(2) if target is None else np.array([target[0] - rx, target[1] - ry])
         if self.discrete:
-            dist = float(np.hypot(*delta))
-            m = 0 if dist < 0.5 * self.speed else _heading(delta)
-            return np.int64(m + 9 * int(sense))
+            m = _core.nearest_heading(float(delta[0]), float(delta[1]), 0.5 * self.speed)
+            return np.int64(_core.encode_action(m, bool(sense)))
         v = delta / self.speed
         n = float(np.hypot(*v))
         if n > 1.0:

@@ -28,10 +28,19 @@ class Renderer:
 
     ``human=False``: an off-screen Agg figure; :meth:`draw` returns ``(H, W, 3)`` uint8.
     ``human=True``: a pyplot window updated by :meth:`draw` (which returns None); on a
-    non-interactive backend the frame is drawn off-screen only.
+    non-interactive backend (no display) the frame is drawn off-screen only.
+
+    The scene, the axes and the legend are drawn once; a frame updates the data of the few
+    artists that change (gain map, paths, markers, title) and, off-screen, draws only those
+    over a saved copy of the static background (blitting), which keeps a frame at a few
+    milliseconds.
     """
 
     def __init__(self, env: Any, human: bool = False, width: float = 7.0, dpi: int = 80) -> None:
+        from matplotlib.lines import Line2D
+
+        from .drawing import draw_scene, grid_extent, set_limits
+
         self.env = env
         self.human = human
         self.top_k = 3
@@ -45,46 +54,21 @@ class Renderer:
             self.fig = plt.figure(figsize=size, dpi=dpi)
             self._pyplot = True
         else:
-            from matplotlib.backends.backend_agg import FigureCanvasAgg
-            from matplotlib.figure import Figure
+            from .drawing import agg_figure
 
-            self.fig = Figure(figsize=size, dpi=dpi)
-            FigureCanvasAgg(self.fig)
+            self.fig = agg_figure(*size, dpi=dpi)
             self._pyplot = False
-        self.ax = self.fig.add_axes((0.07, 0.06, 0.91, 0.86))
-        self._boundary = np.asarray(scene.boundary)
-        self._obstacles = [np.asarray(p) for p in scene.obstacles]
-        self._rays = np.asarray(scene.rays)
-        self._reps = np.asarray(scene.representative_points)
+        ax = self.ax = self.fig.add_axes((0.08, 0.07, 0.9, 0.85))
+        draw_scene(ax, scene, rays=True, labels=True)
+        set_limits(ax, env.model.workspace, pad=0.03)
         xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
-        self._grid = (xs, ys, np.asarray(scene.grid_mask).reshape(len(ys), len(xs)))
-        self._bounds = env.model.workspace
-
-    def reset(self) -> None:
-        """Start of a new episode (nothing kept between episodes)."""
-
-    def _draw_scene(self) -> None:
-        ax = self.ax
-        b = self._boundary
-        ax.plot(np.r_[b[:, 0], b[:1, 0]], np.r_[b[:, 1], b[:1, 1]], color="black", lw=1.0)
-        for k, p in enumerate(self._obstacles):
-            ax.fill(p[:, 0], p[:, 1], color="0.55", zorder=3)
-            ax.annotate(str(k + 1), self._reps[k], ha="center", va="center", fontsize=7, zorder=4)
-        for x, y0, y1 in self._rays:
-            ax.plot([x, x], [y0, y1], color="0.45", lw=0.7, ls="--", zorder=2)
-
-    def _draw_gain(self) -> None:
-        xs, ys, mask = self._grid
-        g = np.asarray(self.env.core.gain_map(), dtype=float)
-        m = float(g.max()) if g.size else 0.0
-        if m <= 0.0 or len(xs) < 2 or len(ys) < 2:
-            return
-        img = np.ma.masked_where(~mask | (g < 0.02 * m), g / m)
-        dx, dy = (xs[1] - xs[0]) / 2, (ys[1] - ys[0]) / 2
-        self.ax.imshow(
-            img,
+        self._mask = np.asarray(scene.grid_mask).reshape(len(ys), len(xs))
+        self._has_grid = len(xs) >= 2 and len(ys) >= 2
+        empty = np.ma.masked_all(self._mask.shape)
+        self._gain = ax.imshow(
+            empty,
             origin="lower",
-            extent=(xs[0] - dx, xs[-1] + dx, ys[0] - dy, ys[-1] + dy),
+            extent=grid_extent(xs, ys) if self._has_grid else (0, 1, 0, 1),
             cmap="viridis",
             alpha=0.45,
             vmin=0.0,
@@ -92,64 +76,101 @@ class Renderer:
             zorder=1,
             interpolation="nearest",
         )
+        # The dynamic artists, created empty and given data every frame.
+        (self._path,) = ax.plot([], [], color="tab:blue", lw=1.5, zorder=5)
+        (self._ped,) = ax.plot([], [], "o", color="tab:blue", ms=6, zorder=6)
+        self._means = [
+            ax.plot([], [], color="tab:orange", lw=2.0 - 0.5 * k, zorder=4)[0]
+            for k in range(self.top_k)
+        ]
+        (self._sensed,) = ax.plot([], [], ".", color="tab:red", ms=4, zorder=6, alpha=0.6)
+        (self._det,) = ax.plot([], [], "x", color="black", ms=6, zorder=7)
+        (self._robot,) = ax.plot([], [], "s", color="tab:red", ms=8, zorder=8)
+        (self._range,) = ax.plot([], [], color="tab:red", lw=0.6, alpha=0.5, zorder=8)
+        self._title = ax.set_title(" ", fontsize=9)
+        self._dynamic = [
+            self._gain,
+            self._path,
+            *self._means,
+            self._sensed,
+            self._det,
+            self._ped,
+            self._robot,
+            self._range,
+            self._title,
+        ]
+        handles = [
+            Line2D([], [], marker="o", color="tab:blue", label="pedestrian"),
+            Line2D([], [], color="tab:orange", lw=2.0, label="predicted means"),
+            Line2D([], [], marker="x", ls="", color="black", label="detections"),
+            Line2D([], [], marker="s", ls="", color="tab:red", label="robot"),
+        ]
+        self._legend = ax.legend(handles=handles, loc="lower right", fontsize=7, framealpha=0.8)
+        self._legend.set_zorder(10)
+        self._circle = _circle(0.0, 0.0, env.model.sensor_range)
+        self._background: Any = None
+        for a in self._dynamic:
+            a.set_animated(not self._pyplot)
 
-    def _draw_episode(self) -> None:
-        ax, core = self.ax, self.env.core
+    def reset(self) -> None:
+        """Start of a new episode (nothing kept between episodes)."""
+
+    def _update(self) -> None:
+        core = self.env.core
         t = core.t
+        if self._has_grid:
+            g = np.asarray(core.gain_map(), dtype=float)
+            m = float(g.max()) if g.size else 0.0
+            if m > 0.0:
+                self._gain.set_data(np.ma.masked_where(~self._mask | (g < 0.02 * m), g / m))
+            else:
+                self._gain.set_data(np.ma.masked_all(self._mask.shape))
         traj = np.asarray(core.trajectory())
-        ax.plot(traj[: t + 1, 0], traj[: t + 1, 1], color="tab:blue", lw=1.5, zorder=5)
-        ax.plot(*traj[t], "o", color="tab:blue", ms=6, zorder=6, label="pedestrian")
+        self._path.set_data(traj[: t + 1, 0], traj[: t + 1, 1])
+        self._ped.set_data(traj[t : t + 1, 0], traj[t : t + 1, 1])
         w = np.asarray(core.weights())
-        for rank, c in enumerate(np.argsort(-w)[: self.top_k]):
-            mu = np.asarray(core.component_means(int(c)))
-            ax.plot(
-                mu[t:, 0],
-                mu[t:, 1],
-                color="tab:orange",
-                lw=2.0 - 0.5 * rank,
-                alpha=max(0.25, float(w[c]) ** 0.5),
-                zorder=4,
-                label="predicted means" if rank == 0 else None,
-            )
+        order = np.argsort(-w)[: self.top_k]
+        for k, line in enumerate(self._means):
+            if k < len(order):
+                c = int(order[k])
+                mu = np.asarray(core.component_means(c))
+                line.set_data(mu[t:, 0], mu[t:, 1])
+                line.set_alpha(max(0.25, float(w[c]) ** 0.5))
+            else:
+                line.set_data([], [])
         meas = core.measurements()
-        if meas:
-            rob = np.array([m[1] for m in meas])
-            ax.plot(rob[:, 0], rob[:, 1], ".", color="tab:red", ms=4, zorder=6, alpha=0.6)
-            det = np.array([m[2] for m in meas if m[2] is not None])
-            if len(det):
-                ax.plot(
-                    det[:, 0], det[:, 1], "x", color="black", ms=6, zorder=7, label="detections"
-                )
+        rob = np.array([m[1] for m in meas], dtype=float).reshape(-1, 2)
+        self._sensed.set_data(rob[:, 0], rob[:, 1])
+        det = np.array([m[2] for m in meas if m[2] is not None], dtype=float).reshape(-1, 2)
+        self._det.set_data(det[:, 0], det[:, 1])
         rx, ry = core.robot
-        ax.plot(rx, ry, "s", color="tab:red", ms=8, zorder=8, label="robot")
-        circle = _circle(rx, ry, self.env.model.sensor_range)
-        ax.plot(circle[:, 0], circle[:, 1], color="tab:red", lw=0.6, alpha=0.5, zorder=8)
+        self._robot.set_data([rx], [ry])
+        self._range.set_data(self._circle[:, 0] + rx, self._circle[:, 1] + ry)
         map_sig = self.env.model.class_names[core.status()[4]]
-        ax.set_title(f"t = {t}   true {core.true_signature}   MAP {map_sig}", fontsize=9)
+        self._title.set_text(f"t = {t}   true {core.true_signature}   MAP {map_sig}")
 
     def draw(self) -> npt.NDArray[np.uint8] | None:
         """Draw the current state; the RGB frame (off-screen) or None (a window)."""
-        ax = self.ax
-        ax.clear()
-        self._draw_scene()
-        self._draw_gain()
-        self._draw_episode()
-        x0, x1, y0, y1 = self._bounds
-        pad = 0.03 * max(x1 - x0, y1 - y0)
-        ax.set_xlim(x0 - pad, x1 + pad)
-        ax.set_ylim(y0 - pad, y1 + pad)
-        ax.set_aspect("equal", adjustable="box")
-        ax.tick_params(labelsize=7)
-        ax.legend(loc="lower right", fontsize=7, framealpha=0.8)
+        self._update()
         if self._pyplot:
             import matplotlib.pyplot as plt
 
             self.fig.canvas.draw_idle()
             plt.pause(1.0 / float(self.env.metadata.get("render_fps", 8)))
             return None
-        self.fig.canvas.draw()
-        frame = np.asarray(self.fig.canvas.buffer_rgba())[..., :3]
-        return None if self.human else np.ascontiguousarray(frame, dtype=np.uint8)
+        canvas = self.fig.canvas
+        if self._background is None:
+            canvas.draw()  # the static figure; the animated artists are left out
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+        else:
+            canvas.restore_region(self._background)
+        for a in self._dynamic:
+            self.fig.draw_artist(a)
+        self.fig.draw_artist(self._legend)
+        if self.human:
+            return None
+        frame = np.asarray(canvas.buffer_rgba())[..., :3]
+        return np.ascontiguousarray(frame, dtype=np.uint8)
 
     def close(self) -> None:
         """Release the figure."""

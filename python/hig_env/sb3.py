@@ -8,11 +8,19 @@ episode's first one, the last one is ``infos[i]["terminal_observation"]``, and
 ``infos[i]["TimeLimit.truncated"]`` says whether the episode was cut by the time limit.
 Seeds set with ``seed(s)`` give env ``i`` the seed ``s + i`` at the next ``reset()``, exactly as
 the single env's ``reset(seed=s + i)``.
+
+Each ``infos[i]`` has the single env's keys (``t``, ``detected``, ``n_measurements``,
+``trajectory``, ``action_mask``, ..., and the end-of-episode metrics ``ade``, ``success``, ...
+when the episode ended). The batch is not wrapped in ``Monitor``: wrap it in SB3's
+``VecMonitor`` to get the ``infos[i]["episode"]`` summary (return, length, time) and the
+monitor CSV, e.g. ``VecMonitor(HigVecEnv(8, "HomotopicTracking-ATC-v0"),
+info_keywords=("ade", "success"))``.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from copy import deepcopy
 from typing import Any
 
 import gymnasium as gym
@@ -46,8 +54,9 @@ class HigVecEnv(VecEnv):
         **env_kwargs: Any,
     ) -> None:
         kwargs: dict[str, Any] = {}
+        spec = None
         if env_id is not None:
-            spec = gym.spec(env_id)
+            spec = deepcopy(gym.spec(env_id))
             kwargs.update(spec.kwargs)
             if max_episode_steps is None:
                 max_episode_steps = spec.max_episode_steps
@@ -57,6 +66,11 @@ class HigVecEnv(VecEnv):
         self._vec = HomotopicTrackingVectorEnv(
             num_envs=num_envs, max_episode_steps=max_episode_steps, **kwargs
         )
+        if spec is not None:
+            spec.kwargs = dict(kwargs)
+            spec.max_episode_steps = max_episode_steps or self._vec.model.t_len
+        #: The spec of the env id the batch was made from (its kwargs the batch's), or None.
+        self.spec = spec
         self.render_mode = None
         self._actions: npt.NDArray[Any] | None = None
         self._elapsed = np.zeros(num_envs, dtype=np.int64)
@@ -98,7 +112,7 @@ class HigVecEnv(VecEnv):
         if dones.any():
             flat = v._last_obs.copy()
             for i in np.flatnonzero(dones):
-                out[i]["terminal_observation"] = {k: a[i].copy() for k, a in obs.items()}
+                out[i]["terminal_observation"] = v.obs_row(obs, int(i))
                 out[i]["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
             _, reset_infos = v.reset(options={"reset_mask": dones})
             flat[dones] = v._last_obs[dones]
@@ -116,6 +130,8 @@ class HigVecEnv(VecEnv):
         idx = list(self._get_indices(indices))
         if attr_name == "render_mode":
             return [None] * len(idx)
+        if attr_name == "spec":
+            return [self.spec] * len(idx)
         if attr_name in ("observation_space", "action_space"):
             space = getattr(self._vec, f"single_{attr_name}")
             return [space] * len(idx)
@@ -160,7 +176,7 @@ class HigVecEnv(VecEnv):
         for k, v in infos.items():
             if k.startswith("_"):
                 continue
-            vals = v.tolist() if isinstance(v, np.ndarray) else list(v)
+            vals = v.tolist() if isinstance(v, np.ndarray) and v.ndim == 1 else list(v)
             mask = infos.get(f"_{k}")
             if mask is None or bool(np.all(mask)):
                 keys.append(k)

@@ -31,6 +31,22 @@ pub struct Decoded {
     pub sense: bool,
 }
 
+/// The discrete action of move `m` (`0..9`) with or without sensing: `a = m + 9 s`.
+pub fn encode_discrete(m: usize, sense: bool) -> usize {
+    m + N_MOVES * usize::from(sense)
+}
+
+/// Move and sense flag of discrete action `a` (`a < 18`): the inverse of [`encode_discrete`].
+pub fn split_discrete(a: usize) -> (usize, bool) {
+    (a % N_MOVES, a >= N_MOVES)
+}
+
+/// Heading of move `m` in degrees counter-clockwise from +x: `(m - 1) * 45` for `m = 1..8`,
+/// `None` for stay (and for `m >= 9`).
+pub fn move_heading_deg(m: usize) -> Option<f64> {
+    (1..N_MOVES).contains(&m).then(|| (m - 1) as f64 * 45.0)
+}
+
 /// Unit direction of discrete move `m` (`[0, 0]` for stay).
 pub fn move_direction(m: usize) -> Point {
     if m == 0 || m >= N_MOVES {
@@ -48,11 +64,11 @@ pub fn decode_discrete(a: i64, speed: f64) -> Result<Decoded, EnvError> {
             reason: format!("discrete actions are 0..{}", N_DISCRETE - 1),
         });
     }
-    let a = a as usize;
-    let d = move_direction(a % N_MOVES);
+    let (m, sense) = split_discrete(a as usize);
+    let d = move_direction(m);
     Ok(Decoded {
         delta: [d[0] * speed, d[1] * speed],
-        sense: a >= N_MOVES,
+        sense,
     })
 }
 
@@ -157,11 +173,10 @@ pub fn action_mask(ws: &Workspace, p: Point, speed: f64, out: &mut [bool]) {
     for m in 0..N_MOVES {
         let d = move_direction(m);
         let ok = m == 0 || move_is_free(ws, p, [d[0] * speed, d[1] * speed]);
-        if m < out.len() {
-            out[m] = ok;
-        }
-        if m + N_MOVES < out.len() {
-            out[m + N_MOVES] = ok;
+        for sense in [false, true] {
+            if let Some(slot) = out.get_mut(encode_discrete(m, sense)) {
+                *slot = ok;
+            }
         }
     }
 }
@@ -197,6 +212,24 @@ mod tests {
         }
         assert!(decode_discrete(18, 1.0).is_err());
         assert!(decode_discrete(-1, 1.0).is_err());
+    }
+
+    #[test]
+    fn encoding_is_the_inverse_of_splitting() {
+        for a in 0..N_DISCRETE {
+            let (m, sense) = split_discrete(a);
+            assert_eq!(encode_discrete(m, sense), a);
+            let d = move_direction(m);
+            match move_heading_deg(m) {
+                None => assert_eq!((m, d), (0, [0.0, 0.0])),
+                Some(h) => {
+                    let r = h.to_radians();
+                    assert!((d[0] - r.cos()).abs() < 1e-12 && (d[1] - r.sin()).abs() < 1e-12);
+                }
+            }
+        }
+        assert_eq!(encode_discrete(3, true), 12);
+        assert_eq!(move_heading_deg(9), None);
     }
 
     #[test]

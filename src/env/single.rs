@@ -196,6 +196,14 @@ pub struct EpisodeMetrics {
     pub n_detections: usize,
 }
 
+/// `DE(t) = |y_t - mu_{c*, t}|` for t = 0 .. T-1 over trajectory `trajectory` of the split, `c*`
+/// the highest-weight component of `belief` (the ADE is their mean).
+pub fn episode_displacement_errors<B: Posterior>(shared: &EnvShared<B>, belief: &B, trajectory: usize) -> Vec<f64> {
+    let truth = &shared.data.trajectories[trajectory];
+    let best = crate::eval::argmax(belief.weights()).unwrap_or(0);
+    crate::eval::displacement_errors(belief, best, truth)
+}
+
 /// Evaluation metrics (SPEC section 8) of an episode over trajectory `trajectory` of the split,
 /// with `belief` the current posterior and `measurements` the measurements taken.
 pub fn episode_metrics<B: Posterior>(
@@ -204,10 +212,8 @@ pub fn episode_metrics<B: Posterior>(
     trajectory: usize,
     measurements: &[Measurement],
 ) -> EpisodeMetrics {
-    let truth = &shared.data.trajectories[trajectory];
     let weights = belief.weights();
-    let best = crate::eval::argmax(weights).unwrap_or(0);
-    let de = crate::eval::displacement_errors(belief, best, truth);
+    let de = episode_displacement_errors(shared, belief, trajectory);
     let gt = shared.ground_truth_weights(trajectory);
     EpisodeMetrics {
         ade: crate::eval::mean(&de),
@@ -561,6 +567,12 @@ impl<B: Posterior> TrackingEnv<B> {
             ep.trajectory,
             &ep.measurements,
         ))
+    }
+
+    /// `DE(t)` of the episode so far for every t (see [`episode_displacement_errors`]).
+    pub fn displacement_errors(&self) -> Result<Vec<f64>, EnvError> {
+        let ep = self.episode()?;
+        Ok(episode_displacement_errors(&self.shared, &self.belief, ep.trajectory))
     }
 
     /// Heap bytes held by this env beyond the shared state.

@@ -482,6 +482,14 @@ impl PyTrackingCore {
         metrics_dict(py, &self.env)
     }
 
+    /// `DE(t) = |y_t - mu_{c*, t}|` for t = 0 .. T-1, `c*` the highest-weight component now
+    /// (the `ade` metric is their mean), computed with the GIL released.
+    fn displacement_errors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let env = &self.env;
+        let de = guard(|| py.detach(|| env.displacement_errors()).map_err(to_py_err))?;
+        Ok(PyArray1::from_vec(py, de))
+    }
+
     /// The Discrete(18) action mask (True = valid).
     fn action_mask<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<bool>>> {
         let mut m = [true; crate::env::action::N_DISCRETE];
@@ -790,6 +798,11 @@ impl PyBatchCore {
     /// The true class word of env `i`'s trajectory.
     fn true_signature(&self, py: Python<'_>, i: usize) -> PyResult<String> {
         self.env_at(py, i)?.true_signature().map_err(to_py_err)
+    }
+
+    /// Index of env `i`'s trajectory in the split.
+    fn trajectory_index(&self, py: Python<'_>, i: usize) -> PyResult<usize> {
+        self.env_at(py, i)?.trajectory_index().map_err(to_py_err)
     }
 
     /// Episode seed of env `i`.

@@ -2,6 +2,7 @@
 //!
 //! One file per Python-visible area; this file only declares the `hig_env._core` module.
 
+mod action;
 mod belief;
 mod convert;
 mod data;
@@ -18,6 +19,8 @@ use pyo3::prelude::*;
 /// The compiled core of `hig_env`.
 #[pymodule]
 mod _core {
+    #[pymodule_export]
+    use super::action::{action_table, encode_action, nearest_heading};
     #[pymodule_export]
     use super::scene::{format_word, parse_word, PyScene};
     #[pymodule_export]
@@ -45,6 +48,8 @@ mod _core {
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        m.add("N_ACTIONS", crate::env::action::N_DISCRETE)?;
+        m.add("N_MOVES", crate::env::action::N_MOVES)?;
         Ok(())
     }
 }

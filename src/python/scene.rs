@@ -106,6 +106,14 @@ impl PyScene {
         (b[0], b[1], b[2], b[3])
     }
 
+    /// The box the robot moves in, `(xmin, xmax, ymin, ymax)`: the domain and the sensing
+    /// grid (`EnvModel.workspace` of every env on this scene).
+    #[getter]
+    fn workspace(&self) -> (f64, f64, f64, f64) {
+        let b = crate::env::action::Workspace::of_scene(&self.inner).bounds();
+        (b[0], b[1], b[2], b[3])
+    }
+
     /// h-signature of an (N, 2) polyline, reduced by default, as a tuple of letters.
     #[pyo3(signature = (path, reduced = true))]
     fn signature(&self, py: Python<'_>, path: PyReadonlyArray2<'_, f64>, reduced: bool) -> PyResult<Vec<i32>> {

@@ -66,7 +66,9 @@ def test_ids_are_registered():
         spec = gym.spec(env_id)
         assert spec.entry_point == "hig_env.envs.tracking:HomotopicTrackingEnv"
         assert spec.vector_entry_point == "hig_env.envs.vector:HomotopicTrackingVectorEnv"
-        assert spec.max_episode_steps == 100
+        # The step limit is EpisodeEnd's, which follows t_len (no TimeLimit is registered).
+        assert spec.max_episode_steps is None
+        assert [w.name for w in spec.additional_wrappers] == ["EpisodeEnd"]
 
 
 @pytest.mark.parametrize("include_empty", [False, True])

@@ -4,5 +4,6 @@ from __future__ import annotations
 
 from .tracking import HomotopicTrackingEnv
 from .vector import HomotopicTrackingVectorEnv
+from .wrappers import EpisodeEnd
 
-__all__ = ["HomotopicTrackingEnv", "HomotopicTrackingVectorEnv"]
+__all__ = ["EpisodeEnd", "HomotopicTrackingEnv", "HomotopicTrackingVectorEnv"]

@@ -20,6 +20,9 @@ from ..errors import InvalidArgumentError, SyntheticDataWarning
 MODEL_CACHE_VERSION = 1
 
 _SCENES = ("atc", "thor", "sim3", "sim4", "sim5", "sim6", "sim7")
+#: Observation layouts: a Dict of Boxes, or one flat Box (the Dict's fields concatenated in
+#: its sorted key order, i.e. ``gymnasium.spaces.flatten`` of the Dict observation).
+OBS_MODES = ("dict", "flat")
 _MEMO: OrderedDict[tuple[Any, ...], tuple[_core.EnvModel, str]] = OrderedDict()
 _MEMO_SIZE = 8
 
@@ -39,6 +42,7 @@ class EnvSettings:
     t_len: int
     gain_map: bool
     cache: bool
+    obs_mode: str = "dict"
 
     @classmethod
     def from_kwargs(
@@ -55,6 +59,7 @@ class EnvSettings:
         t_len: Any,
         gain_map: Any,
         cache: Any = True,
+        obs_mode: Any = "dict",
     ) -> EnvSettings:
         """Validated settings from an env constructor's arguments (their defaults are the
         constructors'). A bad value raises :class:`InvalidArgumentError` naming the argument."""
@@ -91,6 +96,7 @@ class EnvSettings:
             t_len=integer("t_len", t_len, 3),
             gain_map=flag("gain_map", gain_map),
             cache=flag("cache", cache),
+            obs_mode=choice("obs_mode", obs_mode, OBS_MODES),
         )
 
 
@@ -184,20 +190,27 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
     return hit
 
 
-def observation_space(model: _core.EnvModel) -> spaces.Dict:
-    """The Dict observation space, one float32 Box per field, bounds from the core."""
+def observation_space(model: _core.EnvModel, obs_mode: str = "dict") -> spaces.Space[Any]:
+    """The observation space, bounds from the core: a Dict of one float32 Box per field
+    (``obs_mode="dict"``), or the flat float32 Box of the core's observation buffer
+    (``"flat"``), whose layout is the Dict's fields in sorted key order."""
+    fields = model.obs_fields()
+    if obs_mode == "flat":
+        low = np.concatenate([np.asarray(lo, dtype=np.float32) for _, _, _, lo, _ in fields])
+        high = np.concatenate([np.asarray(hi, dtype=np.float32) for _, _, _, _, hi in fields])
+        return spaces.Box(low=low, high=high, dtype=np.float32)
     return spaces.Dict(
         {
             name: spaces.Box(low=low, high=high, shape=(n,), dtype=np.float32)
-            for name, _, n, low, high in model.obs_fields()
+            for name, _, n, low, high in fields
         }
     )
 
 
 def action_space(model: _core.EnvModel) -> spaces.Space[Any]:
-    """Discrete(18) or Box(-1, 1, (3,), float32)."""
+    """``Discrete(N_ACTIONS)`` (the core's action table) or Box(-1, 1, (3,), float32)."""
     if model.action_mode == "discrete":
-        return spaces.Discrete(18)
+        return spaces.Discrete(_core.N_ACTIONS)
     return spaces.Box(low=-1.0, high=1.0, shape=(3,), dtype=np.float32)
 
 

@@ -13,7 +13,8 @@ from .. import _core
 from ..errors import InvalidActionError, InvalidArgumentError
 from . import _build
 
-Obs = dict[str, npt.NDArray[np.float32]]
+#: An observation: the Dict of fields, or the flat vector with ``obs_mode="flat"``.
+Obs = dict[str, npt.NDArray[np.float32]] | npt.NDArray[np.float32]
 
 
 class HomotopicTrackingEnv(gym.Env[Obs, Any]):
@@ -33,7 +34,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
 
     ## Action Space
 
-    ``action_mode="discrete"`` (default): ``Discrete(18)``, ``a = m + 9 s``:
+    ``action_mode="discrete"`` (default): ``Discrete(18)``, ``a = m + 9 s`` (the core's
+    table: ``hig_env._core.action_table()``, ``hig_env._core.encode_action(m, s)``):
 
     | a | move m | sense s |
     |---|---|---|
@@ -52,7 +54,9 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     it stops on its edge. Obstacles and the walkable boundary do not block the robot, which
     senses from above, as in the paper (some of the reference planner's ATC sensing locations
     lie outside the drawn boundary). ``action_masks()`` gives the Discrete(18) mask for
-    MaskablePPO (moves leaving the workspace are masked). An action
+    MaskablePPO (moves leaving the workspace are masked), and every ``info`` holds the same
+    mask as ``info["action_mask"]`` (Gymnasium's convention:
+    ``env.action_space.sample(info["action_mask"].astype(np.int8))``). An action
     outside the space (out of range, NaN or inf, wrong shape or dtype) raises
     :class:`hig_env.errors.InvalidActionError` naming the value.
 
@@ -75,6 +79,12 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
 
     ``(cx, cy)`` and ``(hx, hy)`` are the centre and half-widths of the workspace box.
     With ``gain_map=False`` the ``gain_map`` key is left out.
+
+    ``obs_mode="flat"``: one float32 ``Box`` of shape ``(obs_len,)``, these fields
+    concatenated in the table's (sorted) order, with the same bounds; it equals
+    ``gymnasium.spaces.flatten`` of the Dict observation, so a model trained behind
+    ``FlattenObservation`` and one trained on the flat mode take the same input. Use it for
+    learners whose default encoders take a flat vector (RLlib's, ``MlpPolicy``).
 
     ## Rewards
 
@@ -104,17 +114,19 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
 
     ## Episode End
 
-    Terminated when t reaches T - 1 (after T - 1 steps). Truncation is left to the
-    ``TimeLimit`` wrapper (the ids register ``max_episode_steps = 100``, the default T, a
-    safety net that does not fire; pass ``max_episode_steps=`` to ``gymnasium.make`` with a
-    ``t_len`` above 101).
-    The final step's ``info`` adds the evaluation metrics: ``ade`` (average displacement error
-    of the highest-weight component), ``weight_kld`` (eq. 15, against the model conditioned on
-    the whole trajectory), ``success`` (a detection after t = 0) and ``n_detections``.
+    Terminated when t reaches T - 1 (after T - 1 steps). The registered ids wrap the env in
+    :class:`hig_env.envs.EpisodeEnd`, a step limit that follows ``t_len`` (``env.spec.
+    max_episode_steps`` is T, a safety net that does not fire) and that also ends episodes cut
+    by ``gymnasium.make(id, max_episode_steps=n)``.
+    The final step's ``info``, terminated or truncated, adds the evaluation metrics: ``ade``
+    (average displacement error of the highest-weight component), ``weight_kld`` (eq. 15,
+    against the model conditioned on the whole trajectory), ``success`` (a detection after
+    t = 0) and ``n_detections``; ``env.unwrapped.core.metrics()`` gives them at any time.
     Every step's ``info`` holds ``t``, ``detected``, ``n_measurements``, ``true_signature`` and
     ``map_signature`` (class words as the paper prints them, e.g. ``(+1,+2)``),
     ``data_source`` (``"real"`` or ``"synthetic"``), ``ood`` (no class is compatible with the
-    partial signature) and ``trajectory`` (index in the split).
+    partial signature), ``trajectory`` (index in the split) and, in discrete mode,
+    ``action_mask``.
 
     ## Arguments
 
@@ -131,9 +143,13 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
     | ``t_len`` | 100 | points per trajectory T |
     | ``gain_map`` | True | include the ``gain_map`` observation |
+    | ``obs_mode`` | ``"dict"`` | ``"dict"`` (a Dict of Boxes) or ``"flat"`` (one Box) |
 
     The model is fitted on the training split and cached in the user cache directory
-    (``$HIG_ENV_CACHE_DIR`` overrides it), so building an env again is fast.
+    (``$HIG_ENV_CACHE_DIR`` overrides it), so building an env again is fast. The env pickles
+    and deep-copies (its arguments, generator and the actions of the current episode, which
+    are replayed on load: every draw of an episode is a function of its seed and time step),
+    so it can cross process boundaries (``SubprocVecEnv``, Ray).
 
     ## Vectorized
 
@@ -180,7 +196,22 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         render_mode: str | None = None,
         t_len: int = 100,
         gain_map: bool = True,
+        obs_mode: str = "dict",
     ) -> None:
+        self._init_kwargs = {
+            "scene": scene,
+            "include_empty": include_empty,
+            "reward_mode": reward_mode,
+            "measurement_cost": measurement_cost,
+            "action_mode": action_mode,
+            "data_dir": data_dir,
+            "split": split,
+            "seed_dataset": seed_dataset,
+            "render_mode": render_mode,
+            "t_len": t_len,
+            "gain_map": gain_map,
+            "obs_mode": obs_mode,
+        }
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError(
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
@@ -197,19 +228,24 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             seed_dataset=seed_dataset,
             t_len=t_len,
             gain_map=gain_map,
+            obs_mode=obs_mode,
         )
         self.model, self.data_source = _build.build(self.settings)
         self.core = _core.TrackingCore(self.model)
         self.render_mode = render_mode
-        self.observation_space = _build.observation_space(self.model)
+        self.observation_space = _build.observation_space(self.model, self.settings.obs_mode)
         self.action_space = _build.action_space(self.model)
         self._slices = _build.obs_slices(self.model)
+        self._flat = self.settings.obs_mode == "flat"
         self._obs_len = self.model.obs_len
         self._class_names = self.model.class_names
         self._discrete = self.model.action_mode == "discrete"
         self._true_signature = ""
         self._trajectory = -1
         self._renderer: Any = None
+        # The current episode for pickling: (episode seed, trajectory, actions so far).
+        self._episode_seed: int | None = None
+        self._actions: list[Any] = []
 
     # -- Gymnasium API -------------------------------------------------------------------
 
@@ -239,6 +275,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         episode_seed = int(self.np_random.integers(2**63))
         buf = np.empty(self._obs_len, dtype=np.float32)
         status = self.core.reset(episode_seed, trajectory, buf)
+        self._episode_seed, self._actions = episode_seed, []
         self._true_signature = self.core.true_signature
         self._trajectory = self.core.trajectory_index
         if self._renderer is not None:
@@ -250,9 +287,12 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     def step(self, action: Any) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
         buf = np.empty(self._obs_len, dtype=np.float32)
         if self._discrete:
-            out = self.core.step_discrete(self._discrete_action(action), buf)
+            a = self._discrete_action(action)
+            out = self.core.step_discrete(a, buf)
         else:
-            out = self.core.step_continuous(self._continuous_action(action), buf)
+            a = self._continuous_action(action).copy()
+            out = self.core.step_continuous(a, buf)
+        self._actions.append(a)
         reward, terminated = float(out[0]), bool(out[1])
         info = self._info(out[2:])
         if terminated:
@@ -281,17 +321,51 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     # -- extras --------------------------------------------------------------------------
 
     def action_masks(self) -> npt.NDArray[np.bool_]:
-        """Discrete(18) mask for MaskablePPO: False for moves that would leave the domain."""
+        """Discrete(N_ACTIONS) mask for MaskablePPO: False for moves that would leave the
+        workspace."""
         return self.core.action_mask()
 
     # -- helpers -------------------------------------------------------------------------
 
+    def __getstate__(self) -> dict[str, Any]:
+        """What a pickle or deep copy holds: the constructor's arguments, the generator, the
+        spec and the current episode (its seed, trajectory and actions, replayed on load)."""
+        episode = None
+        if self._episode_seed is not None:
+            episode = (self._episode_seed, self._trajectory, list(self._actions))
+        return {
+            "kwargs": dict(self._init_kwargs),
+            "np_random": self._np_random,
+            "np_random_seed": getattr(self, "_np_random_seed", None),
+            "spec": self.spec,
+            "episode": episode,
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(**state["kwargs"])  # type: ignore[misc]
+        self._np_random = state["np_random"]
+        self._np_random_seed = state["np_random_seed"]
+        self.spec = state["spec"]
+        if state["episode"] is not None:
+            seed, trajectory, actions = state["episode"]
+            buf = np.empty(self._obs_len, dtype=np.float32)
+            self.core.reset(seed, trajectory, buf)
+            self._true_signature = self.core.true_signature
+            self._trajectory = self.core.trajectory_index
+            self._episode_seed, self._actions = seed, []
+            step = self.core.step_discrete if self._discrete else self.core.step_continuous
+            for a in actions:
+                step(a, buf)
+            self._actions = list(actions)
+
     def _obs(self, buf: npt.NDArray[np.float32]) -> Obs:
+        if self._flat:
+            return buf
         return {name: buf[sl] for name, sl in self._slices}
 
     def _info(self, status: tuple[Any, ...]) -> dict[str, Any]:
         t, detected, n_meas, ood, map_class = status
-        return {
+        info = {
             "t": t,
             "detected": detected,
             "n_measurements": n_meas,
@@ -301,18 +375,22 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             "ood": ood,
             "trajectory": self._trajectory,
         }
+        if self._discrete:
+            info["action_mask"] = self.core.action_mask()
+        return info
 
     @staticmethod
     def _discrete_action(action: Any) -> int:
         a = action
         if isinstance(a, np.ndarray) and a.shape == () and np.issubdtype(a.dtype, np.integer):
             a = a.item()
+        n = _core.N_ACTIONS
         if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)):
             raise InvalidActionError(
-                f"invalid action {action!r}: expected an integer in 0..17 (Discrete(18))"
+                f"invalid action {action!r}: expected an integer in 0..{n - 1} (Discrete({n}))"
             )
-        if not 0 <= a < 18:
-            raise InvalidActionError(f"invalid action {int(a)}: discrete actions are 0..17")
+        if not 0 <= a < n:
+            raise InvalidActionError(f"invalid action {int(a)}: discrete actions are 0..{n - 1}")
         return int(a)
 
     @staticmethod

@@ -27,10 +27,13 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
     ``reset(seed=s)`` seeds sub-env ``i`` with ``s + i`` exactly as the single env's
     ``reset(seed=s + i)``, so each sub-env replays the single env's episodes.
     ``reset(options={"reset_mask": mask})`` resets only the masked sub-envs;
-    ``options={"trajectory": i or [i_0, ..]}`` picks trajectories. ``infos`` holds ``t``,
-    ``detected``, ``n_measurements``, ``ood``, ``map_signature`` and ``true_signature`` for every
-    sub-env, and ``ade``, ``weight_kld``, ``success``, ``n_detections`` for sub-envs whose episode
-    terminated in this step (with Gymnasium's ``_key`` masks).
+    ``options={"trajectory": i or [i_0, ..]}`` picks trajectories. ``infos`` holds the single
+    env's per-step keys for every sub-env (``t``, ``detected``, ``n_measurements``, ``ood``,
+    ``map_signature``, ``true_signature``, ``data_source``, ``trajectory`` and, in discrete
+    mode, ``action_mask`` of shape ``(num_envs, 18)``), and its end-of-episode metrics
+    (``ade``, ``weight_kld``, ``success``, ``n_detections``) for sub-envs whose episode ended in
+    this step, terminated or truncated (with Gymnasium's ``_key`` masks). ``obs_mode="flat"``
+    gives observations of shape ``(num_envs, obs_len)``.
     """
 
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
@@ -50,6 +53,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         render_mode: str | None = None,
         t_len: int = 100,
         gain_map: bool = True,
+        obs_mode: str = "dict",
     ) -> None:
         if not _build.is_int(num_envs) or num_envs < 1:
             raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
@@ -72,6 +76,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             seed_dataset=seed_dataset,
             t_len=t_len,
             gain_map=gain_map,
+            obs_mode=obs_mode,
         )
         self.model, self.data_source = _build.build(self.settings)
         self.num_envs = int(num_envs)
@@ -83,11 +88,12 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             "next_step",
             None if max_episode_steps is None else int(max_episode_steps),
         )
-        self.single_observation_space = _build.observation_space(self.model)
+        self.single_observation_space = _build.observation_space(self.model, obs_mode)
         self.single_action_space = _build.action_space(self.model)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._slices = _build.obs_slices(self.model)
+        self._flat = self.settings.obs_mode == "flat"
         self._d = self.model.obs_len
         self._class_names = np.array(self.model.class_names, dtype=object)
         self._discrete = self.model.action_mode == "discrete"
@@ -95,6 +101,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         self._next_seeds = np.zeros(self.num_envs, dtype=np.uint64)
         self._pending = np.zeros(self.num_envs, dtype=bool)
         self._true_sig = np.array([""] * self.num_envs, dtype=object)
+        self._traj = np.full(self.num_envs, -1, dtype=np.int64)
         self._rew = np.zeros(self.num_envs, dtype=np.float64)
         self._every = np.ones(self.num_envs, dtype=np.bool_)
         self._source = np.full(self.num_envs, self.data_source, dtype=object)
@@ -161,6 +168,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             if mask is None or mask[i]:
                 self._pending[i] = False
                 self._true_sig[i] = self.core.true_signature(i)
+                self._traj[i] = self.core.trajectory_index(i)
         self._last_obs = obs
         return self._obs(obs), self._infos(None)
 
@@ -187,12 +195,13 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         if reset.any():
             for i in np.flatnonzero(reset):
                 self._true_sig[i] = self.core.true_signature(int(i))
+                self._traj[i] = self.core.trajectory_index(int(i))
         self._pending = terminated | truncated
         self._last_obs = obs
-        return self._obs(obs), rewards, terminated, truncated, self._infos(terminated)
+        return self._obs(obs), rewards, terminated, truncated, self._infos(self._pending)
 
     def action_masks(self) -> npt.NDArray[np.bool_]:
-        """``(num_envs, 18)`` Discrete(18) masks (see the single env's ``action_masks``)."""
+        """``(num_envs, N_ACTIONS)`` masks (see the single env's ``action_masks``)."""
         return self.core.action_masks()
 
     def close_extras(self, **kwargs: Any) -> None:
@@ -212,9 +221,12 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
                     f"invalid actions {actions!r}: expected integers of shape ({n},), got "
                     f"{a.dtype} {a.shape}"
                 )
-            if a.min() < 0 or a.max() >= 18:
-                i = int(np.flatnonzero((a < 0) | (a >= 18))[0])
-                raise InvalidActionError(f"invalid action {a[i]} (env {i}): actions are 0..17")
+            n_act = _core.N_ACTIONS
+            if a.min() < 0 or a.max() >= n_act:
+                i = int(np.flatnonzero((a < 0) | (a >= n_act))[0])
+                raise InvalidActionError(
+                    f"invalid action {a[i]} (env {i}): actions are 0..{n_act - 1}"
+                )
             return np.ascontiguousarray(a, dtype=np.int64)
         if a.shape != (n, 3) or a.dtype.kind != "f":
             raise InvalidActionError(
@@ -228,10 +240,19 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             )
         return np.ascontiguousarray(a, dtype=np.float32)
 
-    def _obs(self, obs: npt.NDArray[np.float32]) -> dict[str, npt.NDArray[np.float32]]:
+    def _obs(self, obs: npt.NDArray[np.float32]) -> Any:
+        """The batched observation of the flat ``(num_envs, obs_len)`` buffer."""
+        if self._flat:
+            return obs
         return {name: obs[:, sl] for name, sl in self._slices}
 
-    def _infos(self, terminated: npt.NDArray[np.bool_] | None) -> dict[str, Any]:
+    def obs_row(self, obs: Any, i: int) -> Any:
+        """Sub-env ``i``'s observation (a copy) from a batched observation."""
+        if self._flat:
+            return obs[i].copy()
+        return {k: a[i].copy() for k, a in obs.items()}
+
+    def _infos(self, ended: npt.NDArray[np.bool_] | None) -> dict[str, Any]:
         t, det, nm, ood, mapc = self.core.status()
         # One shared mask for the keys every sub-env has (a fresh copy per call).
         every = self._every.copy()
@@ -244,12 +265,16 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             ("map_signature", self._class_names[mapc]),
             ("true_signature", self._true_sig.copy()),
             ("data_source", self._source.copy()),
+            ("trajectory", self._traj.copy()),
         ):
             info[k] = v
             info[f"_{k}"] = every
-        if terminated is not None and terminated.any():
+        if self._discrete:
+            info["action_mask"] = self.core.action_masks()
+            info["_action_mask"] = every
+        if ended is not None and ended.any():
             # The metrics of every finished episode at once, in parallel in Rust.
-            ade, kld, success, n_det = self.core.metrics_batch(terminated)
+            ade, kld, success, n_det = self.core.metrics_batch(ended)
             for k, v in (
                 ("ade", ade),
                 ("weight_kld", kld),
@@ -257,5 +282,5 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
                 ("n_detections", n_det),
             ):
                 info[k] = v
-                info[f"_{k}"] = terminated.copy()
+                info[f"_{k}"] = ended.copy()
         return info

@@ -1,0 +1,101 @@
+"""``argparse`` types of the command line: each turns a bad value into argparse's one-line
+``error: argument --name: ...`` (exit code 2) instead of a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import os
+from collections.abc import Callable, Sequence
+
+
+def positive_int(text: str) -> int:
+    """An integer >= 1."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
+    if v < 1:
+        raise argparse.ArgumentTypeError(f"must be >= 1, got {v}")
+    return v
+
+
+def non_negative_int(text: str) -> int:
+    """An integer >= 0."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {v}")
+    return v
+
+
+def unit_fraction(text: str) -> float:
+    """A number in [0, 1]."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
+    if not 0.0 <= v <= 1.0:
+        raise argparse.ArgumentTypeError(f"must be in [0, 1] (a fraction), got {text}")
+    return v
+
+
+def existing_dir(text: str) -> str:
+    """A folder that exists."""
+    if not os.path.isdir(text):
+        what = "is not a folder" if os.path.exists(text) else "does not exist"
+        raise argparse.ArgumentTypeError(f"{text!r} {what}")
+    return text
+
+
+def existing_file(text: str) -> str:
+    """A file that exists (``.zip`` may be left out, as stable-baselines3 allows)."""
+    if os.path.isfile(text) or os.path.isfile(text + ".zip"):
+        return text
+    raise argparse.ArgumentTypeError(f"file {text!r} does not exist")
+
+
+def scene_name(text: str) -> str:
+    """A built-in scene name, any case (``ATC`` = ``atc``)."""
+    from ._core import Scene
+
+    names = Scene.names()
+    v = text.lower()
+    if v not in names:
+        raise argparse.ArgumentTypeError(
+            f"unknown scene {text!r}; known: {', '.join(names)} (any case)"
+        )
+    return v
+
+
+def env_id(text: str) -> str:
+    """A registered hig_env id (``HomotopicTracking-ATC-v0`` or ``hig_env:...``)."""
+    import hig_env
+
+    name = text.split(":")[-1]
+    if name not in hig_env.ENV_IDS:
+        raise argparse.ArgumentTypeError(
+            f"unknown env id {text!r}; known: {', '.join(hig_env.ENV_IDS)}"
+        )
+    return text
+
+
+def comma_list(known: Sequence[str], what: str) -> Callable[[str], list[str]]:
+    """A comma-separated, non-empty list of names from ``known``."""
+
+    def parse(text: str) -> list[str]:
+        items = [x.strip() for x in text.split(",") if x.strip()]
+        if not items:
+            raise argparse.ArgumentTypeError(f"expected at least one {what}")
+        bad = [x for x in items if x not in known]
+        if bad:
+            raise argparse.ArgumentTypeError(
+                f"unknown {what} {', '.join(map(repr, bad))}; known: {', '.join(known)}"
+            )
+        if len(set(items)) != len(items):
+            raise argparse.ArgumentTypeError(f"a {what} is named twice in {text!r}")
+        return items
+
+    parse.__name__ = what  # argparse names the type in its messages
+    return parse

@@ -1,0 +1,264 @@
+"""The ``experiment`` command: ``python -m hig_env experiment``.
+
+Runs :func:`hig_env.run_experiment` for every (gain, planner) asked for, with a progress bar,
+prints the summary table and writes an output folder like ``bench``'s
+(``hig-experiment/<scene>-<date>-<time>/``): ``episodes.csv`` (one row per episode, the
+``bench`` column names), ``episodes.jsonl`` (every field of every episode, one JSON object a
+line), ``summary.json``, ``table.txt`` and the plots ``measurements.png``, ``de_t.png`` and
+``sensing_heatmap.png``. Each method is named as a ``bench`` policy: ``mcts-homotopic``,
+``exact-metric``, ``mcts-paper-homotopic`` (the paper's MCTS variant), ...
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import cli_types as ct
+
+__all__ = ["add_arguments", "main", "method_name", "records"]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The ``experiment`` command's arguments (bad values are argparse errors, exit code 2)."""
+    p.add_argument(
+        "--scene",
+        default="atc",
+        type=ct.scene_name,
+        help="built-in scene, any case: atc, thor, sim3 .. sim7 (default %(default)s)",
+    )
+    p.add_argument(
+        "--gain",
+        nargs="+",
+        default=["homotopic"],
+        choices=["homotopic", "metric"],
+        help="information gain(s) of the heatcube (default homotopic)",
+    )
+    p.add_argument(
+        "--planner",
+        nargs="+",
+        default=["mcts"],
+        choices=["mcts", "exact"],
+        help="planner(s): MCTS or the exact longest path (default mcts)",
+    )
+    p.add_argument(
+        "--variant",
+        default="tuned",
+        choices=["tuned", "paper"],
+        help="MCTS settings: tuned (default) or paper (Algorithm 1 as published)",
+    )
+    p.add_argument(
+        "--episodes",
+        type=ct.positive_int,
+        default=None,
+        help="number of test trajectories, a seeded subset (default all)",
+    )
+    p.add_argument(
+        "--seed", type=ct.non_negative_int, default=0, help="experiment seed (default 0)"
+    )
+    p.add_argument(
+        "--data-dir",
+        default=None,
+        type=ct.existing_dir,
+        help="real data folder (default $HIG_ENV_DATA, else synthetic data)",
+    )
+    p.add_argument(
+        "--test-data-dir",
+        default=None,
+        type=ct.existing_dir,
+        help="take the test trajectories from this folder (other hours or days)",
+    )
+    p.add_argument(
+        "--iterations",
+        type=ct.positive_int,
+        default=5000,
+        help="MCTS iterations per replanning (default %(default)s)",
+    )
+    p.add_argument(
+        "--threshold",
+        type=ct.unit_fraction,
+        default=0.8,
+        help="node threshold, a fraction of the heatcube's maximum in [0, 1] (default %(default)s)",
+    )
+    p.add_argument(
+        "--include-empty", action="store_true", help="keep the class () (the paper's ablation)"
+    )
+    p.add_argument(
+        "--detection",
+        default=None,
+        choices=["gaussian", "hard_disc"],
+        help="simulated detection: gaussian (paper eq. 9, default) or hard_disc",
+    )
+    p.add_argument(
+        "--compare",
+        action="store_true",
+        help="also run exact and both MCTS variants at every replanning and report the ratios",
+    )
+    p.add_argument(
+        "--out", default=None, help="output folder (default hig-experiment/<scene>-<time>)"
+    )
+    p.add_argument(
+        "--json",
+        default=None,
+        help="also write every episode's result to this file (JSON Lines, one episode a line)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def method_name(gain: str, planner: str, variant: str = "tuned") -> str:
+    """The ``bench`` policy name of a method: ``<planner>[-paper]-<gain>``."""
+    if planner == "mcts" and variant == "paper":
+        return f"mcts-paper-{gain}"
+    return f"{planner}-{gain}"
+
+
+def _jsonable(v: Any) -> Any:
+    if isinstance(v, np.ndarray):
+        return np.where(np.isnan(v), None, v).tolist() if v.dtype.kind == "f" else v.tolist()
+    if isinstance(v, (np.integer, np.floating, np.bool_)):
+        return v.item()
+    if isinstance(v, tuple):
+        return list(v)
+    return v
+
+
+def records(name: str, results: list[dict[str, Any]], seed: int) -> list[Any]:
+    """``bench`` episode records of experiment results (the return is the summed realised
+    homotopic gain of the measurements; the weight KLD the final one)."""
+    from ._core import episode_seed
+    from .bench import EpisodeRecord
+
+    out = []
+    for k, r in enumerate(results):
+        ts = np.asarray(r["measurement_t"]).astype(int)
+        rob = np.asarray(r["measurement_robot"], dtype=float).reshape(-1, 2)
+        zs = np.asarray(r["measurement_z"], dtype=float).reshape(-1, 2)
+        meas = [
+            (
+                int(t),
+                (float(p[0]), float(p[1])),
+                None if np.isnan(z).any() else (float(z[0]), float(z[1])),
+            )
+            for t, p, z in zip(ts, rob, zs, strict=True)
+        ]
+        kld = np.asarray(r["weight_kld"], dtype=float)
+        out.append(
+            EpisodeRecord(
+                policy=name,
+                episode=k,
+                seed=int(episode_seed(seed, int(r["index"]))),
+                trajectory=int(r["index"]),
+                ret=float(np.sum(r["kl_reward"])),
+                success=bool(r["success"]),
+                n_measurements=int(r["n_measurements"]),
+                n_detections=int(r["n_detections"]),
+                ade=float(r["ade"]),
+                weight_kld=float(kld[-1]) if kld.size else float("nan"),
+                wall_time=float(r["wall_time"]),
+                true_signature=str(r["true_signature_str"]),
+                map_signature=str(r["map_signature_str"]),
+                de=np.asarray(r["de"], dtype=float),
+                measurements=meas,
+            )
+        )
+    return out
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the experiment from parsed arguments; print the table and where the files went."""
+    from ._core import Scene
+    from .bench import BenchResult, write_plots, write_records
+    from .experiment import planner_ratios, run_experiment
+
+    t0 = time.perf_counter()
+    compare = ["exact", "mcts", "mcts-paper"] if args.compare else []
+    methods = [(g, p) for g in args.gain for p in args.planner]
+    by_method: dict[str, list[Any]] = {}
+    raw: dict[str, list[dict[str, Any]]] = {}
+    sources: set[str] = set()
+    bar = None
+    if not args.no_progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=None, unit="ep", desc=f"experiment {args.scene}", dynamic_ncols=True)
+    try:
+        for gain, planner in methods:
+            name = method_name(gain, planner, args.variant)
+            if bar is not None:
+                bar.set_postfix_str(name)
+            res = run_experiment(
+                args.scene,
+                gain=gain,
+                planner=planner,
+                episodes=args.episodes,
+                seed=args.seed,
+                data_dir=args.data_dir,
+                test_data_dir=args.test_data_dir,
+                iterations=args.iterations,
+                threshold=args.threshold,
+                include_empty=args.include_empty,
+                variant=args.variant,
+                compare=compare,
+                detection=args.detection,
+                progress=bar,
+            )
+            raw[name] = res
+            by_method[name] = records(name, res, args.seed)
+            sources.update(str(r["data_source"]) for r in res)
+    finally:
+        if bar is not None:
+            bar.close()
+    scene = Scene.builtin(args.scene)
+    n = len(next(iter(by_method.values())))
+    result = BenchResult(
+        env_id=f"experiment {args.scene}",
+        env_kwargs={"include_empty": args.include_empty, "variant": args.variant},
+        data_source=", ".join(sorted(sources)),
+        n_trajectories=n,
+        seed=args.seed,
+        iterations=args.iterations,
+        records=by_method,
+        scene=scene,
+        workspace=scene.workspace,
+    )
+    if args.compare:
+        for name, res in raw.items():
+            for other, q in planner_ratios(res).items():
+                print(
+                    f"{name}: {other} / exact over {int(q['replannings'])} replannings: "
+                    f"mean {q['mean']:.4f}, min {q['min']:.3f}, >= 95 % in "
+                    f"{q['share_95']:.1f} %, optimal in {q['share_optimal']:.1f} %"
+                )
+    out = Path(args.out) if args.out else default_out_dir(args.scene)
+    files = write_records(result, out)
+    lines = out / "episodes.jsonl"
+    with open(lines, "w") as f:
+        for res in raw.values():
+            for r in res:
+                f.write(json.dumps({k: _jsonable(v) for k, v in r.items()}) + "\n")
+    files.append(lines)
+    if args.json:
+        Path(args.json).write_text(lines.read_text())
+    if not args.no_plots:
+        files += write_plots(result, out)
+    print(
+        f"\nscene {args.scene} ({result.data_source} data): {n} test episodes per method, "
+        f"seed {args.seed}, MCTS {args.iterations} iterations per replanning ({args.variant})\n"
+    )
+    print(result.table())
+    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
+    for f in files:
+        print(f"  {f.name}")
+    return 0
+
+
+def default_out_dir(scene: str) -> Path:
+    """``hig-experiment/<scene>-<YYYYmmdd-HHMMSS>`` in the working directory."""
+    return Path("hig-experiment") / f"{scene}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"

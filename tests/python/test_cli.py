@@ -1,0 +1,130 @@
+"""The command line: argparse-style one-line errors with exit code 2, ``--version``, help for
+every option, case-insensitive scenes, and ``experiment`` writing a folder like ``bench``."""
+
+from __future__ import annotations
+
+import csv
+import json
+import sys
+import warnings
+
+import pytest
+
+import hig_env
+from hig_env.__main__ import build_parser, main
+from hig_env.errors import SyntheticDataWarning
+
+
+def fails(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
+    with pytest.raises(SystemExit) as e:
+        main(argv)
+    assert e.value.code == 2, argv
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err and "error:" in err[-1], err
+    assert not any("Traceback" in line for line in err)
+    return err[-1]
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["bench", "--env", "Foo-v0"], "unknown env id 'Foo-v0'"),
+        (["bench", "--policies", "mcts-homotopic,foo"], "unknown policy 'foo'"),
+        (["bench", "--policies", ","], "at least one policy"),
+        (["bench", "--episodes", "0"], "must be >= 1"),
+        (["bench", "--episodes", "two"], "expected an integer"),
+        (["bench", "--data-dir", "/nonexistent"], "'/nonexistent' does not exist"),
+        (["bench", "--model", "/nonexistent/model.zip"], "does not exist"),
+        (["bench", "--iterations", "-5"], "must be >= 1"),
+        (["experiment", "--scene", "mars"], "unknown scene 'mars'"),
+        (["experiment", "--threshold", "5"], "must be in [0, 1]"),
+        (["experiment", "--episodes", "0"], "must be >= 1"),
+        (["experiment", "--data-dir", "/nonexistent"], "does not exist"),
+    ],
+)
+def test_bad_options_are_one_line_errors(argv, needle, capsys):
+    assert needle in fails(argv, capsys)
+
+
+def test_version(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"hig-env {hig_env.__version__}"
+
+
+def test_every_option_has_help():
+    parser = build_parser()
+    subs = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    for name, sub in subs.choices.items():
+        for action in sub._actions:
+            if action.option_strings:
+                assert action.help, f"{name} {action.option_strings} has no help"
+
+
+def test_scene_names_are_case_insensitive():
+    args = build_parser().parse_args(["experiment", "--scene", "ATC"])
+    assert args.scene == "atc"
+    args = build_parser().parse_args(["experiment", "--scene", "Sim3"])
+    assert args.scene == "sim3"
+
+
+def test_bench_model_without_the_train_extra_names_it(tmp_path, monkeypatch, capsys):
+    model = tmp_path / "model.zip"
+    model.write_bytes(b"PK")
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)
+    line = fails(
+        ["bench", "--env", "HomotopicTracking-Sim3-v0", "--model", str(model), "--no-progress"],
+        capsys,
+    )
+    assert "pip install '.[train]'" in line and line.startswith("python -m hig_env bench: error:")
+
+
+def test_runtime_errors_are_one_line_too(tmp_path, capsys):
+    # An existing folder without the scene's data: the loader's error, not a traceback.
+    line = fails(
+        ["experiment", "--scene", "thor", "--data-dir", str(tmp_path), "--no-progress"], capsys
+    )
+    assert "error:" in line
+
+
+def test_experiment_writes_a_folder_like_bench(tmp_path, capsys):
+    out_e, out_b = tmp_path / "exp", tmp_path / "bench"
+    common = ["--episodes", "3", "--iterations", "200", "--no-progress"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        assert (
+            main(
+                ["experiment", "--scene", "SIM3", "--planner", "mcts", "exact", "--out", str(out_e)]
+                + common
+                + ["--json", str(tmp_path / "all.jsonl")]
+            )
+            == 0
+        )
+        assert (
+            main(
+                ["bench", "--env", "HomotopicTracking-Sim3-v0", "--policies", "greedy,random"]
+                + ["--out", str(out_b)]
+                + common
+            )
+            == 0
+        )
+    printed = capsys.readouterr().out
+    assert "mcts-homotopic" in printed and "exact-homotopic" in printed
+    for name in ("episodes.csv", "summary.json", "table.txt", "measurements.png", "de_t.png"):
+        assert (out_e / name).is_file(), name
+    assert (out_e / "sensing_heatmap.png").is_file()
+    with open(out_e / "episodes.csv") as f:
+        exp_rows = list(csv.DictReader(f))
+    with open(out_b / "episodes.csv") as f:
+        bench_rows = list(csv.DictReader(f))
+    assert list(exp_rows[0]) == list(bench_rows[0])
+    assert {r["policy"] for r in exp_rows} == {"mcts-homotopic", "exact-homotopic"}
+    exp_summary = json.loads((out_e / "summary.json").read_text())["summary"]
+    bench_summary = json.loads((out_b / "summary.json").read_text())["summary"]
+    assert list(exp_summary[0]) == list(bench_summary[0])
+    lines = (out_e / "episodes.jsonl").read_text().splitlines()
+    assert len(lines) == 6
+    first = json.loads(lines[0])
+    assert first["planner"] == "mcts" and len(first["de"]) == 100
+    assert (tmp_path / "all.jsonl").read_text().splitlines() == lines

@@ -1,0 +1,60 @@
+"""Rendering: ``rgb_array`` frames that follow the episode, and ``RecordVideo`` writing an mp4."""
+
+from __future__ import annotations
+
+import importlib.util
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import hig_env  # noqa: F401
+from hig_env.errors import SyntheticDataWarning
+
+
+def make(**kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        return gym.make("HomotopicTracking-Sim3-v0", render_mode="rgb_array", t_len=20, **kw)
+
+
+def test_frames_follow_the_episode_and_are_repeatable():
+    env = make()
+    env.reset(seed=0)
+    first = env.render()
+    assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3
+    assert first.flags["C_CONTIGUOUS"]
+    frames = [first]
+    for a in (1, 1, 10, 3):
+        env.step(a)
+        frames.append(env.render())
+    assert all(f.shape == first.shape for f in frames)
+    # The robot moved: every frame differs from the one before it.
+    assert all((a != b).any() for a, b in zip(frames, frames[1:], strict=False))
+    # Drawing the same state again gives the same pixels (the blitted background is clean).
+    assert np.array_equal(env.render(), frames[-1])
+    # A fresh env in the same state draws the same frame.
+    other = make()
+    other.reset(seed=0)
+    for a in (1, 1, 10, 3):
+        other.step(a)
+    assert np.array_equal(other.render(), frames[-1])
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("moviepy") is None,
+    reason="moviepy is not installed (pip install '.[video]')",
+)
+def test_record_video_writes_an_mp4(tmp_path):
+    from gymnasium.wrappers import RecordVideo
+
+    env = RecordVideo(make(), video_folder=str(tmp_path), episode_trigger=lambda e: e == 0)
+    env.reset(seed=0)
+    done = False
+    while not done:
+        _, _, term, trunc, _ = env.step(9)
+        done = term or trunc
+    env.close()
+    videos = list(tmp_path.glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
