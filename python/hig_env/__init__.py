@@ -52,12 +52,10 @@ __all__ = [
 def _register_envs() -> None:
     """Register ``HomotopicTracking-{ATC,THOR,Sim3..Sim7}-v0`` with Gymnasium.
 
-    The step limit is :class:`hig_env.envs.EpisodeEnd`'s, which follows ``t_len`` (the spec's
-    ``max_episode_steps`` is T for ``gymnasium.make(id, t_len=T)``) and puts the episode
-    metrics in ``info`` on truncation too; so no ``TimeLimit`` is registered."""
+    The entry point wraps the env in :class:`hig_env.envs.EpisodeEnd`, a step limit that
+    follows ``t_len`` (``gymnasium.make(id, t_len=T).spec.max_episode_steps`` is T) and puts
+    the episode metrics in ``info`` on truncation too; so no ``TimeLimit`` is registered."""
     from gymnasium.envs.registration import register, registry
-
-    from .envs.wrappers import episode_end_spec
 
     for name, scene in _ENV_IDS.items():
         env_id = f"HomotopicTracking-{name}-v0"
@@ -65,10 +63,9 @@ def _register_envs() -> None:
             continue
         register(
             id=env_id,
-            entry_point="hig_env.envs.tracking:HomotopicTrackingEnv",
+            entry_point="hig_env.envs.wrappers:make_tracking_env",
             vector_entry_point="hig_env.envs.vector:HomotopicTrackingVectorEnv",
             max_episode_steps=None,
-            additional_wrappers=(episode_end_spec(),),
             kwargs={"scene": scene},
         )
 

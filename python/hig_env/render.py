@@ -58,7 +58,7 @@ class Renderer:
 
             self.fig = agg_figure(*size, dpi=dpi)
             self._pyplot = False
-        ax = self.ax = self.fig.add_axes((0.08, 0.07, 0.9, 0.85))
+        ax = self.ax = self.fig.add_axes((0.08, 0.1, 0.9, 0.79))
         draw_scene(ax, scene, rays=True, labels=True)
         set_limits(ax, env.model.workspace, pad=0.03)
         xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
@@ -105,8 +105,15 @@ class Renderer:
             Line2D([], [], marker="x", ls="", color="black", label="detections"),
             Line2D([], [], marker="s", ls="", color="tab:red", label="robot"),
         ]
-        self._legend = ax.legend(handles=handles, loc="lower right", fontsize=7, framealpha=0.8)
-        self._legend.set_zorder(10)
+        # Above the axes, so the static legend never lies under the moving artists.
+        self.fig.legend(
+            handles=handles,
+            loc="upper center",
+            bbox_to_anchor=(0.53, 1.0),
+            ncol=4,
+            fontsize=7,
+            frameon=False,
+        )
         self._circle = _circle(0.0, 0.0, env.model.sensor_range)
         self._background: Any = None
         for a in self._dynamic:
@@ -166,7 +173,6 @@ class Renderer:
             canvas.restore_region(self._background)
         for a in self._dynamic:
             self.fig.draw_artist(a)
-        self.fig.draw_artist(self._legend)
         if self.human:
             return None
         frame = np.asarray(canvas.buffer_rgba())[..., :3]

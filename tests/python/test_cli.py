@@ -14,6 +14,8 @@ import hig_env
 from hig_env.__main__ import build_parser, main
 from hig_env.errors import SyntheticDataWarning
 
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 
 def fails(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
     with pytest.raises(SystemExit) as e:

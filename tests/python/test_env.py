@@ -64,11 +64,13 @@ def test_ids_are_registered():
     assert len(hig_env.ENV_IDS) == 7
     for env_id in hig_env.ENV_IDS:
         spec = gym.spec(env_id)
-        assert spec.entry_point == "hig_env.envs.tracking:HomotopicTrackingEnv"
+        assert spec.entry_point == "hig_env.envs.wrappers:make_tracking_env"
         assert spec.vector_entry_point == "hig_env.envs.vector:HomotopicTrackingVectorEnv"
         # The step limit is EpisodeEnd's, which follows t_len (no TimeLimit is registered).
         assert spec.max_episode_steps is None
-        assert [w.name for w in spec.additional_wrappers] == ["EpisodeEnd"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        assert gym.make("HomotopicTracking-Sim3-v0", t_len=150).spec.max_episode_steps == 150
 
 
 @pytest.mark.parametrize("include_empty", [False, True])

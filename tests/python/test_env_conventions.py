@@ -21,6 +21,8 @@ from hig_env.errors import SyntheticDataWarning
 ENV_ID = "HomotopicTracking-Sim3-v0"
 METRICS = ("ade", "weight_kld", "success", "n_measurements", "n_detections")
 
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 
 def make(**kw: Any) -> gym.Env:
     with warnings.catch_warnings():
@@ -86,8 +88,10 @@ def test_step_limit_follows_t_len(t_len):
     assert all(k in info for k in METRICS)
 
 
-def test_metrics_on_truncation_by_the_ids_time_limit():
-    env = make(max_episode_steps=7)
+def test_metrics_on_truncation_by_the_step_limit():
+    from hig_env.envs import EpisodeEnd
+
+    env = EpisodeEnd(make(), max_episode_steps=7)
     assert env.spec.max_episode_steps == 7
     env.reset(seed=2)
     for k in range(7):
@@ -105,7 +109,9 @@ def test_metrics_on_truncation_by_the_ids_time_limit():
 def test_monitor_info_keywords_work_on_truncated_episodes(tmp_path):
     from stable_baselines3.common.monitor import Monitor
 
-    env = Monitor(make(max_episode_steps=5), info_keywords=("ade", "success"))
+    from hig_env.envs import EpisodeEnd
+
+    env = Monitor(EpisodeEnd(make(), 5), info_keywords=("ade", "success"))
     env.reset(seed=0)
     done = False
     while not done:
@@ -189,8 +195,10 @@ def test_pickle_and_deepcopy_continue_the_episode(obs_mode, action_mode):
             assert same_obs(got[0], want[0])
             assert got[1:4] == want[1:4]
             assert got[4].keys() == want[4].keys()
-        # The generator is restored: the next episode is the same one.
-        assert same_obs(c.reset()[0], env.reset()[0])
+    # The generator is restored: the next episode is the same one.
+    nxt = env.reset()[0]
+    for c in clones:
+        assert same_obs(c.reset()[0], nxt)
 
 
 def test_a_fresh_env_pickles():
@@ -218,7 +226,9 @@ def test_vector_env_infos_and_attributes_match_the_single_env():
 
     from hig_env.sb3 import HigVecEnv
 
-    single = make(max_episode_steps=6)
+    from hig_env.envs import EpisodeEnd
+
+    single = EpisodeEnd(make(), 6)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
         vec = gym.make_vec(

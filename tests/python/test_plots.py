@@ -11,6 +11,8 @@ import pytest
 from hig_env import bench, drawing
 from hig_env.errors import SyntheticDataWarning
 
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 
 @pytest.fixture(scope="module")
 def result():

@@ -12,6 +12,8 @@ import pytest
 import hig_env  # noqa: F401
 from hig_env.errors import SyntheticDataWarning
 
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 
 def make(**kw):
     with warnings.catch_warnings():
@@ -49,12 +51,13 @@ def test_frames_follow_the_episode_and_are_repeatable():
 def test_record_video_writes_an_mp4(tmp_path):
     from gymnasium.wrappers import RecordVideo
 
-    env = RecordVideo(make(), video_folder=str(tmp_path), episode_trigger=lambda e: e == 0)
+    folder = tmp_path / "videos"  # RecordVideo warns when its folder exists
+    env = RecordVideo(make(), video_folder=str(folder), episode_trigger=lambda e: e == 0)
     env.reset(seed=0)
     done = False
     while not done:
         _, _, term, trunc, _ = env.step(9)
         done = term or trunc
     env.close()
-    videos = list(tmp_path.glob("*.mp4"))
+    videos = list(folder.glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000

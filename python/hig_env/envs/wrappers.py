@@ -1,4 +1,4 @@
-"""Wrappers that the registered ids apply (``gymnasium.make`` adds them through the spec)."""
+"""The registered ids' entry point: the tracking env inside :class:`EpisodeEnd`."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from typing import Any, SupportsFloat
 import gymnasium as gym
 from gymnasium.envs.registration import EnvSpec, WrapperSpec
 
-__all__ = ["EpisodeEnd", "episode_end_spec"]
+__all__ = ["EpisodeEnd", "episode_end_spec", "make_tracking_env"]
 
 
 class EpisodeEnd(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
@@ -24,8 +24,13 @@ class EpisodeEnd(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArg
       ``n_measurements``, ``n_detections``), so ``Monitor(env, info_keywords=("ade",
       "success"))`` works whichever way an episode ends.
 
-    The registered ids apply it outermost (``additional_wrappers``), so it sees every
-    ``TimeLimit`` that ``gymnasium.make`` adds. Wrap by hand after a ``TimeLimit`` of your own.
+    The registered ids' entry point (:func:`make_tracking_env`) applies it, so it sits inside
+    the wrappers ``gymnasium.make`` adds: a ``TimeLimit`` of ``gymnasium.make(id,
+    max_episode_steps=n)`` lies outside it and truncates without the metrics. To cut episodes
+    short with the metrics, wrap the made env: ``EpisodeEnd(gymnasium.make(id),
+    max_episode_steps=n)`` (``env.unwrapped.core.metrics()`` also gives them at any time).
+    (Gymnasium's ``additional_wrappers`` would sit outside, but ``make_vec`` refuses them
+    for the native vector env.)
     """
 
     def __init__(self, env: gym.Env[Any, Any], max_episode_steps: int | None = None) -> None:
@@ -88,3 +93,14 @@ def episode_end_spec(max_episode_steps: int | None = None) -> WrapperSpec:
         entry_point="hig_env.envs.wrappers:EpisodeEnd",
         kwargs={"max_episode_steps": max_episode_steps},
     )
+
+
+def make_tracking_env(**kwargs: Any) -> EpisodeEnd:
+    """``EpisodeEnd(HomotopicTrackingEnv(**kwargs))``: the entry point of the registered ids."""
+    from .tracking import HomotopicTrackingEnv
+
+    return EpisodeEnd(HomotopicTrackingEnv(**kwargs))
+
+
+# ``gymnasium.make`` reads the entry point's render modes from its ``metadata``.
+make_tracking_env.metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 8}  # type: ignore[attr-defined]
