@@ -274,3 +274,30 @@ def test_vector_env_infos_and_attributes_match_the_single_env():
     assert {"r", "l", "ade", "success"} <= set(infos[0]["episode"])
     vec.close()
     sb3.close()
+
+
+def test_the_cores_action_table_is_what_the_env_does():
+    from hig_env import _core
+
+    table = _core.action_table()
+    assert [row[0] for row in table] == list(range(_core.N_ACTIONS))
+    assert _core.N_ACTIONS == 2 * _core.N_MOVES
+    env = make().unwrapped
+    speed = env.model.robot_speed
+    for a, move, sense, heading in table:
+        assert _core.encode_action(move, sense) == a
+        env.reset(seed=0)
+        before, n0 = np.array(env.core.robot), env.core.status()[2]
+        env.step(a)
+        delta = np.array(env.core.robot) - before
+        want = (
+            np.zeros(2)
+            if heading is None
+            else speed * np.array([np.cos(np.radians(heading)), np.sin(np.radians(heading))])
+        )
+        assert np.allclose(delta, want, atol=1e-9), (a, delta, want)
+        assert env.core.status()[2] - n0 == int(sense)
+        if heading is not None:
+            assert _core.nearest_heading(*want) == move
+    with pytest.raises(hig_env.errors.InvalidArgumentError, match="move must be in 0..8"):
+        _core.encode_action(9, False)

@@ -275,16 +275,21 @@ def test_command_line_prints_the_summary(atc_dir, cache, capsys, tmp_path):
             "--compare",
             "--json",
             str(out_json),
+            "--out",
+            str(tmp_path / "exp"),
+            "--no-progress",
         ]
     )
     assert rc == 0
     out = capsys.readouterr().out
-    assert "homotopic / exact" in out and "metric / exact" in out
+    assert "exact-homotopic" in out and "exact-metric" in out
     assert "success %" in out and "median meas." in out
     assert "mcts-paper / exact" in out
     import json
 
-    assert len(json.loads(out_json.read_text())) == 4
+    lines = out_json.read_text().splitlines()  # JSON Lines: one episode a line
+    assert len(lines) == 4 and all(json.loads(x)["planner"] == "exact" for x in lines)
+    assert (tmp_path / "exp" / "episodes.csv").is_file()
 
 
 def test_test_trajectories_from_other_files(atc_dir, tmp_path):

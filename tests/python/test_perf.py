@@ -54,7 +54,12 @@ def test_sb3_info_split_matches_per_env_oracle():
         assert len(split) == n
         for i in range(n):
             want = info_at(infos, i)
-            assert split[i] == want
+            assert split[i].keys() == want.keys()
+            for k, v in want.items():
+                if isinstance(v, np.ndarray):  # the action mask row
+                    assert np.array_equal(split[i][k], v), k
+                else:
+                    assert split[i][k] == v, k
             assert [type(v) for v in split[i].values()] == [type(want[k]) for k in split[i]]
         seen_metrics += sum("ade" in d for d in split)
         _, _, _, _, infos = vec.step(rng.integers(0, 18, size=n))
