@@ -286,7 +286,7 @@ def test_the_cores_action_table_is_what_the_env_does():
     speed = env.model.robot_speed
     for a, move, sense, heading in table:
         assert _core.encode_action(move, sense) == a
-        env.reset(seed=0)
+        _, info = env.reset(seed=0)
         before, n0 = np.array(env.core.robot), env.core.status()[2]
         env.step(a)
         delta = np.array(env.core.robot) - before
@@ -295,7 +295,10 @@ def test_the_cores_action_table_is_what_the_env_does():
             if heading is None
             else speed * np.array([np.cos(np.radians(heading)), np.sin(np.radians(heading))])
         )
-        assert np.allclose(delta, want, atol=1e-9), (a, delta, want)
+        if info["action_mask"][a]:  # the full move (a masked one stops on the edge)
+            assert np.allclose(delta, want, atol=1e-9), (a, delta, want)
+        else:
+            assert np.linalg.norm(delta) < speed and delta @ want >= 0
         assert env.core.status()[2] - n0 == int(sense)
         if heading is not None:
             assert _core.nearest_heading(*want) == move
