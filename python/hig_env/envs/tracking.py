@@ -116,8 +116,10 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
 
     Terminated when t reaches T - 1 (after T - 1 steps). The registered ids wrap the env in
     :class:`hig_env.envs.EpisodeEnd`, a step limit that follows ``t_len`` (``env.spec.
-    max_episode_steps`` is T, a safety net that does not fire) and that also ends episodes cut
-    by ``gymnasium.make(id, max_episode_steps=n)``.
+    max_episode_steps`` is T, a safety net that does not fire) and that adds the metrics when
+    it truncates; ``EpisodeEnd(gymnasium.make(id), max_episode_steps=n)`` cuts episodes to
+    n steps with the metrics (a ``TimeLimit`` of ``gymnasium.make(id, max_episode_steps=n)``
+    truncates outside it, without them).
     The final step's ``info``, terminated or truncated, adds the evaluation metrics: ``ade``
     (average displacement error of the highest-weight component), ``weight_kld`` (eq. 15,
     against the model conditioned on the whole trajectory), ``success`` (a detection after
