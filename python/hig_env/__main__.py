@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import NoReturn
 
 import numpy as np
 
@@ -42,12 +43,20 @@ def _bench(args: argparse.Namespace) -> int:
     return bench_main(args)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with its error as one line (``prog: error: message``, exit status 2), without
+    the usage block, which ``--help`` prints."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``python -m hig_env`` parser with its three commands."""
     from ._core import __version__
     from .experiment_cli import add_arguments as experiment_arguments
 
-    parser = argparse.ArgumentParser(prog="python -m hig_env", description=__doc__)
+    parser = _Parser(prog="python -m hig_env", description=__doc__)
     parser.add_argument("--version", action="version", version=f"hig-env {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser(

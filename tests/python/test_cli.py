@@ -22,9 +22,8 @@ def fails(argv: list[str], capsys: pytest.CaptureFixture[str]) -> str:
         main(argv)
     assert e.value.code == 2, argv
     err = capsys.readouterr().err.strip().splitlines()
-    assert err and "error:" in err[-1], err
-    assert not any("Traceback" in line for line in err)
-    return err[-1]
+    assert len(err) == 1 and "error:" in err[0], err
+    return err[0]
 
 
 @pytest.mark.parametrize(

@@ -224,9 +224,8 @@ def test_headless_human_render():
 def test_vector_env_infos_and_attributes_match_the_single_env():
     from stable_baselines3.common.vec_env import VecMonitor
 
-    from hig_env.sb3 import HigVecEnv
-
     from hig_env.envs import EpisodeEnd
+    from hig_env.sb3 import HigVecEnv
 
     single = EpisodeEnd(make(), 6)
     with warnings.catch_warnings():
