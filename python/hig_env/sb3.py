@@ -38,6 +38,9 @@ __all__ = ["HigVecEnv"]
 class HigVecEnv(VecEnv):
     """``num_envs`` tracking envs in one Rust batch, as an SB3 ``VecEnv``.
 
+    Wrap it in ``VecMonitor`` for the ``infos[i]["episode"]`` summary (the batch has no
+    ``Monitor`` of its own); ``get_attr("spec")`` is the id's spec with the batch's kwargs.
+
     Args:
         num_envs: number of envs.
         env_id: a registered id (``"HomotopicTracking-ATC-v0"``) whose kwargs and

@@ -264,7 +264,7 @@ def test_vector_env_infos_and_attributes_match_the_single_env():
     for attr in ("model", "settings", "data_source"):
         assert sb3.get_attr(attr)[0] is not None and hasattr(single.unwrapped, attr)
     assert vec.metadata["autoreset_mode"] is not None
-    assert "VecMonitor" in (HigVecEnv.__doc__ or "") + (hig_env.sb3.__doc__ or "")
+    assert "VecMonitor" in (HigVecEnv.__doc__ or "")
     mon = VecMonitor(sb3, info_keywords=("ade", "success"))
     mon.reset()
     for _ in range(6):
