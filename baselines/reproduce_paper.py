@@ -108,7 +108,6 @@ def run_env(
                 policy = bench.make_policy(name, env, iterations=iterations, seed=seed)
                 recs = bench.run_policy(env, policy, name, plan, bar)
                 s = bench.summarize(name, recs)
-                right = [r.map_signature == r.true_signature for r in recs]
                 s.update(
                     scene=scene,
                     source=str(base.data_source),
@@ -116,7 +115,6 @@ def run_env(
                     planner=label,
                     n_test=int(base.model.n_trajectories),
                     n_classes=len(base.model.class_names),
-                    class_accuracy_pct=100.0 * sum(right) / len(right),
                 )
                 rows.append(s)
     return rows
@@ -133,10 +131,10 @@ def run_with_experiment(
     """The same rows from :func:`hig_env.run_experiment` (the paper's protocol run on the
     belief directly): repeat ``k`` is ``run_experiment(..., seed=seed + k)`` over every test
     trajectory (or a seeded subset of ``max_episodes // repeats``)."""
-    import numpy as np
     from tqdm.auto import tqdm
 
     from hig_env import datasets, run_experiment
+    from hig_env.summary import summarize
 
     cases = _cases(scenes, data_dir)
     rows = []
@@ -162,21 +160,10 @@ def run_with_experiment(
                         include_empty=empty,
                     )
                     bar.update(1)
-                ok = np.array([bool(r["success"]) for r in res])
-                ade = np.array([float(r["ade"]) for r in res])
-                kld = [float(np.asarray(r["weight_kld"])[-1]) for r in res]
-                right = [tuple(r["map_signature"]) == tuple(r["true_signature"]) for r in res]
                 rows.append(
                     {
                         "policy": name,
-                        "episodes": len(res),
-                        "success_pct": 100.0 * float(ok.mean()),
-                        "median_measurements": float(np.median([r["n_measurements"] for r in res])),
-                        "mean_ade": float(ade.mean()),
-                        "mean_ade_success": float(ade[ok].mean()) if ok.any() else float("nan"),
-                        "mean_weight_kld": float(np.mean(kld)),
-                        "median_wall_s": float(np.median([r["wall_time"] for r in res])),
-                        "class_accuracy_pct": 100.0 * float(np.mean(right)),
+                        **summarize(res),
                         "scene": scene,
                         "source": str(test.source),
                         "include_empty": empty,
@@ -293,17 +280,18 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         title = "with h=()" if empty else "without h=()"
         out += [
             "",
-            f"**Mean ADE [m] over all episodes (over the successful ones), mean final weight "
-            f"KLD (eq. 15), final class accuracy (%) and median wall time per episode [ms], "
+            f"**mean_ade_all [m] over all episodes (mean_ade over the successful ones), mean "
+            f"final weight KLD (eq. 15), final class accuracy (%) and median wall time per "
+            f"episode [ms], "
             f"{title}**",
             "",
             _head(cols, empty),
         ]
         for what, cell in (
-            ("ADE", lambda r: f"{r['mean_ade']:.2f} ({r['mean_ade_success']:.2f})"),
+            ("ADE", lambda r: f"{r['mean_ade_all']:.2f} ({r['mean_ade']:.2f})"),
             ("KLD", lambda r: f"{r['mean_weight_kld']:.2f}"),
             ("class acc.", lambda r: f"{r['class_accuracy_pct']:.1f}"),
-            ("wall", lambda r: f"{1000 * r['median_wall_s']:.1f}"),
+            ("wall", lambda r: f"{1000 * r['median_wall_time']:.1f}"),
         ):
             for label, _ in PLANNERS:
                 cells = [cell(_get(rows, s, src, empty, label)) for s, src in cols]

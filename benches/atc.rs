@@ -25,7 +25,7 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use hig_env::env::{plan_next, Autoreset, BatchBuffers, BatchEnv, EnvConfig, PlanConfig, TrackingEnv};
 use hig_env::gain::heatcube::for_belief;
 use hig_env::gain::GainKind;
-use hig_env::planner::{Motion, Planner, RobotState};
+use hig_env::planner::{nodes_of, Motion, Planner, RobotState};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -108,7 +108,7 @@ fn bench(c: &mut Criterion) {
             BatchSize::SmallInput,
         )
     });
-    let nodes = for_belief(&b0, GainKind::Homotopic, 0).nodes(0.8).unwrap();
+    let nodes = nodes_of(&for_belief(&b0, GainKind::Homotopic, 0), 0.8).unwrap();
     eprintln!("replan: {} nodes at t = 0", nodes.len());
     let motion = Motion::new(speed, 1.0).unwrap();
     let planner = Planner::default();

@@ -15,7 +15,7 @@ use hig_env::experiment::{
 use hig_env::gain::heatcube::{build, for_belief};
 use hig_env::gain::homotopic::letter_kls;
 use hig_env::gain::GainKind;
-use hig_env::planner::{MctsConfig, Planner};
+use hig_env::planner::{nodes_of, MctsConfig, Planner};
 use hig_env::rng::{step_rng, Stream};
 use hig_env::{eval, Point};
 
@@ -269,8 +269,8 @@ fn check_fast_cube(belief: &Belief, t_now: usize) -> usize {
             diff <= 2e-15 * max,
             "{kind:?} at t = {t_now}: max diff {diff:e}, cube max {max:e}"
         );
-        assert_eq!(fast.nodes(0.8).unwrap(), slow.nodes(0.8).unwrap());
-        assert_eq!(fast.nodes(0.3).unwrap(), slow.nodes(0.3).unwrap());
+        assert_eq!(nodes_of(&fast, 0.8).unwrap(), nodes_of(&slow, 0.8).unwrap());
+        assert_eq!(nodes_of(&fast, 0.3).unwrap(), nodes_of(&slow, 0.3).unwrap());
         n += (max > 0.0) as usize;
     }
     n

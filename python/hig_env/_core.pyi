@@ -1,7 +1,7 @@
 """Type stubs of the compiled core ``hig_env._core``."""
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, Literal, TypedDict
 
 import numpy as np
@@ -388,6 +388,23 @@ def run_episodes(
     speed: float = 1.0,
 ) -> list[dict[str, object]]: ...
 def episode_seed(seed: int, index: int) -> int: ...
+def summarize(
+    *,
+    success: Sequence[bool],
+    n_measurements: Sequence[int],
+    n_detections: Sequence[int],
+    ade: Sequence[float],
+    wall_time: Sequence[float],
+    class_correct: Sequence[bool],
+    weight_kld: Sequence[float] | None = None,
+    ret: Sequence[float] | None = None,
+) -> dict[str, float]: ...
+def summary_columns() -> list[dict[str, str | float | int]]: ...
+def format_summary(
+    rows: Sequence[tuple[str, dict[str, float | None]]],
+    label: str = "method",
+    markdown: bool = False,
+) -> str: ...
 
 # Self-test of the panic guard (for the test suite): always raises
 # hig_env.errors.InternalError, never PanicException.

@@ -39,6 +39,7 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
+from . import summary
 from .errors import InvalidArgumentError, SyntheticDataWarning
 from .policies import GreedyPolicy, MCTSPolicy, Policy, RandomPolicy, run_episode
 
@@ -363,63 +364,21 @@ class BenchResult:
 
 
 def summarize(name: str, records: Sequence[EpisodeRecord]) -> dict[str, Any]:
-    """Summary of one policy's episodes: success rate (%), median measurements (t = 0
-    included), mean ADE over all episodes and over the successful ones, mean weight KLD,
-    median wall time per episode (s), mean return, and the number of episodes."""
-    succ = np.array([r.success for r in records], dtype=bool)
-    ade = np.array([r.ade for r in records], dtype=float)
-    return {
-        "policy": name,
-        "episodes": len(records),
-        "success_pct": 100.0 * float(succ.mean()) if len(records) else float("nan"),
-        "median_measurements": float(np.median([r.n_measurements for r in records])),
-        "mean_ade": float(ade.mean()),
-        "mean_ade_success": float(ade[succ].mean()) if succ.any() else float("nan"),
-        "mean_weight_kld": float(np.mean([r.weight_kld for r in records])),
-        "median_wall_s": float(np.median([r.wall_time for r in records])),
-        "mean_return": float(np.mean([r.ret for r in records])),
-    }
-
-
-_COLUMNS = (
-    ("policy", "policy", "{}"),
-    ("episodes", "episodes", "{:d}"),
-    ("success %", "success_pct", "{:.1f}"),
-    ("median meas.", "median_measurements", "{:g}"),
-    ("mean ADE [m]", "mean_ade", "{:.2f}"),
-    ("median wall [ms]", "median_wall_s", "ms"),
-    ("mean return", "mean_return", "{:.3f}"),
-)
-
-
-def _cells(row: dict[str, Any]) -> list[str]:
-    out = []
-    for _, key, fmt in _COLUMNS:
-        v = row[key]
-        out.append(f"{1000 * v:.1f}" if fmt == "ms" else fmt.format(v))
-    return out
+    """:func:`hig_env.summary.summarize` of one policy's episodes, with ``policy``: success
+    rate (%), median measurements (t = 0 included), ``mean_ade`` over the successful episodes
+    and ``mean_ade_all`` over all, mean weight KLD, class accuracy, median wall time per
+    episode (s), mean return, and the number of episodes."""
+    return {"policy": name, **summary.summarize([r.row() for r in records])}
 
 
 def format_table(rows: Sequence[dict[str, Any]]) -> str:
     """Aligned text table of :func:`summarize` rows."""
-    head = [c[0] for c in _COLUMNS]
-    body = [_cells(r) for r in rows]
-    widths = [max(len(x) for x in col) for col in zip(head, *body, strict=True)]
-
-    def line(cells: list[str]) -> str:
-        first = cells[0].ljust(widths[0])
-        rest = [c.rjust(w) for c, w in zip(cells[1:], widths[1:], strict=True)]
-        return "  ".join([first, *rest])
-
-    return "\n".join([line(head), line(["-" * w for w in widths]), *map(line, body)])
+    return summary.format_summary([(r["policy"], r) for r in rows], label="policy")
 
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     """Markdown table of :func:`summarize` rows (same columns as :func:`format_table`)."""
-    head = [c[0] for c in _COLUMNS]
-    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
-    lines += ["| " + " | ".join(_cells(r)) + " |" for r in rows]
-    return "\n".join(lines)
+    return summary.format_summary([(r["policy"], r) for r in rows], label="policy", markdown=True)
 
 
 def run_bench(

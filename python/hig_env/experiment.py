@@ -6,9 +6,11 @@ m and measures at t = 0; then it repeatedly builds the heatcube of expected info
 exact longest-path planner), travels to the plan's first node at 1 m per step, measures at
 that node's time and updates the belief, until no node is left or reachable or t = T - 1.
 
-:func:`run_experiment` returns one dict per episode; :func:`summarize` gives the columns of the
-paper's comparison (success %, median measurements, mean ADE, median wall time) and
-:func:`planner_ratios` how close each compared planner came to the exact optimum.
+:func:`run_experiment` returns one dict per episode; :func:`summarize` (the core's summary,
+:mod:`hig_env.summary`) gives the columns of the paper's comparison (success %, median
+measurements, ``mean_ade`` over the successful episodes and ``mean_ade_all`` over all, median
+wall time, ...) and :func:`planner_ratios` how close each compared planner came to the exact
+optimum.
 
 The model is fitted on the training split and cached on disk (``HIG_ENV_CACHE_DIR`` or the
 user cache directory, ``models/``), keyed by the training data and the model settings.
@@ -27,6 +29,7 @@ import numpy as np
 from . import _core, datasets
 from ._core import HomotopicModel, format_word
 from .errors import HigEnvError, InvalidArgumentError
+from .summary import format_summary, summarize
 
 __all__ = [
     "fit_model",
@@ -234,35 +237,6 @@ def run_experiment(
     return results
 
 
-def summarize(results: list[dict[str, Any]]) -> dict[str, float]:
-    """The paper's comparison columns over a list of episode results.
-
-    ``success_pct`` (at least one detection after t = 0), ``median_measurements``,
-    ``mean_ade`` over the successful episodes (the reference evaluation drops failures) and
-    ``mean_ade_all`` over all, ``median_wall_time`` (s), ``class_accuracy_pct`` (final MAP
-    class = true class), ``mean_detections`` and ``episodes``.
-    """
-    n = len(results)
-    if n == 0:
-        raise InvalidArgumentError("summarize needs at least one result")
-    ok = np.array([bool(r["success"]) for r in results])
-    ade = np.array([float(r["ade"]) for r in results])
-    meas = np.array([int(r["n_measurements"]) for r in results])
-    wall = np.array([float(r["wall_time"]) for r in results])
-    right = np.array([tuple(r["map_signature"]) == tuple(r["true_signature"]) for r in results])
-    det = np.array([int(r["n_detections"]) for r in results])
-    return {
-        "episodes": float(n),
-        "success_pct": 100.0 * float(ok.mean()),
-        "median_measurements": float(np.median(meas)),
-        "mean_ade": float(ade[ok].mean()) if ok.any() else float("nan"),
-        "mean_ade_all": float(ade.mean()),
-        "median_wall_time": float(np.median(wall)),
-        "class_accuracy_pct": 100.0 * float(right.mean()),
-        "mean_detections": float(det.mean()),
-    }
-
-
 def planner_ratios(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
     """How close each compared planner came to the exact optimum over every replanning of
     ``results`` (which must have been run with ``"exact"`` in ``compare``): for each other
@@ -294,19 +268,3 @@ def planner_ratios(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]
             "replannings": float(ratio.size),
         }
     return out
-
-
-def format_summary(rows: list[tuple[str, dict[str, float]]]) -> str:
-    """A text table of ``(label, summarize(...))`` rows."""
-    head = (
-        f"{'method':<26} {'episodes':>8} {'success %':>9} {'median meas.':>12} "
-        f"{'mean ADE (m)':>12} {'ADE all (m)':>11} {'class acc. %':>12} {'median wall (s)':>15}"
-    )
-    lines = [head, "-" * len(head)]
-    for label, s in rows:
-        lines.append(
-            f"{label:<26} {int(s['episodes']):>8d} {s['success_pct']:>9.1f} "
-            f"{s['median_measurements']:>12.1f} {s['mean_ade']:>12.2f} {s['mean_ade_all']:>11.2f} "
-            f"{s['class_accuracy_pct']:>12.1f} {s['median_wall_time']:>15.4f}"
-        )
-    return "\n".join(lines)

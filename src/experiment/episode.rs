@@ -287,7 +287,7 @@ pub fn replan(
     }
     let t0 = Instant::now();
     let cube = heatcube::for_belief(belief, gain, robot.t);
-    let nodes = cube.nodes(threshold)?;
+    let nodes = crate::planner::nodes_of(&cube, threshold)?;
     let heatcube_seconds = t0.elapsed().as_secs_f64();
     if nodes.is_empty() {
         return Ok(Replanning {

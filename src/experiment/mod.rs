@@ -7,19 +7,23 @@
 //!   the protocol loop itself ([`run_protocol`]) and one replanning ([`replan`]), which the
 //!   env's reference policy shares (module [`mod@episode`]).
 //! * The ground-truth mixture of the metrics (module [`mod@truth`]).
-//! * [`run_batch`] (rayon), [`episode_seed`], [`summarize`] (module [`mod@batch`]).
+//! * [`run_batch`] (rayon), [`episode_seed`] (module [`mod@batch`]).
+//! * The one summary of a set of episodes: [`Summary`], its [`COLUMNS`], [`summarize`] and
+//!   [`format_table`] (module [`mod@summary`]).
 
 pub mod batch;
 pub mod config;
 pub mod episode;
 mod error;
+pub mod summary;
 pub mod truth;
 
-pub use batch::{episode_seed, median, run_batch, run_batch_indices, summarize, Summary};
+pub use batch::{episode_seed, run_batch, run_batch_indices};
 pub use config::ExperimentConfig;
 pub use episode::{
     replan, run_episode, run_protocol, EpisodeResult, EpisodeSeeds, MeasurementRecord, ProtocolRun, ReplanRecord,
     Replanning, StopReason,
 };
 pub use error::ExperimentError;
+pub use summary::{format_rows, format_table, median, summarize, Column, EpisodeOutcome, Summary, TableStyle, COLUMNS};
 pub use truth::ground_truth_belief;

@@ -65,12 +65,6 @@ impl Heatcube {
         self.values.iter().copied().fold(0.0, f64::max)
     }
 
-    /// OPTW nodes of the cube: `(cell, t)` pairs whose value is at least `threshold` times the
-    /// cube's maximum (see [`crate::planner::nodes_from_values`]).
-    pub fn nodes(&self, threshold: f64) -> Result<Vec<crate::planner::Node>, crate::planner::PlannerError> {
-        crate::planner::nodes_from_values(&self.values, self.n_times, &self.points, self.t_first, threshold)
-    }
-
     /// One time slice scattered onto the full grid (masked cells 0), length `grid.len()`.
     pub fn grid_slice(&self, t: usize, grid_len: usize) -> Vec<f64> {
         let mut out = vec![0.0; grid_len];

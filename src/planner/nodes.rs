@@ -117,6 +117,13 @@ fn validate_cube(values: &[f64], n_times: usize, cells: &[Point], t_first: usize
     Ok(())
 }
 
+/// OPTW nodes of a gain heatcube ([`crate::gain::Heatcube`]): its `(cell, t)` pairs whose
+/// value is at least `threshold` times the cube's maximum, as [`nodes_from_values`] gives them
+/// for the cube's cell locations.
+pub fn nodes_of(cube: &crate::gain::Heatcube, threshold: f64) -> Result<Vec<Node>, PlannerError> {
+    nodes_from_values(&cube.values, cube.n_times, &cube.points, cube.t_first, threshold)
+}
+
 /// OPTW nodes of a heatcube given as a row-major buffer of shape `(n_times, cells.len())`
 /// for the times `t_first ..`.
 ///

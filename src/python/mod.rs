@@ -11,6 +11,7 @@ mod experiment;
 mod gain;
 mod planner;
 mod scene;
+mod summary;
 mod synthetic;
 
 use pyo3::prelude::*;
@@ -33,6 +34,8 @@ mod _core {
     use super::gain::crossing_probabilities;
     #[pymodule_export]
     use super::planner::{heatcube_nodes, plan_heatcube};
+    #[pymodule_export]
+    use super::summary::{format_summary, summarize, summary_columns};
 
     #[pymodule_export]
     use super::errors::force_internal_error;

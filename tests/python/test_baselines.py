@@ -159,20 +159,26 @@ def test_summary_against_numpy():
         for s, m, a, w, r in zip(succ, meas, ade, wall, ret, strict=True)
     ]
     s = bench.summarize("p", recs)
+    assert s["policy"] == "p"
     assert s["episodes"] == n
     assert s["success_pct"] == pytest.approx(100 * succ.sum() / n)
     assert s["median_measurements"] == np.median(meas)
-    assert s["mean_ade"] == pytest.approx(ade.mean())
-    assert s["mean_ade_success"] == pytest.approx(ade[succ].mean())
-    assert s["median_wall_s"] == pytest.approx(np.median(wall))
+    assert s["mean_ade"] == pytest.approx(ade[succ].mean())
+    assert s["mean_ade_all"] == pytest.approx(ade.mean())
+    assert s["median_wall_time"] == pytest.approx(np.median(wall))
     assert s["mean_return"] == pytest.approx(ret.mean())
+    assert s["class_accuracy_pct"] == pytest.approx(100.0)
     table = bench.format_table([s])
     head, rule, row = table.splitlines()
     assert head.split()[0] == "policy" and set(rule.replace(" ", "")) == {"-"}
-    cells = row.split()
-    assert cells[0] == "p" and cells[1] == str(n)
-    assert float(cells[2]) == pytest.approx(100 * succ.sum() / n, abs=0.05)
-    assert float(cells[5]) == pytest.approx(1000 * np.median(wall), abs=0.05)
+    # The header cells are separated by two spaces at least; one cell per column.
+    heads = [h.strip() for h in head.split("  ") if h.strip()]
+    cells = dict(zip(heads, row.split(), strict=True))
+    assert cells["policy"] == "p" and cells["episodes"] == str(n)
+    assert float(cells["success %"]) == pytest.approx(100 * succ.sum() / n, abs=0.05)
+    assert float(cells["median wall [ms]"]) == pytest.approx(1000 * np.median(wall), abs=0.05)
+    assert float(cells["mean_ade [m]"]) == pytest.approx(ade[succ].mean(), abs=0.005)
+    assert float(cells["mean_ade_all [m]"]) == pytest.approx(ade.mean(), abs=0.005)
     md = bench.markdown_table([s]).splitlines()
     assert md[0].startswith("| policy |") and md[1].startswith("|---|") and len(md) == 3
 
