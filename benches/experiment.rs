@@ -1,4 +1,4 @@
-//! One full ATC tracking episode (SPEC section 9: <= 0.5 s on one core; the paper's reference
+//! One full ATC tracking episode (docs/BENCHMARKS.md target: <= 0.5 s on one core; the paper's reference
 //! code takes about a minute): heatcubes, OPTW nodes, MCTS with 5000 iterations per replanning,
 //! travel, simulated sensing and belief updates, until the episode ends. The evaluation
 //! (ground-truth mixture and metrics) is not part of the episode and is benched separately.
@@ -14,7 +14,8 @@ use common::atc;
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use hig_env::experiment::{ground_truth_belief, run_episode, ExperimentConfig};
+use hig_env::belief::ground_truth_belief;
+use hig_env::experiment::{run_episode, ExperimentConfig};
 use hig_env::gain::GainKind;
 use hig_env::planner::{MctsConfig, Planner};
 

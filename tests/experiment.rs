@@ -7,10 +7,10 @@ use common::atc;
 
 use std::sync::Arc;
 
-use hig_env::belief::{Belief, HomotopicModel, ModelConfig};
+use hig_env::belief::{ground_truth_belief, Belief, HomotopicModel, ModelConfig};
 use hig_env::experiment::{
-    episode_seed, ground_truth_belief, run_batch, run_batch_indices, run_episode, summarize, EpisodeResult,
-    ExperimentConfig, ExperimentError, StopReason,
+    episode_seed, run_batch, run_batch_indices, run_episode, summarize, EpisodeResult, ExperimentConfig,
+    ExperimentError, StopReason,
 };
 use hig_env::gain::heatcube::{build, for_belief};
 use hig_env::gain::homotopic::letter_kls;

@@ -9,6 +9,7 @@
 //! * [`sensor`]: detection probability, component-wise `gamma_c`, noise `R(d)`.
 //! * [`posterior`]: [`Belief`], exact Gaussian conditioning on the detections with weights
 //!   recomputed from all evidence.
+//! * [`truth`]: the ground-truth mixture of the evaluation, [`ground_truth_belief`].
 
 pub mod em;
 mod error;
@@ -17,10 +18,12 @@ pub mod gaussian;
 pub mod model;
 pub mod posterior;
 pub mod sensor;
+pub mod truth;
 pub mod vomp;
 
 pub use error::{BeliefError, ModelError};
 pub use model::{default_components_per_class, ClassFit, Component, HomotopicModel, ModelConfig};
 pub use posterior::{Belief, ComponentMarginals, Measurement, UpdateInfo, WeightTerms};
 pub use sensor::{DetectionModel, SensorParams};
+pub use truth::ground_truth_belief;
 pub use vomp::{compatible_mass, homotopic_belief, is_compatible, Vomp, VompConfig};

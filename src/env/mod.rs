@@ -23,7 +23,6 @@ pub mod rng;
 pub mod single;
 
 pub use batch::{Autoreset, BatchBuffers, BatchEnv, BatchOut};
-pub use belief_impl::{GroundTruthFactors, GROUND_TRUTH_NOISE};
 pub use config::{ActionMode, EnvConfig, RewardMode};
 pub use error::EnvError;
 pub use obs::{ObsField, ObsLayout};

@@ -6,8 +6,8 @@ use crate::Word;
 
 /// The online posterior over the pedestrian's trajectory, as the environment drives it.
 ///
-/// Implemented by `crate::belief::Belief` (the homotopic Gaussian mixture of SPEC section 4,
-/// updated by SPEC section 5). A fresh value is the prior; the environment keeps one prior
+/// Implemented by `crate::belief::Belief` (the homotopic Gaussian mixture of docs/DESIGN.md
+/// section 5, updated as in section 7). A fresh value is the prior; the environment keeps one prior
 /// and resets an episode's belief with `clone_from`, so an implementation whose buffers keep
 /// their capacity avoids allocation after the first episode.
 pub trait Posterior: MixtureView + Clone + Send + Sync {
@@ -18,7 +18,7 @@ pub trait Posterior: MixtureView + Clone + Send + Sync {
     fn update(&mut self, robot: Point, t: usize, z: Option<Point>) -> Result<(), String>;
     /// Normalised component weights (length `n_components`).
     fn weights(&self) -> &[f64];
-    /// The homotopic belief `p(h | rho_t)` over the classes (SPEC section 4): the `b_rho` of
+    /// The homotopic belief `p(h | rho_t)` over the classes (docs/DESIGN.md section 5.1): the `b_rho` of
     /// the information gain and of the homotopic reward.
     fn homotopic_belief(&self) -> &[f64];
     /// Posterior class probabilities `sum_{c in h} w_c` (the mixture's class marginal), written
@@ -28,14 +28,10 @@ pub trait Posterior: MixtureView + Clone + Send + Sync {
     fn rho(&self) -> &Word;
     /// True when the last update found no class compatible with `rho` (the belief was kept).
     fn ood(&self) -> bool;
-    /// What the ground-truth weights of every trajectory share (e.g. factorisations of the
-    /// prior covariances), built once per set of envs.
-    type GroundTruth: Send + Sync + std::fmt::Debug;
-    /// Build the shared part of the ground truth (called once, lazily).
-    fn ground_truth_prepare(&self) -> Self::GroundTruth;
     /// Component weights of the ground-truth mixture: the model conditioned on the whole
-    /// `trajectory` (the reference of the weight KLD, paper eq. 15).
-    fn ground_truth_weights(&self, prepared: &Self::GroundTruth, trajectory: &[Point]) -> Vec<f64>;
+    /// `trajectory` (the reference of the weight KLD, paper eq. 15; for the online belief,
+    /// [`crate::belief::ground_truth_belief`]).
+    fn ground_truth_weights(&self, trajectory: &[Point]) -> Vec<f64>;
     /// Get ready to be read at times `t` and `t + 1` (the step window): the env calls this
     /// before reading marginals and joints of those times, so an implementation can compute
     /// just them, for every component (`all_components`) or only for those of positive

@@ -8,7 +8,7 @@
 //!   measure if the action senses, update the belief and pay the reward; terminated at
 //!   t = T - 1.
 //!
-//! Rewards (SPEC section 5, "Realized rewards"), minus `measurement_cost` per sensing action:
+//! Rewards (docs/DESIGN.md section 10.2), minus `measurement_cost` per sensing action:
 //!
 //! * homotopic: `KL(b_new || b_old) = sum_h b_new(h) ln(b_new(h) / max(b_old(h), 1e-12))`
 //!   of the class belief (the realised counterpart of eqs. 6-8; the floor keeps the reward
@@ -36,7 +36,7 @@ use crate::scene::{Point, Scene};
 /// Floor of the old class probability inside the homotopic reward's logarithm.
 const KL_FLOOR: f64 = 1e-12;
 
-/// Heap bytes a belief may keep across a reset (SPEC section 9's memory per env). Its buffers
+/// Heap bytes a belief may keep across a reset (the memory-per-env target of docs/BENCHMARKS.md). Its buffers
 /// (factors of `2k x 2k` per component after `k` detections) are reused below this size, so
 /// steady-state episodes allocate nothing, and given back above it, so one detection-heavy
 /// episode does not pin its memory for the rest of the run.
@@ -66,7 +66,6 @@ pub struct EnvShared<B: Posterior> {
     /// Class words as the paper prints them, in class order.
     pub class_names: Vec<String>,
     ground_truth: Vec<OnceLock<Vec<f64>>>,
-    ground_truth_prepared: OnceLock<B::GroundTruth>,
 }
 
 impl<B: Posterior> EnvShared<B> {
@@ -110,7 +109,6 @@ impl<B: Posterior> EnvShared<B> {
         let ground_truth = (0..data.len()).map(|_| OnceLock::new()).collect();
         Ok(EnvShared {
             ground_truth,
-            ground_truth_prepared: OnceLock::new(),
             config,
             scene,
             prior,
@@ -132,17 +130,12 @@ impl<B: Posterior> EnvShared<B> {
     /// Component weights of the ground-truth mixture of trajectory `i` (computed once, then
     /// cached; see [`Posterior::ground_truth_weights`]).
     pub fn ground_truth_weights(&self, i: usize) -> &[f64] {
-        self.ground_truth[i].get_or_init(|| {
-            let prepared = self
-                .ground_truth_prepared
-                .get_or_init(|| self.prior.ground_truth_prepare());
-            self.prior.ground_truth_weights(prepared, &self.data.trajectories[i])
-        })
+        self.ground_truth[i].get_or_init(|| self.prior.ground_truth_weights(&self.data.trajectories[i]))
     }
 
     /// Compute the ground-truth weights of every trajectory now (in parallel), so that no
-    /// episode end pays for its trajectory's first evaluation (39 triangular solves of size
-    /// 2T on ATC, about 0.5 ms).
+    /// episode end pays for its trajectory's first evaluation (T belief updates, about 5 ms
+    /// on ATC).
     pub fn prepare_ground_truth(&self) {
         use rayon::prelude::*;
         (0..self.data.len()).into_par_iter().for_each(|i| {
@@ -181,7 +174,7 @@ pub struct StepOutcome {
     pub sensed: bool,
 }
 
-/// Evaluation metrics of a finished (or running) episode (paper section VI, SPEC section 8).
+/// Evaluation metrics of a finished (or running) episode (paper section VI, docs/DESIGN.md section 12).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EpisodeMetrics {
     /// Mean over t of `DE(t) = |y_t - mu_{c*,t}|`, `c*` the highest-weight component now.
@@ -196,7 +189,7 @@ pub struct EpisodeMetrics {
     pub n_detections: usize,
 }
 
-/// Evaluation metrics (SPEC section 8) of an episode over trajectory `trajectory` of the split,
+/// Evaluation metrics (docs/DESIGN.md section 12) of an episode over trajectory `trajectory` of the split,
 /// with `belief` the current posterior and `measurements` the measurements taken.
 pub fn episode_metrics<B: Posterior>(
     shared: &EnvShared<B>,
@@ -552,7 +545,7 @@ impl<B: Posterior> TrackingEnv<B> {
         Ok(())
     }
 
-    /// Evaluation metrics of the episode so far (SPEC section 8).
+    /// Evaluation metrics of the episode so far (docs/DESIGN.md section 12).
     pub fn metrics(&self) -> Result<EpisodeMetrics, EnvError> {
         let ep = self.episode()?;
         Ok(episode_metrics(

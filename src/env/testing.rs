@@ -142,9 +142,7 @@ impl Posterior for StubBelief {
     fn ood(&self) -> bool {
         false
     }
-    type GroundTruth = ();
-    fn ground_truth_prepare(&self) {}
-    fn ground_truth_weights(&self, _prepared: &(), trajectory: &[Point]) -> Vec<f64> {
+    fn ground_truth_weights(&self, trajectory: &[Point]) -> Vec<f64> {
         let mut b = self.clone();
         for (t, y) in trajectory.iter().enumerate() {
             b.update(*y, t, Some(*y)).ok();

@@ -18,7 +18,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::belief::{Belief, HomotopicModel, SensorParams};
+use crate::belief::{ground_truth_belief, Belief, HomotopicModel, SensorParams};
 use crate::env::simulate_measurement;
 use crate::eval;
 use crate::gain::homotopic::kl_divergence;
@@ -27,7 +27,6 @@ use crate::planner::{travel, Motion, Node, Plan, Planner, PlannerError, RobotSta
 use crate::rng::{step_rng, Stream};
 use crate::{Point, Word};
 
-use super::truth::ground_truth_belief;
 use super::{ExperimentConfig, ExperimentError};
 
 /// One sensing action and the belief after it.
@@ -110,7 +109,7 @@ impl StopReason {
     }
 }
 
-/// The outcome and metrics of one episode (paper section VI, SPEC section 8).
+/// The outcome and metrics of one episode (paper section VI, docs/DESIGN.md section 12).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeResult {
     /// The episode seed.

@@ -1,12 +1,11 @@
 //! The tracking experiment of the paper (section VI): one test trajectory through the whole
 //! protocol (initial measurement, heatcube, OPTW nodes, plan, travel, sense, update, replan)
-//! and its evaluation metrics (SPEC section 8), and batches of episodes in parallel.
+//! and its evaluation metrics (docs/DESIGN.md sections 11-12), and batches of episodes in parallel.
 //!
 //! * [`ExperimentConfig`] (module [`mod@config`]).
 //! * [`run_episode`], [`EpisodeResult`] and its per-measurement and per-replanning records;
 //!   the protocol loop itself ([`run_protocol`]) and one replanning ([`replan`]), which the
 //!   env's reference policy shares (module [`mod@episode`]).
-//! * The ground-truth mixture of the metrics (module [`mod@truth`]).
 //! * [`run_batch`] (rayon), [`episode_seed`] (module [`mod@batch`]).
 //! * The one summary of a set of episodes: [`Summary`], its [`COLUMNS`], [`summarize`] and
 //!   [`format_table`] (module [`mod@summary`]).
@@ -16,7 +15,6 @@ pub mod config;
 pub mod episode;
 mod error;
 pub mod summary;
-pub mod truth;
 
 pub use batch::{episode_seed, run_batch, run_batch_indices};
 pub use config::ExperimentConfig;
@@ -26,4 +24,3 @@ pub use episode::{
 };
 pub use error::ExperimentError;
 pub use summary::{format_rows, format_table, median, summarize, Column, EpisodeOutcome, Summary, TableStyle, COLUMNS};
-pub use truth::ground_truth_belief;

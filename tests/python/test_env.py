@@ -518,3 +518,27 @@ def test_sb3_algorithms_learn_on_the_env_and_the_batch():
         assert masks.shape[1] == 18 and masks.dtype == np.bool_
     cont = make("HomotopicTracking-ATC-v0", action_mode="continuous")
     SAC("MultiInputPolicy", cont, learning_starts=8, buffer_size=64, batch_size=8).learn(16)
+
+
+def test_weight_kld_is_against_the_experiments_ground_truth():
+    """``info["weight_kld"]`` is eq. 15 against the model conditioned on a detection z_t = y_t
+    at every t (the experiment's ground truth), recomputed here with a Python-driven Belief."""
+    env = make("HomotopicTracking-Sim3-v0")
+    s = env.unwrapped.settings
+    path = _build.model_path(s, _build.load_split(s, "train"))
+    model = hig_env.HomotopicModel.load(str(path))
+    rng = np.random.default_rng(3)
+    for seed in range(3):
+        env.reset(seed=seed)
+        done, info = False, {}
+        while not done:
+            _, _, term, trunc, info = env.step(int(rng.integers(env.action_space.n)))
+            done = term or trunc
+        core = env.unwrapped.core
+        truth = hig_env.Belief(model)
+        for t, y in enumerate(np.asarray(core.trajectory())):
+            truth.update((float(y[0]), float(y[1])), t, (float(y[0]), float(y[1])))
+        p = np.asarray(truth.weights)
+        q = np.asarray(core.weights())
+        want = float(np.sum(p * (np.log(p + 1e-20) - np.log(q + 1e-20))))
+        assert info["weight_kld"] == pytest.approx(want, rel=1e-9, abs=1e-12)

@@ -1,0 +1,34 @@
+//! The ground-truth mixture of the evaluation: the model conditioned on the whole test
+//! trajectory (paper section VI, "ground truth GMM"; docs/DESIGN.md section 12.2). It is
+//! the one reference of the weight KLD (eq. 15) and of the variational divergence (eq. 16),
+//! for the experiment and for the env's `info["weight_kld"]` alike.
+//!
+//! It is the online [`Belief`] after a detection `z_t = y_t` at every `t = 0 .. T-1`, each taken
+//! by a robot standing on the pedestrian (`d = 0`, so the noise variance is the sensor's floor
+//! `sigma0^2` per axis, 1e-3 m^2 by default). The weights are therefore the belief's usual
+//! ones (paper eqs. 5, 11),
+//!
+//! `ln w*_c = ln w_{c|h_c} + ln p(h_c | rho) + ln N(Y; mu_c, Sigma_c + sigma0^2 I) + sum_t ln gamma_c(y_t, t) + const`,
+//!
+//! with `rho` the reduced signature of the whole trajectory, and every component is conditioned
+//! exactly on all `2T` coordinates. The posterior it is compared with has the same likelihood,
+//! noise model and detection terms, so the KLD measures only what the sparse measurements left
+//! unknown. (The reference code uses noise `0.1 I` and leaves out the detection terms; with
+//! 200 coordinates either way the weights are essentially one-hot on the component closest to
+//! the trajectory.)
+
+use std::sync::Arc;
+
+use super::{Belief, BeliefError, HomotopicModel};
+use crate::Point;
+
+/// The model conditioned on every point of `truth` (see the module documentation).
+pub fn ground_truth_belief(model: &Arc<HomotopicModel>, truth: &[Point]) -> Result<Belief, BeliefError> {
+    let mut b = Belief::new(Arc::clone(model));
+    b.reserve(truth.len());
+    for (t, &y) in truth.iter().enumerate() {
+        b.update(y, t, Some(y))?;
+    }
+    b.prepare_marginals();
+    Ok(b)
+}
