@@ -11,6 +11,7 @@
 //! * [`sensor`]: detection probability, component-wise `gamma_c`, noise `R(d)`.
 //! * [`posterior`]: [`Belief`], exact Gaussian conditioning on the detections with weights
 //!   recomputed from all evidence.
+//! * [`truth`]: the ground-truth mixture of the evaluation, [`ground_truth_belief`].
 
 pub mod em;
 mod error;
@@ -20,6 +21,7 @@ pub mod model;
 pub mod posterior;
 pub mod select;
 pub mod sensor;
+pub mod truth;
 pub mod vomp;
 
 pub use error::{BeliefError, ModelError};
@@ -27,4 +29,5 @@ pub use model::{default_components_per_class, ClassFit, Component, HomotopicMode
 pub use posterior::{Belief, ComponentMarginals, Measurement, UpdateInfo, WeightTerms};
 pub use select::{Candidate, ClassSelection, ComponentCount, Ridge, SelectionConfig, SelectionMethod};
 pub use sensor::{DetectionModel, SensorParams};
+pub use truth::ground_truth_belief;
 pub use vomp::{compatible_mass, homotopic_belief, is_compatible, Vomp, VompConfig};

@@ -286,6 +286,59 @@ impl PyEnvModel {
             .collect()
     }
 
+    /// Calibration metrics of an episode on trajectory `trajectory` of the split with the
+    /// `measurements` `(t, (x, y) of the robot, (zx, zy) or None)` it took (as
+    /// `TrackingCore.measurements()`): a dict with `coverage_pairs`, `coverage_map_inside`,
+    /// `coverage_mix_inside` (the nominal 95 % regions after each measurement; `seed` seeds the
+    /// mixture region's Monte Carlo), `prior_loglik` (nats) and `prior_loglik_per_point`.
+    #[pyo3(signature = (trajectory, measurements, seed = 0))]
+    fn calibration<'py>(
+        &self,
+        py: Python<'py>,
+        trajectory: usize,
+        measurements: Vec<PyMeasurement>,
+        seed: u64,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let data = &self.shared.data;
+        let Some(truth) = data.trajectories.get(trajectory) else {
+            return Err(named(
+                py,
+                "InvalidArgumentError",
+                format!("trajectory {trajectory} is out of range: the split has {}", data.len()),
+            ));
+        };
+        let model = std::sync::Arc::clone(self.shared.prior.model());
+        let records: Vec<crate::experiment::MeasurementRecord> = measurements
+            .iter()
+            .map(|&(t, r, z)| crate::experiment::MeasurementRecord {
+                t,
+                robot: [r.0, r.1],
+                z: z.map(|z| [z.0, z.1]),
+                class_belief: Vec::new(),
+                weights: Vec::new(),
+                rho: Word::default(),
+                ood: false,
+                kl_reward: 0.0,
+            })
+            .collect();
+        let (cov, ll) = guard(|| {
+            py.detach(|| -> Result<_, crate::experiment::ExperimentError> {
+                let cov = crate::experiment::calibration::coverage(&model, truth, &records, seed)
+                    .map_err(|(t, source)| crate::experiment::ExperimentError::Belief { t, source })?;
+                let ll = model.log_likelihoods(&[truth.as_slice()])?[0];
+                Ok((cov, ll))
+            })
+            .map_err(to_py_err)
+        })?;
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("coverage_pairs", cov.pairs)?;
+        d.set_item("coverage_map_inside", cov.map_inside)?;
+        d.set_item("coverage_mix_inside", cov.mix_inside)?;
+        d.set_item("prior_loglik", ll)?;
+        d.set_item("prior_loglik_per_point", ll / model.t_len() as f64)?;
+        Ok(d)
+    }
+
     /// The scene.
     #[getter]
     fn scene(&self) -> PyScene {
@@ -490,6 +543,14 @@ impl PyTrackingCore {
     /// `n_measurements`, `n_detections`.
     fn metrics<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         metrics_dict(py, &self.env)
+    }
+
+    /// `DE(t) = |y_t - mu_{c*, t}|` for t = 0 .. T-1, `c*` the highest-weight component now
+    /// (the `ade` metric is their mean), computed with the GIL released.
+    fn displacement_errors<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let env = &self.env;
+        let de = guard(|| py.detach(|| env.displacement_errors()).map_err(to_py_err))?;
+        Ok(PyArray1::from_vec(py, de))
     }
 
     /// The Discrete(18) action mask (True = valid).
@@ -800,6 +861,11 @@ impl PyBatchCore {
     /// The true class word of env `i`'s trajectory.
     fn true_signature(&self, py: Python<'_>, i: usize) -> PyResult<String> {
         self.env_at(py, i)?.true_signature().map_err(to_py_err)
+    }
+
+    /// Index of env `i`'s trajectory in the split.
+    fn trajectory_index(&self, py: Python<'_>, i: usize) -> PyResult<usize> {
+        self.env_at(py, i)?.trajectory_index().map_err(to_py_err)
     }
 
     /// Episode seed of env `i`.

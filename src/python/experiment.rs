@@ -67,6 +67,8 @@ fn result_dict<'py>(py: Python<'py>, index: usize, r: &EpisodeResult) -> PyResul
     d.set_item("weight_kld", Array1::from_vec(r.weight_kld.clone()).into_pyarray(py))?;
     d.set_item("variational_divergence", r.variational_divergence)?;
     d.set_item("coverage_pairs", r.coverage.pairs)?;
+    d.set_item("coverage_map_inside", r.coverage.map_inside)?;
+    d.set_item("coverage_mix_inside", r.coverage.mix_inside)?;
     d.set_item("coverage_map", r.coverage.map_share())?;
     d.set_item("coverage_mix", r.coverage.mix_share())?;
     d.set_item("prior_loglik", r.prior_loglik)?;

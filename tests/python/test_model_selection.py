@@ -11,7 +11,8 @@ from scipy.stats import chi2, multivariate_normal
 import hig_env
 from hig_env import _core
 from hig_env.errors import InvalidArgumentError
-from hig_env.experiment import fit_model, format_summary
+from hig_env.experiment import fit_model
+from hig_env.summary import format_summary
 
 
 def clustered_tracks(rng: np.random.Generator, n: int, centres: list[float], t_len: int = 3):
@@ -260,3 +261,4 @@ def test_episode_coverage_against_a_replay():
     )
     assert s["coverage_map_pct"] == pytest.approx(100.0 * pooled)
     assert "coverage_map %" in format_summary([("x", s)])
+    assert s["pred_loglik"] == pytest.approx(np.mean([r["prior_loglik_per_point"] for r in res]))
