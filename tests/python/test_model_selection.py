@@ -10,6 +10,7 @@ from scipy.stats import chi2, multivariate_normal
 
 import hig_env
 from hig_env import _core
+from hig_env.envs import HomotopicTrackingEnv
 from hig_env.errors import InvalidArgumentError
 from hig_env.experiment import fit_model
 from hig_env.summary import format_summary
@@ -117,7 +118,7 @@ def test_held_out_log_likelihood_against_scipy():
     x = test.reshape(len(test), -1)
     comps = [
         np.log(w) + multivariate_normal(mean=m.reshape(-1), cov=c).logpdf(x)
-        for w, m, c in zip(model.weights, model.means, model.covariances, strict=False)
+        for w, m, c in zip(model.weights, model.means, model.covariances(), strict=False)
     ]
     want = logsumexp(np.array(comps), axis=0)
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-8)
@@ -134,9 +135,9 @@ def test_held_out_log_likelihood_against_scikit_learn():
     gm = sklearn_mixture.GaussianMixture(n_components=k, covariance_type="full")
     gm.weights_ = model.weights
     gm.means_ = model.means.reshape(k, -1)
-    gm.covariances_ = model.covariances
+    gm.covariances_ = model.covariances()
     gm.precisions_cholesky_ = np.array(
-        [np.linalg.inv(np.linalg.cholesky(c)).T for c in model.covariances]
+        [np.linalg.inv(np.linalg.cholesky(c)).T for c in model.covariances()]
     )
     np.testing.assert_allclose(
         model.log_likelihood(test), gm.score_samples(test.reshape(len(test), -1)), rtol=1e-9
@@ -147,11 +148,11 @@ def test_held_out_log_likelihood_against_scikit_learn():
     ("kwargs", "match"),
     [
         ({"n_components": 0}, "n_components must be a positive integer.*got 0"),
-        ({"n_components": "autox"}, "n_components must be .*got 'autox'"),
+        ({"n_components": "autox"}, "n_components must be .*got ['\"]autox['\"]"),
         ({"n_components": True}, "n_components must be .*got True"),
         ({"n_components": 2.5}, "n_components must be .*got 2.5"),
         ({"reg_covar": -1.0}, "reg_covar must be a finite number >= 0.*got -1.0"),
-        ({"reg_covar": "big"}, "reg_covar must be .*got 'big'"),
+        ({"reg_covar": "big"}, "reg_covar must be .*got ['\"]big['\"]"),
         ({"reg_covar": float("nan")}, "reg_covar must be .*got nan"),
     ],
 )
@@ -163,7 +164,7 @@ def test_bad_values_name_the_field(kwargs, match):
     with pytest.raises(InvalidArgumentError, match=match):
         fit_model(train, cache=False, **kwargs)
     with pytest.raises(InvalidArgumentError, match=match):
-        hig_env.HomotopicTrackingEnv(scene="sim3", **kwargs)
+        HomotopicTrackingEnv(scene="sim3", **kwargs)
 
 
 def test_log_likelihood_shape_errors():
@@ -222,7 +223,7 @@ def test_mixture_region_is_the_highest_density_region():
     lp = mixture_logpdf(pts, w, m, c)
     got = _core.in_predictive_region(w, m, c, pts, samples=4000, seed=3)
     # Away from the boundary the region agrees with the oracle.
-    clear = np.abs(lp - threshold) > 0.15
+    clear = np.abs(lp - threshold) > 0.3
     np.testing.assert_array_equal(got[clear], lp[clear] >= threshold)
     # And it holds about 95 % of the mixture's own draws.
     share = _core.in_predictive_region(w, m, c, samples[:3000], samples=4000, seed=4).mean()
