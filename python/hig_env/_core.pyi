@@ -118,6 +118,7 @@ class _SelectionCandidate(TypedDict):
     n_components: int
     ridge: float
     cv_loglik: float
+    cv_coverage: float
 
 # One class's model selection ("class" is a keyword, hence the functional form).
 _ClassSelection = TypedDict(

@@ -8,6 +8,14 @@
 //! the one-standard-error rule: the smallest `N_C` whose best `CV` is within one paired
 //! standard error of the overall best is taken (ties go to the simpler model).
 //!
+//! Calibration. The likelihood of whole tracks prefers small ridges, with which the per-time
+//! predictions of a held-out track given its first point are too narrow (a 200-dimensional
+//! covariance from about 100 tracks extrapolates its correlations). When one component is
+//! chosen and the ridge is free, the ridge is therefore the one whose held-out coverage of the
+//! nominal 95 % per-time ellipse given the track's first point (the initial detection of the
+//! protocol), pooled over the folds and times `s >= 1`, is closest to 95 %
+//! ([`Candidate::cv_coverage`]).
+//!
 //! Cost. All tracks of a class lie in the affine span of its `n` tracks, of dimension
 //! `r <= min(n - 1, 2T)`. A mixture fitted by EM with covariances `S_c + lambda I` on points of
 //! that span has its means in the span and `S_c` supported on it, so in an orthonormal basis
@@ -190,6 +198,9 @@ pub struct Candidate {
     pub ridge: f64,
     /// Mean held-out log-likelihood per track, nats (NaN when a fold's fit failed).
     pub cv_loglik: f64,
+    /// Held-out coverage of the nominal 95 % per-time region given the track's first point
+    /// (`N_C = 1` candidates; NaN for the others).
+    pub cv_coverage: f64,
 }
 
 /// The selection of one class, stored with the model.
@@ -226,6 +237,95 @@ pub struct ClassRequest<'a> {
     pub seed: u64,
 }
 
+/// Nominal level of the calibration check of the ridge.
+pub const COVERAGE_LEVEL: f64 = 0.95;
+
+/// The entries of a one-component fit that the per-time prediction given the first point
+/// needs: the mean, the covariance's first two rows (`S_{0s}`, 2 x 2 per time) and its
+/// diagonal 2 x 2 blocks (`S_{ss}`), from the training tracks (columns of `xt` listed in
+/// `train`), without the ridge.
+struct FirstPointBlocks {
+    mean: Vec<f64>,
+    /// `[S_{s0}]` per time `s`: `(x_s, x_0), (x_s, y_0), (y_s, x_0), (y_s, y_0)`.
+    cross: Vec<[f64; 4]>,
+    /// `[S_{ss}]` per time: `xx, xy, yy`.
+    diag: Vec<[f64; 3]>,
+}
+
+impl FirstPointBlocks {
+    fn new(xt: &DMatrix<f64>, train: &[usize]) -> FirstPointBlocks {
+        let d = xt.nrows();
+        let t_len = d / 2;
+        let n = train.len() as f64;
+        let mut mean = vec![0.0; d];
+        for &i in train {
+            for (r, m) in mean.iter_mut().enumerate() {
+                *m += xt[(r, i)] / n;
+            }
+        }
+        let mut cross = vec![[0.0; 4]; t_len];
+        let mut diag = vec![[0.0; 3]; t_len];
+        for &i in train {
+            let (x0, y0) = (xt[(0, i)] - mean[0], xt[(1, i)] - mean[1]);
+            for s in 0..t_len {
+                let (xs, ys) = (xt[(2 * s, i)] - mean[2 * s], xt[(2 * s + 1, i)] - mean[2 * s + 1]);
+                let c = &mut cross[s];
+                c[0] += xs * x0 / n;
+                c[1] += xs * y0 / n;
+                c[2] += ys * x0 / n;
+                c[3] += ys * y0 / n;
+                let g = &mut diag[s];
+                g[0] += xs * xs / n;
+                g[1] += xs * ys / n;
+                g[2] += ys * ys / n;
+            }
+        }
+        FirstPointBlocks { mean, cross, diag }
+    }
+
+    /// (inside, tested): for each track of `test` and time `s >= 1`, whether `y_s` lies in the
+    /// 95 % ellipse of `N(y_s | y_0)` of the fit with ridge `lam`:
+    /// mean `mu_s + S_{s0} A^{-1} (y_0 - mu_0)`, covariance `S_{ss} + lam I - S_{s0} A^{-1} S_{0s}`,
+    /// `A = S_{00} + lam I`.
+    fn coverage(&self, xt: &DMatrix<f64>, test: &[usize], lam: f64) -> (usize, usize) {
+        let t_len = self.diag.len();
+        let q = crate::eval::chi2_2_quantile(COVERAGE_LEVEL);
+        let g0 = self.diag[0];
+        let (a, b, c) = (g0[0] + lam, g0[1], g0[2] + lam);
+        let det = a * c - b * b;
+        if !(det > 0.0) {
+            return (0, 0);
+        }
+        let inv = [c / det, -b / det, a / det]; // A^{-1}: xx, xy, yy
+        let mut inside = 0;
+        let mut tested = 0;
+        for s in 1..t_len {
+            let k = self.cross[s];
+            // K = S_{s0} A^{-1} (2 x 2, row-major).
+            let k00 = k[0] * inv[0] + k[1] * inv[1];
+            let k01 = k[0] * inv[1] + k[1] * inv[2];
+            let k10 = k[2] * inv[0] + k[3] * inv[1];
+            let k11 = k[2] * inv[1] + k[3] * inv[2];
+            let g = self.diag[s];
+            let cxx = g[0] + lam - (k00 * k[0] + k01 * k[1]);
+            let cxy = g[1] - (k00 * k[2] + k01 * k[3]);
+            let cyy = g[2] + lam - (k10 * k[2] + k11 * k[3]);
+            let cov = nalgebra::Matrix2::new(cxx, cxy, cxy, cyy);
+            for &i in test {
+                let (dx0, dy0) = (xt[(0, i)] - self.mean[0], xt[(1, i)] - self.mean[1]);
+                let mu = nalgebra::Vector2::new(
+                    self.mean[2 * s] + k00 * dx0 + k01 * dy0,
+                    self.mean[2 * s + 1] + k10 * dx0 + k11 * dy0,
+                );
+                let y = [xt[(2 * s, i)], xt[(2 * s + 1, i)]];
+                inside += usize::from(crate::eval::mahalanobis2(y, &mu, &cov) <= q);
+                tested += 1;
+            }
+        }
+        (inside, tested)
+    }
+}
+
 /// Coordinates of the centred tracks (columns of `xt`) in an orthonormal basis of their span:
 /// `r x n` with `r <= min(n - 1, D)` (`xt` centred itself when `n > D`).
 fn span_coordinates(xt: &DMatrix<f64>) -> DMatrix<f64> {
@@ -258,6 +358,8 @@ struct Scores {
     n_components: usize,
     ridge: f64,
     per_track: Vec<f64>,
+    /// Held-out (inside, tested) counts of the 95 % region given the first point.
+    coverage: (usize, usize),
 }
 
 impl Scores {
@@ -332,6 +434,7 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
                 n_components: k,
                 ridge,
                 per_track: vec![f64::NAN; n],
+                coverage: (0, 0),
             })
             .collect()
     };
@@ -348,6 +451,13 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
             col -= &mean;
         }
         let scatter = (&c * c.transpose()) / train.len() as f64;
+        let given_first = FirstPointBlocks::new(xt, &train);
+        for s in one.iter_mut() {
+            let lam = s.ridge * req.ridge_scale;
+            let (inside, tested) = given_first.coverage(xt, &test, lam);
+            s.coverage.0 += inside;
+            s.coverage.1 += tested;
+        }
         for s in one.iter_mut() {
             let lam = s.ridge * req.ridge_scale;
             let mut cov = scatter.clone();
@@ -444,6 +554,11 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
             n_components: s.n_components,
             ridge: s.ridge,
             cv_loglik: s.mean(),
+            cv_coverage: if s.coverage.1 > 0 {
+                s.coverage.0 as f64 / s.coverage.1 as f64
+            } else {
+                f64::NAN
+            },
         })
         .collect();
     let Some((bg, bj)) = overall else {
@@ -467,6 +582,27 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
         if m <= (var / n as f64).sqrt() {
             chosen = (g, j);
             break;
+        }
+    }
+    // Calibration: with one component and the ridge to choose, the ridge whose held-out
+    // coverage of the 95 % region given the first point is closest to 95 % (ties: smaller).
+    if all[chosen.0][chosen.1].n_components == 1 && req.ridge.is_none() {
+        let list = &all[chosen.0];
+        let gap = |s: &Scores| {
+            if s.coverage.1 == 0 || !s.mean().is_finite() {
+                f64::INFINITY
+            } else {
+                (s.coverage.0 as f64 / s.coverage.1 as f64 - COVERAGE_LEVEL).abs()
+            }
+        };
+        if let Some(j) = (0..list.len())
+            .filter(|&j| gap(&list[j]).is_finite())
+            .fold(None, |b: Option<usize>, j| match b {
+                Some(bj) if gap(&list[bj]) <= gap(&list[j]) => b,
+                _ => Some(j),
+            })
+        {
+            chosen.1 = j;
         }
     }
     let s = &all[chosen.0][chosen.1];
@@ -512,6 +648,14 @@ mod tests {
         let one = select_class(&clusters(240, 6, &[0.0], 1), &request(&cfg)).unwrap();
         assert_eq!(one.method, SelectionMethod::CrossValidation);
         assert_eq!(one.n_components, 1, "{one:?}");
+        // One Gaussian: the held-out coverage of the 95 % region given the first point is
+        // about 95 % (2 later times x 240 tracks), and the chosen ridge is the closest one.
+        let chosen = one.candidates.iter().find(|c| c.n_components == 1 && c.ridge == one.ridge).unwrap();
+        assert!((chosen.cv_coverage - 0.95).abs() < 0.03, "{chosen:?}");
+        for c in one.candidates.iter().filter(|c| c.n_components == 1) {
+            assert!((c.cv_coverage - 0.95).abs() >= (chosen.cv_coverage - 0.95).abs());
+        }
+        assert!(one.candidates.iter().filter(|c| c.n_components > 1).all(|c| c.cv_coverage.is_nan()));
         let three = select_class(&clusters(240, 6, &[-12.0, 0.0, 12.0], 2), &request(&cfg)).unwrap();
         assert_eq!(three.n_components, 3, "{three:?}");
         assert_eq!(three.candidates.len(), 4 * cfg.ridges.len());

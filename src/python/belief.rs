@@ -238,7 +238,7 @@ impl PyHomotopicModel {
 
     /// The model selection of every class: a list of dicts (class, n_tracks, method,
     /// n_components, ridge, ridge_abs, folds, candidates: a list of dicts n_components, ridge,
-    /// cv_loglik). Empty for a model built from parts.
+    /// cv_loglik, cv_coverage). Empty for a model built from parts.
     #[getter]
     fn selection<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         let out = PyList::empty(py);
@@ -258,6 +258,7 @@ impl PyHomotopicModel {
                 cd.set_item("n_components", c.n_components)?;
                 cd.set_item("ridge", c.ridge)?;
                 cd.set_item("cv_loglik", c.cv_loglik)?;
+                cd.set_item("cv_coverage", c.cv_coverage)?;
                 cands.append(cd)?;
             }
             d.set_item("candidates", cands)?;

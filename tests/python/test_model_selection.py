@@ -51,6 +51,8 @@ def test_auto_picks_the_true_number_of_components():
         assert s["ridge"] in {c["ridge"] for c in s["candidates"]}
         assert s["ridge_abs"] > 0
         assert all(np.isfinite(c["cv_loglik"]) for c in s["candidates"])
+        for c in s["candidates"]:
+            assert (c["n_components"] == 1) == np.isfinite(c["cv_coverage"])
     # The model has the chosen components per class.
     counts = np.bincount(model.component_class, minlength=2)
     classes = model.classes
@@ -71,12 +73,13 @@ def test_selection_is_deterministic_and_survives_save(tmp_path):
     trajs, labels = two_class_data(1)
     a = hig_env.HomotopicModel.fit(trajs, labels, "sim3", seed=5)
     b = hig_env.HomotopicModel.fit(trajs, labels, "sim3", seed=5)
-    assert a.selection == b.selection
+    # repr: the NaN coverages of N_C >= 2 candidates compare equal as text.
+    assert repr(a.selection) == repr(b.selection)
     np.testing.assert_array_equal(a.means, b.means)
     path = tmp_path / "m.model"
     a.save(str(path))
     c = hig_env.HomotopicModel.load(str(path))
-    assert c.selection == a.selection
+    assert repr(c.selection) == repr(a.selection)
 
 
 def test_fixed_values_are_kept():
