@@ -44,7 +44,7 @@ def labelled_walks(seed: int, n: int, t_len: int = T, min_count: int = 12):
 @pytest.fixture(scope="module")
 def model() -> hig_env.HomotopicModel:
     trajs, labels = labelled_walks(0, 500)
-    return hig_env.HomotopicModel.fit(trajs, labels, "sim3", n_components=2, seed=1)
+    return hig_env.HomotopicModel.fit(trajs, labels, "sim3", n_components=2, reg_covar=1e-6, seed=1)
 
 
 # ---------------------------------------------------------------- EM against scikit-learn
@@ -103,7 +103,7 @@ def test_model_fit_uses_the_same_em():
     scene = hig_env.Scene.builtin("sim3")
     labels = [tuple(scene.signature(p)) for p in trajs]
     assert len(set(labels)) == 1
-    m = hig_env.HomotopicModel.fit(trajs, labels, "sim3", n_components=2, seed=5)
+    m = hig_env.HomotopicModel.fit(trajs, labels, "sim3", n_components=2, reg_covar=1e-6, seed=5)
     direct = hig_env.fit_gaussian_mixture(
         trajs.reshape(len(trajs), -1), 2, reg_covar=float(m.ridges[0]), seed=5
     )

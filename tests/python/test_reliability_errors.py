@@ -119,7 +119,7 @@ def test_model_file_corrupt_checksum(model_bytes, tmp_path):
 
 def test_model_file_corrupt_payload_with_a_valid_checksum(tmp_path):
     payload = b"\xff" * 64
-    head = b"HIGMODEL" + struct.pack("<IQQ", 1, len(payload), fnv1a64(payload))
+    head = b"HIGMODEL" + struct.pack("<IQQ", 2, len(payload), fnv1a64(payload))
     with pytest.raises(ModelFileError, match="is corrupt: cannot decode the payload"):
         _core.HomotopicModel.load(write(tmp_path, head + payload))
 
