@@ -69,12 +69,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 let top = hig_env::eval::argmax(&m.class_belief).unwrap_or(0);
                 println!(
                     "    meas t={:2} robot=({:6.2},{:6.2}) truth=({:6.2},{:6.2}) z={:?} rho={} top={} p={:.3} kl={:.3}",
-                    m.t,
-                    m.robot[0],
-                    m.robot[1],
-                    test.trajectories[i][m.t][0],
-                    test.trajectories[i][m.t][1],
-                    m.z.map(|z| [(z[0] * 100.0).round() / 100.0, (z[1] * 100.0).round() / 100.0]),
+                    m.measurement.t,
+                    m.measurement.robot[0],
+                    m.measurement.robot[1],
+                    test.trajectories[i][m.measurement.t][0],
+                    test.trajectories[i][m.measurement.t][1],
+                    m.measurement
+                        .z
+                        .map(|z| [(z[0] * 100.0).round() / 100.0, (z[1] * 100.0).round() / 100.0]),
                     m.rho,
                     model.classes()[top],
                     m.class_belief[top],

@@ -2,16 +2,27 @@
 //!
 //! Homotopic information gain for sparse active target tracking, as a library.
 //!
-//! The pipeline, one module per stage:
+//! The pipeline, one module per stage, each using only the ones above it (docs/DESIGN.md
+//! section 2):
 //!
-//! 1. [`scene`]: the domain, its obstacles and one upward ray per obstacle.
-//! 2. [`homotopy`]: h-signature words of polylines (crossings of the rays), free-group
+//! 1. [`rng`]: stateless per-(seed, time, stream) generators.
+//! 2. [`scene`]: the domain, its obstacles, one upward ray per obstacle, the sensing grid.
+//! 3. [`homotopy`]: h-signature words of polylines (crossings of the rays), free-group
 //!    reduction and prefix compatibility.
-//! 3. [`planner`]: OPTW nodes from a heatcube, MCTS and the exact longest-path planner.
-//! 3. [`data`]: trajectories and labelled datasets.
-//! 4. [`belief`]: the VOMP class prior, the homotopic Gaussian mixture, the sensor model and
-//!    the online posterior.
-//! 5. [`experiment`]: the paper's tracking experiment on test trajectories, with its metrics.
+//! 4. [`data`]: trajectories and labelled datasets (loaders, cleaning, splits, synthetic data).
+//! 5. [`belief`]: the VOMP class prior, the homotopic Gaussian mixture, the sensor model and
+//!    simulated measurements, the online posterior and the ground-truth mixture.
+//! 6. [`gain`]: homotopic and metric information gain and the heatcube; [`eval`]: DE/ADE,
+//!    weight KLD and variational divergence.
+//! 7. [`planner`]: OPTW nodes from a heatcube, MCTS (tuned and the paper's) and the exact
+//!    longest-path planner, straight-line travel.
+//! 8. [`experiment`]: the paper's tracking protocol on test trajectories, batches and the
+//!    episode summary.
+//! 9. [`env`]: the tracking environment (single and batched) and its reference policy, which
+//!    runs the experiment's protocol.
+//!
+//! The PyO3 binding (`python`, feature `python`) only converts types, releases the GIL and
+//! maps errors.
 //!
 //! Every public function validates its input and returns a `Result`; nothing here panics on
 //! user data.

@@ -292,7 +292,6 @@ fn degenerate_numerics_never_give_nan() {
     let w_before = b.weights().to_vec();
     let info = b.update([0.0, 0.0], 2, None).unwrap();
     assert!(info.degenerate);
-    assert!(!b.measurements()[1].in_weights);
     assert_eq!(b.weights(), &w_before[..]);
     // Later evidence still updates normally.
     let info = b.update([0.0, 0.0], 5, Some([-8.0, 1.0])).unwrap();

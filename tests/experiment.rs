@@ -68,21 +68,32 @@ fn check_episode(model: &HomotopicModel, truth: &[Point], r: &EpisodeResult, cfg
         r.n_replans + 1,
         "one measurement per replanning plus t = 0"
     );
-    assert_eq!(r.n_detections, r.measurements.iter().filter(|m| m.z.is_some()).count());
-    assert_eq!(r.success, r.measurements[1..].iter().any(|m| m.z.is_some()));
-    assert_eq!(r.measurements[0].t, 0);
+    assert_eq!(
+        r.n_detections,
+        r.measurements.iter().filter(|m| m.measurement.z.is_some()).count()
+    );
+    assert_eq!(r.success, r.measurements[1..].iter().any(|m| m.measurement.z.is_some()));
+    assert_eq!(r.measurements[0].measurement.t, 0);
     let start = [truth[0][0] + cfg.start_offset[0], truth[0][1] + cfg.start_offset[1]];
-    assert_eq!(r.measurements[0].robot, start);
+    assert_eq!(r.measurements[0].measurement.robot, start);
     for w in r.measurements.windows(2) {
-        assert!(w[1].t > w[0].t, "measurement times strictly increase");
+        assert!(
+            w[1].measurement.t > w[0].measurement.t,
+            "measurement times strictly increase"
+        );
     }
     let last = r.measurements.last().unwrap();
-    assert_eq!(r.robot_path.len(), last.t + 1);
+    assert_eq!(r.robot_path.len(), last.measurement.t + 1);
     for m in &r.measurements {
-        assert_eq!(r.robot_path[m.t], m.robot);
+        assert_eq!(r.robot_path[m.measurement.t], m.measurement.robot);
         // The measurement is reproducible from the stateless stream of its time.
-        let mut rng = step_rng(r.seed, m.t, Stream::Measurement);
-        assert_eq!(model.sensor().simulate(m.robot, truth[m.t], &mut rng), m.z);
+        let mut rng = step_rng(r.seed, m.measurement.t, Stream::Measurement);
+        assert_eq!(
+            model
+                .sensor()
+                .simulate(m.measurement.robot, truth[m.measurement.t], &mut rng),
+            m.measurement.z
+        );
         let s: f64 = m.weights.iter().sum();
         assert!((s - 1.0).abs() < 1e-9);
         assert!((m.class_belief.iter().sum::<f64>() - 1.0).abs() < 1e-9);
@@ -93,13 +104,13 @@ fn check_episode(model: &HomotopicModel, truth: &[Point], r: &EpisodeResult, cfg
         assert!(d <= cfg.motion.step_length() + 1e-9, "robot step {d} m");
     }
     for (p, m) in r.replans.iter().zip(&r.measurements[1..]) {
-        assert_eq!(p.target.t, m.t);
-        assert_eq!(p.target.pos, m.robot);
+        assert_eq!(p.target.t, m.measurement.t);
+        assert_eq!(p.target.pos, m.measurement.robot);
         assert!(p.n_nodes >= 1 && p.value > 0.0 && p.cube_max > 0.0);
     }
     match r.stop {
-        StopReason::End => assert_eq!(last.t, t_len - 1),
-        _ => assert!(last.t < t_len - 1 || r.stop == StopReason::MaxReplans),
+        StopReason::End => assert_eq!(last.measurement.t, t_len - 1),
+        _ => assert!(last.measurement.t < t_len - 1 || r.stop == StopReason::MaxReplans),
     }
     assert_eq!(r.de.len(), t_len);
     assert!(r.de.iter().all(|d| d.is_finite() && *d >= 0.0));
@@ -362,7 +373,11 @@ fn runner_and_env_reference_protocol_take_the_same_measurements() {
                 ..ExperimentConfig::default()
             };
             let ours = run_episode(&model, &test.trajectories[i], &cfg).unwrap();
-            let a: Vec<(usize, Point, Option<Point>)> = ours.measurements.iter().map(|m| (m.t, m.robot, m.z)).collect();
+            let a: Vec<(usize, Point, Option<Point>)> = ours
+                .measurements
+                .iter()
+                .map(|m| (m.measurement.t, m.measurement.robot, m.measurement.z))
+                .collect();
             let b: Vec<(usize, Point, Option<Point>)> =
                 reference.measurements.iter().map(|m| (m.t, m.robot, m.z)).collect();
             assert_eq!(a, b, "{name} trajectory {i}");

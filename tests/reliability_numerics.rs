@@ -156,7 +156,6 @@ fn a_miss_that_rules_out_every_component_is_flagged_and_ignored() {
     assert!(info.degenerate, "{info:?}");
     assert_eq!(b.weights(), &before[..]);
     assert_belief_finite(&b, "after the impossible miss");
-    assert!(!b.measurements().last().unwrap().in_weights);
 }
 
 #[test]

@@ -23,7 +23,7 @@ pub mod vomp;
 
 pub use error::{BeliefError, ModelError};
 pub use model::{default_components_per_class, ClassFit, Component, HomotopicModel, ModelConfig};
-pub use posterior::{Belief, ComponentMarginals, Measurement, UpdateInfo, WeightTerms};
-pub use sensor::{DetectionModel, SensorParams};
+pub use posterior::{Belief, ComponentMarginals, UpdateInfo, WeightTerms};
+pub use sensor::{simulate_measurement, DetectionModel, Measurement, SensorParams};
 pub use truth::ground_truth_belief;
-pub use vomp::{compatible_mass, homotopic_belief, is_compatible, Vomp, VompConfig};
+pub use vomp::{compatible_mass, homotopic_belief, homotopic_belief_into, is_compatible, Vomp, VompConfig};

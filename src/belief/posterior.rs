@@ -58,25 +58,11 @@ pub const MAX_COORD: f64 = 1e150;
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 use super::gaussian::{chol2, log_normal2, psd2, PackedCholesky, Sym2};
-use super::vomp::homotopic_belief;
+use super::sensor::Measurement;
+use super::vomp::{homotopic_belief, homotopic_belief_into};
 use super::{BeliefError, HomotopicModel};
 use crate::homotopy::PartialSignature;
 use crate::{Point, Word};
-
-/// One measurement as recorded by the belief.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measurement {
-    /// Robot position when measuring.
-    pub robot: Point,
-    /// Time index.
-    pub t: usize,
-    /// The detection, or `None` for a miss.
-    pub z: Option<Point>,
-    /// Noise variance per axis of a detection (0 for a miss).
-    pub noise_var: f64,
-    /// False when the measurement's detection term was left out of the weights (degenerate).
-    pub in_weights: bool,
-}
 
 /// What an update did.
 #[derive(Debug, Clone, PartialEq)]
@@ -138,6 +124,29 @@ impl ComponentMarginals {
     pub fn cross(&self, t: usize) -> [f64; 4] {
         self.cross[t]
     }
+
+    /// Mean and 4 x 4 covariance of `(x_t, y_t, x_{t+1}, y_{t+1})` as stored (not projected to
+    /// PSD; [`Belief::joint`] does that), panics if `t + 1 >= T`.
+    pub fn joint(&self, t: usize) -> (Vector4<f64>, Matrix4<f64>) {
+        joint_of(
+            (self.mean(t), self.mean(t + 1)),
+            (self.cov(t), self.cov(t + 1), self.cross(t)),
+        )
+    }
+}
+
+/// The joint of two consecutive times from the means `(m_t, m_{t+1})` and the blocks
+/// `(cov_t, cov_{t+1}, cross_t)` (layouts of [`ComponentMarginals::cov`] and
+/// [`ComponentMarginals::cross`]).
+fn joint_of((m0, m1): (Point, Point), (a, b, x): (Sym2, Sym2, [f64; 4])) -> (Vector4<f64>, Matrix4<f64>) {
+    #[rustfmt::skip]
+    let cov = Matrix4::new(
+        a[0], a[1], x[0], x[1],
+        a[1], a[2], x[2], x[3],
+        x[0], x[2], b[0], b[1],
+        x[1], x[3], b[1], b[2],
+    );
+    (Vector4::new(m0[0], m0[1], m1[0], m1[1]), cov)
 }
 
 /// No time (an empty column pair).
@@ -405,27 +414,6 @@ fn normalise_into(lw: &[f64], out: &mut Vec<f64>) -> bool {
     true
 }
 
-/// [`homotopic_belief`] for a reduced `rho`, written into `out`; false when out of
-/// distribution (then `out` is unspecified).
-fn homotopic_belief_into(prior: &[f64], classes: &[Word], rho: &Word, out: &mut Vec<f64>) -> bool {
-    debug_assert!(rho.is_reduced());
-    out.clear();
-    out.extend(
-        prior
-            .iter()
-            .zip(classes)
-            .map(|(&p, h)| if rho.is_prefix_of(h) { p } else { 0.0 }),
-    );
-    let s: f64 = out.iter().sum();
-    if !(s > 0.0 && s.is_finite()) {
-        return false;
-    }
-    for v in out.iter_mut() {
-        *v /= s;
-    }
-    true
-}
-
 /// What an update did, without the partial signature (see [`UpdateInfo`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) struct UpdateFlags {
@@ -635,7 +623,6 @@ impl Belief {
             }
             self.scratch.homotopic = b;
         }
-        let mut in_weights = true;
         let mut degenerate = false;
         let mut lw = std::mem::take(&mut self.scratch.log_weights);
         let mut w = std::mem::take(&mut self.scratch.weights);
@@ -648,7 +635,6 @@ impl Belief {
             std::mem::swap(&mut self.weights, &mut w);
         } else {
             degenerate = true;
-            in_weights = false;
             self.terms_sum_into(None, &mut lw);
             if normalise_into(&lw, &mut w) {
                 std::mem::swap(&mut self.log_weights, &mut lw);
@@ -657,13 +643,7 @@ impl Belief {
         }
         self.scratch.log_weights = lw;
         self.scratch.weights = w;
-        self.measurements.push(Measurement {
-            robot,
-            t,
-            z,
-            noise_var: noise,
-            in_weights,
-        });
+        self.measurements.push(Measurement { t, robot, z });
         self.gammas.extend_from_slice(&gammas);
         self.scratch.terms = terms;
         self.scratch.gammas = gammas;
@@ -859,20 +839,10 @@ impl Belief {
         }
         self.check_c(c)?;
         let w = &self.window[c];
-        let ((a, b, x), (m0, m1)) = match w.t {
-            w0 if w0 == t => ((w.blocks[0], w.blocks[1], w.cross), (w.means[0], w.means[1])),
-            _ => {
-                let m = self.component_marginals(c)?;
-                ((m.cov(t), m.cov(t + 1), m.cross(t)), (m.mean(t), m.mean(t + 1)))
-            }
+        let (mean, cov) = match w.t {
+            w0 if w0 == t => joint_of((w.means[0], w.means[1]), (w.blocks[0], w.blocks[1], w.cross)),
+            _ => self.component_marginals(c)?.joint(t),
         };
-        #[rustfmt::skip]
-        let cov = Matrix4::new(
-            a[0], a[1], x[0], x[1],
-            a[1], a[2], x[2], x[3],
-            x[0], x[2], b[0], b[1],
-            x[1], x[3], b[1], b[2],
-        );
         let cov = if nalgebra::Cholesky::new(cov).is_some() {
             cov
         } else {
@@ -883,7 +853,7 @@ impl Belief {
             let r = e.recompose();
             (r + r.transpose()) * 0.5
         };
-        Ok((Vector4::new(m0[0], m0[1], m1[0], m1[1]), cov))
+        Ok((mean, cov))
     }
 
     /// Posterior means of component `c` at all `T` times.
@@ -939,10 +909,19 @@ impl Belief {
     /// which also weighs the trajectory evidence).
     pub fn class_belief(&self) -> Vec<f64> {
         let mut out = vec![0.0; self.model.classes().len()];
-        for (comp, w) in self.model.components().iter().zip(&self.weights) {
-            out[comp.class] += w;
-        }
+        self.class_belief_into(&mut out);
         out
+    }
+
+    /// [`Belief::class_belief`] written into `out` (length: the number of classes; a longer
+    /// `out` keeps zeros after them).
+    pub fn class_belief_into(&self, out: &mut [f64]) {
+        out.fill(0.0);
+        for (comp, w) in self.model.components().iter().zip(&self.weights) {
+            if let Some(o) = out.get_mut(comp.class) {
+                *o += w;
+            }
+        }
     }
 
     /// The partial signature `rho_t` of the detections (reduced).

@@ -9,6 +9,10 @@
 //!   The belief uses this planning model in both detection modes, as the paper does.
 //! * Measurement `z = y + v`, `v ~ N(0, R(d))`, `R(d) = (sigma0^2 + alpha d) I`, `d = |x - y|`.
 //!   In the belief update `y` is unknown and `d` is taken as `|x - z|`.
+//! * [`Measurement`]: one sensing action (time, robot position, detection or miss), the one
+//!   measurement record of the belief, the env and the experiment.
+//! * [`simulate_measurement`]: the simulated measurement of an episode at time `t`, a pure
+//!   function of `(seed, t)` (docs/DESIGN.md section 6.4).
 
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal};
@@ -16,7 +20,35 @@ use serde::{Deserialize, Serialize};
 
 use super::gaussian::Sym2;
 use super::ModelError;
+use crate::rng::{step_rng, Stream};
 use crate::Point;
+
+/// One sensing action.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Measurement {
+    /// Time index.
+    pub t: usize,
+    /// Robot position when measuring.
+    pub robot: Point,
+    /// The detection, or `None` for a miss.
+    pub z: Option<Point>,
+}
+
+impl Measurement {
+    /// True for a detection.
+    pub fn detected(&self) -> bool {
+        self.z.is_some()
+    }
+}
+
+/// The simulated measurement of the episode with `seed` at time `t`, robot at `robot`, target
+/// at `target` (paper eqs. 2 and 9): [`SensorParams::simulate`] with the generator
+/// `step_rng(seed, t, Stream::Measurement)`, so every driver of an episode (env, batched env,
+/// experiment runner) sees the same measurement at the same `(seed, t)`. `None` is a miss.
+pub fn simulate_measurement(sensor: &SensorParams, seed: u64, t: usize, robot: Point, target: Point) -> Option<Point> {
+    let mut rng = step_rng(seed, t, Stream::Measurement);
+    sensor.simulate(robot, target, &mut rng)
+}
 
 /// Shape of the simulated detection probability.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -147,6 +179,32 @@ mod tests {
     use super::*;
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn measurements_are_a_function_of_seed_and_time() {
+        let s = SensorParams::default();
+        let a = simulate_measurement(&s, 7, 3, [0.0, 0.0], [1.0, 1.0]);
+        let _ = simulate_measurement(&s, 7, 4, [0.0, 0.0], [1.0, 1.0]);
+        let b = simulate_measurement(&s, 7, 3, [0.0, 0.0], [1.0, 1.0]);
+        assert_eq!(a, b);
+        assert!(a.is_some());
+        // Different times give independent draws.
+        let zs: Vec<_> = (0..20)
+            .filter_map(|t| simulate_measurement(&s, 7, t, [0.0, 0.0], [1.0, 1.0]))
+            .collect();
+        assert!(zs.windows(2).all(|w| w[0] != w[1]));
+    }
+
+    #[test]
+    fn simulated_detection_rate_matches_the_model() {
+        let s = SensorParams::default();
+        let n = 20_000;
+        let hits = (0..n)
+            .filter(|&seed| simulate_measurement(&s, seed, 5, [0.0, 0.0], [4.0, 0.0]).is_some())
+            .count();
+        let p = (-0.5f64).exp();
+        assert!((hits as f64 / n as f64 - p).abs() < 0.015);
+    }
 
     #[test]
     fn gamma_is_the_gaussian_integral() {

@@ -373,20 +373,35 @@ pub fn is_compatible(h: &Word, rho: &Word) -> bool {
 /// (reduced first), exactly 0 elsewhere. `prior` is `P(h)` (normalised or not) per class.
 /// Returns `None` when no class with positive prior is compatible (out of distribution).
 pub fn homotopic_belief(prior: &[f64], classes: &[Word], rho: &Word) -> Option<Vec<f64>> {
-    let rho = rho.reduced();
-    let mut b: Vec<f64> = prior
-        .iter()
-        .zip(classes)
-        .map(|(&p, h)| if rho.is_prefix_of(h) { p } else { 0.0 })
-        .collect();
-    let s: f64 = b.iter().sum();
+    let mut b = Vec::with_capacity(classes.len());
+    homotopic_belief_into(prior, classes, rho, &mut b).then_some(b)
+}
+
+/// [`homotopic_belief`] written into `out` (no allocation when `rho` is reduced and `out` has
+/// room); false when out of distribution (then `out` is unspecified).
+pub fn homotopic_belief_into(prior: &[f64], classes: &[Word], rho: &Word, out: &mut Vec<f64>) -> bool {
+    let reduced;
+    let rho = if rho.is_reduced() {
+        rho
+    } else {
+        reduced = rho.reduced();
+        &reduced
+    };
+    out.clear();
+    out.extend(
+        prior
+            .iter()
+            .zip(classes)
+            .map(|(&p, h)| if rho.is_prefix_of(h) { p } else { 0.0 }),
+    );
+    let s: f64 = out.iter().sum();
     if !(s > 0.0 && s.is_finite()) {
-        return None;
+        return false;
     }
-    for v in &mut b {
+    for v in out.iter_mut() {
         *v /= s;
     }
-    Some(b)
+    true
 }
 
 /// Mass of `belief` on the classes compatible with `rho_next` (reduced first). With `belief`

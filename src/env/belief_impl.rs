@@ -26,12 +26,7 @@ impl Posterior for Belief {
         Belief::homotopic_belief(self)
     }
     fn class_belief_into(&self, out: &mut [f64]) {
-        out.fill(0.0);
-        for (comp, w) in self.model().components().iter().zip(Belief::weights(self)) {
-            if let Some(o) = out.get_mut(comp.class) {
-                *o += w;
-            }
-        }
+        Belief::class_belief_into(self, out);
     }
     fn rho(&self) -> &Word {
         Belief::rho(self)

@@ -28,8 +28,7 @@ pub use error::EnvError;
 pub use obs::{ObsField, ObsLayout};
 pub use posterior::Posterior;
 pub use reference::{plan_next, run_reference, PlanConfig, ReferenceEpisode};
-pub use rng::simulate_measurement;
-pub use single::{episode_metrics, EnvShared, EpisodeMetrics, Measurement, StepOutcome, TrackingEnv};
+pub use single::{episode_metrics, EnvShared, EpisodeMetrics, StepOutcome, TrackingEnv};
 
 #[cfg(test)]
 pub(crate) mod testing;

@@ -26,8 +26,9 @@ use nalgebra::Vector2;
 use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, Decoded, Workspace};
 use super::gain::{gain_slice_into, letter_kls_into};
 use super::obs::{self, Normaliser, ObsInput, ObsLayout};
-use super::rng::{simulate_measurement, trajectory_index};
+use super::rng::trajectory_index;
 use super::{ActionMode, EnvConfig, EnvError, Posterior, RewardMode};
+use crate::belief::{simulate_measurement, Measurement};
 use crate::data::Dataset;
 use crate::gain::metric::gaussian_mi;
 use crate::gain::GainKind;
@@ -150,17 +151,6 @@ impl<B: Posterior> EnvShared<B> {
             RewardMode::Metric => GainKind::Metric,
         }
     }
-}
-
-/// One measurement of an episode.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measurement {
-    /// Time index.
-    pub t: usize,
-    /// Robot position when measuring.
-    pub robot: Point,
-    /// The detection, or `None` for a miss.
-    pub z: Option<Point>,
 }
 
 /// What one step returned.

@@ -18,8 +18,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::belief::{ground_truth_belief, Belief, HomotopicModel, SensorParams};
-use crate::env::simulate_measurement;
+use crate::belief::{ground_truth_belief, simulate_measurement, Belief, HomotopicModel, Measurement, SensorParams};
 use crate::eval;
 use crate::gain::homotopic::kl_divergence;
 use crate::gain::{heatcube, GainKind};
@@ -32,12 +31,8 @@ use super::{ExperimentConfig, ExperimentError};
 /// One sensing action and the belief after it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeasurementRecord {
-    /// Time step.
-    pub t: usize,
-    /// Robot position.
-    pub robot: Point,
-    /// The detection, or `None` for a miss.
-    pub z: Option<Point>,
+    /// The sensing action.
+    pub measurement: Measurement,
     /// Posterior class probabilities `sum_{c in h} w_c` after the update.
     pub class_belief: Vec<f64>,
     /// Posterior component weights after the update.
@@ -50,13 +45,6 @@ pub struct MeasurementRecord {
     /// `p(h | rho)` (0 when `rho` did not change; infinite if the new belief has mass where the
     /// old had none).
     pub kl_reward: f64,
-}
-
-impl MeasurementRecord {
-    /// True for a detection.
-    pub fn detected(&self) -> bool {
-        self.z.is_some()
-    }
 }
 
 /// One replanning.
@@ -235,9 +223,7 @@ fn measure(
         0.0
     };
     Ok(MeasurementRecord {
-        t,
-        robot,
-        z,
+        measurement: Measurement { t, robot, z },
         class_belief: belief.class_belief(),
         weights: belief.weights().to_vec(),
         rho: info.rho,
@@ -478,8 +464,8 @@ pub(crate) fn run_prepared(
     } else {
         (Vec::new(), f64::NAN, None)
     };
-    let n_detections = measurements.iter().filter(|m| m.detected()).count();
-    let success = measurements.iter().skip(1).any(|m| m.detected());
+    let n_detections = measurements.iter().filter(|m| m.measurement.detected()).count();
+    let success = measurements.iter().skip(1).any(|m| m.measurement.detected());
     Ok(EpisodeResult {
         seed,
         success,

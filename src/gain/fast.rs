@@ -100,17 +100,9 @@ fn clearly_pd(s: &Matrix4<f64>) -> bool {
 
 /// Mean and covariance of `(x_t, y_t, x_{t+1}, y_{t+1})`, as [`Belief::joint`] gives them.
 fn joint(belief: &Belief, m: &ComponentMarginals, c: usize, t: usize) -> Option<(Vector4<f64>, Matrix4<f64>)> {
-    let (a, b, x) = (m.cov(t), m.cov(t + 1), m.cross(t));
-    let (m0, m1) = (m.mean(t), m.mean(t + 1));
-    #[rustfmt::skip]
-    let cov = Matrix4::new(
-        a[0], a[1], x[0], x[1],
-        a[1], a[2], x[2], x[3],
-        x[0], x[2], b[0], b[1],
-        x[1], x[3], b[1], b[2],
-    );
+    let (mean, cov) = m.joint(t);
     if clearly_pd(&cov) {
-        Some((Vector4::new(m0[0], m0[1], m1[0], m1[1]), cov))
+        Some((mean, cov))
     } else {
         belief.joint(c, t).ok()
     }

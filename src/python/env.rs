@@ -28,7 +28,7 @@ use crate::Word;
 /// A measurement as Python sees it: `(t, (x, y) of the robot, (zx, zy) or None)`.
 type PyMeasurement = (usize, (f64, f64), Option<(f64, f64)>);
 
-fn py_measurements(ms: &[crate::env::Measurement]) -> Vec<PyMeasurement> {
+fn py_measurements(ms: &[crate::belief::Measurement]) -> Vec<PyMeasurement> {
     ms.iter()
         .map(|m| (m.t, (m.robot[0], m.robot[1]), m.z.map(|z| (z[0], z[1]))))
         .collect()
