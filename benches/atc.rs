@@ -1,4 +1,4 @@
-//! The SPEC section 9 numbers on the ATC model (fitted on the real training split when the
+//! The performance targets of docs/BENCHMARKS.md on the ATC model (fitted on the real training split when the
 //! shared data folder is there, else on the synthetic ATC data; the bench prints which):
 //!
 //! * `heatcube/{hig,mig}_t0_cold`: the expected-gain cube of the belief after the initial

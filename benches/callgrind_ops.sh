@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Instructions per operation of the SPEC section 9 operations (examples/perf_ops.rs), counted
+# Instructions per operation of the operations of the docs/BENCHMARKS.md targets (examples/perf_ops.rs), counted
 # by valgrind's callgrind: deterministic, so before/after comparisons do not depend on the
 # load of a shared machine.
 #

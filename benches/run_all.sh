@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Reproduce every number of docs/BENCHMARKS.md (SPEC section 9 and the scaling table):
+# Reproduce every number of docs/BENCHMARKS.md (the targets and the scaling table):
 #
 #   bash benches/run_all.sh [--quick] [--no-callgrind] [--no-python]
 #

@@ -1,4 +1,4 @@
-//! Instruction counts of the SPEC section 9 operations on the ATC env: one operation run `N`
+//! Instruction counts of the operations of the docs/BENCHMARKS.md targets on the ATC env: one operation run `N`
 //! times inside `measured`, for
 //!
 //! ```text

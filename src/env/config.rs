@@ -5,7 +5,7 @@ use serde::{Deserialize, Serialize};
 use super::EnvError;
 use crate::gain::SensorModel;
 
-/// Which realised information gain the reward is (SPEC section 5, "Realized rewards").
+/// Which realised information gain the reward is (docs/DESIGN.md section 10.2).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
 pub enum RewardMode {
     /// `KL(b_new || b_old)` of the homotopic class belief (the paper's eqs. 6-8, realised).

@@ -1,4 +1,4 @@
-//! The paper's experiment protocol run directly on the belief (SPEC section 6), as the
+//! The paper's experiment protocol run directly on the belief (docs/DESIGN.md sections 9.4 and 10.3), as the
 //! reference that a policy acting through the env must reproduce.
 //!
 //! From the robot's state: build the heatcube of the remaining times from the belief
@@ -7,7 +7,7 @@
 //! time, update the belief and plan again, until no node is reachable or t = T - 1. The loop is
 //! the experiment runner's ([`crate::experiment::run_protocol`]); this module gives it the
 //! env's state and settings. The measurement at `(seed, t)` is
-//! [`super::simulate_measurement`], the planner's generator at time t is
+//! [`crate::belief::simulate_measurement`], the planner's generator at time t is
 //! `step_rng(plan_seed, t, Stream::Planner)`.
 
 use crate::belief::Belief;
@@ -17,7 +17,8 @@ use crate::planner::{MctsConfig, Motion, Node, Planner, RobotState};
 use crate::scene::Point;
 
 use super::single::episode_metrics;
-use super::{EnvError, EnvShared, EpisodeMetrics, Measurement};
+use super::{EnvError, EnvShared, EpisodeMetrics};
+use crate::belief::Measurement;
 
 /// How the reference policy plans.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -33,7 +34,8 @@ pub struct PlanConfig {
 }
 
 impl PlanConfig {
-    /// `gain` (`"homotopic"`/`"metric"`), `planner` (`"mcts"`/`"exact"`), MCTS iterations.
+    /// `gain` (`"homotopic"`/`"metric"`), `planner` (`"mcts"` tuned, `"mcts-paper"` or `"exact"`,
+    /// see [`Planner::from_name`]), MCTS iterations.
     pub fn new(gain: &str, planner: &str, iterations: usize, threshold: f64, seed: u64) -> Result<Self, EnvError> {
         let bad = |field: &'static str, value: String, reason: String| EnvError::InvalidConfig { field, value, reason };
         let gain: GainKind = gain
@@ -95,7 +97,7 @@ pub struct ReferenceEpisode {
     pub measurements: Vec<Measurement>,
     /// The nodes visited, in order.
     pub nodes: Vec<Node>,
-    /// Metrics at the end (SPEC section 8).
+    /// Metrics at the end (docs/DESIGN.md section 12).
     pub metrics: EpisodeMetrics,
 }
 
@@ -142,15 +144,7 @@ pub fn run_reference(
         &protocol,
         seeds,
     )?;
-    let measurements: Vec<Measurement> = run
-        .measurements
-        .iter()
-        .map(|m| Measurement {
-            t: m.t,
-            robot: m.robot,
-            z: m.z,
-        })
-        .collect();
+    let measurements: Vec<Measurement> = run.measurements.iter().map(|m| m.measurement).collect();
     let metrics = episode_metrics(shared, &run.belief, trajectory, &measurements);
     Ok(ReferenceEpisode {
         measurements,

@@ -1,4 +1,4 @@
-//! Homotopic information gain (paper eqs. 6-8, in the corrected direction of SPEC section 5).
+//! Homotopic information gain (paper eqs. 6-8, in the corrected direction of docs/DESIGN.md section 8.1).
 //!
 //! With `b_rho` the belief over classes given the partial signature `rho`, a crossing of ray
 //! letter `i` turns `rho` into the reduced word `rho i` and the belief into `b_{rho i}`, its

@@ -109,8 +109,9 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     safety net that does not fire; pass ``max_episode_steps=`` to ``gymnasium.make`` with a
     ``t_len`` above 101).
     The final step's ``info`` adds the evaluation metrics: ``ade`` (average displacement error
-    of the highest-weight component), ``weight_kld`` (eq. 15, against the model conditioned on
-    the whole trajectory), ``success`` (a detection after t = 0) and ``n_detections``.
+    of the highest-weight component), ``weight_kld`` (eq. 15, against the ground truth of
+    docs/DESIGN.md section 12.2: the belief after a detection at every point of the whole
+    trajectory, the same as :func:`hig_env.run_experiment` uses), ``success`` (a detection after t = 0) and ``n_detections``.
     Every step's ``info`` holds ``t``, ``detected``, ``n_measurements``, ``true_signature`` and
     ``map_signature`` (class words as the paper prints them, e.g. ``(+1,+2)``),
     ``data_source`` (``"real"`` or ``"synthetic"``), ``ood`` (no class is compatible with the
