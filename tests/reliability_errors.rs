@@ -292,7 +292,7 @@ fn gain_and_planner_errors_name_the_value() {
     let m = msg(Planner::from_name("astar"));
     assert_eq!(
         m,
-        "unknown planner \"astar\"; known planners are \"mcts\" and \"exact\""
+        "unknown planner \"astar\"; known planners are \"mcts\", \"mcts-paper\" and \"exact\""
     );
     let m = msg(PlanConfig::new("kl", "mcts", 10, 0.8, 0));
     assert!(m.contains("gain = kl") && m.contains("unknown gain kind"), "{m}");

@@ -8,7 +8,7 @@ and detection outcomes wherever it senses at the same time and place. Policies a
 the env's own action interface (:mod:`hig_env.policies`); a trained stable-baselines3 model
 (PPO, A2C, DQN or MaskablePPO) plays through :class:`SB3Policy`.
 
-The metrics are the ones the env reports in the final step's ``info`` (SPEC section 8):
+The metrics are the ones the env reports in the final step's ``info`` (docs/DESIGN.md section 12):
 ``success`` (a detection after t = 0), ``n_measurements`` (t = 0 included), ``ade`` (mean over
 t of ``DE(t) = |y_t - mu_{c*,t}|``, ``c*`` the highest-weight final component) and
 ``weight_kld`` (eq. 15); the wall time is the whole episode (reset, policy and env steps).
@@ -70,6 +70,8 @@ DEFAULT_POLICIES = ("mcts-homotopic", "mcts-metric", "greedy", "random")
 POLICY_NAMES = (
     "mcts-homotopic",
     "mcts-metric",
+    "mcts-paper-homotopic",
+    "mcts-paper-metric",
     "exact-homotopic",
     "exact-metric",
     "greedy",
@@ -225,9 +227,15 @@ def model_env_kwargs(model: str | os.PathLike[str]) -> dict[str, Any]:
 
 def make_policy(name: str, env: gym.Env, *, iterations: int = 5000, seed: int = 0) -> Policy:
     """A reference policy by name (see :data:`POLICY_NAMES`): ``mcts-homotopic`` and
-    ``mcts-metric`` (the paper's planner with either gain, ``iterations`` per replanning),
+    ``mcts-metric`` (the tuned deterministic MCTS with either gain, ``iterations`` per
+    replanning), ``mcts-paper-homotopic`` and ``mcts-paper-metric`` (the paper's Algorithm 1),
     ``exact-*`` (the exact OPTW planner), ``greedy`` (= ``greedy-homotopic``: follows the env's
     gain map) and ``random``; all seeded with ``seed``."""
+    if name in ("mcts-paper-homotopic", "mcts-paper-metric"):
+        gain = name.rsplit("-", 1)[1]
+        return MCTSPolicy(
+            env, gain=gain, planner="mcts", iterations=iterations, seed=seed, variant="paper"
+        )
     if name in ("mcts-homotopic", "mcts-metric", "exact-homotopic", "exact-metric"):
         planner, gain = name.split("-")
         return MCTSPolicy(env, gain=gain, planner=planner, iterations=iterations, seed=seed)

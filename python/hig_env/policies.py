@@ -110,12 +110,16 @@ class GreedyPolicy(Policy):
 
 
 class MCTSPolicy(Policy):
-    """The paper's planner (SPEC section 6) acting through the env.
+    """The receding-horizon OPTW planner (docs/DESIGN.md section 9) acting through the env.
 
     At the start and after every measurement it asks the core for a plan from the current
     belief (heatcube of ``gain``, nodes above ``threshold`` of its maximum, ``planner`` =
     ``"mcts"`` with ``iterations`` per call or ``"exact"``) and travels straight to the plan's
-    first node, sensing only at that node's time. In continuous mode the velocity points at
+    first node, sensing only at that node's time. ``variant`` selects the MCTS settings:
+    ``"tuned"`` (default; a deterministic search with best-first expansion of the immediate
+    successors and greedy rollouts, not the paper's) or ``"paper"`` (Algorithm 1 as
+    published: random expansion over every reachable node, uniformly random rollouts,
+    best-mean root child); it is ignored by ``"exact"``. In continuous mode the velocity points at
     the node (capped at the robot's speed), so the robot arrives exactly as the planner's
     straight-line travel does; in discrete mode it takes the heading nearest to the node's
     direction (staying when within half a step). When no node is reachable it stays without
@@ -131,13 +135,18 @@ class MCTSPolicy(Policy):
         iterations: int = 5000,
         threshold: float = 0.8,
         seed: int = 0,
+        variant: str = "tuned",
     ) -> None:
         super().__init__(env)
         if gain not in ("homotopic", "metric"):
             raise InvalidArgumentError(f"gain must be 'homotopic' or 'metric', got {gain!r}")
         if planner not in ("mcts", "exact"):
             raise InvalidArgumentError(f"planner must be 'mcts' or 'exact', got {planner!r}")
-        self.gain, self.planner = gain, planner
+        if variant not in ("tuned", "paper"):
+            raise InvalidArgumentError(f"variant must be 'tuned' or 'paper', got {variant!r}")
+        self.gain, self.planner, self.variant = gain, planner, variant
+        #: The core's planner name: ``"exact"``, ``"mcts"`` (tuned) or ``"mcts-paper"``.
+        self.planner_name = "mcts-paper" if planner == "mcts" and variant == "paper" else planner
         self.iterations, self.threshold, self.seed = int(iterations), float(threshold), int(seed)
         self.target: tuple[float, float, int, float] | None = None
         self._replan = True
@@ -152,7 +161,7 @@ class MCTSPolicy(Policy):
         t = self.core.t
         if self._replan or (self.target is not None and self.target[2] <= t):
             self.target = self.core.plan(
-                self.gain, self.planner, self.iterations, self.seed, self.threshold
+                self.gain, self.planner_name, self.iterations, self.seed, self.threshold
             )
             self._replan = False
             if self.target is not None:

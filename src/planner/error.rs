@@ -90,6 +90,6 @@ pub enum PlannerError {
         max: f64,
     },
     /// A planner name that is not known.
-    #[error("unknown planner {0:?}; known planners are \"mcts\" and \"exact\"")]
+    #[error("unknown planner {0:?}; known planners are \"mcts\", \"mcts-paper\" and \"exact\"")]
     UnknownPlanner(String),
 }

@@ -76,10 +76,12 @@ impl Default for Planner {
 }
 
 impl Planner {
-    /// `"mcts"` (default [`MctsConfig`]) or `"exact"`.
+    /// `"mcts"` (or `"mcts-tuned"`: the tuned default [`MctsConfig::default`]),
+    /// `"mcts-paper"` (the paper's Algorithm 1, [`MctsConfig::paper`]) or `"exact"`.
     pub fn from_name(name: &str) -> Result<Self, PlannerError> {
         match name {
-            "mcts" => Ok(Planner::Mcts(MctsConfig::default())),
+            "mcts" | "mcts-tuned" => Ok(Planner::Mcts(MctsConfig::default())),
+            "mcts-paper" => Ok(Planner::Mcts(MctsConfig::paper())),
             "exact" => Ok(Planner::Exact),
             other => Err(PlannerError::UnknownPlanner(other.to_string())),
         }
@@ -135,5 +137,32 @@ pub(crate) mod fixtures {
             node(1, 3.0, 4, 3.0),
             node(0, 1.0, 5, 0.5),
         ]
+    }
+}
+
+#[cfg(test)]
+mod name_tests {
+    use super::*;
+
+    #[test]
+    fn names_select_the_tuned_and_the_paper_search() {
+        assert_eq!(
+            Planner::from_name("mcts").unwrap(),
+            Planner::Mcts(MctsConfig::default())
+        );
+        assert_eq!(
+            Planner::from_name("mcts-tuned").unwrap(),
+            Planner::Mcts(MctsConfig::default())
+        );
+        assert_eq!(
+            Planner::from_name("mcts-paper").unwrap(),
+            Planner::Mcts(MctsConfig::paper())
+        );
+        assert_ne!(MctsConfig::default(), MctsConfig::paper());
+        assert_eq!(Planner::from_name("exact").unwrap(), Planner::Exact);
+        assert!(matches!(
+            Planner::from_name("astar"),
+            Err(PlannerError::UnknownPlanner(_))
+        ));
     }
 }

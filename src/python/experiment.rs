@@ -9,31 +9,27 @@ use pyo3::types::{PyDict, PyTuple};
 use super::belief::PyHomotopicModel;
 use super::convert::points_to_array;
 use super::errors::{guard, named, to_py_err};
-use super::planner::make_planner;
 use crate::belief::DetectionModel;
 use crate::experiment::{run_batch_indices, EpisodeResult, ExperimentConfig};
 use crate::gain::GainKind;
-use crate::planner::Planner;
+use crate::planner::{MctsConfig, Planner};
 use crate::{Point, Word};
 
 fn invalid(py: Python<'_>, msg: String) -> PyErr {
     named(py, "InvalidArgumentError", msg)
 }
 
-/// A planner named `"exact"`, `"mcts"` (tuned) or `"mcts-paper"`.
-fn named_planner(py: Python<'_>, name: &str, iterations: usize) -> PyResult<Planner> {
-    let (kind, variant) = match name {
-        "exact" => ("exact", "tuned"),
-        "mcts" | "mcts-tuned" => ("mcts", "tuned"),
-        "mcts-paper" => ("mcts", "paper"),
-        other => {
-            return Err(invalid(
-                py,
-                format!("planner {other:?} is not one of \"exact\", \"mcts\", \"mcts-paper\""),
-            ))
+/// A planner named `"exact"`, `"mcts"` (tuned) or `"mcts-paper"` (see
+/// [`Planner::from_name`]), with `iterations` for MCTS.
+fn named_planner(name: &str, iterations: usize) -> PyResult<Planner> {
+    match Planner::from_name(name).map_err(to_py_err)? {
+        Planner::Mcts(cfg) => {
+            let cfg = MctsConfig { iterations, ..cfg };
+            cfg.validate().map_err(to_py_err)?;
+            Ok(Planner::Mcts(cfg))
         }
-    };
-    make_planner(kind, variant, iterations, 1.0, None).map_err(to_py_err)
+        p => Ok(p),
+    }
 }
 
 fn word<'py>(py: Python<'py>, w: &Word) -> PyResult<Bound<'py, PyTuple>> {
@@ -74,15 +70,24 @@ fn result_dict<'py>(py: Python<'py>, index: usize, r: &EpisodeResult) -> PyResul
     let n = ms.len();
     d.set_item(
         "measurement_t",
-        ms.iter().map(|m| m.t as i64).collect::<Vec<_>>().into_pyarray(py),
+        ms.iter()
+            .map(|m| m.measurement.t as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
     )?;
-    let robots: Vec<Point> = ms.iter().map(|m| m.robot).collect();
+    let robots: Vec<Point> = ms.iter().map(|m| m.measurement.robot).collect();
     d.set_item("measurement_robot", points_to_array(py, &robots))?;
-    let zs: Vec<Point> = ms.iter().map(|m| m.z.unwrap_or([f64::NAN, f64::NAN])).collect();
+    let zs: Vec<Point> = ms
+        .iter()
+        .map(|m| m.measurement.z.unwrap_or([f64::NAN, f64::NAN]))
+        .collect();
     d.set_item("measurement_z", points_to_array(py, &zs))?;
     d.set_item(
         "detected",
-        ms.iter().map(|m| m.z.is_some()).collect::<Vec<_>>().into_pyarray(py),
+        ms.iter()
+            .map(|m| m.measurement.z.is_some())
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
     )?;
     let k = ms.first().map_or(0, |m| m.weights.len());
     d.set_item(
@@ -169,10 +174,10 @@ pub fn run_episodes<'py>(
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     guard(|| {
         let gain: GainKind = gain.parse().map_err(to_py_err)?;
-        let acting = named_planner(py, planner, iterations)?;
+        let acting = named_planner(planner, iterations)?;
         let compare = compare
             .iter()
-            .map(|p| named_planner(py, p, iterations))
+            .map(|p| named_planner(p, iterations))
             .collect::<PyResult<Vec<_>>>()?;
         let a = trajectories.as_array();
         let (n, t_len, two) = a.dim();

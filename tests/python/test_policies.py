@@ -11,7 +11,7 @@ from conftest import shared_data_dir
 
 import hig_env
 from hig_env import _core
-from hig_env.errors import DataNotFoundError, SyntheticDataWarning
+from hig_env.errors import DataNotFoundError, InvalidArgumentError, SyntheticDataWarning
 from hig_env.policies import run_episode
 
 
@@ -28,11 +28,20 @@ def make(**kw):
 
 
 @pytest.mark.parametrize(
-    ("gain", "planner"), [("homotopic", "mcts"), ("metric", "mcts"), ("homotopic", "exact")]
+    ("gain", "planner", "variant"),
+    [
+        ("homotopic", "mcts", "tuned"),
+        ("metric", "mcts", "tuned"),
+        ("homotopic", "exact", "tuned"),
+        ("homotopic", "mcts", "paper"),
+        ("metric", "mcts", "paper"),
+    ],
 )
-def test_mcts_through_the_env_equals_the_reference_protocol(gain, planner):
+def test_mcts_through_the_env_equals_the_reference_protocol(gain, planner, variant):
     env = make(action_mode="continuous", reward_mode=gain)
-    policy = hig_env.MCTSPolicy(env, gain=gain, planner=planner, iterations=1000, seed=3)
+    policy = hig_env.MCTSPolicy(
+        env, gain=gain, planner=planner, iterations=1000, seed=3, variant=variant
+    )
     core = env.unwrapped.core
     n_sensed = 0
     for seed in range(4):
@@ -42,7 +51,7 @@ def test_mcts_through_the_env_equals_the_reference_protocol(gain, planner):
             core.episode_seed,
             core.trajectory_index,
             gain=gain,
-            planner=planner,
+            planner="mcts-paper" if (planner, variant) == ("mcts", "paper") else planner,
             iterations=1000,
             plan_seed=3,
         )
@@ -62,6 +71,27 @@ def test_mcts_through_the_env_equals_the_reference_protocol(gain, planner):
         assert info["weight_kld"] == pytest.approx(m["weight_kld"], rel=1e-4, abs=1e-6)
         n_sensed += len(got)
     assert n_sensed > 4  # the planner did choose nodes
+
+
+def test_the_paper_variant_reaches_the_planner():
+    """variant="paper" plans with Algorithm 1: on some episode its nodes differ from the tuned
+    search's, and a bench policy name selects it."""
+    env = make(action_mode="continuous")
+    nodes = {}
+    for variant in ("tuned", "paper"):
+        policy = hig_env.MCTSPolicy(env, iterations=300, seed=1, variant=variant)
+        runs = []
+        for seed in range(6):
+            run_episode(env, policy, seed=seed)
+            runs.append(list(policy.nodes))
+        nodes[variant] = runs
+    assert nodes["tuned"] != nodes["paper"]
+    from hig_env import bench
+
+    p = bench.make_policy("mcts-paper-metric", env, iterations=300, seed=1)
+    assert (p.gain, p.variant, p.planner_name) == ("metric", "paper", "mcts-paper")
+    with pytest.raises(InvalidArgumentError, match="variant"):
+        hig_env.MCTSPolicy(env, variant="fast")
 
 
 def test_discrete_mcts_takes_the_heading_nearest_to_its_target():

@@ -451,7 +451,10 @@ def plan(**kw: Any) -> Any:
         ({"cells": np.zeros((3, 3))}, r"cells must have shape \(N, 2\), got \[3, 3\]"),
         ({"threshold": 1.5}, r"threshold must be a finite number in \[0, 1\], got 1.5"),
         ({"threshold": float("nan")}, r"threshold must be a finite number in \[0, 1\], got NaN"),
-        ({"planner": "astar"}, 'unknown planner "astar"; known planners are "mcts" and "exact"'),
+        (
+            {"planner": "astar"},
+            'unknown planner "astar"; known planners are "mcts", "mcts-paper" and "exact"',
+        ),
         ({"variant": "fast"}, 'invalid planner setting variant = fast: must be "tuned" or "paper"'),
         ({"iterations": 0}, "invalid planner setting iterations = 0"),
         ({"kappa": -1.0}, "invalid planner setting kappa = -1"),
