@@ -6,7 +6,7 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 
 from __future__ import annotations
 
-from . import datasets, errors, experiment, synthetic
+from . import datasets, envs, errors, experiment, synthetic
 from ._core import (
     Belief,
     HomotopicModel,
@@ -35,6 +35,7 @@ __all__ = [
     "__version__",
     "crossing_probabilities",
     "datasets",
+    "envs",
     "errors",
     "experiment",
     "fit_gaussian_mixture",
@@ -49,7 +50,11 @@ __all__ = [
 
 
 def _register_envs() -> None:
-    """Register ``HomotopicTracking-{ATC,THOR,Sim3..Sim7}-v0`` with Gymnasium."""
+    """Register ``HomotopicTracking-{ATC,THOR,Sim3..Sim7}-v0`` with Gymnasium.
+
+    The entry point wraps the env in :class:`hig_env.envs.EpisodeEnd`, a step limit that
+    follows ``t_len`` (``gymnasium.make(id, t_len=T).spec.max_episode_steps`` is T) and puts
+    the episode metrics in ``info`` on truncation too; so no ``TimeLimit`` is registered."""
     from gymnasium.envs.registration import register, registry
 
     for name, scene in _ENV_IDS.items():
@@ -58,9 +63,9 @@ def _register_envs() -> None:
             continue
         register(
             id=env_id,
-            entry_point="hig_env.envs.tracking:HomotopicTrackingEnv",
+            entry_point="hig_env.envs.wrappers:make_tracking_env",
             vector_entry_point="hig_env.envs.vector:HomotopicTrackingVectorEnv",
-            max_episode_steps=100,
+            max_episode_steps=None,
             kwargs={"scene": scene},
         )
 
