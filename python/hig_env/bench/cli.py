@@ -1,0 +1,135 @@
+"""The ``bench`` command: its arguments and :func:`main`."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+from .plots import write_plots
+from .policies import DEFAULT_POLICIES, POLICY_NAMES
+from .report import write_records
+from .runner import DEFAULT_ENV, run_bench
+
+__all__ = ["add_arguments", "default_out_dir", "env_kwargs_from", "main"]
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """The ``bench`` command's arguments (bad values are argparse errors, exit code 2)."""
+    from .. import cli_types as ct
+
+    p.add_argument(
+        "--env", default=DEFAULT_ENV, type=ct.env_id, help="env id (default %(default)s)"
+    )
+    p.add_argument(
+        "--episodes",
+        type=ct.positive_int,
+        default=None,
+        help="episodes per policy (default: every test trajectory once)",
+    )
+    p.add_argument(
+        "--policies",
+        default=list(DEFAULT_POLICIES),
+        type=ct.comma_list(POLICY_NAMES, "policy"),
+        help=f"comma-separated, from {', '.join(POLICY_NAMES)} "
+        f"(default {','.join(DEFAULT_POLICIES)})",
+    )
+    p.add_argument(
+        "--model",
+        default=None,
+        type=ct.existing_file,
+        help="a trained stable-baselines3 PPO, A2C, DQN or MaskablePPO zip to add "
+        "(needs the train extra: pip install 'hig-env[train]')",
+    )
+    p.add_argument("--out", default=None, help="output folder (default hig-bench/<env>-<time>)")
+    p.add_argument(
+        "--seed", type=ct.non_negative_int, default=0, help="seed of episode 0 (default 0)"
+    )
+    p.add_argument(
+        "--iterations",
+        type=ct.positive_int,
+        default=5000,
+        help="MCTS iterations per replanning (default %(default)s)",
+    )
+    p.add_argument(
+        "--include-empty", action="store_true", help="keep the class () (the paper's ablation)"
+    )
+    p.add_argument(
+        "--reward-mode",
+        default="homotopic",
+        choices=("homotopic", "metric"),
+        help="the env's reward (default %(default)s)",
+    )
+    p.add_argument(
+        "--action-mode",
+        default="discrete",
+        choices=("discrete", "continuous"),
+        help="the env's action space (default %(default)s)",
+    )
+    p.add_argument(
+        "--obs-mode",
+        default=None,
+        choices=("dict", "flat"),
+        help="the env's observation layout (default dict, or the model's)",
+    )
+    p.add_argument(
+        "--data-dir",
+        default=None,
+        type=ct.existing_dir,
+        help="real data folder (default $HIG_ENV_DATA, else synthetic data)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def default_out_dir(env_id: str) -> Path:
+    """``hig-bench/<scene>-<YYYYmmdd-HHMMSS>`` in the working directory."""
+    name = env_id.split(":")[-1].removeprefix("HomotopicTracking-").removesuffix("-v0")
+    return Path("hig-bench") / f"{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+
+
+def env_kwargs_from(args: argparse.Namespace) -> dict[str, Any]:
+    """Env keyword arguments from the command line."""
+    kw: dict[str, Any] = {
+        "include_empty": bool(args.include_empty),
+        "reward_mode": args.reward_mode,
+        "action_mode": args.action_mode,
+    }
+    if args.data_dir:
+        kw["data_dir"] = args.data_dir
+    if getattr(args, "obs_mode", None):
+        kw["obs_mode"] = args.obs_mode
+    return kw
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the benchmark from parsed arguments; print the table and where the files went."""
+    policies = list(args.policies)
+    t0 = time.perf_counter()
+    result = run_bench(
+        args.env,
+        policies=policies,
+        episodes=args.episodes,
+        seed=args.seed,
+        iterations=args.iterations,
+        model=args.model,
+        env_kwargs=env_kwargs_from(args),
+        progress=not args.no_progress,
+    )
+    out = Path(args.out) if args.out else default_out_dir(args.env)
+    files = write_records(result, out)
+    if not args.no_plots:
+        files += write_plots(result, out)
+    n = len(next(iter(result.records.values())))
+    print(
+        f"\n{result.env_id}: {n} test episodes per policy ({result.n_trajectories} test "
+        f"trajectories, {result.data_source} data), seeds {args.seed}..{args.seed + n - 1}, "
+        f"MCTS {args.iterations} iterations per replanning\n"
+    )
+    print(result.table())
+    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
+    for f in files:
+        print(f"  {f.name}")
+    return 0

@@ -1,0 +1,185 @@
+"""Trained stable-baselines3 models in the benchmark: loading a PPO, A2C, DQN or MaskablePPO
+zip (the ``train`` extra), the env arguments it was trained with, and :class:`SB3Policy`,
+which plays it through the env's own interface."""
+
+from __future__ import annotations
+
+import json
+import os
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+
+from ..errors import InvalidArgumentError, MissingDependencyError
+from ..policies import Policy
+
+__all__ = [
+    "SPACE_KWARGS",
+    "SB3Policy",
+    "load_model",
+    "model_env_kwargs",
+    "obs_normalizer",
+    "require_train_extra",
+]
+
+
+_ALGOS = ("ppo", "maskable-ppo", "a2c", "dqn")
+
+
+def _algo_class(name: str) -> Any:
+    if name == "maskable-ppo":
+        from sb3_contrib import MaskablePPO
+
+        return MaskablePPO
+    import stable_baselines3 as sb3
+
+    return {"ppo": sb3.PPO, "a2c": sb3.A2C, "dqn": sb3.DQN}[name]
+
+
+def _guess_algo(path: Path) -> list[str]:
+    """Algorithms to try for a saved model, most likely first: the saved hyperparameters tell
+    PPO (``clip_range``) from A2C and DQN (``exploration_rate``); the policy class tells
+    MaskablePPO."""
+    try:
+        import zipfile
+
+        with zipfile.ZipFile(path) as z:
+            data = json.loads(z.read("data").decode())
+    except Exception:  # noqa: BLE001 - an unreadable file falls through to plain trying
+        return list(_ALGOS)
+    policy = json.dumps(data.get("policy_class", ""))  # holds the policy's module name
+    if "maskable" in policy.lower():
+        first = "maskable-ppo"
+    elif "exploration_rate" in data or "target_update_interval" in data:
+        first = "dqn"
+    elif "clip_range" in data:
+        first = "ppo"
+    else:
+        first = "a2c"
+    return [first, *(a for a in _ALGOS if a != first)]
+
+
+def require_train_extra(what: str = "a trained model") -> None:
+    """Raise :class:`MissingDependencyError` naming the extra to install when
+    stable-baselines3 or PyYAML (the ``train`` extra) is missing."""
+    import importlib.util
+
+    missing = [m for m in ("stable_baselines3", "yaml") if importlib.util.find_spec(m) is None]
+    if missing:
+        raise MissingDependencyError(
+            f"{what} needs {' and '.join(missing)}, which the 'bench' extra does not install: "
+            "pip install '.[train]' (or 'hig-env[train]')"
+        )
+
+
+def load_model(path: str | os.PathLike[str], device: str = "cpu") -> tuple[Any, str]:
+    """Load a stable-baselines3 model zip of any of PPO, MaskablePPO, A2C or DQN; returns
+    ``(model, algorithm name)``. The algorithms are tried in turn, the likeliest first."""
+    require_train_extra()
+    p = Path(path)
+    if not p.exists() and p.with_suffix(".zip").exists():
+        p = p.with_suffix(".zip")
+    if not p.is_file():
+        raise InvalidArgumentError(f"model file {os.fspath(path)!r} does not exist")
+    errors = []
+    for name in _guess_algo(p):
+        try:
+            cls = _algo_class(name)
+        except ImportError as e:
+            errors.append(f"{name}: {e}")
+            continue
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                return cls.load(p, device=device), name
+        except Exception as e:  # noqa: BLE001 - try the next algorithm
+            errors.append(f"{name}: {type(e).__name__}: {e}")
+    raise InvalidArgumentError(
+        f"{os.fspath(p)!r} is not a PPO, MaskablePPO, A2C or DQN model: " + "; ".join(errors)
+    )
+
+
+def obs_normalizer(model_path: Path, env: gym.Env) -> Callable[[Any], Any] | None:
+    """Observation normalisation saved next to a model (``vecnormalize.pkl``), if any."""
+    stats = model_path.parent / "vecnormalize.pkl"
+    if not stats.is_file():
+        return None
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    venv = DummyVecEnv([lambda: env])
+    vn = VecNormalize.load(os.fspath(stats), venv)
+    vn.training = False
+    return vn.normalize_obs if vn.norm_obs else None
+
+
+class SB3Policy(Policy):
+    """A trained stable-baselines3 model acting in a tracking env.
+
+    ``model.predict(obs, deterministic=deterministic)`` on the env's own observation (after the
+    saved ``VecNormalize`` statistics, if the model was trained with them); MaskablePPO gets
+    the env's ``action_masks()``. A model trained on flat observations (``obs_mode="flat"`` or
+    behind ``FlattenObservation``) plays a Dict env through ``gymnasium.spaces.flatten``.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        model: Any,
+        deterministic: bool = True,
+        normalize: Callable[[Any], Any] | None = None,
+    ) -> None:
+        super().__init__(env)
+        space = self.base.observation_space
+        self.flatten: gym.spaces.Space[Any] | None = None
+        if (
+            model.observation_space != space
+            and isinstance(space, gym.spaces.Dict)
+            and model.observation_space == gym.spaces.flatten_space(space)
+        ):
+            self.flatten = space
+        elif model.observation_space != space:
+            raise InvalidArgumentError(
+                "the model was trained on another observation space than this env's: "
+                f"{model.observation_space} vs {self.base.observation_space}"
+            )
+        if model.action_space != self.base.action_space:
+            raise InvalidArgumentError(
+                f"the model's action space {model.action_space} is not this env's "
+                f"{self.base.action_space}"
+            )
+        self.model = model
+        self.deterministic = bool(deterministic)
+        self.normalize = normalize
+        self.masked = type(model).__name__ == "MaskablePPO"
+
+    def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
+        if self.flatten is not None:
+            obs = gym.spaces.flatten(self.flatten, obs)
+        o = self.normalize(obs) if self.normalize is not None else obs
+        kw = {"action_masks": self.base.action_masks()} if self.masked else {}
+        action, _ = self.model.predict(o, deterministic=self.deterministic, **kw)
+        return action
+
+
+#: Env arguments that change the observation or action space: a model is evaluated with the
+#: values it was trained with.
+SPACE_KWARGS = ("action_mode", "gain_map", "t_len", "include_empty", "scene", "obs_mode")
+
+
+def model_env_kwargs(model: str | os.PathLike[str]) -> dict[str, Any]:
+    """The ``env_kwargs`` a model was trained with (``config.yml`` next to it, as written by
+    ``baselines/train.py``), or {} without that file."""
+    cfg = Path(model).resolve().parent / "config.yml"
+    if not cfg.is_file():
+        return {}
+    import yaml
+
+    data = yaml.safe_load(cfg.read_text()) or {}
+    kw = dict(data.get("env_kwargs") or {}) if isinstance(data, dict) else {}
+    kw.pop("split", None)
+    return kw
