@@ -354,11 +354,10 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             self.core.reset(seed, trajectory, buf)
             self._true_signature = self.core.true_signature
             self._trajectory = self.core.trajectory_index
-            self._episode_seed, self._actions = seed, []
             step = self.core.step_discrete if self._discrete else self.core.step_continuous
             for a in actions:
                 step(a, buf)
-            self._actions = list(actions)
+            self._episode_seed, self._actions = seed, list(actions)
 
     def _obs(self, buf: npt.NDArray[np.float32]) -> Obs:
         if self._flat:
