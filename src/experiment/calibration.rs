@@ -17,12 +17,10 @@
 
 use std::sync::Arc;
 
-use crate::belief::{Belief, BeliefError, HomotopicModel};
+use crate::belief::{Belief, BeliefError, HomotopicModel, Measurement};
 use crate::eval::{argmax, in_gaussian_region, in_mixture_hpd, Mixture2};
 use crate::rng::{step_rng, Stream};
 use crate::Point;
-
-use super::MeasurementRecord;
 
 /// Nominal level of the coverage regions.
 pub const LEVEL: f64 = 0.95;
@@ -59,7 +57,7 @@ impl Coverage {
 pub fn coverage(
     model: &Arc<HomotopicModel>,
     truth: &[Point],
-    measurements: &[MeasurementRecord],
+    measurements: &[Measurement],
     seed: u64,
 ) -> Result<Coverage, (usize, BeliefError)> {
     let t_len = model.t_len();

@@ -28,7 +28,7 @@ use crate::Word;
 /// A measurement as Python sees it: `(t, (x, y) of the robot, (zx, zy) or None)`.
 type PyMeasurement = (usize, (f64, f64), Option<(f64, f64)>);
 
-fn py_measurements(ms: &[crate::env::Measurement]) -> Vec<PyMeasurement> {
+fn py_measurements(ms: &[crate::belief::Measurement]) -> Vec<PyMeasurement> {
     ms.iter()
         .map(|m| (m.t, (m.robot[0], m.robot[1]), m.z.map(|z| (z[0], z[1]))))
         .collect()
@@ -308,17 +308,12 @@ impl PyEnvModel {
             ));
         };
         let model = std::sync::Arc::clone(self.shared.prior.model());
-        let records: Vec<crate::experiment::MeasurementRecord> = measurements
+        let records: Vec<crate::belief::Measurement> = measurements
             .iter()
-            .map(|&(t, r, z)| crate::experiment::MeasurementRecord {
+            .map(|&(t, r, z)| crate::belief::Measurement {
                 t,
                 robot: [r.0, r.1],
                 z: z.map(|z| [z.0, z.1]),
-                class_belief: Vec::new(),
-                weights: Vec::new(),
-                rho: Word::default(),
-                ood: false,
-                kl_reward: 0.0,
             })
             .collect();
         let (cov, ll) = guard(|| {

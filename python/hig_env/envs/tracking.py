@@ -122,8 +122,9 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     truncates outside it, without them).
     The final step's ``info``, terminated or truncated, adds the evaluation metrics: ``ade``
     (average displacement error of the highest-weight component), ``weight_kld`` (eq. 15,
-    against the model conditioned on the whole trajectory), ``success`` (a detection after
-    t = 0) and ``n_detections``; ``env.unwrapped.core.metrics()`` gives them at any time.
+    against the ground truth of docs/DESIGN.md section 12.2: the belief after a detection at
+    every point of the whole trajectory, as :func:`hig_env.run_experiment` uses it),
+    ``success`` (a detection after t = 0) and ``n_detections``; ``env.unwrapped.core.metrics()`` gives them at any time.
     Every step's ``info`` holds ``t``, ``detected``, ``n_measurements``, ``true_signature`` and
     ``map_signature`` (class words as the paper prints them, e.g. ``(+1,+2)``),
     ``data_source`` (``"real"`` or ``"synthetic"``), ``ood`` (no class is compatible with the
@@ -360,11 +361,10 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             self.core.reset(seed, trajectory, buf)
             self._true_signature = self.core.true_signature
             self._trajectory = self.core.trajectory_index
-            self._episode_seed, self._actions = seed, []
             step = self.core.step_discrete if self._discrete else self.core.step_continuous
             for a in actions:
                 step(a, buf)
-            self._actions = list(actions)
+            self._episode_seed, self._actions = seed, list(actions)
 
     def _obs(self, buf: npt.NDArray[np.float32]) -> Obs:
         if self._flat:
