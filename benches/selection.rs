@@ -30,7 +30,11 @@ fn bench(c: &mut Criterion) {
     for (kind, ds) in &cases {
         let auto = one.install(|| HomotopicModel::fit(ds, &ModelConfig::default()).expect("fit"));
         let chosen: Vec<usize> = auto.selection().map(|s| s.n_components).collect();
-        eprintln!("atc {kind}: {} tracks, {} classes, chosen N_C {chosen:?}", ds.len(), ds.classes.len());
+        eprintln!(
+            "atc {kind}: {} tracks, {} classes, chosen N_C {chosen:?}",
+            ds.len(),
+            ds.classes.len()
+        );
         g.bench_function(format!("atc_{kind}_auto"), |b| {
             b.iter(|| one.install(|| black_box(HomotopicModel::fit(ds, &ModelConfig::default()).expect("fit"))))
         });

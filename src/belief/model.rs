@@ -609,7 +609,11 @@ impl HomotopicModel {
         let d = self.dim();
         if let Some((i, t)) = tracks.iter().enumerate().find(|(_, t)| t.len() != self.t_len) {
             return Err(ModelError::InconsistentData {
-                reason: format!("trajectory {i} has {} samples, the model has T = {}", t.len(), self.t_len),
+                reason: format!(
+                    "trajectory {i} has {} samples, the model has T = {}",
+                    t.len(),
+                    self.t_len
+                ),
             });
         }
         let xt = DMatrix::from_fn(d, tracks.len(), |r, c| tracks[c][r / 2][r % 2]);
@@ -619,9 +623,10 @@ impl HomotopicModel {
             if pi[c] <= 0.0 {
                 continue;
             }
-            let mut lp = super::em::log_densities(&xt, &comp.mean, &comp.cov).ok_or_else(|| ModelError::InvalidModel {
-                reason: format!("covariance of component {c} is not positive definite"),
-            })?;
+            let mut lp =
+                super::em::log_densities(&xt, &comp.mean, &comp.cov).ok_or_else(|| ModelError::InvalidModel {
+                    reason: format!("covariance of component {c} is not positive definite"),
+                })?;
             let lw = pi[c].ln();
             for v in &mut lp {
                 *v += lw;

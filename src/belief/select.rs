@@ -541,12 +541,13 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
 
     // The best candidate, then the one-standard-error rule over N_C.
     let bests: Vec<Option<usize>> = all.iter().map(|l| best_of(l)).collect();
-    let overall = (0..all.len())
-        .filter_map(|g| bests[g].map(|j| (g, j)))
-        .fold(None, |b: Option<(usize, usize)>, (g, j)| match b {
+    let overall = (0..all.len()).filter_map(|g| bests[g].map(|j| (g, j))).fold(
+        None,
+        |b: Option<(usize, usize)>, (g, j)| match b {
             Some((bg, bj)) if all[bg][bj].mean() >= all[g][j].mean() => b,
             _ => Some((g, j)),
-        });
+        },
+    );
     let candidates: Vec<Candidate> = all
         .iter()
         .flatten()
@@ -595,12 +596,13 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
                 (s.coverage.0 as f64 / s.coverage.1 as f64 - COVERAGE_LEVEL).abs()
             }
         };
-        if let Some(j) = (0..list.len())
-            .filter(|&j| gap(&list[j]).is_finite())
-            .fold(None, |b: Option<usize>, j| match b {
-                Some(bj) if gap(&list[bj]) <= gap(&list[j]) => b,
-                _ => Some(j),
-            })
+        if let Some(j) =
+            (0..list.len())
+                .filter(|&j| gap(&list[j]).is_finite())
+                .fold(None, |b: Option<usize>, j| match b {
+                    Some(bj) if gap(&list[bj]) <= gap(&list[j]) => b,
+                    _ => Some(j),
+                })
         {
             chosen.1 = j;
         }
@@ -650,12 +652,20 @@ mod tests {
         assert_eq!(one.n_components, 1, "{one:?}");
         // One Gaussian: the held-out coverage of the 95 % region given the first point is
         // about 95 % (2 later times x 240 tracks), and the chosen ridge is the closest one.
-        let chosen = one.candidates.iter().find(|c| c.n_components == 1 && c.ridge == one.ridge).unwrap();
+        let chosen = one
+            .candidates
+            .iter()
+            .find(|c| c.n_components == 1 && c.ridge == one.ridge)
+            .unwrap();
         assert!((chosen.cv_coverage - 0.95).abs() < 0.03, "{chosen:?}");
         for c in one.candidates.iter().filter(|c| c.n_components == 1) {
             assert!((c.cv_coverage - 0.95).abs() >= (chosen.cv_coverage - 0.95).abs());
         }
-        assert!(one.candidates.iter().filter(|c| c.n_components > 1).all(|c| c.cv_coverage.is_nan()));
+        assert!(one
+            .candidates
+            .iter()
+            .filter(|c| c.n_components > 1)
+            .all(|c| c.cv_coverage.is_nan()));
         let three = select_class(&clusters(240, 6, &[-12.0, 0.0, 12.0], 2), &request(&cfg)).unwrap();
         assert_eq!(three.n_components, 3, "{three:?}");
         assert_eq!(three.candidates.len(), 4 * cfg.ridges.len());
@@ -684,7 +694,10 @@ mod tests {
         let cfg = SelectionConfig::default();
         let x = clusters(1, 4, &[0.0], 5);
         let s = select_class(&x, &request(&cfg)).unwrap();
-        assert_eq!((s.method, s.n_components, s.ridge), (SelectionMethod::TooSmall, 1, 1e-1));
+        assert_eq!(
+            (s.method, s.n_components, s.ridge),
+            (SelectionMethod::TooSmall, 1, 1e-1)
+        );
         // 30 tracks: 24 per training part, N_C = 2 needs 20, N_C = 3 needs 30.
         let x = clusters(30, 4, &[0.0], 6);
         let s = select_class(&x, &request(&cfg)).unwrap();
@@ -694,8 +707,15 @@ mod tests {
         fixed.n_components = Some(2);
         fixed.ridge = Some(1e-3);
         let s = select_class(&x, &fixed).unwrap();
-        assert_eq!((s.method, s.n_components, s.ridge, s.folds), (SelectionMethod::Fixed, 2, 1e-3, 0));
-        assert!("autox".parse::<ComponentCount>().unwrap_err().to_string().contains("n_components"));
+        assert_eq!(
+            (s.method, s.n_components, s.ridge, s.folds),
+            (SelectionMethod::Fixed, 2, 1e-3, 0)
+        );
+        assert!("autox"
+            .parse::<ComponentCount>()
+            .unwrap_err()
+            .to_string()
+            .contains("n_components"));
         assert!("0".parse::<ComponentCount>().is_err());
         assert_eq!("3".parse::<ComponentCount>().unwrap(), ComponentCount::Fixed(3));
     }

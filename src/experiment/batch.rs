@@ -85,4 +85,3 @@ pub(crate) fn prior_logliks(
         })
         .collect())
 }
-

@@ -51,7 +51,12 @@ pub(crate) fn component_count(py: Python<'_>, v: &Bound<'_, PyAny>) -> PyResult<
 
 /// `reg_covar`: a finite number >= 0 or `"auto"`.
 pub(crate) fn ridge_choice(py: Python<'_>, v: &Bound<'_, PyAny>) -> PyResult<Ridge> {
-    let bad = |shown: String| invalid(py, format!("reg_covar must be a finite number >= 0 or \"auto\", got {shown}"));
+    let bad = |shown: String| {
+        invalid(
+            py,
+            format!("reg_covar must be a finite number >= 0 or \"auto\", got {shown}"),
+        )
+    };
     if let Ok(s) = v.cast::<PyString>() {
         let s = s.to_str()?;
         return if s == "auto" {

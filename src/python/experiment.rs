@@ -284,7 +284,10 @@ pub fn in_predictive_region<'py>(
         return Err(invalid(py, "samples must be >= 1, got 0".into()));
     }
     if !w.iter().all(|v| v.is_finite() && *v >= 0.0) || w.sum() <= 0.0 {
-        return Err(invalid(py, format!("weights must be >= 0 with a positive sum, got {w}")));
+        return Err(invalid(
+            py,
+            format!("weights must be >= 0 with a positive sum, got {w}"),
+        ));
     }
     let mix: crate::eval::Mixture2 = (
         w.to_vec(),

@@ -245,7 +245,9 @@ def test_episode_coverage_against_a_replay():
         truth = test.trajectories[r["index"]]
         b = hig_env.Belief(model)
         inside = pairs = 0
-        for t, robot, z in zip(r["measurement_t"], r["measurement_robot"], r["measurement_z"], strict=False):
+        for t, robot, z in zip(
+            r["measurement_t"], r["measurement_robot"], r["measurement_z"], strict=False
+        ):
             b.update(tuple(robot), int(t), None if np.isnan(z[0]) else tuple(z))
             c = int(np.argmax(b.weights))
             for s in range(int(t) + 1, model.t_len):
