@@ -100,8 +100,11 @@ def render(results: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "",
         'Model selection (`n_components="auto"`, the default): per class, 5-fold '
         "cross-validated held-out log-likelihood of the training tracks (seeded folds) over "
-        "N_C = 1..4 (N_C only where each training part has >= 10 tracks per component) and the "
-        "relative ridges 1e-6 .. 1e-1, then the one-standard-error rule over N_C "
+        "N_C = 1..4 (forward search, stopping at the first N_C that scores below the previous "
+        "one; N_C only where each training part has >= 10 tracks per component) and the "
+        "relative ridges 1e-6 .. 1e-1, then the one-standard-error rule over N_C and, with one "
+        "component, the ridge whose held-out coverage of the 95 % per-time region given the "
+        "first point is closest to 95 % "
         '(docs/DESIGN.md, "Model selection"). *paper*: the paper\'s fixed N_C (ATC 3, THÖR 4, '
         "sim 1) with ridge 1e-6.",
         "",

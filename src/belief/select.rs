@@ -27,7 +27,8 @@
 //!
 //! so every fold-wise fit and evaluation runs in `r` dimensions (about 80 instead of 200 for a
 //! class of 100 tracks at T = 100). `N_C = 1` is fitted in closed form once per fold and
-//! evaluated at every ridge of the grid; for `N_C >= 2` EM runs once per fold at the ridge
+//! evaluated at every ridge of the grid; `N_C` grows from 1 and stops at the first `N_C` whose
+//! best `CV` is below the previous one's; for `N_C >= 2` EM runs once per fold at the ridge
 //! chosen for `N_C = 1` (at most [`SelectionConfig::max_iter`] iterations), and the ridge
 //! grid is then profiled at the converged responsibilities (means and weights do not depend on
 //! the ridge; the covariance of ridge `lambda` is the M-step scatter plus `lambda I`).
@@ -536,7 +537,13 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
                 }
             }
         }
+        // Forward search: stop at the first N_C whose best score is below the previous one's.
+        let score = |l: &[Scores]| best_of(l).map_or(f64::NEG_INFINITY, |j| l[j].mean());
+        let worse = all.last().is_some_and(|prev| score(&list) < score(prev));
         all.push(list);
+        if worse {
+            break;
+        }
     }
 
     // The best candidate, then the one-standard-error rule over N_C.
@@ -669,6 +676,8 @@ mod tests {
         let three = select_class(&clusters(240, 6, &[-12.0, 0.0, 12.0], 2), &request(&cfg)).unwrap();
         assert_eq!(three.n_components, 3, "{three:?}");
         assert_eq!(three.candidates.len(), 4 * cfg.ridges.len());
+        // The forward search stops at N_C = 2 for one cluster (its score is below N_C = 1's).
+        assert_eq!(one.candidates.len(), 2 * cfg.ridges.len());
         // Deterministic for a seed.
         let again = select_class(&clusters(240, 6, &[-12.0, 0.0, 12.0], 2), &request(&cfg)).unwrap();
         assert_eq!(three, again);

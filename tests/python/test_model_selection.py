@@ -46,8 +46,10 @@ def test_auto_picks_the_true_number_of_components():
         assert s["method"] == "cv"
         assert s["folds"] == 5
         assert s["n_tracks"] == 240
-        ks = sorted({c["n_components"] for c in s["candidates"]})
-        assert ks == [1, 2, 3, 4]
+    for h, tried in (((1,), [1, 2, 3, 4]), ((-1,), [1, 2])):
+        # Forward search over N_C: it stops at the first N_C scoring below the previous one.
+        assert sorted({c["n_components"] for c in sel[h]["candidates"]}) == tried
+    for s in sel.values():
         assert s["ridge"] in {c["ridge"] for c in s["candidates"]}
         assert s["ridge_abs"] > 0
         assert all(np.isfinite(c["cv_loglik"]) for c in s["candidates"])

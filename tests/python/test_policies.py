@@ -140,7 +140,7 @@ def test_greedy_and_random_policies_act_in_the_action_space():
     scene = env.unwrapped.model.scene
     gx, gy = np.meshgrid(np.asarray(scene.grid_x), np.asarray(scene.grid_y))
     g = np.asarray(core.gain_map())
-    if g.max() > 0:
+    if g.max() > greedy.min_gain:
         best = np.array([gx.ravel()[g.argmax()], gy.ravel()[g.argmax()]])
         a = int(greedy(obs, info))
         d = best - np.array(core.robot)
