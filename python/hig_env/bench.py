@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 import os
 import re
@@ -222,6 +223,16 @@ def model_env_kwargs(model: str | os.PathLike[str]) -> dict[str, Any]:
     return kw
 
 
+def _train_kwargs(kwargs: dict[str, Any], trained: dict[str, Any]) -> None:
+    """Set the space-shaping env arguments (:data:`SPACE_KWARGS`) in ``kwargs`` to the values a
+    learned policy was trained with (noting any value of the caller's that is replaced)."""
+    for k in SPACE_KWARGS:
+        if k in trained and kwargs.get(k, trained[k]) != trained[k]:
+            print(f"note: {k} = {trained[k]!r} as the model was trained (not {kwargs[k]!r})")
+        if k in trained:
+            kwargs[k] = trained[k]
+
+
 def make_policy(name: str, env: gym.Env, *, iterations: int = 5000, seed: int = 0) -> Policy:
     """A reference policy by name (see :data:`POLICY_NAMES`): ``mcts-homotopic`` and
     ``mcts-metric`` (the paper's planner with either gain, ``iterations`` per replanning),
@@ -235,6 +246,60 @@ def make_policy(name: str, env: gym.Env, *, iterations: int = 5000, seed: int = 
     if name == "random":
         return RandomPolicy(env, seed=seed)
     raise InvalidArgumentError(f"unknown policy {name!r}; known: {', '.join(POLICY_NAMES)}")
+
+
+class SB3PolicyFactory:
+    """Builds :class:`SB3Policy` on an env from a model file (picklable, for Ray workers)."""
+
+    def __init__(
+        self, path: str | os.PathLike[str], deterministic: bool = True, torch_threads: int | None = 1
+    ) -> None:
+        self.path, self.deterministic, self.torch_threads = Path(path), deterministic, torch_threads
+        self.model, self.algo = load_model(self.path)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k != "model"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.model = None
+
+    def __call__(self, env: gym.Env) -> Policy:
+        if self.torch_threads is not None:
+            import torch
+
+            torch.set_num_threads(int(self.torch_threads))
+        if self.model is None:
+            self.model, _ = load_model(self.path)
+        norm = _obs_normalizer(self.path, env)
+        return SB3Policy(env, self.model, deterministic=self.deterministic, normalize=norm)
+
+
+class RLlibPolicyFactory:
+    """Builds :class:`hig_env.rllib.RLlibPolicy` on an env from an RLlib checkpoint; the loaded
+    module is pickled with the factory (so Ray ships it through the object store)."""
+
+    def __init__(
+        self, path: str | os.PathLike[str], deterministic: bool = True, torch_threads: int | None = 1
+    ) -> None:
+        from . import rllib
+
+        self.module = rllib.load_rl_module(path)
+        saved = rllib.checkpoint_env_config(path)
+        self.algo = f"rllib-{saved.get('algo', 'policy')}"
+        self.env_kwargs = {
+            k: v for k, v in (saved.get("env_config") or {}).items() if k in SPACE_KWARGS
+        }
+        self.deterministic, self.torch_threads = deterministic, torch_threads
+
+    def __call__(self, env: gym.Env) -> Policy:
+        from . import rllib
+
+        if self.torch_threads is not None:
+            import torch
+
+            torch.set_num_threads(int(self.torch_threads))
+        return rllib.RLlibPolicy(env, self.module, deterministic=self.deterministic)
 
 
 # -- running episodes -------------------------------------------------------------------------
@@ -434,6 +499,9 @@ def run_bench(
     deterministic: bool = True,
     model_first: bool = False,
     torch_threads: int | None = 1,
+    rllib_checkpoint: str | os.PathLike[str] | None = None,
+    ray: str | bool | None = None,
+    ray_workers: int | None = None,
 ) -> BenchResult:
     """Run the policies (and the model, if given) on the same test episodes of ``env_id``.
 
@@ -441,35 +509,35 @@ def run_bench(
     the spaces (:data:`SPACE_KWARGS`) are the ones it was trained with, where known. Returns
     the per-episode records (the model's first with ``model_first``). ``torch_threads`` sets
     torch's thread count when a model is given (one thread is several times faster for these
-    small networks on a busy machine; None leaves it).
+    small networks on a busy machine; None leaves it). ``rllib_checkpoint`` adds a trained
+    RLlib policy (an ``Algorithm.save_to_path`` folder) like ``model``. ``ray`` runs the
+    episodes as Ray tasks (:mod:`hig_env.ray_bench`): an address, or True for a local cluster
+    (``ray_workers`` tasks at once, default all its CPUs); the records are the local run's.
     """
     kwargs = dict(env_kwargs or {})
+    learned: list[tuple[str, Callable[[gym.Env], Policy]]] = []
     if model is not None:
-        trained = model_env_kwargs(model)
-        for k in SPACE_KWARGS:
-            if k in trained and kwargs.get(k, trained[k]) != trained[k]:
-                print(f"note: {k} = {trained[k]!r} as the model was trained (not {kwargs[k]!r})")
-            if k in trained:
-                kwargs[k] = trained[k]
+        sb3 = SB3PolicyFactory(model, deterministic=deterministic, torch_threads=torch_threads)
+        learned.append((sb3.algo, sb3))
+        _train_kwargs(kwargs, model_env_kwargs(model))
+    if rllib_checkpoint is not None:
+        rl = RLlibPolicyFactory(
+            rllib_checkpoint, deterministic=deterministic, torch_threads=torch_threads
+        )
+        learned.append((rl.algo, rl))
+        _train_kwargs(kwargs, rl.env_kwargs)
     env = make_env(env_id, **kwargs)
     base = env.unwrapped
     n_traj = int(base.model.n_trajectories)
     plan = episode_plan(n_traj if episodes is None else int(episodes), n_traj, seed)
-    built: list[tuple[str, Policy]] = [
-        (name, make_policy(name, env, iterations=iterations, seed=seed)) for name in policies
+    built: list[tuple[str, Callable[[gym.Env], Policy]]] = [
+        (name, functools.partial(make_policy, name, iterations=iterations, seed=seed))
+        for name in policies
     ]
-    if model is not None:
-        if torch_threads is not None:
-            import torch
-
-            torch.set_num_threads(int(torch_threads))
-        loaded, algo = load_model(model)
-        norm = _obs_normalizer(Path(model), env)
-        learned = (algo, SB3Policy(env, loaded, deterministic=deterministic, normalize=norm))
-        if model_first:
-            built.insert(0, learned)
-        else:
-            built.append(learned)
+    unknown = [n for n in policies if n not in POLICY_NAMES]  # fail here, not in a worker
+    if unknown:
+        raise InvalidArgumentError(f"unknown policy {unknown[0]!r}; known: {', '.join(POLICY_NAMES)}")
+    built = learned + built if model_first else built + learned
     if not built:
         raise InvalidArgumentError("no policies to run")
     names = [n for n, _ in built]
@@ -482,10 +550,19 @@ def run_bench(
 
         bar = tqdm(total=len(plan) * len(built), unit="ep", desc=env_id, dynamic_ncols=True)
     try:
-        for name, pol in built:
-            if bar is not None:
-                bar.set_postfix_str(name)
-            records[name] = run_policy(env, pol, name, plan, bar)
+        if ray is not None and ray is not False:
+            from .ray_bench import RayEpisodeRunner, env_payload
+
+            runner = RayEpisodeRunner(None if ray is True else str(ray), workers=ray_workers)
+            payload = env_payload(env, env_id, kwargs)
+            for name, factory in built:
+                runner.submit(payload, name, factory, plan)
+            records = runner.collect(bar)
+        else:
+            for name, factory in built:
+                if bar is not None:
+                    bar.set_postfix_str(name)
+                records[name] = run_policy(env, factory(env), name, plan, bar)
     finally:
         if bar is not None:
             bar.close()
@@ -799,6 +876,23 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help=f"comma-separated, from {', '.join(POLICY_NAMES)} (default %(default)s)",
     )
     p.add_argument("--model", default=None, help="a trained SB3 model zip to add")
+    p.add_argument(
+        "--rllib-checkpoint",
+        default=None,
+        metavar="PATH",
+        help="a trained RLlib policy to add (an Algorithm.save_to_path folder)",
+    )
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const=True,
+        default=None,
+        metavar="ADDR",
+        help="run the episodes as Ray tasks on the cluster at ADDR (no ADDR: a local cluster)",
+    )
+    p.add_argument(
+        "--ray-workers", type=int, default=None, help="Ray tasks at once (default: all CPUs)"
+    )
     p.add_argument("--out", default=None, help="output folder (default hig-bench/<env>-<time>)")
     p.add_argument("--seed", type=int, default=0, help="seed of episode 0 (default 0)")
     p.add_argument("--iterations", type=int, default=5000, help="MCTS iterations per replanning")
@@ -841,6 +935,9 @@ def main(args: argparse.Namespace) -> int:
         model=args.model,
         env_kwargs=env_kwargs_from(args),
         progress=not args.no_progress,
+        rllib_checkpoint=args.rllib_checkpoint,
+        ray=args.ray,
+        ray_workers=args.ray_workers,
     )
     out = Path(args.out) if args.out else default_out_dir(args.env)
     files = write_records(result, out)

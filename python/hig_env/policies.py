@@ -64,12 +64,21 @@ class Policy:
 
 
 class RandomPolicy(Policy):
-    """Uniformly random actions from a private copy of the action space (seeded)."""
+    """Uniformly random actions from a private copy of the action space. With a ``seed``, the
+    space is reseeded at every :meth:`reset` from ``(seed, the env's episode seed)``, so an
+    episode's actions depend on that episode alone (and episodes can run in any order or
+    process); without one it draws from fresh OS entropy."""
 
     def __init__(self, env: gym.Env, seed: int | None = None) -> None:
         super().__init__(env)
         self.space = copy.deepcopy(env.action_space)
+        self.seed = seed
         self.space.seed(seed)
+
+    def reset(self) -> None:
+        if self.seed is not None:
+            ss = np.random.SeedSequence([int(self.seed), int(self.core.episode_seed)])
+            self.space.seed(int(ss.generate_state(1, np.uint64)[0]))
 
     def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
         return self.space.sample()

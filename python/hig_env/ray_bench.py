@@ -1,0 +1,222 @@
+"""Benchmark episodes as Ray tasks: ``python -m hig_env bench --ray [ADDR]``.
+
+The benchmark's episodes are independent: episode ``i`` is ``env.reset(seed=seed + i,
+options={"trajectory": i % N})`` and every policy's choices within an episode are a function of
+that episode alone (the env's draws of the seed and the time step, MCTS's of ``(seed, t)``, the
+random policy's of the episode seed). So they can run anywhere, in any order, and give the
+records of the local run bit for bit (all but the measured ``wall_time``).
+
+:class:`RayEpisodeRunner` connects to a cluster (``ray.init(address=...)``) or starts a local
+one, ships each env's fitted model file once through the object store (a node that does not
+have it in its model cache gets it written there, so every node plays the same model), and
+runs each policy's episodes in a few tasks per worker CPU (``tasks_per_worker``, interleaved
+episodes ``plan[k::n_tasks]`` so the tasks cost about the same); each worker process builds an
+env once and reuses it for every task of the same env. The records come back in plan order.
+
+Data: synthetic data is generated on the node itself (deterministically); real data must be
+readable at the same ``data_dir`` (or ``$HIG_ENV_DATA``) on every node.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from .errors import InvalidArgumentError
+
+__all__ = ["EnvPayload", "RayEpisodeRunner", "connect", "env_payload"]
+
+#: A picklable callable building a policy on an env (shipped to the workers).
+PolicyFactory = Callable[[gym.Env], Any]
+
+
+@dataclass(frozen=True)
+class EnvPayload:
+    """What a worker needs to build the driver's env: the id, the keyword arguments and the
+    fitted model file (path relative to the model cache, and its bytes; None when the driver's
+    env has no cached model file)."""
+
+    env_id: str
+    env_kwargs: dict[str, Any]
+    model_file: tuple[str, bytes] | None
+
+    def key(self) -> str:
+        h = hashlib.sha256(self.env_id.encode())
+        h.update(json.dumps(self.env_kwargs, sort_keys=True, default=str).encode())
+        if self.model_file is not None:
+            h.update(self.model_file[0].encode())
+            h.update(hashlib.sha256(self.model_file[1]).digest())
+        return h.hexdigest()
+
+
+def env_payload(env: gym.Env, env_id: str, env_kwargs: dict[str, Any]) -> EnvPayload:
+    """The payload of a tracking env made with ``gymnasium.make(env_id, split="test",
+    **env_kwargs)`` (as :func:`hig_env.bench.make_env` does)."""
+    from .envs import _build
+
+    s = env.unwrapped.settings
+    path = _build.model_path(s, _build.load_split(s, "train"))
+    model_file = None
+    if path.is_file():
+        model_file = (os.fspath(path.relative_to(_build.cache_dir())), path.read_bytes())
+    return EnvPayload(env_id, dict(env_kwargs), model_file)
+
+
+def _install_model(model_file: tuple[str, bytes]) -> Path:
+    """Write the shipped model file into this node's model cache unless it is there already
+    (atomically: a temporary file renamed)."""
+    from .envs import _build
+
+    rel, data = model_file
+    dest = _build.cache_dir() / rel
+    if dest.is_file() and dest.stat().st_size == len(data) and dest.read_bytes() == data:
+        return dest
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
+    tmp.write_bytes(data)
+    os.replace(tmp, dest)
+    return dest
+
+
+#: Envs built in this worker process, by payload key.
+_ENVS: dict[str, gym.Env] = {}
+
+
+def _worker_env(payload: EnvPayload) -> gym.Env:
+    key = payload.key()
+    env = _ENVS.get(key)
+    if env is None:
+        from . import bench
+        from .envs import _build
+
+        if payload.model_file is not None:
+            dest = _install_model(payload.model_file)
+        env = bench.make_env(payload.env_id, **payload.env_kwargs)
+        if payload.model_file is not None:
+            s = env.unwrapped.settings
+            here = _build.model_path(s, _build.load_split(s, "train"))
+            if here != dest:
+                raise InvalidArgumentError(
+                    f"the training data of {payload.env_id} on this node differ from the "
+                    f"driver's (model cache key {here.name} instead of {dest.name}): give every "
+                    "node the same data_dir"
+                )
+        _ENVS[key] = env
+    return env
+
+
+def _run_chunk(
+    payload: EnvPayload,
+    factory: PolicyFactory,
+    name: str,
+    chunk: list[tuple[int, int, int]],
+) -> list[Any]:
+    """One task: the planned episodes ``chunk`` of the policy ``factory(env)``."""
+    from . import bench
+
+    env = _worker_env(payload)
+    return bench.run_policy(env, factory(env), name, chunk)
+
+
+def connect(address: str | None = None, num_cpus: int | None = None) -> dict[str, Any]:
+    """Connect to the Ray cluster at ``address`` (``"auto"``, ``"HOST:PORT"`` or
+    ``"ray://HOST:PORT"``), or start a local one with ``num_cpus`` CPUs (default: all) when
+    ``address`` is None; returns the cluster's resources. Already connected: keeps it."""
+    import ray
+
+    if not ray.is_initialized():
+        if address:
+            ray.init(address=address, log_to_driver=False)
+        else:
+            ray.init(num_cpus=num_cpus, include_dashboard=False, log_to_driver=False)
+    return dict(ray.cluster_resources())
+
+
+class RayEpisodeRunner:
+    """Runs benchmark episodes as Ray tasks (see the module docstring).
+
+    ``workers``: how many tasks run at once (default: the cluster's CPUs);
+    ``tasks_per_worker``: tasks per worker for each policy's episodes. :meth:`submit` queues
+    a policy's episodes, :meth:`collect` waits for all of them.
+    """
+
+    def __init__(
+        self,
+        address: str | None = None,
+        workers: int | None = None,
+        tasks_per_worker: int = 4,
+        num_cpus: int | None = None,
+    ) -> None:
+        import ray
+
+        if workers is not None and workers < 1:
+            raise InvalidArgumentError(f"workers must be >= 1, got {workers}")
+        if tasks_per_worker < 1:
+            raise InvalidArgumentError(f"tasks_per_worker must be >= 1, got {tasks_per_worker}")
+        resources = connect(address, num_cpus=num_cpus if num_cpus is not None else workers)
+        cpus = int(resources.get("CPU", 1))
+        self.workers = int(workers) if workers is not None else max(1, cpus)
+        self.tasks_per_worker = int(tasks_per_worker)
+        self._ray = ray
+        # At most ``workers`` tasks at once: each task asks for cpus / workers CPUs.
+        self._task = ray.remote(num_cpus=max(cpus, 1) / self.workers)(_run_chunk)
+        self._payloads: dict[int, tuple[Any, EnvPayload]] = {}
+        self._pending: list[tuple[Any, Any, int]] = []
+        self.submitted = 0
+
+    def _payload_ref(self, payload: EnvPayload) -> Any:
+        """The payload in the object store, put there once (kept with the payload, so its
+        ``id`` is not reused while the runner lives)."""
+        hit = self._payloads.get(id(payload))
+        if hit is None:
+            hit = (self._ray.put(payload), payload)
+            self._payloads[id(payload)] = hit
+        return hit[0]
+
+    def submit(
+        self,
+        payload: EnvPayload,
+        name: str,
+        factory: PolicyFactory,
+        plan: Sequence[tuple[int, int, int]],
+        key: Any = None,
+    ) -> None:
+        """Queue the episodes ``plan`` of the policy ``factory`` (named ``name``) on the env of
+        ``payload``; their records are collected under ``key`` (default ``name``)."""
+        plan = list(plan)
+        n_tasks = max(1, min(len(plan), self.workers * self.tasks_per_worker))
+        env_ref = self._payload_ref(payload)
+        fac_ref = self._ray.put(factory)
+        for k in range(n_tasks):
+            chunk = plan[k::n_tasks]
+            ref = self._task.remote(env_ref, fac_ref, name, chunk)
+            self._pending.append((ref, name if key is None else key, len(chunk)))
+        self.submitted += len(plan)
+
+    def collect(self, progress: Any = None) -> dict[Any, list[Any]]:
+        """Wait for every queued task; the records under each key, in episode order.
+        ``progress`` (a tqdm bar or None) is advanced by each finished task's episodes."""
+        ray = self._ray
+        pending = {p[0]: p for p in self._pending}
+        self._pending = []
+        out: dict[Any, list[Any]] = {}
+        for _, key, _ in pending.values():
+            out.setdefault(key, [])
+        remaining = list(pending)
+        while remaining:
+            done, remaining = ray.wait(remaining, num_returns=1)
+            for ref in done:
+                _, key, n = pending[ref]
+                out[key].extend(ray.get(ref))
+                if progress is not None:
+                    progress.update(n)
+        for key in out:
+            out[key].sort(key=lambda r: r.episode)
+        return out
