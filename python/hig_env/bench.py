@@ -252,7 +252,10 @@ class SB3PolicyFactory:
     """Builds :class:`SB3Policy` on an env from a model file (picklable, for Ray workers)."""
 
     def __init__(
-        self, path: str | os.PathLike[str], deterministic: bool = True, torch_threads: int | None = 1
+        self,
+        path: str | os.PathLike[str],
+        deterministic: bool = True,
+        torch_threads: int | None = 1,
     ) -> None:
         self.path, self.deterministic, self.torch_threads = Path(path), deterministic, torch_threads
         self.model, self.algo = load_model(self.path)
@@ -280,7 +283,10 @@ class RLlibPolicyFactory:
     module is pickled with the factory (so Ray ships it through the object store)."""
 
     def __init__(
-        self, path: str | os.PathLike[str], deterministic: bool = True, torch_threads: int | None = 1
+        self,
+        path: str | os.PathLike[str],
+        deterministic: bool = True,
+        torch_threads: int | None = 1,
     ) -> None:
         from . import rllib
 
@@ -536,7 +542,8 @@ def run_bench(
     ]
     unknown = [n for n in policies if n not in POLICY_NAMES]  # fail here, not in a worker
     if unknown:
-        raise InvalidArgumentError(f"unknown policy {unknown[0]!r}; known: {', '.join(POLICY_NAMES)}")
+        known = ", ".join(POLICY_NAMES)
+        raise InvalidArgumentError(f"unknown policy {unknown[0]!r}; known: {known}")
     built = learned + built if model_first else built + learned
     if not built:
         raise InvalidArgumentError("no policies to run")
