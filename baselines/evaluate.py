@@ -1,6 +1,9 @@
-"""Evaluate a trained stable-baselines3 model against MCTS and random on the same test episodes.
+"""Evaluate a trained stable-baselines3 model or RLlib policy against MCTS and random on the
+same test episodes.
 
     python baselines/evaluate.py --model runs/ppo-sim3/final_model.zip \\
+        --env HomotopicTracking-Sim3-v0 --episodes 48 --seed 0
+    python baselines/evaluate.py --rllib-checkpoint runs/rllib-ppo-sim3/checkpoint \\
         --env HomotopicTracking-Sim3-v0 --episodes 48 --seed 0
 
 The model (PPO, A2C, DQN or MaskablePPO; the algorithm is found by loading) and the reference
@@ -9,7 +12,8 @@ exactly as ``python -m hig_env bench --model ...`` does (this script is that ben
 the model required and the learned policy listed first). The env takes all the arguments the
 model was trained with (``config.yml`` next to the model, written by ``train.py``: the same
 measurement cost too, so the returns compare) unless ``--env-kwargs`` overrides them;
-``--out`` also writes the benchmark's plots.
+an RLlib checkpoint (``baselines/rllib_train.py``'s ``checkpoint/``) brings its env arguments
+in ``hig_env_config.json``. ``--out`` also writes the benchmark's plots.
 """
 
 from __future__ import annotations
@@ -27,7 +31,7 @@ DEFAULT_POLICIES = ("mcts-homotopic", "mcts-metric", "random")
 
 
 def evaluate(
-    model: str,
+    model: str | None,
     env_id: str,
     episodes: int | None = None,
     seed: int = 0,
@@ -37,9 +41,19 @@ def evaluate(
     out: str | None = None,
     progress: bool = True,
     deterministic: bool = True,
+    rllib_checkpoint: str | None = None,
 ) -> bench.BenchResult:
-    """Run the model and ``policies`` on the same test episodes; print the bench table."""
-    kw = {**bench.model_env_kwargs(model), **(env_kwargs or {})}
+    """Run the model (an SB3 zip, or the RLlib checkpoint) and ``policies`` on the same test
+    episodes; print the bench table."""
+    if (model is None) == (rllib_checkpoint is None):
+        raise SystemExit("give exactly one of --model and --rllib-checkpoint")
+    if model is not None:
+        trained = bench.model_env_kwargs(model)
+    else:
+        from hig_env import rllib
+
+        trained = rllib.trained_env_kwargs(rllib_checkpoint)
+    kw = {**trained, **(env_kwargs or {})}
     result = bench.run_bench(
         env_id,
         policies=list(policies),
@@ -51,12 +65,13 @@ def evaluate(
         progress=progress,
         deterministic=deterministic,
         model_first=True,
+        rllib_checkpoint=rllib_checkpoint,
     )
     n = len(next(iter(result.records.values())))
     print(
         f"\n{env_id}: {n} test episodes ({result.n_trajectories} test trajectories, "
         f"{result.data_source} data), seeds {seed}..{seed + n - 1}, env {kw or 'defaults'}, "
-        f"model {model}\n"
+        f"model {model or rllib_checkpoint}\n"
     )
     print(result.table())
     if out is not None:
@@ -67,7 +82,8 @@ def evaluate(
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--model", required=True, help="SB3 model zip")
+    p.add_argument("--model", default=None, help="SB3 model zip")
+    p.add_argument("--rllib-checkpoint", default=None, help="RLlib checkpoint folder")
     p.add_argument("--env", default=bench.DEFAULT_ENV, help="env id")
     p.add_argument("--episodes", type=int, default=None, help="default: every test trajectory")
     p.add_argument("--seed", type=int, default=0)
@@ -93,6 +109,7 @@ def main(argv: list[str] | None = None) -> int:
         out=a.out,
         progress=not a.no_progress,
         deterministic=not a.stochastic,
+        rllib_checkpoint=a.rllib_checkpoint,
     )
     return 0
 

@@ -9,7 +9,9 @@ travel straight to the first node, sense at its time, update, replan; 5000 itera
 replanning, node threshold 0.8). ``--runner experiment`` (the default where present) runs it
 with :func:`hig_env.run_experiment`; ``--runner env`` drives the env with
 :class:`hig_env.MCTSPolicy` (``action_mode="continuous"``, so the robot travels to each node
-in a straight line; episode ``i`` has reset seed ``seed + i``, trajectory ``i mod N``).
+in a straight line; episode ``i`` has reset seed ``seed + i``, trajectory ``i mod N``);
+``--ray [ADDR]`` runs those episodes as Ray tasks on a cluster (a local one without ADDR;
+see ``docs/SCALING.md``), with the same rows.
 
 With ``--data-dir``, ATC and THÖR use the real data there and are also run on the built-in
 synthetic data; the simulated scenes always use the synthetic generator (the Implicit-Crowds
@@ -82,43 +84,66 @@ def run_env(
     max_episodes: int | None = None,
     scenes: tuple[str, ...] = SCENES,
     repeats: int = 1,
+    ray: str | bool | None = None,
 ) -> list[dict[str, Any]]:
     """One row per (scene, data source, empty class in or out, planner), driving the env with
     :class:`hig_env.MCTSPolicy` (continuous actions). Every test trajectory is tracked
     ``repeats`` times (episode i: reset seed ``seed + i``, trajectory ``i mod N``), at most
-    ``max_episodes`` episodes per scene."""
+    ``max_episodes`` episodes per scene. ``ray``: the episodes as Ray tasks on the cluster at
+    that address (True: a local one), with the same rows."""
+    import functools
+
     envs = []
     for scene, src, empty in _cases(scenes, data_dir):
         kw: dict[str, Any] = {"action_mode": "continuous", "include_empty": empty}
         if src is not None:
             kw["data_dir"] = src
-        env = bench.make_env(f"HomotopicTracking-{scene}-v0", **kw)
+        env_id = f"HomotopicTracking-{scene}-v0"
+        env = bench.make_env(env_id, **kw)
         n = int(env.unwrapped.model.n_trajectories) * repeats
-        envs.append((scene, empty, env, n if max_episodes is None else min(n, max_episodes)))
+        n = n if max_episodes is None else min(n, max_episodes)
+        plan = bench.episode_plan(n, int(env.unwrapped.model.n_trajectories), seed)
+        envs.append((scene, empty, env_id, kw, env, plan))
     from tqdm.auto import tqdm
 
-    total = sum(len(PLANNERS) * n for *_, n in envs)
-    rows = []
+    total = sum(len(PLANNERS) * len(plan) for *_, plan in envs)
+    records: dict[tuple[int, str], list[bench.EpisodeRecord]] = {}
     with tqdm(total=total, unit="ep", desc="paper reproduction", dynamic_ncols=True) as bar:
-        for scene, empty, env, n in envs:
-            base = env.unwrapped
-            plan = bench.episode_plan(n, int(base.model.n_trajectories), seed)
-            for label, name in PLANNERS:
-                bar.set_postfix_str(f"{scene} {'with ()' if empty else 'no ()'} {label}")
-                policy = bench.make_policy(name, env, iterations=iterations, seed=seed)
-                recs = bench.run_policy(env, policy, name, plan, bar)
-                s = bench.summarize(name, recs)
-                right = [r.map_signature == r.true_signature for r in recs]
-                s.update(
-                    scene=scene,
-                    source=str(base.data_source),
-                    include_empty=empty,
-                    planner=label,
-                    n_test=int(base.model.n_trajectories),
-                    n_classes=len(base.model.class_names),
-                    class_accuracy_pct=100.0 * sum(right) / len(right),
-                )
-                rows.append(s)
+        if ray is not None and ray is not False:
+            from hig_env.ray_bench import RayEpisodeRunner, env_payload
+
+            runner = RayEpisodeRunner(None if ray is True else str(ray))
+            for k, (_, _, env_id, kw, env, plan) in enumerate(envs):
+                payload = env_payload(env, env_id, kw)
+                for _, name in PLANNERS:
+                    factory = functools.partial(
+                        bench.make_policy, name, iterations=iterations, seed=seed
+                    )
+                    runner.submit(payload, name, factory, plan, key=(k, name))
+            records = runner.collect(bar)
+        else:
+            for k, (scene, empty, _, _, env, plan) in enumerate(envs):
+                for label, name in PLANNERS:
+                    bar.set_postfix_str(f"{scene} {'with ()' if empty else 'no ()'} {label}")
+                    policy = bench.make_policy(name, env, iterations=iterations, seed=seed)
+                    records[(k, name)] = bench.run_policy(env, policy, name, plan, bar)
+    rows = []
+    for k, (scene, empty, _, _, env, _) in enumerate(envs):
+        base = env.unwrapped
+        for label, name in PLANNERS:
+            recs = records[(k, name)]
+            s = bench.summarize(name, recs)
+            right = [r.map_signature == r.true_signature for r in recs]
+            s.update(
+                scene=scene,
+                source=str(base.data_source),
+                include_empty=empty,
+                planner=label,
+                n_test=int(base.model.n_trajectories),
+                n_classes=len(base.model.class_names),
+                class_accuracy_pct=100.0 * sum(right) / len(right),
+            )
+            rows.append(s)
     return rows
 
 
@@ -364,10 +389,27 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--runner",
         choices=tuple(RUNNERS),
-        default="experiment" if hasattr(hig_env, "run_experiment") else "env",
-        help="hig_env.run_experiment (default where present) or MCTSPolicy through the env",
+        default=None,
+        help="hig_env.run_experiment (default where present, and without --ray) or "
+        "MCTSPolicy through the env",
+    )
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const=True,
+        default=None,
+        metavar="ADDR",
+        help="the env runner's episodes as Ray tasks on the cluster at ADDR (no ADDR: local)",
     )
     a = p.parse_args(argv)
+    if a.runner is None:
+        with_experiment = a.ray is None and hasattr(hig_env, "run_experiment")
+        a.runner = "experiment" if with_experiment else "env"
+    extra: dict[str, Any] = {}
+    if a.ray is not None:
+        if a.runner != "env":
+            p.error("--ray runs the env runner's episodes as tasks: use it with --runner env")
+        extra["ray"] = a.ray
     t0 = time.perf_counter()
     rows = RUNNERS[a.runner](
         a.data_dir,
@@ -376,6 +418,7 @@ def main(argv: list[str] | None = None) -> int:
         max_episodes=a.max_episodes,
         repeats=a.repeats,
         scenes=tuple(s.strip() for s in a.scenes.split(",") if s.strip()),
+        **extra,
     )
     meta = {
         "command": " ".join(

@@ -293,9 +293,7 @@ class RLlibPolicyFactory:
         self.module = rllib.load_rl_module(path)
         saved = rllib.checkpoint_env_config(path)
         self.algo = f"rllib-{saved.get('algo', 'policy')}"
-        self.env_kwargs = {
-            k: v for k, v in (saved.get("env_config") or {}).items() if k in SPACE_KWARGS
-        }
+        self.env_kwargs = rllib.trained_env_kwargs(path)
         self.deterministic, self.torch_threads = deterministic, torch_threads
 
     def __call__(self, env: gym.Env) -> Policy:

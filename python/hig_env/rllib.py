@@ -50,11 +50,15 @@ __all__ = [
     "ENV_CONFIG_FILE",
     "FlatObservation",
     "RLlibPolicy",
+    "checkpoint_env_config",
+    "env_kwargs_of",
     "flat_layout",
     "load_rl_module",
+    "log_episode_metrics",
     "make_env",
     "register",
     "rl_module_path",
+    "trained_env_kwargs",
 ]
 
 #: Keys of ``env_config`` that are not env arguments.
@@ -133,7 +137,7 @@ def make_env(env_id: str, env_config: Mapping[str, Any] | None = None) -> gym.En
     or a dict; ``action_mask`` is the wrapper's). The synthetic-data warning is not repeated in
     every env runner."""
     cfg = dict(env_config or {})
-    mask = cfg.pop("action_mask", False)
+    mask = cfg.pop(_WRAPPER_KEYS[0], False)
     if not isinstance(mask, bool):
         raise InvalidArgumentError(f"env_config['action_mask'] must be a bool, got {mask!r}")
     cfg.setdefault("split", "train")
@@ -164,6 +168,19 @@ def register() -> list[str]:
     return list(ENV_IDS)
 
 
+def log_episode_metrics(*, episode: Any, metrics_logger: Any = None, **_: Any) -> None:
+    """RLlib ``on_episode_end`` callback (``config.callbacks(on_episode_end=...)``): logs the
+    env's end-of-episode metrics ``success``, ``n_measurements`` and ``ade`` (from the last
+    ``info``) as means over the last 100 episodes, beside RLlib's ``episode_return_mean``
+    (in ``result["env_runners"]``)."""
+    if metrics_logger is None:
+        return
+    info = episode.get_infos(-1)
+    for key in ("success", "n_measurements", "ade"):
+        if key in info:
+            metrics_logger.log_value(key, float(info[key]), reduce="mean", window=100)
+
+
 # -- trained policies -------------------------------------------------------------------------
 
 
@@ -187,18 +204,28 @@ def load_rl_module(checkpoint: str | os.PathLike[str]) -> Any:
     inference mode."""
     from ray.rllib.core.rl_module.rl_module import RLModule
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", DeprecationWarning)
-        module = RLModule.from_checkpoint(os.fspath(rl_module_path(checkpoint)))
+    module = RLModule.from_checkpoint(os.fspath(rl_module_path(checkpoint)))
     module.eval()
     return module
 
 
 def checkpoint_env_config(checkpoint: str | os.PathLike[str]) -> dict[str, Any]:
-    """``{"env_id": ..., "env_config": {...}}`` saved with the checkpoint (see
+    """``{"env_id": ..., "algo": ..., "env_config": {...}}`` saved with the checkpoint (see
     :data:`ENV_CONFIG_FILE`), or {} without that file."""
     f = Path(checkpoint) / ENV_CONFIG_FILE
     return json.loads(f.read_text()) if f.is_file() else {}
+
+
+def env_kwargs_of(env_config: Mapping[str, Any]) -> dict[str, Any]:
+    """The env's own keyword arguments in an ``env_config`` (without the wrapper's
+    ``action_mask`` and without ``split``)."""
+    return {k: v for k, v in env_config.items() if k not in (*_WRAPPER_KEYS, "split")}
+
+
+def trained_env_kwargs(checkpoint: str | os.PathLike[str]) -> dict[str, Any]:
+    """The env arguments a checkpoint was trained with (:func:`env_kwargs_of` its saved
+    ``env_config``), or {} when it was not saved."""
+    return env_kwargs_of(checkpoint_env_config(checkpoint).get("env_config") or {})
 
 
 class RLlibPolicy(Policy):
