@@ -6,7 +6,9 @@ test trajectories, so each policy sees the same trajectory and, because every ra
 an episode is a function of the episode seed and the time step, the same measurement noise
 and detection outcomes wherever it senses at the same time and place. Policies act through
 the env's own action interface (:mod:`hig_env.policies`); a trained stable-baselines3 model
-(PPO, A2C, DQN or MaskablePPO) plays through :class:`SB3Policy`.
+(PPO, A2C, DQN or MaskablePPO) plays through :class:`SB3Policy`, a trained RLlib policy (a
+checkpoint) through :class:`hig_env.rllib.RLlibPolicy`. Because the episodes are independent,
+``--ray`` runs them as Ray tasks (:mod:`hig_env.ray_bench`) with the same records.
 
 The metrics are the ones the env reports in the final step's ``info`` (SPEC section 8):
 ``success`` (a detection after t = 0), ``n_measurements`` (t = 0 included), ``ade`` (mean over
