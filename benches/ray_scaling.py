@@ -6,17 +6,22 @@
 Prints, with the machine's load average and free parallel capacity (as ``env_steps.py``):
 
 * ``local``: ``hig_env.bench.run_bench`` of ``--episodes`` episodes of ``--policy`` in this
-  process (env built and warmed up first, so only the episodes are timed), with the mean cost
-  per episode and per env step;
-* ``ray, W workers``: the same episodes as Ray tasks (:mod:`hig_env.ray_bench`) on a running
-  cluster (``--address``; without it a local one with max(``--workers``) CPUs is started
-  first and not timed); the first run after connecting includes each worker's env build, the
-  second ("warm") is the steady state. Each row gives the wall time, its ratio to the local
-  run, the episodes' own summed time in the workers and the overhead beyond
-  ``summed / W``; the records are checked to equal the local ones (all but the wall time);
-* ``rllib sampling``: env steps per second of ``EnvRunnerGroup`` sampling with
-  ``--rllib-runners`` env runners (PPO's default RLModule, flat observation), timed over
-  ``--rllib-steps`` steps per runner after a warm-up, beside the single env in this process.
+  process;
+* ``ray, W workers``: the same episodes as Ray tasks (:mod:`hig_env.ray_bench`), at most W at
+  once, on a running cluster (``--address``; without it a local one with max(``--workers``)
+  CPUs is started first, not timed).
+
+Each configuration runs once untimed (env built, model cached, worker processes up), then
+``--repeats`` times in turn. Each row: the median wall time of the whole ``run_bench`` call
+(env construction in the driver included), the median ratio to the local run of the same
+round, the mean cost of one episode (the episodes' own wall times) and the overhead beyond
+``summed episode time / W``. The records are checked to equal the local ones (all fields but
+the wall time).
+
+``rllib sampling``: env steps per second of ``EnvRunnerGroup`` sampling with
+``--rllib-runners`` env runners (PPO's default RLModule, flat observation, ``n`` envs per
+runner for each ``--rllib-envs-per-runner``), timed over ``--rllib-steps`` steps per runner
+after a warm-up, beside the flat-observation env stepped in this process.
 """
 
 from __future__ import annotations
@@ -55,35 +60,50 @@ def bench_rows(args: argparse.Namespace) -> None:
         iterations=args.iterations,
         progress=False,
     )
-    bench.run_bench(args.env, **{**kw, "episodes": 2})  # env built, model cached, warm
-    t0 = time.perf_counter()
-    local = bench.run_bench(args.env, **kw)
-    local_s = time.perf_counter() - t0
-    recs = local.records[args.policy]
-    steps = sum(int(local.env.unwrapped.model.t_len) - 1 for _ in recs)
-    per_ep = float(np.mean([r.wall_time for r in recs]))
-    print(f"{args.env}, {args.episodes} episodes of {args.policy}, {args.iterations} iterations")
-    print("| run | wall [s] | ratio to local | summed episode time [s] | overhead [s] |")
-    print("|---|---|---|---|---|")
-    print(f"| local, 1 process | {local_s:.2f} | 1.00 | {per_ep * len(recs):.2f} | - |")
     from hig_env.ray_bench import connect
 
+    local = bench.run_bench(args.env, **kw)  # env built, model cached, ground truth computed
+    recs = local.records[args.policy]
     connect(args.address, num_cpus=max(args.workers))
-    for w in args.workers:
-        for label in ("first", "warm"):
+    for w in args.workers:  # each worker process builds its env once
+        got = bench.run_bench(args.env, ray=args.address or True, ray_workers=w, **kw)
+        assert _same(recs, got.records[args.policy]), "the Ray records differ from the local ones"
+    runs = ["local", *args.workers]
+    wall: dict[Any, list[float]] = {r: [] for r in runs}
+    summed: dict[Any, list[float]] = {r: [] for r in runs}
+    for _ in range(args.repeats):  # taken in turn, so a change of load hits all alike
+        for r in runs:
+            extra = {} if r == "local" else {"ray": args.address or True, "ray_workers": r}
             t0 = time.perf_counter()
-            res = bench.run_bench(args.env, ray=args.address or True, ray_workers=w, **kw)
-            s = time.perf_counter() - t0
+            res = bench.run_bench(args.env, **kw, **extra)
+            wall[r].append(time.perf_counter() - t0)
             got = res.records[args.policy]
-            summed = float(sum(r.wall_time for r in got))
-            assert _same(recs, got), "the Ray records differ from the local ones"
-            print(
-                f"| ray, {w} worker{'s' if w > 1 else ''} ({label}) | {s:.2f} | "
-                f"{s / local_s:.2f} | {summed:.2f} | {s - summed / w:.2f} |"
-            )
+            summed[r].append(float(sum(x.wall_time for x in got)))
+            assert _same(recs, got), "the records differ from the first run's"
+    steps = (int(local.env.unwrapped.model.t_len) - 1) * len(recs)
+    med = {r: float(np.median(v)) for r, v in wall.items()}
     print(
-        f"local cost: {1e3 * per_ep:.2f} ms per episode, {1e6 * per_ep * len(recs) / steps:.0f} "
-        f"us per env step ({steps // len(recs)} steps per episode); records identical on Ray"
+        f"{args.env}, {args.episodes} episodes of {args.policy}, {args.iterations} iterations; "
+        f"median of {args.repeats} runs taken in turn (after a warm-up run of each)"
+    )
+    print(
+        "| run | wall [s] (min) | ratio to local | episode cost [ms] | overhead [s] |\n"
+        "|---|---|---|---|---|"
+    )
+    for r in runs:
+        w = 1 if r == "local" else int(r)
+        ratio = float(np.median(np.array(wall[r]) / np.array(wall["local"])))
+        cost = 1e3 * float(np.median(summed[r])) / len(recs)
+        over = float(np.median(np.array(wall[r]) - np.array(summed[r]) / w))
+        name = "local, 1 process" if r == "local" else f"ray, {w} worker{'s' if w > 1 else ''}"
+        print(
+            f"| {name} | {med[r]:.2f} ({min(wall[r]):.2f}) | {ratio:.2f} | {cost:.2f} | "
+            f"{over:.2f} |"
+        )
+    per_step = 1e6 * float(np.median(summed["local"])) / steps
+    print(
+        f"local: {per_step:.0f} us per env step ({steps // len(recs)} steps per episode); "
+        "records identical on Ray (all fields but the wall time)"
     )
 
 
@@ -91,36 +111,28 @@ def rllib_rows(args: argparse.Namespace) -> None:
     from ray.rllib.algorithms.ppo import PPOConfig
 
     hig_rllib.register()
-    config = (
-        PPOConfig()
-        .environment(args.env, env_config={})
-        .env_runners(num_env_runners=args.rllib_runners, rollout_fragment_length=200)
-    )
-    algo = config.build_algo()
-    group = algo.env_runner_group
-    n = args.rllib_steps
-
-    def sample(random_actions: bool) -> float:
-        group.foreach_env_runner(
-            lambda r: r.sample(num_timesteps=200, random_actions=random_actions),
-            local_env_runner=False,
+    r, n = args.rllib_runners, args.rllib_steps
+    rates = {}
+    for n_envs in args.rllib_envs_per_runner:
+        config = (
+            PPOConfig()
+            .environment(args.env, env_config={})
+            .env_runners(num_env_runners=r, num_envs_per_env_runner=n_envs)
         )
+        algo = config.build_algo()
+        group = algo.env_runner_group
+        group.foreach_env_runner(lambda e: e.sample(num_timesteps=200), local_env_runner=False)
         t0 = time.perf_counter()
         out = group.foreach_env_runner(
-            lambda r: sum(len(e) for e in r.sample(num_timesteps=n, random_actions=random_actions)),
-            local_env_runner=False,
+            lambda e: sum(len(x) for x in e.sample(num_timesteps=n)), local_env_runner=False
         )
-        return sum(out) / (time.perf_counter() - t0)
-
-    with_module = sample(False)
-    random_acts = sample(True)
-    algo.stop()
+        rates[n_envs] = sum(out) / (time.perf_counter() - t0)
+        algo.stop()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
         env = hig_rllib.make_env(args.env, {})
     env.reset(seed=0)
-    rng = np.random.default_rng(0)
-    acts = rng.integers(0, 18, 4096)
+    acts = np.random.default_rng(0).integers(0, 18, 4096)
     t0, k = time.perf_counter(), 0
     while time.perf_counter() - t0 < 2.0:
         _, _, term, trunc, _ = env.step(int(acts[k & 4095]))
@@ -128,12 +140,14 @@ def rllib_rows(args: argparse.Namespace) -> None:
         if term or trunc:
             env.reset()
     single = k / (time.perf_counter() - t0)
-    r = args.rllib_runners
     print(f"\nRLlib sampling, {args.env}, {r} env runners x {n} steps (after 200 warm-up)")
     print("| what | env steps/s |")
     print("|---|---|")
-    print(f"| RLlib, {r} env runners, PPO default RLModule | {with_module:,.0f} |")
-    print(f"| RLlib, {r} env runners, random actions | {random_acts:,.0f} |")
+    for n_envs, rate in rates.items():
+        print(
+            f"| RLlib, {r} env runners x {n_envs} env{'s' if n_envs > 1 else ''}, PPO's "
+            f"default RLModule | {rate:,.0f} |"
+        )
     print(f"| flat-observation env in this process, random actions | {single:,.0f} |")
 
 
@@ -141,17 +155,24 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--env", default=bench.DEFAULT_ENV)
     p.add_argument("--policy", default="mcts-metric")
-    p.add_argument("--episodes", type=int, default=200)
+    p.add_argument("--episodes", type=int, default=200, help="0: skip the bench rows")
     p.add_argument("--iterations", type=int, default=5000)
     p.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     p.add_argument("--address", default=None)
     p.add_argument("--rllib-runners", type=int, default=2, help="0: skip the RLlib rows")
-    p.add_argument("--rllib-steps", type=int, default=2000)
+    p.add_argument("--rllib-steps", type=int, default=2000, help="per env runner")
+    p.add_argument("--rllib-envs-per-runner", type=int, nargs="+", default=[1, 8])
+    p.add_argument("--repeats", type=int, default=3)
     args = p.parse_args()
     warnings.simplefilter("ignore", SyntheticDataWarning)
     print(f"load average {os.getloadavg()[0]:.2f}, cores {os.cpu_count()}")
     print(f"parallel capacity now: {parallel_capacity():.2f}x (2.00 = two free cores)")
-    bench_rows(args)
+    if args.episodes:
+        bench_rows(args)
+    else:
+        from hig_env.ray_bench import connect
+
+        connect(args.address, num_cpus=max(args.workers))
     if args.rllib_runners:
         rllib_rows(args)
     print(f"load average at the end {os.getloadavg()[0]:.2f}")

@@ -23,7 +23,7 @@ import hashlib
 import json
 import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -41,19 +41,20 @@ PolicyFactory = Callable[[gym.Env], Any]
 class EnvPayload:
     """What a worker needs to build the driver's env: the id, the keyword arguments and the
     fitted model file (path relative to the model cache, and its bytes; None when the driver's
-    env has no cached model file)."""
+    env has no cached model file). ``key`` identifies it (a hash of all three)."""
 
     env_id: str
     env_kwargs: dict[str, Any]
     model_file: tuple[str, bytes] | None
+    key: str = field(init=False)
 
-    def key(self) -> str:
+    def __post_init__(self) -> None:
         h = hashlib.sha256(self.env_id.encode())
         h.update(json.dumps(self.env_kwargs, sort_keys=True, default=str).encode())
         if self.model_file is not None:
             h.update(self.model_file[0].encode())
             h.update(hashlib.sha256(self.model_file[1]).digest())
-        return h.hexdigest()
+        object.__setattr__(self, "key", h.hexdigest())
 
 
 def env_payload(env: gym.Env, env_id: str, env_kwargs: dict[str, Any]) -> EnvPayload:
@@ -90,7 +91,7 @@ _ENVS: dict[str, gym.Env] = {}
 
 
 def _worker_env(payload: EnvPayload) -> gym.Env:
-    key = payload.key()
+    key = payload.key
     env = _ENVS.get(key)
     if env is None:
         from . import bench
