@@ -12,9 +12,10 @@ encoders take, and trained RLlib policies as benchmark policies.
 ``ray.tune.registry.register_env``; the env creator (:func:`make_env`) takes the env's own
 keyword arguments from ``env_config`` and returns the env behind :class:`FlatObservation`:
 
-* the observation is one float32 ``Box``, the env's ``Dict`` observation flattened in its
-  (sorted) key order, ``gymnasium.spaces.flatten`` layout; :func:`flat_layout` gives the slice
-  of every key (``class_belief``, ``detected``, ``gain_map``, ...);
+* the observation is the env's ``obs_mode="flat"`` one: a float32 ``Box``, the ``Dict``
+  observation's fields in sorted key order (``gymnasium.spaces.flatten`` layout);
+  :func:`flat_layout` gives the slice of every key (``class_belief``, ``detected``,
+  ``gain_map``, ...);
 * the Discrete(18) action mask (False for moves that leave the workspace, see the env's
   docstring) is in every step's ``info["action_mask"]``; with
   ``env_config={"action_mask": True}`` the observation is instead
@@ -68,46 +69,38 @@ ENV_CONFIG_FILE = "hig_env_config.json"
 
 
 class FlatObservation(gym.Wrapper[Any, Any, Any, Any]):
-    """The env with its ``Dict`` observation flattened into one float32 ``Box`` and the
-    Discrete(18) action mask in ``info["action_mask"]`` (and, with ``action_mask=True``, in the
-    observation: ``Dict(action_mask=Box(0, 1, (18,)), observations=<flat Box>)``)."""
+    """A tracking env made with ``obs_mode="flat"`` (one float32 ``Box``), with the Discrete(18)
+    action mask in ``info["action_mask"]`` and, with ``action_mask=True``, in the observation
+    too: ``Dict(action_mask=Box(0, 1, (18,)), observations=<the flat Box>)``."""
 
     def __init__(self, env: gym.Env, action_mask: bool = False) -> None:
         super().__init__(env)
-        self._dict_space = env.observation_space
-        if not isinstance(self._dict_space, spaces.Dict):
+        base = env.unwrapped
+        if getattr(getattr(base, "settings", None), "obs_mode", None) != "flat":
             raise InvalidArgumentError(
-                f"FlatObservation needs a Dict observation space, got {self._dict_space}"
+                "FlatObservation wraps a tracking env made with obs_mode='flat'"
             )
-        self._discrete = env.unwrapped.model.action_mode == "discrete"
+        self._discrete = base.model.action_mode == "discrete"
         if action_mask and not self._discrete:
             raise InvalidArgumentError(
                 "action_mask=True needs action_mode='discrete' (continuous actions have no mask)"
             )
-        flat = spaces.flatten_space(self._dict_space)
-        assert isinstance(flat, spaces.Box)
-        self.flat_space = spaces.Box(flat.low, flat.high, dtype=np.float32)
+        self.flat_space = env.observation_space
         self.action_mask = bool(action_mask)
         if self.action_mask:
             mask = spaces.Box(0.0, 1.0, (18,), dtype=np.float32)
             self.observation_space = spaces.Dict(
                 {"action_mask": mask, "observations": self.flat_space}
             )
-        else:
-            self.observation_space = self.flat_space
-
-    def _mask(self) -> npt.NDArray[np.bool_]:
-        return np.asarray(self.env.unwrapped.action_masks(), dtype=bool)
 
     def _out(self, obs: Any, info: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
-        flat = spaces.flatten(self._dict_space, obs).astype(np.float32, copy=False)
         if not self._discrete:
-            return flat, info
-        mask = self._mask()
+            return obs, info
+        mask = np.asarray(self.env.unwrapped.action_masks(), dtype=bool)
         info["action_mask"] = mask
         if self.action_mask:
-            return {"action_mask": mask.astype(np.float32), "observations": flat}, info
-        return flat, info
+            return {"action_mask": mask.astype(np.float32), "observations": obs}, info
+        return obs, info
 
     def reset(self, **kwargs: Any) -> tuple[Any, dict[str, Any]]:
         obs, info = self.env.reset(**kwargs)
@@ -120,26 +113,26 @@ class FlatObservation(gym.Wrapper[Any, Any, Any, Any]):
 
 
 def flat_layout(env: gym.Env) -> list[tuple[str, slice]]:
-    """``(key, slice)`` of every ``Dict`` observation key in the flat observation of
-    :class:`FlatObservation` (``env`` is any tracking env or a wrapper of one)."""
-    space = env.unwrapped.observation_space
-    out, off = [], 0
-    for key, sub in space.spaces.items():
-        n = int(np.prod(sub.shape))
-        out.append((key, slice(off, off + n)))
-        off += n
-    return out
+    """``(key, slice)`` of every observation field in the flat observation (any tracking env
+    or a wrapper of one): the ``Dict`` keys in sorted order, as ``gymnasium.spaces.flatten``
+    lays them out."""
+    return [(name, slice(off, off + n)) for name, off, n, _, _ in env.unwrapped.model.obs_fields()]
 
 
 def make_env(env_id: str, env_config: Mapping[str, Any] | None = None) -> gym.Env:
-    """The env creator behind :func:`register`: ``gymnasium.make(env_id, **kwargs)`` wrapped in
-    :class:`FlatObservation`, with the env arguments from ``env_config`` (Ray's ``EnvContext``
-    or a dict; ``action_mask`` is the wrapper's). The synthetic-data warning is not repeated in
-    every env runner."""
+    """The env creator behind :func:`register`: ``gymnasium.make(env_id, obs_mode="flat",
+    **kwargs)`` wrapped in :class:`FlatObservation`, with the env arguments from
+    ``env_config`` (Ray's ``EnvContext`` or a dict; ``action_mask`` is the wrapper's; default
+    ``split="train"``). The synthetic-data warning is not repeated in every env runner."""
     cfg = dict(env_config or {})
     mask = cfg.pop(_WRAPPER_KEYS[0], False)
     if not isinstance(mask, bool):
         raise InvalidArgumentError(f"env_config['action_mask'] must be a bool, got {mask!r}")
+    if cfg.get("obs_mode", "flat") != "flat":
+        raise InvalidArgumentError(
+            f"env_config['obs_mode'] must be 'flat' for RLlib, got {cfg['obs_mode']!r}"
+        )
+    cfg["obs_mode"] = "flat"
     cfg.setdefault("split", "train")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
@@ -218,8 +211,9 @@ def checkpoint_env_config(checkpoint: str | os.PathLike[str]) -> dict[str, Any]:
 
 def env_kwargs_of(env_config: Mapping[str, Any]) -> dict[str, Any]:
     """The env's own keyword arguments in an ``env_config`` (without the wrapper's
-    ``action_mask`` and without ``split``)."""
-    return {k: v for k, v in env_config.items() if k not in (*_WRAPPER_KEYS, "split")}
+    ``action_mask``, ``split`` and ``obs_mode``, which the creator sets)."""
+    drop = (*_WRAPPER_KEYS, "split", "obs_mode")
+    return {k: v for k, v in env_config.items() if k not in drop}
 
 
 def trained_env_kwargs(checkpoint: str | os.PathLike[str]) -> dict[str, Any]:
@@ -229,8 +223,9 @@ def trained_env_kwargs(checkpoint: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 class RLlibPolicy(Policy):
-    """A trained RLlib RLModule acting in a tracking env (the env's own ``Dict`` observations;
-    the policy flattens them as :class:`FlatObservation` does).
+    """A trained RLlib RLModule acting in a tracking env of either observation mode (a
+    ``Dict`` observation is flattened with ``gymnasium.spaces.flatten``, which gives the
+    ``obs_mode="flat"`` vector the module was trained on).
 
     Deterministic: the module's ``forward_inference`` actions where it gives them (DQN: the
     greedy action), else the mode of its action distribution (PPO: the most likely action);
@@ -245,13 +240,17 @@ class RLlibPolicy(Policy):
         self._torch = torch
         self.module = module
         self.deterministic = bool(deterministic)
-        self._dict_space = self.base.observation_space
+        own = self.base.observation_space
+        self._dict_space = own if isinstance(own, spaces.Dict) else None
+        flat = spaces.flatten_space(own) if self._dict_space is not None else own
         space = module.observation_space
-        mask_space = isinstance(space, spaces.Dict) and "action_mask" in space.spaces
-        self.masked = mask_space or getattr(module, "observation_space_with_mask", None)
-        self.masked = bool(self.masked)
-        flat = spaces.flatten_space(self._dict_space)
-        want = space["observations"] if mask_space else space
+        # A Dict space with the mask, or (RLlib's action-masking example module) the inner
+        # Box with the full space kept aside.
+        with_mask = getattr(module, "observation_space_with_mask", None)
+        self.masked = with_mask is not None or (
+            isinstance(space, spaces.Dict) and "action_mask" in space.spaces
+        )
+        want = space["observations"] if isinstance(space, spaces.Dict) else space
         if want is None or tuple(want.shape) != tuple(flat.shape):
             raise InvalidArgumentError(
                 "the RLlib module was trained on another observation space than this env's "
@@ -263,9 +262,10 @@ class RLlibPolicy(Policy):
                 f"{self.base.action_space}"
             )
 
-    def _batch(self, obs: Mapping[str, Any]) -> dict[str, Any]:
+    def _batch(self, obs: Any) -> dict[str, Any]:
         torch = self._torch
-        flat = torch.from_numpy(spaces.flatten(self._dict_space, obs).astype(np.float32)[None])
+        vec = spaces.flatten(self._dict_space, obs) if self._dict_space is not None else obs
+        flat = torch.from_numpy(np.asarray(vec, dtype=np.float32)[None])
         if not self.masked:
             return {"obs": flat}
         mask = np.asarray(self.base.action_masks(), dtype=np.float32)[None]
