@@ -316,5 +316,5 @@ def test_reproduce_paper_env_runner_on_ray_gives_the_local_rows(ray_local):
     assert len(local) == 4  # (no (), with ()) x (Ours, Metric)
     for a, b in zip(local, on_ray, strict=True):
         a, b = dict(a), dict(b)
-        a.pop("median_wall_s"), b.pop("median_wall_s")
+        a.pop("median_wall_time"), b.pop("median_wall_time")
         assert a == b
