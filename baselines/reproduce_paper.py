@@ -115,11 +115,16 @@ def run_env(
             runner = RayEpisodeRunner(None if ray is True else str(ray))
             for k, (_, _, env_id, kw, env, plan) in enumerate(envs):
                 payload = env_payload(env, env_id, kw)
-                for _, name in PLANNERS:
-                    factory = functools.partial(
-                        bench.make_policy, name, iterations=iterations, seed=seed
+                planners = [
+                    (
+                        name,
+                        functools.partial(
+                            bench.make_policy, name, iterations=iterations, seed=seed
+                        ),
                     )
-                    runner.submit(payload, name, factory, plan, key=(k, name))
+                    for _, name in PLANNERS
+                ]
+                runner.submit(payload, planners, plan, key=k)
             records = runner.collect(bar)
         else:
             for k, (scene, empty, _, _, env, plan) in enumerate(envs):

@@ -1,34 +1,37 @@
 """Benchmark episodes on Ray against the local run, and RLlib's sampling throughput.
 
     python benches/ray_scaling.py [--env HomotopicTracking-ATC-v0] [--policy mcts-metric]
-        [--episodes 200] [--workers 1 2] [--address ADDR] [--rllib-runners 2]
+        [--episodes 200] [--workers 1 2] [--repeats 3] [--address ADDR] [--rllib-runners 2]
 
 Prints, with the machine's load average and free parallel capacity (as ``env_steps.py``):
 
-* ``local``: ``hig_env.bench.run_bench`` of ``--episodes`` episodes of ``--policy`` in this
-  process;
-* ``ray, W workers``: the same episodes as Ray tasks (:mod:`hig_env.ray_bench`), at most W at
-  once, on a running cluster (``--address``; without it a local one with max(``--workers``)
-  CPUs is started first, not timed).
-
-Each configuration runs once untimed (env built, model cached, worker processes up), then
-``--repeats`` times in turn. Each row: the median wall time of the whole ``run_bench`` call
-(env construction in the driver included), the median ratio to the local run of the same
-round, the mean cost of one episode (the episodes' own wall times) and the overhead beyond
-``summed episode time / W``. The records are checked to equal the local ones (all fields but
-the wall time).
-
-``rllib sampling``: env steps per second of ``EnvRunnerGroup`` sampling with
-``--rllib-runners`` env runners (PPO's default RLModule, flat observation, ``n`` envs per
-runner for each ``--rllib-envs-per-runner``), timed over ``--rllib-steps`` steps per runner
-after a warm-up, beside the flat-observation env stepped in this process.
+* the ``bench`` command as a user runs it, each run a fresh process (imports, env build, the
+  ground truth of every trajectory on its first episode, the episodes, the files; no plots):
+  ``python -m hig_env bench --env ENV --policies POLICY --episodes N`` locally, and with
+  ``--ray ADDR --ray-workers W`` for each ``--workers`` W against a running cluster
+  (``--address``; without it this script starts one on 127.0.0.1 with max(W) CPUs, workers
+  at niceness 0, with ``ray start --head --block`` and stops it at the end). The runs are
+  taken in turn ``--repeats`` times (so a change of load hits all alike); each row gives the
+  median wall time, the median ratio to the local run of the same round, the episodes'
+  summed own time (``episodes.csv``) and the overhead beyond ``summed / W``. The Ray runs'
+  records are checked to equal the local ones (all fields but the wall time).
+* the per-episode cost behind it, in this process: the same episodes' first pass (the
+  ground truth of each trajectory computed at its episode's end) and a second pass (cached).
+* ``rllib sampling``: env steps per second of ``EnvRunnerGroup`` sampling with
+  ``--rllib-runners`` env runners (PPO's default RLModule, flat observation, ``n`` envs per
+  runner for each ``--rllib-envs-per-runner``), timed over ``--rllib-steps`` steps per runner
+  after a warm-up, beside the flat-observation env stepped in this process.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import os
+import shutil
+import subprocess
 import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -44,66 +47,98 @@ sys.path.insert(0, os.fspath(Path(__file__).resolve().parent))
 from env_steps import parallel_capacity  # noqa: E402
 
 
-def _same(a: list[bench.EpisodeRecord], b: list[bench.EpisodeRecord]) -> bool:
-    def key(r: bench.EpisodeRecord) -> Any:
-        row = r.row()
-        row.pop("wall_time")
-        return (tuple(row.items()), r.de.tobytes(), repr(r.measurements))
+def start_head(cpus: int, port: int = 6391) -> tuple[subprocess.Popen[bytes], str]:
+    """A Ray head on 127.0.0.1 (``ray start --head --block``, workers at niceness 0); returns
+    the process (terminate it to stop the cluster) and the address once it answers."""
+    ray_bin = shutil.which("ray") or os.path.join(os.path.dirname(sys.executable), "ray")
+    cmd = [ray_bin, "start", "--head", f"--port={port}", f"--num-cpus={cpus}"]
+    cmd += ["--node-ip-address=127.0.0.1", "--include-dashboard=false"]
+    cmd += ["--disable-usage-stats", "--block"]
+    env = {**os.environ, "RAY_worker_niceness": "0"}
+    head = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    address = f"127.0.0.1:{port}"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline:
+        ok = subprocess.run([ray_bin, "status", f"--address={address}"], capture_output=True)
+        if ok.returncode == 0:
+            return head, address
+        if head.poll() is not None:
+            break
+        time.sleep(2)
+    head.terminate()
+    raise RuntimeError(f"the Ray head at {address} did not start")
 
-    return [key(r) for r in a] == [key(r) for r in b]
+
+def run_command(args: list[str], out: Path) -> tuple[float, list[dict[str, str]]]:
+    """Wall time of ``python -m hig_env bench ARGS --out OUT`` and its episode rows."""
+    cmd = [sys.executable, "-m", "hig_env", "bench", *args, "--out", os.fspath(out)]
+    cmd += ["--no-plots", "--no-progress"]
+    t0 = time.perf_counter()
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    if r.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed:\n{r.stderr[-2000:]}")
+    with open(out / "episodes.csv") as f:
+        return wall, list(csv.DictReader(f))
 
 
-def bench_rows(args: argparse.Namespace) -> None:
-    kw: dict[str, Any] = dict(
-        policies=[args.policy],
-        episodes=args.episodes,
-        iterations=args.iterations,
-        progress=False,
-    )
-    from hig_env.ray_bench import connect
+def _no_wall(rows: list[dict[str, str]]) -> list[dict[str, str]]:
+    return [{k: v for k, v in r.items() if k != "wall_time"} for r in rows]
 
-    local = bench.run_bench(args.env, **kw)  # env built, model cached, ground truth computed
-    recs = local.records[args.policy]
-    connect(args.address, num_cpus=max(args.workers))
-    for w in args.workers:  # each worker process builds its env once
-        got = bench.run_bench(args.env, ray=args.address or True, ray_workers=w, **kw)
-        assert _same(recs, got.records[args.policy]), "the Ray records differ from the local ones"
-    runs = ["local", *args.workers]
+
+def bench_rows(args: argparse.Namespace, address: str) -> None:
+    common = ["--env", args.env, "--policies", args.policy, "--episodes", str(args.episodes)]
+    common += ["--iterations", str(args.iterations)]
+    runs: list[Any] = ["local", *args.workers]
     wall: dict[Any, list[float]] = {r: [] for r in runs}
     summed: dict[Any, list[float]] = {r: [] for r in runs}
-    for _ in range(args.repeats):  # taken in turn, so a change of load hits all alike
-        for r in runs:
-            extra = {} if r == "local" else {"ray": args.address or True, "ray_workers": r}
-            t0 = time.perf_counter()
-            res = bench.run_bench(args.env, **kw, **extra)
-            wall[r].append(time.perf_counter() - t0)
-            got = res.records[args.policy]
-            summed[r].append(float(sum(x.wall_time for x in got)))
-            assert _same(recs, got), "the records differ from the first run's"
-    steps = (int(local.env.unwrapped.model.t_len) - 1) * len(recs)
-    med = {r: float(np.median(v)) for r, v in wall.items()}
+    reference = None
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(args.repeats):
+            for r in runs:
+                extra = [] if r == "local" else ["--ray", address, "--ray-workers", str(r)]
+                w, rows = run_command(common + extra, Path(tmp) / f"{r}-{k}")
+                if reference is None:
+                    reference = _no_wall(rows)
+                assert _no_wall(rows) == reference, f"run {r} gave other records"
+                wall[r].append(w)
+                summed[r].append(sum(float(x["wall_time"]) for x in rows))
     print(
-        f"{args.env}, {args.episodes} episodes of {args.policy}, {args.iterations} iterations; "
-        f"median of {args.repeats} runs taken in turn (after a warm-up run of each)"
+        f"{args.env}, `bench --policies {args.policy} --episodes {args.episodes}` "
+        f"({args.iterations} MCTS iterations), a fresh process each run; median of "
+        f"{args.repeats} rounds"
     )
     print(
-        "| run | wall [s] (min) | ratio to local | episode cost [ms] | overhead [s] |\n"
+        "| run | wall [s] (min) | ratio to local | summed episode time [s] | overhead [s] |\n"
         "|---|---|---|---|---|"
     )
     for r in runs:
         w = 1 if r == "local" else int(r)
         ratio = float(np.median(np.array(wall[r]) / np.array(wall["local"])))
-        cost = 1e3 * float(np.median(summed[r])) / len(recs)
         over = float(np.median(np.array(wall[r]) - np.array(summed[r]) / w))
-        name = "local, 1 process" if r == "local" else f"ray, {w} worker{'s' if w > 1 else ''}"
+        name = "local, 1 process" if r == "local" else f"--ray, {w} worker{'s' if w > 1 else ''}"
         print(
-            f"| {name} | {med[r]:.2f} ({min(wall[r]):.2f}) | {ratio:.2f} | {cost:.2f} | "
-            f"{over:.2f} |"
+            f"| {name} | {np.median(wall[r]):.2f} ({min(wall[r]):.2f}) | {ratio:.2f} | "
+            f"{np.median(summed[r]):.2f} | {over:.2f} |"
         )
-    per_step = 1e6 * float(np.median(summed["local"])) / steps
+    print("records identical in every run (all fields but the wall time)")
+
+
+def episode_costs(args: argparse.Namespace) -> None:
+    """The per-episode cost in this process: first visit of each trajectory, then cached."""
+    env = bench.make_env(args.env)
+    n = min(args.episodes, 50)
+    plan = bench.episode_plan(n, int(env.unwrapped.model.n_trajectories))
+    pol = bench.make_policy(args.policy, env, iterations=args.iterations)
+    first = bench.run_policy(env, pol, args.policy, plan)
+    again = bench.run_policy(env, pol, args.policy, plan)
+    c1 = 1e3 * float(np.mean([r.wall_time for r in first]))
+    c2 = 1e3 * float(np.mean([r.wall_time for r in again]))
+    steps = int(env.unwrapped.model.t_len) - 1
     print(
-        f"local: {per_step:.0f} us per env step ({steps // len(recs)} steps per episode); "
-        "records identical on Ray (all fields but the wall time)"
+        f"per episode in one process ({n} episodes): {c1:.1f} ms on the first visit of its "
+        f"trajectory, {c2:.1f} ms again (the difference, {c1 - c2:.1f} ms, is the trajectory's "
+        f"ground truth); {1e3 * c2 / steps:.0f} us per env step ({steps} steps)"
     )
 
 
@@ -158,23 +193,35 @@ def main() -> None:
     p.add_argument("--episodes", type=int, default=200, help="0: skip the bench rows")
     p.add_argument("--iterations", type=int, default=5000)
     p.add_argument("--workers", type=int, nargs="+", default=[1, 2])
-    p.add_argument("--address", default=None)
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--address", default=None, help="a running cluster (default: start one)")
     p.add_argument("--rllib-runners", type=int, default=2, help="0: skip the RLlib rows")
     p.add_argument("--rllib-steps", type=int, default=2000, help="per env runner")
     p.add_argument("--rllib-envs-per-runner", type=int, nargs="+", default=[1, 8])
-    p.add_argument("--repeats", type=int, default=3)
     args = p.parse_args()
     warnings.simplefilter("ignore", SyntheticDataWarning)
     print(f"load average {os.getloadavg()[0]:.2f}, cores {os.cpu_count()}")
     print(f"parallel capacity now: {parallel_capacity():.2f}x (2.00 = two free cores)")
-    if args.episodes:
-        bench_rows(args)
-    else:
-        from hig_env.ray_bench import connect
+    head = None
+    address = args.address
+    if address is None and (args.episodes or args.rllib_runners):
+        head, address = start_head(max(args.workers + [args.rllib_runners]))
+    try:
+        if args.episodes:
+            bench_rows(args, address)
+            episode_costs(args)
+        if args.rllib_runners:
+            from hig_env.ray_bench import connect
 
-        connect(args.address, num_cpus=max(args.workers))
-    if args.rllib_runners:
-        rllib_rows(args)
+            connect(address)
+            rllib_rows(args)
+    finally:
+        if head is not None:
+            import ray
+
+            ray.shutdown()
+            head.terminate()
+            head.wait(timeout=60)
     print(f"load average at the end {os.getloadavg()[0]:.2f}")
 
 

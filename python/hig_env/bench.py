@@ -543,8 +543,7 @@ def run_bench(
 
             runner = RayEpisodeRunner(None if ray is True else str(ray), workers=ray_workers)
             payload = env_payload(env, env_id, kwargs)
-            for name, factory in built:
-                runner.submit(payload, name, factory, plan)
+            runner.submit(payload, built, plan)
             records = runner.collect(bar)
         else:
             for name, factory in built:

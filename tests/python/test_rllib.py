@@ -130,7 +130,9 @@ def ray_local():
         pytest.skip("ray is not installed (pip install '.[ray]' or '.[test]')")
     import ray
 
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    from hig_env.ray_bench import connect
+
+    assert connect(None, num_cpus=2)["CPU"] == 2
     yield ray
     ray.shutdown()
 
