@@ -160,9 +160,9 @@ def test_crossing_probabilities_match_monte_carlo(atc):
                 smp = rng.multivariate_normal(m, S, size=n)
                 f = np.clip((x - m[0]) / (m[2] - m[0]), 0, 1)
                 yc = (1 - f) * smp[:, 1] + f * smp[:, 3]
-                # The definition (docs/DESIGN.md section 8.1, eq. 8) is a product: the x-crossing rectangle
-                # probability times the probability that the height at the crossing is on the
-                # ray. Estimate each factor from the samples.
+                # The definition (docs/DESIGN.md section 8.1, eq. 8) is a product: the
+                # x-crossing rectangle probability times the probability that the height at
+                # the crossing is on the ray. Estimate each factor from the samples.
                 on = np.mean((yc >= y0) & (yc <= top))
                 mc_r = np.mean((smp[:, 0] < x) & (smp[:, 2] >= x))
                 mc_l = np.mean((smp[:, 0] >= x) & (smp[:, 2] < x))

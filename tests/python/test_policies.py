@@ -76,12 +76,12 @@ def test_mcts_through_the_env_equals_the_reference_protocol(gain, planner, varia
 def test_the_paper_variant_reaches_the_planner():
     """variant="paper" plans with Algorithm 1: on some episode its nodes differ from the tuned
     search's, and a bench policy name selects it."""
-    env = make(action_mode="continuous")
+    env = make(action_mode="continuous", reward_mode="metric")
     nodes = {}
     for variant in ("tuned", "paper"):
-        policy = hig_env.MCTSPolicy(env, iterations=300, seed=1, variant=variant)
+        policy = hig_env.MCTSPolicy(env, gain="metric", iterations=300, seed=1, variant=variant)
         runs = []
-        for seed in range(6):
+        for seed in range(4):
             run_episode(env, policy, seed=seed)
             runs.append(list(policy.nodes))
         nodes[variant] = runs
