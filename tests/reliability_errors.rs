@@ -136,7 +136,7 @@ fn model_file_errors_name_the_file_and_what_is_wrong() {
     let e = file::from_bytes(&v, p).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "model file dir/m.model has format version 9; this build reads version 1"
+        "model file dir/m.model has format version 9; this build reads version 2"
     );
     let e = file::from_bytes(&bytes[..bytes.len() - 5], p).unwrap_err();
     assert!(
@@ -292,7 +292,7 @@ fn gain_and_planner_errors_name_the_value() {
     let m = msg(Planner::from_name("astar"));
     assert_eq!(
         m,
-        "unknown planner \"astar\"; known planners are \"mcts\" and \"exact\""
+        "unknown planner \"astar\"; known planners are \"mcts\", \"mcts-paper\" and \"exact\""
     );
     let m = msg(PlanConfig::new("kl", "mcts", 10, 0.8, 0));
     assert!(m.contains("gain = kl") && m.contains("unknown gain kind"), "{m}");

@@ -29,6 +29,16 @@ pub struct EpisodeOutcome {
     pub class_correct: bool,
     /// The episode's return (sum of rewards); NaN when the episode has none (the experiment).
     pub ret: f64,
+    /// (measurement, later time) pairs of the coverage test (0 when not computed;
+    /// [`super::calibration`]).
+    pub coverage_pairs: usize,
+    /// Pairs whose true position lies in the MAP component's nominal 95 % region.
+    pub coverage_map_inside: usize,
+    /// Pairs whose true position lies in the mixture's 95 % highest-density region.
+    pub coverage_mix_inside: usize,
+    /// Prior predictive log-likelihood of the true trajectory per 2-D point, nats (NaN when
+    /// not computed).
+    pub pred_loglik: f64,
 }
 
 impl From<&EpisodeResult> for EpisodeOutcome {
@@ -42,6 +52,10 @@ impl From<&EpisodeResult> for EpisodeOutcome {
             wall_time: r.wall_time,
             class_correct: r.map_signature == r.true_signature,
             ret: f64::NAN,
+            coverage_pairs: r.coverage.pairs,
+            coverage_map_inside: r.coverage.map_inside,
+            coverage_mix_inside: r.coverage.mix_inside,
+            pred_loglik: r.prior_loglik / r.de.len().max(1) as f64,
         }
     }
 }
@@ -70,6 +84,14 @@ pub struct Summary {
     pub median_wall_time: f64,
     /// Mean return over the episodes that have one (NaN if none has).
     pub mean_return: f64,
+    /// Coverage of the MAP component's nominal 95 % posterior-predictive region, percent,
+    /// pooled over every (measurement, later time) pair of every episode (NaN without pairs).
+    pub coverage_map_pct: f64,
+    /// Coverage of the mixture's 95 % highest-density region, percent, pooled likewise.
+    pub coverage_mix_pct: f64,
+    /// Mean prior predictive log-likelihood per 2-D point of the true trajectories, nats,
+    /// over the episodes that have one.
+    pub pred_loglik: f64,
 }
 
 /// One column of the summary.
@@ -171,6 +193,30 @@ pub const COLUMNS: &[Column] = &[
         decimals: 3,
         value: |s| s.mean_return,
     },
+    Column {
+        key: "coverage_map_pct",
+        header: "coverage_map %",
+        meaning: "share of (measurement, later time) pairs whose true position lies in the nominal 95 % region of the MAP component's posterior-predictive 2-D marginal, percent",
+        scale: 1.0,
+        decimals: 1,
+        value: |s| s.coverage_map_pct,
+    },
+    Column {
+        key: "coverage_mix_pct",
+        header: "coverage_mix %",
+        meaning: "share of (measurement, later time) pairs whose true position lies in the 95 % highest-density region of the posterior-predictive mixture's 2-D marginal, percent",
+        scale: 1.0,
+        decimals: 1,
+        value: |s| s.coverage_mix_pct,
+    },
+    Column {
+        key: "pred_loglik",
+        header: "pred. loglik",
+        meaning: "mean prior predictive log-likelihood of the true trajectory per 2-D point, nats",
+        scale: 1.0,
+        decimals: 3,
+        value: |s| s.pred_loglik,
+    },
 ];
 
 /// Median of `v` (mean of the two middle values for an even count; NaN when empty).
@@ -201,6 +247,14 @@ impl Summary {
         let meas: Vec<f64> = outcomes.iter().map(|r| r.n_measurements as f64).collect();
         let det: Vec<f64> = outcomes.iter().map(|r| r.n_detections as f64).collect();
         let wall: Vec<f64> = outcomes.iter().map(|r| r.wall_time).collect();
+        let pairs: usize = outcomes.iter().map(|r| r.coverage_pairs).sum();
+        let cover = |inside: usize| {
+            if pairs == 0 {
+                f64::NAN
+            } else {
+                100.0 * inside as f64 / pairs as f64
+            }
+        };
         Summary {
             episodes: n,
             success_pct: pct(outcomes.iter().filter(|r| r.success).count()),
@@ -212,6 +266,9 @@ impl Summary {
             class_accuracy_pct: pct(outcomes.iter().filter(|r| r.class_correct).count()),
             median_wall_time: median(&wall),
             mean_return: mean_known(outcomes.iter().map(|r| r.ret)),
+            coverage_map_pct: cover(outcomes.iter().map(|r| r.coverage_map_inside).sum()),
+            coverage_mix_pct: cover(outcomes.iter().map(|r| r.coverage_mix_inside).sum()),
+            pred_loglik: mean_known(outcomes.iter().map(|r| r.pred_loglik)),
         }
     }
 
@@ -323,6 +380,10 @@ mod tests {
             wall_time: 0.01 * n as f64,
             class_correct: success,
             ret,
+            coverage_pairs: 0,
+            coverage_map_inside: 0,
+            coverage_mix_inside: 0,
+            pred_loglik: f64::NAN,
         }
     }
 
@@ -341,6 +402,18 @@ mod tests {
         assert_eq!(s.median_measurements, 4.0);
         assert!((s.mean_return - 2.0).abs() < 1e-12);
         assert!(s.mean_weight_kld.is_nan());
+        assert!(s.coverage_map_pct.is_nan() && s.pred_loglik.is_nan());
+        let mut c = o;
+        c[0].coverage_pairs = 10;
+        c[0].coverage_map_inside = 9;
+        c[1].coverage_pairs = 30;
+        c[1].coverage_map_inside = 27;
+        c[1].coverage_mix_inside = 30;
+        c[2].pred_loglik = -1.5;
+        let s = Summary::of(&c);
+        assert!((s.coverage_map_pct - 90.0).abs() < 1e-12);
+        assert!((s.coverage_mix_pct - 75.0).abs() < 1e-12);
+        assert!((s.pred_loglik + 1.5).abs() < 1e-12);
         let keys: Vec<_> = s.values().into_iter().map(|(k, _)| k).collect();
         assert_eq!(keys.len(), COLUMNS.len());
         assert!(keys.contains(&"mean_ade") && keys.contains(&"mean_ade_all"));

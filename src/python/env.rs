@@ -28,7 +28,7 @@ use crate::Word;
 /// A measurement as Python sees it: `(t, (x, y) of the robot, (zx, zy) or None)`.
 type PyMeasurement = (usize, (f64, f64), Option<(f64, f64)>);
 
-fn py_measurements(ms: &[crate::env::Measurement]) -> Vec<PyMeasurement> {
+fn py_measurements(ms: &[crate::belief::Measurement]) -> Vec<PyMeasurement> {
     ms.iter()
         .map(|m| (m.t, (m.robot[0], m.robot[1]), m.z.map(|z| (z[0], z[1]))))
         .collect()
@@ -118,7 +118,7 @@ impl PyEnvModel {
     #[pyo3(signature = (
         scene, classes, train_trajectories, train_class_index, split_trajectories, split_class_index,
         source, *, model_path = None, reward_mode = "homotopic", measurement_cost = 0.0,
-        action_mode = "discrete", gain_map = true, n_components = None, model_seed = 0
+        action_mode = "discrete", gain_map = true, n_components = None, reg_covar = None, model_seed = 0
     ))]
     #[allow(clippy::too_many_arguments)]
     fn build(
@@ -135,7 +135,8 @@ impl PyEnvModel {
         measurement_cost: f64,
         action_mode: &str,
         gain_map: bool,
-        n_components: Option<usize>,
+        n_components: Option<Bound<'_, PyAny>>,
+        reg_covar: Option<Bound<'_, PyAny>>,
         model_seed: u64,
     ) -> PyResult<Self> {
         let scene = scene.inner.clone();
@@ -174,8 +175,17 @@ impl PyEnvModel {
             ..EnvConfig::default()
         };
         config.validate().map_err(to_py_err)?;
+        let n_components = n_components
+            .map(|v| super::belief::component_count(py, &v))
+            .transpose()?
+            .unwrap_or_default();
+        let reg_covar = reg_covar
+            .map(|v| super::belief::ridge_choice(py, &v))
+            .transpose()?
+            .unwrap_or_default();
         let cfg = ModelConfig {
             n_components,
+            reg_covar,
             seed: model_seed,
             ..ModelConfig::default()
         };
@@ -274,6 +284,54 @@ impl PyEnvModel {
         (0..self.shared.prior.n_components())
             .map(|c| self.shared.prior.class_of(c))
             .collect()
+    }
+
+    /// Calibration metrics of an episode on trajectory `trajectory` of the split with the
+    /// `measurements` `(t, (x, y) of the robot, (zx, zy) or None)` it took (as
+    /// `TrackingCore.measurements()`): a dict with `coverage_pairs`, `coverage_map_inside`,
+    /// `coverage_mix_inside` (the nominal 95 % regions after each measurement; `seed` seeds the
+    /// mixture region's Monte Carlo), `prior_loglik` (nats) and `prior_loglik_per_point`.
+    #[pyo3(signature = (trajectory, measurements, seed = 0))]
+    fn calibration<'py>(
+        &self,
+        py: Python<'py>,
+        trajectory: usize,
+        measurements: Vec<PyMeasurement>,
+        seed: u64,
+    ) -> PyResult<Bound<'py, pyo3::types::PyDict>> {
+        let data = &self.shared.data;
+        let Some(truth) = data.trajectories.get(trajectory) else {
+            return Err(named(
+                py,
+                "InvalidArgumentError",
+                format!("trajectory {trajectory} is out of range: the split has {}", data.len()),
+            ));
+        };
+        let model = std::sync::Arc::clone(self.shared.prior.model());
+        let records: Vec<crate::belief::Measurement> = measurements
+            .iter()
+            .map(|&(t, r, z)| crate::belief::Measurement {
+                t,
+                robot: [r.0, r.1],
+                z: z.map(|z| [z.0, z.1]),
+            })
+            .collect();
+        let (cov, ll) = guard(|| {
+            py.detach(|| -> Result<_, crate::experiment::ExperimentError> {
+                let cov = crate::experiment::calibration::coverage(&model, truth, &records, seed)
+                    .map_err(|(t, source)| crate::experiment::ExperimentError::Belief { t, source })?;
+                let ll = model.log_likelihoods(&[truth.as_slice()])?[0];
+                Ok((cov, ll))
+            })
+            .map_err(to_py_err)
+        })?;
+        let d = pyo3::types::PyDict::new(py);
+        d.set_item("coverage_pairs", cov.pairs)?;
+        d.set_item("coverage_map_inside", cov.map_inside)?;
+        d.set_item("coverage_mix_inside", cov.mix_inside)?;
+        d.set_item("prior_loglik", ll)?;
+        d.set_item("prior_loglik_per_point", ll / model.t_len() as f64)?;
+        Ok(d)
     }
 
     /// The scene.

@@ -2,38 +2,34 @@
 //! `hig_env.experiment.run_experiment`).
 
 use numpy::ndarray::{Array1, Array2};
-use numpy::{IntoPyArray, PyReadonlyArray3};
+use numpy::{IntoPyArray, PyArray1, PyReadonlyArray1, PyReadonlyArray2, PyReadonlyArray3};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple};
 
 use super::belief::PyHomotopicModel;
 use super::convert::points_to_array;
 use super::errors::{guard, named, to_py_err};
-use super::planner::make_planner;
 use crate::belief::DetectionModel;
 use crate::experiment::{run_batch_indices, EpisodeResult, ExperimentConfig};
 use crate::gain::GainKind;
-use crate::planner::Planner;
+use crate::planner::{MctsConfig, Planner};
 use crate::{Point, Word};
 
 fn invalid(py: Python<'_>, msg: String) -> PyErr {
     named(py, "InvalidArgumentError", msg)
 }
 
-/// A planner named `"exact"`, `"mcts"` (tuned) or `"mcts-paper"`.
-fn named_planner(py: Python<'_>, name: &str, iterations: usize) -> PyResult<Planner> {
-    let (kind, variant) = match name {
-        "exact" => ("exact", "tuned"),
-        "mcts" | "mcts-tuned" => ("mcts", "tuned"),
-        "mcts-paper" => ("mcts", "paper"),
-        other => {
-            return Err(invalid(
-                py,
-                format!("planner {other:?} is not one of \"exact\", \"mcts\", \"mcts-paper\""),
-            ))
+/// A planner named `"exact"`, `"mcts"` (tuned) or `"mcts-paper"` (see
+/// [`Planner::from_name`]), with `iterations` for MCTS.
+fn named_planner(name: &str, iterations: usize) -> PyResult<Planner> {
+    match Planner::from_name(name).map_err(to_py_err)? {
+        Planner::Mcts(cfg) => {
+            let cfg = MctsConfig { iterations, ..cfg };
+            cfg.validate().map_err(to_py_err)?;
+            Ok(Planner::Mcts(cfg))
         }
-    };
-    make_planner(kind, variant, iterations, 1.0, None).map_err(to_py_err)
+        p => Ok(p),
+    }
 }
 
 fn word<'py>(py: Python<'py>, w: &Word) -> PyResult<Bound<'py, PyTuple>> {
@@ -66,6 +62,14 @@ fn result_dict<'py>(py: Python<'py>, index: usize, r: &EpisodeResult) -> PyResul
     )?;
     d.set_item("weight_kld", Array1::from_vec(r.weight_kld.clone()).into_pyarray(py))?;
     d.set_item("variational_divergence", r.variational_divergence)?;
+    d.set_item("coverage_pairs", r.coverage.pairs)?;
+    d.set_item("coverage_map_inside", r.coverage.map_inside)?;
+    d.set_item("coverage_mix_inside", r.coverage.mix_inside)?;
+    d.set_item("coverage_map", r.coverage.map_share())?;
+    d.set_item("coverage_mix", r.coverage.mix_share())?;
+    d.set_item("prior_loglik", r.prior_loglik)?;
+    let t_len = r.de.len().max(1) as f64;
+    d.set_item("prior_loglik_per_point", r.prior_loglik / t_len)?;
     d.set_item("wall_time", r.wall_time)?;
     d.set_item("eval_time", r.eval_time)?;
     d.set_item("robot_path", points_to_array(py, &r.robot_path))?;
@@ -74,15 +78,24 @@ fn result_dict<'py>(py: Python<'py>, index: usize, r: &EpisodeResult) -> PyResul
     let n = ms.len();
     d.set_item(
         "measurement_t",
-        ms.iter().map(|m| m.t as i64).collect::<Vec<_>>().into_pyarray(py),
+        ms.iter()
+            .map(|m| m.measurement.t as i64)
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
     )?;
-    let robots: Vec<Point> = ms.iter().map(|m| m.robot).collect();
+    let robots: Vec<Point> = ms.iter().map(|m| m.measurement.robot).collect();
     d.set_item("measurement_robot", points_to_array(py, &robots))?;
-    let zs: Vec<Point> = ms.iter().map(|m| m.z.unwrap_or([f64::NAN, f64::NAN])).collect();
+    let zs: Vec<Point> = ms
+        .iter()
+        .map(|m| m.measurement.z.unwrap_or([f64::NAN, f64::NAN]))
+        .collect();
     d.set_item("measurement_z", points_to_array(py, &zs))?;
     d.set_item(
         "detected",
-        ms.iter().map(|m| m.z.is_some()).collect::<Vec<_>>().into_pyarray(py),
+        ms.iter()
+            .map(|m| m.measurement.z.is_some())
+            .collect::<Vec<_>>()
+            .into_pyarray(py),
     )?;
     let k = ms.first().map_or(0, |m| m.weights.len());
     d.set_item(
@@ -146,7 +159,7 @@ fn result_dict<'py>(py: Python<'py>, index: usize, r: &EpisodeResult) -> PyResul
 #[pyfunction]
 #[pyo3(signature = (
     model, trajectories, indices = None, *, gain = "homotopic", planner = "mcts", iterations = 5000,
-    threshold = 0.8, seed = 0, compare = Vec::new(), ground_truth = true, detection = None,
+    threshold = 0.8, seed = 0, compare = Vec::new(), ground_truth = true, calibration = true, detection = None,
     sensor_range = None, max_replans = None, speed = 1.0
 ))]
 #[allow(clippy::too_many_arguments)]
@@ -162,6 +175,7 @@ pub fn run_episodes<'py>(
     seed: u64,
     compare: Vec<String>,
     ground_truth: bool,
+    calibration: bool,
     detection: Option<&str>,
     sensor_range: Option<f64>,
     max_replans: Option<usize>,
@@ -169,10 +183,10 @@ pub fn run_episodes<'py>(
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
     guard(|| {
         let gain: GainKind = gain.parse().map_err(to_py_err)?;
-        let acting = named_planner(py, planner, iterations)?;
+        let acting = named_planner(planner, iterations)?;
         let compare = compare
             .iter()
-            .map(|p| named_planner(py, p, iterations))
+            .map(|p| named_planner(p, iterations))
             .collect::<PyResult<Vec<_>>>()?;
         let a = trajectories.as_array();
         let (n, t_len, two) = a.dim();
@@ -212,6 +226,7 @@ pub fn run_episodes<'py>(
             max_replans,
             compare,
             ground_truth,
+            calibration,
             ..ExperimentConfig::default()
         };
         let m = &model.inner;
@@ -226,4 +241,61 @@ pub fn run_episodes<'py>(
 #[pyfunction]
 pub fn episode_seed(seed: u64, index: usize) -> u64 {
     crate::experiment::episode_seed(seed, index)
+}
+
+/// Whether each of `points` (N, 2) lies in the nominal `level` region of the planar mixture
+/// (`weights` (K,), `means` (K, 2), `covariances` (K, 2, 2)): its highest-density region,
+/// estimated from `samples` seeded draws, or the chi-square ellipse for one component (the
+/// test of the coverage metrics).
+#[pyfunction]
+#[pyo3(signature = (weights, means, covariances, points, level = 0.95, samples = 1000, seed = 0))]
+#[allow(clippy::too_many_arguments)]
+pub fn in_predictive_region<'py>(
+    py: Python<'py>,
+    weights: PyReadonlyArray1<'py, f64>,
+    means: PyReadonlyArray2<'py, f64>,
+    covariances: PyReadonlyArray3<'py, f64>,
+    points: PyReadonlyArray2<'py, f64>,
+    level: f64,
+    samples: usize,
+    seed: u64,
+) -> PyResult<Bound<'py, PyArray1<bool>>> {
+    let w = weights.as_array();
+    let m = means.as_array();
+    let c = covariances.as_array();
+    let p = points.as_array();
+    let k = w.len();
+    if k == 0 || m.dim() != (k, 2) || c.dim() != (k, 2, 2) || p.dim().1 != 2 {
+        return Err(invalid(
+            py,
+            format!(
+                "need weights (K,), means (K, 2), covariances (K, 2, 2), points (N, 2); got {:?}, {:?}, {:?}, {:?}",
+                w.shape(),
+                m.shape(),
+                c.shape(),
+                p.shape()
+            ),
+        ));
+    }
+    if !(level > 0.0 && level < 1.0) {
+        return Err(invalid(py, format!("level must be in (0, 1), got {level}")));
+    }
+    if samples == 0 {
+        return Err(invalid(py, "samples must be >= 1, got 0".into()));
+    }
+    if !w.iter().all(|v| v.is_finite() && *v >= 0.0) || w.sum() <= 0.0 {
+        return Err(invalid(py, format!("weights must be >= 0 with a positive sum, got {w}")));
+    }
+    let mix: crate::eval::Mixture2 = (
+        w.to_vec(),
+        (0..k).map(|i| nalgebra::Vector2::new(m[[i, 0]], m[[i, 1]])).collect(),
+        (0..k)
+            .map(|i| nalgebra::Matrix2::new(c[[i, 0, 0]], c[[i, 0, 1]], c[[i, 1, 0]], c[[i, 1, 1]]))
+            .collect(),
+    );
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(seed);
+    let inside: Vec<bool> = (0..p.dim().0)
+        .map(|i| crate::eval::in_mixture_hpd([p[[i, 0]], p[[i, 1]]], &mix, level, samples, &mut rng))
+        .collect();
+    Ok(Array1::from_vec(inside).into_pyarray(py))
 }

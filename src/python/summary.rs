@@ -11,7 +11,8 @@ use crate::experiment::{format_rows, EpisodeOutcome, Summary, TableStyle, COLUMN
 /// with one float per column of `summary_columns()`. `weight_kld` and `ret` may be omitted
 /// (or hold NaN) for episodes without them.
 #[pyfunction]
-#[pyo3(signature = (*, success, n_measurements, n_detections, ade, wall_time, class_correct, weight_kld = None, ret = None))]
+#[pyo3(signature = (*, success, n_measurements, n_detections, ade, wall_time, class_correct, weight_kld = None, ret = None,
+                    coverage_pairs = None, coverage_map_inside = None, coverage_mix_inside = None, pred_loglik = None))]
 #[allow(clippy::too_many_arguments)]
 pub fn summarize<'py>(
     py: Python<'py>,
@@ -23,6 +24,10 @@ pub fn summarize<'py>(
     class_correct: Vec<bool>,
     weight_kld: Option<Vec<f64>>,
     ret: Option<Vec<f64>>,
+    coverage_pairs: Option<Vec<usize>>,
+    coverage_map_inside: Option<Vec<usize>>,
+    coverage_mix_inside: Option<Vec<usize>>,
+    pred_loglik: Option<Vec<f64>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let n = success.len();
     let lens = [
@@ -33,6 +38,10 @@ pub fn summarize<'py>(
         ("class_correct", class_correct.len()),
         ("weight_kld", weight_kld.as_ref().map_or(n, Vec::len)),
         ("ret", ret.as_ref().map_or(n, Vec::len)),
+        ("coverage_pairs", coverage_pairs.as_ref().map_or(n, Vec::len)),
+        ("coverage_map_inside", coverage_map_inside.as_ref().map_or(n, Vec::len)),
+        ("coverage_mix_inside", coverage_mix_inside.as_ref().map_or(n, Vec::len)),
+        ("pred_loglik", pred_loglik.as_ref().map_or(n, Vec::len)),
     ];
     if let Some((field, len)) = lens.iter().find(|(_, len)| *len != n) {
         return Err(named(
@@ -51,6 +60,10 @@ pub fn summarize<'py>(
             wall_time: wall_time[i],
             class_correct: class_correct[i],
             ret: ret.as_ref().map_or(f64::NAN, |v| v[i]),
+            coverage_pairs: coverage_pairs.as_ref().map_or(0, |v| v[i]),
+            coverage_map_inside: coverage_map_inside.as_ref().map_or(0, |v| v[i]),
+            coverage_mix_inside: coverage_mix_inside.as_ref().map_or(0, |v| v[i]),
+            pred_loglik: pred_loglik.as_ref().map_or(f64::NAN, |v| v[i]),
         })
         .collect();
     let d = PyDict::new(py);
