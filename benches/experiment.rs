@@ -52,6 +52,14 @@ fn bench(c: &mut Criterion) {
         }
     }
     c.bench_function("ground_truth_atc_39c_T100", |bch| {
+        bch.iter(|| {
+            let gt = ground_truth_belief(&model, truth).unwrap();
+            gt.prepare_marginals();
+            black_box(gt)
+        })
+    });
+    // What the env pays once per trajectory: the weights only.
+    c.bench_function("ground_truth_weights_atc_39c_T100", |bch| {
         bch.iter(|| black_box(ground_truth_belief(&model, truth).unwrap()))
     });
 }

@@ -22,13 +22,14 @@ use std::sync::Arc;
 use super::{Belief, BeliefError, HomotopicModel};
 use crate::Point;
 
-/// The model conditioned on every point of `truth` (see the module documentation).
+/// The model conditioned on every point of `truth` (see the module documentation). Its weights
+/// are ready; its per-time marginals are computed on first use (or all at once by
+/// [`Belief::prepare_marginals`]), so a caller that only needs the weights does not pay for them.
 pub fn ground_truth_belief(model: &Arc<HomotopicModel>, truth: &[Point]) -> Result<Belief, BeliefError> {
     let mut b = Belief::new(Arc::clone(model));
     b.reserve(truth.len());
     for (t, &y) in truth.iter().enumerate() {
         b.update(y, t, Some(y))?;
     }
-    b.prepare_marginals();
     Ok(b)
 }

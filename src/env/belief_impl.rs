@@ -134,9 +134,10 @@ mod tests {
         let got = b.ground_truth_weights(&traj);
         let want = ground_truth_belief(&m, &traj).unwrap();
         assert_eq!(got, Belief::weights(&want));
-        // The trajectory is of class 0: class 1 has homotopic weight 0, and the closer
-        // component of class 0 wins.
-        assert_eq!(got[2], 0.0);
+        // The trajectory is of class 0: class 1 (compatible with the trajectory's signature as a
+        // prefix, so not ruled out) gets almost nothing, and the closer component of class 0
+        // wins.
+        assert!(got[2] < 1e-6, "{got:?}");
         assert!(got[0] > got[1]);
         assert!((got.iter().sum::<f64>() - 1.0).abs() < 1e-12);
     }

@@ -454,6 +454,7 @@ pub(crate) fn run_prepared(
         })?;
     let (weight_kld, variational_divergence, truth_map_signature) = if cfg.ground_truth {
         let gt = ground_truth_belief(model, truth).map_err(|source| ExperimentError::Belief { t: 0, source })?;
+        gt.prepare_marginals();
         let kld = measurements
             .iter()
             .map(|m| eval::weight_kld(gt.weights(), &m.weights))
