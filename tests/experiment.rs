@@ -14,7 +14,7 @@ use hig_env::experiment::{
 };
 use hig_env::gain::heatcube::{build, for_belief};
 use hig_env::gain::homotopic::letter_kls;
-use hig_env::gain::GainKind;
+use hig_env::gain::{GainKind, MetricWeight};
 use hig_env::planner::{MctsConfig, Planner};
 use hig_env::rng::{step_rng, Stream};
 use hig_env::{eval, Point};
@@ -242,17 +242,22 @@ fn check_fast_cube(belief: &Belief, t_now: usize) -> usize {
     let model = belief.model();
     let scene = model.scene();
     let mut n = 0;
-    for kind in [GainKind::Homotopic, GainKind::Metric] {
+    for kind in [
+        GainKind::Homotopic,
+        GainKind::Metric,
+        GainKind::Hybrid(MetricWeight::DEFAULT),
+    ] {
         let fast = for_belief(belief, kind, t_now);
-        let kls = match kind {
-            GainKind::Homotopic => letter_kls(
+        let mut kls = Vec::new();
+        if kind.uses_letters() {
+            letter_kls(
                 model.classes(),
                 belief.homotopic_belief(),
                 belief.rho(),
                 scene.n_obstacles(),
-            ),
-            GainKind::Metric => Vec::new(),
-        };
+                &mut kls,
+            );
+        }
         let slow = build(belief, scene, model.sensor(), kind, &kls, t_now + 1..model.t_len());
         assert_eq!(
             (fast.t_first, fast.n_times, &fast.cells),

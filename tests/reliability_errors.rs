@@ -346,7 +346,7 @@ fn env_errors_name_the_action_or_field() {
     }
     for (text, field) in [("kl", "reward_mode"), ("box", "action_mode")] {
         let m = if field == "reward_mode" {
-            msg(text.parse::<hig_env::env::RewardMode>())
+            msg(hig_env::env::parse_reward_mode(text))
         } else {
             msg(text.parse::<hig_env::env::ActionMode>())
         };

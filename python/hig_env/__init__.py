@@ -6,7 +6,7 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 
 from __future__ import annotations
 
-from . import datasets, errors, experiment, synthetic
+from . import datasets, errors, experiment, gains, synthetic
 from ._core import (
     Belief,
     HomotopicModel,
@@ -21,10 +21,12 @@ from ._core import (
 )
 from .errors import HigEnvError
 from .experiment import run_experiment, summarize
+from .gains import GAINS
 from .policies import GreedyPolicy, MCTSPolicy, RandomPolicy
 
 __all__ = [
     "ENV_IDS",
+    "GAINS",
     "GreedyPolicy",
     "MCTSPolicy",
     "RandomPolicy",
@@ -39,6 +41,7 @@ __all__ = [
     "experiment",
     "fit_gaussian_mixture",
     "format_word",
+    "gains",
     "heatcube_nodes",
     "parse_word",
     "plan_heatcube",

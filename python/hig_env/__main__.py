@@ -93,7 +93,12 @@ def main(argv: list[str] | None = None) -> int:
     p.set_defaults(func=_demo)
     e = sub.add_parser("experiment", help="run the paper's tracking experiment, print a summary")
     e.add_argument("--scene", default="atc")
-    e.add_argument("--gain", nargs="+", default=["homotopic"], choices=["homotopic", "metric"])
+    e.add_argument(
+        "--gain",
+        nargs="+",
+        default=["homotopic"],
+        help="gains of hig_env.GAINS (homotopic, metric, hybrid; hybrid:<weight> sets its weight)",
+    )
     e.add_argument("--planner", nargs="+", default=["mcts"], choices=["mcts", "exact"])
     e.add_argument("--variant", default="tuned", choices=["tuned", "paper"])
     e.add_argument("--episodes", type=int, default=None, help="test trajectories (default all)")

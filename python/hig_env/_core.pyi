@@ -8,6 +8,8 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+GAINS: list[str]
+HYBRID_WEIGHT: float
 
 class Scene:
     @staticmethod

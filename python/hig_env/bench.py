@@ -40,6 +40,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .errors import InvalidArgumentError, SyntheticDataWarning
+from .gains import GAINS
 from .policies import GreedyPolicy, MCTSPolicy, Policy, RandomPolicy, run_episode
 
 __all__ = [
@@ -67,10 +68,7 @@ DEFAULT_ENV = "HomotopicTracking-ATC-v0"
 DEFAULT_POLICIES = ("mcts-homotopic", "mcts-metric", "greedy", "random")
 #: Names :func:`make_policy` accepts besides a loaded model.
 POLICY_NAMES = (
-    "mcts-homotopic",
-    "mcts-metric",
-    "exact-homotopic",
-    "exact-metric",
+    *(f"{planner}-{gain}" for planner in ("mcts", "exact") for gain in GAINS),
     "greedy",
     "greedy-homotopic",
     "random",
@@ -223,12 +221,12 @@ def model_env_kwargs(model: str | os.PathLike[str]) -> dict[str, Any]:
 
 
 def make_policy(name: str, env: gym.Env, *, iterations: int = 5000, seed: int = 0) -> Policy:
-    """A reference policy by name (see :data:`POLICY_NAMES`): ``mcts-homotopic`` and
-    ``mcts-metric`` (the paper's planner with either gain, ``iterations`` per replanning),
+    """A reference policy by name (see :data:`POLICY_NAMES`): ``mcts-<gain>`` for every gain of
+    :data:`hig_env.GAINS` (the paper's planner, ``iterations`` per replanning),
     ``exact-*`` (the exact OPTW planner), ``greedy`` (= ``greedy-homotopic``: follows the env's
     gain map) and ``random``; all seeded with ``seed``."""
-    if name in ("mcts-homotopic", "mcts-metric", "exact-homotopic", "exact-metric"):
-        planner, gain = name.split("-")
+    if name in POLICY_NAMES and name.split("-")[0] in ("mcts", "exact"):
+        planner, gain = name.split("-", 1)
         return MCTSPolicy(env, gain=gain, planner=planner, iterations=iterations, seed=seed)
     if name in ("greedy", "greedy-homotopic"):
         return GreedyPolicy(env)
@@ -803,7 +801,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of episode 0 (default 0)")
     p.add_argument("--iterations", type=int, default=5000, help="MCTS iterations per replanning")
     p.add_argument("--include-empty", action="store_true", help="keep the class () (ablation)")
-    p.add_argument("--reward-mode", default="homotopic", choices=("homotopic", "metric"))
+    p.add_argument("--reward-mode", default="homotopic", choices=GAINS)
     p.add_argument("--action-mode", default="discrete", choices=("discrete", "continuous"))
     p.add_argument("--data-dir", default=None, help="real data folder (default $HIG_ENV_DATA)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")

@@ -27,6 +27,7 @@ import numpy as np
 from . import _core, datasets
 from ._core import HomotopicModel, format_word
 from .errors import HigEnvError, InvalidArgumentError
+from .gains import check_gain
 
 __all__ = [
     "fit_model",
@@ -37,7 +38,6 @@ __all__ = [
 ]
 
 _MODEL_CACHE_VERSION = 1
-_GAINS = ("homotopic", "metric")
 _PLANNERS = ("mcts", "exact")
 _VARIANTS = ("tuned", "paper")
 
@@ -136,12 +136,15 @@ def run_experiment(
     sensor_range: float | None = None,
     max_replans: int | None = None,
     cache: bool | str | os.PathLike[str] = True,
+    max_test_per_class: Any = datasets.DEFAULT,
 ) -> list[dict[str, Any]]:
     """Run the tracking experiment on the test split of ``scene``.
 
     Args:
         scene: a built-in scene name (``"atc"``, ``"thor"``, ``"sim3"`` .. ``"sim7"``).
-        gain: ``"homotopic"`` (HIG, eqs. 6-8) or ``"metric"`` (MIG, eq. 14).
+        gain: a name of :data:`hig_env.GAINS`: ``"homotopic"`` (HIG, eqs. 6-8),
+            ``"metric"`` (MIG, eq. 14) or ``"hybrid"`` (HIG + lambda MIG; ``"hybrid:0.3"``
+            sets lambda).
         planner: ``"mcts"`` or ``"exact"`` (longest path over the time-ordered nodes).
         episodes: number of test trajectories (a seeded random subset, sorted); None: all.
         seed: experiment seed; episode ``i`` uses ``hig_env._core.episode_seed(seed, i)`` for
@@ -163,6 +166,8 @@ def run_experiment(
         sensor_range: sensing radius r in metres (default 4).
         max_replans: stop an episode after this many replannings.
         cache: model cache, as for :func:`fit_model`.
+        max_test_per_class: per-class cap of the test split, as for :func:`hig_env.datasets.load`
+            (None: every test track once).
 
     Returns:
         One dict per episode with ``index`` (in the test split), ``success``,
@@ -177,7 +182,7 @@ def run_experiment(
         ``replan_compared``, ``heatcube_seconds``, ``plan_seconds``) and ``robot_path``, plus
         ``gain``, ``planner``, ``variant`` and ``scene``.
     """
-    gain = _choice("gain", gain, _GAINS)
+    gain = check_gain("gain", gain)
     planner = _choice("planner", planner, _PLANNERS)
     variant = _choice("variant", variant, _VARIANTS)
     for name, v in (("iterations", iterations), ("seed", seed)):
@@ -193,7 +198,7 @@ def run_experiment(
         seed=dataset_seed,
     )
     train = datasets.load(scene, split="train", **common)
-    test = datasets.load(scene, split="test", **common)
+    test = datasets.load(scene, split="test", max_test_per_class=max_test_per_class, **common)
     model = fit_model(train, n_components=n_components, seed=dataset_seed, cache=cache)
     n = len(test)
     if episodes is None:

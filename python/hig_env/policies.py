@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .errors import InvalidArgumentError
+from .gains import check_gain
 
 __all__ = ["GreedyPolicy", "MCTSPolicy", "Policy", "RandomPolicy", "run_episode"]
 
@@ -133,8 +134,7 @@ class MCTSPolicy(Policy):
         seed: int = 0,
     ) -> None:
         super().__init__(env)
-        if gain not in ("homotopic", "metric"):
-            raise InvalidArgumentError(f"gain must be 'homotopic' or 'metric', got {gain!r}")
+        gain = check_gain("gain", gain)
         if planner not in ("mcts", "exact"):
             raise InvalidArgumentError(f"planner must be 'mcts' or 'exact', got {planner!r}")
         self.gain, self.planner = gain, planner

@@ -3,31 +3,23 @@
 use serde::{Deserialize, Serialize};
 
 use super::EnvError;
-use crate::gain::SensorModel;
+use crate::gain::{GainKind, SensorModel};
 
-/// Which realised information gain the reward is (SPEC section 5, "Realized rewards").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
-pub enum RewardMode {
-    /// `KL(b_new || b_old)` of the homotopic class belief (the paper's eqs. 6-8, realised).
-    #[default]
-    Homotopic,
-    /// Growth of `sum_c w_c 1/2 ln det(Sigma_c,OO + R_O) / det(R_O)` (eq. 14, realised).
-    Metric,
-}
+/// Which realised information gain the reward is: the realised counterpart of a gain kind
+/// (docs/DESIGN.md, "Gains"), so the list of reward modes is the list of gain kinds.
+///
+/// * homotopic: `KL(b_new || b_old)` of the homotopic class belief (eqs. 6-8, realised);
+/// * metric: growth of `sum_c w_c 1/2 ln det(Sigma_c,OO + R_O) / det(R_O)` (eq. 14, realised);
+/// * hybrid(lambda): the homotopic reward plus `lambda` times the metric one.
+pub type RewardMode = GainKind;
 
-impl std::str::FromStr for RewardMode {
-    type Err = EnvError;
-    fn from_str(s: &str) -> Result<Self, EnvError> {
-        match s {
-            "homotopic" => Ok(RewardMode::Homotopic),
-            "metric" => Ok(RewardMode::Metric),
-            other => Err(EnvError::InvalidConfig {
-                field: "reward_mode",
-                value: format!("{other:?}"),
-                reason: "expected \"homotopic\" or \"metric\"".into(),
-            }),
-        }
-    }
+/// Parse a reward mode (a gain kind name); the error names the field.
+pub fn parse_reward_mode(s: &str) -> Result<RewardMode, EnvError> {
+    s.parse().map_err(|e: crate::gain::GainError| EnvError::InvalidConfig {
+        field: "reward_mode",
+        value: format!("{s:?}"),
+        reason: e.to_string(),
+    })
 }
 
 /// How actions are encoded.
@@ -132,8 +124,13 @@ mod tests {
 
     #[test]
     fn parse_and_validate() {
-        assert_eq!("metric".parse::<RewardMode>().unwrap(), RewardMode::Metric);
-        assert!("kl".parse::<RewardMode>().is_err());
+        assert_eq!(parse_reward_mode("metric").unwrap(), RewardMode::Metric);
+        assert_eq!(
+            parse_reward_mode("hybrid:0.5").unwrap(),
+            RewardMode::Hybrid(crate::gain::MetricWeight::new(0.5).unwrap())
+        );
+        let e = parse_reward_mode("kl").unwrap_err().to_string();
+        assert!(e.contains("reward_mode = \"kl\""), "{e}");
         assert_eq!("continuous".parse::<ActionMode>().unwrap(), ActionMode::Continuous);
         assert!(EnvConfig::default().validate().is_ok());
         let c = EnvConfig {

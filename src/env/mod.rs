@@ -15,7 +15,6 @@ pub mod batch;
 mod belief_impl;
 pub mod config;
 mod error;
-pub mod gain;
 pub mod obs;
 mod posterior;
 pub mod reference;
@@ -24,7 +23,7 @@ pub mod single;
 
 pub use batch::{Autoreset, BatchBuffers, BatchEnv, BatchOut};
 pub use belief_impl::{GroundTruthFactors, GROUND_TRUTH_NOISE};
-pub use config::{ActionMode, EnvConfig, RewardMode};
+pub use config::{parse_reward_mode, ActionMode, EnvConfig, RewardMode};
 pub use error::EnvError;
 pub use obs::{ObsField, ObsLayout};
 pub use posterior::Posterior;

@@ -24,11 +24,12 @@ use std::sync::{Arc, OnceLock};
 use nalgebra::Vector2;
 
 use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, Decoded, Workspace};
-use super::gain::{gain_slice_into, letter_kls_into};
 use super::obs::{self, Normaliser, ObsInput, ObsLayout};
 use super::rng::{simulate_measurement, trajectory_index};
-use super::{ActionMode, EnvConfig, EnvError, Posterior, RewardMode};
+use super::{ActionMode, EnvConfig, EnvError, Posterior};
 use crate::data::Dataset;
+use crate::gain::homotopic::letter_kls;
+use crate::gain::kind::gain_slice_into;
 use crate::gain::metric::gaussian_mi;
 use crate::gain::GainKind;
 use crate::scene::{Point, Scene};
@@ -150,12 +151,9 @@ impl<B: Posterior> EnvShared<B> {
         });
     }
 
-    /// The gain kind that matches the reward mode.
+    /// The gain kind that matches the reward mode (the reward is its realised counterpart).
     pub fn gain_kind(&self) -> GainKind {
-        match self.config.reward_mode {
-            RewardMode::Homotopic => GainKind::Homotopic,
-            RewardMode::Metric => GainKind::Metric,
-        }
+        self.config.reward_mode
     }
 }
 
@@ -381,7 +379,8 @@ impl<B: Posterior> TrackingEnv<B> {
             z,
         });
         let (t, robot) = (ep.t, ep.robot);
-        let metric = sh.config.reward_mode == RewardMode::Metric;
+        let kind = sh.gain_kind();
+        let (metric, homotopic) = (kind.uses_metric(), kind.uses_letters());
         let mut old_total = 0.0;
         if metric {
             self.belief.prepare(t, true);
@@ -393,16 +392,21 @@ impl<B: Posterior> TrackingEnv<B> {
                     *i += gaussian_mi(&p, r);
                 }
             }
-        } else {
+        }
+        if homotopic {
             self.old_class.copy_from_slice(self.belief.homotopic_belief());
         }
         self.belief
             .update(robot, t, z)
             .map_err(|reason| EnvError::Belief { t, reason })?;
-        let reward = if metric {
+        let growth = if metric {
             let new_total: f64 = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
             new_total - old_total
         } else {
+            0.0
+        };
+        // The realised gain has the kind's coefficients: `alpha = KL`, `beta` the metric weight.
+        let (kl, beta) = kind.coefficients(1.0, || {
             self.belief
                 .homotopic_belief()
                 .iter()
@@ -411,7 +415,8 @@ impl<B: Posterior> TrackingEnv<B> {
                 .map(|(&p, &q)| p * (p / q.max(KL_FLOOR)).ln())
                 .sum::<f64>()
                 .max(0.0)
-        };
+        });
+        let reward = if metric { kl + beta * growth } else { kl };
         Ok(reward)
     }
 
@@ -423,10 +428,10 @@ impl<B: Posterior> TrackingEnv<B> {
             let t_next = ep.t + 1;
             if t_next < sh.t_len() {
                 let kind = sh.gain_kind();
-                if kind == GainKind::Homotopic {
+                if kind.uses_letters() {
                     let (hom, rho) = (self.belief.homotopic_belief(), self.belief.rho().letters());
                     if self.kls_of.0 != hom || self.kls_of.1 != rho || self.kls_of.0.is_empty() {
-                        letter_kls_into(
+                        letter_kls(
                             sh.prior.classes(),
                             hom,
                             self.belief.rho(),
@@ -582,9 +587,9 @@ impl<B: Posterior> TrackingEnv<B> {
 #[cfg(test)]
 mod tests {
     use super::super::testing::{shared, StubBelief};
+    use super::super::RewardMode;
     use super::*;
     use crate::gain::heatcube;
-    use crate::gain::homotopic::letter_kls;
     use crate::gain::MixtureView;
 
     fn in_bounds(layout: &ObsLayout, o: &[f32]) {
@@ -754,8 +759,51 @@ mod tests {
     }
 
     #[test]
+    fn hybrid_reward_is_homotopic_plus_weighted_metric() {
+        let lambda = 0.7;
+        let hybrid = RewardMode::Hybrid(crate::gain::MetricWeight::new(lambda).unwrap());
+        let rewards = |mode: RewardMode| {
+            let cfg = EnvConfig {
+                reward_mode: mode,
+                ..EnvConfig::default()
+            };
+            let mut env = TrackingEnv::new(shared(cfg, 20, 1));
+            let mut o = vec![0.0; env.obs_len()];
+            env.reset(5, Some(1), &mut o).unwrap();
+            (0..19)
+                .map(|step| {
+                    env.step(if step % 2 == 0 { 9 + 1 } else { 1 }, &[], &mut o)
+                        .unwrap()
+                        .reward
+                })
+                .collect::<Vec<f64>>()
+        };
+        let (h, m, y) = (
+            rewards(RewardMode::Homotopic),
+            rewards(RewardMode::Metric),
+            rewards(hybrid),
+        );
+        assert!(h.iter().any(|&r| r > 0.0) && m.iter().any(|&r| r > 0.0));
+        for ((h, m), y) in h.iter().zip(&m).zip(&y) {
+            assert!(
+                (y - (h + lambda * m)).abs() <= 1e-12 * (1.0 + y.abs()),
+                "{y} vs {h} + {lambda} {m}"
+            );
+        }
+        // Weight 0 is the homotopic reward exactly.
+        assert_eq!(
+            rewards(RewardMode::Hybrid(crate::gain::MetricWeight::new(0.0).unwrap())),
+            h
+        );
+    }
+
+    #[test]
     fn gain_map_is_the_planner_heatcube_slice() {
-        for mode in [RewardMode::Homotopic, RewardMode::Metric] {
+        for mode in [
+            RewardMode::Homotopic,
+            RewardMode::Metric,
+            RewardMode::Hybrid(crate::gain::MetricWeight::DEFAULT),
+        ] {
             let cfg = EnvConfig {
                 reward_mode: mode,
                 ..EnvConfig::default()
@@ -768,7 +816,14 @@ mod tests {
                 env.step(10, &[], &mut o).unwrap();
             }
             let b = env.belief();
-            let kls = letter_kls(b.classes(), b.homotopic_belief(), b.rho(), sh.scene.n_obstacles());
+            let mut kls = Vec::new();
+            letter_kls(
+                b.classes(),
+                b.homotopic_belief(),
+                b.rho(),
+                sh.scene.n_obstacles(),
+                &mut kls,
+            );
             let t = env.t();
             let cube = heatcube::build(b, &sh.scene, &sh.config.sensor, sh.gain_kind(), &kls, t + 1..t + 2);
             let want = cube.grid_slice(t + 1, sh.scene.grid.len());

@@ -7,19 +7,21 @@
 //! so the OPTW nodes are the same. A time row whose bound is not met is recomputed by the
 //! reference evaluation.
 //!
-//! Each heatcube entry is `sum_c a_c(t) gamma_c(x, t) f_c(x, t)` with `0 <= gamma_c <= s_c(t)`,
-//! `s_c = A det(Sigma_c,t / r^2 + I)^(-1/2)` (eq. 10), so a (component, time) pair contributes at
-//! most `B_c(t) = a_c(t) s_c(t) max_x f_c` at any cell. Left out are:
+//! Each heatcube entry is `sum_c gamma_c(x, t) (alpha_c(t) + beta_c(t) MI_c(x, t))`
+//! ([`super::kind`]) with `0 <= gamma_c <= s_c(t)`, `s_c = A det(Sigma_c,t / r^2 + I)^(-1/2)`
+//! (eq. 10), so a (component, time) pair contributes at most
+//! `B_c(t) = s_c(t) (alpha_c + beta_c max_x MI_c)` at any cell ([`ComponentTerm::bound`]).
+//! Left out are:
 //!
-//! * HIG, ray crossings that are negligible before any bivariate normal is evaluated: with
+//! * The homotopic term, ray crossings that are negligible before any bivariate normal is evaluated: with
 //!   `u = (a - mu_x,t) / sd_x,t` and `v = (a - mu_x,t+1) / sd_x,t+1`, a crossing of the ray at
 //!   `x = a` in either direction needs `x_t` and `x_{t+1}` on opposite sides, so both
 //!   probabilities are at most `Phi(-Z0)` when `u, v > Z0` or `u, v < -Z0` (`Z0 = 10`,
 //!   `Phi(-10) < 7.7e-24`); the bound `w_c s_c (KL_+k + KL_-k) Phi(-Z0)` is charged to the row.
-//! * HIG, pairs whose weight makes them negligible: `w_c s_c sum_i KL_i < 1e-20` of the largest
-//!   such bound of the cube (charged to the row).
-//! * Both gains, pairs with `B_c(t) < tau` and single cells where
-//!   `a_c s_c e^{-q/2} max f_c < tau` (`q` the quadratic form of `gamma`), with
+//! * The homotopic term of pairs whose weight makes it negligible: `w_c s_c sum_i KL_i < 1e-20`
+//!   of the largest such bound of the cube (charged to the row).
+//! * Every kind, pairs with `B_c(t) < tau` and single cells where
+//!   `s_c e^{-q/2} (alpha_c + beta_c max MI_c) < tau` (`q` the quadratic form of `gamma`), with
 //!   `tau = 1e-17 M_lb` and `M_lb <= max H` the largest single-pair contribution of the three
 //!   pairs of largest `B` (each entry is a sum of non-negative terms, so any one term is a lower
 //!   bound of the maximum). Each pair charges at most `tau` per row.
@@ -33,8 +35,8 @@ use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 use super::bvn::norm_cdf;
 use super::crossing::{crossing_probs, x_sds};
-use super::heatcube::{active_cells, build, fill_row, GainKind, Heatcube};
-use super::metric::gaussian_mi;
+use super::heatcube::{active_cells, build, fill_row, Heatcube};
+use super::kind::{ComponentTerm, GainKind};
 use super::{GammaTerm, SensorModel};
 use crate::belief::{Belief, ComponentMarginals};
 use crate::scene::Scene;
@@ -45,28 +47,11 @@ const Z0: f64 = 10.0;
 const ROW_EPS: f64 = 1e-15;
 /// Pair and cell threshold, as a fraction of the lower bound of the maximum.
 const TAU_REL: f64 = 1e-17;
-/// HIG pairs left out for their weight, as a fraction of the largest weight bound.
+/// Homotopic terms left out for their weight, as a fraction of the largest weight bound.
 const WEIGHT_REL: f64 = 1e-20;
 
 /// `gamma` of a component at one time, with its 2 x 2 covariance.
 type GammaAt = (GammaTerm, Matrix2<f64>);
-
-/// One (component, time) pair that contributes.
-struct Pair {
-    g: GammaTerm,
-    /// `a_c(t)`: `w_c G_c(t - 1)` for HIG, `w_c` for MIG.
-    a: f64,
-    /// `max_x f_c`: 1 for HIG, the mutual information at the noise floor for MIG.
-    fmax: f64,
-    /// 2 x 2 covariance at t (MIG).
-    s: Matrix2<f64>,
-}
-
-impl Pair {
-    fn bound(&self) -> f64 {
-        self.a * self.g.scale * self.fmax
-    }
-}
 
 /// Is the symmetric 4 x 4 matrix clearly positive definite (every Cholesky pivot above
 /// `1e-12` of the largest diagonal entry)?
@@ -149,7 +134,8 @@ fn expected_kl_bounded(m: &Vector4<f64>, s: &Matrix4<f64>, scene: &Scene, kls: &
 
 /// The heatcube of `belief` over `times` (each `t >= 1`, `t < T`), equal to
 /// [`super::heatcube::build`] on the belief within `1e-15` of the cube's maximum (see the
-/// module documentation). `kls` are the letter informations (unused for MIG).
+/// module documentation). `kls` are the letter informations (unused by kinds without a
+/// homotopic term).
 pub fn build_for_belief(
     belief: &Belief,
     scene: &Scene,
@@ -164,14 +150,15 @@ pub fn build_for_belief(
     let n_times = times.len();
     let k = belief.model().n_components();
     let margs: Vec<&ComponentMarginals> = (0..k).filter_map(|c| belief.component_marginals(c).ok()).collect();
-    if n_cells == 0 || margs.len() != k || (kind == GainKind::Homotopic && kls.is_empty()) {
+    if n_cells == 0 || margs.len() != k || (!kind.uses_metric() && kls.is_empty()) {
         return build(belief, scene, sensor, kind, kls, times);
     }
     let mut values = vec![0.0; n_times * n_cells];
     let weights = belief.weights();
     let sum_kl: f64 = kls.iter().map(|(_, kl)| kl).sum();
+    let letters = kind.uses_letters() && !kls.is_empty();
 
-    // Pass 1: the amplitude of every (component, time) pair and what is left out per row.
+    // Pass 1: the term of every (component, time) pair and what is left out per row.
     let gammas: Vec<Vec<Option<GammaAt>>> = times
         .clone()
         .map(|t| {
@@ -187,45 +174,48 @@ pub fn build_for_belief(
                 .collect()
         })
         .collect();
-    let weight_cut = match kind {
-        GainKind::Homotopic => {
-            let ub = gammas
-                .iter()
-                .flatten()
-                .enumerate()
-                .filter_map(|(i, g)| g.as_ref().map(|(g, _)| weights[i % k] * g.scale * sum_kl))
-                .fold(0.0, f64::max);
-            WEIGHT_REL * ub
-        }
-        GainKind::Metric => 0.0,
+    let weight_cut = if letters {
+        let ub = gammas
+            .iter()
+            .flatten()
+            .enumerate()
+            .filter_map(|(i, g)| g.as_ref().map(|(g, _)| weights[i % k] * g.scale * sum_kl))
+            .fold(0.0, f64::max);
+        WEIGHT_REL * ub
+    } else {
+        0.0
     };
     let mut left_out = vec![0.0f64; n_times];
-    let mut pairs: Vec<Vec<Pair>> = Vec::with_capacity(n_times);
+    let mut pairs: Vec<Vec<ComponentTerm>> = Vec::with_capacity(n_times);
     for ((r, t), row_g) in times.clone().enumerate().zip(&gammas) {
         let mut row = Vec::new();
         for (c, entry) in row_g.iter().enumerate() {
             let Some((g, s)) = entry else { continue };
             let w = weights[c];
-            let (a, fmax) = match kind {
-                GainKind::Homotopic => {
-                    let ub = w * g.scale * sum_kl;
-                    if ub < weight_cut {
-                        left_out[r] += ub;
-                        continue;
-                    }
-                    let Some((m, s4)) = joint(belief, margs[c], c, t - 1) else {
-                        continue;
-                    };
-                    let (gk, lo) = expected_kl_bounded(&m, &s4, scene, kls);
-                    left_out[r] += w * g.scale * lo;
-                    (w * gk, 1.0)
+            let mut usable = true;
+            let coef = kind.coefficients(w, || {
+                if !letters {
+                    return 0.0;
                 }
-                GainKind::Metric => (w, gaussian_mi(s, sensor.sigma0_sq)),
-            };
-            if a <= 0.0 {
+                let ub = w * g.scale * sum_kl;
+                if ub < weight_cut {
+                    left_out[r] += ub;
+                    return 0.0;
+                }
+                let Some((m, s4)) = joint(belief, margs[c], c, t - 1) else {
+                    usable = false;
+                    return 0.0;
+                };
+                let (gk, lo) = expected_kl_bounded(&m, &s4, scene, kls);
+                left_out[r] += w * g.scale * lo;
+                gk
+            });
+            if !usable {
                 continue;
             }
-            row.push(Pair { g: *g, a, fmax, s: *s });
+            if let Some(term) = ComponentTerm::new(sensor, coef, g.mu, *s) {
+                row.push(term);
+            }
         }
         pairs.push(row);
     }
@@ -234,19 +224,14 @@ pub fn build_for_belief(
     let mut top: Vec<(f64, usize, usize)> = pairs
         .iter()
         .enumerate()
-        .flat_map(|(r, row)| row.iter().enumerate().map(move |(i, p)| (p.bound(), r, i)))
+        .flat_map(|(r, row)| row.iter().enumerate().map(move |(i, p)| (p.bound(sensor), r, i)))
         .collect();
     top.sort_by(|x, y| y.0.total_cmp(&x.0));
     let mut m_lb = 0.0f64;
     for &(_, r, i) in top.iter().take(3) {
         let p = &pairs[r][i];
         for x in &xs {
-            let gam = p.g.eval(*x);
-            let v = match kind {
-                GainKind::Homotopic => p.a * gam,
-                GainKind::Metric => p.a * gam * gaussian_mi(&p.s, sensor.noise_var((x - p.g.mu).norm())),
-            };
-            m_lb = m_lb.max(v);
+            m_lb = m_lb.max(p.at(sensor, x));
         }
     }
     let tau = TAU_REL * m_lb;
@@ -254,7 +239,7 @@ pub fn build_for_belief(
     // Pass 2: the entries, in the reference order, without the negligible terms.
     for ((r, row), row_pairs) in values.chunks_mut(n_cells).enumerate().zip(&pairs) {
         for p in row_pairs {
-            let b = p.bound();
+            let b = p.bound(sensor);
             if b < tau {
                 left_out[r] += b;
                 continue;
@@ -269,15 +254,7 @@ pub fn build_for_belief(
                     cut = true;
                     continue;
                 }
-                let gam = p.g.scale * (-0.5 * q).exp();
-                match kind {
-                    GainKind::Homotopic => *v += p.a * gam,
-                    GainKind::Metric => {
-                        if gam > 0.0 {
-                            *v += p.a * gam * gaussian_mi(&p.s, sensor.noise_var((x - p.g.mu).norm()));
-                        }
-                    }
-                }
+                *v += p.with_gamma(sensor, x, p.g.scale * (-0.5 * q).exp());
             }
             if cut {
                 left_out[r] += tau;

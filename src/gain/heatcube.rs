@@ -1,41 +1,17 @@
 //! The heatcube (paper section V-A): expected gain at every sensing location of the grid for
 //! every remaining time, `H[t, x] = gain(x, t)` for `t = t_now + 1 .. T - 1`.
 //!
-//! Both gains factor as `sum_c a_c(t) gamma_c(x, t) f_c(x, t)`: for HIG `a_c = w_c G_c(t - 1)`
-//! and `f_c = 1`, so components that cannot cross an informative ray cost nothing; for MIG
-//! `a_c = w_c` and `f_c` is the per-component mutual information.
+//! Every kind factors as `sum_c gamma_c(x, t) (alpha_c(t) + beta_c(t) MI_c(x, t))`; the one
+//! definition is [`super::kind`].
 
 use std::ops::Range;
 
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use super::homotopic::expected_kl;
-use super::metric::gaussian_mi;
-use super::{GammaTerm, MixtureView, SensorModel};
+use super::kind::{add_gain, GainKind};
+use super::{MixtureView, SensorModel};
 use crate::scene::{Point, Scene};
-
-/// Which expected gain a heatcube holds.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum GainKind {
-    /// Homotopic information gain (eqs. 6-8).
-    Homotopic,
-    /// Metric information gain (eq. 14, mutual-information form).
-    Metric,
-}
-
-impl std::str::FromStr for GainKind {
-    type Err = super::GainError;
-    fn from_str(s: &str) -> Result<Self, super::GainError> {
-        match s {
-            "homotopic" => Ok(GainKind::Homotopic),
-            "metric" => Ok(GainKind::Metric),
-            other => Err(super::GainError::UnknownKind {
-                value: other.to_string(),
-            }),
-        }
-    }
-}
 
 /// Expected gain over the active sensing cells for a range of times.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -89,15 +65,16 @@ impl Heatcube {
 pub fn for_belief(belief: &crate::belief::Belief, kind: GainKind, t_now: usize) -> Heatcube {
     let model = belief.model();
     let scene = model.scene();
-    let kls = match kind {
-        GainKind::Homotopic => super::homotopic::letter_kls(
+    let mut kls = Vec::new();
+    if kind.uses_letters() {
+        super::homotopic::letter_kls(
             model.classes(),
             belief.homotopic_belief(),
             belief.rho(),
             scene.n_obstacles(),
-        ),
-        GainKind::Metric => Vec::new(),
-    };
+            &mut kls,
+        );
+    }
     let t_end = model.t_len();
     let t_first = (t_now + 1).min(t_end);
     belief.prepare_marginals();
@@ -105,7 +82,7 @@ pub fn for_belief(belief: &crate::belief::Belief, kind: GainKind, t_now: usize) 
 }
 
 /// Build the expected-gain cube over `times` (each `t >= 1` and `t < T`). `kls` are the letter
-/// informations of [`super::homotopic::letter_kls`] (unused for the metric gain).
+/// informations of [`super::homotopic::letter_kls`] (unused by kinds without a homotopic term).
 pub fn build<M: MixtureView + ?Sized>(
     view: &M,
     scene: &Scene,
@@ -156,42 +133,14 @@ pub(crate) fn fill_row<M: MixtureView + ?Sized>(
     row: &mut [f64],
     t: usize,
 ) {
-    for c in 0..view.n_components() {
-        let w = view.weight(c);
-        if w <= 0.0 {
-            continue;
-        }
-        let a = match kind {
-            GainKind::Homotopic => w * expected_kl(view, c, t - 1, &scene.rays, kls),
-            GainKind::Metric => w,
-        };
-        if a <= 0.0 {
-            continue;
-        }
-        let (mu, s) = view.marginal(c, t);
-        let g = GammaTerm::new(sensor, mu, &s);
-        match kind {
-            GainKind::Homotopic => {
-                for (v, x) in row.iter_mut().zip(xs) {
-                    *v += a * g.eval(*x);
-                }
-            }
-            GainKind::Metric => {
-                for (v, x) in row.iter_mut().zip(xs) {
-                    let gam = g.eval(*x);
-                    if gam > 0.0 {
-                        *v += a * gam * gaussian_mi(&s, sensor.noise_var((x - mu).norm()));
-                    }
-                }
-            }
-        }
-    }
+    add_gain(view, &scene.rays, sensor, kind, kls, t, 0..xs.len(), xs, row);
 }
 
 #[cfg(test)]
 mod tests {
-    use super::super::homotopic::{hig, letter_kls};
-    use super::super::metric::mig;
+    use super::super::homotopic::{expected_kl, letter_kls};
+    use super::super::kind::MetricWeight;
+    use super::super::metric::gaussian_mi;
     use super::*;
     use crate::Word;
     use approx::assert_relative_eq;
@@ -238,6 +187,29 @@ mod tests {
         }
     }
 
+    /// `HIG(x, t) = sum_c w_c gamma_c(x, t) G_c(t - 1)` at one point (eqs. 6-8).
+    fn hig(view: &Walks, sensor: &SensorModel, scene: &Scene, kls: &[(i32, f64)], x: Point, t: usize) -> f64 {
+        let xv = Vector2::new(x[0], x[1]);
+        (0..view.n_components())
+            .map(|c| {
+                let (mu, s) = view.marginal(c, t);
+                view.weight(c) * super::super::gamma(sensor, xv, mu, &s) * expected_kl(view, c, t - 1, &scene.rays, kls)
+            })
+            .sum()
+    }
+
+    /// `MIG(x, t) = sum_c w_c gamma_c(x, t) 1/2 ln det(I + R(x)^-1 Sigma_c,t)` at one point (eq. 14).
+    fn mig(view: &Walks, sensor: &SensorModel, x: Point, t: usize) -> f64 {
+        let xv = Vector2::new(x[0], x[1]);
+        (0..view.n_components())
+            .map(|c| {
+                let (mu, s) = view.marginal(c, t);
+                let v = sensor.noise_var((xv - mu).norm());
+                view.weight(c) * super::super::gamma(sensor, xv, mu, &s) * gaussian_mi(&s, v)
+            })
+            .sum()
+    }
+
     #[test]
     fn cube_matches_pointwise_gains_and_is_sparse() {
         let scene = Scene::builtin("sim3").unwrap();
@@ -251,17 +223,19 @@ mod tests {
             t_len: 40,
         };
         let classes = vec![Word(vec![1, 2, 3]), Word(vec![2])];
-        let kls = letter_kls(&classes, &[0.6, 0.4], &Word::empty(), scene.n_obstacles());
+        let mut kls = Vec::new();
+        letter_kls(&classes, &[0.6, 0.4], &Word::empty(), scene.n_obstacles(), &mut kls);
         let cube = build(&walks, &scene, &sensor, GainKind::Homotopic, &kls, 1..40);
         let mcube = build(&walks, &scene, &sensor, GainKind::Metric, &kls, 1..40);
+        let lambda = 0.3;
+        let hyb = GainKind::Hybrid(MetricWeight::new(lambda).unwrap());
+        let hcube = build(&walks, &scene, &sensor, hyb, &kls, 1..40);
         for t in [5, 14, 20, 33] {
             for (j, p) in cube.points.iter().enumerate() {
-                assert_relative_eq!(
-                    cube.get(t, j),
-                    hig(&walks, &sensor, &scene.rays, &kls, *p, t),
-                    epsilon = 1e-14
-                );
-                assert_relative_eq!(mcube.get(t, j), mig(&walks, &sensor, *p, t), epsilon = 1e-14);
+                let (h, m) = (hig(&walks, &sensor, &scene, &kls, *p, t), mig(&walks, &sensor, *p, t));
+                assert_relative_eq!(cube.get(t, j), h, epsilon = 1e-14);
+                assert_relative_eq!(mcube.get(t, j), m, epsilon = 1e-14);
+                assert_relative_eq!(hcube.get(t, j), h + lambda * m, epsilon = 1e-13);
             }
         }
         assert!(cube.values.iter().all(|&v| v >= 0.0));
@@ -270,7 +244,8 @@ mod tests {
         assert!(row_max(14) > 100.0 * row_max(5));
         assert!(cube.max() > 0.0);
         // With a certain belief nothing can be learnt.
-        let none = letter_kls(&classes, &[1.0, 0.0], &Word::empty(), 3);
+        let mut none = vec![(1, 1.0)];
+        letter_kls(&classes, &[1.0, 0.0], &Word::empty(), 3, &mut none);
         assert!(none.is_empty());
         let zero = build(&walks, &scene, &sensor, GainKind::Homotopic, &none, 1..40);
         assert!(zero.values.iter().all(|&v| v == 0.0));

@@ -9,22 +9,34 @@
 //! `HIG(x, t+1) = sum_c w_c gamma_c(x, t+1) G_c(t)` with `G_c(t) = sum_i P_c(i; t -> t+1) KL_i`.
 
 use super::crossing::crossing_probs;
-use super::{MixtureView, SensorModel};
+use super::MixtureView;
 use crate::scene::Ray;
 use crate::Word;
 
 /// The information `KL_i` of every letter `i = ±1..±n` that would change the belief, with
-/// `belief[k]` the probability of `classes[k]`. Letters with `KL_i = 0` are left out.
-pub fn letter_kls(classes: &[Word], belief: &[f64], rho: &Word, n_obstacles: usize) -> Vec<(i32, f64)> {
-    let mut out = Vec::new();
+/// `belief[k]` the probability of `classes[k]`, written into `out` (cleared first; no
+/// allocation once it has grown). Letters with `KL_i = 0` are left out.
+///
+/// The reduced word `rho i` either drops the last letter of `rho` (when it is `-i`) or appends
+/// `i`; the classes compatible with it are those it is a prefix of.
+pub fn letter_kls(classes: &[Word], belief: &[f64], rho: &Word, n_obstacles: usize, out: &mut Vec<(i32, f64)>) {
+    out.clear();
+    let r = rho.letters();
+    let n = r.len();
     for k in 1..=n_obstacles as i32 {
         for letter in [k, -k] {
-            let mut next = rho.clone();
-            next.push_reduced(letter);
+            let pops = r.last() == Some(&-letter);
             let mass: f64 = classes
                 .iter()
                 .zip(belief)
-                .filter(|(h, _)| next.is_prefix_of(h))
+                .filter(|(h, _)| {
+                    let h = h.letters();
+                    if pops {
+                        h.len() >= n - 1 && h[..n - 1] == r[..n - 1]
+                    } else {
+                        h.len() > n && h[..n] == *r && h[n] == letter
+                    }
+                })
                 .map(|(_, &b)| b)
                 .sum();
             if mass > 0.0 && mass < 1.0 {
@@ -35,7 +47,6 @@ pub fn letter_kls(classes: &[Word], belief: &[f64], rho: &Word, n_obstacles: usi
             }
         }
     }
-    out
 }
 
 /// `G_c(t) = sum_i P_c(i; t -> t+1) KL_i` for component `c` (requires `t + 1 < T`).
@@ -58,32 +69,6 @@ pub fn expected_kl<M: MixtureView + ?Sized>(view: &M, c: usize, t: usize, rays: 
     g
 }
 
-/// `HIG(x, t)`: expected homotopic information of sensing at `x` at time `t >= 1`.
-pub fn hig<M: MixtureView + ?Sized>(
-    view: &M,
-    sensor: &SensorModel,
-    rays: &[Ray],
-    kls: &[(i32, f64)],
-    x: [f64; 2],
-    t: usize,
-) -> f64 {
-    let xv = nalgebra::Vector2::new(x[0], x[1]);
-    (0..view.n_components())
-        .map(|c| {
-            let w = view.weight(c);
-            if w <= 0.0 {
-                return 0.0;
-            }
-            let g = expected_kl(view, c, t - 1, rays, kls);
-            if g <= 0.0 {
-                return 0.0;
-            }
-            let (mu, s) = view.marginal(c, t);
-            w * super::gamma(sensor, xv, mu, &s) * g
-        })
-        .sum()
-}
-
 /// `KL(p || q) = sum_k p_k ln(p_k / q_k)` over the support of `p` (the realised homotopic
 /// reward: `p` the belief after a measurement, `q` before). Returns infinity when `p` puts mass
 /// where `q` has none.
@@ -101,11 +86,52 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
+    fn kls_of(classes: &[Word], belief: &[f64], rho: &Word, n: usize) -> Vec<(i32, f64)> {
+        let mut out = vec![(9, 9.0)];
+        letter_kls(classes, belief, rho, n, &mut out);
+        out
+    }
+
+    /// The definition read literally: reduce `rho i`, sum the classes it is a prefix of.
+    fn kls_by_reduction(classes: &[Word], belief: &[f64], rho: &Word, n: usize) -> Vec<(i32, f64)> {
+        let mut out = Vec::new();
+        for k in 1..=n as i32 {
+            for letter in [k, -k] {
+                let mut next = rho.clone();
+                next.push_reduced(letter);
+                let mass: f64 = classes
+                    .iter()
+                    .zip(belief)
+                    .filter(|(h, _)| next.is_prefix_of(h))
+                    .map(|(_, &b)| b)
+                    .sum();
+                if mass > 0.0 && mass < 1.0 && -mass.ln() > 0.0 {
+                    out.push((letter, -mass.ln()));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn letter_kls_follow_the_reduced_word() {
+        let w = |s: &str| s.parse::<Word>().unwrap();
+        let classes = vec![w("()"), w("(+1)"), w("(+1,+2)"), w("(-2)"), w("(+1,-3)"), w("(+2,+3)")];
+        let belief = [0.1, 0.2, 0.3, 0.15, 0.15, 0.1];
+        for rho in ["()", "(+1)", "(+1,+2)", "(-2)", "(+2)"] {
+            assert_eq!(
+                kls_of(&classes, &belief, &w(rho), 3),
+                kls_by_reduction(&classes, &belief, &w(rho), 3),
+                "rho {rho}"
+            );
+        }
+    }
+
     #[test]
     fn kl_of_letters() {
         let classes = vec![Word(vec![1, 2]), Word(vec![1, -2]), Word(vec![-1]), Word(vec![2])];
         let b = [0.4, 0.1, 0.3, 0.2];
-        let kls = letter_kls(&classes, &b, &Word::empty(), 2);
+        let kls = kls_of(&classes, &b, &Word::empty(), 2);
         let get = |l: i32| kls.iter().find(|(a, _)| *a == l).map(|x| x.1).unwrap_or(0.0);
         assert_relative_eq!(get(1), -(0.5f64).ln());
         assert_relative_eq!(get(-1), -(0.3f64).ln());
@@ -113,7 +139,7 @@ mod tests {
         assert_eq!(get(-2), 0.0); // no class starts with -2
                                   // After +1 the belief is restricted to the two +1 classes.
         let b1 = [0.8, 0.2, 0.0, 0.0];
-        let kls = letter_kls(&classes, &b1, &Word(vec![1]), 2);
+        let kls = kls_of(&classes, &b1, &Word(vec![1]), 2);
         assert_eq!(kls.len(), 2);
         let get = |l: i32| kls.iter().find(|(a, _)| *a == l).map(|x| x.1).unwrap_or(0.0);
         assert_relative_eq!(get(2), -(0.8f64).ln());

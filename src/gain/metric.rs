@@ -4,9 +4,7 @@
 //! detection-weighted mutual information between `y_t` and the measurement `z_t` under each
 //! component, with `R_c(x) = (sigma0^2 + alpha |x - mu_c,t|) I`. It is >= 0.
 
-use nalgebra::{Matrix2, Vector2};
-
-use super::{MixtureView, SensorModel};
+use nalgebra::Matrix2;
 
 /// `1/2 ln det(I + S / v)` for a 2x2 covariance `S` and scalar noise variance `v`:
 /// `det(I + S / v) = 1 + tr(S) / v + det(S) / v^2`.
@@ -15,22 +13,6 @@ pub fn gaussian_mi(s: &Matrix2<f64>, v: f64) -> f64 {
     let tr = s[(0, 0)] + s[(1, 1)];
     let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
     0.5 * (1.0 + tr / v + det / (v * v)).max(1.0).ln()
-}
-
-/// `MIG(x, t)`.
-pub fn mig<M: MixtureView + ?Sized>(view: &M, sensor: &SensorModel, x: [f64; 2], t: usize) -> f64 {
-    let xv = Vector2::new(x[0], x[1]);
-    (0..view.n_components())
-        .map(|c| {
-            let w = view.weight(c);
-            if w <= 0.0 {
-                return 0.0;
-            }
-            let (mu, s) = view.marginal(c, t);
-            let v = sensor.noise_var((xv - mu).norm());
-            w * super::gamma(sensor, xv, mu, &s) * gaussian_mi(&s, v)
-        })
-        .sum()
 }
 
 #[cfg(test)]

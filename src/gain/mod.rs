@@ -1,5 +1,6 @@
-//! Information gain of a measurement: homotopic (paper eqs. 6-8) and metric (eq. 14), and the
-//! heatcube of expected gain over the sensing grid and the remaining times (section V-A).
+//! Information gain of a measurement: homotopic (paper eqs. 6-8), metric (eq. 14) and their
+//! weighted sum, defined once in [`kind`], and the heatcube of expected gain over the sensing
+//! grid and the remaining times (section V-A).
 //!
 //! Everything here reads the belief through [`MixtureView`], the posterior Gaussian mixture
 //! over trajectories: component weights, per-time marginals and the joint of two consecutive
@@ -10,12 +11,14 @@ pub mod crossing;
 pub mod fast;
 pub mod heatcube;
 pub mod homotopic;
+pub mod kind;
 pub mod metric;
 
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 pub use error::GainError;
-pub use heatcube::{GainKind, Heatcube};
+pub use heatcube::Heatcube;
+pub use kind::{GainKind, MetricWeight};
 
 mod error;
 

@@ -19,8 +19,7 @@ use super::scene::PyScene;
 use crate::belief::{Belief, HomotopicModel, ModelConfig, ModelError};
 use crate::data::{DataSource, Dataset};
 use crate::env::{
-    plan_next, run_reference, ActionMode, Autoreset, BatchEnv, BatchOut, EnvConfig, EnvShared, PlanConfig, RewardMode,
-    TrackingEnv,
+    plan_next, run_reference, ActionMode, Autoreset, BatchEnv, BatchOut, EnvConfig, EnvShared, PlanConfig, TrackingEnv,
 };
 use crate::gain::MixtureView;
 use crate::Word;
@@ -167,7 +166,7 @@ impl PyEnvModel {
             src,
         )?;
         let config = EnvConfig {
-            reward_mode: reward_mode.parse().map_err(to_py_err)?,
+            reward_mode: crate::env::parse_reward_mode(reward_mode).map_err(to_py_err)?,
             measurement_cost,
             action_mode: action_mode.parse().map_err(to_py_err)?,
             gain_map,
@@ -293,13 +292,11 @@ impl PyEnvModel {
         }
     }
 
-    /// `"homotopic"` or `"metric"`.
+    /// A gain kind name (`hig_env.GAINS`), with its weight when not the default
+    /// (`"hybrid:0.3"`).
     #[getter]
-    fn reward_mode(&self) -> &'static str {
-        match self.shared.config.reward_mode {
-            RewardMode::Homotopic => "homotopic",
-            RewardMode::Metric => "metric",
-        }
+    fn reward_mode(&self) -> String {
+        self.shared.config.reward_mode.to_string()
     }
 
     /// Robot speed, metres per step.

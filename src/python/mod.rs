@@ -45,6 +45,8 @@ mod _core {
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        m.add("GAINS", crate::gain::GainKind::NAMES.to_vec())?;
+        m.add("HYBRID_WEIGHT", crate::gain::MetricWeight::DEFAULT.get())?;
         Ok(())
     }
 }

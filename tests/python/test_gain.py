@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.stats import norm
 
@@ -215,3 +217,109 @@ def test_hig_is_sparser_than_mig(atc):
             fm.append(near_obstacle_fraction(m, scene))
     print(f"mass within 3 m of an obstacle: HIG {np.mean(fh):.3f}, MIG {np.mean(fm):.3f}")
     assert np.mean(fh) > np.mean(fm)
+
+
+# -- the hybrid gain: HIG + lambda MIG (docs/DESIGN.md, "Gains") ------------------------------
+
+SIGMA0_SQ, ALPHA = 1e-3, 0.01
+
+
+def mig_slice_oracle(belief, scene, t):
+    """``sum_c w_c gamma_c(x) 1/2 ln det(I + Sigma_c / (sigma0^2 + alpha |x - mu_c|))``."""
+    w = belief.weights
+    mm, mS = belief.marginal(t)
+    gx, gy = np.meshgrid(scene.grid_x, scene.grid_y)
+    out = np.full(gx.shape, np.nan)
+    for iy, ix in zip(*np.nonzero(scene.grid_mask), strict=True):
+        x = np.array([gx[iy, ix], gy[iy, ix]])
+        total = 0.0
+        for c in range(len(w)):
+            v = SIGMA0_SQ + ALPHA * np.linalg.norm(x - mm[c])
+            mi = 0.5 * np.log(np.linalg.det(np.eye(2) + mS[c] / v))
+            total += w[c] * gamma_oracle(x, mm[c], mS[c]) * mi
+        out[iy, ix] = total
+    return out
+
+
+def test_gains_list_is_the_core_list():
+    assert hig_env.GAINS == ("homotopic", "metric", "hybrid")
+    assert hig_env.GAINS == tuple(hig_env._core.GAINS)
+    assert 0 < hig_env.gains.HYBRID_WEIGHT < np.inf
+
+
+def test_hybrid_slice_matches_numpy(atc):
+    model, test = atc
+    scene = hig_env.Scene.builtin("atc")
+    lam = 0.2
+    checked = 0
+    for i in range(3):
+        belief = initial_belief(model, test.trajectories[i])
+        cube, t_first = belief.heatcube(f"hybrid:{lam}", 0)
+        hcube, _ = belief.heatcube("homotopic", 0)
+        per_t = np.nansum(hcube, axis=(1, 2))
+        t = t_first + (int(np.argmax(per_t)) if per_t.max() > 0 else 10)
+        want = hig_slice_oracle(model, belief, scene, t) + lam * mig_slice_oracle(belief, scene, t)
+        got = cube[t - t_first]
+        np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9 * np.nanmax(want))
+        checked += 1
+    assert checked == 3
+
+
+@pytest.fixture(scope="module")
+def atc_beliefs(atc):
+    """Beliefs after 1 to 4 exact measurements along a few test tracks."""
+    model, test = atc
+    out = []
+    for i in range(4):
+        traj = test.trajectories[i]
+        b = hig_env.Belief(model)
+        for k, t in enumerate((0, 7, 15, 30)):
+            b.update(traj[t] + 0.01, t, traj[t] if k % 2 == 0 else None)
+            out.append((b.copy(), t))
+    return out
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    idx=st.integers(0, 15),
+    lam=st.floats(0.0, 50.0, allow_nan=False, allow_infinity=False),
+)
+def test_hybrid_is_the_weighted_sum_and_non_negative(atc_beliefs, idx, lam):
+    belief, t = atc_beliefs[idx]
+    h, t_first = belief.heatcube("homotopic", t)
+    m, _ = belief.heatcube("metric", t)
+    y, _ = belief.heatcube(f"hybrid:{lam!r}", t)
+    assert np.nanmin(y) >= 0.0
+    scale = max(np.nanmax(h), lam * np.nanmax(m), 1e-300)
+    np.testing.assert_allclose(y, h + lam * m, rtol=1e-12, atol=1e-13 * scale)
+    if lam == 0.0:
+        np.testing.assert_array_equal(y, h)
+
+
+def test_hybrid_limits(atc_beliefs):
+    for belief, t in atc_beliefs[::3]:
+        h, _ = belief.heatcube("homotopic", t)
+        m, _ = belief.heatcube("metric", t)
+        np.testing.assert_array_equal(belief.heatcube("hybrid:0", t)[0], h)
+        # lambda -> infinity: the normalised cube (what the planner reads) is the metric one.
+        big, _ = belief.heatcube("hybrid:1e9", t)
+        np.testing.assert_allclose(big / np.nanmax(big), m / np.nanmax(m), atol=1e-8)
+
+
+def test_hybrid_vanishes_only_without_anything_to_learn(atc):
+    model, test = atc
+    traj = test.trajectories[0]
+    b = hig_env.Belief(model)
+    for t in range(0, 100, 3):
+        b.update(traj[t], t, traj[t])
+    y, _ = b.heatcube("hybrid", 0)
+    # A certain class leaves the metric term: positive, as the metric gain is.
+    assert np.nanmin(y) >= 0.0 and np.nanmax(y) > 0.0
+
+
+@pytest.mark.parametrize("bad", ["hybrid:-1", "hybrid:nan", "hybrid:x", "Hybrid", "kl"])
+def test_bad_gain_names_are_rejected(atc, bad):
+    model, test = atc
+    b = initial_belief(model, test.trajectories[0])
+    with pytest.raises(ValueError, match="gain|weight"):
+        b.heatcube(bad, 0)

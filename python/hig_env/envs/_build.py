@@ -15,6 +15,7 @@ from gymnasium import spaces
 
 from .. import _core, datasets
 from ..errors import InvalidArgumentError, SyntheticDataWarning
+from ..gains import check_gain
 
 #: Version of the model-cache key; bump when the fitted model changes for the same inputs.
 MODEL_CACHE_VERSION = 1
@@ -82,7 +83,7 @@ class EnvSettings:
         return cls(
             scene=choice("scene", scene.lower() if isinstance(scene, str) else scene, _SCENES),
             include_empty=flag("include_empty", include_empty),
-            reward_mode=choice("reward_mode", reward_mode, ("homotopic", "metric")),
+            reward_mode=check_gain("reward_mode", reward_mode),
             measurement_cost=float(cost),
             action_mode=choice("action_mode", action_mode, ("discrete", "continuous")),
             data_dir=None if data_dir is None else os.fspath(data_dir),

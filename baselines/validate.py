@@ -1,0 +1,280 @@
+"""Validate the gains on real ATC data split by hour: train on some hours, test on others.
+
+    python baselines/validate.py --atc-dir ../shared/data/atc/online-mod_1hz_20121024
+
+The protocol used for every modelling choice of the gains (docs/DESIGN.md, "Gains"): the
+model is fitted on the tracks of the training hours (default 9-12) and every track of the test
+hours (default 13-15) is tracked once with the paper's protocol, with the empty class ``()``
+left out and kept. Each hour's files (``atc-1024-<hour>_test.csv`` and, where present,
+``atc-1024-<hour>_train.csv``) are linked into a temporary folder outside the repository, one
+for the training and one for the test hours, which :func:`hig_env.run_experiment` reads as
+``data_dir`` and ``test_data_dir``; the shared files are only read.
+
+Hyperparameters (the hybrid gain's weight) are chosen by ``--cv``: two folds within the
+training hours (fit on 9-10, test on 11-12, and the reverse), never on the reported test
+hours. The selection rule: among the weights whose mean over the folds reaches >= 95 %
+success at <= 6 median measurements, the lowest mean ADE over all episodes; if none does, the
+highest success. ``--write`` puts the table (and the cross-validation table) into the
+"Gain validation" section of ``docs/RESULTS.md``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterable, Sequence
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+import hig_env
+from hig_env import bench
+
+REPO = Path(__file__).resolve().parents[1]
+_HOUR_FILE = re.compile(r"^atc-\d+-(\d+)_(?:test|train)\.csv$")
+
+
+def hour_files(atc_dir: Path, hours: Iterable[int]) -> list[Path]:
+    """The CSV files of ``atc_dir`` that belong to ``hours`` (an error names a missing hour)."""
+    want = set(hours)
+    found: dict[int, list[Path]] = {}
+    for f in sorted(atc_dir.iterdir()):
+        m = _HOUR_FILE.match(f.name)
+        if m and int(m.group(1)) in want:
+            found.setdefault(int(m.group(1)), []).append(f)
+    missing = sorted(want - set(found))
+    if missing:
+        raise SystemExit(f"{atc_dir}: no ATC file for hour(s) {missing}")
+    return [f for h in sorted(found) for f in found[h]]
+
+
+def link_folder(files: Sequence[Path], dest: Path) -> Path:
+    """``dest`` (created) holding one symbolic link per file."""
+    dest.mkdir(parents=True, exist_ok=False)
+    for f in files:
+        (dest / f.name).symlink_to(f.resolve())
+    return dest
+
+
+def parse_hours(text: str) -> list[int]:
+    """``"9-12"`` or ``"9,11"`` as a list of hours."""
+    out: list[int] = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        out.extend(range(int(a), int(b or a) + 1))
+    return out
+
+
+def run_split(
+    atc_dir: Path,
+    train_hours: Sequence[int],
+    test_hours: Sequence[int],
+    configs: Sequence[tuple[str, int, bool]],
+    planner: str,
+    iterations: int,
+    seed: int,
+) -> list[dict[str, Any]]:
+    """One row per ``(gain, n_components, include_empty)`` of ``configs``: the summary of
+    tracking every test-hour track once with a model of the training hours."""
+    rows = []
+    with tempfile.TemporaryDirectory(prefix="hig-validate-") as tmp:
+        train = link_folder(hour_files(atc_dir, train_hours), Path(tmp) / "train")
+        test = link_folder(hour_files(atc_dir, test_hours), Path(tmp) / "test")
+        for gain, n_c, empty in configs:
+            t0 = time.perf_counter()
+            res = hig_env.run_experiment(
+                "atc",
+                gain=gain,
+                planner=planner,
+                iterations=iterations,
+                seed=seed,
+                data_dir=train,
+                test_data_dir=test,
+                include_empty=empty,
+                n_components=n_c,
+                max_test_per_class=None,
+                ground_truth=False,
+            )
+            s = hig_env.summarize(res)
+            s.update(gain=gain, n_components=n_c, include_empty=empty)
+            rows.append(s)
+            print(
+                f"  train {_hours(train_hours)} test {_hours(test_hours)} {gain:>14} N_C={n_c} "
+                f"() {'in ' if empty else 'out'}: success {s['success_pct']:5.1f} %, median "
+                f"meas. {s['median_measurements']:.1f}, ADE {s['mean_ade']:.2f} / "
+                f"{s['mean_ade_all']:.2f} m, class acc. {s['class_accuracy_pct']:.1f} %, "
+                f"{int(s['episodes'])} episodes ({time.perf_counter() - t0:.0f} s)",
+                flush=True,
+            )
+    return rows
+
+
+def _hours(h: Sequence[int]) -> str:
+    return (
+        f"{min(h)}-{max(h)}"
+        if list(h) == list(range(min(h), max(h) + 1))
+        else ",".join(map(str, h))
+    )
+
+
+def choose_weight(cv: list[dict[str, Any]], weights: Sequence[float]) -> float:
+    """The selection rule of the module documentation over the fold means of ``cv``."""
+    means = []
+    for w in weights:
+        rs = [r for r in cv if r["gain"] == _hybrid(w)]
+        mean = {
+            k: sum(r[k] for r in rs) / len(rs)
+            for k in ("success_pct", "median_measurements", "mean_ade_all")
+        }
+        means.append((w, mean))
+    ok = [(w, m) for w, m in means if m["success_pct"] >= 95.0 and m["median_measurements"] <= 6.0]
+    if ok:
+        return min(ok, key=lambda wm: wm[1]["mean_ade_all"])[0]
+    return max(means, key=lambda wm: (wm[1]["success_pct"], -wm[1]["median_measurements"]))[0]
+
+
+def _hybrid(w: float) -> str:
+    return f"hybrid:{w:g}"
+
+
+def table(rows: list[dict[str, Any]], fold: bool = False) -> str:
+    """A Markdown table of summary rows."""
+    head = (
+        "| gain | N_C | () | success % | median meas. | mean ADE (successful) "
+        "| mean ADE (all) | class acc. % | episodes |"
+    )
+    if fold:
+        head = "| fold (train / test) " + head
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        cells = [
+            r["gain"],
+            str(r["n_components"]),
+            "kept" if r["include_empty"] else "left out",
+            f"{r['success_pct']:.1f}",
+            f"{r['median_measurements']:.1f}",
+            f"{r['mean_ade']:.2f} m",
+            f"{r['mean_ade_all']:.2f} m",
+            f"{r['class_accuracy_pct']:.1f}",
+            str(int(r["episodes"])),
+        ]
+        if fold:
+            cells.insert(0, r["fold"])
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    p.add_argument("--atc-dir", type=Path, required=True, help="folder of the hourly ATC CSV files")
+    p.add_argument("--train-hours", default="9-12")
+    p.add_argument("--test-hours", default="13-15")
+    p.add_argument("--gains", nargs="+", default=list(hig_env.GAINS), help="gains of hig_env.GAINS")
+    p.add_argument("--n-components", type=int, nargs="+", default=[1, 3])
+    p.add_argument("--empty", choices=("both", "in", "out"), default="both")
+    p.add_argument("--planner", choices=("exact", "mcts"), default="exact")
+    p.add_argument("--iterations", type=int, default=5000)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--cv",
+        type=float,
+        nargs="*",
+        default=None,
+        help="hybrid weights to cross-validate within the training hours (first half against "
+        "second half and the reverse); the chosen one is used for 'hybrid' on the test hours",
+    )
+    p.add_argument("--write", action="store_true", help="write the tables into docs/RESULTS.md")
+    args = p.parse_args(argv)
+
+    train_hours, test_hours = parse_hours(args.train_hours), parse_hours(args.test_hours)
+    if set(train_hours) & set(test_hours):
+        raise SystemExit("training and test hours overlap")
+    empties = {"both": (False, True), "in": (True,), "out": (False,)}[args.empty]
+    cv_rows: list[dict[str, Any]] = []
+    gains = list(args.gains)
+    chosen = None
+    if args.cv:
+        half = len(train_hours) // 2
+        folds = [(train_hours[:half], train_hours[half:]), (train_hours[half:], train_hours[:half])]
+        configs = [(_hybrid(w), n, e) for w in args.cv for n in args.n_components for e in empties]
+        for a, b in folds:
+            print(f"cross-validation fold: train {_hours(a)}, test {_hours(b)}", flush=True)
+            for r in run_split(
+                args.atc_dir, a, b, configs, args.planner, args.iterations, args.seed
+            ):
+                r["fold"] = f"{_hours(a)} / {_hours(b)}"
+                cv_rows.append(r)
+        chosen = {
+            (n, e): choose_weight(
+                [r for r in cv_rows if r["n_components"] == n and r["include_empty"] == e], args.cv
+            )
+            for n in args.n_components
+            for e in empties
+        }
+        print(f"chosen weights: {chosen}", flush=True)
+    rows = []
+    for n in args.n_components:
+        for e in empties:
+            configs = []
+            for g in gains:
+                if g == "hybrid" and chosen is not None:
+                    g = _hybrid(chosen[(n, e)])
+                configs.append((g, n, e))
+            rows.extend(
+                run_split(
+                    args.atc_dir,
+                    train_hours,
+                    test_hours,
+                    configs,
+                    args.planner,
+                    args.iterations,
+                    args.seed,
+                )
+            )
+    print(table(rows))
+    if args.write:
+        commit = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True
+        ).stdout.strip()
+        stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+        cmd = "python baselines/validate.py " + " ".join(argv if argv is not None else sys.argv[1:])
+        body = [
+            f"Written by `{cmd}` at commit `{commit}`, {stamp}; planner `{args.planner}`"
+            + (f" ({args.iterations} iterations)" if args.planner == "mcts" else "")
+            + f", seed {args.seed}. Model fitted on ATC hours {_hours(train_hours)}, every track "
+            f"of hours {_hours(test_hours)} tracked once. Success: at least one detection after "
+            "t = 0; ADE of the final MAP component.",
+            "",
+            table(rows),
+        ]
+        if cv_rows:
+            body += [
+                "",
+                "Cross-validation of the hybrid weight within the training hours (chosen: "
+                + ", ".join(
+                    f"N_C = {n}, () {'kept' if e else 'left out'}: {w:g}"
+                    for (n, e), w in chosen.items()
+                )
+                + "):",
+                "",
+                table(cv_rows, fold=True),
+            ]
+        bench.update_markdown_section(
+            REPO / "docs" / "RESULTS.md",
+            "gain-validation",
+            "Gain validation (ATC, split by hour)",
+            "\n".join(body),
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    os.environ.setdefault("RAYON_NUM_THREADS", "2")
+    sys.exit(main())

@@ -1,0 +1,325 @@
+//! The gain kinds and the one definition of their expected-gain map (docs/DESIGN.md, "Gains").
+//!
+//! Every kind factors over the components of the belief as
+//!
+//! `gain(x, t) = sum_c gamma_c(x, t) (alpha_c(t) + beta_c(t) MI_c(x, t))`
+//!
+//! with `gamma_c` the detection probability of eq. 10, `MI_c(x, t) = 1/2 ln det(I + R(x)^-1
+//! Sigma_c,t)` the information of a detection about `y_t` under component c (eq. 14) and two
+//! per-component coefficients that are all a kind defines ([`GainKind::coefficients`]):
+//!
+//! | kind | `alpha_c(t)` | `beta_c(t)` |
+//! |---|---|---|
+//! | homotopic (eqs. 6-8) | `w_c G_c(t - 1)` | 0 |
+//! | metric (eq. 14) | 0 | `w_c` |
+//! | hybrid(lambda) | `w_c G_c(t - 1)` | `lambda w_c` |
+//!
+//! `G_c(t) = sum_i P_c(i; t -> t+1) KL_i` is the expected letter information of
+//! [`super::homotopic::expected_kl`]. A component with `alpha_c = beta_c = 0` costs nothing.
+//! The reference heatcube ([`super::heatcube::build`]), its fast evaluation
+//! ([`super::fast::build_for_belief`]) and the env's next-step gain map
+//! ([`gain_slice_into`]) all evaluate [`ComponentTerm`]; adding a kind means adding its row
+//! to [`GainKind::coefficients`] (and its name to [`GainKind::NAMES`]).
+
+use std::hash::{Hash, Hasher};
+
+use nalgebra::{Matrix2, Vector2};
+use serde::{Deserialize, Serialize};
+
+use super::homotopic::expected_kl;
+use super::metric::gaussian_mi;
+use super::{GainError, GammaTerm, MixtureView, SensorModel};
+use crate::scene::Ray;
+
+/// Weight `lambda >= 0` (finite) of the metric term in [`GainKind::Hybrid`], in nats of
+/// class information per nat of position information.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+pub struct MetricWeight(f64);
+
+impl MetricWeight {
+    /// The weight chosen by cross-validation within the training hours of the ATC validation
+    /// protocol (docs/RESULTS.md, "Gain validation").
+    pub const DEFAULT: MetricWeight = MetricWeight(0.1);
+
+    /// A weight; an error names the value unless it is finite and `>= 0`.
+    pub fn new(value: f64) -> Result<MetricWeight, GainError> {
+        if value.is_finite() && value >= 0.0 {
+            Ok(MetricWeight(value + 0.0))
+        } else {
+            Err(GainError::BadWeight { value })
+        }
+    }
+
+    /// The value.
+    pub fn get(self) -> f64 {
+        self.0
+    }
+}
+
+impl PartialEq for MetricWeight {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.to_bits() == other.0.to_bits()
+    }
+}
+
+impl Eq for MetricWeight {}
+
+impl Hash for MetricWeight {
+    fn hash<H: Hasher>(&self, state: &mut H) {
+        self.0.to_bits().hash(state);
+    }
+}
+
+/// Which expected gain a heatcube or gain map holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum GainKind {
+    /// Homotopic information gain (eqs. 6-8).
+    Homotopic,
+    /// Metric information gain (eq. 14, mutual-information form).
+    Metric,
+    /// `HIG + lambda MIG`: the homotopic gain plus a weighted metric term that keeps sensing
+    /// where the target is once no crossing is left to observe.
+    Hybrid(MetricWeight),
+}
+
+impl GainKind {
+    /// The name of every kind, as [`std::str::FromStr`] reads it (`"hybrid"` takes
+    /// [`MetricWeight::DEFAULT`]; `"hybrid:0.3"` sets the weight).
+    pub const NAMES: [&'static str; 3] = ["homotopic", "metric", "hybrid"];
+
+    /// The kind's name (without a weight).
+    pub fn name(self) -> &'static str {
+        match self {
+            GainKind::Homotopic => "homotopic",
+            GainKind::Metric => "metric",
+            GainKind::Hybrid(_) => "hybrid",
+        }
+    }
+
+    /// Does the kind read the letter informations `KL_i` (the homotopic term)?
+    pub fn uses_letters(self) -> bool {
+        self.coefficients(1.0, || 1.0).0 > 0.0
+    }
+
+    /// Does the kind have a metric term?
+    pub fn uses_metric(self) -> bool {
+        self.coefficients(1.0, || 0.0).1 > 0.0
+    }
+
+    /// `(alpha_c, beta_c)` of a component of weight `w` whose expected letter information is
+    /// `g()` (evaluated only when the kind needs it).
+    #[inline]
+    pub fn coefficients(self, w: f64, g: impl FnOnce() -> f64) -> (f64, f64) {
+        match self {
+            GainKind::Homotopic => (w * g(), 0.0),
+            GainKind::Metric => (0.0, w),
+            GainKind::Hybrid(lambda) => (w * g(), lambda.get() * w),
+        }
+    }
+}
+
+impl std::fmt::Display for GainKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            GainKind::Hybrid(w) if *w != MetricWeight::DEFAULT => write!(f, "hybrid:{}", w.get()),
+            k => f.write_str(k.name()),
+        }
+    }
+}
+
+impl std::str::FromStr for GainKind {
+    type Err = GainError;
+    fn from_str(s: &str) -> Result<Self, GainError> {
+        match s {
+            "homotopic" => Ok(GainKind::Homotopic),
+            "metric" => Ok(GainKind::Metric),
+            "hybrid" => Ok(GainKind::Hybrid(MetricWeight::DEFAULT)),
+            other => match other.strip_prefix("hybrid:") {
+                Some(w) => {
+                    let value: f64 = w.trim().parse().map_err(|_| GainError::UnknownKind {
+                        value: other.to_string(),
+                    })?;
+                    Ok(GainKind::Hybrid(MetricWeight::new(value)?))
+                }
+                None => Err(GainError::UnknownKind {
+                    value: other.to_string(),
+                }),
+            },
+        }
+    }
+}
+
+/// The contribution of one component at one time to every cell:
+/// `gamma_c(x) (alpha + beta MI_c(x))`.
+#[derive(Debug, Clone, Copy)]
+pub struct ComponentTerm {
+    /// `gamma_c` at this time.
+    pub g: GammaTerm,
+    /// `alpha_c(t)`.
+    pub alpha: f64,
+    /// `beta_c(t)`.
+    pub beta: f64,
+    /// Covariance of `y_t` under the component (for `MI_c`).
+    pub s: Matrix2<f64>,
+}
+
+impl ComponentTerm {
+    /// The term of a component with coefficients `(alpha, beta)` and marginal `N(mu, s)`, or
+    /// `None` when it contributes nothing (both coefficients 0).
+    #[inline]
+    pub fn new(
+        sensor: &SensorModel,
+        (alpha, beta): (f64, f64),
+        mu: Vector2<f64>,
+        s: Matrix2<f64>,
+    ) -> Option<ComponentTerm> {
+        if !(alpha > 0.0 || beta > 0.0) {
+            return None;
+        }
+        Some(ComponentTerm {
+            g: GammaTerm::new(sensor, mu, &s),
+            alpha,
+            beta,
+            s,
+        })
+    }
+
+    /// The term at `x` given `gam = gamma_c(x)`.
+    #[inline]
+    pub fn with_gamma(&self, sensor: &SensorModel, x: &Vector2<f64>, gam: f64) -> f64 {
+        if self.beta == 0.0 {
+            return self.alpha * gam;
+        }
+        if gam <= 0.0 {
+            return 0.0;
+        }
+        let mi = gaussian_mi(&self.s, sensor.noise_var((x - self.g.mu).norm()));
+        if self.alpha == 0.0 {
+            self.beta * gam * mi
+        } else {
+            gam * (self.alpha + self.beta * mi)
+        }
+    }
+
+    /// The term at `x`.
+    #[inline]
+    pub fn at(&self, sensor: &SensorModel, x: &Vector2<f64>) -> f64 {
+        self.with_gamma(sensor, x, self.g.eval(*x))
+    }
+
+    /// Its largest value over the plane: `s_c (alpha + beta MI_c(sigma0^2))`, with `s_c` the
+    /// largest `gamma_c` and the noise at its floor.
+    pub fn bound(&self, sensor: &SensorModel) -> f64 {
+        let mi = if self.beta > 0.0 {
+            gaussian_mi(&self.s, sensor.sigma0_sq)
+        } else {
+            0.0
+        };
+        self.g.scale * (self.alpha + self.beta * mi)
+    }
+}
+
+/// The term of component `c` of `view` at time `t >= 1` (`None` when it contributes nothing):
+/// the one evaluation of the coefficients that the reference cube and the env's gain map use.
+pub fn component_term<M: MixtureView + ?Sized>(
+    view: &M,
+    rays: &[Ray],
+    sensor: &SensorModel,
+    kind: GainKind,
+    kls: &[(i32, f64)],
+    c: usize,
+    t: usize,
+) -> Option<ComponentTerm> {
+    let w = view.weight(c);
+    if w <= 0.0 {
+        return None;
+    }
+    let coef = kind.coefficients(w, || expected_kl(view, c, t - 1, rays, kls));
+    if !(coef.0 > 0.0 || coef.1 > 0.0) {
+        return None;
+    }
+    let (mu, s) = view.marginal(c, t);
+    ComponentTerm::new(sensor, coef, mu, s)
+}
+
+/// Add the gain of every component at time `t >= 1` to `out`: `out[cells[j]] += gain(points[j],
+/// t)`. The one evaluation of [`GainKind`]'s expected gain (the reference heatcube row and the
+/// env's gain map).
+#[allow(clippy::too_many_arguments)]
+pub fn add_gain<M: MixtureView + ?Sized>(
+    view: &M,
+    rays: &[Ray],
+    sensor: &SensorModel,
+    kind: GainKind,
+    kls: &[(i32, f64)],
+    t: usize,
+    cells: impl Iterator<Item = usize> + Clone,
+    points: &[Vector2<f64>],
+    out: &mut [f64],
+) {
+    for c in 0..view.n_components() {
+        let Some(term) = component_term(view, rays, sensor, kind, kls, c, t) else {
+            continue;
+        };
+        for (cell, x) in cells.clone().zip(points) {
+            out[cell] += term.at(sensor, x);
+        }
+    }
+}
+
+/// Expected gain at time `t_next` at each of `points`, scattered to `cells` of `out` (`out` is
+/// zeroed first; its other entries stay 0; all 0 unless `1 <= t_next < T`): one time slice of
+/// [`super::heatcube::build`], without allocating.
+#[allow(clippy::too_many_arguments)]
+pub fn gain_slice_into<M: MixtureView + ?Sized>(
+    view: &M,
+    rays: &[Ray],
+    sensor: &SensorModel,
+    kind: GainKind,
+    kls: &[(i32, f64)],
+    t_next: usize,
+    cells: &[usize],
+    points: &[Vector2<f64>],
+    out: &mut [f64],
+) {
+    out.fill(0.0);
+    if t_next == 0 || t_next >= view.t_len() {
+        return;
+    }
+    add_gain(
+        view,
+        rays,
+        sensor,
+        kind,
+        kls,
+        t_next,
+        cells.iter().copied(),
+        points,
+        out,
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_parse_and_print_back() {
+        for name in GainKind::NAMES {
+            let k: GainKind = name.parse().unwrap();
+            assert_eq!(k.name(), name);
+            assert_eq!(k.to_string(), name);
+        }
+        let k: GainKind = "hybrid:0.25".parse().unwrap();
+        assert_eq!(k, GainKind::Hybrid(MetricWeight::new(0.25).unwrap()));
+        assert_eq!(k.to_string(), "hybrid:0.25");
+        assert_eq!(k.to_string().parse::<GainKind>().unwrap(), k);
+        for bad in ["hybrid:-1", "hybrid:nan", "hybrid:x", "kl", "Hybrid"] {
+            assert!(bad.parse::<GainKind>().is_err(), "{bad}");
+        }
+        assert!(GainKind::Homotopic.uses_letters() && !GainKind::Homotopic.uses_metric());
+        assert!(!GainKind::Metric.uses_letters() && GainKind::Metric.uses_metric());
+        assert!(k.uses_letters() && k.uses_metric());
+        assert!(!GainKind::Hybrid(MetricWeight::new(0.0).unwrap()).uses_metric());
+    }
+}
