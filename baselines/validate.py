@@ -10,9 +10,9 @@ left out and kept. Each hour's files (``atc-1024-<hour>_test.csv`` and, where pr
 for the training and one for the test hours, which :func:`hig_env.run_experiment` reads as
 ``data_dir`` and ``test_data_dir``; the shared files are only read.
 
-Hyperparameters (the hybrid gain's weight) are chosen by ``--cv``: two folds within the
-training hours (fit on 9-10, test on 11-12, and the reverse), never on the reported test
-hours. The selection rule: among the weights whose mean over the folds reaches >= 95 %
+Hyperparameters (the weight of the hybrid and gated gains) are chosen by ``--cv``: two
+folds within the training hours (fit on 9-10, test on 11-12, and the reverse), never on the
+reported test hours. The selection rule: among the weights whose mean over the folds reaches >= 95 %
 success at <= 6 median measurements, the lowest mean ADE over all episodes; if none does, the
 highest success. ``--write`` puts the table (and the cross-validation table) into the
 "Gain validation" section of ``docs/RESULTS.md``.
@@ -122,11 +122,11 @@ def _hours(h: Sequence[int]) -> str:
     )
 
 
-def choose_weight(cv: list[dict[str, Any]], weights: Sequence[float]) -> float:
+def choose_weight(cv: list[dict[str, Any]], gain: str, weights: Sequence[float]) -> float:
     """The selection rule of the module documentation over the fold means of ``cv``."""
     means = []
     for w in weights:
-        rs = [r for r in cv if r["gain"] == _hybrid(w)]
+        rs = [r for r in cv if r["gain"] == _weighted(gain, w)]
         mean = {
             k: sum(r[k] for r in rs) / len(rs)
             for k in ("success_pct", "median_measurements", "mean_ade_all")
@@ -138,8 +138,11 @@ def choose_weight(cv: list[dict[str, Any]], weights: Sequence[float]) -> float:
     return max(means, key=lambda wm: (wm[1]["success_pct"], -wm[1]["median_measurements"]))[0]
 
 
-def _hybrid(w: float) -> str:
-    return f"hybrid:{w:g}"
+_WEIGHTED = ("hybrid", "gated")
+
+
+def _weighted(gain: str, w: float) -> str:
+    return f"{gain}:{w:g}"
 
 
 def table(rows: list[dict[str, Any]], fold: bool = False) -> str:
@@ -177,7 +180,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--train-hours", default="9-12")
     p.add_argument("--test-hours", default="13-15")
     p.add_argument("--gains", nargs="+", default=list(hig_env.GAINS), help="gains of hig_env.GAINS")
-    p.add_argument("--n-components", type=int, nargs="+", default=[1, 3])
+    p.add_argument(
+        "--n-components", nargs="+", default=["1", "3"], help="N_C per class (or 'auto')"
+    )
     p.add_argument("--empty", choices=("both", "in", "out"), default="both")
     p.add_argument("--planner", choices=("exact", "mcts"), default="exact")
     p.add_argument("--iterations", type=int, default=5000)
@@ -187,8 +192,14 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         nargs="*",
         default=None,
-        help="hybrid weights to cross-validate within the training hours (first half against "
-        "second half and the reverse); the chosen one is used for 'hybrid' on the test hours",
+        help="weights to cross-validate within the training hours (first half against second "
+        "half and the reverse) for every weighted gain of --gains (hybrid, gated); the chosen "
+        "one is used on the test hours",
+    )
+    p.add_argument(
+        "--synthetic",
+        action="store_true",
+        help="also run every row on the default synthetic ATC data (its random split)",
     )
     p.add_argument("--write", action="store_true", help="write the tables into docs/RESULTS.md")
     args = p.parse_args(argv)
@@ -197,13 +208,21 @@ def main(argv: list[str] | None = None) -> int:
     if set(train_hours) & set(test_hours):
         raise SystemExit("training and test hours overlap")
     empties = {"both": (False, True), "in": (True,), "out": (False,)}[args.empty]
-    cv_rows: list[dict[str, Any]] = []
+    n_cs = [int(n) if n.isdigit() else n for n in args.n_components]
     gains = list(args.gains)
-    chosen = None
-    if args.cv:
+    cv_rows: list[dict[str, Any]] = []
+    chosen: dict[tuple[str, Any, bool], float] = {}
+    weighted = [g for g in gains if g in _WEIGHTED]
+    if args.cv and weighted:
         half = len(train_hours) // 2
         folds = [(train_hours[:half], train_hours[half:]), (train_hours[half:], train_hours[:half])]
-        configs = [(_hybrid(w), n, e) for w in args.cv for n in args.n_components for e in empties]
+        configs = [
+            (_weighted(g, w), n, e)
+            for g in weighted
+            for w in args.cv
+            for n in n_cs
+            for e in empties
+        ]
         for a, b in folds:
             print(f"cross-validation fold: train {_hours(a)}, test {_hours(b)}", flush=True)
             for r in run_split(
@@ -211,34 +230,41 @@ def main(argv: list[str] | None = None) -> int:
             ):
                 r["fold"] = f"{_hours(a)} / {_hours(b)}"
                 cv_rows.append(r)
-        chosen = {
-            (n, e): choose_weight(
-                [r for r in cv_rows if r["n_components"] == n and r["include_empty"] == e], args.cv
-            )
-            for n in args.n_components
-            for e in empties
-        }
+        for g in weighted:
+            for n in n_cs:
+                for e in empties:
+                    rs = [r for r in cv_rows if r["n_components"] == n and r["include_empty"] == e]
+                    chosen[(g, n, e)] = choose_weight(rs, g, args.cv)
         print(f"chosen weights: {chosen}", flush=True)
+
+    def configs_for(n: Any, e: bool) -> list[tuple[str, Any, bool]]:
+        return [
+            (_weighted(g, chosen[(g, n, e)]) if (g, n, e) in chosen else g, n, e) for g in gains
+        ]
+
     rows = []
-    for n in args.n_components:
+    for n in n_cs:
         for e in empties:
-            configs = []
-            for g in gains:
-                if g == "hybrid" and chosen is not None:
-                    g = _hybrid(chosen[(n, e)])
-                configs.append((g, n, e))
             rows.extend(
                 run_split(
                     args.atc_dir,
                     train_hours,
                     test_hours,
-                    configs,
+                    configs_for(n, e),
                     args.planner,
                     args.iterations,
                     args.seed,
                 )
             )
     print(table(rows))
+    syn_rows = []
+    if args.synthetic:
+        for n in n_cs:
+            for e in empties:
+                syn_rows.extend(
+                    run_synthetic(configs_for(n, e), args.planner, args.iterations, args.seed)
+                )
+        print(table(syn_rows))
     if args.write:
         commit = subprocess.run(
             ["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True
@@ -250,17 +276,25 @@ def main(argv: list[str] | None = None) -> int:
             + (f" ({args.iterations} iterations)" if args.planner == "mcts" else "")
             + f", seed {args.seed}. Model fitted on ATC hours {_hours(train_hours)}, every track "
             f"of hours {_hours(test_hours)} tracked once. Success: at least one detection after "
-            "t = 0; ADE of the final MAP component.",
+            "t = 0; ADE of the final MAP component; N_C: Gaussian components per class.",
             "",
             table(rows),
         ]
+        if syn_rows:
+            body += [
+                "",
+                "The same rows on the default synthetic ATC data (its seeded random split, test "
+                "caps as the scene's defaults):",
+                "",
+                table(syn_rows),
+            ]
         if cv_rows:
             body += [
                 "",
-                "Cross-validation of the hybrid weight within the training hours (chosen: "
-                + ", ".join(
-                    f"N_C = {n}, () {'kept' if e else 'left out'}: {w:g}"
-                    for (n, e), w in chosen.items()
+                "Cross-validation of the weights within the training hours (chosen: "
+                + "; ".join(
+                    f"{g}, N_C = {n}, () {'kept' if e else 'left out'}: {w:g}"
+                    for (g, n, e), w in chosen.items()
                 )
                 + "):",
                 "",
@@ -273,6 +307,34 @@ def main(argv: list[str] | None = None) -> int:
             "\n".join(body),
         )
     return 0
+
+
+def run_synthetic(
+    configs: Sequence[tuple[str, Any, bool]], planner: str, iterations: int, seed: int
+) -> list[dict[str, Any]]:
+    """The rows of ``configs`` on the default synthetic ATC data."""
+    rows = []
+    for gain, n_c, empty in configs:
+        res = hig_env.run_experiment(
+            "atc",
+            gain=gain,
+            planner=planner,
+            iterations=iterations,
+            seed=seed,
+            include_empty=empty,
+            n_components=n_c,
+            ground_truth=False,
+        )
+        s = hig_env.summarize(res)
+        s.update(gain=gain, n_components=n_c, include_empty=empty)
+        rows.append(s)
+        print(
+            f"  synthetic {gain:>14} N_C={n_c} () {'in ' if empty else 'out'}: success "
+            f"{s['success_pct']:5.1f} %, median meas. {s['median_measurements']:.1f}, ADE "
+            f"{s['mean_ade']:.2f} / {s['mean_ade_all']:.2f} m",
+            flush=True,
+        )
+    return rows
 
 
 if __name__ == "__main__":

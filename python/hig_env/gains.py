@@ -5,7 +5,9 @@ policies (``mcts-<gain>``) share one list, the Rust core's (docs/DESIGN.md, "Gai
 * ``"metric"``: the metric information gain (eq. 14);
 * ``"hybrid"``: ``homotopic + lambda * metric`` with the weight ``lambda`` chosen on the
   training hours of the ATC validation protocol (:data:`HYBRID_WEIGHT`); ``"hybrid:0.3"`` sets
-  it.
+  it;
+* ``"gated"``: the hybrid gain while a crossing can still change the class belief, 0 once the
+  class is settled (``"gated:0.3"`` sets the weight).
 """
 
 from __future__ import annotations
@@ -20,16 +22,18 @@ __all__ = ["GAINS", "HYBRID_WEIGHT", "check_gain"]
 
 #: Names of the gain kinds.
 GAINS: tuple[str, ...] = tuple(_CORE_GAINS)
+_WEIGHTED = ("hybrid", "gated")
 
 
 def check_gain(field: str, value: Any) -> str:
-    """``value`` if it names a gain kind (a name of :data:`GAINS`, or ``"hybrid:<weight>"``
-    with a finite weight >= 0), else an :class:`InvalidArgumentError` naming ``field``."""
+    """``value`` if it names a gain kind (a name of :data:`GAINS`, or ``"hybrid:<weight>"`` /
+    ``"gated:<weight>"`` with a finite weight >= 0), else an :class:`InvalidArgumentError`
+    naming ``field``."""
     if isinstance(value, str):
         name, sep, weight = value.partition(":")
         if name in GAINS and not sep:
             return value
-        if name == "hybrid" and sep:
+        if name in _WEIGHTED and sep:
             try:
                 w = float(weight)
             except ValueError:
@@ -37,6 +41,7 @@ def check_gain(field: str, value: Any) -> str:
             if w >= 0 and w != float("inf"):
                 return value
     raise InvalidArgumentError(
-        f"{field} must be one of {GAINS} or 'hybrid:<weight>' with a finite weight >= 0, "
+        f"{field} must be one of {GAINS}, 'hybrid:<weight>' or 'gated:<weight>' with a finite "
+        "weight >= 0, "
         f"got {value!r}"
     )

@@ -393,8 +393,11 @@ impl<B: Posterior> TrackingEnv<B> {
                 }
             }
         }
+        let mut open = true;
         if homotopic {
             self.old_class.copy_from_slice(self.belief.homotopic_belief());
+            self.refresh_kls();
+            open = crate::gain::kind::class_open(&self.kls);
         }
         self.belief
             .update(robot, t, z)
@@ -406,7 +409,7 @@ impl<B: Posterior> TrackingEnv<B> {
             0.0
         };
         // The realised gain has the kind's coefficients: `alpha = KL`, `beta` the metric weight.
-        let (kl, beta) = kind.coefficients(1.0, || {
+        let (kl, beta) = kind.coefficients(1.0, open, || {
             self.belief
                 .homotopic_belief()
                 .iter()
@@ -420,30 +423,39 @@ impl<B: Posterior> TrackingEnv<B> {
         Ok(reward)
     }
 
+    /// Bring the letter informations `kls` up to date with the belief (recomputed only when
+    /// the homotopic belief or `rho` changed).
+    fn refresh_kls(&mut self) {
+        let (hom, rho) = (self.belief.homotopic_belief(), self.belief.rho().letters());
+        if self.kls_of.0 != hom || self.kls_of.1 != rho || self.kls_of.0.is_empty() {
+            let sh = &self.shared;
+            letter_kls(
+                sh.prior.classes(),
+                hom,
+                self.belief.rho(),
+                sh.scene.n_obstacles(),
+                &mut self.kls,
+            );
+            self.kls_of.0.clear();
+            self.kls_of.0.extend_from_slice(hom);
+            self.kls_of.1.clear();
+            self.kls_of.1.extend_from_slice(rho);
+        }
+    }
+
     fn write_obs(&mut self, out: &mut [f32]) {
+        let Some(t) = self.ep.as_ref().map(|e| e.t) else { return };
+        self.belief.prepare(t, false);
+        let map = self.shared.config.gain_map && t + 1 < self.shared.t_len();
+        if map && self.shared.gain_kind().uses_letters() {
+            self.refresh_kls();
+        }
         let sh = &self.shared;
         let Some(ep) = self.ep.as_ref() else { return };
-        self.belief.prepare(ep.t, false);
         if sh.config.gain_map {
             let t_next = ep.t + 1;
-            if t_next < sh.t_len() {
+            if map {
                 let kind = sh.gain_kind();
-                if kind.uses_letters() {
-                    let (hom, rho) = (self.belief.homotopic_belief(), self.belief.rho().letters());
-                    if self.kls_of.0 != hom || self.kls_of.1 != rho || self.kls_of.0.is_empty() {
-                        letter_kls(
-                            sh.prior.classes(),
-                            hom,
-                            self.belief.rho(),
-                            sh.scene.n_obstacles(),
-                            &mut self.kls,
-                        );
-                        self.kls_of.0.clear();
-                        self.kls_of.0.extend_from_slice(hom);
-                        self.kls_of.1.clear();
-                        self.kls_of.1.extend_from_slice(rho);
-                    }
-                }
                 gain_slice_into(
                     &self.belief,
                     &sh.scene.rays,

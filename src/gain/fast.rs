@@ -157,6 +157,7 @@ pub fn build_for_belief(
     let weights = belief.weights();
     let sum_kl: f64 = kls.iter().map(|(_, kl)| kl).sum();
     let letters = kind.uses_letters() && !kls.is_empty();
+    let open = super::kind::class_open(kls);
 
     // Pass 1: the term of every (component, time) pair and what is left out per row.
     let gammas: Vec<Vec<Option<GammaAt>>> = times
@@ -193,7 +194,7 @@ pub fn build_for_belief(
             let Some((g, s)) = entry else { continue };
             let w = weights[c];
             let mut usable = true;
-            let coef = kind.coefficients(w, || {
+            let coef = kind.coefficients(w, open, || {
                 if !letters {
                     return 0.0;
                 }

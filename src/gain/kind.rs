@@ -13,6 +13,7 @@
 //! | homotopic (eqs. 6-8) | `w_c G_c(t - 1)` | 0 |
 //! | metric (eq. 14) | 0 | `w_c` |
 //! | hybrid(lambda) | `w_c G_c(t - 1)` | `lambda w_c` |
+//! | gated(lambda) | `w_c G_c(t - 1)` | `lambda w_c` while the class is open ([`class_open`]), else 0 |
 //!
 //! `G_c(t) = sum_i P_c(i; t -> t+1) KL_i` is the expected letter information of
 //! [`super::homotopic::expected_kl`]. A component with `alpha_c = beta_c = 0` costs nothing.
@@ -39,7 +40,7 @@ pub struct MetricWeight(f64);
 impl MetricWeight {
     /// The weight chosen by cross-validation within the training hours of the ATC validation
     /// protocol (docs/RESULTS.md, "Gain validation").
-    pub const DEFAULT: MetricWeight = MetricWeight(0.1);
+    pub const DEFAULT: MetricWeight = MetricWeight(1.0);
 
     /// A weight; an error names the value unless it is finite and `>= 0`.
     pub fn new(value: f64) -> Result<MetricWeight, GainError> {
@@ -80,12 +81,15 @@ pub enum GainKind {
     /// `HIG + lambda MIG`: the homotopic gain plus a weighted metric term that keeps sensing
     /// where the target is once no crossing is left to observe.
     Hybrid(MetricWeight),
+    /// `HIG + lambda 1[class open] MIG`: the hybrid gain while some crossing can still change
+    /// the class belief (a letter with `KL_i > 0`), nothing once the class is settled.
+    Gated(MetricWeight),
 }
 
 impl GainKind {
     /// The name of every kind, as [`std::str::FromStr`] reads it (`"hybrid"` takes
     /// [`MetricWeight::DEFAULT`]; `"hybrid:0.3"` sets the weight).
-    pub const NAMES: [&'static str; 3] = ["homotopic", "metric", "hybrid"];
+    pub const NAMES: [&'static str; 4] = ["homotopic", "metric", "hybrid", "gated"];
 
     /// The kind's name (without a weight).
     pub fn name(self) -> &'static str {
@@ -93,27 +97,30 @@ impl GainKind {
             GainKind::Homotopic => "homotopic",
             GainKind::Metric => "metric",
             GainKind::Hybrid(_) => "hybrid",
+            GainKind::Gated(_) => "gated",
         }
     }
 
     /// Does the kind read the letter informations `KL_i` (the homotopic term)?
     pub fn uses_letters(self) -> bool {
-        self.coefficients(1.0, || 1.0).0 > 0.0
+        self.coefficients(1.0, true, || 1.0).0 > 0.0
     }
 
     /// Does the kind have a metric term?
     pub fn uses_metric(self) -> bool {
-        self.coefficients(1.0, || 0.0).1 > 0.0
+        self.coefficients(1.0, true, || 0.0).1 > 0.0
     }
 
     /// `(alpha_c, beta_c)` of a component of weight `w` whose expected letter information is
-    /// `g()` (evaluated only when the kind needs it).
+    /// `g()` (evaluated only when the kind needs it); `open` says whether some letter can
+    /// still change the class belief (the letter informations are not all 0).
     #[inline]
-    pub fn coefficients(self, w: f64, g: impl FnOnce() -> f64) -> (f64, f64) {
+    pub fn coefficients(self, w: f64, open: bool, g: impl FnOnce() -> f64) -> (f64, f64) {
         match self {
             GainKind::Homotopic => (w * g(), 0.0),
             GainKind::Metric => (0.0, w),
             GainKind::Hybrid(lambda) => (w * g(), lambda.get() * w),
+            GainKind::Gated(lambda) => (w * g(), if open { lambda.get() * w } else { 0.0 }),
         }
     }
 }
@@ -121,7 +128,9 @@ impl GainKind {
 impl std::fmt::Display for GainKind {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            GainKind::Hybrid(w) if *w != MetricWeight::DEFAULT => write!(f, "hybrid:{}", w.get()),
+            GainKind::Hybrid(w) | GainKind::Gated(w) if *w != MetricWeight::DEFAULT => {
+                write!(f, "{}:{}", self.name(), w.get())
+            }
             k => f.write_str(k.name()),
         }
     }
@@ -134,19 +143,28 @@ impl std::str::FromStr for GainKind {
             "homotopic" => Ok(GainKind::Homotopic),
             "metric" => Ok(GainKind::Metric),
             "hybrid" => Ok(GainKind::Hybrid(MetricWeight::DEFAULT)),
-            other => match other.strip_prefix("hybrid:") {
-                Some(w) => {
-                    let value: f64 = w.trim().parse().map_err(|_| GainError::UnknownKind {
-                        value: other.to_string(),
-                    })?;
-                    Ok(GainKind::Hybrid(MetricWeight::new(value)?))
-                }
-                None => Err(GainError::UnknownKind {
+            "gated" => Ok(GainKind::Gated(MetricWeight::DEFAULT)),
+            other => {
+                let unknown = || GainError::UnknownKind {
                     value: other.to_string(),
-                }),
-            },
+                };
+                let (name, w) = other.split_once(':').ok_or_else(unknown)?;
+                let value: f64 = w.trim().parse().map_err(|_| unknown())?;
+                match name {
+                    "hybrid" => Ok(GainKind::Hybrid(MetricWeight::new(value)?)),
+                    "gated" => Ok(GainKind::Gated(MetricWeight::new(value)?)),
+                    _ => Err(unknown()),
+                }
+            }
         }
     }
+}
+
+/// Is the class still open: can some crossing still change the class belief (a letter with
+/// `KL_i > 0`; [`super::homotopic::letter_kls`] keeps only those)?
+#[inline]
+pub fn class_open(kls: &[(i32, f64)]) -> bool {
+    !kls.is_empty()
 }
 
 /// The contribution of one component at one time to every cell:
@@ -234,7 +252,7 @@ pub fn component_term<M: MixtureView + ?Sized>(
     if w <= 0.0 {
         return None;
     }
-    let coef = kind.coefficients(w, || expected_kl(view, c, t - 1, rays, kls));
+    let coef = kind.coefficients(w, class_open(kls), || expected_kl(view, c, t - 1, rays, kls));
     if !(coef.0 > 0.0 || coef.1 > 0.0) {
         return None;
     }

@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 import yaml
 
+import hig_env
 from hig_env import bench
 from hig_env.errors import DataNotFoundError, InvalidArgumentError, SyntheticDataWarning
 
@@ -205,6 +206,7 @@ def test_markdown_section_is_replaced_in_place(tmp_path):
 
 def test_policy_names_and_bad_model(tmp_path, sim3_available):
     env = bench.make_env(SIM3)
+    assert {f"mcts-{g}" for g in hig_env.GAINS} <= set(bench.POLICY_NAMES)
     for name in bench.POLICY_NAMES:
         assert bench.make_policy(name, env, iterations=10).env is env
     with pytest.raises(InvalidArgumentError, match="unknown policy"):

@@ -392,7 +392,7 @@ def test_homotopic_reward_is_the_kl_of_the_homotopic_belief():
     assert total > 0
 
 
-@pytest.mark.parametrize("reward_mode", ["homotopic", "metric"])
+@pytest.mark.parametrize("reward_mode", ["homotopic", "metric", "hybrid", "gated"])
 def test_measurement_cost_and_silent_steps(reward_mode):
     a = make("HomotopicTracking-ATC-v0", reward_mode=reward_mode).unwrapped
     b = make("HomotopicTracking-ATC-v0", reward_mode=reward_mode, measurement_cost=0.3).unwrapped
@@ -406,6 +406,28 @@ def test_measurement_cost_and_silent_steps(reward_mode):
             assert ra - rb == pytest.approx(0.3, abs=1e-12)
         else:
             assert ra == 0.0 and rb == 0.0
+
+
+def test_weighted_reward_modes_combine_the_homotopic_and_metric_rewards():
+    lam = 0.4
+    envs = {
+        m: make("HomotopicTracking-ATC-v0", reward_mode=m).unwrapped
+        for m in ("homotopic", "metric", f"hybrid:{lam}", f"gated:{lam}")
+    }
+    assert envs[f"hybrid:{lam}"].core.reward_mode == f"hybrid:{lam}"
+    for e in envs.values():
+        e.reset(seed=4)
+    rewards = {m: [] for m in envs}
+    for k in range(T - 1):
+        act = 9 + k % 9
+        for m, e in envs.items():
+            rewards[m].append(e.step(act)[1])
+    h, mg = np.array(rewards["homotopic"]), np.array(rewards["metric"])
+    assert h.max() > 0 and mg.max() > 0
+    np.testing.assert_allclose(rewards[f"hybrid:{lam}"], h + lam * mg, rtol=1e-12, atol=1e-12)
+    # gated: the same while the class is open; the homotopic reward alone (0) once settled.
+    g = np.array(rewards[f"gated:{lam}"])
+    assert np.all((np.abs(g - (h + lam * mg)) <= 1e-12) | (np.abs(g - h) <= 1e-12))
 
 
 def test_measurements_depend_only_on_seed_and_time():

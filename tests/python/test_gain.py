@@ -242,7 +242,7 @@ def mig_slice_oracle(belief, scene, t):
 
 
 def test_gains_list_is_the_core_list():
-    assert hig_env.GAINS == ("homotopic", "metric", "hybrid")
+    assert hig_env.GAINS == ("homotopic", "metric", "hybrid", "gated")
     assert hig_env.GAINS == tuple(hig_env._core.GAINS)
     assert 0 < hig_env.gains.HYBRID_WEIGHT < np.inf
 
@@ -315,6 +315,25 @@ def test_hybrid_vanishes_only_without_anything_to_learn(atc):
     y, _ = b.heatcube("hybrid", 0)
     # A certain class leaves the metric term: positive, as the metric gain is.
     assert np.nanmin(y) >= 0.0 and np.nanmax(y) > 0.0
+    # The gated gain stops with the homotopic one once nothing can be learnt about the class.
+    g, _ = b.heatcube("gated", 0)
+    if np.nanmax(b.heatcube("homotopic", 0)[0]) == 0.0:
+        assert np.nanmax(g) == 0.0
+
+
+def test_gated_is_the_hybrid_while_the_class_is_open(atc_beliefs):
+    opened = 0
+    for belief, t in atc_beliefs:
+        g, _ = belief.heatcube("gated:0.5", t)
+        h, _ = belief.heatcube("homotopic", t)
+        y, _ = belief.heatcube("hybrid:0.5", t)
+        assert np.nanmin(g) >= 0.0
+        if np.nanmax(h) > 0.0:  # some letter is informative: the class is open
+            np.testing.assert_array_equal(g, y)
+            opened += 1
+        else:
+            assert np.array_equal(g, h) or np.array_equal(g, y)
+    assert opened > 0
 
 
 @pytest.mark.parametrize("bad", ["hybrid:-1", "hybrid:nan", "hybrid:x", "Hybrid", "kl"])

@@ -28,7 +28,14 @@ def make(**kw):
 
 
 @pytest.mark.parametrize(
-    ("gain", "planner"), [("homotopic", "mcts"), ("metric", "mcts"), ("homotopic", "exact")]
+    ("gain", "planner"),
+    [
+        ("homotopic", "mcts"),
+        ("metric", "mcts"),
+        ("homotopic", "exact"),
+        ("hybrid", "mcts"),
+        ("gated", "exact"),
+    ],
 )
 def test_mcts_through_the_env_equals_the_reference_protocol(gain, planner):
     env = make(action_mode="continuous", reward_mode=gain)
