@@ -6,9 +6,11 @@ m and measures at t = 0; then it repeatedly builds the heatcube of expected info
 exact longest-path planner), travels to the plan's first node at 1 m per step, measures at
 that node's time and updates the belief, until no node is left or reachable or t = T - 1.
 
-:func:`run_experiment` returns one dict per episode; :func:`summarize` gives the columns of the
-paper's comparison (success %, median measurements, mean ADE, median wall time) and
-:func:`planner_ratios` how close each compared planner came to the exact optimum.
+:func:`run_experiment` returns one dict per episode; :func:`summarize` (the core's summary,
+:mod:`hig_env.summary`) gives the columns of the paper's comparison (success %, median
+measurements, ``mean_ade`` over the successful episodes and ``mean_ade_all`` over all, median
+wall time, ...) and :func:`planner_ratios` how close each compared planner came to the exact
+optimum.
 
 The model is fitted on the training split and cached on disk (``HIG_ENV_CACHE_DIR`` or the
 user cache directory, ``models/``), keyed by the training data and the model settings.
@@ -28,6 +30,7 @@ from . import _core, datasets
 from ._core import HomotopicModel, format_word
 from .errors import HigEnvError, InvalidArgumentError
 from .gains import check_gain
+from .summary import format_summary, summarize
 
 __all__ = [
     "fit_model",
@@ -137,6 +140,7 @@ def run_experiment(
     max_replans: int | None = None,
     cache: bool | str | os.PathLike[str] = True,
     max_test_per_class: Any = datasets.DEFAULT,
+    progress: Any = None,
 ) -> list[dict[str, Any]]:
     """Run the tracking experiment on the test split of ``scene``.
 
@@ -168,6 +172,9 @@ def run_experiment(
         cache: model cache, as for :func:`fit_model`.
         max_test_per_class: per-class cap of the test split, as for :func:`hig_env.datasets.load`
             (None: every test track once).
+        progress: a progress bar (``tqdm``) advanced by the number of episodes done; the
+            episodes then run in chunks (the results are the same: an episode's streams
+            depend only on ``seed`` and its index).
 
     Returns:
         One dict per episode with ``index`` (in the test split), ``success``,
@@ -212,21 +219,29 @@ def run_experiment(
             )
         rng = np.random.default_rng(seed)
         indices = sorted(int(i) for i in rng.choice(n, size=int(episodes), replace=False))
-    results = _core.run_episodes(
-        model,
-        np.ascontiguousarray(test.trajectories, dtype=np.float64),
-        indices,
-        gain=gain,
-        planner=_planner_name(planner, variant),
-        iterations=int(iterations),
-        threshold=float(threshold),
-        seed=int(seed),
-        compare=compare_names,
-        ground_truth=bool(ground_truth),
-        detection=detection,
-        sensor_range=sensor_range,
-        max_replans=max_replans,
-    )
+    trajectories = np.ascontiguousarray(test.trajectories, dtype=np.float64)
+    # Chunks of about 2 % of the episodes (at least 2, one per core) for the progress bar.
+    step = len(indices) if progress is None else max(2, len(indices) // 50)
+    results = []
+    for start in range(0, len(indices), max(step, 1)):
+        chunk = indices[start : start + step]
+        results += _core.run_episodes(
+            model,
+            trajectories,
+            chunk,
+            gain=gain,
+            planner=_planner_name(planner, variant),
+            iterations=int(iterations),
+            threshold=float(threshold),
+            seed=int(seed),
+            compare=compare_names,
+            ground_truth=bool(ground_truth),
+            detection=detection,
+            sensor_range=sensor_range,
+            max_replans=max_replans,
+        )
+        if progress is not None:
+            progress.update(len(chunk))
     for r in results:
         r["scene"] = scene
         r["gain"] = gain
@@ -237,35 +252,6 @@ def run_experiment(
         r["true_signature_str"] = format_word(list(r["true_signature"]))
         r["map_signature_str"] = format_word(list(r["map_signature"]))
     return results
-
-
-def summarize(results: list[dict[str, Any]]) -> dict[str, float]:
-    """The paper's comparison columns over a list of episode results.
-
-    ``success_pct`` (at least one detection after t = 0), ``median_measurements``,
-    ``mean_ade`` over the successful episodes (the reference evaluation drops failures) and
-    ``mean_ade_all`` over all, ``median_wall_time`` (s), ``class_accuracy_pct`` (final MAP
-    class = true class), ``mean_detections`` and ``episodes``.
-    """
-    n = len(results)
-    if n == 0:
-        raise InvalidArgumentError("summarize needs at least one result")
-    ok = np.array([bool(r["success"]) for r in results])
-    ade = np.array([float(r["ade"]) for r in results])
-    meas = np.array([int(r["n_measurements"]) for r in results])
-    wall = np.array([float(r["wall_time"]) for r in results])
-    right = np.array([tuple(r["map_signature"]) == tuple(r["true_signature"]) for r in results])
-    det = np.array([int(r["n_detections"]) for r in results])
-    return {
-        "episodes": float(n),
-        "success_pct": 100.0 * float(ok.mean()),
-        "median_measurements": float(np.median(meas)),
-        "mean_ade": float(ade[ok].mean()) if ok.any() else float("nan"),
-        "mean_ade_all": float(ade.mean()),
-        "median_wall_time": float(np.median(wall)),
-        "class_accuracy_pct": 100.0 * float(right.mean()),
-        "mean_detections": float(det.mean()),
-    }
 
 
 def planner_ratios(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
@@ -299,19 +285,3 @@ def planner_ratios(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]
             "replannings": float(ratio.size),
         }
     return out
-
-
-def format_summary(rows: list[tuple[str, dict[str, float]]]) -> str:
-    """A text table of ``(label, summarize(...))`` rows."""
-    head = (
-        f"{'method':<26} {'episodes':>8} {'success %':>9} {'median meas.':>12} "
-        f"{'mean ADE (m)':>12} {'ADE all (m)':>11} {'class acc. %':>12} {'median wall (s)':>15}"
-    )
-    lines = [head, "-" * len(head)]
-    for label, s in rows:
-        lines.append(
-            f"{label:<26} {int(s['episodes']):>8d} {s['success_pct']:>9.1f} "
-            f"{s['median_measurements']:>12.1f} {s['mean_ade']:>12.2f} {s['mean_ade_all']:>11.2f} "
-            f"{s['class_accuracy_pct']:>12.1f} {s['median_wall_time']:>15.4f}"
-        )
-    return "\n".join(lines)

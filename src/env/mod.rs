@@ -22,14 +22,12 @@ pub mod rng;
 pub mod single;
 
 pub use batch::{Autoreset, BatchBuffers, BatchEnv, BatchOut};
-pub use belief_impl::{GroundTruthFactors, GROUND_TRUTH_NOISE};
 pub use config::{parse_reward_mode, ActionMode, EnvConfig, RewardMode};
 pub use error::EnvError;
 pub use obs::{ObsField, ObsLayout};
 pub use posterior::Posterior;
 pub use reference::{plan_next, run_reference, PlanConfig, ReferenceEpisode};
-pub use rng::simulate_measurement;
-pub use single::{episode_metrics, EnvShared, EpisodeMetrics, Measurement, StepOutcome, TrackingEnv};
+pub use single::{episode_metrics, EnvShared, EpisodeMetrics, StepOutcome, TrackingEnv};
 
 #[cfg(test)]
 pub(crate) mod testing;
