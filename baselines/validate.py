@@ -202,6 +202,11 @@ def main(argv: list[str] | None = None) -> int:
         help="also run every row on the default synthetic ATC data (its random split)",
     )
     p.add_argument("--write", action="store_true", help="write the tables into docs/RESULTS.md")
+    p.add_argument(
+        "--section",
+        default="gain-validation",
+        help="marker name of the docs/RESULTS.md section --write replaces (default %(default)s)",
+    )
     args = p.parse_args(argv)
 
     train_hours, test_hours = parse_hours(args.train_hours), parse_hours(args.test_hours)
@@ -302,8 +307,8 @@ def main(argv: list[str] | None = None) -> int:
             ]
         bench.update_markdown_section(
             REPO / "docs" / "RESULTS.md",
-            "gain-validation",
-            "Gain validation (ATC, split by hour)",
+            args.section,
+            f"Gain validation (ATC, split by hour; planner {args.planner})",
             "\n".join(body),
         )
     return 0

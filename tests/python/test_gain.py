@@ -317,8 +317,10 @@ def test_hybrid_vanishes_only_without_anything_to_learn(atc):
     assert np.nanmin(y) >= 0.0 and np.nanmax(y) > 0.0
     # The gated gain stops with the homotopic one once nothing can be learnt about the class.
     g, _ = b.heatcube("gated", 0)
-    if np.nanmax(b.heatcube("homotopic", 0)[0]) == 0.0:
+    if b.homotopic_belief.max() == 1.0:  # every letter has KL_i = 0: the class is settled
         assert np.nanmax(g) == 0.0
+    else:
+        np.testing.assert_array_equal(g, y)
 
 
 def test_gated_is_the_hybrid_while_the_class_is_open(atc_beliefs):
