@@ -37,8 +37,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--gain",
         nargs="+",
         default=["homotopic"],
-        choices=["homotopic", "metric"],
-        help="information gain(s) of the heatcube (default homotopic)",
+        help="information gain(s) of the heatcube, names of hig_env.GAINS (homotopic, metric, "
+        "hybrid, gated; hybrid:<weight> / gated:<weight> set the weight; default homotopic)",
     )
     p.add_argument(
         "--planner",

@@ -8,6 +8,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from ..gains import GAINS
 from .plots import write_plots
 from .policies import DEFAULT_POLICIES, POLICY_NAMES
 from .report import write_records
@@ -81,7 +82,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--reward-mode",
         default="homotopic",
-        choices=("homotopic", "metric"),
+        choices=GAINS,
         help="the env's reward (default %(default)s)",
     )
     p.add_argument(
