@@ -8,6 +8,8 @@ import numpy as np
 import numpy.typing as npt
 
 __version__: str
+GAINS: list[str]
+HYBRID_WEIGHT: float
 #: Number of discrete actions (``Discrete(18)``).
 N_ACTIONS: int
 #: Number of moves: stay and 8 headings.

@@ -8,6 +8,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from ..gains import GAINS
 from .plots import write_plots
 from .policies import DEFAULT_POLICIES, POLICY_NAMES
 from .report import write_records
@@ -43,6 +44,28 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="a trained stable-baselines3 PPO, A2C, DQN or MaskablePPO zip to add "
         "(needs the train extra: pip install 'hig-env[train]')",
     )
+    p.add_argument(
+        "--rllib-checkpoint",
+        default=None,
+        type=ct.existing_dir,
+        metavar="PATH",
+        help="a trained RLlib policy to add (an Algorithm.save_to_path folder; needs the ray "
+        "extra: pip install 'hig-env[ray]')",
+    )
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const=True,
+        default=None,
+        metavar="ADDR",
+        help="run the episodes as Ray tasks on the cluster at ADDR (no ADDR: a local cluster)",
+    )
+    p.add_argument(
+        "--ray-workers",
+        type=ct.positive_int,
+        default=None,
+        help="Ray tasks at once (default: all the cluster's CPUs)",
+    )
     p.add_argument("--out", default=None, help="output folder (default hig-bench/<env>-<time>)")
     p.add_argument(
         "--seed", type=ct.non_negative_int, default=0, help="seed of episode 0 (default 0)"
@@ -59,7 +82,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--reward-mode",
         default="homotopic",
-        choices=("homotopic", "metric"),
+        choices=GAINS,
         help="the env's reward (default %(default)s)",
     )
     p.add_argument(
@@ -117,6 +140,9 @@ def main(args: argparse.Namespace) -> int:
         model=args.model,
         env_kwargs=env_kwargs_from(args),
         progress=not args.no_progress,
+        rllib_checkpoint=args.rllib_checkpoint,
+        ray=args.ray,
+        ray_workers=args.ray_workers,
     )
     out = Path(args.out) if args.out else default_out_dir(args.env)
     files = write_records(result, out)

@@ -3,12 +3,12 @@
 
 from __future__ import annotations
 
+import functools
 import os
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -17,15 +17,8 @@ import numpy.typing as npt
 
 from ..errors import InvalidArgumentError, SyntheticDataWarning
 from ..policies import Policy, run_episode
-from .learned import (
-    SPACE_KWARGS,
-    SB3Policy,
-    load_model,
-    model_env_kwargs,
-    obs_normalizer,
-    require_train_extra,
-)
-from .policies import DEFAULT_POLICIES, make_policy
+from .learned import RLlibPolicyFactory, SB3PolicyFactory, model_env_kwargs, train_kwargs
+from .policies import DEFAULT_POLICIES, POLICY_NAMES, make_policy
 from .report import format_table, summarize
 
 __all__ = [
@@ -203,6 +196,9 @@ def run_bench(
     deterministic: bool = True,
     model_first: bool = False,
     torch_threads: int | None = 1,
+    rllib_checkpoint: str | os.PathLike[str] | None = None,
+    ray: str | bool | None = None,
+    ray_workers: int | None = None,
 ) -> BenchResult:
     """Run the policies (and the model, if given) on the same test episodes of ``env_id``.
 
@@ -210,36 +206,36 @@ def run_bench(
     the spaces (:data:`SPACE_KWARGS`) are the ones it was trained with, where known. Returns
     the per-episode records (the model's first with ``model_first``). ``torch_threads`` sets
     torch's thread count when a model is given (one thread is several times faster for these
-    small networks on a busy machine; None leaves it).
+    small networks on a busy machine; None leaves it). ``rllib_checkpoint`` adds a trained
+    RLlib policy (an ``Algorithm.save_to_path`` folder) like ``model``. ``ray`` runs the
+    episodes as Ray tasks (:mod:`hig_env.ray_bench`): an address, or True for a local cluster
+    (``ray_workers`` tasks at once, default all its CPUs); the records are the local run's.
     """
     kwargs = dict(env_kwargs or {})
+    learned: list[tuple[str, Callable[[gym.Env], Policy]]] = []
     if model is not None:
-        require_train_extra("bench --model")
-        trained = model_env_kwargs(model)
-        for k in SPACE_KWARGS:
-            if k in trained and kwargs.get(k, trained[k]) != trained[k]:
-                print(f"note: {k} = {trained[k]!r} as the model was trained (not {kwargs[k]!r})")
-            if k in trained:
-                kwargs[k] = trained[k]
+        sb3 = SB3PolicyFactory(model, deterministic=deterministic, torch_threads=torch_threads)
+        learned.append((sb3.algo, sb3))
+        train_kwargs(kwargs, model_env_kwargs(model))
+    if rllib_checkpoint is not None:
+        rl = RLlibPolicyFactory(
+            rllib_checkpoint, deterministic=deterministic, torch_threads=torch_threads
+        )
+        learned.append((rl.algo, rl))
+        train_kwargs(kwargs, rl.env_kwargs)
     env = make_env(env_id, **kwargs)
     base = env.unwrapped
     n_traj = int(base.model.n_trajectories)
     plan = episode_plan(n_traj if episodes is None else int(episodes), n_traj, seed)
-    built: list[tuple[str, Policy]] = [
-        (name, make_policy(name, env, iterations=iterations, seed=seed)) for name in policies
+    unknown = [n for n in policies if n not in POLICY_NAMES]  # fail here, not in a worker
+    if unknown:
+        known = ", ".join(POLICY_NAMES)
+        raise InvalidArgumentError(f"unknown policy {unknown[0]!r}; known: {known}")
+    built: list[tuple[str, Callable[[gym.Env], Policy]]] = [
+        (name, functools.partial(make_policy, name, iterations=iterations, seed=seed))
+        for name in policies
     ]
-    if model is not None:
-        if torch_threads is not None:
-            import torch
-
-            torch.set_num_threads(int(torch_threads))
-        loaded, algo = load_model(model)
-        norm = obs_normalizer(Path(model), env)
-        learned = (algo, SB3Policy(env, loaded, deterministic=deterministic, normalize=norm))
-        if model_first:
-            built.insert(0, learned)
-        else:
-            built.append(learned)
+    built = learned + built if model_first else built + learned
     if not built:
         raise InvalidArgumentError("no policies to run")
     names = [n for n, _ in built]
@@ -252,10 +248,17 @@ def run_bench(
 
         bar = tqdm(total=len(plan) * len(built), unit="ep", desc=env_id, dynamic_ncols=True)
     try:
-        for name, pol in built:
-            if bar is not None:
-                bar.set_postfix_str(name)
-            records[name] = run_policy(env, pol, name, plan, bar)
+        if ray is not None and ray is not False:
+            from ..ray_bench import RayEpisodeRunner, env_payload
+
+            runner = RayEpisodeRunner(None if ray is True else str(ray), workers=ray_workers)
+            runner.submit(env_payload(env, env_id, kwargs), built, plan)
+            records = runner.collect(bar)
+        else:
+            for name, factory in built:
+                if bar is not None:
+                    bar.set_postfix_str(name)
+                records[name] = run_policy(env, factory(env), name, plan, bar)
     finally:
         if bar is not None:
             bar.close()
