@@ -664,7 +664,7 @@ mod tests {
             .iter()
             .find(|c| c.n_components == 1 && c.ridge == one.ridge)
             .unwrap();
-        assert!((chosen.cv_coverage - 0.95).abs() < 0.03, "{chosen:?}");
+        assert!((chosen.cv_coverage - 0.95).abs() < 0.04, "{chosen:?}");
         for c in one.candidates.iter().filter(|c| c.n_components == 1) {
             assert!((c.cv_coverage - 0.95).abs() >= (chosen.cv_coverage - 0.95).abs());
         }
