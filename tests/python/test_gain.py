@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
-from scipy.stats import norm
+from scipy.stats import multivariate_normal, norm
 
 import hig_env
 from hig_env import datasets
@@ -168,10 +168,25 @@ def test_crossing_probabilities_match_monte_carlo(atc):
                 on = np.mean((yc >= y0) & (yc <= top))
                 mc_r = np.mean((smp[:, 0] < x) & (smp[:, 2] >= x))
                 mc_l = np.mean((smp[:, 0] >= x) & (smp[:, 2] < x))
+                # Exact oracle of the same product: SciPy's bivariate normal CDF for the
+                # x-crossing rectangle and the normal CDF of the linear crossing height.
+                both_left = multivariate_normal(
+                    mean=[m[0], m[2]], cov=[[S[0, 0], S[0, 2]], [S[2, 0], S[2, 2]]]
+                ).cdf([x, x])
+                exact_r = norm.cdf(x, m[0], np.sqrt(S[0, 0])) - both_left
+                exact_l = norm.cdf(x, m[2], np.sqrt(S[2, 2])) - both_left
+                a = np.array([0.0, 1 - f, 0.0, f])
+                my, sy = a @ m, np.sqrt(a @ S @ a)
+                on_exact = norm.cdf(top, my, sy) - norm.cdf(y0, my, sy)
+                np.testing.assert_allclose(
+                    got, (exact_r * on_exact, exact_l * on_exact), rtol=1e-6, atol=1e-9
+                )
                 for p, q in zip(got, (mc_r * on, mc_l * on), strict=True):
-                    # Delta-method standard error of a product of two sample means.
+                    # Delta-method standard error of a product of two sample means; the
+                    # Monte Carlo estimate is a sanity check of the definition, so the bound
+                    # is loose (about 30 comparisons are made).
                     se = np.sqrt((q * (1 - q) + q * q) / n) + 1e-4
-                    assert abs(p - q) <= 3 * se, (k, c, t, p, q)
+                    assert abs(p - q) <= 5 * se, (k, c, t, p, q)
                 compared += 1
                 break
     assert compared >= 5
