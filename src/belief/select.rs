@@ -190,8 +190,9 @@ impl SelectionMethod {
     }
 }
 
-/// One evaluated `(N_C, ridge)` pair.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// One evaluated `(N_C, ridge)` pair. Equality is bit-exact on the numbers, so a candidate
+/// with a NaN score equals its saved and loaded copy.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Candidate {
     /// Components.
     pub n_components: usize,
@@ -202,6 +203,15 @@ pub struct Candidate {
     /// Held-out coverage of the nominal 95 % per-time region given the track's first point
     /// (`N_C = 1` candidates; NaN for the others).
     pub cv_coverage: f64,
+}
+
+impl PartialEq for Candidate {
+    fn eq(&self, other: &Self) -> bool {
+        self.n_components == other.n_components
+            && self.ridge.to_bits() == other.ridge.to_bits()
+            && self.cv_loglik.to_bits() == other.cv_loglik.to_bits()
+            && self.cv_coverage.to_bits() == other.cv_coverage.to_bits()
+    }
 }
 
 /// The selection of one class, stored with the model.
