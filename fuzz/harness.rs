@@ -202,16 +202,5 @@ pub fn model_file(data: &[u8]) {
 
 /// `payload` behind a correct model-file header (magic, version, length, checksum).
 pub fn wrap_payload(payload: &[u8]) -> Vec<u8> {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in payload {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    let mut out = Vec::with_capacity(file::HEADER_LEN + payload.len());
-    out.extend_from_slice(&file::MAGIC);
-    out.extend_from_slice(&file::FORMAT_VERSION.to_le_bytes());
-    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    out.extend_from_slice(&h.to_le_bytes());
-    out.extend_from_slice(payload);
-    out
+    hig_env::cache::frame::encode(&file::MAGIC, file::FORMAT_VERSION, payload)
 }

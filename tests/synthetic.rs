@@ -149,7 +149,10 @@ fn cache_hits_and_repairs_corrupt_files() {
     assert_eq!(status, CacheStatus::Stored(path.clone()));
     assert!(stats.is_some());
     let name = path.file_name().unwrap().to_string_lossy().into_owned();
-    assert!(name.starts_with("sim3-g") && name.ends_with("-s3.postcard"), "{name}");
+    assert!(
+        name.starts_with("sim3-g") && name.contains("-s3-") && name.ends_with(".bin"),
+        "{name}"
+    );
 
     let (b, status, stats) = generate_cached_in(Some(&dir), &scene, &cfg, 3, none).unwrap();
     assert_eq!(status, CacheStatus::Hit(path.clone()));

@@ -113,6 +113,7 @@ class HomotopicModel:
         reg_relative: bool = True,
         tol: float = 1e-3,
         max_iter: int = 100,
+        cache: bool | str | os.PathLike[str] | None = None,
     ) -> HomotopicModel: ...
     def save(self, path: str | os.PathLike[str]) -> None: ...
     @staticmethod
@@ -209,7 +210,7 @@ class EnvModel:
         split_class_index: npt.NDArray[np.int64],
         source: str | None,
         *,
-        model_path: str | None = None,
+        cache: bool | str | os.PathLike[str] | None = None,
         reward_mode: str = "homotopic",
         measurement_cost: float = 0.0,
         action_mode: str = "discrete",
@@ -217,6 +218,8 @@ class EnvModel:
         n_components: int | None = None,
         model_seed: int = 0,
     ) -> EnvModel: ...
+    @property
+    def homotopic_model(self) -> HomotopicModel: ...
     @property
     def model_cached(self) -> bool: ...
     @property

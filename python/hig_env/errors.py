@@ -21,6 +21,7 @@ __all__ = [
     "ResetNeededError",
     "InternalError",
     "SyntheticDataWarning",
+    "CacheWarning",
 ]
 
 
@@ -67,3 +68,8 @@ class InternalError(HigEnvError, RuntimeError):
 
 class SyntheticDataWarning(UserWarning):
     """An env or dataset fell back to the built-in synthetic data (no real data configured)."""
+
+
+class CacheWarning(UserWarning):
+    """A damaged cache file (dataset, synthetic tracks or model) was rebuilt; the message
+    names the file and what was wrong with it."""

@@ -16,17 +16,14 @@ user cache directory, ``models/``), keyed by the training data and the model set
 
 from __future__ import annotations
 
-import hashlib
 import os
-import tempfile
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from . import _core, datasets
 from ._core import HomotopicModel, format_word
-from .errors import HigEnvError, InvalidArgumentError
+from .errors import InvalidArgumentError
 
 __all__ = [
     "fit_model",
@@ -36,30 +33,9 @@ __all__ = [
     "summarize",
 ]
 
-_MODEL_CACHE_VERSION = 1
 _GAINS = ("homotopic", "metric")
 _PLANNERS = ("mcts", "exact")
 _VARIANTS = ("tuned", "paper")
-
-
-def _cache_dir() -> Path | None:
-    env = os.environ.get("HIG_ENV_CACHE_DIR")
-    if env:
-        return Path(env)
-    try:
-        import platformdirs
-    except ImportError:  # pragma: no cover - platformdirs is a dependency
-        return None
-    return Path(platformdirs.user_cache_dir("hig-env", appauthor=False))
-
-
-def _model_key(train: datasets.Dataset, n_components: int | None, seed: int) -> str:
-    h = hashlib.sha256()
-    h.update(f"v{_MODEL_CACHE_VERSION}/{_core.__version__}/{train.scene.name}".encode())
-    h.update(f"/{n_components}/{seed}/".encode())
-    h.update(np.ascontiguousarray(train.trajectories, dtype=np.float64).tobytes())
-    h.update(repr(train.labels).encode())
-    return h.hexdigest()[:24]
 
 
 def fit_model(
@@ -71,36 +47,20 @@ def fit_model(
     """The homotopic model fitted on ``train`` (N_C per scene by default: ATC 3, THÖR 4, sim 1),
     read from the on-disk cache when the same data and settings were fitted before.
 
-    ``cache``: True for the user cache directory, False for none, or a directory.
+    ``cache``: True for the cache folder (``$HIG_ENV_CACHE_DIR``, else the user cache
+    directory), False for none, or a folder. The key and the policy live in the core
+    (``hig_env::belief::cache``); a damaged cache file is refitted with a ``CacheWarning``.
     """
-    if cache is True:
-        root = _cache_dir()
-    elif cache is False:
-        root = None
-    else:
-        root = Path(os.fspath(cache))
-    path = None
-    if root is not None:
-        key = _model_key(train, n_components, seed)
-        path = root / "models" / f"{train.scene.name}-{key}.model"
-        if path.is_file():
-            try:
-                return HomotopicModel.load(str(path))
-            except HigEnvError:
-                pass  # corrupt or from another format version: refit and overwrite
-    model = HomotopicModel.fit(
-        train.trajectories, train.labels, train.scene.name, n_components=n_components, seed=seed
+    if not isinstance(cache, bool):
+        cache = os.fspath(cache)
+    return HomotopicModel.fit(
+        train.trajectories,
+        train.labels,
+        train.scene.name,
+        n_components=n_components,
+        seed=seed,
+        cache=cache,
     )
-    if path is not None:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-            os.close(fd)
-            model.save(tmp)
-            os.replace(tmp, path)
-        except OSError:
-            pass  # the cache is an optimisation only
-    return model
 
 
 def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:

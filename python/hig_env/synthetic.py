@@ -4,9 +4,9 @@ configured.
 The generator (Rust core) simulates walkers between the entrances of a scene, around its
 obstacles, with route choice over homotopy classes, per-walker speeds, smooth heading noise
 and collision avoidance (ORCA). ATC and THÖR are calibrated on the real data (see
-``docs/DATA.md``). Datasets are cached on disk, in ``$HIG_ENV_CACHE`` when set, else in the
-user cache folder (``.../hig-env/synthetic``), keyed by scene, generator version, config and
-seed; a corrupt cache file is regenerated.
+``docs/DATA.md``). Datasets are cached on disk, in ``$HIG_ENV_CACHE_DIR/synthetic`` when set,
+else in the user cache folder (``.../hig-env/synthetic``), keyed by scene, generator version,
+config and seed; a damaged cache file is regenerated with a ``CacheWarning`` naming it.
 
 >>> from hig_env import synthetic
 >>> tracks = synthetic.generate("sim3", seed=0)          # doctest: +SKIP

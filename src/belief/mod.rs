@@ -10,6 +10,7 @@
 //! * [`posterior`]: [`Belief`], exact Gaussian conditioning on the detections with weights
 //!   recomputed from all evidence.
 
+pub mod cache;
 pub mod em;
 mod error;
 pub mod file;

@@ -28,6 +28,7 @@ use super::loaders::implicit_crowds;
 use super::loaders::{find_files, load_file, load_path, sniff, Format};
 use super::split::{build_dataset_from, DatasetConfig};
 use super::{DataError, DataSource, Dataset, Track};
+use crate::cache::Outcome;
 use crate::Scene;
 
 /// Environment variable naming the real-data folder.
@@ -341,8 +342,23 @@ pub fn cache_key(scene: &Scene, source: &TrackSource, cfg: &DatasetConfig) -> Ve
     postcard::to_allocvec(&(cache::CACHE_VERSION, scene, src, cfg)).unwrap_or_default()
 }
 
-/// Build (or read from the cache) the (train, test) datasets of `scene` for `req`.
+/// Build (or read from the cache) the (train, test) datasets of `scene` for `req`. Warnings
+/// (a damaged cache file that was rebuilt) go to standard error; see [`load_dataset_reporting`].
 pub fn load_dataset(scene: &Scene, req: &LoadRequest) -> Result<(Dataset, Dataset), DataError> {
+    let (pair, outcome) = load_dataset_reporting(scene, req)?;
+    report(&outcome);
+    Ok(pair)
+}
+
+fn report(outcome: &Outcome) {
+    for w in &outcome.warnings {
+        eprintln!("warning: {w}");
+    }
+}
+
+/// [`load_dataset`] returning how the cache was used (its warnings name the file) instead of
+/// printing them.
+pub fn load_dataset_reporting(scene: &Scene, req: &LoadRequest) -> Result<((Dataset, Dataset), Outcome), DataError> {
     req.config.validate()?;
     let source = resolve_source(
         &scene.name,
@@ -369,32 +385,46 @@ pub fn load_dataset(scene: &Scene, req: &LoadRequest) -> Result<(Dataset, Datase
         }
         _ => req.config.clone(),
     };
-    load_from_source(scene, &source, &cfg, &req.cache)
+    load_from_source_reporting(scene, &source, &cfg, &req.cache)
 }
 
-/// Build (or read from the cache) the datasets of an already resolved source.
+/// Build (or read from the cache) the datasets of an already resolved source (warnings to
+/// standard error).
 pub fn load_from_source(
     scene: &Scene,
     source: &TrackSource,
     cfg: &DatasetConfig,
     cache_policy: &CachePolicy,
 ) -> Result<(Dataset, Dataset), DataError> {
-    let dir = cache_policy.dir();
+    let (pair, outcome) = load_from_source_reporting(scene, source, cfg, cache_policy)?;
+    report(&outcome);
+    Ok(pair)
+}
+
+/// [`load_from_source`] returning how the cache was used.
+pub fn load_from_source_reporting(
+    scene: &Scene,
+    source: &TrackSource,
+    cfg: &DatasetConfig,
+    cache_policy: &CachePolicy,
+) -> Result<((Dataset, Dataset), Outcome), DataError> {
+    let dir = cache_policy
+        .dir()
+        .map_err(|e| DataError::config(crate::cache::REMOVED_CACHE_ENV, "set", &e.to_string()))?;
     let key = cache_key(scene, source, cfg);
-    let kind = source.data_source().kind();
-    let path = dir.as_deref().map(|d| cache::cache_path(d, &scene.name, kind, &key));
-    if let Some(p) = &path {
-        if let Some(hit) = cache::read(p, &key) {
-            return Ok(hit);
-        }
-    }
-    let tracks = tracks_for(scene, source)?;
-    let built = build_dataset_from(scene, tracks.train, tracks.test, cfg, source.data_source())?;
-    if let Some(p) = &path {
-        // A cache that cannot be written only costs a rebuild next time.
-        let _ = cache::write(p, &key, &built);
-    }
-    Ok(built)
+    let name = format!("{}-{}", scene.name, source.data_source().kind());
+    crate::cache::cached(
+        dir.as_deref(),
+        &cache::KIND,
+        &name,
+        &key,
+        cache::decode,
+        || {
+            let tracks = tracks_for(scene, source)?;
+            build_dataset_from(scene, tracks.train, tracks.test, cfg, source.data_source())
+        },
+        cache::encode,
+    )
 }
 
 /// Build datasets from an Implicit-Crowds (scenario, output) pair, in the scene of the scenario
@@ -510,22 +540,74 @@ mod tests {
         assert_eq!(files.len(), 1);
         let cached = files[0].path();
         // A hit returns the same; a corrupt file is rebuilt, never an error.
-        assert_eq!(load_dataset(&scene, &req).unwrap(), (tr.clone(), te.clone()));
+        let (pair, o) = load_dataset_reporting(&scene, &req).unwrap();
+        assert!(o.hit && o.warnings.is_empty());
+        assert_eq!(pair, (tr.clone(), te.clone()));
         std::fs::write(&cached, b"HIGENVDS garbage").unwrap();
         assert_eq!(load_dataset(&scene, &req).unwrap(), (tr.clone(), te.clone()));
-        assert!(cache::read(
-            &cached,
-            &cache_key(
-                &scene,
-                &resolve_source("sim3", req.data_dir.as_deref(), None, 0).unwrap(),
-                &req.config
-            )
-        )
-        .is_some());
+        assert!(load_dataset_reporting(&scene, &req).unwrap().1.hit);
         // Another seed is another cache entry and another split.
         req.config.seed = 1;
         let (tr1, _) = load_dataset(&scene, &req).unwrap();
         assert_ne!(tr1.trajectories, tr.trajectories);
         assert_eq!(std::fs::read_dir(cache_dir.join("datasets")).unwrap().count(), 2);
     }
+
+    /// Flipped bits anywhere in a dataset cache file, and a NaN written into it with a valid
+    /// checksum: each detected, the dataset rebuilt identical, one warning naming the file.
+    #[test]
+    fn damaged_dataset_cache_is_rebuilt_with_one_warning() {
+        use rand::{RngExt, SeedableRng};
+        let fx = Fixture::new();
+        let data = fx.dir.path().join("data/implicit-crowds");
+        std::fs::create_dir_all(&data).unwrap();
+        std::fs::write(data.join("threeObsExitsVarySizeOutput.csv"), sim_output(90)).unwrap();
+        let scene = Scene::builtin("sim3").unwrap();
+        let mut req = LoadRequest::for_scene(&scene);
+        req.data_dir = Some(fx.dir.path().join("data"));
+        req.cache = CachePolicy::Dir(fx.dir.path().join("cache"));
+        req.config.classes.min_class_count = 20;
+        let (want, o) = load_dataset_reporting(&scene, &req).unwrap();
+        let path = o.path.unwrap();
+        let good = std::fs::read(&path).unwrap();
+        let check = |what: &str| {
+            let (got, o) = load_dataset_reporting(&scene, &req).unwrap();
+            assert_eq!(got, want, "{what}: rebuilt data differs");
+            assert!(!o.hit, "{what}: a damaged file was used");
+            assert_eq!(o.warnings.len(), 1, "{what}: {:?}", o.warnings);
+            assert!(o.warnings[0].contains(&path.display().to_string()), "{}", o.warnings[0]);
+            assert_eq!(std::fs::read(&path).unwrap(), good, "{what}: file not replaced");
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for _ in 0..40 {
+            let mut bad = good.clone();
+            // Outside the version field (bytes 8..12: another version is rebuilt quietly).
+            let i = loop {
+                let i = rng.random_range(0..bad.len());
+                if !(8..12).contains(&i) {
+                    break i;
+                }
+            };
+            bad[i] ^= 1 << rng.random_range(0..8);
+            std::fs::write(&path, &bad).unwrap();
+            check(&format!("bit flip in byte {i}"));
+        }
+        // A NaN in place of the first point, the checksum made valid again.
+        let payload = crate::cache::frame::decode(&good, KIND_DS.magic, KIND_DS.version).unwrap();
+        let x0 = want.0.trajectories[0][0][0].to_le_bytes();
+        // The data follows the key length and the key.
+        let key_len = u64::from_le_bytes(payload[..8].try_into().unwrap()) as usize;
+        let data_at = 8 + key_len;
+        let at = data_at
+            + payload[data_at..]
+                .windows(8)
+                .position(|w| w == x0)
+                .expect("point bytes in the data");
+        let mut p = payload.to_vec();
+        p[at..at + 8].copy_from_slice(&f64::NAN.to_le_bytes());
+        std::fs::write(&path, crate::cache::frame::encode(KIND_DS.magic, KIND_DS.version, &p)).unwrap();
+        check("NaN with a valid checksum");
+    }
+
+    const KIND_DS: crate::cache::EntryKind = cache::KIND;
 }

@@ -11,7 +11,8 @@ use pyo3::types::{PyDict, PyTuple};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
-use super::errors::{guard, named, to_py_err};
+use super::convert::cache_policy;
+use super::errors::{guard, named, to_py_err, warn_cache};
 use crate::belief::em::{fit_gmm, EmConfig, GmmParams};
 use crate::belief::{Belief, HomotopicModel, ModelConfig, UpdateInfo};
 use crate::data::{DataSource, Dataset};
@@ -83,9 +84,14 @@ pub struct PyHomotopicModel {
 #[pymethods]
 impl PyHomotopicModel {
     /// Fit on trajectories of shape (N, T, 2) with one class word per trajectory.
+    ///
+    /// `cache`: None or False to always fit, True for the model cache folder
+    /// (`$HIG_ENV_CACHE_DIR`), or a folder; a cached model of the same data and settings is
+    /// read instead of fitted (`hig_env::belief::cache`), a damaged one refitted with a
+    /// `CacheWarning` naming the file.
     #[staticmethod]
     #[pyo3(signature = (trajectories, labels, scene, n_components = None, reg_covar = 1e-6, seed = 0,
-                        reg_relative = true, tol = 1e-3, max_iter = 100))]
+                        reg_relative = true, tol = 1e-3, max_iter = 100, cache = None))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
         py: Python<'_>,
@@ -98,7 +104,12 @@ impl PyHomotopicModel {
         reg_relative: bool,
         tol: f64,
         max_iter: usize,
+        cache: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        let dir = match cache {
+            Some(c) => cache_policy(py, c)?.dir().map_err(to_py_err)?,
+            None => None,
+        };
         let a = trajectories.as_array();
         let (n, t_len, two) = a.dim();
         if two != 2 {
@@ -145,7 +156,18 @@ impl PyHomotopicModel {
             seed,
             ..ModelConfig::default()
         };
-        let model = guard(|| py.detach(|| HomotopicModel::fit(&ds, &cfg)).map_err(to_py_err))?;
+        let model = match dir {
+            None => guard(|| py.detach(|| HomotopicModel::fit(&ds, &cfg)).map_err(to_py_err))?,
+            Some(d) => {
+                let sc = crate::Scene::builtin(scene).map_err(to_py_err)?;
+                let (m, outcome) = guard(|| {
+                    py.detach(|| crate::belief::cache::load_or_fit(Some(&d), &ds, &sc, &cfg))
+                        .map_err(to_py_err)
+                })?;
+                warn_cache(py, &outcome)?;
+                m
+            }
+        };
         Ok(PyHomotopicModel { inner: Arc::new(model) })
     }
 

@@ -7,6 +7,30 @@ use pyo3::prelude::*;
 use super::errors::named;
 use crate::Point;
 
+/// The cache policy of a Python `cache` argument: `True` (the default folder,
+/// `$HIG_ENV_CACHE_DIR`), `False` or `None` (no cache), or a folder (`str` / path).
+pub(crate) fn cache_policy(py: Python<'_>, cache: &Bound<'_, PyAny>) -> PyResult<crate::cache::CachePolicy> {
+    use crate::cache::CachePolicy;
+    if cache.is_none() {
+        return Ok(CachePolicy::Off);
+    }
+    if let Ok(b) = cache.cast::<pyo3::types::PyBool>() {
+        return Ok(if b.is_true() {
+            CachePolicy::Default
+        } else {
+            CachePolicy::Off
+        });
+    }
+    match cache.extract::<std::path::PathBuf>() {
+        Ok(p) => Ok(CachePolicy::Dir(p)),
+        Err(_) => Err(named(
+            py,
+            "InvalidArgumentError",
+            format!("cache must be True, False, None or a folder, got {cache}"),
+        )),
+    }
+}
+
 /// Read an `(N, 2)` float array of points, rejecting other shapes and non-finite values.
 pub(crate) fn points_from_array(py: Python<'_>, what: &str, arr: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<Point>> {
     let a = arr.as_array();

@@ -8,6 +8,7 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use super::errors::warn_cache;
 use super::errors::{guard, named, to_py_err};
 use super::scene::PyScene;
 use crate::data::cache::CachePolicy;
@@ -166,7 +167,11 @@ pub fn load_dataset<'py>(
         config,
         cache,
     };
-    let (train, test) = guard(|| py.detach(|| source::load_dataset(&scene, &req)).map_err(data_err))?;
+    let ((train, test), outcome) = guard(|| {
+        py.detach(|| source::load_dataset_reporting(&scene, &req))
+            .map_err(data_err)
+    })?;
+    warn_cache(py, &outcome)?;
     Ok((to_dict(py, &train, &scene)?, to_dict(py, &test, &scene)?))
 }
 

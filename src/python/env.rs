@@ -2,7 +2,6 @@
 //! behind `hig_env.envs`. Observations are written into caller-provided NumPy buffers; the
 //! GIL is released around every reset and step.
 
-use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use numpy::ndarray::Array2;
@@ -13,10 +12,10 @@ use numpy::{
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::convert::points_to_array;
-use super::errors::{guard, named, to_py_err};
+use super::convert::{cache_policy, points_to_array};
+use super::errors::{guard, named, to_py_err, warn_cache};
 use super::scene::PyScene;
-use crate::belief::{Belief, HomotopicModel, ModelConfig, ModelError};
+use crate::belief::{Belief, ModelConfig, ModelError};
 use crate::data::{DataSource, Dataset};
 use crate::env::{
     plan_next, run_reference, ActionMode, Autoreset, BatchEnv, BatchOut, EnvConfig, EnvShared, PlanConfig, RewardMode,
@@ -88,19 +87,6 @@ fn dataset_from(
     })
 }
 
-/// Write `model` to `path` atomically (a temporary file renamed over it), so processes
-/// building the same env at once never read a half-written file. The file is only a cache:
-/// when it cannot be written (a read-only or full cache folder) the env is built all the same.
-fn save_atomic(model: &HomotopicModel, path: &Path) {
-    if let Some(dir) = path.parent() {
-        let _ = std::fs::create_dir_all(dir);
-    }
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    if model.save(&tmp).is_err() || std::fs::rename(&tmp, path).is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-}
-
 /// The shared state of tracking envs: fitted model, prior belief, the split's trajectories
 /// and the configuration.
 #[pyclass(module = "hig_env._core", name = "EnvModel", frozen)]
@@ -111,13 +97,14 @@ pub struct PyEnvModel {
 
 #[pymethods]
 impl PyEnvModel {
-    /// Fit (or load from `model_path`) the model on the training split and set up envs over
-    /// the `split` trajectories. A model file that cannot be read (corrupt, other format
-    /// version, other classes) is refitted and rewritten.
+    /// Fit (or read from the model cache, see `hig_env::belief::cache`) the model on the
+    /// training split and set up envs over the `split` trajectories. `cache`: True for the
+    /// cache folder (`$HIG_ENV_CACHE_DIR`), False or None for none, or a folder. A damaged
+    /// cache file is refitted and replaced with a `CacheWarning` naming it.
     #[staticmethod]
     #[pyo3(signature = (
         scene, classes, train_trajectories, train_class_index, split_trajectories, split_class_index,
-        source, *, model_path = None, reward_mode = "homotopic", measurement_cost = 0.0,
+        source, *, cache = None, reward_mode = "homotopic", measurement_cost = 0.0,
         action_mode = "discrete", gain_map = true, n_components = None, model_seed = 0
     ))]
     #[allow(clippy::too_many_arguments)]
@@ -130,7 +117,7 @@ impl PyEnvModel {
         split_trajectories: PyReadonlyArray3<'_, f64>,
         split_class_index: PyReadonlyArray1<'_, i64>,
         source: Option<String>,
-        model_path: Option<PathBuf>,
+        cache: Option<&Bound<'_, PyAny>>,
         reward_mode: &str,
         measurement_cost: f64,
         action_mode: &str,
@@ -179,24 +166,16 @@ impl PyEnvModel {
             seed: model_seed,
             ..ModelConfig::default()
         };
-        let (model, from_cache) = guard(|| {
-            py.detach(|| -> Result<(HomotopicModel, bool), ModelError> {
-                if let Some(p) = model_path.as_deref() {
-                    if let Ok(m) = HomotopicModel::load(p) {
-                        if m.classes() == classes.as_slice() && m.t_len() == train.t_len && m.scene_name() == scene.name
-                        {
-                            return Ok((m, true));
-                        }
-                    }
-                }
-                let m = HomotopicModel::fit_with_scene(&train, scene.clone(), &cfg)?;
-                if let Some(p) = model_path.as_deref() {
-                    save_atomic(&m, p);
-                }
-                Ok((m, false))
-            })
-            .map_err(model_err)
+        let dir = match cache {
+            Some(c) => cache_policy(py, c)?.dir().map_err(to_py_err)?,
+            None => None,
+        };
+        let (model, outcome) = guard(|| {
+            py.detach(|| crate::belief::cache::load_or_fit(dir.as_deref(), &train, &scene, &cfg))
+                .map_err(model_err)
         })?;
+        warn_cache(py, &outcome)?;
+        let from_cache = outcome.hit;
         let shared = guard(|| EnvShared::from_model(config, Arc::new(model), Arc::new(split)).map_err(to_py_err))?;
         Ok(PyEnvModel {
             shared: Arc::new(shared),
@@ -204,7 +183,15 @@ impl PyEnvModel {
         })
     }
 
-    /// True when the model was read from `model_path` instead of fitted.
+    /// The fitted homotopic model behind the env (shared, not copied).
+    #[getter]
+    fn homotopic_model(&self) -> super::belief::PyHomotopicModel {
+        super::belief::PyHomotopicModel {
+            inner: Arc::clone(self.shared.prior.model()),
+        }
+    }
+
+    /// True when the model was read from the cache instead of fitted.
     #[getter]
     fn model_cached(&self) -> bool {
         self.from_cache
@@ -406,7 +393,7 @@ impl PyTrackingCore {
             .as_slice_mut()
             .map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
         let env = &mut self.env;
-        let o = guard(|| py.detach(|| env.step(a, &[], buf)).map_err(to_py_err))?;
+        let o = guard(|| py.detach(|| env.step_discrete(a, buf)).map_err(to_py_err))?;
         let (t, d, n, ood, m) = status(&self.env);
         Ok((o.reward, o.terminated, t, d, n, ood, m))
     }
@@ -425,7 +412,7 @@ impl PyTrackingCore {
             .as_slice_mut()
             .map_err(|e| named(py, "InvalidArgumentError", e.to_string()))?;
         let env = &mut self.env;
-        let o = guard(|| py.detach(|| env.step(0, act, buf)).map_err(to_py_err))?;
+        let o = guard(|| py.detach(|| env.step_continuous(act, buf)).map_err(to_py_err))?;
         let (t, d, n, ood, m) = status(&self.env);
         Ok((o.reward, o.terminated, t, d, n, ood, m))
     }

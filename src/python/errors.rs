@@ -110,6 +110,25 @@ impl ToPyErr for crate::data::synthetic::SyntheticError {
     }
 }
 
+impl ToPyErr for crate::cache::CacheError {
+    fn class(&self) -> &'static str {
+        "InvalidArgumentError"
+    }
+}
+
+/// Issue one `hig_env.errors.CacheWarning` per warning of a cache lookup (each names the file).
+pub(crate) fn warn_cache(py: Python<'_>, outcome: &crate::cache::Outcome) -> PyResult<()> {
+    if outcome.warnings.is_empty() {
+        return Ok(());
+    }
+    let cls = py.import("hig_env.errors")?.getattr("CacheWarning")?;
+    for w in &outcome.warnings {
+        let msg = std::ffi::CString::new(w.replace('\0', " ")).unwrap_or_default();
+        PyErr::warn(py, &cls, &msg, 2)?;
+    }
+    Ok(())
+}
+
 /// Convert any core error to its named Python exception.
 pub(crate) fn to_py_err<E: ToPyErr + std::fmt::Display>(e: E) -> PyErr {
     Python::attach(|py| named(py, e.class(), e.to_string()))

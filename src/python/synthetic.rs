@@ -6,7 +6,7 @@ use numpy::{IntoPyArray, PyArray1, PyArray2};
 use pyo3::prelude::*;
 
 use super::convert::points_to_array;
-use super::errors::{guard, to_py_err};
+use super::errors::{guard, to_py_err, warn_cache};
 use crate::data::synthetic::{self, SyntheticConfig};
 use crate::Scene;
 
@@ -26,7 +26,7 @@ fn config(scene_name: &str, n_walkers: Option<usize>) -> PyResult<(Scene, Synthe
 
 /// Synthetic tracks of a built-in scene as a list of `(id, times (N,), points (N, 2))`.
 ///
-/// Read from the cache (folder `$HIG_ENV_CACHE`, else the user cache dir) when present and
+/// Read from the cache (folder `$HIG_ENV_CACHE_DIR`, else the user cache dir) when present and
 /// `cache` is true, else generated (without the GIL) and stored. `progress(done, total)` is
 /// called after each generated session (from worker threads, holding the GIL).
 #[pyfunction]
@@ -52,16 +52,26 @@ pub fn generate_synthetic<'py>(
             });
         }
     };
-    let result = guard(|| {
+    let (result, replaced) = guard(|| {
         py.detach(|| {
             if cache {
-                synthetic::generate_cached(&scene, &cfg, seed, &report).map(|(t, _, _)| t)
+                synthetic::generate_cached(&scene, &cfg, seed, &report).map(|(t, status, _)| match status {
+                    synthetic::CacheStatus::Replaced(_, warning) => (t, Some(warning)),
+                    _ => (t, None),
+                })
             } else {
-                synthetic::generate_with_progress(&scene, &cfg, seed, &report).map(|(t, _)| t)
+                synthetic::generate_with_progress(&scene, &cfg, seed, &report).map(|(t, _)| (t, None))
             }
         })
         .map_err(to_py_err)
     })?;
+    if let Some(w) = replaced {
+        let outcome = crate::cache::Outcome {
+            warnings: vec![w],
+            ..Default::default()
+        };
+        warn_cache(py, &outcome)?;
+    }
     if let Some(e) = failure.into_inner().ok().flatten() {
         return Err(e);
     }
@@ -77,7 +87,7 @@ pub fn generate_synthetic<'py>(
 #[pyo3(signature = (scene_name, seed, n_walkers = None))]
 pub fn synthetic_cache_status(scene_name: &str, seed: u64, n_walkers: Option<usize>) -> PyResult<String> {
     let (_, cfg) = config(scene_name, n_walkers)?;
-    guard(|| Ok(synthetic::cache::probe(&cfg, seed)))
+    guard(|| synthetic::cache::probe(&cfg, seed).map_err(to_py_err))
 }
 
 /// Path of the cache file of `(scene_name, seed, n_walkers)`, or None without a cache folder.
@@ -85,7 +95,9 @@ pub fn synthetic_cache_status(scene_name: &str, seed: u64, n_walkers: Option<usi
 #[pyo3(signature = (scene_name, seed, n_walkers = None))]
 pub fn synthetic_cache_path(scene_name: &str, seed: u64, n_walkers: Option<usize>) -> PyResult<Option<String>> {
     let (_, cfg) = config(scene_name, n_walkers)?;
-    Ok(synthetic::cache_path(&cfg, seed).map(|p| p.to_string_lossy().into_owned()))
+    Ok(synthetic::cache_path(&cfg, seed)
+        .map_err(to_py_err)?
+        .map(|p| p.to_string_lossy().into_owned()))
 }
 
 /// Summary of a scene's generator config: `dt`, `n_walkers`, `sessions`, `generator_version`,

@@ -24,6 +24,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import hig_env
 from hig_env.envs import _build
 from hig_env.errors import (
+    CacheWarning,
     DataNotFoundError,
     InvalidActionError,
     InvalidArgumentError,
@@ -476,13 +477,15 @@ def test_model_is_cached_on_disk(tmp_path, monkeypatch):
     _build._MEMO.clear()
     env = make("HomotopicTracking-ATC-v0", t_len=12)
     assert not env.unwrapped.model.model_cached
-    files = list((tmp_path / "models").glob("atc-*.model"))
+    files = list((tmp_path / "models").glob("atc-*.bin"))
     assert len(files) == 1
     _build._MEMO.clear()
     assert make("HomotopicTracking-ATC-v0", t_len=12).unwrapped.model.model_cached
     files[0].write_bytes(b"not a model")
     _build._MEMO.clear()
-    assert not make("HomotopicTracking-ATC-v0", t_len=12).unwrapped.model.model_cached
+    with pytest.warns(CacheWarning, match=str(files[0])):
+        env = gym.make("HomotopicTracking-ATC-v0", t_len=12, **data_kwargs("ATC"))
+    assert not env.unwrapped.model.model_cached
     _build._MEMO.clear()
     assert make("HomotopicTracking-ATC-v0", t_len=12).unwrapped.model.model_cached
     _build._MEMO.clear()

@@ -11,7 +11,7 @@ from scipy.special import logsumexp
 
 import hig_env
 from hig_env import datasets
-from hig_env.errors import InvalidArgumentError
+from hig_env.errors import CacheWarning, InvalidArgumentError
 from hig_env.experiment import fit_model, planner_ratios, run_experiment, summarize
 
 COMPARE = ("exact", "mcts", "mcts-paper")
@@ -224,17 +224,18 @@ def test_runs_are_reproducible_and_subsets_consistent(atc_dir, tmp_path):
 def test_model_cache_round_trips_and_survives_corruption(atc_dir, tmp_path):
     train = datasets.load("atc", split="train", data_dir=atc_dir)
     m1 = fit_model(train, cache=tmp_path)
-    files = list((tmp_path / "models").glob("atc-*.model"))
+    files = list((tmp_path / "models").glob("atc-*.bin"))
     assert len(files) == 1
     m2 = fit_model(train, cache=tmp_path)
     np.testing.assert_array_equal(m1.weights, m2.weights)
     np.testing.assert_array_equal(m1.means, m2.means)
     files[0].write_bytes(b"garbage")
-    m3 = fit_model(train, cache=tmp_path)
+    with pytest.warns(CacheWarning, match=str(files[0])):
+        m3 = fit_model(train, cache=tmp_path)
     np.testing.assert_array_equal(m1.means, m3.means)
     # Other settings are another entry.
     fit_model(train, n_components=2, cache=tmp_path)
-    assert len(list((tmp_path / "models").glob("atc-*.model"))) == 2
+    assert len(list((tmp_path / "models").glob("atc-*.bin"))) == 2
 
 
 def test_bad_arguments(atc_dir, tmp_path):

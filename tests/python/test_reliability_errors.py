@@ -4,6 +4,7 @@ and data files that are corrupt, truncated, of another version, missing or unrea
 from __future__ import annotations
 
 import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -89,11 +90,15 @@ def write(tmp_path: Path, data: bytes, name: str = "m.model") -> str:
     return str(p)
 
 
-def fnv1a64(b: bytes) -> int:
-    h = 0xCBF29CE484222325
-    for x in b:
-        h = ((h ^ x) * 0x100000001B3) & 0xFFFFFFFFFFFFFFFF
-    return h
+def model_header(payload: bytes, version: int = 2) -> bytes:
+    """The model-file header of ``payload``, its checksum from zlib's CRC-32 (an independent
+    implementation of the core's checksum)."""
+    return b"HIGMODEL" + struct.pack("<IQI", version, len(payload), zlib.crc32(payload))
+
+
+def test_model_file_header_uses_the_standard_crc32(model_bytes):
+    payload = model_bytes[24:]
+    assert model_bytes[:24] == model_header(payload)
 
 
 def test_model_file_roundtrip(model_bytes, tmp_path):
@@ -106,7 +111,7 @@ def test_model_file_truncated(model_bytes, tmp_path):
         path = write(tmp_path, model_bytes[:cut])
         with pytest.raises(ModelFileError, match=r"is truncated: .* header says|is truncated"):
             _core.HomotopicModel.load(path)
-    with pytest.raises(ModelFileError, match=r"is truncated: 0 payload bytes, header says 28"):
+    with pytest.raises(ModelFileError, match=r"is truncated: 0 payload bytes, header says 24"):
         _core.HomotopicModel.load(write(tmp_path, b""))
 
 
@@ -119,7 +124,7 @@ def test_model_file_corrupt_checksum(model_bytes, tmp_path):
 
 def test_model_file_corrupt_payload_with_a_valid_checksum(tmp_path):
     payload = b"\xff" * 64
-    head = b"HIGMODEL" + struct.pack("<IQQ", 1, len(payload), fnv1a64(payload))
+    head = model_header(payload)
     with pytest.raises(ModelFileError, match="is corrupt: cannot decode the payload"):
         _core.HomotopicModel.load(write(tmp_path, head + payload))
 
@@ -131,7 +136,7 @@ def test_model_file_trailing_bytes(model_bytes, tmp_path):
 
 def test_model_file_wrong_version(model_bytes, tmp_path):
     b = model_bytes[:8] + struct.pack("<I", 7) + model_bytes[12:]
-    with pytest.raises(ModelFileError, match="has format version 7; this build reads version 1"):
+    with pytest.raises(ModelFileError, match="has format version 7; this build reads version 2"):
         _core.HomotopicModel.load(write(tmp_path, b))
 
 

@@ -9,13 +9,14 @@ import pytest
 import hig_env
 from hig_env import _core, synthetic
 from hig_env.errors import InvalidArgumentError, UnknownSceneError
+from hig_env.errors import CacheWarning
 
 DT = {"atc": 1.0, "thor": 0.4, "sim3": 0.2, "sim4": 0.2, "sim5": 0.2, "sim6": 0.2, "sim7": 0.2}
 
 
 @pytest.fixture(autouse=True)
 def private_cache(tmp_path, monkeypatch):
-    monkeypatch.setenv("HIG_ENV_CACHE", str(tmp_path / "cache"))
+    monkeypatch.setenv("HIG_ENV_CACHE_DIR", str(tmp_path / "cache"))
 
 
 def inside(poly: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -69,7 +70,7 @@ def test_deterministic_in_the_seed():
 
 def test_cache_roundtrip_and_repair():
     path = synthetic.cache_path("thor", seed=2, n_walkers=60)
-    assert path is not None and path.endswith("-s2.postcard")
+    assert path is not None and "-s2-" in path and path.endswith(".bin")
     assert synthetic.cache_status("thor", 2, 60) == "missing"
     first = synthetic.generate("thor", seed=2, n_walkers=60, progress=False)
     assert synthetic.cache_status("thor", 2, 60) == "valid"
@@ -77,7 +78,8 @@ def test_cache_roundtrip_and_repair():
         f.seek(-7, 2)
         f.write(b"garbage")
     assert synthetic.cache_status("thor", 2, 60).startswith("invalid")
-    again = synthetic.generate("thor", seed=2, n_walkers=60, progress=False)
+    with pytest.warns(CacheWarning, match=path):
+        again = synthetic.generate("thor", seed=2, n_walkers=60, progress=False)
     assert synthetic.cache_status("thor", 2, 60) == "valid"
     assert len(first) == len(again)
     for s, t in zip(first, again, strict=True):

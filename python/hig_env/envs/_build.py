@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import hashlib
 import os
 import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -15,9 +13,6 @@ from gymnasium import spaces
 
 from .. import _core, datasets
 from ..errors import InvalidArgumentError, SyntheticDataWarning
-
-#: Version of the model-cache key; bump when the fitted model changes for the same inputs.
-MODEL_CACHE_VERSION = 1
 
 _SCENES = ("atc", "thor", "sim3", "sim4", "sim5", "sim6", "sim7")
 _MEMO: OrderedDict[tuple[Any, ...], tuple[_core.EnvModel, str]] = OrderedDict()
@@ -99,28 +94,6 @@ def is_int(v: Any) -> bool:
     return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
 
 
-def cache_dir() -> Path:
-    """``$HIG_ENV_CACHE_DIR``, else the user cache directory of ``hig-env``."""
-    env = os.environ.get("HIG_ENV_CACHE_DIR")
-    if env:
-        return Path(env)
-    import platformdirs
-
-    return Path(platformdirs.user_cache_dir("hig-env"))
-
-
-def model_key(train: datasets.Dataset) -> str:
-    """Hash of everything the fitted model depends on: the training data and the model
-    settings (default components per class, seed 0), and the library version."""
-    h = hashlib.sha256()
-    h.update(f"hig-env-model-v{MODEL_CACHE_VERSION}-{_core.__version__}".encode())
-    h.update(train.scene.name.encode())
-    h.update(np.ascontiguousarray(train.trajectories, dtype=np.float64).tobytes())
-    h.update(np.ascontiguousarray(train.class_index, dtype=np.int64).tobytes())
-    h.update(repr([tuple(c) for c in train.classes]).encode())
-    return h.hexdigest()[:24]
-
-
 def load_split(settings: EnvSettings, split: str) -> datasets.Dataset:
     """The ``split`` of the dataset the settings name (scene, empty class, data folder, seed,
     T)."""
@@ -135,16 +108,12 @@ def load_split(settings: EnvSettings, split: str) -> datasets.Dataset:
     )
 
 
-def model_path(settings: EnvSettings, train: datasets.Dataset) -> Path:
-    """Where the model of the settings' scene fitted on ``train`` is cached on disk."""
-    return cache_dir() / "models" / f"{settings.scene}-{model_key(train)}.model"
-
-
 def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
     """The shared env core and the data source (``"real"`` or ``"synthetic"``).
 
-    The model is fitted on the training split and cached on disk (and in this process), so
-    building the same env again is fast. Warns once per build when the data is synthetic.
+    The model is fitted on the training split and cached on disk by the core (its key and
+    folder: ``hig_env::belief::cache``) and in this process, so building the same env again
+    is fast. Warns once per build when the data is synthetic.
     """
     s = settings
     key_kw = (s.scene, s.include_empty, s.data_dir, s.seed_dataset, s.t_len)
@@ -153,7 +122,6 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
     if hit is None:
         train = load_split(s, "train")
         part = train if s.split == "train" else load_split(s, s.split)
-        path = model_path(s, train) if s.cache else None
         model = _core.EnvModel.build(
             train.scene,
             [list(c) for c in train.classes],
@@ -162,7 +130,7 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
             np.ascontiguousarray(part.trajectories, dtype=np.float64),
             np.ascontiguousarray(part.class_index, dtype=np.int64),
             train.data_path if train.source == "real" else None,
-            model_path=None if path is None else os.fspath(path),
+            cache=s.cache,
             reward_mode=s.reward_mode,
             measurement_cost=s.measurement_cost,
             action_mode=s.action_mode,

@@ -1,50 +1,25 @@
-//! On-disk cache of generated datasets.
+//! Generated datasets in the on-disk cache ([`crate::cache`], which owns the folder, the file
+//! header with its checksum, atomic writes and the rebuild policy).
 //!
-//! A dataset is stored in `<dir>/synthetic/<scene>-g<generator version>-<config hash>-s<seed>.postcard`,
-//! where `<dir>` is `$HIG_ENV_CACHE` when set, else `dirs::cache_dir()/hig-env`, and the
-//! config hash is [`SyntheticConfig::hash`] (FNV-1a of the serialised config). The file is a
-//! postcard-encoded [`Header`] followed by the postcard-encoded tracks; the header repeats the
-//! key and holds the payload length and its FNV-1a hash. A file that cannot be read, has another
-//! format or key, or fails the hash is regenerated and replaced, never an error. Files are
-//! written to a temporary name and renamed into place.
+//! One entry per (scene, generator version, config, seed) in `<cache folder>/synthetic/`; the
+//! key is the generator version, the scene name, the serialised config and the seed, the data
+//! the postcard tracks. A file that cannot be read, is damaged (checksum, truncation,
+//! undecodable, a non-finite point) or holds another key is regenerated and replaced, never an
+//! error; a damaged one is reported ([`CacheStatus::Replaced`], with the reason).
 
 use std::path::{Path, PathBuf};
 
-use serde::{Deserialize, Serialize};
-
-use super::config::fnv1a;
 use super::{generate_with_progress, GenerationStats, SyntheticConfig, SyntheticError, GENERATOR_VERSION};
+use crate::cache::{self as store, EntryKind, Lookup};
 use crate::data::Track;
 use crate::scene::Scene;
 
-const MAGIC: [u8; 8] = *b"HIGSYNTH";
-const FORMAT: u32 = 1;
-
-/// Environment variable naming the cache folder.
-pub const CACHE_ENV: &str = "HIG_ENV_CACHE";
-
-/// The versioned header of a cache file.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Header {
-    /// `HIGSYNTH`.
-    pub magic: [u8; 8],
-    /// Layout version of the file.
-    pub format: u32,
-    /// [`GENERATOR_VERSION`] of the writer.
-    pub generator: u32,
-    /// Scene name.
-    pub scene: String,
-    /// [`SyntheticConfig::hash`] of the config.
-    pub config_hash: u64,
-    /// Seed.
-    pub seed: u64,
-    /// Number of tracks.
-    pub n_tracks: u64,
-    /// Length of the payload in bytes.
-    pub payload_len: u64,
-    /// FNV-1a hash of the payload.
-    pub payload_hash: u64,
-}
+/// Synthetic-track entries.
+pub const KIND: EntryKind = EntryKind {
+    folder: "synthetic",
+    magic: b"HIGSYNTH",
+    version: 2,
+};
 
 /// How [`generate_cached`] obtained its tracks.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -53,118 +28,88 @@ pub enum CacheStatus {
     Hit(PathBuf),
     /// Generated and written to the cache file.
     Stored(PathBuf),
-    /// The cache file was unreadable or corrupt (reason given); regenerated and replaced.
+    /// The cache file was damaged (the warning names it and says why); regenerated and
+    /// replaced.
     Replaced(PathBuf, String),
     /// Generated, but not cached (no cache folder, or writing failed; reason given).
     Uncached(String),
 }
 
-/// The cache folder: `$HIG_ENV_CACHE` if set and non-empty, else `dirs::cache_dir()/hig-env`.
-pub fn cache_dir() -> Option<PathBuf> {
-    match std::env::var_os(CACHE_ENV) {
-        Some(d) if !d.is_empty() => Some(PathBuf::from(d)),
-        _ => dirs::cache_dir().map(|d| d.join("hig-env")),
-    }
+/// The cache folder ([`crate::cache::default_dir`]).
+pub fn cache_dir() -> Result<Option<PathBuf>, SyntheticError> {
+    store::default_dir().map_err(|e| SyntheticError::InvalidConfig {
+        field: store::REMOVED_CACHE_ENV.into(),
+        value: e.to_string(),
+    })
 }
 
-/// File name of a dataset in the cache.
-pub fn cache_file_name(cfg: &SyntheticConfig, seed: u64) -> String {
-    format!(
-        "{}-g{}-{:016x}-s{}.postcard",
-        cfg.scene,
-        GENERATOR_VERSION,
-        cfg.hash(),
-        seed
-    )
+/// The cache key of a dataset.
+pub fn cache_key(cfg: &SyntheticConfig, seed: u64) -> Vec<u8> {
+    postcard::to_allocvec(&(GENERATOR_VERSION, cfg.scene.as_str(), cfg.key_bytes(), seed)).unwrap_or_default()
+}
+
+fn entry_name(cfg: &SyntheticConfig, seed: u64) -> String {
+    format!("{}-g{}-s{seed}", cfg.scene, GENERATOR_VERSION)
 }
 
 /// Full path of a dataset's cache file, if there is a cache folder.
-pub fn cache_path(cfg: &SyntheticConfig, seed: u64) -> Option<PathBuf> {
-    cache_dir().map(|d| cache_path_in(&d, cfg, seed))
+pub fn cache_path(cfg: &SyntheticConfig, seed: u64) -> Result<Option<PathBuf>, SyntheticError> {
+    Ok(cache_dir()?.map(|d| cache_path_in(&d, cfg, seed)))
 }
 
 /// Path of a dataset's cache file under the cache folder `dir`.
 pub fn cache_path_in(dir: &Path, cfg: &SyntheticConfig, seed: u64) -> PathBuf {
-    dir.join("synthetic").join(cache_file_name(cfg, seed))
+    store::entry_path(dir, &KIND, &entry_name(cfg, seed), &cache_key(cfg, seed))
 }
 
-fn expected_header(cfg: &SyntheticConfig, seed: u64) -> Header {
-    Header {
-        magic: MAGIC,
-        format: FORMAT,
-        generator: GENERATOR_VERSION,
-        scene: cfg.scene.clone(),
-        config_hash: cfg.hash(),
-        seed,
-        n_tracks: 0,
-        payload_len: 0,
-        payload_hash: 0,
-    }
-}
-
-/// Read a cache file; the error says why it is not usable.
-pub fn read_cache(path: &Path, cfg: &SyntheticConfig, seed: u64) -> Result<Vec<Track>, String> {
-    let bytes = std::fs::read(path).map_err(|e| e.to_string())?;
-    let (header, payload): (Header, &[u8]) =
-        postcard::take_from_bytes(&bytes).map_err(|e| format!("bad header: {e}"))?;
-    let want = expected_header(cfg, seed);
-    if header.magic != MAGIC || header.format != FORMAT {
-        return Err(format!("not a format-{FORMAT} cache file"));
-    }
-    if header.generator != want.generator
-        || header.scene != want.scene
-        || header.config_hash != want.config_hash
-        || header.seed != seed
-    {
-        return Err("key does not match".into());
-    }
-    if header.payload_len != payload.len() as u64 || header.payload_hash != fnv1a(payload) {
-        return Err(format!(
-            "payload of {} bytes does not match its header ({} bytes)",
-            payload.len(),
-            header.payload_len
-        ));
-    }
-    let tracks: Vec<Track> = postcard::from_bytes(payload).map_err(|e| format!("bad payload: {e}"))?;
-    if tracks.len() as u64 != header.n_tracks {
-        return Err("track count does not match".into());
+/// Decode cached tracks, refusing non-finite values.
+pub fn decode(bytes: &[u8]) -> Result<Vec<Track>, String> {
+    let tracks: Vec<Track> = postcard::from_bytes(bytes).map_err(|e| format!("cannot decode: {e}"))?;
+    for t in &tracks {
+        if t.times.len() != t.points.len() {
+            return Err(format!(
+                "track {}: {} times, {} points",
+                t.id,
+                t.times.len(),
+                t.points.len()
+            ));
+        }
+        let bad_point = t.points.iter().position(|p| !(p[0].is_finite() && p[1].is_finite()));
+        if let Some(i) = t.times.iter().position(|x| !x.is_finite()).or(bad_point) {
+            return Err(format!("track {} sample {i} is not finite", t.id));
+        }
     }
     Ok(tracks)
 }
 
-/// Write a cache file atomically (temporary file, then rename).
-pub fn write_cache(path: &Path, cfg: &SyntheticConfig, seed: u64, tracks: &[Track]) -> Result<(), String> {
-    let payload = postcard::to_allocvec(tracks).map_err(|e| e.to_string())?;
-    let header = Header {
-        n_tracks: tracks.len() as u64,
-        payload_len: payload.len() as u64,
-        payload_hash: fnv1a(&payload),
-        ..expected_header(cfg, seed)
-    };
-    let mut bytes = postcard::to_allocvec(&header).map_err(|e| e.to_string())?;
-    bytes.extend_from_slice(&payload);
-    if let Some(dir) = path.parent() {
-        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+/// Read a cache file; the error says why it is not usable.
+pub fn read_cache(path: &Path, cfg: &SyntheticConfig, seed: u64) -> Result<Vec<Track>, String> {
+    match store::read_entry(path, &KIND, &cache_key(cfg, seed)) {
+        Lookup::Hit(data) => decode(&data),
+        Lookup::Missing => Err("no such file".into()),
+        Lookup::Stale => Err("written for another key or version".into()),
+        Lookup::Corrupt(reason) => Err(reason),
     }
-    let tmp = path.with_extension(format!("tmp{}", std::process::id()));
-    std::fs::write(&tmp, &bytes).map_err(|e| format!("cannot write {}: {e}", tmp.display()))?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        format!("cannot rename into {}: {e}", path.display())
-    })
+}
+
+/// Write a cache file atomically.
+pub fn write_cache(path: &Path, cfg: &SyntheticConfig, seed: u64, tracks: &[Track]) -> Result<(), String> {
+    let data = postcard::to_allocvec(tracks).map_err(|e| e.to_string())?;
+    store::write_entry(path, &KIND, &cache_key(cfg, seed), &data)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 /// State of a dataset's cache file: `"disabled"` (no cache folder), `"missing"`, `"valid"`, or
 /// `"invalid: <reason>"`.
-pub fn probe(cfg: &SyntheticConfig, seed: u64) -> String {
-    match cache_path(cfg, seed) {
+pub fn probe(cfg: &SyntheticConfig, seed: u64) -> Result<String, SyntheticError> {
+    Ok(match cache_path(cfg, seed)? {
         None => "disabled".into(),
         Some(p) if !p.exists() => "missing".into(),
         Some(p) => match read_cache(&p, cfg, seed) {
             Ok(_) => "valid".into(),
             Err(e) => format!("invalid: {e}"),
         },
-    }
+    })
 }
 
 /// Tracks, how they were obtained, and the generation counts (only when generated).
@@ -178,7 +123,7 @@ pub fn generate_cached(
     seed: u64,
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<CachedTracks, SyntheticError> {
-    generate_cached_in(cache_dir().as_deref(), scene, cfg, seed, progress)
+    generate_cached_in(cache_dir()?.as_deref(), scene, cfg, seed, progress)
 }
 
 /// [`generate_cached`] with an explicit cache folder (`None`: no caching).
@@ -190,26 +135,28 @@ pub fn generate_cached_in(
     progress: &(dyn Fn(usize, usize) + Sync),
 ) -> Result<CachedTracks, SyntheticError> {
     cfg.validate()?;
-    let path = dir.map(|d| cache_path_in(d, cfg, seed));
-    let mut stale = None;
-    if let Some(p) = &path {
-        if p.exists() {
-            match read_cache(p, cfg, seed) {
-                Ok(t) => return Ok((t, CacheStatus::Hit(p.clone()), None)),
-                Err(reason) => stale = Some(reason),
-            }
-        }
-    }
-    let (tracks, stats) = generate_with_progress(scene, cfg, seed, progress)?;
-    let status = match path {
-        None => CacheStatus::Uncached("no cache folder (set HIG_ENV_CACHE)".into()),
-        Some(p) => match write_cache(&p, cfg, seed, &tracks) {
-            Err(e) => CacheStatus::Uncached(e),
-            Ok(()) => match stale {
-                Some(reason) => CacheStatus::Replaced(p, reason),
-                None => CacheStatus::Stored(p),
-            },
+    let mut stats = None;
+    let ((tracks, _), outcome) = store::cached(
+        dir,
+        &KIND,
+        &entry_name(cfg, seed),
+        &cache_key(cfg, seed),
+        |b| decode(b).map(|t| (t, ())),
+        || {
+            let (t, s) = generate_with_progress(scene, cfg, seed, progress)?;
+            stats = Some(s);
+            Ok::<_, SyntheticError>((t, ()))
+        },
+        |(t, _)| postcard::to_allocvec(t).map_err(|e| e.to_string()),
+    )?;
+    let status = match (outcome.path, outcome.hit) {
+        (None, _) => CacheStatus::Uncached(format!("no cache folder (set {})", store::CACHE_ENV)),
+        (Some(p), true) => CacheStatus::Hit(p),
+        (Some(p), false) => match (outcome.write_error, outcome.warnings.into_iter().next()) {
+            (Some(e), _) => CacheStatus::Uncached(e),
+            (None, Some(w)) => CacheStatus::Replaced(p, w),
+            (None, None) => CacheStatus::Stored(p),
         },
     };
-    Ok((tracks, status, Some(stats)))
+    Ok((tracks, status, stats))
 }

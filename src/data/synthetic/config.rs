@@ -307,20 +307,15 @@ impl SyntheticConfig {
         Ok(())
     }
 
-    /// FNV-1a 64-bit hash of the postcard serialisation of the config (stable across runs and
-    /// platforms; part of the cache key).
+    /// CRC-32 ([`crate::cache::frame::checksum`]) of the postcard serialisation of the
+    /// config (stable across runs and platforms; names the cache file, whose key holds the
+    /// whole serialised config).
     pub fn hash(&self) -> u64 {
-        let bytes = postcard::to_allocvec(self).unwrap_or_default();
-        fnv1a(&bytes)
+        u64::from(crate::cache::frame::checksum(&self.key_bytes()))
     }
-}
 
-/// FNV-1a, 64 bit: `h = (h xor byte) * 0x100000001b3`, starting at `0xcbf29ce484222325`.
-pub(crate) fn fnv1a(bytes: &[u8]) -> u64 {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    /// The postcard serialisation of the config (part of the cache key).
+    pub fn key_bytes(&self) -> Vec<u8> {
+        postcard::to_allocvec(self).unwrap_or_default()
     }
-    h
 }

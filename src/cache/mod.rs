@@ -1,0 +1,285 @@
+//! The on-disk cache: its folder, its one environment variable, keyed entries with checked
+//! headers, and the file primitives every file hig-env writes goes through.
+//!
+//! * Folder: `$HIG_ENV_CACHE_DIR` when set and not empty, else the user's cache directory +
+//!   `hig-env` ([`default_dir`]). The old variable `HIG_ENV_CACHE` is refused with an error
+//!   naming the one to use ([`CacheError::RemovedVariable`]).
+//! * Entries: `<folder>/<kind>/<name>-<CRC-32 of the key>.bin`, each a [`frame`] whose payload
+//!   is `key length (u64 LE) | key | data`; the full key is stored and compared, so two keys
+//!   with one digest never mix. Users: datasets (`datasets/`), synthetic tracks
+//!   (`synthetic/`) and fitted models (`models/`, [`crate::belief::cache`]).
+//! * [`cached`] is the one policy: read and check an entry, else build and write it. An entry
+//!   that is corrupt (checksum, truncation, undecodable or invalid data such as NaN) is rebuilt
+//!   and reported by one warning naming the file in [`Outcome::warnings`]; an entry of another
+//!   version or key is rebuilt quietly; a cache that cannot be written only costs a rebuild
+//!   next time ([`Outcome::write_error`]).
+//! * [`atomic`]: unique temporary names per writer, clean-up on failure, regular files only.
+
+pub mod atomic;
+pub mod frame;
+
+use std::path::{Path, PathBuf};
+
+pub use atomic::{check_regular, read_regular, write_atomic};
+
+/// Environment variable naming the cache folder.
+pub const CACHE_ENV: &str = "HIG_ENV_CACHE_DIR";
+/// The former second variable, now refused.
+pub const REMOVED_CACHE_ENV: &str = "HIG_ENV_CACHE";
+
+/// A cache setting that cannot be used.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CacheError {
+    /// `HIG_ENV_CACHE` is set.
+    #[error("{REMOVED_CACHE_ENV} = {value:?} is no longer read: set {CACHE_ENV} instead (one variable names the cache folder)")]
+    RemovedVariable {
+        /// Its value.
+        value: String,
+    },
+}
+
+/// The cache folder: `$HIG_ENV_CACHE_DIR`, else `dirs::cache_dir()/hig-env` (`None` when the
+/// platform has no cache directory). An error when the removed `HIG_ENV_CACHE` is set.
+pub fn default_dir() -> Result<Option<PathBuf>, CacheError> {
+    if let Some(v) = std::env::var_os(REMOVED_CACHE_ENV).filter(|v| !v.is_empty()) {
+        return Err(CacheError::RemovedVariable {
+            value: v.to_string_lossy().into_owned(),
+        });
+    }
+    Ok(match std::env::var_os(CACHE_ENV) {
+        Some(d) if !d.is_empty() => Some(PathBuf::from(d)),
+        _ => dirs::cache_dir().map(|d| d.join("hig-env")),
+    })
+}
+
+/// Where a cache user keeps its entries.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub enum CachePolicy {
+    /// No cache: always build.
+    Off,
+    /// [`default_dir`].
+    #[default]
+    Default,
+    /// This folder.
+    Dir(PathBuf),
+}
+
+impl CachePolicy {
+    /// The cache folder, if caching is on and a folder is known.
+    pub fn dir(&self) -> Result<Option<PathBuf>, CacheError> {
+        match self {
+            CachePolicy::Off => Ok(None),
+            CachePolicy::Dir(d) => Ok(Some(d.clone())),
+            CachePolicy::Default => default_dir(),
+        }
+    }
+}
+
+/// One kind of entry: its folder, magic and format version.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EntryKind {
+    /// Sub-folder of the cache folder.
+    pub folder: &'static str,
+    /// Magic bytes of its files.
+    pub magic: &'static [u8; 8],
+    /// Format version; bump it when what an entry holds changes for the same key.
+    pub version: u32,
+}
+
+fn safe_name(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+/// The file of entry `key` of `kind` under the cache folder `dir`, named `name-<digest>.bin`.
+pub fn entry_path(dir: &Path, kind: &EntryKind, name: &str, key: &[u8]) -> PathBuf {
+    dir.join(kind.folder).join(format!(
+        "{}-v{}-{:08x}-{:x}.bin",
+        safe_name(name),
+        kind.version,
+        frame::checksum(key),
+        key.len()
+    ))
+}
+
+/// What reading an entry found.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Lookup {
+    /// The entry's data.
+    Hit(Vec<u8>),
+    /// No file.
+    Missing,
+    /// A sound file of another version or key (rebuilt quietly).
+    Stale,
+    /// A damaged file (the reason).
+    Corrupt(String),
+}
+
+/// Read the entry `key` of `kind` at `path`.
+pub fn read_entry(path: &Path, kind: &EntryKind, key: &[u8]) -> Lookup {
+    let bytes = match read_regular(path) {
+        Ok(b) => b,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Lookup::Missing,
+        Err(e) => return Lookup::Corrupt(format!("cannot be read: {e}")),
+    };
+    let payload = match frame::decode(&bytes, kind.magic, kind.version) {
+        Ok(p) => p,
+        Err(frame::FrameError::Version { .. }) => return Lookup::Stale,
+        Err(e) => return Lookup::Corrupt(e.to_string()),
+    };
+    let Some((len, rest)) = payload.split_first_chunk::<8>() else {
+        return Lookup::Corrupt("no key".into());
+    };
+    let len = u64::from_le_bytes(*len);
+    match usize::try_from(len).ok().filter(|&n| n <= rest.len()) {
+        None => Lookup::Corrupt(format!("key length {len} beyond the payload")),
+        Some(n) if &rest[..n] != key => Lookup::Stale,
+        Some(n) => Lookup::Hit(rest[n..].to_vec()),
+    }
+}
+
+/// Write the entry `key` of `kind` with `data` to `path` (atomically).
+pub fn write_entry(path: &Path, kind: &EntryKind, key: &[u8], data: &[u8]) -> std::io::Result<()> {
+    let mut payload = Vec::with_capacity(8 + key.len() + data.len());
+    payload.extend_from_slice(&(key.len() as u64).to_le_bytes());
+    payload.extend_from_slice(key);
+    payload.extend_from_slice(data);
+    write_atomic(path, &frame::encode(kind.magic, kind.version, &payload))
+}
+
+/// How [`cached`] got its value.
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
+pub struct Outcome {
+    /// The entry file, when caching was on.
+    pub path: Option<PathBuf>,
+    /// Read from the file.
+    pub hit: bool,
+    /// Messages for the user, each naming the file: a damaged entry that was rebuilt.
+    pub warnings: Vec<String>,
+    /// Why the entry could not be written (the value was built all the same).
+    pub write_error: Option<String>,
+}
+
+/// The value of `key`: decoded from its entry under `dir` when present and sound, else built,
+/// encoded and written there (see the module doc for the policy). `decode` rejects invalid data
+/// (for example a NaN) with a reason; `dir = None` always builds.
+pub fn cached<T, E>(
+    dir: Option<&Path>,
+    kind: &EntryKind,
+    name: &str,
+    key: &[u8],
+    decode: impl FnOnce(&[u8]) -> Result<T, String>,
+    build: impl FnOnce() -> Result<T, E>,
+    encode: impl FnOnce(&T) -> Result<Vec<u8>, String>,
+) -> Result<(T, Outcome), E> {
+    let mut out = Outcome {
+        path: dir.map(|d| entry_path(d, kind, name, key)),
+        ..Outcome::default()
+    };
+    if let Some(p) = &out.path {
+        let reason = match read_entry(p, kind, key) {
+            Lookup::Hit(data) => match decode(&data) {
+                Ok(v) => {
+                    out.hit = true;
+                    return Ok((v, out));
+                }
+                Err(r) => Some(r),
+            },
+            Lookup::Corrupt(r) => Some(r),
+            Lookup::Missing | Lookup::Stale => None,
+        };
+        if let Some(r) = reason {
+            out.warnings.push(format!(
+                "hig_env: cache file {} is damaged ({r}); rebuilt and replaced",
+                p.display()
+            ));
+        }
+    }
+    let value = build()?;
+    if let Some(p) = &out.path {
+        out.write_error = match encode(&value) {
+            Ok(bytes) => write_entry(p, kind, key, &bytes)
+                .err()
+                .map(|e| format!("cannot write {}: {e}", p.display())),
+            Err(e) => Some(e),
+        };
+    }
+    Ok((value, out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const K: EntryKind = EntryKind {
+        folder: "test",
+        magic: b"HIGTEST!",
+        version: 1,
+    };
+
+    fn get(dir: &Path, key: &[u8], builds: &mut usize) -> (Vec<f64>, Outcome) {
+        let r: Result<_, ()> = cached(
+            Some(dir),
+            &K,
+            "x",
+            key,
+            |b| {
+                let v: Vec<f64> = postcard::from_bytes(b).map_err(|e| e.to_string())?;
+                match v.iter().position(|x| !x.is_finite()) {
+                    Some(i) => Err(format!("value {i} is not finite")),
+                    None => Ok(v),
+                }
+            },
+            || {
+                *builds += 1;
+                Ok(vec![1.0, 2.0, 3.0])
+            },
+            |v| postcard::to_allocvec(v).map_err(|e| e.to_string()),
+        );
+        r.unwrap()
+    }
+
+    #[test]
+    fn hit_miss_stale_and_corrupt() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut builds = 0;
+        let (v, o) = get(dir.path(), b"k1", &mut builds);
+        assert!(!o.hit && o.warnings.is_empty() && o.write_error.is_none());
+        let (w, o) = get(dir.path(), b"k1", &mut builds);
+        assert!(o.hit && v == w && builds == 1);
+        let p = o.path.unwrap();
+        // Flipped bits anywhere: detected, rebuilt, one warning naming the file.
+        let good = std::fs::read(&p).unwrap();
+        for i in 0..good.len() {
+            let mut bad = good.clone();
+            bad[i] ^= 0x10;
+            std::fs::write(&p, &bad).unwrap();
+            let (w, o) = get(dir.path(), b"k1", &mut builds);
+            assert_eq!(w, v);
+            if i < 12 && i >= 8 {
+                continue; // a version field that changed reads as another version
+            }
+            assert_eq!(o.warnings.len(), 1, "byte {i}");
+            assert!(o.warnings[0].contains(&p.display().to_string()));
+            assert_eq!(std::fs::read(&p).unwrap(), good, "byte {i}: rewritten");
+        }
+    }
+
+    #[test]
+    fn removed_variable_is_an_error() {
+        // Only reads the environment of this process; the variable is unset by default.
+        if std::env::var_os(REMOVED_CACHE_ENV).is_none() {
+            assert!(default_dir().is_ok());
+        }
+        let e = CacheError::RemovedVariable { value: "/c".into() };
+        assert!(e.to_string().contains(CACHE_ENV));
+    }
+}
