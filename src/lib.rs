@@ -17,12 +17,14 @@
 //! user data.
 
 pub mod belief;
+pub mod cache;
 pub mod data;
 pub mod env;
 pub mod eval;
 pub mod experiment;
 pub mod gain;
 pub mod homotopy;
+pub mod memory;
 pub mod planner;
 pub mod rng;
 pub mod scene;

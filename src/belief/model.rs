@@ -212,6 +212,18 @@ impl HomotopicModel {
         let n_c = cfg
             .n_components
             .unwrap_or_else(|| default_components_per_class(&scene.name));
+        // Each component holds a 2T x 2T covariance and its Cholesky factor; EM keeps about two
+        // more working copies per component of the class being fitted.
+        let dim = 2 * dataset.t_len as u128;
+        let per_component = 4 * dim * dim * 8;
+        let n_comp = (dataset.classes.len().max(1) * n_c.max(1)) as u128;
+        crate::memory::check(n_comp, per_component, 0, "mixture component").map_err(|reason| {
+            ModelError::InvalidConfig {
+                field: "t_len",
+                value: dataset.t_len.to_string(),
+                reason,
+            }
+        })?;
         if n_c == 0 {
             return Err(ModelError::InvalidConfig {
                 field: "n_components",

@@ -99,6 +99,9 @@ impl BatchBuffers {
 struct Slot<B: Posterior> {
     env: TrackingEnv<B>,
     needs_reset: bool,
+    /// Reset at least once by [`BatchEnv::reset`]; stepping a batch with a slot never reset is
+    /// [`EnvError::NotReset`], like the single env.
+    started: bool,
     elapsed: usize,
 }
 
@@ -133,10 +136,12 @@ impl<B: Posterior> BatchEnv<B> {
                 reason: "must be >= 1".into(),
             });
         }
+        Self::check_memory(&shared, n)?;
         let slots = (0..n)
             .map(|_| Slot {
                 env: TrackingEnv::new(shared.clone()),
                 needs_reset: true,
+                started: false,
                 elapsed: 0,
             })
             .collect();
@@ -145,6 +150,23 @@ impl<B: Posterior> BatchEnv<B> {
             slots,
             mode,
             max_episode_steps,
+        })
+    }
+
+    /// The memory `n` envs take, from the footprint of one env after a reset (its heap, its
+    /// slot and its rows of the observation buffers); an [`EnvError::InvalidConfig`] naming
+    /// `num_envs` when it exceeds the available memory ([`crate::memory::check`]).
+    pub fn check_memory(shared: &Arc<EnvShared<B>>, n: usize) -> Result<(), EnvError> {
+        let mut probe = TrackingEnv::new(shared.clone());
+        let mut row = vec![0.0f32; shared.layout.len];
+        probe.reset(0, None, &mut row)?;
+        // Obs, final obs, masks and the scalar outputs, in the core and in the caller.
+        let rows = 4 * (row.len() * std::mem::size_of::<f32>() + 18 + 32);
+        let per_env = probe.heap_bytes() + std::mem::size_of::<Slot<B>>() + rows;
+        crate::memory::check(n as u128, per_env as u128, 0, "env").map_err(|reason| EnvError::InvalidConfig {
+            field: "num_envs",
+            value: n.to_string(),
+            reason,
         })
     }
 
@@ -211,6 +233,7 @@ impl<B: Posterior> BatchEnv<B> {
                     return Ok(());
                 }
                 slot.needs_reset = false;
+                slot.started = true;
                 slot.elapsed = 0;
                 slot.env.reset(seeds[i], trajectories.and_then(|t| t[i]), row)
             })
@@ -227,6 +250,9 @@ impl<B: Posterior> BatchEnv<B> {
         out: BatchOut<'_>,
     ) -> Result<(), EnvError> {
         let (n, d) = (self.len(), self.obs_len());
+        if self.slots.iter().any(|s| !s.started) {
+            return Err(EnvError::NotReset);
+        }
         let cont = self.shared.config.action_mode == super::ActionMode::Continuous;
         if cont {
             self.check("actions", continuous.len(), n * 3)?;
@@ -416,5 +442,41 @@ mod tests {
         let mut masks = vec![false; n * 18];
         batch.action_masks(&mut masks).unwrap();
         assert!(masks[0] && masks[9]);
+    }
+
+    #[test]
+    fn step_before_reset_is_refused() {
+        let sh = shared(EnvConfig::default(), 6, 1);
+        let mut batch = BatchEnv::new(sh.clone(), 3, Autoreset::NextStep, None).unwrap();
+        let mut b = BatchBuffers::for_batch(&batch);
+        let e = batch.step(&[4, 4, 4], &[], &[0, 0, 0], b.out()).unwrap_err();
+        assert!(matches!(e, EnvError::NotReset), "{e}");
+        assert!(
+            (0..3).all(|i| batch.env(i).unwrap().seed().is_err()),
+            "no env was reset"
+        );
+        // A partial reset leaves an env that was never reset: still refused.
+        batch
+            .reset(&[1, 2, 3], None, Some(&[true, false, true]), &mut b.obs)
+            .unwrap();
+        assert!(matches!(
+            batch.step(&[4, 4, 4], &[], &[0, 0, 0], b.out()),
+            Err(EnvError::NotReset)
+        ));
+        batch.reset(&[1, 2, 3], None, None, &mut b.obs).unwrap();
+        batch.step(&[4, 4, 4], &[], &[0, 0, 0], b.out()).unwrap();
+    }
+
+    #[test]
+    fn too_many_envs_is_an_error_before_allocating() {
+        let sh = shared(EnvConfig::default(), 6, 1);
+        for n in [1usize << 40, 10_000_000_000] {
+            let e = BatchEnv::new(sh.clone(), n, Autoreset::NextStep, None).unwrap_err();
+            let msg = e.to_string();
+            assert!(
+                msg.contains("num_envs") && msg.contains("per env") && msg.contains("available"),
+                "{msg}"
+            );
+        }
     }
 }

@@ -360,6 +360,34 @@ impl<B: Posterior> TrackingEnv<B> {
         })
     }
 
+    /// Step with a discrete action index; an [`EnvError::InvalidAction`] in Continuous mode.
+    pub fn step_discrete(&mut self, a: i64, out: &mut [f32]) -> Result<StepOutcome, EnvError> {
+        self.require_mode(ActionMode::Discrete, || a.to_string())?;
+        self.step(a, &[], out)
+    }
+
+    /// Step with a continuous action `[dx, dy, sense]`; an [`EnvError::InvalidAction`] in
+    /// Discrete mode (never read as action 0).
+    pub fn step_continuous(&mut self, a: &[f32], out: &mut [f32]) -> Result<StepOutcome, EnvError> {
+        self.require_mode(ActionMode::Continuous, || format!("{a:?}"))?;
+        self.step(0, a, out)
+    }
+
+    fn require_mode(&self, want: ActionMode, value: impl FnOnce() -> String) -> Result<(), EnvError> {
+        let have = self.shared.config.action_mode;
+        if have == want {
+            return Ok(());
+        }
+        let (given, mode) = match want {
+            ActionMode::Discrete => ("a discrete action", "continuous"),
+            ActionMode::Continuous => ("a continuous action", "discrete"),
+        };
+        Err(EnvError::InvalidAction {
+            value: value(),
+            reason: format!("{given} given to an env with action_mode = {mode:?}"),
+        })
+    }
+
     /// Step with a discrete action index (Discrete mode) or a continuous action (Continuous
     /// mode; `discrete` is ignored).
     pub fn step(&mut self, discrete: i64, continuous: &[f32], out: &mut [f32]) -> Result<StepOutcome, EnvError> {
@@ -610,6 +638,38 @@ mod tests {
             }
         }
         (obs, rewards)
+    }
+
+    #[test]
+    fn a_step_of_the_other_action_mode_is_an_error() {
+        let sh = shared(EnvConfig::default(), 8, 2);
+        let mut env = TrackingEnv::new(sh.clone());
+        let mut o = vec![0.0; env.obs_len()];
+        env.reset(3, None, &mut o).unwrap();
+        for a in [[f32::NAN, 0.0, 0.0], [0.0, 0.0, 1.0]] {
+            let e = env.step_continuous(&a, &mut o).unwrap_err();
+            assert!(matches!(e, EnvError::InvalidAction { .. }), "{e}");
+            assert!(e.to_string().contains("action_mode = \"discrete\""), "{e}");
+        }
+        assert_eq!(env.t(), 0, "nothing was stepped");
+        env.step_discrete(9, &mut o).unwrap();
+        let cont = EnvConfig {
+            action_mode: ActionMode::Continuous,
+            ..EnvConfig::default()
+        };
+        let sh = shared(cont, 8, 2);
+        let mut env = TrackingEnv::new(sh.clone());
+        let mut o = vec![0.0; env.obs_len()];
+        env.reset(3, None, &mut o).unwrap();
+        assert!(matches!(
+            env.step_discrete(9, &mut o),
+            Err(EnvError::InvalidAction { .. })
+        ));
+        assert!(matches!(
+            env.step_continuous(&[f32::NAN, 0.0, 0.0], &mut o),
+            Err(EnvError::InvalidAction { .. })
+        ));
+        env.step_continuous(&[0.5, 0.0, 1.0], &mut o).unwrap();
     }
 
     #[test]
