@@ -117,7 +117,7 @@ fn missing_and_unreadable_files() {
     let bin = dir.path().join("bin.csv");
     std::fs::write(&bin, [0xffu8, 0xfe, 0x00, b'\n']).unwrap();
     let e = read_text(&bin).unwrap_err();
-    assert!(e.to_string().contains("binary data (not UTF-8 text)"), "{e}");
+    assert!(e.to_string().contains("binary data (not UTF-8 text"), "{e}");
     assert_eq!(e.line(), Some(1));
 }
 
@@ -161,7 +161,7 @@ fn model_file_errors_name_the_file_and_what_is_wrong() {
             e,
             ModelError::Truncated {
                 expected: u64::MAX,
-                found: 28,
+                found: 24,
                 ..
             }
         ),

@@ -28,6 +28,19 @@ pub enum DataError {
         /// The file.
         file: String,
     },
+    /// The first line is a header (no number in it) and the data follows it: the readers take
+    /// files without headers, and a folder walk used to skip such a file without a word.
+    #[error("{file}: line {line}: a header line ({text:?}) before the data ({format}); remove it")]
+    HeaderLine {
+        /// The file.
+        file: String,
+        /// Line number of the header.
+        line: usize,
+        /// The header's text (at most 80 characters).
+        text: String,
+        /// The format of the data that follows.
+        format: &'static str,
+    },
     /// The last line of the file stops part-way (fewer fields than the format has, no final
     /// line break): the file was cut off while being written or copied.
     #[error("{file}: line {line}: truncated line ({detail}), and the file ends without a line break")]
@@ -157,6 +170,7 @@ impl DataError {
             DataError::NotFound { path } => Some(path),
             DataError::Io { file, .. }
             | DataError::EmptyFile { file }
+            | DataError::HeaderLine { file, .. }
             | DataError::TruncatedLine { file, .. }
             | DataError::WrongColumnCount { file, .. }
             | DataError::BadNumber { file, .. }
@@ -173,6 +187,7 @@ impl DataError {
         match self {
             DataError::EmptyFile { .. } => Some(1),
             DataError::TruncatedLine { line, .. }
+            | DataError::HeaderLine { line, .. }
             | DataError::WrongColumnCount { line, .. }
             | DataError::BadNumber { line, .. }
             | DataError::BadValue { line, .. }

@@ -105,22 +105,32 @@ pub fn sniff_line(line: &str) -> Option<Format> {
     }
 }
 
-/// Read a whole text file, mapping a missing file to [`DataError::NotFound`].
+/// Read a whole text file: a missing file is [`DataError::NotFound`], a FIFO, folder or device
+/// is refused before it is opened ([`crate::cache::read_regular`]: a FIFO would block the
+/// reader), bytes that are not UTF-8 are [`DataError::OtherFormat`] at the line they are on.
 pub fn read_text(path: &Path) -> Result<String, DataError> {
-    std::fs::read_to_string(path).map_err(|e| match e.kind() {
+    let bytes = crate::cache::read_regular(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => DataError::NotFound {
             path: path.display().to_string(),
-        },
-        std::io::ErrorKind::InvalidData => DataError::OtherFormat {
-            file: path.display().to_string(),
-            line: 1,
-            expected: "a text file",
-            found: "binary data (not UTF-8 text)".into(),
         },
         _ => DataError::Io {
             file: path.display().to_string(),
             message: e.to_string(),
         },
+    })?;
+    String::from_utf8(bytes).map_err(|e| {
+        let good = e.utf8_error().valid_up_to();
+        let bytes = e.as_bytes();
+        let line = 1 + bytes[..good].iter().filter(|&&b| b == b'\n').count();
+        DataError::OtherFormat {
+            file: path.display().to_string(),
+            line,
+            expected: "a text file",
+            found: format!(
+                "binary data (not UTF-8 text: byte 0x{:02x} at offset {good})",
+                bytes.get(good).copied().unwrap_or(0)
+            ),
+        }
     })
 }
 
@@ -296,39 +306,75 @@ pub fn load_file(path: &Path, format: Format) -> Result<Vec<Track>, DataError> {
     }
 }
 
-/// The data files under `dir` (recursively, sorted by path, `.csv`, `.txt` and `.tsv` only)
-/// whose first line is one of `accept`. Files of other known formats and files whose first line
-/// has no number (headers, notes) are skipped; a file whose first line has numbers but fits no
-/// format is kept (with `accept[0]`) so that loading it reports what is wrong.
-pub fn find_files(dir: &Path, accept: &[Format]) -> Result<Vec<(PathBuf, Format)>, DataError> {
-    if accept.is_empty() {
-        return Err(DataError::config("accept", "[]", "need at least one format"));
-    }
-    fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), DataError> {
-        let rd = std::fs::read_dir(dir).map_err(|e| match e.kind() {
+/// The files under `dir`, recursively, following symbolic links (to files and to folders) but
+/// never entering a folder twice (loop detection by canonical path) nor listing one file twice
+/// (by device and inode, or canonical path off Unix): a link loop `atc/self -> atc` and a
+/// folder of links to the same files give each file once, at its first path in sorted order.
+pub fn walk_files(dir: &Path) -> Result<Vec<PathBuf>, DataError> {
+    use std::collections::HashSet;
+    fn io(p: &Path, e: std::io::Error) -> DataError {
+        match e.kind() {
             std::io::ErrorKind::NotFound => DataError::NotFound {
-                path: dir.display().to_string(),
+                path: p.display().to_string(),
             },
             _ => DataError::Io {
-                file: dir.display().to_string(),
+                file: p.display().to_string(),
                 message: e.to_string(),
             },
-        })?;
-        for entry in rd.flatten() {
-            let p = entry.path();
-            if p.is_dir() {
-                walk(&p, out)?;
-            } else {
-                out.push(p);
+        }
+    }
+    fn walk(dir: &Path, seen_dirs: &mut HashSet<PathBuf>, out: &mut Vec<PathBuf>) -> Result<(), DataError> {
+        let canon = std::fs::canonicalize(dir).map_err(|e| io(dir, e))?;
+        if !seen_dirs.insert(canon) {
+            return Ok(()); // a link back to a folder already walked
+        }
+        let rd = std::fs::read_dir(dir).map_err(|e| io(dir, e))?;
+        let mut entries: Vec<PathBuf> = rd.flatten().map(|e| e.path()).collect();
+        entries.sort();
+        for p in entries {
+            match std::fs::metadata(&p) {
+                Ok(m) if m.is_dir() => walk(&p, seen_dirs, out)?,
+                Ok(_) => out.push(p),
+                Err(_) => {} // a dangling link
             }
         }
         Ok(())
     }
     let mut files = Vec::new();
-    walk(dir, &mut files)?;
+    walk(dir, &mut HashSet::new(), &mut files)?;
     files.sort();
+    let mut seen_files = HashSet::new();
+    files.retain(|p| seen_files.insert(file_identity(p)));
+    Ok(files)
+}
+
+#[cfg(unix)]
+fn file_identity(p: &Path) -> (u64, u64, PathBuf) {
+    use std::os::unix::fs::MetadataExt;
+    match std::fs::metadata(p) {
+        Ok(m) => (m.dev(), m.ino(), PathBuf::new()),
+        Err(_) => (0, 0, p.to_path_buf()),
+    }
+}
+
+#[cfg(not(unix))]
+fn file_identity(p: &Path) -> (u64, u64, PathBuf) {
+    (0, 0, std::fs::canonicalize(p).unwrap_or_else(|_| p.to_path_buf()))
+}
+
+/// The data files under `dir` (see [`walk_files`]; sorted by path, `.csv`, `.txt` and `.tsv`
+/// only) whose first line is one of `accept`. Files of other known formats and files with no
+/// number at all (notes) are skipped; a file whose first line has numbers but fits no format
+/// is kept (with `accept[0]`) so that loading it reports what is wrong. Loud, never skipped:
+/// an empty data file ([`DataError::EmptyFile`]), a header line followed by data of an
+/// accepted format ([`DataError::HeaderLine`]), and a data file that is not a regular file (a
+/// FIFO: [`DataError::Io`], refused before it is opened).
+pub fn find_files(dir: &Path, accept: &[Format]) -> Result<Vec<(PathBuf, Format)>, DataError> {
+    if accept.is_empty() {
+        return Err(DataError::config("accept", "[]", "need at least one format"));
+    }
     let mut out = Vec::new();
-    for p in files {
+    for p in walk_files(dir)? {
         let is_text = p
             .extension()
             .and_then(|e| e.to_str())
@@ -336,25 +382,40 @@ pub fn find_files(dir: &Path, accept: &[Format]) -> Result<Vec<(PathBuf, Format)
         if !is_text {
             continue;
         }
-        match sniff(&p) {
-            Ok(Some(f)) if accept.contains(&f) => out.push((p, f)),
-            Ok(None) => {
-                // Unrecognised but partly numeric: a damaged data file, read so that its error
-                // is reported; no number at all (a header, prose): not a data file.
-                let text = read_text(&p)?;
-                if let Some(first) = text.lines().find(|l| !l.trim().is_empty()) {
-                    let fields: Vec<&str> = first.split([',', '\t', ' ']).filter(|f| !f.is_empty()).collect();
-                    if fields.iter().any(|f| f.trim().parse::<f64>().is_ok()) {
-                        let f = if fields.len() == 8 && accept.contains(&Format::AtcRaw) {
-                            Format::AtcRaw
-                        } else {
-                            accept[0]
-                        };
-                        out.push((p, f));
-                    }
+        let text = read_text(&p)?;
+        let lines = data_lines(&text);
+        let Some(first) = lines.first() else {
+            return Err(DataError::EmptyFile {
+                file: p.display().to_string(),
+            });
+        };
+        match sniff_line(first.text) {
+            Some(f) if accept.contains(&f) => out.push((p, f)),
+            Some(_) => {}
+            None => {
+                let fields: Vec<&str> = first.text.split([',', '\t', ' ']).filter(|f| !f.is_empty()).collect();
+                if fields.iter().any(|f| f.trim().parse::<f64>().is_ok()) {
+                    // Unrecognised but partly numeric: a damaged data file, read so that its
+                    // error is reported.
+                    let f = if fields.len() == 8 && accept.contains(&Format::AtcRaw) {
+                        Format::AtcRaw
+                    } else {
+                        accept[0]
+                    };
+                    out.push((p, f));
+                } else if let Some(f) = lines
+                    .get(1)
+                    .and_then(|l| sniff_line(l.text))
+                    .filter(|f| accept.contains(f))
+                {
+                    return Err(DataError::HeaderLine {
+                        file: p.display().to_string(),
+                        line: first.no,
+                        text: first.text.chars().take(80).collect(),
+                        format: f.name(),
+                    });
                 }
             }
-            _ => {}
         }
     }
     Ok(out)
@@ -464,5 +525,97 @@ mod tests {
             load_path(&fx.dir.path().join("nope"), &[Format::Thor]),
             Err(DataError::NotFound { .. })
         ));
+    }
+
+    const THOR_A: &str = "0.0,1,0.0,0.0,0,0\n0.4,1,1.0,0.0,0,0\n";
+    const THOR_B: &str = "0.0,2,5.0,0.0,0,0\n";
+
+    #[test]
+    fn a_header_line_before_data_is_an_error_naming_the_file() {
+        let fx = Fixture::new();
+        fx.file("a.csv", THOR_A);
+        let h = fx.file("b.csv", &format!("time,id,x,y,v,angle\n{THOR_B}"));
+        let e = load_path(fx.dir.path(), &[Format::Thor]).unwrap_err();
+        assert!(matches!(&e, DataError::HeaderLine { line: 1, .. }), "{e}");
+        assert_eq!(e.file(), Some(h.display().to_string().as_str()));
+        assert!(e.to_string().contains("time,id,x,y,v,angle"), "{e}");
+    }
+
+    #[test]
+    fn an_empty_data_file_in_a_folder_is_an_error_naming_it() {
+        let fx = Fixture::new();
+        fx.file("a.csv", THOR_A);
+        let empty = fx.file("b.csv", "\n  \n");
+        let e = load_path(fx.dir.path(), &[Format::Thor]).unwrap_err();
+        assert_eq!(
+            e,
+            DataError::EmptyFile {
+                file: empty.display().to_string()
+            }
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn symlink_loops_and_duplicate_links_read_each_file_once() {
+        let fx = Fixture::new();
+        let sub = fx.dir.path().join("atc");
+        std::fs::create_dir(&sub).unwrap();
+        std::fs::write(sub.join("a.csv"), THOR_A).unwrap();
+        std::fs::write(sub.join("b.csv"), THOR_B).unwrap();
+        let plain = load_path(&sub, &[Format::Thor]).unwrap();
+        assert_eq!(plain.len(), 2);
+        std::os::unix::fs::symlink(&sub, sub.join("self")).unwrap();
+        std::os::unix::fs::symlink(sub.join("a.csv"), sub.join("c.csv")).unwrap();
+        assert_eq!(load_path(&sub, &[Format::Thor]).unwrap(), plain);
+        // A folder of links to files elsewhere (a validation split) is read through them.
+        let links = fx.dir.path().join("links");
+        std::fs::create_dir(&links).unwrap();
+        std::os::unix::fs::symlink(sub.join("b.csv"), links.join("only-b.csv")).unwrap();
+        let t = load_path(&links, &[Format::Thor]).unwrap();
+        assert_eq!(t.iter().map(|t| t.id.as_str()).collect::<Vec<_>>(), vec!["2"]);
+        // And a link to the folder itself from outside.
+        std::os::unix::fs::symlink(&sub, fx.dir.path().join("atc-link")).unwrap();
+        assert_eq!(
+            load_path(&fx.dir.path().join("atc-link"), &[Format::Thor]).unwrap(),
+            plain
+        );
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_fifo_is_refused_before_it_is_opened() {
+        let fx = Fixture::new();
+        fx.file("a.csv", THOR_A);
+        let fifo = fx.dir.path().join("b.csv");
+        let c = std::ffi::CString::new(fifo.display().to_string()).unwrap();
+        // SAFETY: mkfifo on a NUL-terminated path; no writer ever opens it, so a reader that
+        // opened it would block and hang this test.
+        assert_eq!(unsafe { libc_mkfifo(c.as_ptr(), 0o644) }, 0);
+        let e = load_path(fx.dir.path(), &[Format::Thor]).unwrap_err();
+        assert!(
+            matches!(&e, DataError::Io { .. }) && e.to_string().contains("FIFO"),
+            "{e}"
+        );
+        let e = load_path(&fifo, &[Format::Thor]).unwrap_err();
+        assert!(e.to_string().contains("FIFO"), "{e}");
+    }
+
+    #[cfg(unix)]
+    extern "C" {
+        #[link_name = "mkfifo"]
+        fn libc_mkfifo(path: *const std::ffi::c_char, mode: u32) -> i32;
+    }
+
+    #[test]
+    fn non_utf8_bytes_are_reported_at_their_line() {
+        let fx = Fixture::new();
+        let mut bytes = THOR_A.as_bytes().to_vec();
+        bytes.extend_from_slice(b"0.8,1,\xff\xfe,0.0,0,0\n");
+        let p = fx.dir.path().join("a.csv");
+        std::fs::write(&p, &bytes).unwrap();
+        let e = read_text(&p).unwrap_err();
+        assert_eq!(e.line(), Some(3), "{e}");
+        assert!(e.to_string().contains("not UTF-8"), "{e}");
     }
 }
