@@ -90,7 +90,7 @@ class HigVecEnv(VecEnv):
 
     def step_wait(
         self,
-    ) -> tuple[Any, npt.NDArray[np.float32], npt.NDArray[np.bool_], list[dict[str, Any]]]:
+    ) -> tuple[Any, npt.NDArray[np.float64], npt.NDArray[np.bool_], list[dict[str, Any]]]:
         v = self._vec
         obs, rewards, terminated, truncated, infos = v.step(self._actions)
         dones = terminated | truncated
@@ -107,7 +107,7 @@ class HigVecEnv(VecEnv):
             fresh = self._split_infos(reset_infos, self.num_envs)
             for i in np.flatnonzero(dones):
                 self.reset_infos[i] = fresh[i]
-        return obs, rewards.astype(np.float32), dones, out
+        return obs, rewards, dones, out
 
     def close(self) -> None:
         self._vec.close()
