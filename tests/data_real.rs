@@ -1,6 +1,7 @@
 //! Real pedestrian data, read at run time from the shared data folder
 //! (`$HIG_ENV_SHARED_DATA`, else `shared/data` beside the repository or one of its parents).
-//! Each test skips, saying why, when the data is absent.
+//! Each test skips, saying why, when the data is absent, and fails instead under
+//! `HIG_ENV_REQUIRE_DATA=1` (set by CI).
 
 use std::path::PathBuf;
 
@@ -13,16 +14,10 @@ use hig_env::Scene;
 
 #[path = "common/support.rs"]
 mod support;
-use support::shared_data;
 
+/// The shared data `sub`, or a skip line (a failure under `HIG_ENV_REQUIRE_DATA=1`).
 fn data_or_skip(sub: &str) -> Option<PathBuf> {
-    match shared_data().map(|d| d.join(sub)).filter(|p| p.exists()) {
-        Some(p) => Some(p),
-        None => {
-            println!("SKIPPED: shared data {sub} not found (set HIG_ENV_SHARED_DATA)");
-            None
-        }
-    }
+    support::require_data(sub)
 }
 
 #[test]

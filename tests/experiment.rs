@@ -315,8 +315,8 @@ fn fast_heatcube_matches_the_reference_on_the_synthetic_model() {
 
 #[test]
 fn real_atc_episodes() {
+    // None only without the data folder, after a skip line (a failure in CI).
     let Some((model, tests)) = atc::real_atc() else {
-        println!("SKIPPED: shared ATC data not found (set HIG_ENV_SHARED_DATA)");
         return;
     };
     assert_eq!(model.n_components(), 39);

@@ -8,9 +8,7 @@ mod harness;
 use std::path::{Path, PathBuf};
 
 fn inputs(dir: &Path) -> Vec<PathBuf> {
-    let Ok(rd) = std::fs::read_dir(dir) else {
-        return vec![];
-    };
+    let rd = std::fs::read_dir(dir).unwrap_or_else(|e| panic!("cannot read {}: {e}", dir.display()));
     let mut files: Vec<PathBuf> = rd
         .filter_map(|e| e.ok())
         .map(|e| e.path())
@@ -24,7 +22,11 @@ fn replay(root: &str) -> usize {
     let base = Path::new(env!("CARGO_MANIFEST_DIR")).join(root);
     let mut n = 0;
     for target in harness::TARGETS {
-        for f in inputs(&base.join(target)) {
+        let dir = base.join(target);
+        if !dir.exists() {
+            continue; // not every target has found a crash
+        }
+        for f in inputs(&dir) {
             let data = std::fs::read(&f).unwrap();
             let r = std::panic::catch_unwind(|| harness::run(target, &data));
             assert!(r.is_ok(), "harness {target} panicked on {}", f.display());
@@ -43,7 +45,13 @@ fn fuzz_corpus_replays_without_a_panic() {
 
 #[test]
 fn fuzz_regressions_replay_without_a_panic() {
-    replay("tests/fuzz_regressions");
+    // The saved crash inputs must be there: an empty or missing folder replays nothing.
+    let n = replay("tests/fuzz_regressions");
+    let saved = inputs(&Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fuzz_regressions/model_file")).len();
+    assert!(
+        saved >= 2 && n >= saved,
+        "replayed {n} regression inputs, {saved} saved for model_file"
+    );
 }
 
 #[test]

@@ -14,17 +14,16 @@ use rand_chacha::ChaCha8Rng;
 use super::support;
 pub use support::shared_data;
 
-/// The real ATC train and test splits (default configuration, no cache), if the data is there.
+/// The real ATC train and test splits (default configuration, no cache); `None` only when the
+/// data folder is absent (and then a failure under `HIG_ENV_REQUIRE_DATA=1`). A load error
+/// is a test failure, never `None`.
 pub fn atc_datasets() -> Option<(Dataset, Dataset)> {
-    let dir = shared_data()?.join("atc");
-    if !dir.is_dir() {
-        return None;
-    }
-    let scene = Scene::builtin("atc").ok()?;
+    let dir = support::require_data("atc")?;
+    let scene = Scene::builtin("atc").expect("the ATC scene");
     let mut req = LoadRequest::for_scene(&scene);
     req.data_dir = Some(dir);
     req.cache = hig_env::data::cache::CachePolicy::Off;
-    load_dataset(&scene, &req).ok()
+    Some(load_dataset(&scene, &req).unwrap_or_else(|e| panic!("the real ATC data does not load: {e}")))
 }
 
 /// The ATC model (N_C = 3, seed 0) fitted on the real training split and the real test
@@ -35,7 +34,7 @@ pub fn real_atc() -> Option<(Arc<HomotopicModel>, Vec<Vec<Point>>)> {
         n_components: Some(3),
         ..ModelConfig::default()
     };
-    let model = HomotopicModel::fit(&train, &cfg).ok()?;
+    let model = HomotopicModel::fit(&train, &cfg).unwrap_or_else(|e| panic!("the ATC model does not fit: {e}"));
     Some((Arc::new(model), test.trajectories))
 }
 

@@ -18,6 +18,25 @@ pub fn shared_data() -> Option<PathBuf> {
         .find(|p| p.is_dir())
 }
 
+/// Environment variable under which a real-data test fails instead of skipping (CI sets it).
+pub const REQUIRE_DATA_ENV: &str = "HIG_ENV_REQUIRE_DATA";
+
+/// The shared data sub-folder (or file) `sub`. When it is absent: under
+/// `HIG_ENV_REQUIRE_DATA=1` a panic (the test fails), else a `SKIPPED: ...` line and `None`
+/// (the caller returns; `cargo test` shows the line with `--nocapture` and in failures).
+pub fn require_data(sub: &str) -> Option<PathBuf> {
+    if let Some(p) = shared_data().map(|d| d.join(sub)).filter(|p| p.exists()) {
+        return Some(p);
+    }
+    let why = format!("shared data {sub} not found (set HIG_ENV_SHARED_DATA)");
+    if std::env::var(REQUIRE_DATA_ENV).is_ok_and(|v| v == "1") {
+        panic!("{why}; {REQUIRE_DATA_ENV}=1 requires the real data");
+    }
+    println!("SKIPPED: {why}");
+    eprintln!("SKIPPED: {why}");
+    None
+}
+
 /// A `2T x 2T` trajectory covariance (coordinates interleaved `x_0, y_0, x_1, ...`): a
 /// squared-exponential kernel `exp(-(t - s)^2 / (2 ell^2))` in time times the 2 x 2 spatial
 /// covariance of standard deviations `sx`, `sy` and correlation `rho_xy`, plus a 1e-6 ridge.

@@ -18,11 +18,22 @@ def shared_data_dir() -> Path:
     return Path(env) if env else REPO.parent / "shared" / "data"
 
 
+REQUIRE_DATA_ENV = "HIG_ENV_REQUIRE_DATA"
+
+
+def skip_without_data(reason: str) -> None:
+    """Skip a real-data test with ``reason``; under ``HIG_ENV_REQUIRE_DATA=1`` (set by CI) fail
+    it instead, so a missing data folder can never pass as a skipped suite."""
+    if os.environ.get(REQUIRE_DATA_ENV) == "1":
+        pytest.fail(f"{reason}; {REQUIRE_DATA_ENV}=1 requires the real data", pytrace=False)
+    pytest.skip(reason)
+
+
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
     path = shared_data_dir()
     if not path.is_dir():
-        pytest.skip(f"real data folder {path} is absent (set HIG_ENV_SHARED_DATA)")
+        skip_without_data(f"real data folder {path} is absent (set HIG_ENV_SHARED_DATA)")
     return path
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import skip_without_data
 
 from hig_env import bench
 from hig_env.errors import DataNotFoundError, InvalidArgumentError, SyntheticDataWarning
@@ -39,7 +40,7 @@ def sim3_available() -> None:
         try:
             bench.make_env(SIM3).close()
         except DataNotFoundError as e:
-            pytest.skip(f"no Sim3 data ({e})")
+            skip_without_data(f"no Sim3 data ({e})")
 
 
 @pytest.mark.timeout(120)

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import numpy_reduce, numpy_signature
+from conftest import numpy_reduce, numpy_signature, skip_without_data
 
 import hig_env
 from hig_env import datasets
@@ -35,7 +35,7 @@ SHARED = _shared_data()
 
 def _need(sub: str) -> Path:
     if SHARED is None or not (SHARED / sub).exists():
-        pytest.skip(f"shared data {sub} not found (set HIG_ENV_SHARED_DATA)")
+        skip_without_data(f"shared data {sub} not found (set HIG_ENV_SHARED_DATA)")
     return SHARED / sub
 
 

@@ -16,7 +16,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import shared_data_dir
+from conftest import shared_data_dir, skip_without_data
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -54,7 +54,7 @@ def make(env_id: str, **kw: Any) -> gym.Env:
         try:
             env = gym.make(env_id, **kw)
         except DataNotFoundError as e:
-            pytest.skip(f"{env_id}: no data available ({e})")
+            skip_without_data(f"{env_id}: no data available ({e})")
     only_synthetic_warnings(rec)
     if env.unwrapped.data_source == "synthetic":
         assert any(issubclass(r.category, SyntheticDataWarning) for r in rec)
@@ -191,7 +191,7 @@ def test_vector_env_matches_single_envs(action_mode):
                 **kw,
             )
         except DataNotFoundError as e:
-            pytest.skip(f"no data available ({e})")
+            skip_without_data(f"no data available ({e})")
     only_synthetic_warnings(rec)
     assert vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     singles = [make("HomotopicTracking-ATC-v0", action_mode=action_mode) for _ in range(n)]
@@ -494,7 +494,7 @@ def test_model_is_cached_on_disk(tmp_path, monkeypatch):
 def test_docstring_example(monkeypatch):
     shared = shared_data_dir()
     if not shared.is_dir():
-        pytest.skip(f"real data folder {shared} is absent (set HIG_ENV_SHARED_DATA)")
+        skip_without_data(f"real data folder {shared} is absent (set HIG_ENV_SHARED_DATA)")
     monkeypatch.setenv("HIG_ENV_DATA", str(shared))
     from hig_env.envs import tracking
 

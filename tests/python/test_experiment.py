@@ -7,6 +7,7 @@ import statistics
 
 import numpy as np
 import pytest
+from conftest import skip_without_data
 from scipy.special import logsumexp
 
 import hig_env
@@ -22,7 +23,7 @@ TIMING = ("wall_time", "eval_time", "heatcube_seconds", "plan_seconds")
 def atc_dir(shared_data, tmp_path_factory):
     path = shared_data / "atc"
     if not path.is_dir():
-        pytest.skip(f"ATC data folder {path} is absent")
+        skip_without_data(f"ATC data folder {path} is absent")
     return str(path)
 
 

@@ -7,7 +7,7 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import shared_data_dir
+from conftest import shared_data_dir, skip_without_data
 
 import hig_env
 from hig_env import _core
@@ -24,7 +24,7 @@ def make(**kw):
         try:
             return gym.make("HomotopicTracking-ATC-v0", split="test", **kw)
         except DataNotFoundError as e:
-            pytest.skip(f"no data available ({e})")
+            skip_without_data(f"no data available ({e})")
 
 
 @pytest.mark.parametrize(

@@ -80,7 +80,7 @@ def test_synthetic_cache_damage_warns_naming_the_file(tmp_path, monkeypatch):
         again = synthetic.generate("sim3", seed=1, n_walkers=30)
     assert str(path) in str(rec[0].message)
     assert [t.id for t in again] == [t.id for t in a]
-    assert all(np.array_equal(x.points, y.points) for x, y in zip(a, again))
+    assert all(np.array_equal(x.points, y.points) for x, y in zip(a, again, strict=True))
     # The damaged file was replaced: a valid one now.
     assert synthetic.cache_status("sim3", seed=1, n_walkers=30) == "valid"
 

@@ -148,7 +148,7 @@ def test_not_a_model_file(tmp_path):
 def test_model_file_missing_or_a_folder(tmp_path):
     with pytest.raises(DataNotFoundError, match="No such file"):
         _core.HomotopicModel.load(str(tmp_path / "absent.model"))
-    with pytest.raises(FileAccessError, match=r"model file .*: Is a directory"):
+    with pytest.raises(FileAccessError, match=r"model file .*: it is a folder, not a regular file"):
         _core.HomotopicModel.load(str(tmp_path))
     m = _load_one()
     # Saving into a folder that does not exist is FileNotFoundError, as for open(); saving

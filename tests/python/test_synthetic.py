@@ -8,8 +8,7 @@ import pytest
 
 import hig_env
 from hig_env import _core, synthetic
-from hig_env.errors import InvalidArgumentError, UnknownSceneError
-from hig_env.errors import CacheWarning
+from hig_env.errors import CacheWarning, InvalidArgumentError, UnknownSceneError
 
 DT = {"atc": 1.0, "thor": 0.4, "sim3": 0.2, "sim4": 0.2, "sim5": 0.2, "sim6": 0.2, "sim7": 0.2}
 

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import skip_without_data
 from scipy.stats import ks_2samp
 
 import hig_env
@@ -124,8 +125,9 @@ def check(m):
     assert m["tv"] <= BOUNDS["tv"], m
 
 
-@pytest.mark.skipif(not ATC_DIR.is_dir(), reason=f"real ATC data not found at {ATC_DIR}")
 def test_atc_realism():
+    if not ATC_DIR.is_dir():
+        skip_without_data(f"real ATC data not found at {ATC_DIR}")
     scene = hig_env.Scene.builtin("atc")
     real = []
     for f in sorted(ATC_DIR.glob("atc-1024-*.csv")):
@@ -138,8 +140,9 @@ def test_atc_realism():
     check(m)
 
 
-@pytest.mark.skipif(not THOR_CSV.is_file(), reason=f"real THÖR data not found at {THOR_CSV}")
 def test_thor_realism():
+    if not THOR_CSV.is_file():
+        skip_without_data(f"real THÖR data not found at {THOR_CSV}")
     real = thor_clean(read_csv_tracks(THOR_CSV))
     syn = thor_clean(synthetic_tracks("thor"))
     assert len(real) > 50 and len(syn) > 500
