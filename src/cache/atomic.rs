@@ -85,7 +85,10 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
         Ok(meta) if !meta.is_file() => {
             return Err(io::Error::new(
                 io::ErrorKind::InvalidInput,
-                format!("it is {}, not a regular file: not replaced", kind_name(&meta.file_type())),
+                format!(
+                    "it is {}, not a regular file: not replaced",
+                    kind_name(&meta.file_type())
+                ),
             ))
         }
         Ok(meta) if meta.permissions().readonly() => {
