@@ -9,7 +9,9 @@ travel straight to the first node, sense at its time, update, replan; 5000 itera
 replanning, node threshold 0.8). ``--runner experiment`` (the default where present) runs it
 with :func:`hig_env.run_experiment`; ``--runner env`` drives the env with
 :class:`hig_env.MCTSPolicy` (``action_mode="continuous"``, so the robot travels to each node
-in a straight line; episode ``i`` has reset seed ``seed + i``, trajectory ``i mod N``).
+in a straight line; episode ``i`` has reset seed ``seed + i``, trajectory ``i mod N``);
+``--ray [ADDR]`` runs those episodes as Ray tasks on a cluster (a local one without ADDR;
+see ``docs/SCALING.md``), with the same rows.
 
 With ``--data-dir``, ATC and THÖR use the real data there and are also run on the built-in
 synthetic data; the simulated scenes always use the synthetic generator (the Implicit-Crowds
@@ -17,6 +19,11 @@ outputs of the paper's scenarios are not available). The results (success rates 
 paper's Table III, median measurements next to the numbers quoted in its text, mean ADE, mean
 weight KLD and wall time) replace the "Paper reproduction" section of ``docs/RESULTS.md``
 (between its markers); the rest of the file is left as it is.
+
+``--n-components paper,auto`` (the default) runs every case with the paper's fixed number of
+Gaussian components per class (ATC 3, THÖR 4, sim 1; relative ridge 1e-6) and with the
+cross-validated choice (``n_components="auto"``, ridge chosen the same way), side by side;
+a single value (``paper``, ``auto`` or an integer) runs only that model.
 """
 
 from __future__ import annotations
@@ -75,6 +82,30 @@ def _cases(scenes: tuple[str, ...], data_dir: str | None) -> list[tuple[str, str
     return cases
 
 
+def parse_n_components(text: str) -> list[int | str]:
+    """``"paper,auto"`` -> ``["paper", "auto"]``; integers are converted."""
+    out: list[int | str] = []
+    for part in (p.strip() for p in text.split(",")):
+        if not part:
+            continue
+        if part in ("paper", "auto"):
+            out.append(part)
+        elif part.isdigit() and int(part) >= 1:
+            out.append(int(part))
+        else:
+            raise SystemExit(f"--n-components: {part!r} is not 'paper', 'auto' or an integer >= 1")
+    if not out:
+        raise SystemExit("--n-components needs at least one value")
+    return out
+
+
+def model_kwargs(n_components: int | str) -> dict[str, Any]:
+    """Model settings of one ``--n-components`` value: a fixed count keeps the paper's ridge."""
+    if n_components == "auto":
+        return {"n_components": "auto", "reg_covar": "auto"}
+    return {"n_components": n_components, "reg_covar": 1e-6}
+
+
 def run_env(
     data_dir: str | None,
     seed: int = 0,
@@ -82,43 +113,64 @@ def run_env(
     max_episodes: int | None = None,
     scenes: tuple[str, ...] = SCENES,
     repeats: int = 1,
+    n_components: tuple[int | str, ...] = ("paper",),
+    ray: str | bool | None = None,
 ) -> list[dict[str, Any]]:
     """One row per (scene, data source, empty class in or out, planner), driving the env with
     :class:`hig_env.MCTSPolicy` (continuous actions). Every test trajectory is tracked
     ``repeats`` times (episode i: reset seed ``seed + i``, trajectory ``i mod N``), at most
-    ``max_episodes`` episodes per scene."""
+    ``max_episodes`` episodes per scene. ``ray``: the episodes as Ray tasks on the cluster at
+    that address (True: a local one), with the same rows."""
+    import functools
+
     envs = []
     for scene, src, empty in _cases(scenes, data_dir):
-        kw: dict[str, Any] = {"action_mode": "continuous", "include_empty": empty}
-        if src is not None:
-            kw["data_dir"] = src
-        env = bench.make_env(f"HomotopicTracking-{scene}-v0", **kw)
-        n = int(env.unwrapped.model.n_trajectories) * repeats
-        envs.append((scene, empty, env, n if max_episodes is None else min(n, max_episodes)))
+        for nc in n_components:
+            kw: dict[str, Any] = {"action_mode": "continuous", "include_empty": empty}
+            kw.update(model_kwargs(nc))
+            if src is not None:
+                kw["data_dir"] = src
+            env_id = f"HomotopicTracking-{scene}-v0"
+            env = bench.make_env(env_id, **kw)
+            n = int(env.unwrapped.model.n_trajectories) * repeats
+            cap = n if max_episodes is None else min(n, max_episodes)
+            plan = bench.episode_plan(cap, int(env.unwrapped.model.n_trajectories), seed)
+            envs.append((scene, empty, nc, env_id, kw, env, plan))
     from tqdm.auto import tqdm
 
-    total = sum(len(PLANNERS) * n for *_, n in envs)
-    rows = []
+    total = sum(len(PLANNERS) * len(plan) for *_, plan in envs)
+    records: dict[tuple[int, str], list[bench.EpisodeRecord]] = {}
     with tqdm(total=total, unit="ep", desc="paper reproduction", dynamic_ncols=True) as bar:
-        for scene, empty, env, n in envs:
-            base = env.unwrapped
-            plan = bench.episode_plan(n, int(base.model.n_trajectories), seed)
-            for label, name in PLANNERS:
-                bar.set_postfix_str(f"{scene} {'with ()' if empty else 'no ()'} {label}")
-                policy = bench.make_policy(name, env, iterations=iterations, seed=seed)
-                recs = bench.run_policy(env, policy, name, plan, bar)
-                s = bench.summarize(name, recs)
-                right = [r.map_signature == r.true_signature for r in recs]
-                s.update(
-                    scene=scene,
-                    source=str(base.data_source),
-                    include_empty=empty,
-                    planner=label,
-                    n_test=int(base.model.n_trajectories),
-                    n_classes=len(base.model.class_names),
-                    class_accuracy_pct=100.0 * sum(right) / len(right),
-                )
-                rows.append(s)
+        if ray is not None and ray is not False:
+            from hig_env.ray_bench import RayEpisodeRunner, env_payload
+
+            runner = RayEpisodeRunner(None if ray is True else str(ray))
+            make = functools.partial(bench.make_policy, iterations=iterations, seed=seed)
+            planners = [(name, functools.partial(make, name)) for _, name in PLANNERS]
+            for k, (_, _, _, env_id, kw, env, plan) in enumerate(envs):
+                runner.submit(env_payload(env, env_id, kw), planners, plan, key=k)
+            records = runner.collect(bar)
+        else:
+            for k, (scene, empty, _, _, _, env, plan) in enumerate(envs):
+                for label, name in PLANNERS:
+                    bar.set_postfix_str(f"{scene} {'with ()' if empty else 'no ()'} {label}")
+                    policy = bench.make_policy(name, env, iterations=iterations, seed=seed)
+                    records[(k, name)] = bench.run_policy(env, policy, name, plan, bar)
+    rows = []
+    for k, (scene, empty, nc, _, _, env, _) in enumerate(envs):
+        base = env.unwrapped
+        for label, name in PLANNERS:
+            s = bench.summarize(name, records[(k, name)])
+            s.update(
+                scene=scene,
+                source=str(base.data_source),
+                include_empty=empty,
+                planner=label,
+                n_components=str(nc),
+                n_test=int(base.model.n_trajectories),
+                n_classes=len(base.model.class_names),
+            )
+            rows.append(s)
     return rows
 
 
@@ -129,21 +181,21 @@ def run_with_experiment(
     max_episodes: int | None = None,
     scenes: tuple[str, ...] = SCENES,
     repeats: int = 1,
+    n_components: tuple[int | str, ...] = ("paper",),
 ) -> list[dict[str, Any]]:
     """The same rows from :func:`hig_env.run_experiment` (the paper's protocol run on the
     belief directly): repeat ``k`` is ``run_experiment(..., seed=seed + k)`` over every test
     trajectory (or a seeded subset of ``max_episodes // repeats``)."""
-    import numpy as np
     from tqdm.auto import tqdm
 
     from hig_env import datasets, run_experiment
+    from hig_env.summary import summarize
 
     cases = _cases(scenes, data_dir)
     rows = []
-    with tqdm(
-        total=len(cases) * len(PLANNERS) * repeats, unit="run", desc="paper reproduction"
-    ) as bar:
-        for scene, src, empty in cases:
+    total = len(cases) * len(PLANNERS) * repeats * len(n_components)
+    with tqdm(total=total, unit="run", desc="paper reproduction") as bar:
+        for (scene, src, empty), nc in ((c, nc) for c in cases for nc in n_components):
             test = datasets.load(scene.lower(), "test", data_dir=src, include_empty=empty)
             n = len(test)
             per_run = None if max_episodes is None else max(1, min(n, max_episodes // repeats))
@@ -160,27 +212,18 @@ def run_with_experiment(
                         data_dir=src,
                         iterations=iterations,
                         include_empty=empty,
+                        **model_kwargs(nc),
                     )
                     bar.update(1)
-                ok = np.array([bool(r["success"]) for r in res])
-                ade = np.array([float(r["ade"]) for r in res])
-                kld = [float(np.asarray(r["weight_kld"])[-1]) for r in res]
-                right = [tuple(r["map_signature"]) == tuple(r["true_signature"]) for r in res]
                 rows.append(
                     {
                         "policy": name,
-                        "episodes": len(res),
-                        "success_pct": 100.0 * float(ok.mean()),
-                        "median_measurements": float(np.median([r["n_measurements"] for r in res])),
-                        "mean_ade": float(ade.mean()),
-                        "mean_ade_success": float(ade[ok].mean()) if ok.any() else float("nan"),
-                        "mean_weight_kld": float(np.mean(kld)),
-                        "median_wall_s": float(np.median([r["wall_time"] for r in res])),
-                        "class_accuracy_pct": 100.0 * float(np.mean(right)),
+                        **summarize(res),
                         "scene": scene,
                         "source": str(test.source),
                         "include_empty": empty,
                         "planner": label,
+                        "n_components": str(nc),
                         "n_test": n,
                         "n_classes": len(test.classes),
                     }
@@ -217,16 +260,32 @@ def _head(cols: list[tuple[str, str]], empty: bool) -> str:
     return "| | " + " | ".join(names) + " |\n|---|" + "---|" * len(cols)
 
 
-def _get(rows: list[dict[str, Any]], scene: str, src: str, empty: bool, planner: str) -> dict:
+def _variants(rows: list[dict[str, Any]]) -> list[str]:
+    """The ``--n-components`` values of the rows, in run order."""
+    seen: list[str] = []
+    for r in rows:
+        if r.get("n_components", "paper") not in seen:
+            seen.append(r.get("n_components", "paper"))
+    return seen
+
+
+def _get(
+    rows: list[dict[str, Any]],
+    scene: str,
+    src: str,
+    empty: bool,
+    planner: str,
+    nc: str | None = None,
+) -> dict:
     for r in rows:
         if (r["scene"], r["source"], r["include_empty"], r["planner"]) == (
             scene,
             src,
             empty,
             planner,
-        ):
+        ) and (nc is None or r.get("n_components", "paper") == nc):
             return r
-    raise KeyError((scene, src, empty, planner))
+    raise KeyError((scene, src, empty, planner, nc))
 
 
 def _row(label: str, cells: Iterable[str]) -> str:
@@ -237,6 +296,10 @@ def _row(label: str, cells: Iterable[str]) -> str:
 def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
     """The Markdown body of the "Paper reproduction" section."""
     cols = _columns(rows)
+    variants = _variants(rows)
+
+    def tag(nc: str) -> str:
+        return "" if len(variants) == 1 else f" (N_C {nc})"
     out = [
         f"Generated by `{meta['command']}` on {meta['date']} (commit `{meta['commit']}`), "
         f"{meta['machine']}; {meta['seconds']:.0f} s in total.",
@@ -274,8 +337,11 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         for label, _ in PLANNERS:
             paper = PAPER_SUCCESS[(empty, label)]
             out.append(_row(f"{label}, paper", (_fmt(paper[s], 2) for s, _ in cols)))
-            ours = [_fmt(_get(rows, s, src, empty, label)["success_pct"]) for s, src in cols]
-            out.append(_row(f"{label}, hig-env", ours))
+            for nc in variants:
+                ours = [
+                    _fmt(_get(rows, s, src, empty, label, nc)["success_pct"]) for s, src in cols
+                ]
+                out.append(_row(f"{label}{tag(nc)}, hig-env", ours))
     for empty in (False, True):
         title = "with h=()" if empty else "without h=()"
         out += ["", f"**Median measurements per episode, {title}**", ""]
@@ -285,29 +351,37 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
                 paper = PAPER_MEDIAN_MEAS[label]
                 cells = [_fmt(paper[s], 0) if s in paper else "-" for s, _ in cols]
                 out.append(_row(f"{label}, paper", cells))
-            ours = [
-                _fmt(_get(rows, s, src, empty, label)["median_measurements"], 1) for s, src in cols
-            ]
-            out.append(_row(f"{label}, hig-env", ours))
+            for nc in variants:
+                ours = [
+                    _fmt(_get(rows, s, src, empty, label, nc)["median_measurements"], 1)
+                    for s, src in cols
+                ]
+                out.append(_row(f"{label}{tag(nc)}, hig-env", ours))
     for empty in (False, True):
         title = "with h=()" if empty else "without h=()"
         out += [
             "",
-            f"**Mean ADE [m] over all episodes (over the successful ones), mean final weight "
-            f"KLD (eq. 15), final class accuracy (%) and median wall time per episode [ms], "
-            f"{title}**",
+            f"**mean_ade_all [m] over all episodes (mean_ade over the successful ones), mean "
+            f"final weight KLD (eq. 15), final class accuracy (%), median wall time per "
+            f"episode [ms], coverage of the nominal 95 % posterior-predictive region of the MAP "
+            f"component and of the mixture (%) and prior predictive log-likelihood per point "
+            f"of the test tracks [nats], {title}**",
             "",
             _head(cols, empty),
         ]
         for what, cell in (
-            ("ADE", lambda r: f"{r['mean_ade']:.2f} ({r['mean_ade_success']:.2f})"),
+            ("ADE", lambda r: f"{r['mean_ade_all']:.2f} ({r['mean_ade']:.2f})"),
             ("KLD", lambda r: f"{r['mean_weight_kld']:.2f}"),
             ("class acc.", lambda r: f"{r['class_accuracy_pct']:.1f}"),
-            ("wall", lambda r: f"{1000 * r['median_wall_s']:.1f}"),
+            ("wall", lambda r: f"{1000 * r['median_wall_time']:.1f}"),
+            ("coverage MAP %", lambda r: _fmt(r.get("coverage_map_pct", float("nan")))),
+            ("coverage mix. %", lambda r: _fmt(r.get("coverage_mix_pct", float("nan")))),
+            ("pred. loglik", lambda r: _fmt(r.get("pred_loglik", float("nan")), 2)),
         ):
             for label, _ in PLANNERS:
-                cells = [cell(_get(rows, s, src, empty, label)) for s, src in cols]
-                out.append(_row(f"{label}, {what}", cells))
+                for nc in variants:
+                    cells = [cell(_get(rows, s, src, empty, label, nc)) for s, src in cols]
+                    out.append(_row(f"{label}{tag(nc)}, {what}", cells))
     out += [
         "",
         "The paper reports ADE and wall time only as figures (its Figs. 5-9: metric ADE "
@@ -362,12 +436,35 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--results", default=os.fspath(REPO / "docs" / "RESULTS.md"))
     p.add_argument("--json", default=None, help="also write the rows as JSON here")
     p.add_argument(
+        "--n-components",
+        default="paper,auto",
+        help="components per class, comma-separated: 'paper' (fixed, the paper's), 'auto' "
+        "(cross-validated) or an integer; several run side by side (default: paper,auto)",
+    )
+    p.add_argument(
         "--runner",
         choices=tuple(RUNNERS),
-        default="experiment" if hasattr(hig_env, "run_experiment") else "env",
-        help="hig_env.run_experiment (default where present) or MCTSPolicy through the env",
+        default=None,
+        help="hig_env.run_experiment (default where present, and without --ray) or "
+        "MCTSPolicy through the env",
+    )
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const=True,
+        default=None,
+        metavar="ADDR",
+        help="the env runner's episodes as Ray tasks on the cluster at ADDR (no ADDR: local)",
     )
     a = p.parse_args(argv)
+    if a.runner is None:
+        with_experiment = a.ray is None and hasattr(hig_env, "run_experiment")
+        a.runner = "experiment" if with_experiment else "env"
+    extra: dict[str, Any] = {}
+    if a.ray is not None:
+        if a.runner != "env":
+            p.error("--ray runs the env runner's episodes as tasks: use it with --runner env")
+        extra["ray"] = a.ray
     t0 = time.perf_counter()
     rows = RUNNERS[a.runner](
         a.data_dir,
@@ -376,6 +473,8 @@ def main(argv: list[str] | None = None) -> int:
         max_episodes=a.max_episodes,
         repeats=a.repeats,
         scenes=tuple(s.strip() for s in a.scenes.split(",") if s.strip()),
+        n_components=tuple(parse_n_components(a.n_components)),
+        **extra,
     )
     meta = {
         "command": " ".join(

@@ -292,7 +292,7 @@ fn gain_and_planner_errors_name_the_value() {
     let m = msg(Planner::from_name("astar"));
     assert_eq!(
         m,
-        "unknown planner \"astar\"; known planners are \"mcts\" and \"exact\""
+        "unknown planner \"astar\"; known planners are \"mcts\", \"mcts-paper\" and \"exact\""
     );
     let m = msg(PlanConfig::new("kl", "mcts", 10, 0.8, 0));
     assert!(m.contains("gain = kl") && m.contains("unknown gain kind"), "{m}");
@@ -346,7 +346,7 @@ fn env_errors_name_the_action_or_field() {
     }
     for (text, field) in [("kl", "reward_mode"), ("box", "action_mode")] {
         let m = if field == "reward_mode" {
-            msg(text.parse::<hig_env::env::RewardMode>())
+            msg(hig_env::env::parse_reward_mode(text))
         } else {
             msg(text.parse::<hig_env::env::ActionMode>())
         };

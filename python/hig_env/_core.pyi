@@ -1,13 +1,26 @@
 """Type stubs of the compiled core ``hig_env._core``."""
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any, Literal, TypedDict
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
+GAINS: list[str]
+HYBRID_WEIGHT: float
+#: Number of discrete actions (``Discrete(18)``).
+N_ACTIONS: int
+#: Number of moves: stay and 8 headings.
+N_MOVES: int
+
+def action_table() -> list[tuple[int, int, bool, float | None]]:
+    """``(action, move, sense, heading in degrees or None)`` for every discrete action,
+    ``action = move + 9 * sense``."""
+
+def encode_action(move: int, sense: bool) -> int: ...
+def nearest_heading(dx: float, dy: float, min_len: float = 0.0) -> int: ...
 
 class Scene:
     @staticmethod
@@ -34,6 +47,8 @@ class Scene:
     def grid_mask(self) -> npt.NDArray[np.bool_]: ...
     @property
     def bounds(self) -> tuple[float, float, float, float]: ...
+    @property
+    def workspace(self) -> tuple[float, float, float, float]: ...
     def signature(self, path: npt.NDArray[np.float64], reduced: bool = True) -> list[int]: ...
     def is_free(self, x: float, y: float) -> bool: ...
     def obstacle_at(self, x: float, y: float) -> int | None: ...
@@ -101,14 +116,35 @@ def heatcube_nodes(
     threshold: float = 0.8,
 ) -> dict[str, npt.NDArray[np.float64] | npt.NDArray[np.int64]]: ...
 
+class _SelectionCandidate(TypedDict):
+    n_components: int
+    ridge: float
+    cv_loglik: float
+    cv_coverage: float
+
+# One class's model selection ("class" is a keyword, hence the functional form).
+_ClassSelection = TypedDict(
+    "_ClassSelection",
+    {
+        "class": tuple[int, ...],
+        "n_tracks": int,
+        "method": str,
+        "n_components": int,
+        "ridge": float,
+        "ridge_abs": float,
+        "folds": int,
+        "candidates": list[_SelectionCandidate],
+    },
+)
+
 class HomotopicModel:
     @staticmethod
     def fit(
         trajectories: npt.NDArray[np.float64],
         labels: list[tuple[int, ...]],
         scene: str,
-        n_components: int | None = None,
-        reg_covar: float = 1e-6,
+        n_components: int | str | None = None,
+        reg_covar: float | str | None = None,
         seed: int = 0,
         reg_relative: bool = True,
         tol: float = 1e-3,
@@ -126,6 +162,9 @@ class HomotopicModel:
     def classes(self) -> list[tuple[int, ...]]: ...
     @property
     def n_components(self) -> int: ...
+    @property
+    def selection(self) -> list[_ClassSelection]: ...
+    def log_likelihood(self, trajectories: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]: ...
     @property
     def component_class(self) -> npt.NDArray[np.int64]: ...
     @property
@@ -199,6 +238,8 @@ def crossing_probabilities(
     top: float = ...,
 ) -> tuple[float, float]: ...
 
+def cache_dir() -> str | None: ...
+
 class EnvModel:
     @staticmethod
     def build(
@@ -215,13 +256,22 @@ class EnvModel:
         measurement_cost: float = 0.0,
         action_mode: str = "discrete",
         gain_map: bool = True,
-        n_components: int | None = None,
+        n_components: int | str | None = None,
+        reg_covar: float | str | None = None,
         model_seed: int = 0,
     ) -> EnvModel: ...
     @property
     def homotopic_model(self) -> HomotopicModel: ...
     @property
+    def cache_path(self) -> str | None: ...
+    @property
     def model_cached(self) -> bool: ...
+    def calibration(
+        self,
+        trajectory: int,
+        measurements: list[tuple[int, tuple[float, float], tuple[float, float] | None]],
+        seed: int = 0,
+    ) -> dict[str, float]: ...
     @property
     def obs_len(self) -> int: ...
     def obs_fields(
@@ -279,6 +329,7 @@ class TrackingCore:
         self,
     ) -> list[tuple[int, tuple[float, float], tuple[float, float] | None]]: ...
     def metrics(self) -> dict[str, float | bool | int]: ...
+    def displacement_errors(self) -> npt.NDArray[np.float64]: ...
     def action_mask(self) -> npt.NDArray[np.bool_]: ...
     def gain_map(self) -> npt.NDArray[np.float64]: ...
     def weights(self) -> npt.NDArray[np.float64]: ...
@@ -345,6 +396,7 @@ class BatchCore:
         npt.NDArray[np.int64],
     ]: ...
     def true_signature(self, i: int) -> str: ...
+    def trajectory_index(self, i: int) -> int: ...
     def episode_seed(self, i: int) -> int: ...
     def metrics(self, i: int) -> dict[str, float | bool | int]: ...
     def action_masks(self) -> npt.NDArray[np.bool_]: ...
@@ -385,12 +437,43 @@ def run_episodes(
     seed: int = 0,
     compare: list[str] = ...,
     ground_truth: bool = True,
+    calibration: bool = True,
     detection: str | None = None,
     sensor_range: float | None = None,
     max_replans: int | None = None,
     speed: float = 1.0,
 ) -> list[dict[str, object]]: ...
+def in_predictive_region(
+    weights: npt.NDArray[np.float64],
+    means: npt.NDArray[np.float64],
+    covariances: npt.NDArray[np.float64],
+    points: npt.NDArray[np.float64],
+    level: float = 0.95,
+    samples: int = 1000,
+    seed: int = 0,
+) -> npt.NDArray[np.bool_]: ...
 def episode_seed(seed: int, index: int) -> int: ...
+def summarize(
+    *,
+    success: Sequence[bool],
+    n_measurements: Sequence[int],
+    n_detections: Sequence[int],
+    ade: Sequence[float],
+    wall_time: Sequence[float],
+    class_correct: Sequence[bool],
+    weight_kld: Sequence[float] | None = None,
+    ret: Sequence[float] | None = None,
+    coverage_pairs: Sequence[int] | None = None,
+    coverage_map_inside: Sequence[int] | None = None,
+    coverage_mix_inside: Sequence[int] | None = None,
+    pred_loglik: Sequence[float] | None = None,
+) -> dict[str, float]: ...
+def summary_columns() -> list[dict[str, str | float | int]]: ...
+def format_summary(
+    rows: Sequence[tuple[str, dict[str, float | None]]],
+    label: str = "method",
+    markdown: bool = False,
+) -> str: ...
 
 # Self-test of the panic guard (for the test suite): always raises
 # hig_env.errors.InternalError, never PanicException.

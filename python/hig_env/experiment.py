@@ -6,9 +6,11 @@ m and measures at t = 0; then it repeatedly builds the heatcube of expected info
 exact longest-path planner), travels to the plan's first node at 1 m per step, measures at
 that node's time and updates the belief, until no node is left or reachable or t = T - 1.
 
-:func:`run_experiment` returns one dict per episode; :func:`summarize` gives the columns of the
-paper's comparison (success %, median measurements, mean ADE, median wall time) and
-:func:`planner_ratios` how close each compared planner came to the exact optimum.
+:func:`run_experiment` returns one dict per episode; :func:`summarize` (the core's summary,
+:mod:`hig_env.summary`) gives the columns of the paper's comparison (success %, median
+measurements, ``mean_ade`` over the successful episodes and ``mean_ade_all`` over all, median
+wall time, ...) and :func:`planner_ratios` how close each compared planner came to the exact
+optimum.
 
 The model is fitted on the training split and cached on disk (``HIG_ENV_CACHE_DIR`` or the
 user cache directory, ``models/``), keyed by the training data and the model settings.
@@ -24,8 +26,11 @@ import numpy as np
 from . import _core, datasets
 from ._core import HomotopicModel, format_word
 from .errors import InvalidArgumentError
+from .gains import check_gain
+from .summary import format_summary, summarize
 
 __all__ = [
+    "check_model_choice",
     "fit_model",
     "format_summary",
     "planner_ratios",
@@ -33,24 +38,69 @@ __all__ = [
     "summarize",
 ]
 
-_GAINS = ("homotopic", "metric")
 _PLANNERS = ("mcts", "exact")
 _VARIANTS = ("tuned", "paper")
 
 
+def check_model_choice(n_components: Any, reg_covar: Any) -> tuple[int | str, float | str]:
+    """Validated ``n_components`` (a positive integer, ``"auto"`` or ``"paper"``) and
+    ``reg_covar`` (a finite number >= 0 or ``"auto"``); a bad value raises
+    :class:`InvalidArgumentError` naming the argument and the value."""
+    if isinstance(n_components, str):
+        if n_components not in ("auto", "paper"):
+            raise InvalidArgumentError(
+                f'n_components must be a positive integer, "auto" or "paper", got {n_components!r}'
+            )
+    elif (
+        not isinstance(n_components, (int, np.integer))
+        or isinstance(n_components, (bool, np.bool_))
+        or n_components < 1
+    ):
+        raise InvalidArgumentError(
+            f'n_components must be a positive integer, "auto" or "paper", got {n_components!r}'
+        )
+    else:
+        n_components = int(n_components)
+    if isinstance(reg_covar, str):
+        if reg_covar != "auto":
+            raise InvalidArgumentError(
+                f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
+            )
+    elif (
+        not isinstance(reg_covar, (int, float, np.integer, np.floating))
+        or isinstance(reg_covar, (bool, np.bool_))
+        or not np.isfinite(reg_covar)
+        or reg_covar < 0
+    ):
+        raise InvalidArgumentError(
+            f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
+        )
+    else:
+        reg_covar = float(reg_covar)
+    return n_components, reg_covar
+
+
 def fit_model(
     train: datasets.Dataset,
-    n_components: int | None = None,
+    n_components: int | str = "auto",
     seed: int = 0,
     cache: bool | str | os.PathLike[str] = True,
+    *,
+    reg_covar: float | str = "auto",
 ) -> HomotopicModel:
-    """The homotopic model fitted on ``train`` (N_C per scene by default: ATC 3, THÖR 4, sim 1),
-    read from the on-disk cache when the same data and settings were fitted before.
+    """The homotopic model fitted on ``train``, read from the on-disk cache when the same data
+    and settings were fitted before.
 
-    ``cache``: True for the cache folder (``$HIG_ENV_CACHE_DIR``, else the user cache
-    directory), False for none, or a folder. The key and the policy live in the core
-    (``hig_env::belief::cache``); a damaged cache file is refitted with a ``CacheWarning``.
+    ``n_components``: components per class, ``"auto"`` (default: chosen per class by 5-fold
+    cross-validated held-out log-likelihood, see ``HomotopicModel.selection``), ``"paper"``
+    (the paper's per-scene value: ATC 3, THÖR 4, sim 1) or a positive integer.
+    ``reg_covar``: relative covariance ridge, ``"auto"`` (default: chosen per class the same
+    way) or a number >= 0 (the paper's is 1e-6). ``cache``: True for the cache folder
+    (``$HIG_ENV_CACHE_DIR``, else the user cache directory), False for none, or a folder; the
+    key and the policy live in the core (``hig_env::belief::cache``), a damaged cache file is
+    refitted with a ``CacheWarning``.
     """
+    n_components, reg_covar = check_model_choice(n_components, reg_covar)
     if not isinstance(cache, bool):
         cache = os.fspath(cache)
     return HomotopicModel.fit(
@@ -58,6 +108,7 @@ def fit_model(
         train.labels,
         train.scene.name,
         n_components=n_components,
+        reg_covar=reg_covar,
         seed=seed,
         cache=cache,
     )
@@ -90,18 +141,23 @@ def run_experiment(
     *,
     compare: tuple[str, ...] | list[str] = (),
     ground_truth: bool = True,
-    n_components: int | None = None,
+    n_components: int | str = "auto",
+    reg_covar: float | str = "auto",
     dataset_seed: int = 0,
     detection: str | None = None,
     sensor_range: float | None = None,
     max_replans: int | None = None,
     cache: bool | str | os.PathLike[str] = True,
+    max_test_per_class: Any = datasets.DEFAULT,
+    progress: Any = None,
 ) -> list[dict[str, Any]]:
     """Run the tracking experiment on the test split of ``scene``.
 
     Args:
         scene: a built-in scene name (``"atc"``, ``"thor"``, ``"sim3"`` .. ``"sim7"``).
-        gain: ``"homotopic"`` (HIG, eqs. 6-8) or ``"metric"`` (MIG, eq. 14).
+        gain: a name of :data:`hig_env.GAINS`: ``"homotopic"`` (HIG, eqs. 6-8),
+            ``"metric"`` (MIG, eq. 14) or ``"hybrid"`` (HIG + lambda MIG; ``"hybrid:0.3"``
+            sets lambda).
         planner: ``"mcts"`` or ``"exact"`` (longest path over the time-ordered nodes).
         episodes: number of test trajectories (a seeded random subset, sorted); None: all.
         seed: experiment seed; episode ``i`` uses ``hig_env._core.episode_seed(seed, i)`` for
@@ -116,13 +172,20 @@ def run_experiment(
         compare: planners also run at every replanning on the same nodes, e.g.
             ``("exact", "mcts", "mcts-paper")``; their returns are in ``replan_compared``.
         ground_truth: compute the ground-truth mixture and the metrics that need it.
-        n_components: Gaussian components per class (default per scene).
+        n_components: Gaussian components per class: ``"auto"`` (default, chosen per class by
+            cross-validation), ``"paper"`` (ATC 3, THÖR 4, sim 1) or a positive integer.
+        reg_covar: relative covariance ridge, ``"auto"`` (default) or a number >= 0.
         dataset_seed: seed of the train/test split and of the model fit.
         detection: simulated and modelled detection, ``"gaussian"`` (default, paper eq. 9) or
             ``"hard_disc"`` (the reference code's simulated sensor; the belief keeps eq. 10).
         sensor_range: sensing radius r in metres (default 4).
         max_replans: stop an episode after this many replannings.
         cache: model cache, as for :func:`fit_model`.
+        max_test_per_class: per-class cap of the test split, as for :func:`hig_env.datasets.load`
+            (None: every test track once).
+        progress: a progress bar (``tqdm``) advanced by the number of episodes done; the
+            episodes then run in chunks (the results are the same: an episode's streams
+            depend only on ``seed`` and its index).
 
     Returns:
         One dict per episode with ``index`` (in the test split), ``success``,
@@ -130,14 +193,19 @@ def run_experiment(
         ``stop``, ``ade``, ``de`` (T,), ``wall_time`` and ``eval_time`` (s),
         ``true_signature`` and ``map_signature`` (tuples; also ``*_str`` as the paper writes
         them), ``truth_map_signature``, ``weight_kld`` (one per measurement),
-        ``variational_divergence``, per-measurement arrays (``measurement_t``,
+        ``variational_divergence``, the calibration metrics ``coverage_map`` and
+        ``coverage_mix`` (share of the ``coverage_pairs`` (measurement, later time) pairs whose
+        true position lies in the nominal 95 % region of the MAP component's and of the
+        mixture's posterior 2-D marginal), ``prior_loglik`` (ln p of the test trajectory under
+        the prior model, nats) and ``prior_loglik_per_point`` (divided by T), per-measurement
+        arrays (``measurement_t``,
         ``measurement_robot``, ``measurement_z`` with NaN for misses, ``detected``,
         ``weights``, ``class_belief``, ``kl_reward``, ``ood``, ``rho``), per-replanning arrays
         (``replan_t``, ``replan_nodes``, ``replan_value``, ``replan_cube_max``,
         ``replan_compared``, ``heatcube_seconds``, ``plan_seconds``) and ``robot_path``, plus
         ``gain``, ``planner``, ``variant`` and ``scene``.
     """
-    gain = _choice("gain", gain, _GAINS)
+    gain = check_gain("gain", gain)
     planner = _choice("planner", planner, _PLANNERS)
     variant = _choice("variant", variant, _VARIANTS)
     for name, v in (("iterations", iterations), ("seed", seed)):
@@ -153,8 +221,10 @@ def run_experiment(
         seed=dataset_seed,
     )
     train = datasets.load(scene, split="train", **common)
-    test = datasets.load(scene, split="test", **common)
-    model = fit_model(train, n_components=n_components, seed=dataset_seed, cache=cache)
+    test = datasets.load(scene, split="test", max_test_per_class=max_test_per_class, **common)
+    model = fit_model(
+        train, n_components=n_components, reg_covar=reg_covar, seed=dataset_seed, cache=cache
+    )
     n = len(test)
     if episodes is None:
         indices = list(range(n))
@@ -167,21 +237,29 @@ def run_experiment(
             )
         rng = np.random.default_rng(seed)
         indices = sorted(int(i) for i in rng.choice(n, size=int(episodes), replace=False))
-    results = _core.run_episodes(
-        model,
-        np.ascontiguousarray(test.trajectories, dtype=np.float64),
-        indices,
-        gain=gain,
-        planner=_planner_name(planner, variant),
-        iterations=int(iterations),
-        threshold=float(threshold),
-        seed=int(seed),
-        compare=compare_names,
-        ground_truth=bool(ground_truth),
-        detection=detection,
-        sensor_range=sensor_range,
-        max_replans=max_replans,
-    )
+    trajectories = np.ascontiguousarray(test.trajectories, dtype=np.float64)
+    # Chunks of about 2 % of the episodes (at least 2, one per core) for the progress bar.
+    step = len(indices) if progress is None else max(2, len(indices) // 50)
+    results = []
+    for start in range(0, len(indices), max(step, 1)):
+        chunk = indices[start : start + step]
+        results += _core.run_episodes(
+            model,
+            trajectories,
+            chunk,
+            gain=gain,
+            planner=_planner_name(planner, variant),
+            iterations=int(iterations),
+            threshold=float(threshold),
+            seed=int(seed),
+            compare=compare_names,
+            ground_truth=bool(ground_truth),
+            detection=detection,
+            sensor_range=sensor_range,
+            max_replans=max_replans,
+        )
+        if progress is not None:
+            progress.update(len(chunk))
     for r in results:
         r["scene"] = scene
         r["gain"] = gain
@@ -192,35 +270,6 @@ def run_experiment(
         r["true_signature_str"] = format_word(list(r["true_signature"]))
         r["map_signature_str"] = format_word(list(r["map_signature"]))
     return results
-
-
-def summarize(results: list[dict[str, Any]]) -> dict[str, float]:
-    """The paper's comparison columns over a list of episode results.
-
-    ``success_pct`` (at least one detection after t = 0), ``median_measurements``,
-    ``mean_ade`` over the successful episodes (the reference evaluation drops failures) and
-    ``mean_ade_all`` over all, ``median_wall_time`` (s), ``class_accuracy_pct`` (final MAP
-    class = true class), ``mean_detections`` and ``episodes``.
-    """
-    n = len(results)
-    if n == 0:
-        raise InvalidArgumentError("summarize needs at least one result")
-    ok = np.array([bool(r["success"]) for r in results])
-    ade = np.array([float(r["ade"]) for r in results])
-    meas = np.array([int(r["n_measurements"]) for r in results])
-    wall = np.array([float(r["wall_time"]) for r in results])
-    right = np.array([tuple(r["map_signature"]) == tuple(r["true_signature"]) for r in results])
-    det = np.array([int(r["n_detections"]) for r in results])
-    return {
-        "episodes": float(n),
-        "success_pct": 100.0 * float(ok.mean()),
-        "median_measurements": float(np.median(meas)),
-        "mean_ade": float(ade[ok].mean()) if ok.any() else float("nan"),
-        "mean_ade_all": float(ade.mean()),
-        "median_wall_time": float(np.median(wall)),
-        "class_accuracy_pct": 100.0 * float(right.mean()),
-        "mean_detections": float(det.mean()),
-    }
 
 
 def planner_ratios(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]:
@@ -254,19 +303,3 @@ def planner_ratios(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]
             "replannings": float(ratio.size),
         }
     return out
-
-
-def format_summary(rows: list[tuple[str, dict[str, float]]]) -> str:
-    """A text table of ``(label, summarize(...))`` rows."""
-    head = (
-        f"{'method':<26} {'episodes':>8} {'success %':>9} {'median meas.':>12} "
-        f"{'mean ADE (m)':>12} {'ADE all (m)':>11} {'class acc. %':>12} {'median wall (s)':>15}"
-    )
-    lines = [head, "-" * len(head)]
-    for label, s in rows:
-        lines.append(
-            f"{label:<26} {int(s['episodes']):>8d} {s['success_pct']:>9.1f} "
-            f"{s['median_measurements']:>12.1f} {s['mean_ade']:>12.2f} {s['mean_ade_all']:>11.2f} "
-            f"{s['class_accuracy_pct']:>12.1f} {s['median_wall_time']:>15.4f}"
-        )
-    return "\n".join(lines)

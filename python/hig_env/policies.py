@@ -15,15 +15,11 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
+from . import _core
 from .errors import InvalidArgumentError
+from .gains import check_gain
 
 __all__ = ["GreedyPolicy", "MCTSPolicy", "Policy", "RandomPolicy", "run_episode"]
-
-
-def _heading(delta: npt.NDArray[np.float64]) -> int:
-    """Discrete move (1..8) whose heading is nearest to ``delta``."""
-    a = np.arctan2(delta[1], delta[0]) % (2 * np.pi)
-    return int(np.round(a / (np.pi / 4))) % 8 + 1
 
 
 class Policy:
@@ -53,9 +49,8 @@ class Policy:
         rx, ry = self.core.robot
         delta = np.zeros(2) if target is None else np.array([target[0] - rx, target[1] - ry])
         if self.discrete:
-            dist = float(np.hypot(*delta))
-            m = 0 if dist < 0.5 * self.speed else _heading(delta)
-            return np.int64(m + 9 * int(sense))
+            m = _core.nearest_heading(float(delta[0]), float(delta[1]), 0.5 * self.speed)
+            return np.int64(_core.encode_action(m, bool(sense)))
         v = delta / self.speed
         n = float(np.hypot(*v))
         if n > 1.0:
@@ -64,12 +59,21 @@ class Policy:
 
 
 class RandomPolicy(Policy):
-    """Uniformly random actions from a private copy of the action space (seeded)."""
+    """Uniformly random actions from a private copy of the action space. With a ``seed``, the
+    space is reseeded at every :meth:`reset` from ``(seed, the env's episode seed)``, so an
+    episode's actions depend on that episode alone (and episodes can run in any order or
+    process); without one it draws from fresh OS entropy."""
 
     def __init__(self, env: gym.Env, seed: int | None = None) -> None:
         super().__init__(env)
         self.space = copy.deepcopy(env.action_space)
+        self.seed = seed
         self.space.seed(seed)
+
+    def reset(self) -> None:
+        if self.seed is not None:
+            ss = np.random.SeedSequence([int(self.seed), int(self.core.episode_seed)])
+            self.space.seed(int(ss.generate_state(1, np.uint64)[0]))
 
     def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
         return self.space.sample()
@@ -110,12 +114,16 @@ class GreedyPolicy(Policy):
 
 
 class MCTSPolicy(Policy):
-    """The paper's planner (SPEC section 6) acting through the env.
+    """The receding-horizon OPTW planner (docs/DESIGN.md section 9) acting through the env.
 
     At the start and after every measurement it asks the core for a plan from the current
     belief (heatcube of ``gain``, nodes above ``threshold`` of its maximum, ``planner`` =
     ``"mcts"`` with ``iterations`` per call or ``"exact"``) and travels straight to the plan's
-    first node, sensing only at that node's time. In continuous mode the velocity points at
+    first node, sensing only at that node's time. ``variant`` selects the MCTS settings:
+    ``"tuned"`` (default; a deterministic search with best-first expansion of the immediate
+    successors and greedy rollouts, not the paper's) or ``"paper"`` (Algorithm 1 as
+    published: random expansion over every reachable node, uniformly random rollouts,
+    best-mean root child); it is ignored by ``"exact"``. In continuous mode the velocity points at
     the node (capped at the robot's speed), so the robot arrives exactly as the planner's
     straight-line travel does; in discrete mode it takes the heading nearest to the node's
     direction (staying when within half a step). When no node is reachable it stays without
@@ -131,13 +139,17 @@ class MCTSPolicy(Policy):
         iterations: int = 5000,
         threshold: float = 0.8,
         seed: int = 0,
+        variant: str = "tuned",
     ) -> None:
         super().__init__(env)
-        if gain not in ("homotopic", "metric"):
-            raise InvalidArgumentError(f"gain must be 'homotopic' or 'metric', got {gain!r}")
+        gain = check_gain("gain", gain)
         if planner not in ("mcts", "exact"):
             raise InvalidArgumentError(f"planner must be 'mcts' or 'exact', got {planner!r}")
-        self.gain, self.planner = gain, planner
+        if variant not in ("tuned", "paper"):
+            raise InvalidArgumentError(f"variant must be 'tuned' or 'paper', got {variant!r}")
+        self.gain, self.planner, self.variant = gain, planner, variant
+        #: The core's planner name: ``"exact"``, ``"mcts"`` (tuned) or ``"mcts-paper"``.
+        self.planner_name = "mcts-paper" if planner == "mcts" and variant == "paper" else planner
         self.iterations, self.threshold, self.seed = int(iterations), float(threshold), int(seed)
         self.target: tuple[float, float, int, float] | None = None
         self._replan = True
@@ -152,7 +164,7 @@ class MCTSPolicy(Policy):
         t = self.core.t
         if self._replan or (self.target is not None and self.target[2] <= t):
             self.target = self.core.plan(
-                self.gain, self.planner, self.iterations, self.seed, self.threshold
+                self.gain, self.planner_name, self.iterations, self.seed, self.threshold
             )
             self._replan = False
             if self.target is not None:

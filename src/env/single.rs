@@ -8,7 +8,7 @@
 //!   measure if the action senses, update the belief and pay the reward; terminated at
 //!   t = T - 1.
 //!
-//! Rewards (SPEC section 5, "Realized rewards"), minus `measurement_cost` per sensing action:
+//! Rewards (docs/DESIGN.md section 10.2), minus `measurement_cost` per sensing action:
 //!
 //! * homotopic: `KL(b_new || b_old) = sum_h b_new(h) ln(b_new(h) / max(b_old(h), 1e-12))`
 //!   of the class belief (the realised counterpart of eqs. 6-8; the floor keeps the reward
@@ -24,11 +24,13 @@ use std::sync::{Arc, OnceLock};
 use nalgebra::Vector2;
 
 use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, Decoded, Workspace};
-use super::gain::{gain_slice_into, letter_kls_into};
 use super::obs::{self, Normaliser, ObsInput, ObsLayout};
-use super::rng::{simulate_measurement, trajectory_index};
-use super::{ActionMode, EnvConfig, EnvError, Posterior, RewardMode};
+use super::rng::trajectory_index;
+use super::{ActionMode, EnvConfig, EnvError, Posterior};
+use crate::belief::{simulate_measurement, Measurement};
 use crate::data::Dataset;
+use crate::gain::homotopic::letter_kls;
+use crate::gain::kind::gain_slice_into;
 use crate::gain::metric::gaussian_mi;
 use crate::gain::GainKind;
 use crate::scene::{Point, Scene};
@@ -36,7 +38,7 @@ use crate::scene::{Point, Scene};
 /// Floor of the old class probability inside the homotopic reward's logarithm.
 const KL_FLOOR: f64 = 1e-12;
 
-/// Heap bytes a belief may keep across a reset (SPEC section 9's memory per env). Its buffers
+/// Heap bytes a belief may keep across a reset (the memory-per-env target of docs/BENCHMARKS.md). Its buffers
 /// (factors of `2k x 2k` per component after `k` detections) are reused below this size, so
 /// steady-state episodes allocate nothing, and given back above it, so one detection-heavy
 /// episode does not pin its memory for the rest of the run.
@@ -66,7 +68,6 @@ pub struct EnvShared<B: Posterior> {
     /// Class words as the paper prints them, in class order.
     pub class_names: Vec<String>,
     ground_truth: Vec<OnceLock<Vec<f64>>>,
-    ground_truth_prepared: OnceLock<B::GroundTruth>,
 }
 
 impl<B: Posterior> EnvShared<B> {
@@ -110,7 +111,6 @@ impl<B: Posterior> EnvShared<B> {
         let ground_truth = (0..data.len()).map(|_| OnceLock::new()).collect();
         Ok(EnvShared {
             ground_truth,
-            ground_truth_prepared: OnceLock::new(),
             config,
             scene,
             prior,
@@ -132,17 +132,12 @@ impl<B: Posterior> EnvShared<B> {
     /// Component weights of the ground-truth mixture of trajectory `i` (computed once, then
     /// cached; see [`Posterior::ground_truth_weights`]).
     pub fn ground_truth_weights(&self, i: usize) -> &[f64] {
-        self.ground_truth[i].get_or_init(|| {
-            let prepared = self
-                .ground_truth_prepared
-                .get_or_init(|| self.prior.ground_truth_prepare());
-            self.prior.ground_truth_weights(prepared, &self.data.trajectories[i])
-        })
+        self.ground_truth[i].get_or_init(|| self.prior.ground_truth_weights(&self.data.trajectories[i]))
     }
 
     /// Compute the ground-truth weights of every trajectory now (in parallel), so that no
-    /// episode end pays for its trajectory's first evaluation (39 triangular solves of size
-    /// 2T on ATC, about 0.5 ms).
+    /// episode end pays for its trajectory's first evaluation (T belief updates, about 5 ms
+    /// on ATC).
     pub fn prepare_ground_truth(&self) {
         use rayon::prelude::*;
         (0..self.data.len()).into_par_iter().for_each(|i| {
@@ -150,24 +145,10 @@ impl<B: Posterior> EnvShared<B> {
         });
     }
 
-    /// The gain kind that matches the reward mode.
+    /// The gain kind that matches the reward mode (the reward is its realised counterpart).
     pub fn gain_kind(&self) -> GainKind {
-        match self.config.reward_mode {
-            RewardMode::Homotopic => GainKind::Homotopic,
-            RewardMode::Metric => GainKind::Metric,
-        }
+        self.config.reward_mode
     }
-}
-
-/// One measurement of an episode.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Measurement {
-    /// Time index.
-    pub t: usize,
-    /// Robot position when measuring.
-    pub robot: Point,
-    /// The detection, or `None` for a miss.
-    pub z: Option<Point>,
 }
 
 /// What one step returned.
@@ -181,7 +162,7 @@ pub struct StepOutcome {
     pub sensed: bool,
 }
 
-/// Evaluation metrics of a finished (or running) episode (paper section VI, SPEC section 8).
+/// Evaluation metrics of a finished (or running) episode (paper section VI, docs/DESIGN.md section 12).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EpisodeMetrics {
     /// Mean over t of `DE(t) = |y_t - mu_{c*,t}|`, `c*` the highest-weight component now.
@@ -196,7 +177,15 @@ pub struct EpisodeMetrics {
     pub n_detections: usize,
 }
 
-/// Evaluation metrics (SPEC section 8) of an episode over trajectory `trajectory` of the split,
+/// `DE(t) = |y_t - mu_{c*, t}|` for t = 0 .. T-1 over trajectory `trajectory` of the split, `c*`
+/// the highest-weight component of `belief` (the ADE is their mean).
+pub fn episode_displacement_errors<B: Posterior>(shared: &EnvShared<B>, belief: &B, trajectory: usize) -> Vec<f64> {
+    let truth = &shared.data.trajectories[trajectory];
+    let best = crate::eval::argmax(belief.weights()).unwrap_or(0);
+    crate::eval::displacement_errors(belief, best, truth)
+}
+
+/// Evaluation metrics (docs/DESIGN.md section 12) of an episode over trajectory `trajectory` of the split,
 /// with `belief` the current posterior and `measurements` the measurements taken.
 pub fn episode_metrics<B: Posterior>(
     shared: &EnvShared<B>,
@@ -204,10 +193,8 @@ pub fn episode_metrics<B: Posterior>(
     trajectory: usize,
     measurements: &[Measurement],
 ) -> EpisodeMetrics {
-    let truth = &shared.data.trajectories[trajectory];
     let weights = belief.weights();
-    let best = crate::eval::argmax(weights).unwrap_or(0);
-    let de = crate::eval::displacement_errors(belief, best, truth);
+    let de = episode_displacement_errors(shared, belief, trajectory);
     let gt = shared.ground_truth_weights(trajectory);
     EpisodeMetrics {
         ade: crate::eval::mean(&de),
@@ -409,7 +396,8 @@ impl<B: Posterior> TrackingEnv<B> {
             z,
         });
         let (t, robot) = (ep.t, ep.robot);
-        let metric = sh.config.reward_mode == RewardMode::Metric;
+        let kind = sh.gain_kind();
+        let (metric, homotopic) = (kind.uses_metric(), kind.uses_letters());
         let mut old_total = 0.0;
         if metric {
             self.belief.prepare(t, true);
@@ -421,16 +409,24 @@ impl<B: Posterior> TrackingEnv<B> {
                     *i += gaussian_mi(&p, r);
                 }
             }
-        } else {
+        }
+        let mut open = true;
+        if homotopic {
             self.old_class.copy_from_slice(self.belief.homotopic_belief());
+            self.refresh_kls();
+            open = crate::gain::kind::class_open(&self.kls);
         }
         self.belief
             .update(robot, t, z)
             .map_err(|reason| EnvError::Belief { t, reason })?;
-        let reward = if metric {
+        let growth = if metric {
             let new_total: f64 = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
             new_total - old_total
         } else {
+            0.0
+        };
+        // The realised gain has the kind's coefficients: `alpha = KL`, `beta` the metric weight.
+        let (kl, beta) = kind.coefficients(1.0, open, || {
             self.belief
                 .homotopic_belief()
                 .iter()
@@ -439,34 +435,44 @@ impl<B: Posterior> TrackingEnv<B> {
                 .map(|(&p, &q)| p * (p / q.max(KL_FLOOR)).ln())
                 .sum::<f64>()
                 .max(0.0)
-        };
+        });
+        let reward = if metric { kl + beta * growth } else { kl };
         Ok(reward)
     }
 
+    /// Bring the letter informations `kls` up to date with the belief (recomputed only when
+    /// the homotopic belief or `rho` changed).
+    fn refresh_kls(&mut self) {
+        let (hom, rho) = (self.belief.homotopic_belief(), self.belief.rho().letters());
+        if self.kls_of.0 != hom || self.kls_of.1 != rho || self.kls_of.0.is_empty() {
+            let sh = &self.shared;
+            letter_kls(
+                sh.prior.classes(),
+                hom,
+                self.belief.rho(),
+                sh.scene.n_obstacles(),
+                &mut self.kls,
+            );
+            self.kls_of.0.clear();
+            self.kls_of.0.extend_from_slice(hom);
+            self.kls_of.1.clear();
+            self.kls_of.1.extend_from_slice(rho);
+        }
+    }
+
     fn write_obs(&mut self, out: &mut [f32]) {
+        let Some(t) = self.ep.as_ref().map(|e| e.t) else { return };
+        self.belief.prepare(t, false);
+        let map = self.shared.config.gain_map && t + 1 < self.shared.t_len();
+        if map && self.shared.gain_kind().uses_letters() {
+            self.refresh_kls();
+        }
         let sh = &self.shared;
         let Some(ep) = self.ep.as_ref() else { return };
-        self.belief.prepare(ep.t, false);
         if sh.config.gain_map {
             let t_next = ep.t + 1;
-            if t_next < sh.t_len() {
+            if map {
                 let kind = sh.gain_kind();
-                if kind == GainKind::Homotopic {
-                    let (hom, rho) = (self.belief.homotopic_belief(), self.belief.rho().letters());
-                    if self.kls_of.0 != hom || self.kls_of.1 != rho || self.kls_of.0.is_empty() {
-                        letter_kls_into(
-                            sh.prior.classes(),
-                            hom,
-                            self.belief.rho(),
-                            sh.scene.n_obstacles(),
-                            &mut self.kls,
-                        );
-                        self.kls_of.0.clear();
-                        self.kls_of.0.extend_from_slice(hom);
-                        self.kls_of.1.clear();
-                        self.kls_of.1.extend_from_slice(rho);
-                    }
-                }
                 gain_slice_into(
                     &self.belief,
                     &sh.scene.rays,
@@ -580,7 +586,7 @@ impl<B: Posterior> TrackingEnv<B> {
         Ok(())
     }
 
-    /// Evaluation metrics of the episode so far (SPEC section 8).
+    /// Evaluation metrics of the episode so far (docs/DESIGN.md section 12).
     pub fn metrics(&self) -> Result<EpisodeMetrics, EnvError> {
         let ep = self.episode()?;
         Ok(episode_metrics(
@@ -589,6 +595,12 @@ impl<B: Posterior> TrackingEnv<B> {
             ep.trajectory,
             &ep.measurements,
         ))
+    }
+
+    /// `DE(t)` of the episode so far for every t (see [`episode_displacement_errors`]).
+    pub fn displacement_errors(&self) -> Result<Vec<f64>, EnvError> {
+        let ep = self.episode()?;
+        Ok(episode_displacement_errors(&self.shared, &self.belief, ep.trajectory))
     }
 
     /// Heap bytes held by this env beyond the shared state.
@@ -610,9 +622,9 @@ impl<B: Posterior> TrackingEnv<B> {
 #[cfg(test)]
 mod tests {
     use super::super::testing::{shared, StubBelief};
+    use super::super::RewardMode;
     use super::*;
     use crate::gain::heatcube;
-    use crate::gain::homotopic::letter_kls;
     use crate::gain::MixtureView;
 
     fn in_bounds(layout: &ObsLayout, o: &[f32]) {
@@ -814,8 +826,51 @@ mod tests {
     }
 
     #[test]
+    fn hybrid_reward_is_homotopic_plus_weighted_metric() {
+        let lambda = 0.7;
+        let hybrid = RewardMode::Hybrid(crate::gain::MetricWeight::new(lambda).unwrap());
+        let rewards = |mode: RewardMode| {
+            let cfg = EnvConfig {
+                reward_mode: mode,
+                ..EnvConfig::default()
+            };
+            let mut env = TrackingEnv::new(shared(cfg, 20, 1));
+            let mut o = vec![0.0; env.obs_len()];
+            env.reset(5, Some(1), &mut o).unwrap();
+            (0..19)
+                .map(|step| {
+                    env.step(if step % 2 == 0 { 9 + 1 } else { 1 }, &[], &mut o)
+                        .unwrap()
+                        .reward
+                })
+                .collect::<Vec<f64>>()
+        };
+        let (h, m, y) = (
+            rewards(RewardMode::Homotopic),
+            rewards(RewardMode::Metric),
+            rewards(hybrid),
+        );
+        assert!(h.iter().any(|&r| r > 0.0) && m.iter().any(|&r| r > 0.0));
+        for ((h, m), y) in h.iter().zip(&m).zip(&y) {
+            assert!(
+                (y - (h + lambda * m)).abs() <= 1e-12 * (1.0 + y.abs()),
+                "{y} vs {h} + {lambda} {m}"
+            );
+        }
+        // Weight 0 is the homotopic reward exactly.
+        assert_eq!(
+            rewards(RewardMode::Hybrid(crate::gain::MetricWeight::new(0.0).unwrap())),
+            h
+        );
+    }
+
+    #[test]
     fn gain_map_is_the_planner_heatcube_slice() {
-        for mode in [RewardMode::Homotopic, RewardMode::Metric] {
+        for mode in [
+            RewardMode::Homotopic,
+            RewardMode::Metric,
+            RewardMode::Hybrid(crate::gain::MetricWeight::DEFAULT),
+        ] {
             let cfg = EnvConfig {
                 reward_mode: mode,
                 ..EnvConfig::default()
@@ -828,7 +883,14 @@ mod tests {
                 env.step(10, &[], &mut o).unwrap();
             }
             let b = env.belief();
-            let kls = letter_kls(b.classes(), b.homotopic_belief(), b.rho(), sh.scene.n_obstacles());
+            let mut kls = Vec::new();
+            letter_kls(
+                b.classes(),
+                b.homotopic_belief(),
+                b.rho(),
+                sh.scene.n_obstacles(),
+                &mut kls,
+            );
             let t = env.t();
             let cube = heatcube::build(b, &sh.scene, &sh.config.sensor, sh.gain_kind(), &kls, t + 1..t + 2);
             let want = cube.grid_slice(t + 1, sh.scene.grid.len());

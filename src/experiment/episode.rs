@@ -18,8 +18,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::belief::{Belief, HomotopicModel, SensorParams};
-use crate::env::simulate_measurement;
+use crate::belief::{ground_truth_belief, simulate_measurement, Belief, HomotopicModel, Measurement, SensorParams};
 use crate::eval;
 use crate::gain::homotopic::kl_divergence;
 use crate::gain::{heatcube, GainKind};
@@ -27,18 +26,13 @@ use crate::planner::{travel, Motion, Node, Plan, Planner, PlannerError, RobotSta
 use crate::rng::{step_rng, Stream};
 use crate::{Point, Word};
 
-use super::truth::ground_truth_belief;
 use super::{ExperimentConfig, ExperimentError};
 
 /// One sensing action and the belief after it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MeasurementRecord {
-    /// Time step.
-    pub t: usize,
-    /// Robot position.
-    pub robot: Point,
-    /// The detection, or `None` for a miss.
-    pub z: Option<Point>,
+    /// The sensing action.
+    pub measurement: Measurement,
     /// Posterior class probabilities `sum_{c in h} w_c` after the update.
     pub class_belief: Vec<f64>,
     /// Posterior component weights after the update.
@@ -51,13 +45,6 @@ pub struct MeasurementRecord {
     /// `p(h | rho)` (0 when `rho` did not change; infinite if the new belief has mass where the
     /// old had none).
     pub kl_reward: f64,
-}
-
-impl MeasurementRecord {
-    /// True for a detection.
-    pub fn detected(&self) -> bool {
-        self.z.is_some()
-    }
 }
 
 /// One replanning.
@@ -110,7 +97,7 @@ impl StopReason {
     }
 }
 
-/// The outcome and metrics of one episode (paper section VI, SPEC section 8).
+/// The outcome and metrics of one episode (paper section VI, docs/DESIGN.md section 12).
 #[derive(Debug, Clone, PartialEq)]
 pub struct EpisodeResult {
     /// The episode seed.
@@ -149,6 +136,12 @@ pub struct EpisodeResult {
     /// Hershey-Olsen variational divergence (eq. 16) of the ground truth from the final
     /// posterior, per-time marginals averaged over `t` (NaN without ground truth).
     pub variational_divergence: f64,
+    /// Coverage of the nominal 95 % posterior-predictive regions after each measurement
+    /// ([`super::calibration`]; no pairs without [`ExperimentConfig::calibration`]).
+    pub coverage: super::Coverage,
+    /// Prior predictive log-likelihood of the test trajectory, nats (NaN without
+    /// [`ExperimentConfig::calibration`]); per 2-D point it is this divided by `T`.
+    pub prior_loglik: f64,
     /// Seconds of the episode (measurements, belief updates, heatcubes, planning, travel; the
     /// planners of [`ExperimentConfig::compare`] excluded).
     pub wall_time: f64,
@@ -214,7 +207,9 @@ pub fn run_episode(
 ) -> Result<EpisodeResult, ExperimentError> {
     cfg.validate()?;
     let model = prepare_model(model, cfg.sensor)?;
-    run_prepared(&model, truth, cfg, cfg.seed, 0)
+    check_truth(&model, truth, 0)?;
+    let ll = super::batch::prior_logliks(&model, &[truth.to_vec()], &[0], cfg)?[0];
+    run_prepared(&model, truth, cfg, cfg.seed, 0, ll)
 }
 
 fn measure(
@@ -236,9 +231,7 @@ fn measure(
         0.0
     };
     Ok(MeasurementRecord {
-        t,
-        robot,
-        z,
+        measurement: Measurement { t, robot, z },
         class_belief: belief.class_belief(),
         weights: belief.weights().to_vec(),
         rho: info.rho,
@@ -287,7 +280,7 @@ pub fn replan(
     }
     let t0 = Instant::now();
     let cube = heatcube::for_belief(belief, gain, robot.t);
-    let nodes = cube.nodes(threshold)?;
+    let nodes = crate::planner::nodes_of(&cube, threshold)?;
     let heatcube_seconds = t0.elapsed().as_secs_f64();
     if nodes.is_empty() {
         return Ok(Replanning {
@@ -436,6 +429,7 @@ pub(crate) fn run_prepared(
     cfg: &ExperimentConfig,
     seed: u64,
     index: usize,
+    prior_loglik: f64,
 ) -> Result<EpisodeResult, ExperimentError> {
     check_truth(model, truth, index)?;
     let clock = Instant::now();
@@ -469,6 +463,7 @@ pub(crate) fn run_prepared(
         })?;
     let (weight_kld, variational_divergence, truth_map_signature) = if cfg.ground_truth {
         let gt = ground_truth_belief(model, truth).map_err(|source| ExperimentError::Belief { t: 0, source })?;
+        gt.prepare_marginals();
         let kld = measurements
             .iter()
             .map(|m| eval::weight_kld(gt.weights(), &m.weights))
@@ -479,8 +474,15 @@ pub(crate) fn run_prepared(
     } else {
         (Vec::new(), f64::NAN, None)
     };
-    let n_detections = measurements.iter().filter(|m| m.detected()).count();
-    let success = measurements.iter().skip(1).any(|m| m.detected());
+    let coverage = if cfg.calibration {
+        let sensed: Vec<Measurement> = measurements.iter().map(|m| m.measurement).collect();
+        super::calibration::coverage(model, truth, &sensed, seed)
+            .map_err(|(t, source)| ExperimentError::Belief { t, source })?
+    } else {
+        super::Coverage::default()
+    };
+    let n_detections = measurements.iter().filter(|m| m.measurement.detected()).count();
+    let success = measurements.iter().skip(1).any(|m| m.measurement.detected());
     Ok(EpisodeResult {
         seed,
         success,
@@ -499,6 +501,8 @@ pub(crate) fn run_prepared(
         truth_map_signature,
         weight_kld,
         variational_divergence,
+        coverage,
+        prior_loglik,
         wall_time,
         eval_time: clock.elapsed().as_secs_f64(),
     })

@@ -119,6 +119,14 @@ fn to_dict<'py>(py: Python<'py>, ds: &Dataset, scene: &Scene) -> PyResult<Bound<
     Ok(d)
 }
 
+/// The cache folder (`$HIG_ENV_CACHE_DIR`, else the user cache directory), or None.
+#[pyfunction]
+pub fn cache_dir() -> PyResult<Option<String>> {
+    crate::cache::default_dir()
+        .map(|d| d.map(|p| p.display().to_string()))
+        .map_err(to_py_err)
+}
+
 /// Build (or read from the cache) the train and test datasets of a scene.
 ///
 /// `cache`: None for the default cache directory, "" for no cache, else a directory.

@@ -2,6 +2,7 @@
 //!
 //! One file per Python-visible area; this file only declares the `hig_env._core` module.
 
+mod action;
 mod belief;
 mod convert;
 mod data;
@@ -11,6 +12,7 @@ mod experiment;
 mod gain;
 mod planner;
 mod scene;
+mod summary;
 mod synthetic;
 
 use pyo3::prelude::*;
@@ -19,6 +21,8 @@ use pyo3::prelude::*;
 #[pymodule]
 mod _core {
     #[pymodule_export]
+    use super::action::{action_table, encode_action, nearest_heading};
+    #[pymodule_export]
     use super::scene::{format_word, parse_word, PyScene};
     #[pymodule_export]
     use super::synthetic::{generate_synthetic, synthetic_cache_path, synthetic_cache_status, synthetic_config};
@@ -26,13 +30,15 @@ mod _core {
     #[pymodule_export]
     use super::belief::{fit_gaussian_mixture, PyBelief, PyHomotopicModel};
     #[pymodule_export]
-    use super::data::{load_dataset, load_implicit_crowds};
+    use super::data::{cache_dir, load_dataset, load_implicit_crowds};
     #[pymodule_export]
-    use super::experiment::{episode_seed, run_episodes};
+    use super::experiment::{episode_seed, in_predictive_region, run_episodes};
     #[pymodule_export]
     use super::gain::crossing_probabilities;
     #[pymodule_export]
     use super::planner::{heatcube_nodes, plan_heatcube};
+    #[pymodule_export]
+    use super::summary::{format_summary, summarize, summary_columns};
 
     #[pymodule_export]
     use super::errors::force_internal_error;
@@ -45,6 +51,10 @@ mod _core {
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        m.add("GAINS", crate::gain::GainKind::NAMES.to_vec())?;
+        m.add("HYBRID_WEIGHT", crate::gain::MetricWeight::DEFAULT.get())?;
+        m.add("N_ACTIONS", crate::env::action::N_DISCRETE)?;
+        m.add("N_MOVES", crate::env::action::N_MOVES)?;
         Ok(())
     }
 }

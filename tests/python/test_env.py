@@ -65,9 +65,13 @@ def test_ids_are_registered():
     assert len(hig_env.ENV_IDS) == 7
     for env_id in hig_env.ENV_IDS:
         spec = gym.spec(env_id)
-        assert spec.entry_point == "hig_env.envs.tracking:HomotopicTrackingEnv"
+        assert spec.entry_point == "hig_env.envs.wrappers:make_tracking_env"
         assert spec.vector_entry_point == "hig_env.envs.vector:HomotopicTrackingVectorEnv"
-        assert spec.max_episode_steps == 100
+        # The step limit is EpisodeEnd's, which follows t_len (no TimeLimit is registered).
+        assert spec.max_episode_steps is None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        assert gym.make("HomotopicTracking-Sim3-v0", t_len=150).spec.max_episode_steps == 150
 
 
 @pytest.mark.parametrize("include_empty", [False, True])
@@ -393,7 +397,7 @@ def test_homotopic_reward_is_the_kl_of_the_homotopic_belief():
     assert total > 0
 
 
-@pytest.mark.parametrize("reward_mode", ["homotopic", "metric"])
+@pytest.mark.parametrize("reward_mode", ["homotopic", "metric", "hybrid", "gated"])
 def test_measurement_cost_and_silent_steps(reward_mode):
     a = make("HomotopicTracking-ATC-v0", reward_mode=reward_mode).unwrapped
     b = make("HomotopicTracking-ATC-v0", reward_mode=reward_mode, measurement_cost=0.3).unwrapped
@@ -407,6 +411,32 @@ def test_measurement_cost_and_silent_steps(reward_mode):
             assert ra - rb == pytest.approx(0.3, abs=1e-12)
         else:
             assert ra == 0.0 and rb == 0.0
+
+
+def test_weighted_reward_modes_combine_the_homotopic_and_metric_rewards():
+    lam = 0.4
+    envs = {
+        m: make("HomotopicTracking-ATC-v0", reward_mode=m).unwrapped
+        for m in ("homotopic", "metric", f"hybrid:{lam}", f"gated:{lam}")
+    }
+    assert envs[f"hybrid:{lam}"].model.reward_mode == f"hybrid:{lam}"
+    seen_h = seen_m = False
+    for seed in range(8):
+        for e in envs.values():
+            e.reset(seed=seed)
+        rewards = {m: [] for m in envs}
+        for k in range(T - 1):
+            act = 9 + k % 9
+            for m, e in envs.items():
+                rewards[m].append(e.step(act)[1])
+        h, mg = np.array(rewards["homotopic"]), np.array(rewards["metric"])
+        seen_h, seen_m = seen_h or h.max() > 0, seen_m or mg.max() > 0
+        y = np.array(rewards[f"hybrid:{lam}"])
+        np.testing.assert_allclose(y, h + lam * mg, rtol=1e-12, atol=1e-12)
+        # gated: the same while the class is open; the homotopic reward alone once settled.
+        g = np.array(rewards[f"gated:{lam}"])
+        assert np.all((np.abs(g - (h + lam * mg)) <= 1e-12) | (np.abs(g - h) <= 1e-12))
+    assert seen_m  # (the homotopic part is checked by the core tests, where it is > 0)
 
 
 def test_measurements_depend_only_on_seed_and_time():
@@ -521,3 +551,27 @@ def test_sb3_algorithms_learn_on_the_env_and_the_batch():
         assert masks.shape[1] == 18 and masks.dtype == np.bool_
     cont = make("HomotopicTracking-ATC-v0", action_mode="continuous")
     SAC("MultiInputPolicy", cont, learning_starts=8, buffer_size=64, batch_size=8).learn(16)
+
+
+def test_weight_kld_is_against_the_experiments_ground_truth():
+    """``info["weight_kld"]`` is eq. 15 against the model conditioned on a detection z_t = y_t
+    at every t (the experiment's ground truth), recomputed here with a Python-driven Belief."""
+    env = make("HomotopicTracking-Sim3-v0")
+    s = env.unwrapped.settings
+    path = _build.model_path(s, _build.load_split(s, "train"))
+    model = hig_env.HomotopicModel.load(str(path))
+    rng = np.random.default_rng(3)
+    for seed in range(3):
+        env.reset(seed=seed)
+        done, info = False, {}
+        while not done:
+            _, _, term, trunc, info = env.step(int(rng.integers(env.action_space.n)))
+            done = term or trunc
+        core = env.unwrapped.core
+        truth = hig_env.Belief(model)
+        for t, y in enumerate(np.asarray(core.trajectory())):
+            truth.update((float(y[0]), float(y[1])), t, (float(y[0]), float(y[1])))
+        p = np.asarray(truth.weights)
+        q = np.asarray(core.weights())
+        want = float(np.sum(p * (np.log(p + 1e-20) - np.log(q + 1e-20))))
+        assert info["weight_kld"] == pytest.approx(want, rel=1e-9, abs=1e-12)

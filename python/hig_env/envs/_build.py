@@ -13,8 +13,12 @@ from gymnasium import spaces
 
 from .. import _core, datasets
 from ..errors import InvalidArgumentError, SyntheticDataWarning
+from ..gains import check_gain
 
 _SCENES = ("atc", "thor", "sim3", "sim4", "sim5", "sim6", "sim7")
+#: Observation layouts: a Dict of Boxes, or one flat Box (the Dict's fields concatenated in
+#: its sorted key order, i.e. ``gymnasium.spaces.flatten`` of the Dict observation).
+OBS_MODES = ("dict", "flat")
 _MEMO: OrderedDict[tuple[Any, ...], tuple[_core.EnvModel, str]] = OrderedDict()
 _MEMO_SIZE = 8
 
@@ -34,6 +38,9 @@ class EnvSettings:
     t_len: int
     gain_map: bool
     cache: bool
+    obs_mode: str = "dict"
+    n_components: int | str = "auto"
+    reg_covar: float | str = "auto"
 
     @classmethod
     def from_kwargs(
@@ -50,6 +57,9 @@ class EnvSettings:
         t_len: Any,
         gain_map: Any,
         cache: Any = True,
+        obs_mode: Any = "dict",
+        n_components: Any = "auto",
+        reg_covar: Any = "auto",
     ) -> EnvSettings:
         """Validated settings from an env constructor's arguments (their defaults are the
         constructors'). A bad value raises :class:`InvalidArgumentError` naming the argument."""
@@ -69,6 +79,9 @@ class EnvSettings:
                 raise InvalidArgumentError(f"{name} must be an integer >= {lo}, got {v!r}")
             return int(v)
 
+        from ..experiment import check_model_choice
+
+        n_components, reg_covar = check_model_choice(n_components, reg_covar)
         cost = measurement_cost
         if isinstance(cost, (bool, np.bool_)) or not isinstance(cost, (int, float, np.floating)):
             raise InvalidArgumentError(f"measurement_cost must be a number, got {cost!r}")
@@ -77,7 +90,7 @@ class EnvSettings:
         return cls(
             scene=choice("scene", scene.lower() if isinstance(scene, str) else scene, _SCENES),
             include_empty=flag("include_empty", include_empty),
-            reward_mode=choice("reward_mode", reward_mode, ("homotopic", "metric")),
+            reward_mode=check_gain("reward_mode", reward_mode),
             measurement_cost=float(cost),
             action_mode=choice("action_mode", action_mode, ("discrete", "continuous")),
             data_dir=None if data_dir is None else os.fspath(data_dir),
@@ -86,6 +99,9 @@ class EnvSettings:
             t_len=integer("t_len", t_len, 3),
             gain_map=flag("gain_map", gain_map),
             cache=flag("cache", cache),
+            obs_mode=choice("obs_mode", obs_mode, OBS_MODES),
+            n_components=n_components,
+            reg_covar=reg_covar,
         )
 
 
@@ -116,7 +132,15 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
     is fast. Warns once per build when the data is synthetic.
     """
     s = settings
-    key_kw = (s.scene, s.include_empty, s.data_dir, s.seed_dataset, s.t_len)
+    key_kw = (
+        s.scene,
+        s.include_empty,
+        s.data_dir,
+        s.seed_dataset,
+        s.t_len,
+        s.n_components,
+        s.reg_covar,
+    )
     memo_key = (*key_kw, s.split, s.reward_mode, s.measurement_cost, s.action_mode, s.gain_map)
     hit = _MEMO.get(memo_key)
     if hit is None:
@@ -135,6 +159,8 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
             measurement_cost=s.measurement_cost,
             action_mode=s.action_mode,
             gain_map=s.gain_map,
+            n_components=s.n_components,
+            reg_covar=s.reg_covar,
         )
         hit = (model, train.source)
         _MEMO[memo_key] = hit
@@ -152,20 +178,27 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
     return hit
 
 
-def observation_space(model: _core.EnvModel) -> spaces.Dict:
-    """The Dict observation space, one float32 Box per field, bounds from the core."""
+def observation_space(model: _core.EnvModel, obs_mode: str = "dict") -> spaces.Space[Any]:
+    """The observation space, bounds from the core: a Dict of one float32 Box per field
+    (``obs_mode="dict"``), or the flat float32 Box of the core's observation buffer
+    (``"flat"``), whose layout is the Dict's fields in sorted key order."""
+    fields = model.obs_fields()
+    if obs_mode == "flat":
+        low = np.concatenate([np.asarray(lo, dtype=np.float32) for _, _, _, lo, _ in fields])
+        high = np.concatenate([np.asarray(hi, dtype=np.float32) for _, _, _, _, hi in fields])
+        return spaces.Box(low=low, high=high, dtype=np.float32)
     return spaces.Dict(
         {
             name: spaces.Box(low=low, high=high, shape=(n,), dtype=np.float32)
-            for name, _, n, low, high in model.obs_fields()
+            for name, _, n, low, high in fields
         }
     )
 
 
 def action_space(model: _core.EnvModel) -> spaces.Space[Any]:
-    """Discrete(18) or Box(-1, 1, (3,), float32)."""
+    """``Discrete(N_ACTIONS)`` (the core's action table) or Box(-1, 1, (3,), float32)."""
     if model.action_mode == "discrete":
-        return spaces.Discrete(18)
+        return spaces.Discrete(_core.N_ACTIONS)
     return spaces.Box(low=-1.0, high=1.0, shape=(3,), dtype=np.float32)
 
 
