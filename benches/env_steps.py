@@ -18,7 +18,7 @@ actions, gain map on, resets counted):
 
 The ground-truth mixtures of the evaluation metrics are computed for every trajectory first
 (``EnvModel.prepare_ground_truth``), so the rates are those of a long run, where each
-trajectory's one-off 0.5 ms has been paid.
+trajectory's one-off ground truth (T belief updates, tens of ms on ATC) has been paid.
 
 The Python overhead per step is the difference of the inverse rates. The machine's load
 average and a measurement of how much parallel CPU is free right now (two busy processes
