@@ -136,7 +136,7 @@ fn model_file_errors_name_the_file_and_what_is_wrong() {
     let e = file::from_bytes(&v, p).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "model file dir/m.model has format version 9; this build reads version 1"
+        "model file dir/m.model has format version 9; this build reads version 2"
     );
     let e = file::from_bytes(&bytes[..bytes.len() - 5], p).unwrap_err();
     assert!(
@@ -346,7 +346,7 @@ fn env_errors_name_the_action_or_field() {
     }
     for (text, field) in [("kl", "reward_mode"), ("box", "action_mode")] {
         let m = if field == "reward_mode" {
-            msg(text.parse::<hig_env::env::RewardMode>())
+            msg(hig_env::env::parse_reward_mode(text))
         } else {
             msg(text.parse::<hig_env::env::ActionMode>())
         };

@@ -37,12 +37,22 @@ def summarize(episodes: Sequence[Mapping[str, Any]]) -> dict[str, float]:
 
     Each episode needs ``success``, ``n_measurements``, ``n_detections``, ``ade``,
     ``wall_time``, ``true_signature`` and ``map_signature``; ``weight_kld`` (a scalar or the
-    per-measurement array, whose last value counts) and ``ret`` are used when present.
+    per-measurement array, whose last value counts), ``ret`` and the calibration fields
+    (``coverage_pairs``, ``coverage_map_inside``, ``coverage_mix_inside``,
+    ``prior_loglik_per_point``) are used when present.
     """
     if not episodes:
         raise InvalidArgumentError("summarize needs at least one episode")
     kld = [_final(e["weight_kld"]) if "weight_kld" in e else float("nan") for e in episodes]
     ret = [float(e["ret"]) if "ret" in e else float("nan") for e in episodes]
+    calib: dict[str, Any] = {}
+    if all("coverage_pairs" in e for e in episodes):
+        calib = dict(
+            coverage_pairs=[int(e["coverage_pairs"]) for e in episodes],
+            coverage_map_inside=[int(e["coverage_map_inside"]) for e in episodes],
+            coverage_mix_inside=[int(e["coverage_mix_inside"]) for e in episodes],
+            pred_loglik=[float(e.get("prior_loglik_per_point", np.nan)) for e in episodes],
+        )
     return dict(
         _core.summarize(
             success=[bool(e["success"]) for e in episodes],
@@ -55,6 +65,7 @@ def summarize(episodes: Sequence[Mapping[str, Any]]) -> dict[str, float]:
             ],
             weight_kld=kld,
             ret=ret,
+            **calib,
         )
     )
 

@@ -32,7 +32,7 @@ mod _core {
     #[pymodule_export]
     use super::data::{load_dataset, load_implicit_crowds};
     #[pymodule_export]
-    use super::experiment::{episode_seed, run_episodes};
+    use super::experiment::{episode_seed, in_predictive_region, run_episodes};
     #[pymodule_export]
     use super::gain::crossing_probabilities;
     #[pymodule_export]
@@ -51,6 +51,8 @@ mod _core {
     #[pymodule_init]
     fn init(m: &Bound<'_, PyModule>) -> PyResult<()> {
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+        m.add("GAINS", crate::gain::GainKind::NAMES.to_vec())?;
+        m.add("HYBRID_WEIGHT", crate::gain::MetricWeight::DEFAULT.get())?;
         m.add("N_ACTIONS", crate::env::action::N_DISCRETE)?;
         m.add("N_MOVES", crate::env::action::N_MOVES)?;
         Ok(())

@@ -147,6 +147,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     | ``t_len`` | 100 | points per trajectory T |
     | ``gain_map`` | True | include the ``gain_map`` observation |
     | ``obs_mode`` | ``"dict"`` | ``"dict"`` (a Dict of Boxes) or ``"flat"`` (one Box) |
+    | ``n_components`` | ``"auto"`` | Gaussian components per class of the fitted model: ``"auto"`` (chosen per class by cross-validated held-out log-likelihood), ``"paper"`` (ATC 3, THÖR 4, sim 1) or a positive integer |
+    | ``reg_covar`` | ``"auto"`` | relative covariance ridge of the model: ``"auto"`` (chosen the same way) or a number >= 0 (the paper's is 1e-6) |
 
     The model is fitted on the training split and cached in the user cache directory
     (``$HIG_ENV_CACHE_DIR`` overrides it), so building an env again is fast. The env pickles
@@ -200,6 +202,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         t_len: int = 100,
         gain_map: bool = True,
         obs_mode: str = "dict",
+        n_components: int | str = "auto",
+        reg_covar: float | str = "auto",
     ) -> None:
         self._init_kwargs = {
             "scene": scene,
@@ -232,6 +236,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             t_len=t_len,
             gain_map=gain_map,
             obs_mode=obs_mode,
+            n_components=n_components,
+            reg_covar=reg_covar,
         )
         self.model, self.data_source = _build.build(self.settings)
         self.core = _core.TrackingCore(self.model)
@@ -355,11 +361,10 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             self.core.reset(seed, trajectory, buf)
             self._true_signature = self.core.true_signature
             self._trajectory = self.core.trajectory_index
-            self._episode_seed, self._actions = seed, []
             step = self.core.step_discrete if self._discrete else self.core.step_continuous
             for a in actions:
                 step(a, buf)
-            self._actions = list(actions)
+            self._episode_seed, self._actions = seed, list(actions)
 
     def _obs(self, buf: npt.NDArray[np.float32]) -> Obs:
         if self._flat:
