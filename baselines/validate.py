@@ -2,7 +2,7 @@
 
     python baselines/validate.py --atc-dir ../shared/data/atc/online-mod_1hz_20121024
 
-The protocol used for every modelling choice of the gains (docs/DESIGN.md, "Gains"): the
+The protocol used for every modelling choice of the gains (docs/DESIGN.md section 8.4): the
 model is fitted on the tracks of the training hours (default 9-12) and every track of the test
 hours (default 13-15) is tracked once with the paper's protocol, with the empty class ``()``
 left out and kept. Each hour's files (``atc-1024-<hour>_test.csv`` and, where present,

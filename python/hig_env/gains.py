@@ -1,5 +1,5 @@
 """The gain kinds: planner gains (``gain=``), env reward modes (``reward_mode=``) and bench
-policies (``mcts-<gain>``) share one list, the Rust core's (docs/DESIGN.md, "Gains").
+policies (``mcts-<gain>``) share one list, the Rust core's (docs/DESIGN.md section 8.4).
 
 * ``"homotopic"``: the homotopic information gain (paper eqs. 6-8);
 * ``"metric"``: the metric information gain (eq. 14);

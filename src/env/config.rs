@@ -6,7 +6,7 @@ use super::EnvError;
 use crate::gain::{GainKind, SensorModel};
 
 /// Which realised information gain the reward is: the realised counterpart of a gain kind
-/// (docs/DESIGN.md, "Gains"; section 10.2 for the realised rewards), so the list of reward modes is the list of gain kinds.
+/// (docs/DESIGN.md sections 8.4 and 10.2), so the list of reward modes is the list of gain kinds.
 ///
 /// * homotopic: `KL(b_new || b_old)` of the homotopic class belief (eqs. 6-8, realised);
 /// * metric: growth of `sum_c w_c 1/2 ln det(Sigma_c,OO + R_O) / det(R_O)` (eq. 14, realised);

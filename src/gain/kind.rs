@@ -1,4 +1,4 @@
-//! The gain kinds and the one definition of their expected-gain map (docs/DESIGN.md, "Gains").
+//! The gain kinds and the one definition of their expected-gain map (docs/DESIGN.md section 8.4).
 //!
 //! Every kind factors over the components of the belief as
 //!
