@@ -33,6 +33,7 @@ from .gains import check_gain
 from .summary import format_summary, summarize
 
 __all__ = [
+    "check_model_choice",
     "fit_model",
     "format_summary",
     "planner_ratios",
@@ -40,7 +41,7 @@ __all__ = [
     "summarize",
 ]
 
-_MODEL_CACHE_VERSION = 1
+_MODEL_CACHE_VERSION = 2
 _PLANNERS = ("mcts", "exact")
 _VARIANTS = ("tuned", "paper")
 
@@ -56,10 +57,50 @@ def _cache_dir() -> Path | None:
     return Path(platformdirs.user_cache_dir("hig-env", appauthor=False))
 
 
-def _model_key(train: datasets.Dataset, n_components: int | None, seed: int) -> str:
+def check_model_choice(n_components: Any, reg_covar: Any) -> tuple[int | str, float | str]:
+    """Validated ``n_components`` (a positive integer, ``"auto"`` or ``"paper"``) and
+    ``reg_covar`` (a finite number >= 0 or ``"auto"``); a bad value raises
+    :class:`InvalidArgumentError` naming the argument and the value."""
+    if isinstance(n_components, str):
+        if n_components not in ("auto", "paper"):
+            raise InvalidArgumentError(
+                f'n_components must be a positive integer, "auto" or "paper", got {n_components!r}'
+            )
+    elif (
+        not isinstance(n_components, (int, np.integer))
+        or isinstance(n_components, (bool, np.bool_))
+        or n_components < 1
+    ):
+        raise InvalidArgumentError(
+            f'n_components must be a positive integer, "auto" or "paper", got {n_components!r}'
+        )
+    else:
+        n_components = int(n_components)
+    if isinstance(reg_covar, str):
+        if reg_covar != "auto":
+            raise InvalidArgumentError(
+                f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
+            )
+    elif (
+        not isinstance(reg_covar, (int, float, np.integer, np.floating))
+        or isinstance(reg_covar, (bool, np.bool_))
+        or not np.isfinite(reg_covar)
+        or reg_covar < 0
+    ):
+        raise InvalidArgumentError(
+            f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
+        )
+    else:
+        reg_covar = float(reg_covar)
+    return n_components, reg_covar
+
+
+def _model_key(
+    train: datasets.Dataset, n_components: int | str, reg_covar: float | str, seed: int
+) -> str:
     h = hashlib.sha256()
     h.update(f"v{_MODEL_CACHE_VERSION}/{_core.__version__}/{train.scene.name}".encode())
-    h.update(f"/{n_components}/{seed}/".encode())
+    h.update(f"/{n_components}/{reg_covar!r}/{seed}/".encode())
     h.update(np.ascontiguousarray(train.trajectories, dtype=np.float64).tobytes())
     h.update(repr(train.labels).encode())
     return h.hexdigest()[:24]
@@ -67,15 +108,23 @@ def _model_key(train: datasets.Dataset, n_components: int | None, seed: int) -> 
 
 def fit_model(
     train: datasets.Dataset,
-    n_components: int | None = None,
+    n_components: int | str = "auto",
     seed: int = 0,
     cache: bool | str | os.PathLike[str] = True,
+    *,
+    reg_covar: float | str = "auto",
 ) -> HomotopicModel:
-    """The homotopic model fitted on ``train`` (N_C per scene by default: ATC 3, THÖR 4, sim 1),
-    read from the on-disk cache when the same data and settings were fitted before.
+    """The homotopic model fitted on ``train``, read from the on-disk cache when the same data
+    and settings were fitted before.
 
-    ``cache``: True for the user cache directory, False for none, or a directory.
+    ``n_components``: components per class, ``"auto"`` (default: chosen per class by 5-fold
+    cross-validated held-out log-likelihood, see ``HomotopicModel.selection``), ``"paper"``
+    (the paper's per-scene value: ATC 3, THÖR 4, sim 1) or a positive integer.
+    ``reg_covar``: relative covariance ridge, ``"auto"`` (default: chosen per class the same
+    way) or a number >= 0 (the paper's is 1e-6). ``cache``: True for the user cache
+    directory, False for none, or a directory.
     """
+    n_components, reg_covar = check_model_choice(n_components, reg_covar)
     if cache is True:
         root = _cache_dir()
     elif cache is False:
@@ -84,7 +133,7 @@ def fit_model(
         root = Path(os.fspath(cache))
     path = None
     if root is not None:
-        key = _model_key(train, n_components, seed)
+        key = _model_key(train, n_components, reg_covar, seed)
         path = root / "models" / f"{train.scene.name}-{key}.model"
         if path.is_file():
             try:
@@ -92,7 +141,12 @@ def fit_model(
             except HigEnvError:
                 pass  # corrupt or from another format version: refit and overwrite
     model = HomotopicModel.fit(
-        train.trajectories, train.labels, train.scene.name, n_components=n_components, seed=seed
+        train.trajectories,
+        train.labels,
+        train.scene.name,
+        n_components=n_components,
+        reg_covar=reg_covar,
+        seed=seed,
     )
     if path is not None:
         try:
@@ -133,7 +187,8 @@ def run_experiment(
     *,
     compare: tuple[str, ...] | list[str] = (),
     ground_truth: bool = True,
-    n_components: int | None = None,
+    n_components: int | str = "auto",
+    reg_covar: float | str = "auto",
     dataset_seed: int = 0,
     detection: str | None = None,
     sensor_range: float | None = None,
@@ -163,7 +218,9 @@ def run_experiment(
         compare: planners also run at every replanning on the same nodes, e.g.
             ``("exact", "mcts", "mcts-paper")``; their returns are in ``replan_compared``.
         ground_truth: compute the ground-truth mixture and the metrics that need it.
-        n_components: Gaussian components per class (default per scene).
+        n_components: Gaussian components per class: ``"auto"`` (default, chosen per class by
+            cross-validation), ``"paper"`` (ATC 3, THÖR 4, sim 1) or a positive integer.
+        reg_covar: relative covariance ridge, ``"auto"`` (default) or a number >= 0.
         dataset_seed: seed of the train/test split and of the model fit.
         detection: simulated and modelled detection, ``"gaussian"`` (default, paper eq. 9) or
             ``"hard_disc"`` (the reference code's simulated sensor; the belief keeps eq. 10).
@@ -182,7 +239,12 @@ def run_experiment(
         ``stop``, ``ade``, ``de`` (T,), ``wall_time`` and ``eval_time`` (s),
         ``true_signature`` and ``map_signature`` (tuples; also ``*_str`` as the paper writes
         them), ``truth_map_signature``, ``weight_kld`` (one per measurement),
-        ``variational_divergence``, per-measurement arrays (``measurement_t``,
+        ``variational_divergence``, the calibration metrics ``coverage_map`` and
+        ``coverage_mix`` (share of the ``coverage_pairs`` (measurement, later time) pairs whose
+        true position lies in the nominal 95 % region of the MAP component's and of the
+        mixture's posterior 2-D marginal), ``prior_loglik`` (ln p of the test trajectory under
+        the prior model, nats) and ``prior_loglik_per_point`` (divided by T), per-measurement
+        arrays (``measurement_t``,
         ``measurement_robot``, ``measurement_z`` with NaN for misses, ``detected``,
         ``weights``, ``class_belief``, ``kl_reward``, ``ood``, ``rho``), per-replanning arrays
         (``replan_t``, ``replan_nodes``, ``replan_value``, ``replan_cube_max``,
@@ -206,7 +268,9 @@ def run_experiment(
     )
     train = datasets.load(scene, split="train", **common)
     test = datasets.load(scene, split="test", max_test_per_class=max_test_per_class, **common)
-    model = fit_model(train, n_components=n_components, seed=dataset_seed, cache=cache)
+    model = fit_model(
+        train, n_components=n_components, reg_covar=reg_covar, seed=dataset_seed, cache=cache
+    )
     n = len(test)
     if episodes is None:
         indices = list(range(n))

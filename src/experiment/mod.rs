@@ -6,17 +6,21 @@
 //! * [`run_episode`], [`EpisodeResult`] and its per-measurement and per-replanning records;
 //!   the protocol loop itself ([`run_protocol`]) and one replanning ([`replan`]), which the
 //!   env's reference policy shares (module [`mod@episode`]).
+//! * Calibration metrics: coverage of the posterior-predictive regions and the prior
+//!   predictive log-likelihood (module [`mod@calibration`]).
 //! * [`run_batch`] (rayon), [`episode_seed`] (module [`mod@batch`]).
 //! * The one summary of a set of episodes: [`Summary`], its [`COLUMNS`], [`summarize`] and
 //!   [`format_table`] (module [`mod@summary`]).
 
 pub mod batch;
+pub mod calibration;
 pub mod config;
 pub mod episode;
 mod error;
 pub mod summary;
 
 pub use batch::{episode_seed, run_batch, run_batch_indices};
+pub use calibration::Coverage;
 pub use config::ExperimentConfig;
 pub use episode::{
     replan, run_episode, run_protocol, EpisodeResult, EpisodeSeeds, MeasurementRecord, ProtocolRun, ReplanRecord,

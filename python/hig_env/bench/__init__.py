@@ -6,7 +6,9 @@ test trajectories, so each policy sees the same trajectory and, because every ra
 an episode is a function of the episode seed and the time step, the same measurement noise
 and detection outcomes wherever it senses at the same time and place. Policies act through
 the env's own action interface (:mod:`hig_env.policies`); a trained stable-baselines3 model
-(PPO, A2C, DQN or MaskablePPO) plays through :class:`SB3Policy`.
+(PPO, A2C, DQN or MaskablePPO) plays through :class:`SB3Policy`, a trained RLlib policy (a
+checkpoint) through :class:`hig_env.rllib.RLlibPolicy`. Because the episodes are independent,
+``--ray`` runs them as Ray tasks (:mod:`hig_env.ray_bench`) with the same records.
 
 The metrics are the ones the env reports in the final step's ``info``: ``success`` (a
 detection after t = 0), ``n_measurements`` (t = 0 included), ``ade`` (mean over t of
@@ -19,7 +21,7 @@ One module per job:
 * :mod:`.policies`: the reference policies by name (:data:`POLICY_NAMES`,
   :func:`make_policy`), the one place a benchmark policy is registered;
 * :mod:`.learned`: loading a trained stable-baselines3 model (the ``train`` extra) and
-  :class:`SB3Policy`;
+  :class:`SB3Policy`; the factories of learned policies (SB3 and RLlib);
 * :mod:`.runner`: the episode plan, :func:`run_policy`, :func:`run_bench` and the records;
 * :mod:`.report`: the summary rows (the core's summary), tables, record files and Markdown
   sections;
@@ -33,7 +35,15 @@ too, and all of them are importable from ``hig_env.bench``.
 from __future__ import annotations
 
 from .cli import add_arguments, default_out_dir, env_kwargs_from, main
-from .learned import SPACE_KWARGS, SB3Policy, load_model, model_env_kwargs, require_train_extra
+from .learned import (
+    SPACE_KWARGS,
+    RLlibPolicyFactory,
+    SB3Policy,
+    SB3PolicyFactory,
+    load_model,
+    model_env_kwargs,
+    require_train_extra,
+)
 from .plots import (
     plot_displacement_error,
     plot_heatcube,
@@ -70,7 +80,9 @@ __all__ = [
     "SPACE_KWARGS",
     "BenchResult",
     "EpisodeRecord",
+    "RLlibPolicyFactory",
     "SB3Policy",
+    "SB3PolicyFactory",
     "add_arguments",
     "default_out_dir",
     "env_kwargs_from",

@@ -1,6 +1,9 @@
-"""Trained stable-baselines3 models in the benchmark: loading a PPO, A2C, DQN or MaskablePPO
+"""Trained policies in the benchmark: loading a stable-baselines3 PPO, A2C, DQN or MaskablePPO
 zip (the ``train`` extra), the env arguments it was trained with, and :class:`SB3Policy`,
-which plays it through the env's own interface."""
+which plays it through the env's own interface; an RLlib checkpoint (the ``ray`` extra)
+through :class:`hig_env.rllib.RLlibPolicy`. The factories (:class:`SB3PolicyFactory`,
+:class:`RLlibPolicyFactory`) build the policy on an env and pickle, so Ray workers can build it
+too."""
 
 from __future__ import annotations
 
@@ -20,11 +23,14 @@ from ..policies import Policy
 
 __all__ = [
     "SPACE_KWARGS",
+    "RLlibPolicyFactory",
     "SB3Policy",
+    "SB3PolicyFactory",
     "load_model",
     "model_env_kwargs",
     "obs_normalizer",
     "require_train_extra",
+    "train_kwargs",
 ]
 
 
@@ -183,3 +189,77 @@ def model_env_kwargs(model: str | os.PathLike[str]) -> dict[str, Any]:
     kw = dict(data.get("env_kwargs") or {}) if isinstance(data, dict) else {}
     kw.pop("split", None)
     return kw
+
+
+def train_kwargs(kwargs: dict[str, Any], trained: dict[str, Any]) -> None:
+    """Set the space-shaping env arguments (:data:`SPACE_KWARGS`) in ``kwargs`` to the values a
+    learned policy was trained with (noting any value of the caller's that is replaced)."""
+    for k in SPACE_KWARGS:
+        if k in trained and kwargs.get(k, trained[k]) != trained[k]:
+            print(f"note: {k} = {trained[k]!r} as the model was trained (not {kwargs[k]!r})")
+        if k in trained:
+            kwargs[k] = trained[k]
+
+
+def _torch_threads(n: int | None) -> None:
+    if n is not None:
+        import torch
+
+        torch.set_num_threads(int(n))
+
+
+class SB3PolicyFactory:
+    """Builds :class:`SB3Policy` on an env from a model file (loaded here, so a bad file fails
+    at once; a pickled factory holds the path, and a Ray worker loads the file itself: it must
+    be readable there)."""
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        deterministic: bool = True,
+        torch_threads: int | None = 1,
+    ) -> None:
+        require_train_extra("bench --model")
+        self.path, self.deterministic, self.torch_threads = Path(path), deterministic, torch_threads
+        _torch_threads(torch_threads)
+        self.model: Any = None
+        self.model, self.algo = load_model(self.path)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k != "model"}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.model = None
+
+    def __call__(self, env: gym.Env) -> Policy:
+        _torch_threads(self.torch_threads)
+        if self.model is None:
+            self.model, _ = load_model(self.path)
+        norm = obs_normalizer(self.path, env)
+        return SB3Policy(env, self.model, deterministic=self.deterministic, normalize=norm)
+
+
+class RLlibPolicyFactory:
+    """Builds :class:`hig_env.rllib.RLlibPolicy` on an env from an RLlib checkpoint; the loaded
+    module is pickled with the factory (so Ray ships it through the object store)."""
+
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        deterministic: bool = True,
+        torch_threads: int | None = 1,
+    ) -> None:
+        from .. import rllib
+
+        self.module = rllib.load_rl_module(path)
+        saved = rllib.checkpoint_env_config(path)
+        self.algo = f"rllib-{saved.get('algo', 'policy')}"
+        self.env_kwargs = rllib.trained_env_kwargs(path)
+        self.deterministic, self.torch_threads = deterministic, torch_threads
+
+    def __call__(self, env: gym.Env) -> Policy:
+        from .. import rllib
+
+        _torch_threads(self.torch_threads)
+        return rllib.RLlibPolicy(env, self.module, deterministic=self.deterministic)
