@@ -260,8 +260,11 @@ fn gain_and_planner_errors_name_the_value() {
     );
     assert_eq!(
         e.to_string(),
-        "unknown gain kind \"entropy\"; expected \"homotopic\" or \"metric\""
+        "unknown gain kind \"entropy\"; expected \"homotopic\", \"metric\", \"hybrid\" or \"gated\" \
+         (the last two optionally with \":<weight>\")"
     );
+    let e = "gated:-1".parse::<GainKind>().unwrap_err();
+    assert_eq!(e.to_string(), "gain weight must be finite and >= 0, got -1");
     let cells = vec![[0.0, 0.0], [1.0, 0.0]];
     let e = Heatcube::new(3, 2, cells.clone(), vec![0.0, 1.0, f64::NAN, 0.5]).unwrap_err();
     assert_eq!(

@@ -5,13 +5,13 @@
 #[non_exhaustive]
 pub enum GainError {
     /// A gain kind that is not known.
-    #[error("unknown gain kind {value:?}; expected \"homotopic\", \"metric\", \"hybrid\" or \"hybrid:<weight>\"")]
+    #[error("unknown gain kind {value:?}; expected \"homotopic\", \"metric\", \"hybrid\" or \"gated\" (the last two optionally with \":<weight>\")")]
     UnknownKind {
         /// The name given.
         value: String,
     },
-    /// A hybrid gain weight that is not finite and >= 0.
-    #[error("hybrid gain weight must be finite and >= 0, got {value}")]
+    /// A hybrid or gated gain weight that is not finite and >= 0.
+    #[error("gain weight must be finite and >= 0, got {value}")]
     BadWeight {
         /// The weight given.
         value: f64,
