@@ -582,7 +582,10 @@ def small_model(sim3_train):
 @pytest.mark.parametrize(
     ("kw", "pattern"),
     [
-        ({"gain": "kl"}, 'unknown gain kind "kl"; expected "homotopic", "metric", "hybrid" or "gated"'),
+        (
+            {"gain": "kl"},
+            'unknown gain kind "kl"; expected "homotopic", "metric", "hybrid" or "gated"',
+        ),
         ({"planner": "astar"}, "astar"),
         ({"detection": "cone"}, 'detection must be "gaussian" or "hard_disc", got "cone"'),
         ({"sensor_range": -1.0}, "sensor.range = -1: must be finite and > 0"),
