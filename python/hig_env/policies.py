@@ -17,6 +17,7 @@ import numpy.typing as npt
 
 from . import _core
 from .errors import InvalidArgumentError
+from .gains import check_gain
 
 __all__ = ["GreedyPolicy", "MCTSPolicy", "Policy", "RandomPolicy", "run_episode"]
 
@@ -141,8 +142,7 @@ class MCTSPolicy(Policy):
         variant: str = "tuned",
     ) -> None:
         super().__init__(env)
-        if gain not in ("homotopic", "metric"):
-            raise InvalidArgumentError(f"gain must be 'homotopic' or 'metric', got {gain!r}")
+        gain = check_gain("gain", gain)
         if planner not in ("mcts", "exact"):
             raise InvalidArgumentError(f"planner must be 'mcts' or 'exact', got {planner!r}")
         if variant not in ("tuned", "paper"):

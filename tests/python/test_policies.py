@@ -35,6 +35,8 @@ def make(**kw):
         ("homotopic", "exact", "tuned"),
         ("homotopic", "mcts", "paper"),
         ("metric", "mcts", "paper"),
+        ("hybrid", "mcts", "tuned"),
+        ("gated", "exact", "tuned"),
     ],
 )
 def test_mcts_through_the_env_equals_the_reference_protocol(gain, planner, variant):
