@@ -134,20 +134,33 @@ def test_greedy_and_random_policies_act_in_the_action_space():
                 assert env.action_space.contains(a)
                 obs, _, term, trunc, info = env.step(a)
                 done = term or trunc
-    # Greedy heads for the best cell of the gain map.
+    # Greedy heads for the best cell of the gain map and, with threshold 0, senses whenever
+    # there is gain: checked on the first states (over seeds and steps) with a gain map above
+    # the policy's floor.
     env = make(t_len=30)
     greedy = hig_env.GreedyPolicy(env, threshold=0.0)
     core = env.unwrapped.core
-    obs, info = env.reset(seed=2)
     scene = env.unwrapped.model.scene
     gx, gy = np.meshgrid(np.asarray(scene.grid_x), np.asarray(scene.grid_y))
-    g = np.asarray(core.gain_map())
-    if g.max() > greedy.min_gain:
-        best = np.array([gx.ravel()[g.argmax()], gy.ravel()[g.argmax()]])
-        a = int(greedy(obs, info))
-        d = best - np.array(core.robot)
-        assert a >= 9  # threshold 0: always senses while there is gain
-        if np.hypot(*d) >= 0.5:
-            want = np.degrees(np.arctan2(d[1], d[0])) % 360
-            got = (a % 9 - 1) * 45.0
-            assert min(abs(want - got), 360 - abs(want - got)) <= 22.5 + 1e-9
+    active = np.asarray(scene.grid_mask).ravel()
+    checked = 0
+    for seed in range(20):
+        obs, info = env.reset(seed=seed)
+        done = False
+        while not done and checked < 10:
+            g = np.where(active, np.asarray(core.gain_map()).ravel(), 0.0)
+            a = int(greedy(obs, info))
+            if g.max() > greedy.min_gain:
+                best = np.array([gx.ravel()[g.argmax()], gy.ravel()[g.argmax()]])
+                d = best - np.array(core.robot)
+                assert a >= 9  # threshold 0: always senses while there is gain
+                if np.hypot(*d) >= 0.5:
+                    want = np.degrees(np.arctan2(d[1], d[0])) % 360
+                    got = (a % 9 - 1) * 45.0
+                    assert min(abs(want - got), 360 - abs(want - got)) <= 22.5 + 1e-9
+                checked += 1
+            else:
+                assert a < 9  # no gain anywhere: no measurement
+            obs, _, term, trunc, info = env.step(a)
+            done = term or trunc
+    assert checked == 10
