@@ -117,7 +117,7 @@ fn missing_and_unreadable_files() {
     let bin = dir.path().join("bin.csv");
     std::fs::write(&bin, [0xffu8, 0xfe, 0x00, b'\n']).unwrap();
     let e = read_text(&bin).unwrap_err();
-    assert!(e.to_string().contains("binary data (not UTF-8 text)"), "{e}");
+    assert!(e.to_string().contains("binary data (not UTF-8 text"), "{e}");
     assert_eq!(e.line(), Some(1));
 }
 
@@ -161,7 +161,7 @@ fn model_file_errors_name_the_file_and_what_is_wrong() {
             e,
             ModelError::Truncated {
                 expected: u64::MAX,
-                found: 28,
+                found: 24,
                 ..
             }
         ),
@@ -260,8 +260,11 @@ fn gain_and_planner_errors_name_the_value() {
     );
     assert_eq!(
         e.to_string(),
-        "unknown gain kind \"entropy\"; expected \"homotopic\" or \"metric\""
+        "unknown gain kind \"entropy\"; expected \"homotopic\", \"metric\", \"hybrid\" or \"gated\" \
+         (the last two optionally with \":<weight>\")"
     );
+    let e = "gated:-1".parse::<GainKind>().unwrap_err();
+    assert_eq!(e.to_string(), "gain weight must be finite and >= 0, got -1");
     let cells = vec![[0.0, 0.0], [1.0, 0.0]];
     let e = Heatcube::new(3, 2, cells.clone(), vec![0.0, 1.0, f64::NAN, 0.5]).unwrap_err();
     assert_eq!(

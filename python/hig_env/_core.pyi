@@ -149,6 +149,7 @@ class HomotopicModel:
         reg_relative: bool = True,
         tol: float = 1e-3,
         max_iter: int = 100,
+        cache: bool | str | os.PathLike[str] | None = None,
     ) -> HomotopicModel: ...
     def save(self, path: str | os.PathLike[str]) -> None: ...
     @staticmethod
@@ -237,6 +238,8 @@ def crossing_probabilities(
     top: float = ...,
 ) -> tuple[float, float]: ...
 
+def cache_dir() -> str | None: ...
+
 class EnvModel:
     @staticmethod
     def build(
@@ -248,7 +251,7 @@ class EnvModel:
         split_class_index: npt.NDArray[np.int64],
         source: str | None,
         *,
-        model_path: str | None = None,
+        cache: bool | str | os.PathLike[str] | None = None,
         reward_mode: str = "homotopic",
         measurement_cost: float = 0.0,
         action_mode: str = "discrete",
@@ -257,6 +260,10 @@ class EnvModel:
         reg_covar: float | str | None = None,
         model_seed: int = 0,
     ) -> EnvModel: ...
+    @property
+    def homotopic_model(self) -> HomotopicModel: ...
+    @property
+    def cache_path(self) -> str | None: ...
     @property
     def model_cached(self) -> bool: ...
     def calibration(

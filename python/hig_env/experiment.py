@@ -18,17 +18,14 @@ user cache directory, ``models/``), keyed by the training data and the model set
 
 from __future__ import annotations
 
-import hashlib
 import os
-import tempfile
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from . import _core, datasets
 from ._core import HomotopicModel, format_word
-from .errors import HigEnvError, InvalidArgumentError
+from .errors import InvalidArgumentError
 from .gains import check_gain
 from .summary import format_summary, summarize
 
@@ -41,20 +38,8 @@ __all__ = [
     "summarize",
 ]
 
-_MODEL_CACHE_VERSION = 2
 _PLANNERS = ("mcts", "exact")
 _VARIANTS = ("tuned", "paper")
-
-
-def _cache_dir() -> Path | None:
-    env = os.environ.get("HIG_ENV_CACHE_DIR")
-    if env:
-        return Path(env)
-    try:
-        import platformdirs
-    except ImportError:  # pragma: no cover - platformdirs is a dependency
-        return None
-    return Path(platformdirs.user_cache_dir("hig-env", appauthor=False))
 
 
 def check_model_choice(n_components: Any, reg_covar: Any) -> tuple[int | str, float | str]:
@@ -95,17 +80,6 @@ def check_model_choice(n_components: Any, reg_covar: Any) -> tuple[int | str, fl
     return n_components, reg_covar
 
 
-def _model_key(
-    train: datasets.Dataset, n_components: int | str, reg_covar: float | str, seed: int
-) -> str:
-    h = hashlib.sha256()
-    h.update(f"v{_MODEL_CACHE_VERSION}/{_core.__version__}/{train.scene.name}".encode())
-    h.update(f"/{n_components}/{reg_covar!r}/{seed}/".encode())
-    h.update(np.ascontiguousarray(train.trajectories, dtype=np.float64).tobytes())
-    h.update(repr(train.labels).encode())
-    return h.hexdigest()[:24]
-
-
 def fit_model(
     train: datasets.Dataset,
     n_components: int | str = "auto",
@@ -121,43 +95,23 @@ def fit_model(
     cross-validated held-out log-likelihood, see ``HomotopicModel.selection``), ``"paper"``
     (the paper's per-scene value: ATC 3, THÖR 4, sim 1) or a positive integer.
     ``reg_covar``: relative covariance ridge, ``"auto"`` (default: chosen per class the same
-    way) or a number >= 0 (the paper's is 1e-6). ``cache``: True for the user cache
-    directory, False for none, or a directory.
+    way) or a number >= 0 (the paper's is 1e-6). ``cache``: True for the cache folder
+    (``$HIG_ENV_CACHE_DIR``, else the user cache directory), False for none, or a folder; the
+    key and the policy live in the core (``hig_env::belief::cache``), a damaged cache file is
+    refitted with a ``CacheWarning``.
     """
     n_components, reg_covar = check_model_choice(n_components, reg_covar)
-    if cache is True:
-        root = _cache_dir()
-    elif cache is False:
-        root = None
-    else:
-        root = Path(os.fspath(cache))
-    path = None
-    if root is not None:
-        key = _model_key(train, n_components, reg_covar, seed)
-        path = root / "models" / f"{train.scene.name}-{key}.model"
-        if path.is_file():
-            try:
-                return HomotopicModel.load(str(path))
-            except HigEnvError:
-                pass  # corrupt or from another format version: refit and overwrite
-    model = HomotopicModel.fit(
+    if not isinstance(cache, bool):
+        cache = os.fspath(cache)
+    return HomotopicModel.fit(
         train.trajectories,
         train.labels,
         train.scene.name,
         n_components=n_components,
         reg_covar=reg_covar,
         seed=seed,
+        cache=cache,
     )
-    if path is not None:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-            os.close(fd)
-            model.save(tmp)
-            os.replace(tmp, path)
-        except OSError:
-            pass  # the cache is an optimisation only
-    return model
 
 
 def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:

@@ -31,6 +31,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from . import _core
 from .errors import InvalidArgumentError
 
 __all__ = ["EnvPayload", "RayEpisodeRunner", "connect", "env_payload"]
@@ -62,23 +63,23 @@ class EnvPayload:
 def env_payload(env: gym.Env, env_id: str, env_kwargs: dict[str, Any]) -> EnvPayload:
     """The payload of a tracking env made with ``gymnasium.make(env_id, split="test",
     **env_kwargs)`` (as :func:`hig_env.bench.make_env` does)."""
-    from .envs import _build
-
-    s = env.unwrapped.settings
-    path = _build.model_path(s, _build.load_split(s, "train"))
+    cached = env.unwrapped.model.cache_path
+    root = _core.cache_dir()
     model_file = None
-    if path.is_file():
-        model_file = (os.fspath(path.relative_to(_build.cache_dir())), path.read_bytes())
+    if cached is not None and root is not None and Path(cached).is_file():
+        path = Path(cached)
+        model_file = (os.fspath(path.relative_to(root)), path.read_bytes())
     return EnvPayload(env_id, dict(env_kwargs), model_file)
 
 
 def _install_model(model_file: tuple[str, bytes]) -> Path:
     """Write the shipped model file into this node's model cache unless it is there already
     (atomically: a temporary file renamed)."""
-    from .envs import _build
-
     rel, data = model_file
-    dest = _build.cache_dir() / rel
+    root = _core.cache_dir()
+    if root is None:
+        raise InvalidArgumentError("no cache folder on this node (set HIG_ENV_CACHE_DIR)")
+    dest = Path(root) / rel
     if dest.is_file() and dest.stat().st_size == len(data) and dest.read_bytes() == data:
         return dest
     dest.parent.mkdir(parents=True, exist_ok=True)
@@ -97,14 +98,13 @@ def _worker_env(payload: EnvPayload) -> gym.Env:
     env = _ENVS.get(key)
     if env is None:
         from . import bench
-        from .envs import _build
 
         if payload.model_file is not None:
             dest = _install_model(payload.model_file)
         env = bench.make_env(payload.env_id, **payload.env_kwargs)
         if payload.model_file is not None:
-            s = env.unwrapped.settings
-            here = _build.model_path(s, _build.load_split(s, "train"))
+            cached = env.unwrapped.model.cache_path
+            here = Path(cached) if cached is not None else Path("<no cache>")
             if here != dest:
                 raise InvalidArgumentError(
                     f"the training data of {payload.env_id} on this node differ from the "

@@ -13,6 +13,7 @@
 //!   recomputed from all evidence.
 //! * [`truth`]: the ground-truth mixture of the evaluation, [`ground_truth_belief`].
 
+pub mod cache;
 pub mod em;
 mod error;
 pub mod file;

@@ -260,6 +260,19 @@ impl HomotopicModel {
             Ridge::Auto => None,
             Ridge::Fixed(r) => Some(r),
         };
+        // Each component holds a 2T x 2T covariance and its Cholesky factor; EM keeps about two
+        // more working copies per component of the class being fitted.
+        let dim = 2 * dataset.t_len as u128;
+        let per_component = 4 * dim * dim * 8;
+        let max_nc = fixed_nc.unwrap_or(default_components_per_class(&scene.name)).max(1);
+        let n_comp = (dataset.classes.len().max(1) * max_nc) as u128;
+        crate::memory::check(n_comp, per_component, 0, "mixture component").map_err(|reason| {
+            ModelError::InvalidConfig {
+                field: "t_len",
+                value: dataset.t_len.to_string(),
+                reason,
+            }
+        })?;
         let t_len = dataset.t_len;
         if dataset.is_empty() {
             return Err(ModelError::EmptyData {

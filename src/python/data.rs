@@ -8,6 +8,7 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use super::errors::warn_cache;
 use super::errors::{guard, named, to_py_err};
 use super::scene::PyScene;
 use crate::data::cache::CachePolicy;
@@ -118,6 +119,14 @@ fn to_dict<'py>(py: Python<'py>, ds: &Dataset, scene: &Scene) -> PyResult<Bound<
     Ok(d)
 }
 
+/// The cache folder (`$HIG_ENV_CACHE_DIR`, else the user cache directory), or None.
+#[pyfunction]
+pub fn cache_dir() -> PyResult<Option<String>> {
+    crate::cache::default_dir()
+        .map(|d| d.map(|p| p.display().to_string()))
+        .map_err(to_py_err)
+}
+
 /// Build (or read from the cache) the train and test datasets of a scene.
 ///
 /// `cache`: None for the default cache directory, "" for no cache, else a directory.
@@ -166,7 +175,11 @@ pub fn load_dataset<'py>(
         config,
         cache,
     };
-    let (train, test) = guard(|| py.detach(|| source::load_dataset(&scene, &req)).map_err(data_err))?;
+    let ((train, test), outcome) = guard(|| {
+        py.detach(|| source::load_dataset_reporting(&scene, &req))
+            .map_err(data_err)
+    })?;
+    warn_cache(py, &outcome)?;
     Ok((to_dict(py, &train, &scene)?, to_dict(py, &test, &scene)?))
 }
 

@@ -30,7 +30,7 @@ mod _core {
     #[pymodule_export]
     use super::belief::{fit_gaussian_mixture, PyBelief, PyHomotopicModel};
     #[pymodule_export]
-    use super::data::{load_dataset, load_implicit_crowds};
+    use super::data::{cache_dir, load_dataset, load_implicit_crowds};
     #[pymodule_export]
     use super::experiment::{episode_seed, in_predictive_region, run_episodes};
     #[pymodule_export]

@@ -16,7 +16,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import pytest
-from conftest import shared_data_dir
+from conftest import shared_data_dir, skip_without_data
 from gymnasium.utils.env_checker import check_env as gym_check_env
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
@@ -24,6 +24,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 import hig_env
 from hig_env.envs import _build
 from hig_env.errors import (
+    CacheWarning,
     DataNotFoundError,
     InvalidActionError,
     InvalidArgumentError,
@@ -53,7 +54,7 @@ def make(env_id: str, **kw: Any) -> gym.Env:
         try:
             env = gym.make(env_id, **kw)
         except DataNotFoundError as e:
-            pytest.skip(f"{env_id}: no data available ({e})")
+            skip_without_data(f"{env_id}: no data available ({e})")
     only_synthetic_warnings(rec)
     if env.unwrapped.data_source == "synthetic":
         assert any(issubclass(r.category, SyntheticDataWarning) for r in rec)
@@ -194,7 +195,7 @@ def test_vector_env_matches_single_envs(action_mode):
                 **kw,
             )
         except DataNotFoundError as e:
-            pytest.skip(f"no data available ({e})")
+            skip_without_data(f"no data available ({e})")
     only_synthetic_warnings(rec)
     assert vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     singles = [make("HomotopicTracking-ATC-v0", action_mode=action_mode) for _ in range(n)]
@@ -506,13 +507,15 @@ def test_model_is_cached_on_disk(tmp_path, monkeypatch):
     _build._MEMO.clear()
     env = make("HomotopicTracking-ATC-v0", t_len=12)
     assert not env.unwrapped.model.model_cached
-    files = list((tmp_path / "models").glob("atc-*.model"))
+    files = list((tmp_path / "models").glob("atc-*.bin"))
     assert len(files) == 1
     _build._MEMO.clear()
     assert make("HomotopicTracking-ATC-v0", t_len=12).unwrapped.model.model_cached
     files[0].write_bytes(b"not a model")
     _build._MEMO.clear()
-    assert not make("HomotopicTracking-ATC-v0", t_len=12).unwrapped.model.model_cached
+    with pytest.warns(CacheWarning, match=str(files[0])):
+        env = gym.make("HomotopicTracking-ATC-v0", t_len=12, **data_kwargs("ATC"))
+    assert not env.unwrapped.model.model_cached
     _build._MEMO.clear()
     assert make("HomotopicTracking-ATC-v0", t_len=12).unwrapped.model.model_cached
     _build._MEMO.clear()
@@ -521,7 +524,7 @@ def test_model_is_cached_on_disk(tmp_path, monkeypatch):
 def test_docstring_example(monkeypatch):
     shared = shared_data_dir()
     if not shared.is_dir():
-        pytest.skip(f"real data folder {shared} is absent (set HIG_ENV_SHARED_DATA)")
+        skip_without_data(f"real data folder {shared} is absent (set HIG_ENV_SHARED_DATA)")
     monkeypatch.setenv("HIG_ENV_DATA", str(shared))
     from hig_env.envs import tracking
 
