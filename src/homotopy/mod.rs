@@ -2,7 +2,7 @@
 //!
 //! * [`Word`]: a word over the letters `±1..±n` (obstacle numbers with a crossing direction),
 //!   its free-group reduction and prefix compatibility.
-//! * [`signature`]: the h-signature of a polyline in a [`crate::Scene`] (paper section III-A),
+//! * [`mod@signature`]: the h-signature of a polyline in a [`crate::Scene`] (paper section III-A),
 //!   with half-open crossing tests so the word does not depend on where samples fall.
 
 pub mod signature;

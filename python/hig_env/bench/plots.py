@@ -152,13 +152,8 @@ def plot_sensing_heatmap(result: BenchResult, path: Path) -> Path:
 
 
 def _homotopic_model(env: gym.Env) -> Any:
-    """The env's fitted :class:`hig_env.HomotopicModel` (from the model cache), or None."""
-    from .._core import HomotopicModel
-    from ..envs import _build
-
-    s = env.unwrapped.settings
-    path = _build.model_path(s, _build.load_split(s, "train"))
-    return HomotopicModel.load(path) if path.is_file() else None
+    """The env's fitted :class:`hig_env.HomotopicModel`."""
+    return env.unwrapped.model.homotopic_model
 
 
 def plot_heatcube(result: BenchResult, path: Path, policy: str | None = None) -> Path | None:
