@@ -133,7 +133,7 @@ pub fn chi2_2_quantile(level: f64) -> f64 {
 /// `S` is singular).
 pub fn mahalanobis2(y: Point, mu: &Vector2<f64>, s: &Matrix2<f64>) -> f64 {
     let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
-    if !(det > 0.0) {
+    if det.is_nan() || det <= 0.0 {
         return f64::INFINITY;
     }
     let (dx, dy) = (y[0] - mu[0], y[1] - mu[1]);

@@ -18,7 +18,7 @@
 //!    longest-path planner, straight-line travel.
 //! 8. [`experiment`]: the paper's tracking protocol on test trajectories, batches and the
 //!    episode summary.
-//! 9. [`env`]: the tracking environment (single and batched) and its reference policy, which
+//! 9. [`mod@env`]: the tracking environment (single and batched) and its reference policy, which
 //!    runs the experiment's protocol.
 //!
 //! The PyO3 binding (`python`, feature `python`) only converts types, releases the GIL and

@@ -15,9 +15,10 @@ from __future__ import annotations
 
 import collections
 
-import hig_env
 import numpy as np
 from realdata import path_length, real_atc, real_thor
+
+import hig_env
 
 GAP = {"atc": 1.0, "thor": 0.6}
 PAD = {"atc": 0.5, "thor": 0.3}

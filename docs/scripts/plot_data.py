@@ -19,11 +19,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import hig_env  # noqa: E402
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from hig_env import synthetic  # noqa: E402
 from realdata import REPO, clean_atc, clean_thor, real_atc, real_thor  # noqa: E402
+
+import hig_env  # noqa: E402
+from hig_env import synthetic  # noqa: E402
 
 PER_CLASS = 25
 TOP = 14

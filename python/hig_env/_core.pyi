@@ -237,7 +237,6 @@ def crossing_probabilities(
     y0: float,
     top: float = ...,
 ) -> tuple[float, float]: ...
-
 def cache_dir() -> str | None: ...
 
 class EnvModel:

@@ -5,7 +5,7 @@
 //! * [`vomp`]: probabilistic suffix tree over signature letters, `P(h)`, `p(h | rho)`.
 //! * [`em`]: EM for full-covariance Gaussian mixtures (the per-class fit).
 //! * [`model`]: [`HomotopicModel`], fitted from a [`crate::data::Dataset`], saved to files
-//!   ([`file`]).
+//!   ([`mod@file`]).
 //! * [`select`]: per-class choice of the number of components and the ridge by
 //!   cross-validated held-out log-likelihood.
 //! * [`sensor`]: detection probability, component-wise `gamma_c`, noise `R(d)`.

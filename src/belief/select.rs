@@ -304,7 +304,7 @@ impl FirstPointBlocks {
         let g0 = self.diag[0];
         let (a, b, c) = (g0[0] + lam, g0[1], g0[2] + lam);
         let det = a * c - b * b;
-        if !(det > 0.0) {
+        if det.is_nan() || det <= 0.0 {
             return (0, 0);
         }
         let inv = [c / det, -b / det, a / det]; // A^{-1}: xx, xy, yy

@@ -264,7 +264,7 @@ mod tests {
             std::fs::write(&p, &bad).unwrap();
             let (w, o) = get(dir.path(), b"k1", &mut builds);
             assert_eq!(w, v);
-            if i < 12 && i >= 8 {
+            if (8..12).contains(&i) {
                 continue; // a version field that changed reads as another version
             }
             assert_eq!(o.warnings.len(), 1, "byte {i}");

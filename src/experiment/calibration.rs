@@ -69,8 +69,7 @@ pub fn coverage(
         let Some(map) = argmax(w) else { continue };
         let floor = w[map] * WEIGHT_FLOOR;
         let kept: Vec<usize> = (0..w.len()).filter(|&c| w[c] > floor).collect();
-        for s in m.t + 1..t_len {
-            let y = truth[s];
+        for (s, &y) in truth.iter().enumerate().take(t_len).skip(m.t + 1) {
             let (mu, cov) = belief.marginal(map, s).map_err(|e| (s, e))?;
             out.pairs += 1;
             out.map_inside += usize::from(in_gaussian_region(y, &mu, &cov, LEVEL));

@@ -5,7 +5,7 @@
 //!    times `t + 1 .. T - 1` ([`crate::gain::heatcube::for_belief`]) is thresholded into OPTW
 //!    nodes; the planner plans from the robot's state.
 //! 3. The robot travels to the plan's first node (straight line at full speed, then waits;
-//!    [`crate::planner::travel`]), measures at the node's time, and the belief is updated.
+//!    [`crate::planner::travel()`]), measures at the node's time, and the belief is updated.
 //! 4. Back to 2, until no node is above the threshold, none is reachable, or `t = T - 1`.
 //!
 //! Randomness is stateless per step ([`crate::rng::step_rng`]) from the episode seed: the

@@ -12,7 +12,6 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use super::support;
-pub use support::shared_data;
 
 /// The real ATC train and test splits (default configuration, no cache); `None` only when the
 /// data folder is absent (and then a failure under `HIG_ENV_REQUIRE_DATA=1`). A load error

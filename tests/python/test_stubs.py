@@ -101,9 +101,14 @@ def stub_functions() -> dict[str, tuple[ast.FunctionDef, bool]]:
                 if not isinstance(n, ast.FunctionDef):
                     continue
                 decorators = {ast.unparse(d) for d in n.decorator_list}
-                if "property" in decorators or n.name.startswith("__") and n.name not in (
-                    "__init__",
-                    "__new__",
+                if (
+                    "property" in decorators
+                    or n.name.startswith("__")
+                    and n.name
+                    not in (
+                        "__init__",
+                        "__new__",
+                    )
                 ):
                     continue
                 out[f"{node.name}.{n.name}"] = (n, True)
@@ -141,9 +146,7 @@ def test_stub_signatures_match_the_compiled_module():
             if rd is Ellipsis:
                 ok = sd is not _NO_DEFAULT
             else:
-                ok = (sd is _NO_DEFAULT) == (rd is _NO_DEFAULT) and (
-                    sd is _NO_DEFAULT or sd == rd
-                )
+                ok = (sd is _NO_DEFAULT) == (rd is _NO_DEFAULT) and (sd is _NO_DEFAULT or sd == rd)
             if not ok:
                 problems.append(f"{key}: default of {n!r}: stub {sd!r} vs compiled {rd!r}")
     assert not problems, "\n".join(problems)
@@ -151,9 +154,7 @@ def test_stub_signatures_match_the_compiled_module():
 
 def _show(params: list[tuple[str, Any, Any]]) -> str:
     def one(n: str, k: Any, d: Any) -> str:
-        mark = {"KEYWORD_ONLY": "*", "POSITIONAL_ONLY": "/", "VAR_POSITIONAL": "**"}.get(
-            k.name, ""
-        )
+        mark = {"KEYWORD_ONLY": "*", "POSITIONAL_ONLY": "/", "VAR_POSITIONAL": "**"}.get(k.name, "")
         return f"{mark}{n}" + ("" if d is _NO_DEFAULT else f"={d!r}")
 
     return "(" + ", ".join(one(*p) for p in params) + ")"
