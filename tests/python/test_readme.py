@@ -27,6 +27,7 @@ def test_readme_python_examples_run(tmp_path, monkeypatch):
     assert len(blocks) >= 6
     pytest.importorskip("stable_baselines3")
     pytest.importorskip("moviepy")
+    pytest.importorskip("ray.rllib")
     monkeypatch.chdir(tmp_path)
     monkeypatch.delenv("HIG_ENV_DATA", raising=False)
     namespace: dict[str, object] = {"__name__": "readme"}
