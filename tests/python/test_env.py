@@ -557,9 +557,7 @@ def test_weight_kld_is_against_the_experiments_ground_truth():
     """``info["weight_kld"]`` is eq. 15 against the model conditioned on a detection z_t = y_t
     at every t (the experiment's ground truth), recomputed here with a Python-driven Belief."""
     env = make("HomotopicTracking-Sim3-v0")
-    s = env.unwrapped.settings
-    path = _build.model_path(s, _build.load_split(s, "train"))
-    model = hig_env.HomotopicModel.load(str(path))
+    model = env.unwrapped.model.homotopic_model
     rng = np.random.default_rng(3)
     for seed in range(3):
         env.reset(seed=seed)

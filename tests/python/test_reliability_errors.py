@@ -148,13 +148,14 @@ def test_not_a_model_file(tmp_path):
 def test_model_file_missing_or_a_folder(tmp_path):
     with pytest.raises(DataNotFoundError, match="No such file"):
         _core.HomotopicModel.load(str(tmp_path / "absent.model"))
-    with pytest.raises(FileAccessError, match=r"model file .*: it is a folder, not a regular file"):
+    with pytest.raises(FileAccessError, match=r"model file .* is a folder, not a regular file"):
         _core.HomotopicModel.load(str(tmp_path))
     m = _load_one()
-    # Saving into a folder that does not exist is FileNotFoundError, as for open(); saving
-    # over a folder is another OS error.
-    with pytest.raises(DataNotFoundError, match="No such file"):
-        m.save(str(tmp_path / "no" / "such" / "dir" / "m.model"))
+    # Saving into a folder that does not exist yet creates it (as the caches do) and the file
+    # loads back; saving over a folder is refused.
+    deep = tmp_path / "no" / "such" / "dir" / "m.model"
+    m.save(str(deep))
+    assert repr(_core.HomotopicModel.load(str(deep))) == repr(m)
     (tmp_path / "sub").mkdir()
     with pytest.raises(FileAccessError, match="model file .*sub"):
         m.save(str(tmp_path / "sub"))
@@ -234,11 +235,11 @@ def test_malformed_data_files_name_the_file_and_line(tmp_path, scene, text, line
 def test_binary_data_file_is_a_format_error(tmp_path):
     (tmp_path / "scenario.txt").write_bytes(b"-10 10\n\xff\xfe\x00\n")
     (tmp_path / "output.txt").write_text("1,2,3,4,\n", encoding="utf-8")
-    with pytest.raises(DataFormatError, match=r"scenario.txt: line 1: .*binary data \(not UTF-8"):
+    with pytest.raises(DataFormatError, match=r"scenario.txt: line 2: .*binary data \(not UTF-8"):
         hig_env.datasets.load_implicit_crowds(tmp_path / "scenario.txt", tmp_path / "output.txt")
-    # In a data folder, a binary file is not taken for data (the folder then has none).
+    # In a data folder, a binary file is an error naming the file and its line.
     (tmp_path / "data.csv").write_bytes(b"1351040400.0,9551000,\xff\xfe\x00,2.5,0.7,1.9\n")
-    with pytest.raises(DataNotFoundError, match="no file of the expected format"):
+    with pytest.raises(DataFormatError, match=r"data.csv: line 1: .*binary data"):
         load_atc(tmp_path)
 
 
@@ -311,5 +312,5 @@ def test_missing_implicit_crowds_files(tmp_path):
         hig_env.datasets.load_implicit_crowds(tmp_path / "scenario.txt", tmp_path / "output.txt")
     with pytest.raises(DataNotFoundError, match=r"nope.txt: no such file or folder"):
         hig_env.datasets.load_implicit_crowds(tmp_path / "nope.txt", tmp_path / "output.txt")
-    with pytest.raises(FileAccessError, match=r"cannot read: Is a directory"):
+    with pytest.raises(FileAccessError, match=r"cannot read: .* is a folder, not a regular file"):
         hig_env.datasets.load_implicit_crowds(tmp_path, tmp_path / "output.txt")
