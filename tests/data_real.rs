@@ -3,8 +3,6 @@
 //! Each test skips, saying why, when the data is absent, and fails instead under
 //! `HIG_ENV_REQUIRE_DATA=1` (set by CI).
 
-use std::path::PathBuf;
-
 use hig_env::data::classes::{class_counts, summary};
 use hig_env::data::clean::clean_tracks;
 use hig_env::data::loaders::{load_path, Format};
@@ -16,13 +14,11 @@ use hig_env::Scene;
 mod support;
 
 /// The shared data `sub`, or a skip line (a failure under `HIG_ENV_REQUIRE_DATA=1`).
-fn data_or_skip(sub: &str) -> Option<PathBuf> {
-    support::require_data(sub)
-}
-
 #[test]
 fn atc_paper_cleaning_gives_ten_classes() {
-    let Some(dir) = data_or_skip("atc") else { return };
+    let Some(dir) = support::require_data("atc") else {
+        return;
+    };
     let scene = Scene::builtin("atc").unwrap();
     let tracks = load_path(&dir, &[Format::Atc1Hz, Format::AtcRaw]).unwrap();
     assert_eq!(tracks.len(), 2315, "persons summed over the eight hour files");
@@ -56,7 +52,7 @@ fn atc_paper_cleaning_gives_ten_classes() {
 
 #[test]
 fn atc_split_by_files() {
-    let Some(dir) = data_or_skip("atc/online-mod_1hz_20121024") else {
+    let Some(dir) = support::require_data("atc/online-mod_1hz_20121024") else {
         return;
     };
     let scene = Scene::builtin("atc").unwrap();
@@ -78,7 +74,9 @@ fn atc_split_by_files() {
 
 #[test]
 fn thor_loads_and_labels() {
-    let Some(dir) = data_or_skip("thor") else { return };
+    let Some(dir) = support::require_data("thor") else {
+        return;
+    };
     let scene = Scene::builtin("thor").unwrap();
     let src = resolve_source_with("thor", Some(&dir), None, None, 0).unwrap();
     let TrackSource::Real { train, .. } = &src else {
@@ -109,7 +107,7 @@ fn thor_loads_and_labels() {
 
 #[test]
 fn implicit_crowds_outputs_load_and_label() {
-    let Some(dir) = data_or_skip("implicit-crowds/snapshot_650182e") else {
+    let Some(dir) = support::require_data("implicit-crowds/snapshot_650182e") else {
         return;
     };
     for name in ["singleObs", "twoObs", "exits", "grid4", "grid9", "maze"] {

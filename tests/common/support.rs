@@ -22,15 +22,17 @@ pub fn shared_data() -> Option<PathBuf> {
 pub const REQUIRE_DATA_ENV: &str = "HIG_ENV_REQUIRE_DATA";
 
 /// The shared data sub-folder (or file) `sub`. When it is absent: under
-/// `HIG_ENV_REQUIRE_DATA=1` a panic (the test fails), else a `SKIPPED: ...` line and `None`
+/// `HIG_ENV_REQUIRE_DATA=1` or `CI=true` a panic (the test fails), else a `SKIPPED: ...` line and `None`
 /// (the caller returns; `cargo test` shows the line with `--nocapture` and in failures).
 pub fn require_data(sub: &str) -> Option<PathBuf> {
     if let Some(p) = shared_data().map(|d| d.join(sub)).filter(|p| p.exists()) {
         return Some(p);
     }
     let why = format!("shared data {sub} not found (set HIG_ENV_SHARED_DATA)");
-    if std::env::var(REQUIRE_DATA_ENV).is_ok_and(|v| v == "1") {
-        panic!("{why}; {REQUIRE_DATA_ENV}=1 requires the real data");
+    let required = std::env::var(REQUIRE_DATA_ENV).is_ok_and(|v| v == "1")
+        || std::env::var("CI").is_ok_and(|v| v == "true" || v == "1");
+    if required {
+        panic!("{why}; {REQUIRE_DATA_ENV}=1 (or CI) requires the real data");
     }
     println!("SKIPPED: {why}");
     eprintln!("SKIPPED: {why}");

@@ -24,8 +24,8 @@ REQUIRE_DATA_ENV = "HIG_ENV_REQUIRE_DATA"
 def skip_without_data(reason: str) -> None:
     """Skip a real-data test with ``reason``; under ``HIG_ENV_REQUIRE_DATA=1`` (set by CI) fail
     it instead, so a missing data folder can never pass as a skipped suite."""
-    if os.environ.get(REQUIRE_DATA_ENV) == "1":
-        pytest.fail(f"{reason}; {REQUIRE_DATA_ENV}=1 requires the real data", pytrace=False)
+    if os.environ.get(REQUIRE_DATA_ENV) == "1" or os.environ.get("CI") in ("true", "1"):
+        pytest.fail(f"{reason}; {REQUIRE_DATA_ENV}=1 (or CI) requires the real data", pytrace=False)
     pytest.skip(reason)
 
 
