@@ -136,7 +136,10 @@ fn model_file_errors_name_the_file_and_what_is_wrong() {
     let e = file::from_bytes(&v, p).unwrap_err();
     assert_eq!(
         e.to_string(),
-        "model file dir/m.model has format version 9; this build reads version 2"
+        format!(
+            "model file dir/m.model has format version 9; this build reads version {}",
+            file::FORMAT_VERSION
+        )
     );
     let e = file::from_bytes(&bytes[..bytes.len() - 5], p).unwrap_err();
     assert!(

@@ -137,6 +137,18 @@ _ClassSelection = TypedDict(
     },
 )
 
+class _ShrinkageCandidate(TypedDict):
+    alpha: float
+    ridge: float
+    cv_loglik: float
+
+class _Shrinkage(TypedDict):
+    selected: bool
+    alpha: float
+    ridge: float
+    folds: int
+    candidates: list[_ShrinkageCandidate]
+
 class HomotopicModel:
     @staticmethod
     def fit(
@@ -150,6 +162,7 @@ class HomotopicModel:
         tol: float = 1e-3,
         max_iter: int = 100,
         cache: bool | str | os.PathLike[str] | None = None,
+        shrinkage: float | str | None = None,
     ) -> HomotopicModel: ...
     def save(self, path: str | os.PathLike[str]) -> None: ...
     @staticmethod
@@ -164,6 +177,8 @@ class HomotopicModel:
     def n_components(self) -> int: ...
     @property
     def selection(self) -> list[_ClassSelection]: ...
+    @property
+    def shrinkage(self) -> _Shrinkage: ...
     def log_likelihood(self, trajectories: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]: ...
     @property
     def component_class(self) -> npt.NDArray[np.int64]: ...

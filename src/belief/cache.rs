@@ -19,7 +19,7 @@ use crate::Scene;
 pub const KIND: EntryKind = EntryKind {
     folder: "models",
     magic: b"HIGMODEC",
-    version: 1,
+    version: 2,
 };
 
 /// The cache key of the model fitted on `train` in `scene` with `cfg`.

@@ -6,7 +6,9 @@
 //! * E-step: `ln r_nk = ln w_k + ln N(x_n; mu_k, Sigma_k) - ln sum_j w_j N(x_n; mu_j, Sigma_j)`;
 //!   the lower bound is the mean log-likelihood `1/N sum_n ln sum_k w_k N(x_n; mu_k, Sigma_k)`;
 //! * M-step: `N_k = sum_n r_nk + 10 eps`, `w_k = N_k / sum_j N_j`, `mu_k = sum_n r_nk x_n / N_k`,
-//!   `Sigma_k = sum_n r_nk (x_n - mu_k)(x_n - mu_k)^T / N_k + ridge I`;
+//!   `Sigma_k = sum_n r_nk (x_n - mu_k)(x_n - mu_k)^T / N_k + ridge I`, or with a shrinkage
+//!   target `T` of weight `alpha` ([`CovarianceTarget`], docs/DESIGN.md "Covariance
+//!   shrinkage") `Sigma_k = (1 - alpha) sum_n r_nk (x_n - mu_k)(x_n - mu_k)^T / N_k + alpha T + ridge I`;
 //! * stop when the lower bound changes by less than `tol` between iterations, or after
 //!   `max_iter` iterations.
 //!
@@ -31,6 +33,16 @@ pub struct EmConfig {
     pub tol: f64,
     /// Maximum number of EM iterations.
     pub max_iter: usize,
+}
+
+/// A shrinkage target of the M-step covariances: `Sigma_k = (1 - alpha) S_k + alpha T +
+/// ridge I` ([`super::shrink`]).
+#[derive(Debug, Clone, Copy)]
+pub struct CovarianceTarget<'a> {
+    /// The target `T` (`D x D`, symmetric positive semi-definite).
+    pub matrix: &'a DMatrix<f64>,
+    /// Its weight `alpha` in `[0, 1]`.
+    pub alpha: f64,
 }
 
 /// Mixture parameters.
@@ -109,7 +121,7 @@ pub(crate) fn weighted_log_prob(xt: &DMatrix<f64>, params: &GmmParams) -> Option
 }
 
 /// M-step from responsibilities `resp` (`K` rows of length `N`).
-fn m_step(xt: &DMatrix<f64>, resp: &[Vec<f64>], ridge: f64) -> GmmParams {
+fn m_step(xt: &DMatrix<f64>, resp: &[Vec<f64>], ridge: f64, target: Option<CovarianceTarget<'_>>) -> GmmParams {
     let (d, n) = xt.shape();
     let mut weights = Vec::with_capacity(resp.len());
     let mut means = Vec::with_capacity(resp.len());
@@ -123,7 +135,13 @@ fn m_step(xt: &DMatrix<f64>, resp: &[Vec<f64>], ridge: f64) -> GmmParams {
             col *= r[i].max(0.0).sqrt();
         }
         let mut cov = DMatrix::zeros(d, d);
-        cov.gemm(1.0 / nk, &centred, &centred.transpose(), 0.0);
+        match target {
+            Some(t) if t.alpha > 0.0 => {
+                cov.copy_from(t.matrix);
+                cov.gemm((1.0 - t.alpha) / nk, &centred, &centred.transpose(), t.alpha);
+            }
+            _ => cov.gemm(1.0 / nk, &centred, &centred.transpose(), 0.0),
+        }
         // Exact symmetry (the product is symmetric up to rounding).
         for j in 0..d {
             for i in 0..j {
@@ -226,6 +244,17 @@ pub fn kmeans_labels(xt: &DMatrix<f64>, k: usize, rng: &mut ChaCha8Rng) -> Vec<u
 /// Fit a `cfg.n_components`-component full-covariance mixture to the samples stored as the
 /// columns of `xt` (`D x N`). `label` names the data in errors.
 pub fn fit_gmm(xt: &DMatrix<f64>, cfg: &EmConfig, rng: &mut ChaCha8Rng, label: &str) -> Result<GmmFit, ModelError> {
+    fit_gmm_with_target(xt, cfg, None, rng, label)
+}
+
+/// [`fit_gmm`] with the M-step covariances shrunk toward `target` (none: the ridge alone).
+pub fn fit_gmm_with_target(
+    xt: &DMatrix<f64>,
+    cfg: &EmConfig,
+    target: Option<CovarianceTarget<'_>>,
+    rng: &mut ChaCha8Rng,
+    label: &str,
+) -> Result<GmmFit, ModelError> {
     let n = xt.ncols();
     let k = cfg.n_components;
     if k == 0 {
@@ -259,7 +288,7 @@ pub fn fit_gmm(xt: &DMatrix<f64>, cfg: &EmConfig, rng: &mut ChaCha8Rng, label: &
     let resp: Vec<Vec<f64>> = (0..k)
         .map(|j| labels.iter().map(|&l| if l == j { 1.0 } else { 0.0 }).collect())
         .collect();
-    let init = m_step(xt, &resp, cfg.ridge);
+    let init = m_step(xt, &resp, cfg.ridge, target);
     let mut params = init.clone();
     let mut lower_bound = f64::NEG_INFINITY;
     let mut converged = false;
@@ -280,7 +309,7 @@ pub fn fit_gmm(xt: &DMatrix<f64>, cfg: &EmConfig, rng: &mut ChaCha8Rng, label: &
             .iter()
             .map(|r| r.iter().zip(&norm).map(|(a, b)| (a - b).exp()).collect())
             .collect();
-        params = m_step(xt, &resp, cfg.ridge);
+        params = m_step(xt, &resp, cfg.ridge, target);
         if (lower_bound - prev).abs() < cfg.tol {
             converged = true;
             break;

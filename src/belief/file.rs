@@ -25,8 +25,9 @@ use crate::cache::frame::{self, FrameError};
 
 /// Magic bytes at the start of every model file.
 pub const MAGIC: [u8; 8] = *b"HIGMODEL";
-/// Format version written and read by this build (1: FNV-1a checksum, 28-byte header).
-pub const FORMAT_VERSION: u32 = 2;
+/// Format version written and read by this build (1: FNV-1a checksum, 28-byte header; 2: no
+/// covariance shrinkage record).
+pub const FORMAT_VERSION: u32 = 3;
 /// Header length in bytes.
 pub const HEADER_LEN: usize = frame::HEADER_LEN;
 

@@ -8,6 +8,8 @@
 //!   ([`mod@file`]).
 //! * [`select`]: per-class choice of the number of components and the ridge by
 //!   cross-validated held-out log-likelihood.
+//! * [`shrink`]: shrinkage of the covariances toward the pooled within-class covariance,
+//!   chosen by the same criterion.
 //! * [`sensor`]: detection probability, component-wise `gamma_c`, noise `R(d)`.
 //! * [`posterior`]: [`Belief`], exact Gaussian conditioning on the detections with weights
 //!   recomputed from all evidence.
@@ -22,6 +24,7 @@ pub mod model;
 pub mod posterior;
 pub mod select;
 pub mod sensor;
+pub mod shrink;
 pub mod truth;
 pub mod vomp;
 
@@ -30,5 +33,6 @@ pub use model::{default_components_per_class, ClassFit, Component, HomotopicMode
 pub use posterior::{Belief, ComponentMarginals, UpdateInfo, WeightTerms};
 pub use select::{Candidate, ClassSelection, ComponentCount, Ridge, SelectionConfig, SelectionMethod};
 pub use sensor::{simulate_measurement, DetectionModel, Measurement, SensorParams};
+pub use shrink::{Shrinkage, ShrinkageCandidate, ShrinkageChoice};
 pub use truth::ground_truth_belief;
 pub use vomp::{compatible_mass, homotopic_belief, homotopic_belief_into, is_compatible, Vomp, VompConfig};

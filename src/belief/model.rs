@@ -16,9 +16,10 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use super::em::{fit_gmm, EmConfig, GmmFit};
+use super::em::{fit_gmm_with_target, CovarianceTarget, EmConfig, GmmFit};
 use super::select::{select_class, ClassRequest, ClassSelection, ComponentCount, Ridge, SelectionConfig};
 use super::sensor::SensorParams;
+use super::shrink::{pooled_covariance, select_shrinkage, Shrinkage, ShrinkageChoice, ALPHAS};
 use super::vomp::{check_word, Vomp, VompConfig};
 use super::ModelError;
 use crate::data::Dataset;
@@ -114,6 +115,11 @@ pub struct ModelConfig {
     /// [`SelectionConfig::ridges`] (`Auto`, the default) or fixed. With `reg_relative` it is
     /// multiplied by the data scale of the class (its mean per-coordinate variance, in m^2).
     pub reg_covar: Ridge,
+    /// Shrinkage of every covariance toward the pooled within-class covariance
+    /// ([`super::shrink`]): `Auto` (the default) chooses the weight `alpha` together with the
+    /// ridge by cross-validation when `reg_covar` is `Auto`, and means no shrinkage when the
+    /// ridge is fixed; `Fixed(alpha)` uses that weight.
+    pub shrinkage: Shrinkage,
     /// Whether the ridge is relative to the data scale (default) or absolute.
     pub reg_relative: bool,
     /// EM tolerance on the mean log-likelihood.
@@ -136,6 +142,7 @@ impl Default for ModelConfig {
         ModelConfig {
             n_components: ComponentCount::Auto,
             reg_covar: Ridge::Auto,
+            shrinkage: Shrinkage::Auto,
             reg_relative: true,
             tol: 1e-3,
             max_iter: 100,
@@ -151,20 +158,23 @@ impl Default for ModelConfig {
 pub const PAPER_RIDGE: f64 = 1e-6;
 
 impl ModelConfig {
-    /// The paper's settings: the scene's fixed `N_C` and the fixed relative ridge 1e-6.
+    /// The paper's settings: the scene's fixed `N_C` and the fixed relative ridge 1e-6, no
+    /// shrinkage.
     pub fn paper() -> Self {
         ModelConfig {
             n_components: ComponentCount::Paper,
             reg_covar: Ridge::Fixed(PAPER_RIDGE),
+            shrinkage: Shrinkage::Fixed(0.0),
             ..ModelConfig::default()
         }
     }
 
-    /// `k` components per class and the paper's fixed ridge.
+    /// `k` components per class and the paper's fixed ridge, no shrinkage.
     pub fn fixed(k: usize) -> Self {
         ModelConfig {
             n_components: ComponentCount::Fixed(k),
             reg_covar: Ridge::Fixed(PAPER_RIDGE),
+            shrinkage: Shrinkage::Fixed(0.0),
             ..ModelConfig::default()
         }
     }
@@ -192,6 +202,39 @@ pub struct HomotopicModel {
     components: Vec<Component>,
     sensor: SensorParams,
     fits: Vec<ClassFit>,
+    shrinkage: ShrinkageChoice,
+}
+
+/// The shrinkage of a fit with `cfg` on the classes `xts` (data scales `ridge_scales`): see
+/// [`ModelConfig::shrinkage`].
+fn choose_shrinkage(
+    xts: &[DMatrix<f64>],
+    ridge_scales: &[f64],
+    cfg: &ModelConfig,
+) -> Result<ShrinkageChoice, ModelError> {
+    let ridges = &cfg.selection.ridges;
+    let n_total: usize = xts.iter().map(|x| x.ncols()).sum();
+    let can_select = !xts.is_empty() && n_total > xts.len();
+    let largest = ridges.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    match (cfg.shrinkage, cfg.reg_covar) {
+        (Shrinkage::Auto, Ridge::Fixed(r)) => Ok(ShrinkageChoice::none(r)),
+        (Shrinkage::Fixed(a), Ridge::Fixed(r)) => Ok(ShrinkageChoice {
+            alpha: a,
+            ..ShrinkageChoice::none(r)
+        }),
+        (Shrinkage::Auto, Ridge::Auto) if can_select => {
+            select_shrinkage(xts, ridge_scales, &ALPHAS, ridges, cfg.selection.folds, cfg.seed)
+        }
+        (Shrinkage::Fixed(a), Ridge::Auto) if can_select => {
+            select_shrinkage(xts, ridge_scales, &[a], ridges, cfg.selection.folds, cfg.seed)
+        }
+        // Too few tracks to cross-validate: no shrinkage, the per-class ridge selection.
+        (Shrinkage::Auto, Ridge::Auto) => Ok(ShrinkageChoice::none(largest)),
+        (Shrinkage::Fixed(a), Ridge::Auto) => Ok(ShrinkageChoice {
+            alpha: a,
+            ..ShrinkageChoice::none(largest)
+        }),
+    }
 }
 
 /// Mean per-coordinate variance of samples stored as columns of `xt`.
@@ -226,6 +269,15 @@ impl HomotopicModel {
                     field: "reg_covar",
                     value: r.to_string(),
                     reason: "must be finite and >= 0, or auto".into(),
+                });
+            }
+        }
+        if let Shrinkage::Fixed(a) = cfg.shrinkage {
+            if !(a.is_finite() && (0.0..=1.0).contains(&a)) {
+                return Err(ModelError::InvalidConfig {
+                    field: "shrinkage",
+                    value: a.to_string(),
+                    reason: "must be in [0, 1], or auto".into(),
                 });
             }
         }
@@ -335,33 +387,45 @@ impl HomotopicModel {
         let class_prior = vomp.class_prior(&dataset.classes);
 
         let d = 2 * t_len;
-        let fitted: Vec<(GmmFit, ClassSelection)> = members
-            .par_iter()
-            .enumerate()
-            .map(|(k, idx)| {
-                let xt = DMatrix::from_fn(d, idx.len(), |r, c| dataset.trajectories[idx[c]][r / 2][r % 2]);
-                let scale = data_scale(&xt);
-                let ridge_scale = if cfg.reg_relative {
-                    if scale > 0.0 {
-                        scale
-                    } else {
-                        1.0
-                    }
+        let xts: Vec<DMatrix<f64>> = members
+            .iter()
+            .map(|idx| DMatrix::from_fn(d, idx.len(), |r, c| dataset.trajectories[idx[c]][r / 2][r % 2]))
+            .collect();
+        let ridge_scales: Vec<f64> = xts
+            .iter()
+            .map(|xt| {
+                let scale = data_scale(xt);
+                if cfg.reg_relative && scale > 0.0 {
+                    scale
                 } else {
                     1.0
-                };
+                }
+            })
+            .collect();
+        let shrinkage = choose_shrinkage(&xts, &ridge_scales, cfg)?;
+        let all: Vec<Vec<usize>> = xts.iter().map(|x| (0..x.ncols()).collect()).collect();
+        let pooled = if shrinkage.alpha > 0.0 {
+            pooled_covariance(&xts, &all)
+        } else {
+            None
+        };
+        let fitted: Vec<(GmmFit, ClassSelection)> = xts
+            .par_iter()
+            .enumerate()
+            .map(|(k, xt)| {
+                let ridge_scale = ridge_scales[k];
                 let label = dataset.classes[k].to_string();
                 if let Some(n_c) = fixed_nc {
-                    if idx.len() < n_c {
+                    if xt.ncols() < n_c {
                         return Err(ModelError::TooFewSamples {
                             class: label,
-                            n_samples: idx.len(),
+                            n_samples: xt.ncols(),
                             n_components: n_c,
                         });
                     }
                 }
-                let selection = select_class(
-                    &xt,
+                let mut selection = select_class(
+                    xt,
                     &ClassRequest {
                         n_components: fixed_nc,
                         ridge: fixed_ridge,
@@ -371,15 +435,24 @@ impl HomotopicModel {
                         seed: cfg.seed ^ crate::rng::mix64(k as u64 + 1),
                     },
                 )?;
+                if shrinkage.selected {
+                    // The covariance regularisation of the fit is the model-wide choice.
+                    selection.ridge = shrinkage.ridge;
+                    selection.ridge_abs = shrinkage.ridge * ridge_scale;
+                }
                 let em = EmConfig {
                     n_components: selection.n_components,
                     ridge: selection.ridge_abs,
                     tol: cfg.tol,
                     max_iter: cfg.max_iter,
                 };
+                let target = pooled.as_ref().map(|m| CovarianceTarget {
+                    matrix: m,
+                    alpha: shrinkage.alpha,
+                });
                 let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
                 rng.set_stream(k as u64);
-                fit_gmm(&xt, &em, &mut rng, &label).map(|f| (f, selection))
+                fit_gmm_with_target(xt, &em, target, &mut rng, &label).map(|f| (f, selection))
             })
             .collect::<Result<_, _>>()?;
         let mut components = Vec::with_capacity(fitted.iter().map(|(_, s)| s.n_components).sum());
@@ -412,6 +485,7 @@ impl HomotopicModel {
             components,
             sensor: cfg.sensor,
             fits,
+            shrinkage,
         };
         model.validate()?;
         model.make_symmetric();
@@ -439,6 +513,7 @@ impl HomotopicModel {
             components,
             sensor,
             fits: Vec::new(),
+            shrinkage: ShrinkageChoice::none(0.0),
         };
         model.validate()?;
         model.make_symmetric();
@@ -585,6 +660,12 @@ impl HomotopicModel {
         sensor.validate()?;
         self.sensor = sensor;
         Ok(())
+    }
+
+    /// The covariance shrinkage of the fit (`alpha`, ridge, the criterion's values;
+    /// `alpha = 0`, not selected, for models built with `from_parts`).
+    pub fn shrinkage(&self) -> &ShrinkageChoice {
+        &self.shrinkage
     }
 
     /// EM diagnostics per class (empty for models built with `from_parts`).

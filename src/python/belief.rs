@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use super::convert::cache_policy;
 use super::errors::{guard, named, to_py_err, warn_cache};
 use crate::belief::em::{fit_gmm, EmConfig, GmmParams};
-use crate::belief::{Belief, ComponentCount, HomotopicModel, ModelConfig, Ridge, UpdateInfo};
+use crate::belief::{Belief, ComponentCount, HomotopicModel, ModelConfig, Ridge, Shrinkage, UpdateInfo};
 use crate::data::{DataSource, Dataset};
 use crate::{Point, Word};
 
@@ -46,6 +46,31 @@ pub(crate) fn component_count(py: Python<'_>, v: &Bound<'_, PyAny>) -> PyResult<
     }
     match v.extract::<i64>() {
         Ok(k) if k >= 1 => Ok(ComponentCount::Fixed(k as usize)),
+        _ => Err(bad(v.repr()?.to_string())),
+    }
+}
+
+/// `shrinkage`: a number in `[0, 1]` or `"auto"`.
+pub(crate) fn shrinkage_choice(py: Python<'_>, v: &Bound<'_, PyAny>) -> PyResult<Shrinkage> {
+    let bad = |shown: String| {
+        invalid(
+            py,
+            format!("shrinkage must be a number in [0, 1] or \"auto\", got {shown}"),
+        )
+    };
+    if let Ok(s) = v.cast::<PyString>() {
+        let s = s.to_str()?;
+        return if s == "auto" {
+            Ok(Shrinkage::Auto)
+        } else {
+            Err(bad(format!("{s:?}")))
+        };
+    }
+    if v.is_instance_of::<PyBool>() {
+        return Err(bad(v.repr()?.to_string()));
+    }
+    match v.extract::<f64>() {
+        Ok(a) if a.is_finite() && (0.0..=1.0).contains(&a) => Ok(Shrinkage::Fixed(a)),
         _ => Err(bad(v.repr()?.to_string())),
     }
 }
@@ -141,7 +166,7 @@ impl PyHomotopicModel {
     /// `CacheWarning` naming the file.
     #[staticmethod]
     #[pyo3(signature = (trajectories, labels, scene, n_components = None, reg_covar = None, seed = 0,
-                        reg_relative = true, tol = 1e-3, max_iter = 100, cache = None))]
+                        reg_relative = true, tol = 1e-3, max_iter = 100, cache = None, shrinkage = None))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
         py: Python<'_>,
@@ -155,6 +180,7 @@ impl PyHomotopicModel {
         tol: f64,
         max_iter: usize,
         cache: Option<&Bound<'_, PyAny>>,
+        shrinkage: Option<Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let dir = match cache {
             Some(c) => cache_policy(py, c)?.dir().map_err(to_py_err)?,
@@ -202,9 +228,14 @@ impl PyHomotopicModel {
             .transpose()?
             .unwrap_or_default();
         let reg_covar = reg_covar.map(|v| ridge_choice(py, &v)).transpose()?.unwrap_or_default();
+        let shrinkage = shrinkage
+            .map(|v| shrinkage_choice(py, &v))
+            .transpose()?
+            .unwrap_or_default();
         let cfg = ModelConfig {
             n_components,
             reg_covar,
+            shrinkage,
             reg_relative,
             tol,
             max_iter,
@@ -292,6 +323,28 @@ impl PyHomotopicModel {
             out.append(d)?;
         }
         Ok(out)
+    }
+
+    /// The covariance shrinkage toward the pooled within-class covariance: a dict (selected,
+    /// alpha, ridge, folds, candidates: a list of dicts alpha, ridge, cv_loglik).
+    #[getter]
+    fn shrinkage<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let s = self.inner.shrinkage();
+        let d = PyDict::new(py);
+        d.set_item("selected", s.selected)?;
+        d.set_item("alpha", s.alpha)?;
+        d.set_item("ridge", s.ridge)?;
+        d.set_item("folds", s.folds)?;
+        let cands = PyList::empty(py);
+        for c in &s.candidates {
+            let cd = PyDict::new(py);
+            cd.set_item("alpha", c.alpha)?;
+            cd.set_item("ridge", c.ridge)?;
+            cd.set_item("cv_loglik", c.cv_loglik)?;
+            cands.append(cd)?;
+        }
+        d.set_item("candidates", cands)?;
+        Ok(d)
     }
 
     /// Prior predictive log-likelihood ln p(Y) (nats) of each trajectory of shape (N, T, 2).

@@ -112,6 +112,85 @@ def test_small_classes_get_one_component():
     assert sel[(1,)]["n_components"] == 2
 
 
+def shared_structure_data(seed: int, n_classes: int = 5, n: int = 9, t_len: int = 12):
+    """Few tracks per class in 2 t_len dimensions, every class with the same smooth deviations
+    (a random speed and a random lateral offset) around its own straight path."""
+    rng = np.random.default_rng(seed)
+    s = np.linspace(0.0, 1.0, t_len)
+    trajs, labels = [], []
+    for h in range(n_classes):
+        for _ in range(n):
+            speed = 1.0 + 0.2 * rng.standard_normal()
+            side = 0.5 * rng.standard_normal()
+            x = -8.0 + 16.0 * np.clip(s * speed, 0.0, 1.2)
+            y = 2.0 * h + side + 0.05 * rng.standard_normal(t_len)
+            trajs.append(np.stack([x, y], axis=-1))
+            labels.append((h + 1,))
+    return np.asarray(trajs), labels
+
+
+def pooled_scatter(x: np.ndarray, labels: list[tuple[int, ...]]) -> np.ndarray:
+    """S_W = sum_h sum_i (Y_i - m_h)(Y_i - m_h)^T / (N - H), tracks flattened (x0, y0, x1, ...)."""
+    flat = x.reshape(len(x), -1)
+    lab = np.array([lb[0] for lb in labels])
+    s = np.zeros((flat.shape[1], flat.shape[1]))
+    for h in np.unique(lab):
+        d = flat[lab == h] - flat[lab == h].mean(axis=0)
+        s += d.T @ d
+    return s / (len(flat) - len(np.unique(lab)))
+
+
+def test_shrunk_covariance_against_numpy():
+    trajs, labels = shared_structure_data(0)
+    alpha, ridge = 0.4, 1e-3
+    m = hig_env.HomotopicModel.fit(
+        trajs, labels, "sim5", n_components=1, reg_covar=ridge, shrinkage=alpha, cache=False
+    )
+    sh = m.shrinkage
+    assert (sh["selected"], sh["alpha"], sh["ridge"], sh["candidates"]) == (False, alpha, ridge, [])
+    sw = pooled_scatter(trajs, labels)
+    flat = trajs.reshape(len(trajs), -1)
+    lab = np.array([lb[0] for lb in labels])
+    for c, h in enumerate(m.component_class):
+        word = m.classes[h]
+        xs = flat[lab == word[0]]
+        d = xs - xs.mean(axis=0)
+        scatter = d.T @ d / len(xs)
+        scale = xs.var(axis=0).mean()  # the class's mean per-coordinate variance
+        want = (1 - alpha) * scatter + alpha * sw + ridge * scale * np.eye(flat.shape[1])
+        np.testing.assert_allclose(m.covariances()[c], want, rtol=1e-9, atol=1e-12)
+        np.testing.assert_allclose(m.ridges[h], ridge * scale, rtol=1e-12)
+
+
+def test_auto_shrinkage_is_the_best_candidate_and_pools_shared_structure():
+    trajs, labels = shared_structure_data(1)
+    m = hig_env.HomotopicModel.fit(trajs, labels, "sim5", cache=False)
+    sh = m.shrinkage
+    assert sh["selected"] and sh["folds"] == 5
+    cands = sh["candidates"]
+    assert len(cands) == 6 * 6
+    assert sorted({c["alpha"] for c in cands}) == [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    best = max((c for c in cands if np.isfinite(c["cv_loglik"])), key=lambda c: c["cv_loglik"])
+    assert (sh["alpha"], sh["ridge"]) == (best["alpha"], best["ridge"])
+    # 9 tracks per class in 24 dimensions, one deviation structure: pooling must win.
+    ridge_only = max(c["cv_loglik"] for c in cands if c["alpha"] == 0.0)
+    assert sh["alpha"] > 0 and best["cv_loglik"] > ridge_only + 5.0
+    # The fit uses the chosen regularisation; a fixed ridge alone means no shrinkage.
+    assert all(s["ridge"] == sh["ridge"] for s in m.selection)
+    fixed = hig_env.HomotopicModel.fit(trajs, labels, "sim5", reg_covar=1e-3, cache=False)
+    assert fixed.shrinkage["selected"] is False and fixed.shrinkage["alpha"] == 0.0
+    # Shrinkage raises the held-out likelihood of new tracks of the same structure.
+    new_trajs, new_labels = shared_structure_data(2)
+    assert m.log_likelihood(new_trajs).mean() > fixed.log_likelihood(new_trajs).mean()
+
+
+@pytest.mark.parametrize("value", [-0.1, 1.5, float("nan"), "big", True])
+def test_bad_shrinkage_names_the_field(value):
+    trajs, labels = shared_structure_data(3)
+    with pytest.raises(InvalidArgumentError, match="shrinkage must be a number in"):
+        hig_env.HomotopicModel.fit(trajs, labels, "sim5", shrinkage=value, cache=False)
+
+
 def test_held_out_log_likelihood_against_scipy():
     trajs, labels = two_class_data(6)
     rng = np.random.default_rng(0)

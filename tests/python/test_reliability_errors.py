@@ -90,7 +90,7 @@ def write(tmp_path: Path, data: bytes, name: str = "m.model") -> str:
     return str(p)
 
 
-def model_header(payload: bytes, version: int = 2) -> bytes:
+def model_header(payload: bytes, version: int = 3) -> bytes:
     """The model-file header of ``payload``, its checksum from zlib's CRC-32 (an independent
     implementation of the core's checksum)."""
     return b"HIGMODEL" + struct.pack("<IQI", version, len(payload), zlib.crc32(payload))
@@ -136,7 +136,7 @@ def test_model_file_trailing_bytes(model_bytes, tmp_path):
 
 def test_model_file_wrong_version(model_bytes, tmp_path):
     b = model_bytes[:8] + struct.pack("<I", 7) + model_bytes[12:]
-    with pytest.raises(ModelFileError, match="has format version 7; this build reads version 2"):
+    with pytest.raises(ModelFileError, match="has format version 7; this build reads version 3"):
         _core.HomotopicModel.load(write(tmp_path, b))
 
 
