@@ -14,7 +14,7 @@ use hig_env::experiment::{
 };
 use hig_env::gain::heatcube::{build, for_belief};
 use hig_env::gain::homotopic::letter_kls;
-use hig_env::gain::{GainKind, MetricWeight};
+use hig_env::gain::{GainKind, MetricWeight, TrajectoryGain};
 use hig_env::planner::{nodes_of, MctsConfig, Planner};
 use hig_env::rng::{step_rng, Stream};
 use hig_env::{eval, Point};
@@ -257,6 +257,12 @@ fn check_fast_cube(belief: &Belief, t_now: usize) -> usize {
         GainKind::Homotopic,
         GainKind::Metric,
         GainKind::Hybrid(MetricWeight::DEFAULT),
+        GainKind::Gated(MetricWeight::DEFAULT),
+        GainKind::Trajectory(TrajectoryGain::DEFAULT),
+        GainKind::Trajectory(TrajectoryGain {
+            weight: MetricWeight::new(3.0).unwrap(),
+            cost: MetricWeight::new(0.0).unwrap(),
+        }),
     ] {
         let fast = for_belief(belief, kind, t_now);
         let mut kls = Vec::new();
@@ -285,8 +291,20 @@ fn check_fast_cube(belief: &Belief, t_now: usize) -> usize {
             diff <= 2e-15 * max,
             "{kind:?} at t = {t_now}: max diff {diff:e}, cube max {max:e}"
         );
-        assert_eq!(nodes_of(&fast, 0.8).unwrap(), nodes_of(&slow, 0.8).unwrap());
-        assert_eq!(nodes_of(&fast, 0.3).unwrap(), nodes_of(&slow, 0.3).unwrap());
+        // The same nodes (cell and time); their values agree as the cubes do.
+        for threshold in [0.8, 0.3] {
+            let (a, b) = (nodes_of(&fast, threshold).unwrap(), nodes_of(&slow, threshold).unwrap());
+            let key = |v: &[hig_env::planner::Node]| v.iter().map(|n| (n.cell, n.t)).collect::<Vec<_>>();
+            assert_eq!(key(&a), key(&b), "{kind:?} at t = {t_now}, threshold {threshold}");
+            for (x, y) in a.iter().zip(&b) {
+                assert!(
+                    (x.value - y.value).abs() <= 4e-15,
+                    "{kind:?}: {} vs {}",
+                    x.value,
+                    y.value
+                );
+            }
+        }
         n += (max > 0.0) as usize;
     }
     n

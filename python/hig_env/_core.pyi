@@ -10,6 +10,8 @@ import numpy.typing as npt
 __version__: str
 GAINS: list[str]
 HYBRID_WEIGHT: float
+TRAJECTORY_WEIGHT: float
+TRAJECTORY_COST: float
 #: Number of discrete actions (``Discrete(18)``).
 N_ACTIONS: int
 #: Number of moves: stay and 8 headings.
@@ -55,6 +57,7 @@ class Scene:
     def distance_to_boundary(self, x: float, y: float) -> float: ...
     def distance_to_obstacles(self, x: float, y: float) -> float: ...
 
+def parse_gain(value: str, field: str = "gain") -> str: ...
 def format_word(letters: list[int]) -> str: ...
 def parse_word(text: str) -> list[int]: ...
 def load_dataset(

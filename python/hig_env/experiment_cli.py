@@ -38,7 +38,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         nargs="+",
         default=["homotopic"],
         help="information gain(s) of the heatcube, names of hig_env.GAINS (homotopic, metric, "
-        "hybrid, gated; hybrid:<weight> / gated:<weight> set the weight; default homotopic)",
+        "hybrid, gated, trajectory; hybrid:<weight> / gated:<weight> set the weight, "
+        "trajectory:<mu>:<cost> the weight and cost; default homotopic)",
     )
     p.add_argument(
         "--planner",

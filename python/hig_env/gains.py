@@ -7,7 +7,11 @@ policies (``mcts-<gain>``) share one list, the Rust core's (docs/DESIGN.md secti
   training hours of the ATC validation protocol (:data:`HYBRID_WEIGHT`); ``"hybrid:0.3"`` sets
   it;
 * ``"gated"``: the hybrid gain while a crossing can still change the class belief, 0 once the
-  class is settled (``"gated:0.3"`` sets the weight).
+  class is settled (``"gated:0.3"`` sets the weight);
+* ``"trajectory"``: ``max(0, homotopic + mu * D - c)``, the class information plus ``mu`` nats
+  per m^2 of expected reduction of the trajectory's mean squared error ``D``, net of a cost of
+  ``c`` nats per measurement (:data:`TRAJECTORY_WEIGHT`, :data:`TRAJECTORY_COST`);
+  ``"trajectory:2"`` sets ``mu``, ``"trajectory:2:0.05"`` both.
 """
 
 from __future__ import annotations
@@ -15,33 +19,27 @@ from __future__ import annotations
 from typing import Any
 
 from ._core import GAINS as _CORE_GAINS
-from ._core import HYBRID_WEIGHT
+from ._core import HYBRID_WEIGHT, TRAJECTORY_COST, TRAJECTORY_WEIGHT, parse_gain
 from .errors import InvalidArgumentError
 
-__all__ = ["GAINS", "HYBRID_WEIGHT", "check_gain"]
+__all__ = ["GAINS", "HYBRID_WEIGHT", "TRAJECTORY_COST", "TRAJECTORY_WEIGHT", "check_gain"]
 
 #: Names of the gain kinds.
 GAINS: tuple[str, ...] = tuple(_CORE_GAINS)
-_WEIGHTED = ("hybrid", "gated")
 
 
 def check_gain(field: str, value: Any) -> str:
-    """``value`` if it names a gain kind (a name of :data:`GAINS`, or ``"hybrid:<weight>"`` /
-    ``"gated:<weight>"`` with a finite weight >= 0), else an :class:`InvalidArgumentError`
-    naming ``field``."""
-    if isinstance(value, str):
-        name, sep, weight = value.partition(":")
-        if name in GAINS and not sep:
-            return value
-        if name in _WEIGHTED and sep:
-            try:
-                w = float(weight)
-            except ValueError:
-                w = float("nan")
-            if w >= 0 and w != float("inf"):
-                return value
-    raise InvalidArgumentError(
-        f"{field} must be one of {GAINS}, 'hybrid:<weight>' or 'gated:<weight>' with a finite "
-        "weight >= 0, "
-        f"got {value!r}"
+    """``value`` if it names a gain kind as the core reads it (a name of :data:`GAINS`,
+    ``"hybrid:<weight>"``, ``"gated:<weight>"``, ``"trajectory:<mu>[:<cost>]"`` with finite
+    numbers >= 0), else an :class:`InvalidArgumentError` naming ``field``."""
+    bad = (
+        f"{field} must be one of {GAINS}, 'hybrid:<weight>', 'gated:<weight>' or "
+        f"'trajectory:<mu>[:<cost>]' with finite numbers >= 0, got {value!r}"
     )
+    if not isinstance(value, str):
+        raise InvalidArgumentError(bad)
+    try:
+        parse_gain(value, field)
+    except InvalidArgumentError as e:
+        raise InvalidArgumentError(f"{bad} ({e})") from None
+    return value

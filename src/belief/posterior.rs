@@ -328,6 +328,8 @@ pub struct Belief {
     log_weights: Vec<f64>,
     weights: Vec<f64>,
     cache: Vec<OnceLock<ComponentMarginals>>,
+    /// Per component, `M_t = sum_s P_ts P_st` for every time (see [`Belief::mse_block`]).
+    mse: Vec<OnceLock<Vec<Sym2>>>,
     /// Per component, the marginals of the step window (see [`Belief::prepare_window`]).
     window: Vec<WindowMarginals>,
     scratch: Scratch,
@@ -348,6 +350,7 @@ impl Clone for Belief {
             log_weights: self.log_weights.clone(),
             weights: self.weights.clone(),
             cache: self.cache.clone(),
+            mse: self.mse.clone(),
             window: self.window.clone(),
             scratch: self.scratch.clone(),
         }
@@ -370,6 +373,15 @@ impl Clone for Belief {
         self.weights.clone_from(&src.weights);
         self.cache.resize_with(src.cache.len(), OnceLock::new);
         for (dst, s) in self.cache.iter_mut().zip(&src.cache) {
+            match s.get() {
+                Some(m) => *dst = OnceLock::from(m.clone()),
+                None => {
+                    dst.take();
+                }
+            }
+        }
+        self.mse.resize_with(src.mse.len(), OnceLock::new);
+        for (dst, s) in self.mse.iter_mut().zip(&src.mse) {
             match s.get() {
                 Some(m) => *dst = OnceLock::from(m.clone()),
                 None => {
@@ -438,6 +450,7 @@ impl Belief {
             log_weights: Vec::new(),
             weights: Vec::new(),
             cache: (0..k).map(|_| OnceLock::new()).collect(),
+            mse: (0..k).map(|_| OnceLock::new()).collect(),
             window: vec![WindowMarginals::default(); k],
             scratch: Scratch::default(),
         };
@@ -475,6 +488,9 @@ impl Belief {
         }
         self.weights = w;
         for c in &mut self.cache {
+            c.take();
+        }
+        for c in &mut self.mse {
             c.take();
         }
         for w in &mut self.window {
@@ -653,6 +669,9 @@ impl Belief {
             for c in &mut self.cache {
                 c.take();
             }
+            for c in &mut self.mse {
+                c.take();
+            }
             for w in &mut self.window {
                 w.t = NO_TIME;
             }
@@ -804,6 +823,54 @@ impl Belief {
     pub fn component_marginals(&self, c: usize) -> Result<&ComponentMarginals, BeliefError> {
         self.check_c(c)?;
         Ok(self.cache[c].get_or_init(|| self.compute_marginals(c)))
+    }
+
+    /// `M_t = sum_s Cov(y_t, y_s) Cov(y_s, y_t)` under component `c`'s posterior: the `t`-th
+    /// 2 x 2 diagonal block of `P_c^2`, `P_c = Sigma_c - W^T W` the posterior covariance of the
+    /// whole trajectory (`W = L^-1 Sigma_c,O` over the detected coordinates `O`). A detection
+    /// of `y_t` with noise `v I` lowers `tr P_c` by `tr((P_c,tt + v I)^-1 M_t)`
+    /// ([`crate::gain::metric::mse_reduction`]). Computed for every time on first use after a
+    /// detection (`O(|O| D^2)`), then cached.
+    pub fn mse_block(&self, c: usize, t: usize) -> Result<Matrix2<f64>, BeliefError> {
+        self.check_t(t)?;
+        self.check_c(c)?;
+        let b = self.mse[c].get_or_init(|| self.compute_mse_blocks(c))[t];
+        Ok(Matrix2::new(b[0], b[1], b[1], b[2]))
+    }
+
+    fn compute_mse_blocks(&self, c: usize) -> Vec<Sym2> {
+        let comp = &self.model.components()[c];
+        let st = &self.comps[c];
+        let d = self.model.dim();
+        let t_len = self.model.t_len();
+        let cs = comp.cov.as_slice();
+        let n = self.obs.len();
+        let mut w = vec![0.0; n * d];
+        for (i, &o) in self.obs.iter().enumerate() {
+            w[i * d..(i + 1) * d].copy_from_slice(&cs[o * d..(o + 1) * d]);
+        }
+        st.chol.forward_solve_rows(&mut w, d);
+        // P = Sigma - W^T W, column-major like Sigma (symmetric, so rows read the same).
+        let mut p = cs.to_vec();
+        for i in 0..n {
+            let row = &w[i * d..(i + 1) * d];
+            for (j, &wj) in row.iter().enumerate() {
+                if wj == 0.0 {
+                    continue;
+                }
+                let col = &mut p[j * d..(j + 1) * d];
+                for (pk, &wk) in col.iter_mut().zip(row) {
+                    *pk -= wj * wk;
+                }
+            }
+        }
+        (0..t_len)
+            .map(|t| {
+                let (x, y) = (&p[2 * t * d..(2 * t + 1) * d], &p[(2 * t + 1) * d..(2 * t + 2) * d]);
+                let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(u, v)| u * v).sum::<f64>();
+                [dot(x, x), dot(x, y), dot(y, y)]
+            })
+            .collect()
     }
 
     /// Compute and cache the marginals of every component now.
@@ -993,6 +1060,13 @@ impl Belief {
             + (self.gammas.capacity() + self.homotopic.capacity() + 2 * self.weights.capacity()) * f
             + self.obs.capacity() * std::mem::size_of::<usize>()
             + self.cache.capacity() * std::mem::size_of::<OnceLock<ComponentMarginals>>()
+            + self
+                .mse
+                .iter()
+                .filter_map(|m| m.get())
+                .map(|m| m.capacity() * 3 * f)
+                .sum::<usize>()
+            + self.mse.capacity() * std::mem::size_of::<OnceLock<Vec<Sym2>>>()
             + self.comps.capacity() * std::mem::size_of::<ComponentState>()
     }
 }

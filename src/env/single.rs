@@ -17,7 +17,12 @@
 //!   the information of the detections about the trajectory under component c (eq. 14 summed
 //!   over the measurement set). By the matrix determinant lemma a detection at time t from x
 //!   adds `1/2 ln det(I + P_c,t / r)` to `I_c`, with `P_c,t` the component's posterior
-//!   covariance of `y_t` before the detection and `r = sigma0^2 + alpha |x - z|`.
+//!   covariance of `y_t` before the detection and `r = sigma0^2 + alpha |x - z|`;
+//! * trajectory: the homotopic reward plus `mu` times the growth of `D = sum_c w_c D_c`,
+//!   `D_c` the reduction of the trajectory's mean squared error `1/T tr P_c` that the
+//!   detections brought under component c: a detection at time t adds
+//!   `1/T tr((P_c,t + r I)^-1 M_c,t)` ([`crate::gain::metric::mse_reduction`]). The gain's
+//!   cost per measurement is the planner's; in the env `measurement_cost` plays its part.
 
 use std::sync::{Arc, OnceLock};
 
@@ -31,7 +36,7 @@ use crate::belief::{simulate_measurement, Measurement};
 use crate::data::Dataset;
 use crate::gain::homotopic::letter_kls;
 use crate::gain::kind::gain_slice_into;
-use crate::gain::metric::gaussian_mi;
+use crate::gain::metric::{gaussian_mi, mse_reduction};
 use crate::gain::GainKind;
 use crate::scene::{Point, Scene};
 
@@ -230,6 +235,7 @@ pub struct TrackingEnv<B: Posterior> {
     old_class: Vec<f64>,
     class_belief: Vec<f64>,
     info: Vec<f64>,
+    mse_info: Vec<f64>,
 }
 
 impl<B: Posterior> TrackingEnv<B> {
@@ -251,6 +257,7 @@ impl<B: Posterior> TrackingEnv<B> {
             old_class: vec![0.0; h],
             class_belief: vec![0.0; h],
             info: vec![0.0; k],
+            mse_info: vec![0.0; k],
             shared,
         }
     }
@@ -295,6 +302,7 @@ impl<B: Posterior> TrackingEnv<B> {
             self.belief.clone_from(&self.shared.prior);
         }
         self.info.fill(0.0);
+        self.mse_info.fill(0.0);
         let mut measurements = self.ep.take().map(|e| e.measurements).unwrap_or_default();
         measurements.clear();
         measurements.reserve(self.shared.t_len());
@@ -397,16 +405,30 @@ impl<B: Posterior> TrackingEnv<B> {
         });
         let (t, robot) = (ep.t, ep.robot);
         let kind = sh.gain_kind();
-        let (metric, homotopic) = (kind.uses_metric(), kind.uses_letters());
+        let (metric, homotopic, mse) = (kind.uses_metric(), kind.uses_letters(), kind.uses_mse());
         let mut old_total = 0.0;
-        if metric {
+        let mut old_mse = 0.0;
+        if metric || mse {
             self.belief.prepare(t, true);
             old_total = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
+            old_mse = self
+                .belief
+                .weights()
+                .iter()
+                .zip(&self.mse_info)
+                .map(|(w, i)| w * i)
+                .sum();
             if let Some(z) = z {
                 let r = sensor.noise_var(((robot[0] - z[0]).powi(2) + (robot[1] - z[1]).powi(2)).sqrt());
-                for (c, i) in self.info.iter_mut().enumerate() {
+                let t_len = self.shared.t_len() as f64;
+                for c in 0..self.info.len() {
                     let (_, p) = self.belief.marginal(c, t);
-                    *i += gaussian_mi(&p, r);
+                    if metric {
+                        self.info[c] += gaussian_mi(&p, r);
+                    }
+                    if mse {
+                        self.mse_info[c] += mse_reduction(&p, &self.belief.mse_block(c, t), r) / t_len;
+                    }
                 }
             }
         }
@@ -425,8 +447,21 @@ impl<B: Posterior> TrackingEnv<B> {
         } else {
             0.0
         };
-        // The realised gain has the kind's coefficients: `alpha = KL`, `beta` the metric weight.
-        let (kl, beta) = kind.coefficients(1.0, open, || {
+        let mse_growth = if mse {
+            let new_total: f64 = self
+                .belief
+                .weights()
+                .iter()
+                .zip(&self.mse_info)
+                .map(|(w, i)| w * i)
+                .sum();
+            new_total - old_mse
+        } else {
+            0.0
+        };
+        // The realised gain has the kind's coefficients: `alpha = KL`, `beta` the metric weight,
+        // `delta` the trajectory weight.
+        let coef = kind.coefficients(1.0, open, || {
             self.belief
                 .homotopic_belief()
                 .iter()
@@ -436,7 +471,13 @@ impl<B: Posterior> TrackingEnv<B> {
                 .sum::<f64>()
                 .max(0.0)
         });
-        let reward = if metric { kl + beta * growth } else { kl };
+        let mut reward = coef.alpha;
+        if metric {
+            reward += coef.beta * growth;
+        }
+        if mse {
+            reward += coef.delta * mse_growth;
+        }
         Ok(reward)
     }
 
@@ -607,7 +648,11 @@ impl<B: Posterior> TrackingEnv<B> {
     pub fn heap_bytes(&self) -> usize {
         let f = std::mem::size_of::<f64>();
         self.belief.heap_bytes()
-            + (self.gain.capacity() + self.old_class.capacity() + self.class_belief.capacity() + self.info.capacity())
+            + (self.gain.capacity()
+                + self.old_class.capacity()
+                + self.class_belief.capacity()
+                + self.info.capacity()
+                + self.mse_info.capacity())
                 * f
             + self.kls.capacity() * std::mem::size_of::<(i32, f64)>()
             + self.kls_of.0.capacity() * f
@@ -823,6 +868,71 @@ mod tests {
                 new - old - 0.25
             );
         }
+    }
+
+    #[test]
+    fn trajectory_reward_is_homotopic_plus_weighted_mse_growth() {
+        let mu = 2.5;
+        let traj = RewardMode::Trajectory(crate::gain::TrajectoryGain {
+            weight: crate::gain::MetricWeight::new(mu).unwrap(),
+            cost: crate::gain::MetricWeight::new(0.3).unwrap(),
+        });
+        let cfg = |mode| EnvConfig {
+            reward_mode: mode,
+            ..EnvConfig::default()
+        };
+        let homotopic: Vec<f64> = {
+            let mut env = TrackingEnv::new(shared(cfg(RewardMode::Homotopic), 20, 1));
+            let mut o = vec![0.0; env.obs_len()];
+            env.reset(5, Some(1), &mut o).unwrap();
+            (0..19)
+                .map(|step| {
+                    env.step(if step % 2 == 0 { 9 + 1 } else { 1 }, &[], &mut o)
+                        .unwrap()
+                        .reward
+                })
+                .collect()
+        };
+        let sh = shared(cfg(traj), 20, 1);
+        let mut env = TrackingEnv::new(sh.clone());
+        let mut o = vec![0.0; env.obs_len()];
+        env.reset(5, Some(1), &mut o).unwrap();
+        let k = sh.prior.n_components();
+        let t_len = sh.t_len() as f64;
+        // Oracle: D_c accumulated from the marginals and mse blocks before each detection.
+        let mut d = vec![0.0; k];
+        let add = |d: &mut Vec<f64>, before: &StubBelief, m: Measurement| {
+            if let Some(z) = m.z {
+                let rv = sh
+                    .config
+                    .sensor
+                    .noise_var(((m.robot[0] - z[0]).powi(2) + (m.robot[1] - z[1]).powi(2)).sqrt());
+                for (c, dc) in d.iter_mut().enumerate() {
+                    let (_, p) = before.marginal(c, m.t);
+                    *dc += mse_reduction(&p, &before.mse_block(c, m.t), rv) / t_len;
+                }
+            }
+        };
+        add(&mut d, &sh.prior, env.measurements()[0]);
+        let mut grew = 0;
+        for (step, h) in homotopic.iter().enumerate() {
+            let sense = step % 2 == 0;
+            let before = env.belief().clone();
+            let old: f64 = before.weights().iter().zip(&d).map(|(w, i)| w * i).sum();
+            let r = env.step(if sense { 9 + 1 } else { 1 }, &[], &mut o).unwrap();
+            if sense {
+                add(&mut d, &before, *env.measurements().last().unwrap());
+            }
+            let new: f64 = env.belief().weights().iter().zip(&d).map(|(w, i)| w * i).sum();
+            let want = h + mu * (new - old);
+            assert!(
+                (r.reward - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                "{} vs {want}",
+                r.reward
+            );
+            grew += usize::from(new - old > 1e-9);
+        }
+        assert!(grew > 0);
     }
 
     #[test]

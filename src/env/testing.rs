@@ -93,6 +93,20 @@ impl MixtureView for StubBelief {
         let s = Matrix4::new(u, 0.0, k, 0.0, 0.0, u, 0.0, k, k, 0.0, v, 0.0, 0.0, k, 0.0, v);
         (Vector4::new(a[0], a[1], b[0], b[1]), s)
     }
+    fn mse_block(&self, c: usize, t: usize) -> Matrix2<f64> {
+        // Banded like `joint`: the marginal block squared plus 0.64 u v I per neighbour.
+        let (_, s) = self.marginal(c, t);
+        let var = &self.post_var[c];
+        let u = var[t];
+        let mut m = s * s;
+        for n in [t.checked_sub(1), Some(t + 1).filter(|&n| n < var.len())]
+            .into_iter()
+            .flatten()
+        {
+            m += Matrix2::identity() * (0.64 * u * var[n]);
+        }
+        m
+    }
 }
 
 impl Posterior for StubBelief {

@@ -5,7 +5,7 @@
 #[non_exhaustive]
 pub enum GainError {
     /// A gain kind that is not known.
-    #[error("unknown gain kind {value:?}; expected \"homotopic\", \"metric\", \"hybrid\" or \"gated\" (the last two optionally with \":<weight>\")")]
+    #[error("unknown gain kind {value:?}; expected one of \"homotopic\", \"metric\", \"hybrid[:<weight>]\", \"gated[:<weight>]\", \"trajectory[:<mu>[:<cost>]]\"")]
     UnknownKind {
         /// The name given.
         value: String,

@@ -7,10 +7,11 @@
 //! so the OPTW nodes are the same. A time row whose bound is not met is recomputed by the
 //! reference evaluation.
 //!
-//! Each heatcube entry is `sum_c gamma_c(x, t) (alpha_c(t) + beta_c(t) MI_c(x, t))`
-//! ([`super::kind`]) with `0 <= gamma_c <= s_c(t)`, `s_c = A det(Sigma_c,t / r^2 + I)^(-1/2)`
+//! Each heatcube entry is `net(sum_c gamma_c(x, t) (alpha_c(t) + beta_c(t) MI_c(x, t) +
+//! delta_c(t) D_c(x, t)))` ([`super::kind`]; `net` is applied last and is 1-Lipschitz, so the
+//! bound below holds for it too) with `0 <= gamma_c <= s_c(t)`, `s_c = A det(Sigma_c,t / r^2 + I)^(-1/2)`
 //! (eq. 10), so a (component, time) pair contributes at most
-//! `B_c(t) = s_c(t) (alpha_c + beta_c max_x MI_c)` at any cell ([`ComponentTerm::bound`]).
+//! `B_c(t) = s_c(t) (alpha_c + beta_c max_x MI_c + delta_c max_x D_c)` at any cell ([`ComponentTerm::bound`]).
 //! Left out are:
 //!
 //! * The homotopic term, ray crossings that are negligible before any bivariate normal is evaluated: with
@@ -142,7 +143,7 @@ pub fn build_for_belief(
     let n_times = times.len();
     let k = belief.model().n_components();
     let margs: Vec<&ComponentMarginals> = (0..k).filter_map(|c| belief.component_marginals(c).ok()).collect();
-    if n_cells == 0 || margs.len() != k || (!kind.uses_metric() && kls.is_empty()) {
+    if n_cells == 0 || margs.len() != k || (!kind.uses_metric() && !kind.uses_mse() && kls.is_empty()) {
         return build(belief, scene, sensor, kind, kls, times);
     }
     let mut values = vec![0.0; n_times * n_cells];
@@ -206,7 +207,9 @@ pub fn build_for_belief(
             if !usable {
                 continue;
             }
-            if let Some(term) = ComponentTerm::new(sensor, coef, g.mu, *s) {
+            let t_len = belief.model().t_len() as f64;
+            let mse = || belief.mse_block(c, t).map_or_else(|_| Matrix2::zeros(), |m| m / t_len);
+            if let Some(term) = ComponentTerm::new(sensor, coef, g.mu, *s, mse) {
                 row.push(term);
             }
         }
@@ -263,6 +266,7 @@ pub fn build_for_belief(
             fill_row(belief, scene, sensor, kind, kls, &xs, row, t);
         }
     }
+    kind.net_all(&mut values);
     Heatcube {
         kind,
         t_first,

@@ -1,8 +1,8 @@
 //! The heatcube (paper section V-A): expected gain at every sensing location of the grid for
 //! every remaining time, `H[t, x] = gain(x, t)` for `t = t_now + 1 .. T - 1`.
 //!
-//! Every kind factors as `sum_c gamma_c(x, t) (alpha_c(t) + beta_c(t) MI_c(x, t))`; the one
-//! definition is [`super::kind`].
+//! Every kind factors as `net(sum_c gamma_c(x, t) (alpha_c(t) + beta_c(t) MI_c(x, t) + delta_c(t)
+//! D_c(x, t)))`; the one definition is [`super::kind`].
 
 use std::ops::Range;
 
@@ -95,6 +95,7 @@ pub fn build<M: MixtureView + ?Sized>(
             fill_row(view, scene, sensor, kind, kls, &xs, row, t);
         }
     }
+    kind.net_all(&mut values);
     Heatcube {
         kind,
         t_first,
@@ -178,6 +179,11 @@ mod tests {
             s[(1, 3)] = 0.25;
             s[(3, 1)] = 0.25;
             (Vector4::new(a[0], a[1], b[0], b[1]), s)
+        }
+        fn mse_block(&self, _c: usize, t: usize) -> Matrix2<f64> {
+            // Banded: Cov(y_t, y_t) = 0.3 I, Cov(y_t, y_t+-1) = 0.25 I, 0 beyond.
+            let neighbours = usize::from(t > 0) + usize::from(t + 1 < self.t_len);
+            Matrix2::identity() * (0.3 * 0.3 + 0.25 * 0.25 * neighbours as f64)
         }
     }
 

@@ -2,18 +2,29 @@
 //!
 //! Every kind factors over the components of the belief as
 //!
-//! `gain(x, t) = sum_c gamma_c(x, t) (alpha_c(t) + beta_c(t) MI_c(x, t))`
+//! `gain(x, t) = net(sum_c gamma_c(x, t) (alpha_c(t) + beta_c(t) MI_c(x, t) + delta_c(t) D_c(x, t)))`
 //!
 //! with `gamma_c` the detection probability of eq. 10, `MI_c(x, t) = 1/2 ln det(I + R(x)^-1
-//! Sigma_c,t)` the information of a detection about `y_t` under component c (eq. 14) and two
-//! per-component coefficients that are all a kind defines ([`GainKind::coefficients`]):
+//! Sigma_c,t)` the information of a detection about `y_t` under component c (eq. 14),
+//! `D_c(x, t) = 1/T tr((Sigma_c,t + R(x))^-1 M_c,t)` the reduction of the mean squared error of
+//! the whole trajectory that a detection of `y_t` brings under component c (`M_c,t = sum_s
+//! Cov(y_t, y_s) Cov(y_s, y_t)`, the `t`-th diagonal block of the squared posterior
+//! covariance; [`super::MixtureView::mse_block`]), three per-component coefficients
+//! ([`GainKind::coefficients`]) and `net` the identity except for `trajectory`:
 //!
-//! | kind | `alpha_c(t)` | `beta_c(t)` |
-//! |---|---|---|
-//! | homotopic (eqs. 6-8) | `w_c G_c(t - 1)` | 0 |
-//! | metric (eq. 14) | 0 | `w_c` |
-//! | hybrid(lambda) | `w_c G_c(t - 1)` | `lambda w_c` |
-//! | gated(lambda) | `w_c G_c(t - 1)` | `lambda w_c` while the class is open ([`class_open`]), else 0 |
+//! | kind | `alpha_c(t)` | `beta_c(t)` | `delta_c(t)` | `net(v)` |
+//! |---|---|---|---|---|
+//! | homotopic (eqs. 6-8) | `w_c G_c(t - 1)` | 0 | 0 | `v` |
+//! | metric (eq. 14) | 0 | `w_c` | 0 | `v` |
+//! | hybrid(lambda) | `w_c G_c(t - 1)` | `lambda w_c` | 0 | `v` |
+//! | gated(lambda) | `w_c G_c(t - 1)` | `lambda w_c` while the class is open ([`class_open`]), else 0 | 0 | `v` |
+//! | trajectory(mu, c) | `w_c G_c(t - 1)` | 0 | `mu w_c` | `max(0, v - c)` |
+//!
+//! `trajectory` values a measurement by the class information it is expected to bring plus
+//! `mu` nats per m^2 of expected reduction of the trajectory's mean squared error (what the
+//! ADE measures), net of a cost of `c` nats per measurement: a measurement whose expected
+//! value is below its cost is not worth taking, so the cube empties, and the protocol stops,
+//! once neither the class nor the trajectory has much left to learn (docs/DESIGN.md 8.6).
 //!
 //! `G_c(t) = sum_i P_c(i; t -> t+1) KL_i` is the expected letter information of
 //! [`super::homotopic::expected_kl`]. A component with `alpha_c = beta_c = 0` costs nothing.
@@ -28,7 +39,7 @@ use nalgebra::{Matrix2, Vector2};
 use serde::{Deserialize, Serialize};
 
 use super::homotopic::expected_kl;
-use super::metric::gaussian_mi;
+use super::metric::{gaussian_mi, mse_reduction};
 use super::{GainError, GammaTerm, MixtureView, SensorModel};
 use crate::scene::Ray;
 
@@ -71,6 +82,49 @@ impl Hash for MetricWeight {
     }
 }
 
+/// Parameters of [`GainKind::Trajectory`]: the weight `mu` of the trajectory term (nats per
+/// m^2 of mean squared error) and the cost `c` of a measurement (nats).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct TrajectoryGain {
+    /// `mu`, nats per m^2.
+    pub weight: MetricWeight,
+    /// `c`, nats per measurement.
+    pub cost: MetricWeight,
+}
+
+impl TrajectoryGain {
+    /// The weight and cost chosen by cross-validation within the training hours of the ATC
+    /// validation protocol (docs/RESULTS.md, "Gain validation").
+    pub const DEFAULT: TrajectoryGain = TrajectoryGain {
+        weight: MetricWeight(TRAJECTORY_WEIGHT),
+        cost: MetricWeight(TRAJECTORY_COST),
+    };
+}
+
+/// Default `mu` of [`TrajectoryGain`].
+pub const TRAJECTORY_WEIGHT: f64 = 1.0;
+/// Default `c` of [`TrajectoryGain`].
+pub const TRAJECTORY_COST: f64 = 0.1;
+
+/// The three per-component coefficients of a kind (see the module documentation).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coefficients {
+    /// `alpha_c`: the homotopic term.
+    pub alpha: f64,
+    /// `beta_c`: the mutual-information term.
+    pub beta: f64,
+    /// `delta_c`: the mean-squared-error term.
+    pub delta: f64,
+}
+
+impl Coefficients {
+    /// Does the component contribute anything?
+    #[inline]
+    pub fn any(&self) -> bool {
+        self.alpha > 0.0 || self.beta > 0.0 || self.delta > 0.0
+    }
+}
+
 /// Which expected gain a heatcube or gain map holds.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum GainKind {
@@ -84,12 +138,16 @@ pub enum GainKind {
     /// `HIG + lambda 1[class open] MIG`: the hybrid gain while some crossing can still change
     /// the class belief (a letter with `KL_i > 0`), nothing once the class is settled.
     Gated(MetricWeight),
+    /// `max(0, HIG + mu D - c)`: class information plus the expected reduction of the
+    /// trajectory's mean squared error, net of a cost per measurement.
+    Trajectory(TrajectoryGain),
 }
 
 impl GainKind {
     /// The name of every kind, as [`std::str::FromStr`] reads it (`"hybrid"` takes
-    /// [`MetricWeight::DEFAULT`]; `"hybrid:0.3"` sets the weight).
-    pub const NAMES: [&'static str; 4] = ["homotopic", "metric", "hybrid", "gated"];
+    /// [`MetricWeight::DEFAULT`]; `"hybrid:0.3"` sets the weight; `"trajectory:mu:c"` sets
+    /// the weight and the cost).
+    pub const NAMES: [&'static str; 5] = ["homotopic", "metric", "hybrid", "gated", "trajectory"];
 
     /// The kind's name (without a weight).
     pub fn name(self) -> &'static str {
@@ -98,29 +156,56 @@ impl GainKind {
             GainKind::Metric => "metric",
             GainKind::Hybrid(_) => "hybrid",
             GainKind::Gated(_) => "gated",
+            GainKind::Trajectory(_) => "trajectory",
         }
     }
 
     /// Does the kind read the letter informations `KL_i` (the homotopic term)?
     pub fn uses_letters(self) -> bool {
-        self.coefficients(1.0, true, || 1.0).0 > 0.0
+        self.coefficients(1.0, true, || 1.0).alpha > 0.0
     }
 
-    /// Does the kind have a metric term?
+    /// Does the kind have a metric (mutual-information) term?
     pub fn uses_metric(self) -> bool {
-        self.coefficients(1.0, true, || 0.0).1 > 0.0
+        self.coefficients(1.0, true, || 0.0).beta > 0.0
     }
 
-    /// `(alpha_c, beta_c)` of a component of weight `w` whose expected letter information is
+    /// Does the kind have a mean-squared-error term?
+    pub fn uses_mse(self) -> bool {
+        self.coefficients(1.0, true, || 0.0).delta > 0.0
+    }
+
+    /// The coefficients of a component of weight `w` whose expected letter information is
     /// `g()` (evaluated only when the kind needs it); `open` says whether some letter can
     /// still change the class belief (the letter informations are not all 0).
     #[inline]
-    pub fn coefficients(self, w: f64, open: bool, g: impl FnOnce() -> f64) -> (f64, f64) {
+    pub fn coefficients(self, w: f64, open: bool, g: impl FnOnce() -> f64) -> Coefficients {
+        let (alpha, beta, delta) = match self {
+            GainKind::Homotopic => (w * g(), 0.0, 0.0),
+            GainKind::Metric => (0.0, w, 0.0),
+            GainKind::Hybrid(lambda) => (w * g(), lambda.get() * w, 0.0),
+            GainKind::Gated(lambda) => (w * g(), if open { lambda.get() * w } else { 0.0 }, 0.0),
+            GainKind::Trajectory(p) => (w * g(), 0.0, p.weight.get() * w),
+        };
+        Coefficients { alpha, beta, delta }
+    }
+
+    /// The value of a cell from the sum `v` of its component terms: `max(0, v - c)` for
+    /// [`GainKind::Trajectory`], `v` for the others.
+    #[inline]
+    pub fn net(self, v: f64) -> f64 {
         match self {
-            GainKind::Homotopic => (w * g(), 0.0),
-            GainKind::Metric => (0.0, w),
-            GainKind::Hybrid(lambda) => (w * g(), lambda.get() * w),
-            GainKind::Gated(lambda) => (w * g(), if open { lambda.get() * w } else { 0.0 }),
+            GainKind::Trajectory(p) => (v - p.cost.get()).max(0.0),
+            _ => v,
+        }
+    }
+
+    /// [`GainKind::net`] over every value.
+    pub fn net_all(self, values: &mut [f64]) {
+        if let GainKind::Trajectory(_) = self {
+            for v in values {
+                *v = self.net(*v);
+            }
         }
     }
 }
@@ -130,6 +215,9 @@ impl std::fmt::Display for GainKind {
         match self {
             GainKind::Hybrid(w) | GainKind::Gated(w) if *w != MetricWeight::DEFAULT => {
                 write!(f, "{}:{}", self.name(), w.get())
+            }
+            GainKind::Trajectory(p) if *p != TrajectoryGain::DEFAULT => {
+                write!(f, "trajectory:{}:{}", p.weight.get(), p.cost.get())
             }
             k => f.write_str(k.name()),
         }
@@ -144,15 +232,26 @@ impl std::str::FromStr for GainKind {
             "metric" => Ok(GainKind::Metric),
             "hybrid" => Ok(GainKind::Hybrid(MetricWeight::DEFAULT)),
             "gated" => Ok(GainKind::Gated(MetricWeight::DEFAULT)),
+            "trajectory" => Ok(GainKind::Trajectory(TrajectoryGain::DEFAULT)),
             other => {
                 let unknown = || GainError::UnknownKind {
                     value: other.to_string(),
                 };
-                let (name, w) = other.split_once(':').ok_or_else(unknown)?;
-                let value: f64 = w.trim().parse().map_err(|_| unknown())?;
+                let (name, rest) = other.split_once(':').ok_or_else(unknown)?;
+                let number = |w: &str| w.trim().parse::<f64>().map_err(|_| unknown());
                 match name {
-                    "hybrid" => Ok(GainKind::Hybrid(MetricWeight::new(value)?)),
-                    "gated" => Ok(GainKind::Gated(MetricWeight::new(value)?)),
+                    "hybrid" => Ok(GainKind::Hybrid(MetricWeight::new(number(rest)?)?)),
+                    "gated" => Ok(GainKind::Gated(MetricWeight::new(number(rest)?)?)),
+                    "trajectory" => {
+                        let (w, c) = match rest.split_once(':') {
+                            Some((w, c)) => (number(w)?, number(c)?),
+                            None => (number(rest)?, TRAJECTORY_COST),
+                        };
+                        Ok(GainKind::Trajectory(TrajectoryGain {
+                            weight: MetricWeight::new(w)?,
+                            cost: MetricWeight::new(c)?,
+                        }))
+                    }
                     _ => Err(unknown()),
                 }
             }
@@ -168,7 +267,7 @@ pub fn class_open(kls: &[(i32, f64)]) -> bool {
 }
 
 /// The contribution of one component at one time to every cell:
-/// `gamma_c(x) (alpha + beta MI_c(x))`.
+/// `gamma_c(x) (alpha + beta MI_c(x) + delta D_c(x))`.
 #[derive(Debug, Clone, Copy)]
 pub struct ComponentTerm {
     /// `gamma_c` at this time.
@@ -177,34 +276,53 @@ pub struct ComponentTerm {
     pub alpha: f64,
     /// `beta_c(t)`.
     pub beta: f64,
-    /// Covariance of `y_t` under the component (for `MI_c`).
+    /// `delta_c(t)`.
+    pub delta: f64,
+    /// Covariance of `y_t` under the component (for `MI_c` and `D_c`).
     pub s: Matrix2<f64>,
+    /// `M_c,t / T` (for `D_c`; zero unless `delta > 0`).
+    pub m: Matrix2<f64>,
 }
 
 impl ComponentTerm {
-    /// The term of a component with coefficients `(alpha, beta)` and marginal `N(mu, s)`, or
-    /// `None` when it contributes nothing (both coefficients 0).
+    /// The term of a component with coefficients `coef`, marginal `N(mu, s)` and
+    /// mean-squared-error block `m = M_c,t / T` (read only when `coef.delta > 0`), or `None`
+    /// when it contributes nothing (every coefficient 0).
     #[inline]
     pub fn new(
         sensor: &SensorModel,
-        (alpha, beta): (f64, f64),
+        coef: Coefficients,
         mu: Vector2<f64>,
         s: Matrix2<f64>,
+        m: impl FnOnce() -> Matrix2<f64>,
     ) -> Option<ComponentTerm> {
-        if !(alpha > 0.0 || beta > 0.0) {
+        if !coef.any() {
             return None;
         }
         Some(ComponentTerm {
             g: GammaTerm::new(sensor, mu, &s),
-            alpha,
-            beta,
+            alpha: coef.alpha,
+            beta: coef.beta,
+            delta: coef.delta,
             s,
+            m: if coef.delta > 0.0 { m() } else { Matrix2::zeros() },
         })
     }
 
     /// The term at `x` given `gam = gamma_c(x)`.
     #[inline]
     pub fn with_gamma(&self, sensor: &SensorModel, x: &Vector2<f64>, gam: f64) -> f64 {
+        if self.delta > 0.0 {
+            if gam <= 0.0 {
+                return 0.0;
+            }
+            let v = sensor.noise_var((x - self.g.mu).norm());
+            let mut val = self.alpha + self.delta * mse_reduction(&self.s, &self.m, v);
+            if self.beta > 0.0 {
+                val += self.beta * gaussian_mi(&self.s, v);
+            }
+            return gam * val;
+        }
         if self.beta == 0.0 {
             return self.alpha * gam;
         }
@@ -233,7 +351,12 @@ impl ComponentTerm {
         } else {
             0.0
         };
-        self.g.scale * (self.alpha + self.beta * mi)
+        let d = if self.delta > 0.0 {
+            mse_reduction(&self.s, &self.m, sensor.sigma0_sq)
+        } else {
+            0.0
+        };
+        self.g.scale * (self.alpha + self.beta * mi + self.delta * d)
     }
 }
 
@@ -253,11 +376,11 @@ pub fn component_term<M: MixtureView + ?Sized>(
         return None;
     }
     let coef = kind.coefficients(w, class_open(kls), || expected_kl(view, c, t - 1, rays, kls));
-    if !(coef.0 > 0.0 || coef.1 > 0.0) {
+    if !coef.any() {
         return None;
     }
     let (mu, s) = view.marginal(c, t);
-    ComponentTerm::new(sensor, coef, mu, s)
+    ComponentTerm::new(sensor, coef, mu, s, || view.mse_block(c, t) / view.t_len() as f64)
 }
 
 /// Add the gain of every component at time `t >= 1` to `out`: `out[cells[j]] += gain(points[j],
@@ -315,6 +438,9 @@ pub fn gain_slice_into<M: MixtureView + ?Sized>(
         points,
         out,
     );
+    for &cell in cells {
+        out[cell] = kind.net(out[cell]);
+    }
 }
 
 #[cfg(test)]
@@ -339,5 +465,27 @@ mod tests {
         assert!(!GainKind::Metric.uses_letters() && GainKind::Metric.uses_metric());
         assert!(k.uses_letters() && k.uses_metric());
         assert!(!GainKind::Hybrid(MetricWeight::new(0.0).unwrap()).uses_metric());
+        let k: GainKind = "trajectory:0.5:0.02".parse().unwrap();
+        let want = TrajectoryGain {
+            weight: MetricWeight::new(0.5).unwrap(),
+            cost: MetricWeight::new(0.02).unwrap(),
+        };
+        assert_eq!(k, GainKind::Trajectory(want));
+        assert_eq!(k.to_string(), "trajectory:0.5:0.02");
+        assert_eq!(k.to_string().parse::<GainKind>().unwrap(), k);
+        let k: GainKind = "trajectory:2".parse().unwrap();
+        assert_eq!(k.to_string().parse::<GainKind>().unwrap(), k);
+        assert!(k.uses_letters() && k.uses_mse() && !k.uses_metric());
+        for bad in [
+            "trajectory:-1",
+            "trajectory:1:-0.1",
+            "trajectory:1:x",
+            "trajectory:1:2:3",
+        ] {
+            assert!(bad.parse::<GainKind>().is_err(), "{bad}");
+        }
+        assert_eq!(k.net(0.05), 0.0);
+        assert!((k.net(0.35) - (0.35 - TRAJECTORY_COST)).abs() < 1e-15);
+        assert_eq!(GainKind::Metric.net(0.05), 0.05);
     }
 }

@@ -18,7 +18,7 @@ use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 pub use error::GainError;
 pub use heatcube::Heatcube;
-pub use kind::{GainKind, MetricWeight};
+pub use kind::{GainKind, MetricWeight, TrajectoryGain};
 
 mod error;
 
@@ -38,6 +38,10 @@ pub trait MixtureView {
     fn marginal(&self, c: usize, t: usize) -> (Vector2<f64>, Matrix2<f64>);
     /// Mean and covariance of `(x_t, y_t, x_{t+1}, y_{t+1})` under component `c` (`t + 1 < T`).
     fn joint(&self, c: usize, t: usize) -> (Vector4<f64>, Matrix4<f64>);
+    /// `M_c,t = sum_s Cov(y_t, y_s) Cov(y_s, y_t)` under component `c`: the `t`-th 2 x 2
+    /// diagonal block of the squared covariance of the whole trajectory (the `trajectory`
+    /// gain's term, [`metric::mse_reduction`]).
+    fn mse_block(&self, c: usize, t: usize) -> Matrix2<f64>;
 }
 
 /// The sensor model of the gains is the belief's (paper eqs. 2, 9, 10).

@@ -29,4 +29,8 @@ impl MixtureView for Belief {
     fn joint(&self, c: usize, t: usize) -> (Vector4<f64>, Matrix4<f64>) {
         Belief::joint(self, c, t).expect("MixtureView::joint requires c < K and t + 1 < T")
     }
+
+    fn mse_block(&self, c: usize, t: usize) -> Matrix2<f64> {
+        Belief::mse_block(self, c, t).expect("MixtureView::mse_block requires c < K and t < T")
+    }
 }

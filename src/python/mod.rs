@@ -10,6 +10,7 @@ mod env;
 mod errors;
 mod experiment;
 mod gain;
+mod gain_kind;
 mod planner;
 mod scene;
 mod summary;
@@ -36,6 +37,8 @@ mod _core {
     #[pymodule_export]
     use super::gain::crossing_probabilities;
     #[pymodule_export]
+    use super::gain_kind::parse_gain;
+    #[pymodule_export]
     use super::planner::{heatcube_nodes, plan_heatcube};
     #[pymodule_export]
     use super::summary::{format_summary, summarize, summary_columns};
@@ -53,6 +56,8 @@ mod _core {
         m.add("__version__", env!("CARGO_PKG_VERSION"))?;
         m.add("GAINS", crate::gain::GainKind::NAMES.to_vec())?;
         m.add("HYBRID_WEIGHT", crate::gain::MetricWeight::DEFAULT.get())?;
+        m.add("TRAJECTORY_WEIGHT", crate::gain::kind::TRAJECTORY_WEIGHT)?;
+        m.add("TRAJECTORY_COST", crate::gain::kind::TRAJECTORY_COST)?;
         m.add("N_ACTIONS", crate::env::action::N_DISCRETE)?;
         m.add("N_MOVES", crate::env::action::N_MOVES)?;
         Ok(())

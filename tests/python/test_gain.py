@@ -2,15 +2,18 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from scipy.integrate import quad
+from scipy.integrate import IntegrationWarning, quad
 from scipy.stats import multivariate_normal, norm
 
 import hig_env
 from hig_env import datasets
+from hig_env.errors import InvalidArgumentError
 
 SENSOR_R = 4.0
 
@@ -31,13 +34,22 @@ def initial_belief(model, traj):
     return b
 
 
-def _integrate(f, lo: float, hi: float) -> float:
+def _integrate(f, lo: float, hi: float, step: float | None = None) -> float:
     """Adaptive quadrature of a function of a standard normal variable over [lo, hi], clipped
-    to [-38, 38] where the density is non-zero in double precision."""
+    to [-38, 38] where the density is non-zero in double precision; ``step`` is where the
+    integrand changes fast (split there, so a nearly discontinuous integrand converges)."""
     lo, hi = max(lo, -38.0), min(hi, 38.0)
     if hi <= lo:
         return 0.0
-    val, _ = quad(f, lo, hi, epsabs=1e-15, epsrel=1e-13, limit=200)
+    if step is not None and lo < step < hi:
+        return _integrate(f, lo, step) + _integrate(f, step, hi)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", IntegrationWarning)
+        val, err = quad(f, lo, hi, epsabs=1e-15, epsrel=1e-13, limit=200)
+    # A warning is acceptable only where the whole integral is negligible (deep in a tail,
+    # where the integrand is below 1e-13 and rounding stops the error estimate from falling).
+    if caught:
+        assert abs(val) + err < 1e-12, (lo, hi, val, err, [str(w.message) for w in caught])
     return val
 
 
@@ -46,12 +58,13 @@ def x_crossings(u: float, v: float, r: float) -> tuple[float, float]:
     integrating phi(x) Phi(+-(r x - v) / sqrt(1 - r^2)) over x."""
     if abs(r) > 1 - 1e-12:
         y = lambda x: r * x  # noqa: E731  (Y is a deterministic function of X)
-        right = _integrate(lambda x: norm.pdf(x) * (y(x) >= v), -np.inf, u)
-        left = _integrate(lambda x: norm.pdf(x) * (y(x) < v), u, np.inf)
+        right = _integrate(lambda x: norm.pdf(x) * (y(x) >= v), -np.inf, u, v / r)
+        left = _integrate(lambda x: norm.pdf(x) * (y(x) < v), u, np.inf, v / r)
         return right, left
     s = np.sqrt(1 - r * r)
-    right = _integrate(lambda x: norm.pdf(x) * norm.cdf((r * x - v) / s), -np.inf, u)
-    left = _integrate(lambda x: norm.pdf(x) * norm.cdf((v - r * x) / s), u, np.inf)
+    step = v / r if r != 0 else None
+    right = _integrate(lambda x: norm.pdf(x) * norm.cdf((r * x - v) / s), -np.inf, u, step)
+    left = _integrate(lambda x: norm.pdf(x) * norm.cdf((v - r * x) / s), u, np.inf, step)
     return right, left
 
 
@@ -103,6 +116,10 @@ def hig_slice_oracle(model, belief, scene, t):
     mm, mS = belief.marginal(t)
     G = np.zeros(len(w))
     for c in range(len(w)):
+        # A component of weight below 1e-15 of the largest adds less than the comparison's
+        # tolerance (G_c <= sum_i KL_i and gamma_c <= 1).
+        if w[c] < 1e-15 * w.max():
+            continue
         for letter, kl in kls.items():
             x, y0, top = scene.rays[abs(letter) - 1]
             pr, pl = crossing_oracle(jm[c], jS[c], x, y0, top)
@@ -257,7 +274,7 @@ def mig_slice_oracle(belief, scene, t):
 
 
 def test_gains_list_is_the_core_list():
-    assert hig_env.GAINS == ("homotopic", "metric", "hybrid", "gated")
+    assert hig_env.GAINS == ("homotopic", "metric", "hybrid", "gated", "trajectory")
     assert hig_env.GAINS == tuple(hig_env._core.GAINS)
     assert 0 < hig_env.gains.HYBRID_WEIGHT < np.inf
 
@@ -359,3 +376,114 @@ def test_bad_gain_names_are_rejected(atc, bad):
     b = initial_belief(model, test.trajectories[0])
     with pytest.raises(ValueError, match="gain|weight"):
         b.heatcube(bad, 0)
+
+
+# -- the trajectory gain: max(0, HIG + mu D - c) (docs/DESIGN.md 8.6) ------------------------
+
+
+def posterior_covariance(model, belief, c, robots):
+    """``P_c = Sigma_c - Sigma_c,O (Sigma_c,OO + R_O)^-1 Sigma_c,O^T`` over the detected
+    coordinates ``O``, with the noise ``sigma0^2 + alpha |robot - z|`` of each detection."""
+    cov = model.covariances()[c]
+    obs, noise = [], []
+    for t, z in belief.detections:
+        v = SIGMA0_SQ + ALPHA * np.linalg.norm(np.asarray(robots[t]) - np.asarray(z))
+        obs += [2 * t, 2 * t + 1]
+        noise += [v, v]
+    if not obs:
+        return cov
+    so = cov[:, obs]
+    return cov - so @ np.linalg.solve(cov[np.ix_(obs, obs)] + np.diag(noise), so.T)
+
+
+def mse_slice_oracle(model, belief, scene, t, robots):
+    """``sum_c w_c gamma_c(x) 1/T tr((P_c,tt + v(x) I)^-1 sum_s P_c,ts P_c,st)``."""
+    w = belief.weights
+    mm, mS = belief.marginal(t)
+    t_len = model.t_len
+    blocks = []
+    for c in range(len(w)):
+        p = posterior_covariance(model, belief, c, robots)
+        np.testing.assert_allclose(p[2 * t : 2 * t + 2, 2 * t : 2 * t + 2], mS[c], atol=1e-8)
+        rows = p[2 * t : 2 * t + 2]
+        blocks.append(rows @ rows.T)
+    gx, gy = np.meshgrid(scene.grid_x, scene.grid_y)
+    out = np.full(gx.shape, np.nan)
+    for iy, ix in zip(*np.nonzero(scene.grid_mask), strict=True):
+        x = np.array([gx[iy, ix], gy[iy, ix]])
+        total = 0.0
+        for c in range(len(w)):
+            v = SIGMA0_SQ + ALPHA * np.linalg.norm(x - mm[c])
+            d = np.trace(np.linalg.solve(mS[c] + v * np.eye(2), blocks[c])) / t_len
+            total += w[c] * gamma_oracle(x, mm[c], mS[c]) * d
+        out[iy, ix] = total
+    return out
+
+
+def test_trajectory_slice_matches_numpy(atc):
+    model, test = atc
+    scene = hig_env.Scene.builtin("atc")
+    mu, cost = 0.7, 0.05
+    for i in range(2):
+        traj = test.trajectories[i]
+        b = hig_env.Belief(model)
+        robots = {}
+        for k, t in enumerate((0, 9, 20)):
+            robots[t] = traj[t] + 0.01
+            b.update(robots[t], t, traj[t] if k != 1 else None)
+        cube, t_first = b.heatcube(f"trajectory:{mu}:{cost}", 20)
+        # The homotopic term is checked against its oracle above; here the trajectory term
+        # and the net of the cost.
+        hcube, _ = b.heatcube("homotopic", 20)
+        positive = zeroed = 0
+        for t in (t_first, t_first + 25, 90):
+            want = hcube[t - t_first] + mu * mse_slice_oracle(model, b, scene, t, robots)
+            want = np.where(np.isnan(want), np.nan, np.maximum(want - cost, 0.0))
+            got = cube[t - t_first]
+            np.testing.assert_allclose(got, want, rtol=1e-8, atol=1e-10 * np.nanmax(want))
+            positive += int(np.nanmax(got) > 0)
+            zeroed += int(np.nanmin(got) == 0)
+        # Some cells are worth their cost and some are not.
+        assert positive >= 1 and zeroed >= 1
+
+
+@settings(max_examples=10, deadline=None)
+@given(
+    idx=st.integers(0, 15),
+    mu=st.floats(0.0, 20.0, allow_nan=False, allow_infinity=False),
+    cost=st.floats(0.0, 2.0, allow_nan=False, allow_infinity=False),
+)
+def test_trajectory_is_the_net_of_its_gross_gain(atc_beliefs, idx, mu, cost):
+    belief, t = atc_beliefs[idx]
+    gross, _ = belief.heatcube(f"trajectory:{mu!r}:0", t)
+    net, _ = belief.heatcube(f"trajectory:{mu!r}:{cost!r}", t)
+    assert np.nanmin(net) >= 0.0
+    np.testing.assert_allclose(net, np.maximum(gross - cost, 0.0), atol=1e-12 * max(1.0, mu))
+    # mu = 0 and no cost: the homotopic gain.
+    h, _ = belief.heatcube("homotopic", t)
+    np.testing.assert_allclose(belief.heatcube("trajectory:0:0", t)[0], h, rtol=1e-12, atol=0)
+    # The trajectory term only adds.
+    assert np.all(gross[np.isfinite(gross)] >= h[np.isfinite(h)] - 1e-15)
+
+
+def test_trajectory_term_shrinks_with_detections(atc):
+    """Each detection lowers the trajectory's posterior variance, so the expected reduction of
+    its mean squared error left to gain falls."""
+    model, test = atc
+    traj = test.trajectories[1]
+    b = hig_env.Belief(model)
+    left = []
+    for t in (0, 20, 40, 60, 80):
+        b.update(traj[t] + 0.01, t, traj[t])
+        cube, _ = b.heatcube("trajectory:1:0", 0)
+        h, _ = b.heatcube("homotopic", 0)
+        left.append(np.nansum(cube - h))
+    assert all(a > b_ for a, b_ in zip(left, left[1:], strict=False)), left
+
+
+@pytest.mark.parametrize(
+    "bad", ["trajectory:-1", "trajectory:1:-2", "trajectory:a", "trajectory:1:2:3"]
+)
+def test_bad_trajectory_gains_are_refused(bad):
+    with pytest.raises(InvalidArgumentError, match="gain must be one of"):
+        hig_env.gains.check_gain("gain", bad)
