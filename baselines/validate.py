@@ -10,12 +10,13 @@ left out and kept. Each hour's files (``atc-1024-<hour>_test.csv`` and, where pr
 for the training and one for the test hours, which :func:`hig_env.run_experiment` reads as
 ``data_dir`` and ``test_data_dir``; the shared files are only read.
 
-Hyperparameters (the weight of the hybrid and gated gains) are chosen by ``--cv``: two
-folds within the training hours (fit on 9-10, test on 11-12, and the reverse), never on the
-reported test hours. The selection rule: among the weights whose mean over the folds reaches >= 95 %
-success at <= 6 median measurements, the lowest mean ADE over all episodes; if none does, the
-highest success. ``--write`` puts the table (and the cross-validation table) into the
-"Gain validation" section of ``docs/RESULTS.md``.
+Hyperparameters (the weight of the hybrid and gated gains, ``--cv``; the weight and cost of the
+trajectory gain, ``--cv-trajectory``) are chosen by two folds within the training hours (fit on
+9-10, test on 11-12, and the reverse), never on the reported test hours. The selection rule:
+among the weights whose mean over the folds reaches >= 95 % success at <= 6 median
+measurements, the lowest mean ADE over all episodes; if none does, the highest success.
+``--write`` puts the table (and the cross-validation table) into the "Gain validation" section
+of ``docs/RESULTS.md``.
 """
 
 from __future__ import annotations
@@ -122,8 +123,9 @@ def _hours(h: Sequence[int]) -> str:
     )
 
 
-def choose_weight(cv: list[dict[str, Any]], gain: str, weights: Sequence[float]) -> float:
-    """The selection rule of the module documentation over the fold means of ``cv``."""
+def choose_weight(cv: list[dict[str, Any]], gain: str, weights: Sequence[str]) -> str:
+    """The selection rule of the module documentation over the fold means of ``cv``
+    (``weights``: the parameter suffixes, ``"0.3"`` or ``"1:0.1"``)."""
     means = []
     for w in weights:
         rs = [r for r in cv if r["gain"] == _weighted(gain, w)]
@@ -138,11 +140,11 @@ def choose_weight(cv: list[dict[str, Any]], gain: str, weights: Sequence[float])
     return max(means, key=lambda wm: (wm[1]["success_pct"], -wm[1]["median_measurements"]))[0]
 
 
-_WEIGHTED = ("hybrid", "gated")
+_WEIGHTED = ("hybrid", "gated", "trajectory")
 
 
-def _weighted(gain: str, w: float) -> str:
-    return f"{gain}:{w:g}"
+def _weighted(gain: str, w: str) -> str:
+    return f"{gain}:{w}"
 
 
 def table(rows: list[dict[str, Any]], fold: bool = False) -> str:
@@ -193,8 +195,15 @@ def main(argv: list[str] | None = None) -> int:
         nargs="*",
         default=None,
         help="weights to cross-validate within the training hours (first half against second "
-        "half and the reverse) for every weighted gain of --gains (hybrid, gated); the chosen "
-        "one is used on the test hours",
+        "half and the reverse) for the hybrid and gated gains of --gains; the chosen one is used "
+        "on the test hours",
+    )
+    p.add_argument(
+        "--cv-trajectory",
+        nargs="*",
+        default=None,
+        metavar="MU:COST",
+        help="(weight, cost) pairs of the trajectory gain to cross-validate the same way",
     )
     p.add_argument(
         "--synthetic",
@@ -216,15 +225,20 @@ def main(argv: list[str] | None = None) -> int:
     n_cs = [int(n) if n.isdigit() else n for n in args.n_components]
     gains = list(args.gains)
     cv_rows: list[dict[str, Any]] = []
-    chosen: dict[tuple[str, Any, bool], float] = {}
-    weighted = [g for g in gains if g in _WEIGHTED]
-    if args.cv and weighted:
+    chosen: dict[tuple[str, Any, bool], str] = {}
+    grids = {
+        "hybrid": [f"{w:g}" for w in args.cv or []],
+        "gated": [f"{w:g}" for w in args.cv or []],
+        "trajectory": list(args.cv_trajectory or []),
+    }
+    weighted = [g for g in gains if grids.get(g)]
+    if weighted:
         half = len(train_hours) // 2
         folds = [(train_hours[:half], train_hours[half:]), (train_hours[half:], train_hours[:half])]
         configs = [
             (_weighted(g, w), n, e)
             for g in weighted
-            for w in args.cv
+            for w in grids[g]
             for n in n_cs
             for e in empties
         ]
@@ -239,7 +253,7 @@ def main(argv: list[str] | None = None) -> int:
             for n in n_cs:
                 for e in empties:
                     rs = [r for r in cv_rows if r["n_components"] == n and r["include_empty"] == e]
-                    chosen[(g, n, e)] = choose_weight(rs, g, args.cv)
+                    chosen[(g, n, e)] = choose_weight(rs, g, grids[g])
         print(f"chosen weights: {chosen}", flush=True)
 
     def configs_for(n: Any, e: bool) -> list[tuple[str, Any, bool]]:
@@ -298,7 +312,7 @@ def main(argv: list[str] | None = None) -> int:
                 "",
                 "Cross-validation of the weights within the training hours (chosen: "
                 + "; ".join(
-                    f"{g}, N_C = {n}, () {'kept' if e else 'left out'}: {w:g}"
+                    f"{g}, N_C = {n}, () {'kept' if e else 'left out'}: {w}"
                     for (g, n, e), w in chosen.items()
                 )
                 + "):",
