@@ -79,6 +79,7 @@ def evaluate(scene: str, src: str | None, episodes: int, seed: int) -> dict[str,
             "fit_seconds": fit_s,
             "n_components": model.n_components,
             "selection": model.selection,
+            "shrinkage": model.shrinkage,
             "pred_loglik": float(ll.mean()),
             "episodes": n,
             "coverage_map_pct": s["coverage_map_pct"],
@@ -87,6 +88,10 @@ def evaluate(scene: str, src: str | None, episodes: int, seed: int) -> dict[str,
             "mean_ade": s["mean_ade"],
         }
     return out
+
+
+#: The shrinkage weights the selection tries (docs/DESIGN.md, "Covariance shrinkage").
+SHRINK_ALPHAS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
 
 
 def _word(h: tuple[int, ...]) -> str:
@@ -102,11 +107,12 @@ def render(results: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "cross-validated held-out log-likelihood of the training tracks (seeded folds) over "
         "N_C = 1..4 (forward search, stopping at the first N_C that scores below the previous "
         "one; N_C only where each training part has >= 10 tracks per component) and the "
-        "relative ridges 1e-6 .. 1e-1, then the one-standard-error rule over N_C and, with one "
-        "component, the ridge whose held-out coverage of the 95 % per-time region given the "
-        "first point is closest to 95 % "
-        '(docs/DESIGN.md, "Model selection"). *paper*: the paper\'s fixed N_C (ATC 3, THÖR 4, '
-        "sim 1) with ridge 1e-6.",
+        "relative ridges 1e-6 .. 1e-1, then the one-standard-error rule over N_C; the covariance "
+        "of every component is then shrunk toward the pooled within-class covariance, "
+        "`(1 - alpha) S + alpha S_W + r s I`, with `(alpha, r)` chosen for the whole model by "
+        "5-fold cross-validated held-out log-likelihood with one component per class "
+        '(docs/DESIGN.md, "Model selection", "Covariance shrinkage"). *paper*: the paper\'s '
+        "fixed N_C (ATC 3, THÖR 4, sim 1) with ridge 1e-6 and no shrinkage.",
         "",
         "**Calibration, paper N_C against auto.** pred. loglik: mean prior log-likelihood of "
         "the test tracks per 2-D point [nats]. Coverage: share of (measurement, later time) "
@@ -117,8 +123,8 @@ def render(results: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "",
         "| scene | data | train/test | K paper / auto | pred. loglik paper / auto "
         "| coverage MAP % paper / auto | coverage mix. % paper / auto | success % paper / auto "
-        "| fit s paper / auto |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| fit s paper / auto | alpha, r (auto) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
         p, a = r["paper"], r["auto"]
@@ -129,13 +135,32 @@ def render(results: list[dict[str, Any]], meta: dict[str, Any]) -> str:
             f"| {p['coverage_map_pct']:.1f} / {a['coverage_map_pct']:.1f} "
             f"| {p['coverage_mix_pct']:.1f} / {a['coverage_mix_pct']:.1f} "
             f"| {p['success_pct']:.0f} / {a['success_pct']:.0f} "
-            f"| {p['fit_seconds']:.2f} / {a['fit_seconds']:.2f} |"
+            f"| {p['fit_seconds']:.2f} / {a['fit_seconds']:.2f} "
+            f"| {a['shrinkage']['alpha']:g}, {a['shrinkage']['ridge']:.0e} |"
         )
     out += [
         "",
+        "**Shrinkage (auto).** Best cross-validated held-out log-likelihood per track over the "
+        "ridges, for each weight `alpha` of the pooled covariance (`alpha = 0`: the ridge alone).",
+        "",
+        "| scene | data | " + " | ".join(f"alpha = {al:g}" for al in SHRINK_ALPHAS) + " |",
+        "|---|---|" + "---|" * len(SHRINK_ALPHAS),
+    ]
+    for r in results:
+        cands = r["auto"]["shrinkage"]["candidates"]
+        cells = []
+        for al in SHRINK_ALPHAS:
+            vals = [
+                c["cv_loglik"] for c in cands if c["alpha"] == al and np.isfinite(c["cv_loglik"])
+            ]
+            cells.append(f"{max(vals):.1f}" if vals else "-")
+        out.append(f"| {r['scene']} | {r['source']} | " + " | ".join(cells) + " |")
+    out += [
+        "",
         "**Chosen N_C per class (auto).** Per class: training tracks n, chosen N_C and relative "
-        "ridge, and the best cross-validated held-out log-likelihood per N_C (nats per track, "
-        "over the ridges; `-` where N_C was not tried).",
+        "ridge of the fit, and the best cross-validated held-out log-likelihood per N_C of the "
+        "N_C search (ridge-only covariances; nats per track, over the ridges; `-` where N_C was "
+        "not tried).",
     ]
     for r in results:
         out += [

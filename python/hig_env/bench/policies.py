@@ -13,7 +13,7 @@ __all__ = ["DEFAULT_POLICIES", "POLICY_NAMES", "make_policy"]
 
 
 #: The policies the benchmark runs by default (a ``--model`` adds the learned one).
-DEFAULT_POLICIES = ("mcts-homotopic", "mcts-metric", "greedy", "random")
+DEFAULT_POLICIES = ("mcts-homotopic", "mcts-metric", "mcts-trajectory", "greedy", "random")
 
 
 #: Names :func:`make_policy` accepts besides a loaded model.
