@@ -1,16 +1,24 @@
 """Soak test: many env steps in one process, sampling the resident memory, to show that memory
 does not grow with the number of steps (no leak in the core, the binding or the Python layer).
 
-Not part of the test suite (it runs for minutes). Example (numbers in docs/BENCHMARKS.md):
+Not part of the test suite (it runs for minutes; ``tests/python/test_reliability_soak.py``
+runs a short version). Examples (numbers in docs/BENCHMARKS.md and docs/RELIABILITY.md):
 
     python benches/soak.py --steps 1000000 --num-envs 16 --sample-every 50000
+    python benches/soak.py --scene atc --num-envs 64 --steps 10000000 --sample-every 500000 \
+        --max-growth 5
 
 Random discrete actions, half of them sense, autoreset episodes of T = ``--t-len`` steps; the
 vector env steps its sub-envs in Rust threads, ``--num-envs 1`` uses the single env instead.
 Also checks every observation and reward for NaN. Prints one line per sample and a summary:
 the resident memory (RSS) and its anonymous part (heap; what a leak grows) after warm-up and at
 the end, and the least-squares slope of the anonymous RSS against steps over the samples after
-warm-up (KiB per 100,000 steps).
+warm-up (KiB per 100,000 steps), and the growth after warm-up in per cent (the median of
+the last quarter of the samples after warm-up against that of the first quarter; see
+``growth_pct``), for the RSS and its anonymous part.
+``--max-growth P`` makes the exit status 1 when the anonymous part grew by more than P %.
+``--sb3`` steps the SB3 ``HigVecEnv`` instead of the Gymnasium vector env (it imports torch,
+so the process is about 500 MB larger).
 """
 
 from __future__ import annotations
@@ -52,6 +60,16 @@ def rss_kib() -> tuple[int, int]:
     return got["VmRSS"], got.get("RssAnon", got["VmRSS"])
 
 
+def growth_pct(v: np.ndarray) -> float:
+    """Growth of a memory series over a run, in per cent: the median of its last quarter
+    against the median of its first quarter (at least one sample each). Medians, not single
+    samples: the memory in use goes up and down by a few MiB with the detections of the
+    episodes running at the moment of a sample (up to 7 MiB for one ATC env that detects at
+    every step), which is not growth."""
+    q = max(1, len(v) // 4)
+    return 100.0 * (float(np.median(v[-q:])) / float(np.median(v[:q])) - 1.0)
+
+
 def core_obs_len(env: object, n: int) -> int:
     """Length of one flat observation of the env's model."""
     model = env.unwrapped.model if n == 1 else env.model  # type: ignore[attr-defined]
@@ -75,6 +93,15 @@ def main(argv: list[str] | None = None) -> int:
         help="step the compiled batch core directly (no Gymnasium wrapper, no info dicts), to "
         "tell memory of the core from memory of the Python layer",
     )
+    ap.add_argument(
+        "--sb3", action="store_true", help="step the SB3 HigVecEnv (needs stable-baselines3)"
+    )
+    ap.add_argument(
+        "--max-growth",
+        type=float,
+        default=None,
+        help="exit status 1 when the anonymous RSS after warm-up grew by more than this (%%)",
+    )
     a = ap.parse_args(argv)
 
     names = {"atc": "ATC", "thor": "THOR"}
@@ -84,7 +111,11 @@ def main(argv: list[str] | None = None) -> int:
         kw["data_dir"] = a.data_dir
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
-        if a.num_envs == 1:
+        if a.sb3:
+            from hig_env.sb3 import HigVecEnv
+
+            env = HigVecEnv(a.num_envs, env_id=env_id, **kw)
+        elif a.num_envs == 1:
             env = gym.make(env_id, max_episode_steps=a.t_len + 10, **kw)
         else:
             env = gym.make_vec(
@@ -92,7 +123,11 @@ def main(argv: list[str] | None = None) -> int:
             )
     n = a.num_envs
     rng = np.random.default_rng(0)
-    obs, _ = env.reset(seed=0)
+    if a.sb3:
+        env.seed(0)
+        obs = env.reset()
+    else:
+        obs, _ = env.reset(seed=0)
     if a.core:
         from hig_env import _core
 
@@ -124,6 +159,11 @@ def main(argv: list[str] | None = None) -> int:
             core.step(acts, seeds, flat, *bufs)
             bad = not (np.isfinite(flat).all() and np.isfinite(bufs[0]).all())
             episodes += int(np.count_nonzero(bufs[1]))
+        elif a.sb3:
+            obs, r, dones, _ = env.step(rng.integers(0, 18, size=n))
+            values = obs.values() if isinstance(obs, dict) else [obs]
+            bad = not np.isfinite(r).all() or any(not np.isfinite(v).all() for v in values)
+            episodes += int(np.count_nonzero(dones))
         elif n == 1:
             obs, r, term, trunc, _ = env.step(int(rng.integers(18)))
             bad = not np.isfinite(r) or any(not np.isfinite(v).all() for v in obs.values())
@@ -144,10 +184,13 @@ def main(argv: list[str] | None = None) -> int:
     x = np.array([s[0] for s in after], float)
     y = np.array([s[2] for s in after], float)
     slope = float(np.polyfit(x, y, 1)[0]) * 1e5 if len(after) >= 2 else 0.0
+    rss_after = np.array([s[1] for s in after], float)
+    anon_growth = growth_pct(y)
+    rss_growth = growth_pct(rss_after)
     summary = {
         "env_id": env_id,
         "num_envs": n,
-        "layer": "core" if a.core else "gymnasium",
+        "layer": "core" if a.core else "sb3" if a.sb3 else "gymnasium",
         "t_len": a.t_len,
         "steps": steps,
         "episodes": episodes,
@@ -160,6 +203,12 @@ def main(argv: list[str] | None = None) -> int:
         "anon_end_mib": round(samples[-1][2] / 1024, 1),
         "anon_max_after_warmup_mib": round(max(y) / 1024, 1),
         "anon_slope_kib_per_100k_steps": round(slope, 2),
+        "warmup_steps": int(after[0][0]),
+        "rss_after_warmup_mib": round(rss_after[0] / 1024, 1),
+        "rss_max_after_warmup_mib": round(rss_after.max() / 1024, 1),
+        "samples_after_warmup": len(after),
+        "rss_growth_after_warmup_pct": round(rss_growth, 2),
+        "anon_growth_after_warmup_pct": round(anon_growth, 2),
         "nan_steps": nan_seen,
         "python": sys.version.split()[0],
         "cpus": os.cpu_count(),
@@ -168,7 +217,13 @@ def main(argv: list[str] | None = None) -> int:
     if a.json:
         with open(a.json, "w", encoding="utf-8") as f:
             json.dump({"summary": summary, "samples": samples}, f, indent=1)
-    return 1 if nan_seen else 0
+    too_much = a.max_growth is not None and anon_growth > a.max_growth
+    if too_much:
+        print(
+            f"anonymous RSS grew {anon_growth:.2f} % after warm-up, more than {a.max_growth} %",
+            file=sys.stderr,
+        )
+    return 1 if nan_seen or too_much else 0
 
 
 if __name__ == "__main__":

@@ -1,5 +1,9 @@
 //! The env's step loop allocates nothing in steady state: once an env has run an episode,
 //! stepping and resetting it again (same seeds and actions) make no heap allocation.
+//!
+//! The test installs its own counting allocator, so it is left out when the crate's
+//! `mimalloc` feature installs one (only one global allocator per binary).
+#![cfg(not(feature = "mimalloc"))]
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

@@ -1,6 +1,7 @@
-//! Memory over many episodes is bounded: the per-episode buffers of the belief and the env
-//! keep their capacity across resets (so a long run allocates nothing in steady state) and
-//! grow only up to what the longest episode needs, a detection at every step.
+//! Memory over many episodes is bounded: the belief's buffers grow only up to what an episode
+//! with a detection at every step needs, and every reset brings them back to a fixed room
+//! (`RETAINED_DETECTIONS` detections), so the memory kept between episodes is the same after
+//! every reset, whatever the episodes before needed.
 
 mod common;
 
@@ -51,29 +52,33 @@ fn belief_memory_is_bounded_by_a_detection_at_every_step() {
 }
 
 #[test]
-fn env_memory_stops_growing_over_many_episodes() {
-    let ds = common::sim3_walks(120, T, 8, 4);
+fn env_memory_after_every_reset_is_the_same() {
+    // Longer than the retained room, so an always-sensing episode outgrows it.
+    let t_len = 2 * hig_env::env::RETAINED_DETECTIONS + 10;
+    let ds = common::sim3_walks(120, t_len, 8, 4);
     let model = HomotopicModel::fit(&ds, &ModelConfig::default()).unwrap();
     let sh = Arc::new(EnvShared::from_model(EnvConfig::default(), Arc::new(model), Arc::new(ds)).unwrap());
     let mut env = TrackingEnv::new(sh.clone());
     let mut obs = vec![0.0f32; sh.layout.len];
     let mut rng = ChaCha8Rng::seed_from_u64(9);
-    let mut run = |episodes: usize, env: &mut TrackingEnv<Belief>| {
-        for ep in 0..episodes {
-            env.reset(ep as u64, None, &mut obs).unwrap();
-            loop {
-                // Always sense: as many measurements as an episode can hold.
-                let a = 9 + rng.random_range(0..9i64);
-                if env.step(a, &[], &mut obs).unwrap().terminated {
-                    break;
-                }
+    env.reset(0, None, &mut obs).unwrap();
+    let kept = env.heap_bytes();
+    let mut peak = kept;
+    for ep in 1..400u64 {
+        loop {
+            // Always sense: an episode can hold T detections, more than the retained room.
+            let a = 9 + rng.random_range(0..9i64);
+            let done = env.step(a, &[], &mut obs).unwrap().terminated;
+            peak = peak.max(env.heap_bytes());
+            if done {
+                break;
             }
         }
-        env.heap_bytes()
-    };
-    let after_warmup = run(300, &mut env);
-    let after_more = run(1500, &mut env);
-    // Capacity may still grow to the rare episode with more detections, never past twice the
-    // warm-up (buffers double), and usually not at all.
-    assert!(after_more <= 2 * after_warmup, "{after_warmup} -> {after_more} bytes");
+        env.reset(ep, None, &mut obs).unwrap();
+        // The kept memory is a function of T and RETAINED_DETECTIONS alone, not of the
+        // longest episode so far: the same number of bytes after every reset.
+        assert_eq!(env.heap_bytes(), kept, "after episode {ep}");
+    }
+    // The episodes did need more than the retained room (so the reset gave memory back).
+    assert!(peak > kept, "peak {peak} <= kept {kept}");
 }

@@ -6,7 +6,16 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 
 from __future__ import annotations
 
-from . import datasets, envs, errors, experiment, gains, synthetic
+# First: wraps the callables of _core so argument errors are InvalidArgumentError.
+from . import (
+    _core_arguments,  # noqa: F401
+    datasets,
+    envs,
+    errors,
+    experiment,
+    gains,
+    synthetic,
+)
 from ._core import (
     Belief,
     HomotopicModel,

@@ -30,7 +30,7 @@ import numpy.typing as npt
 
 from . import _core
 from ._core import Scene, format_word
-from .errors import InvalidArgumentError
+from .errors import InvalidArgumentError, warn_synthetic_data
 
 __all__ = ["Dataset", "load", "load_implicit_crowds", "plot_dataset"]
 
@@ -201,6 +201,8 @@ def load(
     test_data_dir: str | os.PathLike[str] | None = None,
     resampling: str = "index",
     cache: bool | str | os.PathLike[str] = True,
+    *,
+    warn: bool = True,
 ) -> Dataset:
     """Load one split of a scene's dataset.
 
@@ -222,6 +224,9 @@ def load(
             tracks only.
         resampling: ``"index"`` (uniform in sample index, the paper) or ``"time"``.
         cache: True for the user cache directory, False for none, or a directory.
+        warn: issue a :class:`hig_env.errors.SyntheticDataWarning` (the env's warning) when
+            no real data is configured and the synthetic dataset is returned; the env passes
+            False and warns once itself.
 
     Raises:
         DataNotFoundError: no data for the scene (the message names ``HIG_ENV_DATA``).
@@ -252,7 +257,10 @@ def load(
         cache=cache_arg,
         **kw,
     )
-    return _from_dict(pair[which], split)
+    ds = _from_dict(pair[which], split)
+    if warn and ds.source == "synthetic":
+        warn_synthetic_data(ds.scene.name, stacklevel=2)
+    return ds
 
 
 def load_implicit_crowds(

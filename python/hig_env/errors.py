@@ -9,6 +9,8 @@ inside the core surfaces as :class:`InternalError`.
 
 from __future__ import annotations
 
+import warnings
+
 __all__ = [
     "HigEnvError",
     "InvalidArgumentError",
@@ -23,6 +25,7 @@ __all__ = [
     "InternalError",
     "SyntheticDataWarning",
     "CacheWarning",
+    "warn_synthetic_data",
 ]
 
 
@@ -73,6 +76,18 @@ class InternalError(HigEnvError, RuntimeError):
 
 class SyntheticDataWarning(UserWarning):
     """An env or dataset fell back to the built-in synthetic data (no real data configured)."""
+
+
+def warn_synthetic_data(scene: str, stacklevel: int = 2) -> None:
+    """Issue the one :class:`SyntheticDataWarning` of a dataset or env of ``scene`` that fell
+    back to the built-in synthetic data; ``stacklevel`` counts from the caller of this
+    function (2: the line that called the caller)."""
+    warnings.warn(
+        f"hig_env: no real data configured for scene {scene!r}; using the built-in "
+        "synthetic dataset (set data_dir= or HIG_ENV_DATA for real data)",
+        SyntheticDataWarning,
+        stacklevel=stacklevel + 1,
+    )
 
 
 class CacheWarning(UserWarning):

@@ -221,7 +221,9 @@ def run_experiment(
         seed=dataset_seed,
     )
     train = datasets.load(scene, split="train", **common)
-    test = datasets.load(scene, split="test", max_test_per_class=max_test_per_class, **common)
+    test = datasets.load(
+        scene, split="test", max_test_per_class=max_test_per_class, warn=False, **common
+    )
     model = fit_model(
         train, n_components=n_components, reg_covar=reg_covar, seed=dataset_seed, cache=cache
     )

@@ -169,6 +169,12 @@ impl PackedCholesky {
         }
     }
 
+    /// Set the capacity to exactly `rows` rows in all (`rows (rows + 1) / 2` entries), or the
+    /// current size if that is larger: shrinks a buffer that an earlier, longer factor grew.
+    pub fn set_capacity_rows(&mut self, rows: usize) {
+        set_capacity(&mut self.data, rows * (rows + 1) / 2);
+    }
+
     /// Reserve room for `rows` more rows.
     pub fn reserve_rows(&mut self, rows: usize) {
         let n = self.n;
@@ -179,6 +185,17 @@ impl PackedCholesky {
     /// Approximate heap bytes held.
     pub fn heap_bytes(&self) -> usize {
         self.data.capacity() * std::mem::size_of::<f64>()
+    }
+}
+
+/// Set the capacity of `v` to `cap` (or `v.len()` if larger), shrinking or growing it, so
+/// the memory a buffer keeps does not depend on the largest size it ever held.
+pub fn set_capacity<T>(v: &mut Vec<T>, cap: usize) {
+    let cap = cap.max(v.len());
+    if v.capacity() > cap {
+        v.shrink_to(cap);
+    } else {
+        v.reserve_exact(cap - v.len());
     }
 }
 

@@ -57,7 +57,7 @@ pub const MAX_COORD: f64 = 1e150;
 
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
-use super::gaussian::{chol2, log_normal2, psd2, PackedCholesky, Sym2};
+use super::gaussian::{chol2, log_normal2, psd2, set_capacity, PackedCholesky, Sym2};
 use super::sensor::Measurement;
 use super::vomp::{homotopic_belief, homotopic_belief_into};
 use super::{BeliefError, HomotopicModel};
@@ -443,6 +443,43 @@ impl Belief {
         };
         b.reset();
         b
+    }
+
+    /// Set the capacity of every per-episode buffer to what `detections` detections and
+    /// `measurements` measurements need, shrinking buffers a longer episode grew and growing
+    /// the others: called after each reset, it makes the memory a belief keeps between
+    /// episodes a function of these two counts only, not of the longest episode seen. Per
+    /// component with `k` detections: the packed factor `2k (2k + 1) / 2`, `alpha` and the two
+    /// column pairs `2k` entries each; `gammas` holds one value per component and measurement.
+    pub fn set_capacity(&mut self, detections: usize, measurements: usize) {
+        let rows = 2 * detections;
+        set_capacity(&mut self.measurements, measurements);
+        set_capacity(&mut self.gammas, measurements * self.comps.len());
+        set_capacity(&mut self.obs, rows);
+        // The partial signature's copy: one letter per ray crossed, room for one per detection.
+        self.scratch.rho_before.clear();
+        set_capacity(&mut self.scratch.rho_before, detections);
+        // Buffers an update swaps with its scratch copies: all of exactly their length.
+        let (n, h) = (self.comps.len(), self.homotopic.len());
+        for v in [
+            &mut self.weights,
+            &mut self.log_weights,
+            &mut self.scratch.terms,
+            &mut self.scratch.gammas,
+            &mut self.scratch.log_weights,
+            &mut self.scratch.weights,
+        ] {
+            set_capacity(v, n);
+        }
+        set_capacity(&mut self.homotopic, h);
+        set_capacity(&mut self.scratch.homotopic, h);
+        for s in &mut self.comps {
+            s.chol.set_capacity_rows(rows);
+            set_capacity(&mut s.alpha, rows);
+            for p in &mut s.pairs {
+                set_capacity(&mut p.rows, rows);
+            }
+        }
     }
 
     /// Forget every measurement and return to the prior (keeping the buffers).

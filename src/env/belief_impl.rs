@@ -45,6 +45,10 @@ impl Posterior for Belief {
         }
     }
 
+    fn set_capacity(&mut self, detections: usize, measurements: usize) {
+        Belief::set_capacity(self, detections, measurements);
+    }
+
     fn heap_bytes(&self) -> usize {
         Belief::heap_bytes(self)
     }

@@ -27,7 +27,7 @@ pub use error::EnvError;
 pub use obs::{ObsField, ObsLayout};
 pub use posterior::Posterior;
 pub use reference::{plan_next, run_reference, PlanConfig, ReferenceEpisode};
-pub use single::{episode_metrics, EnvShared, EpisodeMetrics, StepOutcome, TrackingEnv};
+pub use single::{episode_metrics, EnvShared, EpisodeMetrics, StepOutcome, TrackingEnv, RETAINED_DETECTIONS};
 
 #[cfg(test)]
 pub(crate) mod testing;

@@ -37,6 +37,10 @@ pub trait Posterior: MixtureView + Clone + Send + Sync {
     /// just them, for every component (`all_components`) or only for those of positive
     /// weight. Reads of other components and times must still work. Default: nothing to do.
     fn prepare(&mut self, _t: usize, _all_components: bool) {}
+    /// Set the capacity of the per-episode buffers to what `detections` detections and
+    /// `measurements` measurements need (shrinking what a longer episode grew); the env calls
+    /// it after every reset so the memory it keeps between episodes is fixed. Default: nothing.
+    fn set_capacity(&mut self, _detections: usize, _measurements: usize) {}
     /// Heap memory held by this belief, in bytes (for the memory budget of batched envs).
     fn heap_bytes(&self) -> usize {
         0

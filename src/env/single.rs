@@ -27,6 +27,7 @@ use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, 
 use super::obs::{self, Normaliser, ObsInput, ObsLayout};
 use super::rng::trajectory_index;
 use super::{ActionMode, EnvConfig, EnvError, Posterior};
+use crate::belief::gaussian::set_capacity;
 use crate::belief::{simulate_measurement, Measurement};
 use crate::data::Dataset;
 use crate::gain::homotopic::letter_kls;
@@ -38,11 +39,13 @@ use crate::scene::{Point, Scene};
 /// Floor of the old class probability inside the homotopic reward's logarithm.
 const KL_FLOOR: f64 = 1e-12;
 
-/// Heap bytes a belief may keep across a reset (the memory-per-env target of docs/BENCHMARKS.md). Its buffers
-/// (factors of `2k x 2k` per component after `k` detections) are reused below this size, so
-/// steady-state episodes allocate nothing, and given back above it, so one detection-heavy
-/// episode does not pin its memory for the rest of the run.
-pub const RETAINED_HEAP: usize = 1 << 20;
+/// Detections a belief keeps room for across a reset. After every reset its buffers hold
+/// exactly this room (and one measurement per step), whatever earlier episodes needed, so the
+/// memory of a long run does not creep up with the longest episode seen: episodes with at
+/// most this many detections allocate nothing, longer ones grow the buffers while they run and
+/// give the excess back at the next reset. The paper's policies take 4-14 measurements an
+/// episode; 20 covers them (about 320 KiB per env with the 39 components of ATC).
+pub const RETAINED_DETECTIONS: usize = 20;
 
 /// Everything the envs of a batch share: configuration, scene, prior belief, trajectories.
 #[derive(Debug)]
@@ -289,11 +292,15 @@ impl<B: Posterior> TrackingEnv<B> {
         let off = self.shared.config.start_offset;
         let start = [y0[0] + off[0], y0[1] + off[1]];
         let robot = self.shared.workspace.clamp(start);
-        if self.belief.heap_bytes() > RETAINED_HEAP {
-            self.belief = self.shared.prior.clone();
-        } else {
-            self.belief.clone_from(&self.shared.prior);
-        }
+        self.belief.clone_from(&self.shared.prior);
+        let t_len = self.shared.t_len();
+        let room = RETAINED_DETECTIONS.min(t_len);
+        self.belief.set_capacity(room, t_len);
+        // The letters of the last `rho` (grown to the longest word so far): forgotten, so the
+        // letter informations are recomputed for the new belief and the room is fixed too.
+        self.kls_of.0.clear();
+        self.kls_of.1.clear();
+        set_capacity(&mut self.kls_of.1, room);
         self.info.fill(0.0);
         let mut measurements = self.ep.take().map(|e| e.measurements).unwrap_or_default();
         measurements.clear();

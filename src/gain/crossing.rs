@@ -11,6 +11,7 @@
 use nalgebra::{Matrix4, Vector4};
 
 use super::bvn::{bvn_lower, norm_cdf};
+use super::GainError;
 use crate::scene::Ray;
 
 /// Smallest standard deviation used (m); below it a coordinate is treated as known.
@@ -48,6 +49,70 @@ pub fn crossing_probs(m: &Vector4<f64>, s: &Matrix4<f64>, ray: &Ray) -> (f64, f6
     }
     let (right, left) = sides(s, (s1, s2), (u, v));
     (right * on_ray, left * on_ray)
+}
+
+/// Relative tolerance of the symmetry check of [`check_crossing_args`].
+const SYMMETRY_TOL: f64 = 1e-9;
+
+/// Check the arguments of [`crossing_probs`] given from outside the core: every entry of the
+/// mean `m`, the covariance `s` and the ray finite (the ray's top may be `+inf`, not below
+/// its origin); `s` symmetric (to a relative `1e-9`), with positive variances and positive
+/// semi-definite (smallest eigenvalue at least `-1e-12` times the trace). The error names the
+/// entry and its value.
+pub fn check_crossing_args(m: &Vector4<f64>, s: &Matrix4<f64>, ray: &Ray) -> Result<(), GainError> {
+    let bad = |field: String, value: f64, reason: &str| GainError::BadCrossingArgument {
+        field,
+        value,
+        reason: reason.to_string(),
+    };
+    if let Some(i) = (0..4).find(|&i| !m[i].is_finite()) {
+        return Err(bad(format!("mean[{i}]"), m[i], "not finite"));
+    }
+    for i in 0..4 {
+        for j in 0..4 {
+            if !s[(i, j)].is_finite() {
+                return Err(bad(format!("cov[{i}][{j}]"), s[(i, j)], "not finite"));
+            }
+        }
+    }
+    for (field, v) in [("x", ray.origin[0]), ("y0", ray.origin[1])] {
+        if !v.is_finite() {
+            return Err(bad(field.into(), v, "not finite"));
+        }
+    }
+    if ray.top.is_nan() || ray.top < ray.origin[1] {
+        return Err(bad(
+            "top".into(),
+            ray.top,
+            &format!("must be at least y0 = {}", ray.origin[1]),
+        ));
+    }
+    for i in 0..4 {
+        if s[(i, i)] <= 0.0 {
+            return Err(bad(format!("cov[{i}][{i}]"), s[(i, i)], "a variance must be > 0"));
+        }
+    }
+    for i in 0..4 {
+        for j in i + 1..4 {
+            let (a, b) = (s[(i, j)], s[(j, i)]);
+            if (a - b).abs() > SYMMETRY_TOL * a.abs().max(b.abs()) {
+                return Err(bad(
+                    format!("cov[{i}][{j}]"),
+                    a,
+                    &format!("cov is not symmetric: cov[{j}][{i}] = {b}"),
+                ));
+            }
+        }
+    }
+    let smallest = s.symmetric_eigenvalues().min();
+    if smallest < -1e-12 * s.trace() {
+        return Err(bad(
+            "smallest eigenvalue of cov".into(),
+            smallest,
+            "cov is not positive semi-definite",
+        ));
+    }
+    Ok(())
 }
 
 /// Standard deviations of `x_t` and `x_{t+1}`, floored at [`SD_FLOOR`].
@@ -114,6 +179,45 @@ mod tests {
             }
         }
         (r as f64 / n as f64, lft as f64 / n as f64)
+    }
+
+    #[test]
+    fn bad_arguments_are_refused_naming_the_entry() {
+        let ray = Ray {
+            obstacle: 1,
+            origin: [0.0, 0.0],
+            top: f64::INFINITY,
+        };
+        let m = Vector4::zeros();
+        let eye = Matrix4::identity();
+        assert!(check_crossing_args(&m, &eye, &ray).is_ok());
+        let msg = |m: &Vector4<f64>, s: &Matrix4<f64>, r: &Ray| check_crossing_args(m, s, r).unwrap_err().to_string();
+        assert_eq!(
+            msg(&m, &Matrix4::zeros(), &ray),
+            "cov[0][0] = 0: a variance must be > 0"
+        );
+        let mut neg = eye;
+        neg[(2, 2)] = -1.0;
+        assert_eq!(msg(&m, &neg, &ray), "cov[2][2] = -1: a variance must be > 0");
+        let mut asym = eye;
+        asym[(0, 2)] = 0.5;
+        assert_eq!(
+            msg(&m, &asym, &ray),
+            "cov[0][2] = 0.5: cov is not symmetric: cov[2][0] = 0"
+        );
+        let mut indef = eye;
+        for (i, j) in [(0, 2), (2, 0)] {
+            indef[(i, j)] = 2.0;
+        }
+        assert!(msg(&m, &indef, &ray).starts_with("smallest eigenvalue of cov = -1"));
+        let mut nan = eye;
+        nan[(1, 3)] = f64::NAN;
+        assert_eq!(msg(&m, &nan, &ray), "cov[1][3] = NaN: not finite");
+        let mut mi = m;
+        mi[3] = f64::INFINITY;
+        assert_eq!(msg(&mi, &eye, &ray), "mean[3] = inf: not finite");
+        let low = Ray { top: -1.0, ..ray };
+        assert_eq!(msg(&m, &eye, &low), "top = -1: must be at least y0 = 0");
     }
 
     #[test]

@@ -16,4 +16,15 @@ pub enum GainError {
         /// The weight given.
         value: f64,
     },
+    /// An argument of the crossing probability (a joint mean or covariance entry, or the
+    /// ray) that is not usable.
+    #[error("{field} = {value}: {reason}")]
+    BadCrossingArgument {
+        /// The argument, with its index (`cov[0][2]`).
+        field: String,
+        /// Its value.
+        value: f64,
+        /// What is wrong with it.
+        reason: String,
+    },
 }

@@ -4,8 +4,8 @@ use nalgebra::{Matrix4, Vector4};
 use numpy::{PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::prelude::*;
 
-use super::errors::{guard, named};
-use crate::gain::crossing::crossing_probs;
+use super::errors::{guard, named, to_py_err};
+use crate::gain::crossing::{check_crossing_args, crossing_probs};
 use crate::scene::Ray;
 
 /// Probabilities `(right, left)` that a pedestrian with joint Gaussian `(x_t, y_t, x_{t+1},
@@ -34,13 +34,6 @@ pub fn crossing_probabilities(
             ),
         ));
     }
-    if m.iter().chain(s.iter()).any(|v| !v.is_finite()) || !x.is_finite() || !y0.is_finite() || top.is_nan() {
-        return Err(named(
-            py,
-            "InvalidArgumentError",
-            "mean, cov, x and y0 must be finite".into(),
-        ));
-    }
     let mv = Vector4::from_iterator(m.iter().copied());
     let sv = Matrix4::from_fn(|i, j| s[[i, j]]);
     let ray = Ray {
@@ -48,5 +41,6 @@ pub fn crossing_probabilities(
         origin: [x, y0],
         top,
     };
+    check_crossing_args(&mv, &sv, &ray).map_err(to_py_err)?;
     guard(|| Ok(crossing_probs(&mv, &sv, &ray)))
 }

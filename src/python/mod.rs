@@ -17,6 +17,13 @@ mod synthetic;
 
 use pyo3::prelude::*;
 
+/// The extension's allocator (feature `mimalloc`, on in the Python build): glibc's malloc lets
+/// the free space between the envs' per-episode buffers grow without bound over long runs,
+/// mimalloc keeps it flat (docs/RELIABILITY.md, "Soak").
+#[cfg(feature = "mimalloc")]
+#[global_allocator]
+static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 /// The compiled core of `hig_env`.
 #[pymodule]
 mod _core {

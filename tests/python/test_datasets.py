@@ -6,6 +6,7 @@ from __future__ import annotations
 import glob
 import math
 import os
+import warnings
 from collections import Counter
 from pathlib import Path
 
@@ -16,6 +17,9 @@ from conftest import numpy_reduce, numpy_signature, skip_without_data
 import hig_env
 from hig_env import datasets
 from hig_env.errors import DataFormatError, DataNotFoundError, InvalidArgumentError
+
+# Synthetic fallbacks warn (SyntheticDataWarning); these tests load synthetic data on purpose.
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
 
 
 def _shared_data() -> Path | None:
@@ -314,3 +318,23 @@ def test_plot_dataset() -> None:
     assert len(colours) == len(ds.classes) == 2
     assert len(ax.get_legend().get_texts()) == 2
     plt.close(fig)
+
+
+def test_synthetic_fallback_warns_like_the_env(monkeypatch: pytest.MonkeyPatch) -> None:
+    import gymnasium as gym
+
+    from hig_env.errors import SyntheticDataWarning
+
+    monkeypatch.delenv("HIG_ENV_DATA", raising=False)
+    with pytest.warns(SyntheticDataWarning) as got:
+        ds = datasets.load("sim3", t_len=20)
+    assert ds.source == "synthetic"
+    assert len(got) == 1
+    with pytest.warns(SyntheticDataWarning) as env_got:
+        gym.make("HomotopicTracking-Sim3-v0", t_len=20).close()
+    # One warning from the env (its own two loads stay quiet), with the same text.
+    assert [str(w.message) for w in env_got] == [str(got[0].message)]
+    assert got[0].filename == __file__
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert datasets.load("sim3", t_len=20, warn=False).source == "synthetic"

@@ -15,6 +15,9 @@ from hig_env import datasets
 from hig_env.errors import CacheWarning, InvalidArgumentError
 from hig_env.experiment import fit_model, planner_ratios, run_experiment, summarize
 
+# Synthetic fallbacks warn (SyntheticDataWarning); these tests load synthetic data on purpose.
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 COMPARE = ("exact", "mcts", "mcts-paper")
 TIMING = ("wall_time", "eval_time", "heatcube_seconds", "plan_seconds")
 

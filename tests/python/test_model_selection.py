@@ -15,6 +15,9 @@ from hig_env.errors import InvalidArgumentError
 from hig_env.experiment import fit_model
 from hig_env.summary import format_summary
 
+# Synthetic fallbacks warn (SyntheticDataWarning); these tests load synthetic data on purpose.
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 
 def clustered_tracks(rng: np.random.Generator, n: int, centres: list[float], t_len: int = 3):
     """Tracks of ``t_len`` points (dimension 2 t_len) from isotropic clusters offset along y."""

@@ -14,6 +14,9 @@ import pytest
 from hig_env import _core, datasets, synthetic
 from hig_env.errors import CacheWarning, InvalidArgumentError, SyntheticDataWarning
 
+# Synthetic fallbacks warn (SyntheticDataWarning); these tests load synthetic data on purpose.
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 HEADER = 24  # magic 8 | version 4 | payload length 8 | CRC-32 4
 
 

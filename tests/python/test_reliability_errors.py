@@ -25,6 +25,9 @@ from hig_env.errors import (
     UnknownSceneError,
 )
 
+# Synthetic fallbacks warn (SyntheticDataWarning); these tests load synthetic data on purpose.
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 # -- the hierarchy ---------------------------------------------------------------------------
 
 

@@ -22,6 +22,9 @@ from hig_env.errors import (
     UnknownSceneError,
 )
 
+# Synthetic fallbacks warn (SyntheticDataWarning); these tests load synthetic data on purpose.
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 T = 10
 ENV_ID = "HomotopicTracking-Sim3-v0"
 
@@ -564,8 +567,39 @@ def test_bad_scene_queries():
 def test_bad_crossing_probability_arguments():
     with pytest.raises(InvalidArgumentError, match=r"mean must have shape \(4,\) and cov \(4, 4\)"):
         hig_env.crossing_probabilities(np.zeros(3), np.eye(4), 0.0, 0.0)
-    with pytest.raises(InvalidArgumentError, match="mean, cov, x and y0 must be finite"):
-        hig_env.crossing_probabilities(np.zeros(4), np.eye(4) * np.nan, 0.0, 0.0)
+    nan = np.eye(4)
+    nan[1, 1] = np.nan
+    with pytest.raises(InvalidArgumentError, match=r"cov\[1\]\[1\] = NaN: not finite"):
+        hig_env.crossing_probabilities(np.zeros(4), nan, 0.0, 0.0)
+    with pytest.raises(InvalidArgumentError, match=r"mean\[2\] = inf: not finite"):
+        hig_env.crossing_probabilities(np.array([0, 0, np.inf, 0]), np.eye(4), 0.0, 0.0)
+    with pytest.raises(InvalidArgumentError, match=r"x = NaN: not finite"):
+        hig_env.crossing_probabilities(np.zeros(4), np.eye(4), float("nan"), 0.0)
+    with pytest.raises(InvalidArgumentError, match=r"top = -1: must be at least y0 = 0"):
+        hig_env.crossing_probabilities(np.zeros(4), np.eye(4), 0.0, 0.0, -1.0)
+
+
+@pytest.mark.parametrize(
+    ("cov", "message"),
+    [
+        (np.zeros((4, 4)), r"cov\[0\]\[0\] = 0: a variance must be > 0"),
+        (np.diag([1.0, 1.0, -2.0, 1.0]), r"cov\[2\]\[2\] = -2: a variance must be > 0"),
+        (
+            np.eye(4) + np.diag([0.3, 0.0], 2),
+            r"cov\[0\]\[2\] = 0.3: cov is not symmetric: cov\[2\]\[0\] = 0",
+        ),
+        (
+            np.eye(4) + np.diag([2.0, 0.0], 2) + np.diag([2.0, 0.0], -2),
+            r"smallest eigenvalue of cov = -1(\.0*\d*)?: cov is not positive semi-definite",
+        ),
+    ],
+)
+def test_crossing_probabilities_refuse_bad_covariances(cov, message):
+    with pytest.raises(InvalidArgumentError, match=message):
+        hig_env.crossing_probabilities(np.zeros(4), cov, 0.0, 0.0)
+    # A valid covariance of the same shape works.
+    right, left = hig_env.crossing_probabilities(np.zeros(4), np.eye(4), 0.0, 0.0)
+    assert 0.0 <= right <= 1.0 and 0.0 <= left <= 1.0
 
 
 # -- experiment runner -----------------------------------------------------------------------

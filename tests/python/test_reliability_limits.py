@@ -25,6 +25,9 @@ from hig_env.errors import (
     SyntheticDataWarning,
 )
 
+# Synthetic fallbacks warn (SyntheticDataWarning); these tests load synthetic data on purpose.
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 KW = {"scene": "sim3", "t_len": 12}
 
 

@@ -17,6 +17,9 @@ import hig_env
 from hig_env import _core
 from hig_env.errors import InvalidArgumentError, SyntheticDataWarning
 
+# Synthetic fallbacks warn (SyntheticDataWarning); these tests load synthetic data on purpose.
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 T = 10
 
 

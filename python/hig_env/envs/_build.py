@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import warnings
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
@@ -12,7 +11,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .. import _core, datasets
-from ..errors import InvalidArgumentError, SyntheticDataWarning
+from ..errors import InvalidArgumentError, warn_synthetic_data
 from ..gains import check_gain
 
 _SCENES = ("atc", "thor", "sim3", "sim4", "sim5", "sim6", "sim7")
@@ -121,6 +120,7 @@ def load_split(settings: EnvSettings, split: str) -> datasets.Dataset:
         data_dir=s.data_dir,
         seed=s.seed_dataset,
         t_len=s.t_len,
+        warn=False,
     )
 
 
@@ -169,12 +169,7 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
     else:
         _MEMO.move_to_end(memo_key)
     if hit[1] == "synthetic":
-        warnings.warn(
-            f"hig_env: no real data configured for scene {s.scene!r}; using the built-in "
-            "synthetic dataset (set data_dir= or HIG_ENV_DATA for real data)",
-            SyntheticDataWarning,
-            stacklevel=3,
-        )
+        warn_synthetic_data(s.scene, stacklevel=3)
     return hit
 
 
