@@ -13,7 +13,7 @@ vector env steps its sub-envs in Rust threads, ``--num-envs 1`` uses the single 
 Also checks every observation and reward for NaN. Prints one line per sample and a summary:
 the resident memory (RSS) and its anonymous part (heap; what a leak grows) after warm-up and at
 the end, and the least-squares slope of the anonymous RSS against steps over the samples after
-warm-up (KiB per 100,000 steps), and the growth after warm-up in per cent (the median of
+warm-up (KiB per 100,000 steps), and the growth after warm-up in per cent (the floor of
 the last quarter of the samples after warm-up against that of the first quarter; see
 ``growth_pct``), for the RSS and its anonymous part.
 ``--max-growth P`` makes the exit status 1 when the anonymous part grew by more than P %.
@@ -61,13 +61,14 @@ def rss_kib() -> tuple[int, int]:
 
 
 def growth_pct(v: np.ndarray) -> float:
-    """Growth of a memory series over a run, in per cent: the median of its last quarter
-    against the median of its first quarter (at least one sample each). Medians, not single
-    samples: the memory in use goes up and down by a few MiB with the detections of the
-    episodes running at the moment of a sample (up to 7 MiB for one ATC env that detects at
-    every step), which is not growth."""
+    """Growth of a memory series over a run, in per cent: the floor (minimum) of its last
+    quarter against the floor of its first quarter (at least one sample each). Floors, not
+    single samples: on top of what the process keeps, the memory in use goes up and down by a
+    few MiB with the detections of the episodes running at the moment of a sample (up to
+    7 MiB for one ATC env that detects at every step); a leak or fragmentation raises the
+    floor, those transients do not."""
     q = max(1, len(v) // 4)
-    return 100.0 * (float(np.median(v[-q:])) / float(np.median(v[:q])) - 1.0)
+    return 100.0 * (float(np.min(v[-q:])) / float(np.min(v[:q])) - 1.0)
 
 
 def core_obs_len(env: object, n: int) -> int:

@@ -3,12 +3,14 @@
 PyO3 converts the arguments of a ``_core`` call before the Rust code runs: a negative or huge
 int for an unsigned parameter raises ``OverflowError``, an array of the wrong dtype or an
 object of the wrong type raises ``TypeError``. :func:`install` wraps every public function,
-method, static method and constructor of ``_core`` in place (once, when ``hig_env`` is
-imported, so ``hig_env._core`` itself is wrapped), turning those two into
-``InvalidArgumentError`` (a ``ValueError``) that names the callable, the argument and its
-value. Importing this module installs the wrappers (``hig_env/__init__.py`` imports it
-first). Calls with the wrong number of arguments or an unknown keyword keep Python's
-``TypeError``. The wrapper adds one Python frame and a ``try`` to a call.
+method and static method of ``_core`` in place (once, when ``hig_env`` is imported, so
+``hig_env._core`` itself is wrapped), turning those two into ``InvalidArgumentError`` (a
+``ValueError``) that names the callable, the argument and its value. The constructors, which
+cannot be wrapped from Python, convert their arguments in Rust with the same errors
+(``src/python/convert.rs``, ``arg``). Importing this module installs the wrappers
+(``hig_env/__init__.py`` imports it first). Calls with the wrong number of arguments or an
+unknown keyword keep Python's ``TypeError``. The wrapper adds one Python frame and a ``try``
+to a call.
 """
 
 from __future__ import annotations
@@ -58,7 +60,7 @@ def _convert(e: Exception, name: str, f: Callable[..., Any], args: Any, kwargs: 
     if m is not None and m.group(1) in bound:
         arg = m.group(1)
         return InvalidArgumentError(
-            f"{name}: argument {arg!r} = {_value_text(bound[arg])}: {msg[m.end():]}"
+            f"{name}: argument {arg!r} = {_value_text(bound[arg])}: {msg[m.end() :]}"
         )
     msg = " ".join(msg.split())
     suspect = _suspect(e, msg, bound)
@@ -111,27 +113,9 @@ def _wrap(f: Callable[..., Any], name: str) -> Callable[..., Any]:
     return checked
 
 
-def _wrap_new(cls: type, new: Callable[..., Any]) -> Callable[..., Any]:
-    name = cls.__name__
-
-    def checked(klass: type, *args: Any, **kwargs: Any) -> Any:
-        try:
-            return new(klass, *args, **kwargs)
-        except OverflowError as e:
-            raise _convert(e, name, cls, args, kwargs) from e
-        except TypeError as e:
-            if _ARITY.search(str(e)):
-                raise
-            raise _convert(e, name, cls, args, kwargs) from e
-
-    return checked
-
-
 def _wrap_class(cls: type) -> None:
     for attr, raw in list(vars(cls).items()):
-        if attr == "__new__" and callable(raw):
-            cls.__new__ = staticmethod(_wrap_new(cls, raw))  # type: ignore[assignment]
-        elif attr.startswith("__"):
+        if attr.startswith("__"):
             continue
         elif isinstance(raw, staticmethod):
             setattr(cls, attr, staticmethod(_wrap(raw.__func__, f"{cls.__name__}.{attr}")))

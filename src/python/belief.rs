@@ -445,10 +445,11 @@ impl PyBelief {
 impl PyBelief {
     /// The prior belief of a model.
     #[new]
-    fn new(model: &PyHomotopicModel) -> Self {
-        PyBelief {
+    fn new(model: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let model: PyRef<'_, PyHomotopicModel> = super::convert::arg(model, "model")?;
+        Ok(PyBelief {
             inner: Belief::new(Arc::clone(&model.inner)),
-        }
+        })
     }
 
     /// Add a measurement taken from robot position `x` at time `t`: a detection `z` or None

@@ -31,6 +31,26 @@ pub(crate) fn cache_policy(py: Python<'_>, cache: &Bound<'_, PyAny>) -> PyResult
     }
 }
 
+/// Convert the argument `name` of a constructor, raising `InvalidArgumentError` naming the
+/// argument and its value instead of PyO3's `TypeError` / `OverflowError` (the functions and
+/// methods get the same mapping from `hig_env/_core_arguments.py`).
+pub(crate) fn arg<'a, 'py, T>(obj: &'a Bound<'py, PyAny>, name: &str) -> PyResult<T>
+where
+    T: FromPyObject<'a, 'py>,
+    T::Error: Into<PyErr>,
+{
+    obj.extract::<T>().map_err(|e| {
+        let py = obj.py();
+        let e: PyErr = e.into();
+        let value = obj.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into());
+        named(
+            py,
+            "InvalidArgumentError",
+            format!("argument '{name}' = {value}: {}", e.value(py)),
+        )
+    })
+}
+
 /// Read an `(N, 2)` float array of points, rejecting other shapes and non-finite values.
 pub(crate) fn points_from_array(py: Python<'_>, what: &str, arr: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<Point>> {
     let a = arr.as_array();

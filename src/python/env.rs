@@ -425,10 +425,11 @@ type StepTuple = (f64, bool, usize, bool, usize, bool, usize);
 #[pymethods]
 impl PyTrackingCore {
     #[new]
-    fn new(model: PyRef<'_, PyEnvModel>) -> Self {
-        PyTrackingCore {
+    fn new(model: &Bound<'_, PyAny>) -> PyResult<Self> {
+        let model: PyRef<'_, PyEnvModel> = super::convert::arg(model, "model")?;
+        Ok(PyTrackingCore {
             env: TrackingEnv::new(model.shared.clone()),
-        }
+        })
     }
 
     /// Start an episode with `seed` (and trajectory index, or None for a seeded choice);
@@ -687,14 +688,23 @@ impl PyBatchCore {
     /// `num_envs` envs; `autoreset` is `"next_step"` (Gymnasium) or `"same_step"`
     /// (stable-baselines3); `max_episode_steps` truncates (None: never).
     #[new]
-    #[pyo3(signature = (model, num_envs, autoreset = "next_step", max_episode_steps = None))]
+    #[pyo3(
+        signature = (model, num_envs, autoreset = None, max_episode_steps = None),
+        text_signature = "(model, num_envs, autoreset='next_step', max_episode_steps=None)"
+    )]
     fn new(
         py: Python<'_>,
-        model: PyRef<'_, PyEnvModel>,
-        num_envs: usize,
-        autoreset: &str,
-        max_episode_steps: Option<usize>,
+        model: &Bound<'_, PyAny>,
+        num_envs: &Bound<'_, PyAny>,
+        autoreset: Option<&Bound<'_, PyAny>>,
+        max_episode_steps: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
+        use super::convert::arg;
+        let model: PyRef<'_, PyEnvModel> = arg(model, "model")?;
+        let num_envs: usize = arg(num_envs, "num_envs")?;
+        let autoreset: String = autoreset.map_or(Ok("next_step".into()), |a| arg(a, "autoreset"))?;
+        let autoreset = autoreset.as_str();
+        let max_episode_steps: Option<usize> = max_episode_steps.map(|m| arg(m, "max_episode_steps")).transpose()?;
         let mode = match autoreset {
             "next_step" => Autoreset::NextStep,
             "same_step" => Autoreset::SameStep,
