@@ -532,7 +532,12 @@ def test_docstring_example(monkeypatch):
     assert res.attempted > 0 and res.failed == 0
 
 
-def test_sb3_algorithms_learn_on_the_env_and_the_batch():
+def test_sb3_algorithms_train_and_update_their_policy_on_the_env_and_the_batch():
+    """MaskablePPO on the env and on the batch, SAC on the continuous env: each consumes its
+    steps and changes its policy's parameters (a training run over our spaces, masks and
+    rewards; whether it learns a better policy is the bench's question, docs/RESULTS.md), and
+    the masks SB3 reads are the env's own."""
+    import torch
     from sb3_contrib import MaskablePPO
     from sb3_contrib.common.maskable.utils import get_action_masks
     from stable_baselines3 import SAC
@@ -544,13 +549,26 @@ def test_sb3_algorithms_learn_on_the_env_and_the_batch():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
         batch = HigVecEnv(4, env_id="HomotopicTracking-ATC-v0", **kw)
+
+    def params(model):
+        return torch.cat([p.detach().flatten().clone() for p in model.policy.parameters()])
+
     for venv in (env, batch):
         model = MaskablePPO("MultiInputPolicy", venv, n_steps=8, batch_size=16, n_epochs=1)
+        before = params(model)
         model.learn(32)
+        assert model.num_timesteps >= 32
+        assert not torch.equal(before, params(model)), "the policy was not updated"
         masks = get_action_masks(model.get_env())
         assert masks.shape[1] == 18 and masks.dtype == np.bool_
+        own = np.asarray(model.get_env().env_method("action_masks"))
+        np.testing.assert_array_equal(masks, own.reshape(masks.shape))
     cont = make("HomotopicTracking-ATC-v0", action_mode="continuous")
-    SAC("MultiInputPolicy", cont, learning_starts=8, buffer_size=64, batch_size=8).learn(16)
+    sac = SAC("MultiInputPolicy", cont, learning_starts=8, buffer_size=64, batch_size=8)
+    before = params(sac)
+    sac.learn(16)
+    assert sac.num_timesteps >= 16
+    assert not torch.equal(before, params(sac)), "SAC's policy was not updated"
 
 
 def test_weight_kld_is_against_the_experiments_ground_truth():

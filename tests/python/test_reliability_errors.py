@@ -71,7 +71,7 @@ def test_a_forced_panic_surfaces_as_internal_error():
 
 
 @pytest.fixture(scope="module")
-def model_bytes(tmp_path_factory) -> bytes:
+def fitted_model() -> _core.HomotopicModel:
     rng = np.random.default_rng(0)
     scene = _core.Scene.builtin("sim3")
     xs = np.linspace(-9, 9, 4)
@@ -81,9 +81,13 @@ def model_bytes(tmp_path_factory) -> bytes:
             tr = np.stack([xs, y + 0.1 * rng.standard_normal(4)], 1)
             trajs.append(tr)
             labels.append(scene.signature(tr))
-    m = _core.HomotopicModel.fit(np.array(trajs), labels, "sim3", n_components=1)
+    return _core.HomotopicModel.fit(np.array(trajs), labels, "sim3", n_components=1)
+
+
+@pytest.fixture(scope="module")
+def model_bytes(fitted_model, tmp_path_factory) -> bytes:
     p = tmp_path_factory.mktemp("model") / "m.model"
-    m.save(str(p))
+    fitted_model.save(str(p))
     return p.read_bytes()
 
 
@@ -104,9 +108,34 @@ def test_model_file_header_uses_the_standard_crc32(model_bytes):
     assert model_bytes[:24] == model_header(payload)
 
 
-def test_model_file_roundtrip(model_bytes, tmp_path):
-    m = _core.HomotopicModel.load(write(tmp_path, model_bytes))
+def test_model_file_roundtrip(fitted_model, model_bytes, tmp_path):
+    """A saved and loaded model equals the original in every field it exposes, bit for bit,
+    and predicts the same: log-likelihoods, word probabilities and a belief's update."""
+    m, orig = _core.HomotopicModel.load(write(tmp_path, model_bytes)), fitted_model
     assert m.t_len == 4 and m.n_components == 2
+    for field in ("scene", "t_len", "classes", "n_components", "selection", "sensor"):
+        assert getattr(m, field) == getattr(orig, field), field
+    for field in (
+        "component_class",
+        "weights",
+        "weights_in_class",
+        "class_prior",
+        "ridges",
+        "means",
+    ):
+        np.testing.assert_array_equal(getattr(m, field), getattr(orig, field), err_msg=field)
+    np.testing.assert_array_equal(m.covariances(), orig.covariances())
+    xs = np.linspace(-9, 9, 4)
+    trajs = np.stack([np.stack([xs, np.full(4, y)], 1) for y in (-6.0, -1.0, 3.0)])
+    np.testing.assert_array_equal(m.log_likelihood(trajs), orig.log_likelihood(trajs))
+    for word in [(), *orig.classes, (1, -1), (2,)]:
+        assert m.word_probability(word) == orig.word_probability(word), word
+    a, b = _core.Belief(m), _core.Belief(orig)
+    for t, z in [(0, (-9.0, -6.0)), (1, None), (2, (3.0, -5.9))]:
+        assert a.update((0.0, 0.0), t, z) == b.update((0.0, 0.0), t, z)
+    np.testing.assert_array_equal(a.weights, b.weights)
+    np.testing.assert_array_equal(a.posterior_means(), b.posterior_means())
+    assert (m.weights != 0).any() and m.covariances().any()
 
 
 def test_model_file_truncated(model_bytes, tmp_path):
