@@ -12,9 +12,6 @@ from scipy.stats import multivariate_normal, norm
 import hig_env
 from hig_env import datasets
 
-# Synthetic fallbacks warn (SyntheticDataWarning); these tests load synthetic data on purpose.
-pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
-
 SENSOR_R = 4.0
 
 
