@@ -38,7 +38,9 @@ def test_vector_env_memory_is_flat_after_warm_up(tmp_path):
         "--json",
         str(out),
     ]
-    env = {**os.environ, "PYTHONWARNINGS": "ignore"}
+    # mimalloc gives freed pages back at once instead of after a delay, so the RSS follows the
+    # memory in use (with the delay, samples swing by 10-20 MiB with the episodes in flight).
+    env = {**os.environ, "PYTHONWARNINGS": "ignore", "MIMALLOC_PURGE_DELAY": "0"}
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
     assert r.returncode == 0, r.stderr[-2000:]
     summary = json.loads(out.read_text())["summary"]
