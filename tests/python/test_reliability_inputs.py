@@ -618,7 +618,7 @@ def small_model(sim3_train):
     [
         (
             {"gain": "kl"},
-            'unknown gain kind "kl"; expected "homotopic", "metric", "hybrid" or "gated"',
+            r'unknown gain kind "kl"; expected one of "homotopic", "metric", "hybrid\[:<weight>\]"',
         ),
         ({"planner": "astar"}, "astar"),
         ({"detection": "cone"}, 'detection must be "gaussian" or "hard_disc", got "cone"'),
