@@ -23,6 +23,7 @@ count() {
         episode) echo 10 ;;
         replan | heatcube_hig | heatcube_mig | all_marginals) echo 5 ;;
         update_miss_seq) echo 5 ;;
+        ground_truth | ground_truth_marginals | calibration) echo 8 ;;
         *) echo 50 ;;
     esac
 }

@@ -7,13 +7,20 @@
 //! ```
 //!
 //! (instructions per operation = collected / N). `OP` is one of `heatcube_hig`, `heatcube_mig`
-//! (the cube after the initial detection, marginal cache cold), `update_detection`,
+//! (the cube after the initial detection, marginal cache cold), `heatcube_hig_nc3`,
+//! `heatcube_mig_nc3` (the cube of `benches/gain.rs`: the N_C = 3 model, test trajectory 0,
+//! marginals cached), `update_detection`,
 //! `update_miss` (belief with 10 detections; `update_detection_realloc`: on a plain clone,
 //! without `Belief::reserve`), `all_marginals` (every component's marginals at
 //! every time, the cache a heatcube reads, on that belief), `replan` (heatcube + nodes + MCTS 5000 at t = 0),
 //! `episode` (the paper's protocol, MCTS 5000, trajectories 0, 1, ..), `env_single` (random
 //! Discrete(18) steps, resets included), `env_batch64` (batched steps of 64 envs, one thread
-//! under callgrind). Without valgrind it prints the wall time per operation.
+//! under callgrind), `ground_truth` (the ground-truth belief of trajectories 0, 1, ..:
+//! weights only, as the env's `info["weight_kld"]`), `ground_truth_marginals` (the same with
+//! every marginal, as the experiment's eq. 16; both after the model's one-time factors are
+//! computed), `calibration` (the calibration records of
+//! recorded metric-MCTS episodes on trajectories 0, 1, .., 7 in turn). Without valgrind it
+//! prints the wall time per operation.
 
 #[path = "../benches/common/atc_env.rs"]
 mod atc_env;
@@ -22,10 +29,11 @@ use std::hint::black_box;
 use std::sync::Arc;
 use std::time::Instant;
 
-use hig_env::belief::Belief;
+use hig_env::belief::{ground_truth_belief, ground_truth_belief_with_marginals, Belief, Measurement};
 use hig_env::env::{
     plan_next, run_reference, Autoreset, BatchBuffers, BatchEnv, EnvConfig, EnvShared, PlanConfig, TrackingEnv,
 };
+use hig_env::experiment::calibration;
 use hig_env::gain::heatcube::for_belief;
 use hig_env::gain::GainKind;
 use rand::{RngExt, SeedableRng};
@@ -35,6 +43,8 @@ struct Inputs {
     sh: Arc<EnvShared<Belief>>,
     beliefs: Vec<Belief>,
     acts: Vec<i64>,
+    /// `(trajectory, measurements)` of recorded episodes (the `calibration` operation).
+    records: Vec<(usize, Vec<Measurement>)>,
 }
 
 #[inline(never)]
@@ -43,8 +53,8 @@ fn measured(op: &str, n: usize, inp: &mut Inputs) {
     let truth = &sh.data.trajectories[0];
     let cfg = PlanConfig::new("homotopic", "mcts", 5000, 0.8, 3).unwrap();
     match op {
-        "heatcube_hig" | "heatcube_mig" => {
-            let kind = if op == "heatcube_hig" {
+        "heatcube_hig" | "heatcube_mig" | "heatcube_hig_nc3" | "heatcube_mig_nc3" => {
+            let kind = if op.starts_with("heatcube_hig") {
                 GainKind::Homotopic
             } else {
                 GainKind::Metric
@@ -114,6 +124,24 @@ fn measured(op: &str, n: usize, inp: &mut Inputs) {
                 batch.step(&inp.acts[off..off + m], &[], &seeds, buf.out()).unwrap();
             }
         }
+        "ground_truth" | "ground_truth_marginals" => {
+            for i in 0..n {
+                let tr = &sh.data.trajectories[i % sh.data.len()];
+                let gt = if op == "ground_truth_marginals" {
+                    ground_truth_belief_with_marginals(sh.prior.model(), tr).unwrap()
+                } else {
+                    ground_truth_belief(sh.prior.model(), tr).unwrap()
+                };
+                black_box(gt.weights());
+            }
+        }
+        "calibration" => {
+            for i in 0..n {
+                let (tr, ms) = &inp.records[i % inp.records.len()];
+                let truth = &sh.data.trajectories[*tr];
+                black_box(calibration::coverage(sh.prior.model(), truth, ms, i as u64).unwrap());
+            }
+        }
         other => panic!("unknown operation {other:?}"),
     }
 }
@@ -129,6 +157,14 @@ fn main() {
         .unwrap();
     let beliefs = match op.as_str() {
         "heatcube_hig" | "heatcube_mig" | "replan" => vec![b0; n],
+        "heatcube_hig_nc3" | "heatcube_mig_nc3" => {
+            let (train, test, real) = atc_env::datasets("atc");
+            let y = &test.trajectories[0];
+            let mut b = Belief::new(atc_env::model_with("atc", &train, real, Some(3)));
+            b.update([y[0][0] + 0.01, y[0][1] + 0.01], 0, Some(y[0])).unwrap();
+            b.prepare_marginals();
+            vec![b; n]
+        }
         "update_detection" | "update_miss" | "all_marginals" | "update_miss_seq" | "update_detection_realloc" => {
             let mut b = sh.prior.clone();
             for t in (0..50).step_by(5) {
@@ -150,7 +186,25 @@ fn main() {
     };
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let acts = (0..4096).map(|_| rng.random_range(0..18)).collect();
-    let mut inp = Inputs { sh, beliefs, acts };
+    if op.starts_with("ground_truth") {
+        // The model's trajectory-free factors are computed once, on first use: not measured.
+        let gt = hig_env::belief::ground_truth_belief_with_marginals(sh.prior.model(), &truth).unwrap();
+        black_box(gt.weights());
+    }
+    let records = if op == "calibration" {
+        let metric = PlanConfig::new("metric", "mcts", 5000, 0.8, 3).unwrap();
+        (0..8)
+            .map(|tr| (tr, run_reference(&sh, tr as u64, tr, &metric).unwrap().measurements))
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let mut inp = Inputs {
+        sh,
+        beliefs,
+        acts,
+        records,
+    };
     let t0 = Instant::now();
     measured(&op, n, &mut inp);
     let dt = t0.elapsed().as_secs_f64();

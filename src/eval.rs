@@ -20,6 +20,7 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
+use crate::belief::gaussian::LN_2PI;
 use crate::gain::MixtureView;
 use crate::Point;
 
@@ -147,12 +148,84 @@ pub fn in_gaussian_region(y: Point, mu: &Vector2<f64>, s: &Matrix2<f64>, level: 
 
 /// `ln p(x)` of a planar mixture (weights need not be normalised).
 pub fn mixture_log_density(mix: &Mixture2, x: Point) -> f64 {
-    let (w, m, s) = mix;
-    let total: f64 = w.iter().sum();
-    log_sum_exp((0..w.len()).map(|i| {
-        let det = s[i].determinant();
-        (w[i] / total).ln() - 0.5 * mahalanobis2(x, &m[i], &s[i]) - 0.5 * det.ln() - crate::belief::gaussian::LN_2PI
-    }))
+    MixtureDensity::new(mix).log_density(x, &mut Vec::new())
+}
+
+/// A planar mixture prepared for many evaluations of its log density: the logarithms of the
+/// weight shares and of the determinants once per component. Every value is the one of
+/// [`mixture_log_density`] to the bit (the same operations in the same order:
+/// `ln(w_i / sum w) - 1/2 (x - mu_i)^T S_i^{-1} (x - mu_i) - 1/2 ln det S_i - ln 2 pi`, then
+/// log-sum-exp).
+pub struct MixtureDensity<'a> {
+    mix: &'a Mixture2,
+    /// `ln(w_i / sum w)`.
+    log_share: Vec<f64>,
+    /// `1/2 ln det S_i`.
+    half_log_det: Vec<f64>,
+}
+
+impl<'a> MixtureDensity<'a> {
+    /// Prepare `mix`.
+    pub fn new(mix: &'a Mixture2) -> Self {
+        let (w, _, s) = mix;
+        let total: f64 = w.iter().sum();
+        MixtureDensity {
+            mix,
+            log_share: w.iter().map(|wi| (wi / total).ln()).collect(),
+            half_log_det: s.iter().map(|si| 0.5 * si.determinant().ln()).collect(),
+        }
+    }
+
+    /// `ln p(x)`; `terms` is scratch space (its content is replaced).
+    #[inline]
+    pub fn log_density(&self, x: Point, terms: &mut Vec<f64>) -> f64 {
+        let (_, m, s) = self.mix;
+        terms.clear();
+        terms.extend(
+            (0..m.len())
+                .map(|i| self.log_share[i] - 0.5 * mahalanobis2(x, &m[i], &s[i]) - self.half_log_det[i] - LN_2PI),
+        );
+        log_sum_exp(terms.iter().copied())
+    }
+}
+
+/// Draw one point of `mix` (`total` its weight sum, `chols` the factors of
+/// [`mixture_factors`]): the component by inversion of one uniform, then two standard normals.
+#[inline]
+fn draw(mix: &Mixture2, total: f64, chols: &[[f64; 3]], rng: &mut ChaCha8Rng) -> Point {
+    let (w, m, _) = mix;
+    let u = rng.random::<f64>() * total;
+    let mut acc = 0.0;
+    let mut k = w.len() - 1;
+    for (i, wi) in w.iter().enumerate() {
+        acc += wi;
+        if u < acc {
+            k = i;
+            break;
+        }
+    }
+    let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
+    let l = chols[k];
+    [m[k][0] + l[0] * a, m[k][1] + l[1] * a + l[2] * b]
+}
+
+/// Cholesky factors `[l00, l10, l11]` of the covariances of `mix` (pivots clamped at 0).
+fn mixture_factors(mix: &Mixture2) -> Vec<[f64; 3]> {
+    mix.2
+        .iter()
+        .map(|c| {
+            let l00 = c[(0, 0)].max(0.0).sqrt();
+            let l10 = if l00 > 0.0 { c[(1, 0)] / l00 } else { 0.0 };
+            let l11 = (c[(1, 1)] - l10 * l10).max(0.0).sqrt();
+            [l00, l10, l11]
+        })
+        .collect()
+}
+
+/// Position of the threshold sample of the `level` region among `samples` sorted densities.
+fn quantile_index(level: f64, samples: usize) -> usize {
+    let q = ((1.0 - level) * samples as f64).floor() as usize;
+    q.min(samples.saturating_sub(1))
 }
 
 /// Whether `y` lies in the `level` highest-density region of the planar mixture `mix`: `y` is
@@ -164,37 +237,60 @@ pub fn in_mixture_hpd(y: Point, mix: &Mixture2, level: f64, samples: usize, rng:
         return in_gaussian_region(y, &m[0], &s[0], level);
     }
     let total: f64 = w.iter().sum();
-    let chols: Vec<[f64; 3]> = s
-        .iter()
-        .map(|c| {
-            let l00 = c[(0, 0)].max(0.0).sqrt();
-            let l10 = if l00 > 0.0 { c[(1, 0)] / l00 } else { 0.0 };
-            let l11 = (c[(1, 1)] - l10 * l10).max(0.0).sqrt();
-            [l00, l10, l11]
-        })
-        .collect();
+    let chols = mixture_factors(mix);
+    let density = MixtureDensity::new(mix);
+    let mut terms = Vec::with_capacity(w.len());
     let mut dens: Vec<f64> = (0..samples)
-        .map(|_| {
-            let u = rng.random::<f64>() * total;
-            let mut acc = 0.0;
-            let mut k = w.len() - 1;
-            for (i, wi) in w.iter().enumerate() {
-                acc += wi;
-                if u < acc {
-                    k = i;
-                    break;
-                }
-            }
-            let (a, b): (f64, f64) = (rng.sample(StandardNormal), rng.sample(StandardNormal));
-            let l = chols[k];
-            let x = [m[k][0] + l[0] * a, m[k][1] + l[1] * a + l[2] * b];
-            mixture_log_density(mix, x)
-        })
+        .map(|_| density.log_density(draw(mix, total, &chols, rng), &mut terms))
         .collect();
     dens.sort_by(f64::total_cmp);
-    let q = ((1.0 - level) * samples as f64).floor() as usize;
-    let threshold = dens[q.min(samples.saturating_sub(1))];
-    mixture_log_density(mix, y) >= threshold
+    let threshold = dens[quantile_index(level, samples)];
+    density.log_density(y, &mut terms) >= threshold
+}
+
+/// [`in_mixture_hpd`] with the same answer for the same state of `rng`, drawing only as many
+/// samples as the answer needs (the rest of the draws cannot change it), so `rng` is left in
+/// an unspecified state: for callers that seed a fresh generator per test.
+///
+/// With `ln p(y)` not NaN and `j` the threshold's position among the sorted sample densities,
+/// `ln p(y) >= d_(j)` exactly when at least `j + 1` of the densities are `<= ln p(y)`: the
+/// draws stop once `j + 1` are (inside) or once too few draws are left for that (outside).
+/// A NaN density (which reorders the sorted samples) sends the test to [`in_mixture_hpd`]
+/// from the generator's initial state.
+pub fn in_mixture_hpd_early(y: Point, mix: &Mixture2, level: f64, samples: usize, rng: &mut ChaCha8Rng) -> bool {
+    let (w, m, s) = mix;
+    if w.len() == 1 {
+        return in_gaussian_region(y, &m[0], &s[0], level);
+    }
+    if samples == 0 {
+        return in_mixture_hpd(y, mix, level, samples, rng);
+    }
+    let start = rng.clone();
+    let total: f64 = w.iter().sum();
+    let chols = mixture_factors(mix);
+    let density = MixtureDensity::new(mix);
+    let mut terms = Vec::with_capacity(w.len());
+    let ly = density.log_density(y, &mut terms);
+    if ly.is_nan() {
+        return false;
+    }
+    let need = quantile_index(level, samples) + 1;
+    let mut below = 0usize;
+    for n in 1..=samples {
+        let d = density.log_density(draw(mix, total, &chols, rng), &mut terms);
+        if d.is_nan() {
+            let mut again = start;
+            return in_mixture_hpd(y, mix, level, samples, &mut again);
+        }
+        below += usize::from(d <= ly);
+        if below >= need {
+            return true;
+        }
+        if below + (samples - n) < need {
+            return false;
+        }
+    }
+    false
 }
 
 #[cfg(test)]
@@ -244,5 +340,90 @@ mod tests {
         assert!(!in_mixture_hpd([50.0, -1.0], &mix, 0.95, 2000, &mut rng));
         assert!(!in_mixture_hpd([1.0, 6.0], &mix, 0.95, 2000, &mut rng));
         assert!(in_mixture_hpd([1.0, 1.0], &mix, 0.95, 2000, &mut rng));
+    }
+
+    /// `ln p(x)` as first written: the terms computed in the log-sum-exp itself.
+    fn mixture_log_density_oracle(mix: &Mixture2, x: Point) -> f64 {
+        let (w, m, s) = mix;
+        let total: f64 = w.iter().sum();
+        log_sum_exp((0..w.len()).map(|i| {
+            let det = s[i].determinant();
+            (w[i] / total).ln() - 0.5 * mahalanobis2(x, &m[i], &s[i]) - 0.5 * det.ln() - LN_2PI
+        }))
+    }
+
+    /// A random planar mixture of `k` components (some nearly singular when `thin`).
+    fn random_mixture(rng: &mut ChaCha8Rng, k: usize, thin: bool) -> Mixture2 {
+        let mut mix: Mixture2 = (Vec::new(), Vec::new(), Vec::new());
+        for _ in 0..k {
+            mix.0.push(rng.random_range(1e-6..1.0));
+            mix.1
+                .push(Vector2::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0)));
+            let (a, d): (f64, f64) = (rng.random_range(0.01..3.0), rng.random_range(0.01..3.0));
+            let r: f64 = if thin { 0.999_999 } else { rng.random_range(-0.9..0.9) };
+            let b = r * (a * d).sqrt();
+            mix.2.push(Matrix2::new(a, b, b, d));
+        }
+        mix
+    }
+
+    #[test]
+    fn prepared_density_and_early_test_equal_the_full_ones() {
+        use rand::SeedableRng;
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut tested = 0;
+        let mut inside = 0;
+        for case in 0..300 {
+            let k = 1 + case % 5;
+            let mix = random_mixture(&mut rng, k, case % 7 == 0);
+            let dens = MixtureDensity::new(&mix);
+            let mut terms = Vec::new();
+            for j in 0..20 {
+                // Half the points near a component's mean, half anywhere.
+                let c = mix.1[j % k];
+                let y = if j % 2 == 0 {
+                    [c[0] + rng.random_range(-2.0..2.0), c[1] + rng.random_range(-2.0..2.0)]
+                } else {
+                    [rng.random_range(-9.0..9.0), rng.random_range(-9.0..9.0)]
+                };
+                let (a, b) = (dens.log_density(y, &mut terms), mixture_log_density_oracle(&mix, y));
+                assert_eq!(a.to_bits(), b.to_bits(), "density at {y:?}");
+                assert_eq!(mixture_log_density(&mix, y).to_bits(), b.to_bits());
+                let seed = rng.random::<u64>();
+                let samples = [1, 2, 19, 20, 21, 200, 1000][case % 7];
+                let level = [0.95, 0.5, 0.99, 0.0, 1.0][case % 5];
+                let full = in_mixture_hpd(y, &mix, level, samples, &mut ChaCha8Rng::seed_from_u64(seed));
+                let early = in_mixture_hpd_early(y, &mix, level, samples, &mut ChaCha8Rng::seed_from_u64(seed));
+                assert_eq!(full, early, "case {case}, y {y:?}, {samples} samples, level {level}");
+                tested += 1;
+                inside += usize::from(full);
+            }
+            // A point on a sample itself: the threshold's own density, the tie case.
+            let mut r = ChaCha8Rng::seed_from_u64(case as u64);
+            let chols = mixture_factors(&mix);
+            let total: f64 = mix.0.iter().sum();
+            for _ in 0..50 {
+                let x = draw(&mix, total, &chols, &mut r);
+                let full = in_mixture_hpd(x, &mix, 0.95, 100, &mut ChaCha8Rng::seed_from_u64(case as u64));
+                let early = in_mixture_hpd_early(x, &mix, 0.95, 100, &mut ChaCha8Rng::seed_from_u64(case as u64));
+                assert_eq!(full, early, "case {case}, sample point {x:?}");
+            }
+        }
+        assert!(
+            inside > tested / 10 && inside < tested * 9 / 10,
+            "{inside} of {tested} inside"
+        );
+        // A singular component (NaN densities) gives the full test's answer.
+        let s0 = Matrix2::new(1.0, 1.0, 1.0, 1.0);
+        let mix: Mixture2 = (
+            vec![0.5, 0.5],
+            vec![Vector2::zeros(), Vector2::new(1.0, 0.0)],
+            vec![s0, s0],
+        );
+        for y in [[0.0, 0.0], [0.5, 0.5], [3.0, -1.0]] {
+            let full = in_mixture_hpd(y, &mix, 0.95, 100, &mut ChaCha8Rng::seed_from_u64(1));
+            let early = in_mixture_hpd_early(y, &mix, 0.95, 100, &mut ChaCha8Rng::seed_from_u64(1));
+            assert_eq!(full, early, "singular mixture at {y:?}");
+        }
     }
 }

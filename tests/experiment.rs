@@ -7,7 +7,10 @@ use common::atc;
 
 use std::sync::Arc;
 
-use hig_env::belief::{ground_truth_belief, Belief, HomotopicModel, ModelConfig};
+use hig_env::belief::{
+    ground_truth_belief, ground_truth_belief_with_marginals, Belief, BeliefError, HomotopicModel, Measurement,
+    ModelConfig,
+};
 use hig_env::experiment::{
     episode_seed, run_batch, run_batch_indices, run_episode, summarize, EpisodeResult, ExperimentConfig,
     ExperimentError, StopReason,
@@ -246,6 +249,191 @@ fn ground_truth_recovers_the_class_and_metrics_vanish_on_it() {
     // The class is the likelihood's call among the classes compatible with the whole signature
     // (a class and its extensions), so a few walks near a ray may go to a neighbouring class.
     assert!(right * 10 >= tests.len() * 7, "{right} of {}", tests.len());
+}
+
+/// The ground truth as it was first defined, kept as the oracle: the online belief updated with a
+/// detection `z_t = y_t` taken at `y_t` for every `t` in order.
+fn ground_truth_oracle(model: &Arc<HomotopicModel>, truth: &[Point]) -> Result<Belief, BeliefError> {
+    let mut b = Belief::new(Arc::clone(model));
+    for (t, &y) in truth.iter().enumerate() {
+        b.update(y, t, Some(y))?;
+    }
+    Ok(b)
+}
+
+/// Everything a belief exposes, bit for bit (`f64::to_bits` through `PartialEq` on vectors of
+/// floats would call NaN unequal; the weights and marginals are never NaN).
+fn assert_same_belief(a: &Belief, b: &Belief, what: &str) {
+    assert_eq!(a.weights(), b.weights(), "{what}: weights");
+    assert_eq!(a.log_weights(), b.log_weights(), "{what}: log weights");
+    assert_eq!(a.weight_terms(), b.weight_terms(), "{what}: weight terms");
+    assert_eq!(a.homotopic_belief(), b.homotopic_belief(), "{what}: homotopic belief");
+    assert_eq!(a.rho(), b.rho(), "{what}: rho");
+    assert_eq!(a.is_ood(), b.is_ood(), "{what}: ood");
+    assert_eq!(a.measurements(), b.measurements(), "{what}: measurements");
+    for k in 0..a.measurements().len() {
+        assert_eq!(a.gammas(k), b.gammas(k), "{what}: gammas of measurement {k}");
+    }
+    for c in 0..a.model().n_components() {
+        assert_eq!(
+            a.component_marginals(c).unwrap(),
+            b.component_marginals(c).unwrap(),
+            "{what}: marginals of component {c}"
+        );
+    }
+}
+
+/// The ground truth from the model's kept factors equals the online belief updated at every
+/// point, bit for bit: weights, weight terms, gammas and every marginal, on the sim3 model and
+/// the ATC model (real data when present, else the 39-component stand-in), for whole
+/// trajectories, a prefix, and the errors of bad input (the first bad point in time order).
+#[test]
+fn ground_truth_equals_the_online_belief_updated_at_every_point() {
+    let (sim3_model, sim3_tests) = sim3();
+    let (atc_model, atc_tests, _) = common::atc::atc_model_and_tests();
+    for (name, model, tests) in [("sim3", sim3_model, sim3_tests), ("atc", atc_model, atc_tests)] {
+        for (i, y) in tests.iter().take(6).enumerate() {
+            let want = ground_truth_oracle(&model, y).unwrap();
+            let fast = ground_truth_belief(&model, y).unwrap();
+            assert_same_belief(&fast, &want, &format!("{name} trajectory {i}"));
+            let with = ground_truth_belief_with_marginals(&model, y).unwrap();
+            assert_same_belief(&with, &want, &format!("{name} trajectory {i}, marginals kept"));
+            // The factor installed is the belief's own: a further update (a miss and a
+            // detection at the last time) agrees too.
+            let (mut a, mut b) = (fast, want);
+            let t = model.t_len() - 1;
+            let z = [y[t][0] + 0.3, y[t][1] - 0.2];
+            for m in [None, Some(z)] {
+                a.update([y[t][0] + 1.0, y[t][1]], t, m).unwrap();
+                b.update([y[t][0] + 1.0, y[t][1]], t, m).unwrap();
+            }
+            assert_same_belief(&a, &b, &format!("{name} trajectory {i}, updated further"));
+            a.prepare_window(t - 1, false);
+            b.prepare_window(t - 1, false);
+            for c in 0..model.n_components() {
+                assert_eq!(a.joint(c, t - 1).unwrap(), b.joint(c, t - 1).unwrap());
+            }
+            // A prefix of the trajectory.
+            let half = &y[..model.t_len() / 2];
+            let want = ground_truth_oracle(&model, half).unwrap();
+            assert_same_belief(&ground_truth_belief(&model, half).unwrap(), &want, "prefix");
+            assert_same_belief(
+                &ground_truth_belief_with_marginals(&model, half).unwrap(),
+                &want,
+                "prefix",
+            );
+        }
+        // Bad input: the same error as the update gives.
+        let y = &tests[0];
+        let mut bad = y.clone();
+        bad[3] = [f64::NAN, 0.0];
+        bad[7] = [1e200, 0.0];
+        let mut long = y.clone();
+        long.push(y[y.len() - 1]);
+        for (what, tr) in [("NaN point", &bad), ("too long", &long)] {
+            // Compared as printed (the NaN of the value is unequal to itself).
+            let want = format!("{:?}", ground_truth_oracle(&model, tr).unwrap_err());
+            let fast = format!("{:?}", ground_truth_belief(&model, tr).unwrap_err());
+            let with = format!("{:?}", ground_truth_belief_with_marginals(&model, tr).unwrap_err());
+            assert_eq!(fast, want, "{name}: {what}");
+            assert_eq!(with, want, "{name}: {what}");
+        }
+        // A model with another sensor floor gets its own factors.
+        let mut other = (*model).clone();
+        let mut sensor = *model.sensor();
+        sensor.sigma0_sq *= 4.0;
+        other.set_sensor(sensor).unwrap();
+        let other = Arc::new(other);
+        assert_same_belief(
+            &ground_truth_belief(&other, y).unwrap(),
+            &ground_truth_oracle(&other, y).unwrap(),
+            &format!("{name}, another sensor"),
+        );
+    }
+}
+
+/// The calibration records as they were first computed, kept as the oracle: every pair tested
+/// with all the Monte Carlo draws of the mixture region and the quantile per test.
+fn coverage_oracle(
+    model: &Arc<HomotopicModel>,
+    truth: &[Point],
+    measurements: &[Measurement],
+    seed: u64,
+) -> hig_env::experiment::Coverage {
+    use hig_env::experiment::calibration::{HPD_SAMPLES, LEVEL, WEIGHT_FLOOR};
+    let t_len = model.t_len();
+    let mut belief = Belief::new(Arc::clone(model));
+    let mut out = hig_env::experiment::Coverage::default();
+    for (k, m) in measurements.iter().enumerate() {
+        belief.update(m.robot, m.t, m.z).unwrap();
+        let w = belief.weights().to_vec();
+        let map = eval::argmax(&w).unwrap();
+        let kept: Vec<usize> = (0..w.len()).filter(|&c| w[c] > w[map] * WEIGHT_FLOOR).collect();
+        for (s, &y) in truth.iter().enumerate().take(t_len).skip(m.t + 1) {
+            let (mu, cov) = belief.marginal(map, s).unwrap();
+            out.pairs += 1;
+            out.map_inside += usize::from(eval::in_gaussian_region(y, &mu, &cov, LEVEL));
+            let mut mix: eval::Mixture2 = (Vec::new(), Vec::new(), Vec::new());
+            for &c in &kept {
+                let (mu, cov) = belief.marginal(c, s).unwrap();
+                mix.0.push(w[c]);
+                mix.1.push(mu);
+                mix.2.push(cov);
+            }
+            let mut rng = step_rng(seed, k * t_len + s, Stream::Evaluation);
+            out.mix_inside += usize::from(eval::in_mixture_hpd(y, &mix, LEVEL, HPD_SAMPLES, &mut rng));
+        }
+    }
+    out
+}
+
+/// The calibration records (early-stopping mixture test, quantile once) equal the oracle's on
+/// the measurements of metric and homotopic MCTS episodes and of a robot sensing from afar.
+#[test]
+fn calibration_records_equal_the_full_sample_oracle() {
+    let (sim3_model, sim3_tests) = sim3();
+    let (atc_model, atc_tests, _) = common::atc::atc_model_and_tests();
+    let mut pairs = 0;
+    for (model, tests) in [(sim3_model, sim3_tests), (atc_model, atc_tests)] {
+        for (i, y) in tests.iter().take(3).enumerate() {
+            let mut runs: Vec<Vec<Measurement>> = [GainKind::Metric, GainKind::Homotopic]
+                .into_iter()
+                .map(|gain| {
+                    let cfg = ExperimentConfig {
+                        gain,
+                        seed: i as u64,
+                        planner: Planner::Mcts(MctsConfig {
+                            iterations: 300,
+                            ..MctsConfig::default()
+                        }),
+                        ground_truth: false,
+                        calibration: false,
+                        ..ExperimentConfig::default()
+                    };
+                    let r = run_episode(&model, y, &cfg).unwrap();
+                    r.measurements.iter().map(|m| m.measurement).collect()
+                })
+                .collect();
+            // Noisy detections from 3 m away every fifth step, and misses between them.
+            runs.push(
+                (0..model.t_len())
+                    .step_by(5)
+                    .map(|t| Measurement {
+                        t,
+                        robot: [y[t][0] + 3.0, y[t][1]],
+                        z: (t % 10 == 0).then_some([y[t][0] + 0.4, y[t][1] - 0.3]),
+                    })
+                    .collect(),
+            );
+            for (j, ms) in runs.iter().enumerate() {
+                let seed = 17 * i as u64 + j as u64;
+                let fast = hig_env::experiment::calibration::coverage(&model, y, ms, seed).unwrap();
+                assert_eq!(fast, coverage_oracle(&model, y, ms, seed), "trajectory {i}, run {j}");
+                pairs += fast.pairs;
+            }
+        }
+    }
+    assert!(pairs > 500, "{pairs} pairs tested");
 }
 
 /// The fast heatcube equals the reference within 1e-15 of the maximum, with the same nodes.

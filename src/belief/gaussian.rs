@@ -46,6 +46,15 @@ impl PackedCholesky {
         self.data.clear();
     }
 
+    /// The leading `n x n` block (the factor of the first `n` coordinates), `n <= dim`.
+    pub fn prefix(&self, n: usize) -> PackedCholesky {
+        assert!(n <= self.n, "a {n}-row prefix of a {}-row factor", self.n);
+        PackedCholesky {
+            n,
+            data: self.data[..n * (n + 1) / 2].to_vec(),
+        }
+    }
+
     /// Row `i`: `L[i, 0..=i]`.
     #[inline]
     pub fn row(&self, i: usize) -> &[f64] {

@@ -30,5 +30,5 @@ pub use model::{default_components_per_class, ClassFit, Component, HomotopicMode
 pub use posterior::{Belief, ComponentMarginals, UpdateInfo, WeightTerms};
 pub use select::{Candidate, ClassSelection, ComponentCount, Ridge, SelectionConfig, SelectionMethod};
 pub use sensor::{simulate_measurement, DetectionModel, Measurement, SensorParams};
-pub use truth::ground_truth_belief;
+pub use truth::{ground_truth_belief, ground_truth_belief_with_marginals};
 pub use vomp::{compatible_mass, homotopic_belief, homotopic_belief_into, is_compatible, Vomp, VompConfig};

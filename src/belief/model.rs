@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 use super::em::{fit_gmm, EmConfig, GmmFit};
 use super::select::{select_class, ClassRequest, ClassSelection, ComponentCount, Ridge, SelectionConfig};
 use super::sensor::SensorParams;
+use super::truth::TruthCache;
 use super::vomp::{check_word, Vomp, VompConfig};
 use super::ModelError;
 use crate::data::Dataset;
@@ -192,6 +193,9 @@ pub struct HomotopicModel {
     components: Vec<Component>,
     sensor: SensorParams,
     fits: Vec<ClassFit>,
+    /// The ground truth's trajectory-free factors ([`super::truth`]), computed on first use.
+    #[serde(skip)]
+    truth: TruthCache,
 }
 
 /// Mean per-coordinate variance of samples stored as columns of `xt`.
@@ -412,6 +416,7 @@ impl HomotopicModel {
             components,
             sensor: cfg.sensor,
             fits,
+            truth: TruthCache::default(),
         };
         model.validate()?;
         model.make_symmetric();
@@ -439,6 +444,7 @@ impl HomotopicModel {
             components,
             sensor,
             fits: Vec::new(),
+            truth: TruthCache::default(),
         };
         model.validate()?;
         model.make_symmetric();
@@ -580,10 +586,16 @@ impl HomotopicModel {
         &self.sensor
     }
 
+    /// The kept ground-truth factors.
+    pub(super) fn truth_cache(&self) -> &TruthCache {
+        &self.truth
+    }
+
     /// Replace the sensor parameters (validated).
     pub fn set_sensor(&mut self, sensor: SensorParams) -> Result<(), ModelError> {
         sensor.validate()?;
         self.sensor = sensor;
+        self.truth = TruthCache::default();
         Ok(())
     }
 

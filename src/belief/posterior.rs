@@ -59,6 +59,7 @@ use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 use super::gaussian::{chol2, log_normal2, psd2, PackedCholesky, Sym2};
 use super::sensor::Measurement;
+use super::truth::TruthFactors;
 use super::vomp::{homotopic_belief, homotopic_belief_into};
 use super::{BeliefError, HomotopicModel};
 use crate::homotopy::PartialSignature;
@@ -261,18 +262,59 @@ fn extend_pair(chol: &PackedCholesky, pair: &mut ColumnPair, cs: &[f64], d: usiz
 /// Posterior mean and (PSD-projected) 2 x 2 covariance of `y_t` from its whitened columns:
 /// `mu_t + W_t^T alpha` and `Sigma_tt - W_t^T W_t`.
 fn pair_marginal(comp: &super::Component, d: usize, t: usize, rows: &[[f64; 2]], alpha: &[f64]) -> (Point, Sym2) {
-    let cs = comp.cov.as_slice();
+    (
+        pair_mean(comp, t, rows.iter().map(|v| (v[0], v[1])), alpha),
+        pair_cov(comp, d, t, rows),
+    )
+}
+
+/// `mu_t + W_t^T alpha` from the whitened columns `(W_t[i, 0], W_t[i, 1])` of time `t`, summed
+/// in row order.
+#[inline]
+pub(super) fn pair_mean(
+    comp: &super::Component,
+    t: usize,
+    rows: impl Iterator<Item = (f64, f64)>,
+    alpha: &[f64],
+) -> Point {
     let tx = 2 * t;
     let mut m = [comp.mean[tx], comp.mean[tx + 1]];
+    for ((vx, vy), &a) in rows.zip(alpha) {
+        m[0] += vx * a;
+        m[1] += vy * a;
+    }
+    m
+}
+
+/// `Sigma_tt - W_t^T W_t`, projected to PSD, from the whitened columns of time `t`.
+#[inline]
+pub(super) fn pair_cov(comp: &super::Component, d: usize, t: usize, rows: &[[f64; 2]]) -> Sym2 {
+    let cs = comp.cov.as_slice();
+    let tx = 2 * t;
     let mut p = [cs[tx * d + tx], cs[(tx + 1) * d + tx], cs[(tx + 1) * d + tx + 1]];
-    for (vi, &a) in rows.iter().zip(alpha) {
-        m[0] += vi[0] * a;
-        m[1] += vi[1] * a;
+    for vi in rows {
         p[0] -= vi[0] * vi[0];
         p[1] -= vi[0] * vi[1];
         p[2] -= vi[1] * vi[1];
     }
-    (m, psd2(p))
+    psd2(p)
+}
+
+/// The Cholesky factor of a detection's `P + R` (`R = noise I`): `chol2`, or `sqrt(noise) I`
+/// when `P + R` is not numerically positive definite.
+#[inline]
+pub(super) fn innovation_factor(p: Sym2, noise: f64) -> Sym2 {
+    let s = [p[0] + noise, p[1], p[2] + noise];
+    let sd = noise.sqrt();
+    chol2(s).unwrap_or([sd, 0.0, sd])
+}
+
+/// The whitened columns of time `t` of a factor built by detections at `0, 1, .., t - 1` in
+/// order (observed coordinates `0 .. 2t`), solved from scratch as [`extend_pair`] solves them.
+pub(super) fn full_pair(chol: &PackedCholesky, cs: &[f64], d: usize, t: usize, rows: &mut Vec<[f64; 2]>) {
+    rows.clear();
+    rows.extend((0..2 * t).map(|o| [cs[2 * t * d + o], cs[(2 * t + 1) * d + o]]));
+    chol.forward_solve2_from(rows, 0);
 }
 
 /// Posterior cross-covariance of `y_t` and `y_{t+1}` from their whitened columns `a`, `b`.
@@ -288,6 +330,82 @@ fn pair_cross(comp: &super::Component, d: usize, t: usize, a: &[[f64; 2]], b: &[
         x4[3] -= u[1] * v[1];
     }
     x4
+}
+
+/// The parts of a component's all-times marginals that do not depend on the measured values,
+/// given the factor `L` of its observed coordinates `obs`: `W = L^{-1} Sigma_O,:` (row-major,
+/// `obs.len() x 2T`), the 2 x 2 blocks `Sigma_tt - W_t^T W_t` (PSD-projected) and the cross
+/// blocks of consecutive times.
+#[derive(Debug)]
+pub(super) struct MarginalPieces {
+    pub(super) w: Vec<f64>,
+    pub(super) blocks: Vec<Sym2>,
+    pub(super) cross: Vec<[f64; 4]>,
+}
+
+/// [`MarginalPieces`] of `comp` with the factor `chol` of the coordinates `obs` (`O(k^2 T)`).
+pub(super) fn marginal_pieces(
+    comp: &super::Component,
+    chol: &PackedCholesky,
+    obs: &[usize],
+    t_len: usize,
+) -> MarginalPieces {
+    let d = 2 * t_len;
+    let cs = comp.cov.as_slice();
+    let n = obs.len();
+    // W = L^{-1} Sigma_O: (row-major n x D); row i starts as column obs[i] of Sigma.
+    let mut w = vec![0.0; n * d];
+    for (i, &o) in obs.iter().enumerate() {
+        w[i * d..(i + 1) * d].copy_from_slice(&cs[o * d..(o + 1) * d]);
+    }
+    chol.forward_solve_rows(&mut w, d);
+    let at = |r: usize, col: usize| cs[col * d + r];
+    let mut blocks: Vec<Sym2> = (0..t_len)
+        .map(|t| [at(2 * t, 2 * t), at(2 * t, 2 * t + 1), at(2 * t + 1, 2 * t + 1)])
+        .collect();
+    let mut cross: Vec<[f64; 4]> = (0..t_len - 1)
+        .map(|t| {
+            [
+                at(2 * t, 2 * t + 2),
+                at(2 * t, 2 * t + 3),
+                at(2 * t + 1, 2 * t + 2),
+                at(2 * t + 1, 2 * t + 3),
+            ]
+        })
+        .collect();
+    for i in 0..n {
+        let row = &w[i * d..(i + 1) * d];
+        for (t, b) in blocks.iter_mut().enumerate() {
+            let (x, y) = (row[2 * t], row[2 * t + 1]);
+            b[0] -= x * x;
+            b[1] -= x * y;
+            b[2] -= y * y;
+        }
+        for (t, x4) in cross.iter_mut().enumerate() {
+            let (x0, y0, x1, y1) = (row[2 * t], row[2 * t + 1], row[2 * t + 2], row[2 * t + 3]);
+            x4[0] -= x0 * x1;
+            x4[1] -= x0 * y1;
+            x4[2] -= y0 * x1;
+            x4[3] -= y0 * y1;
+        }
+    }
+    for b in &mut blocks {
+        *b = psd2(*b);
+    }
+    MarginalPieces { w, blocks, cross }
+}
+
+/// Posterior means `mu + W^T alpha` of every time (`W` of [`marginal_pieces`], summed in row
+/// order).
+fn posterior_means(comp: &super::Component, w: &[f64], alpha: &[f64]) -> Vec<Point> {
+    let d = comp.mean.len();
+    let mut mean: Vec<f64> = comp.mean.iter().copied().collect();
+    for (i, &a) in alpha.iter().enumerate() {
+        for (m, &wv) in mean.iter_mut().zip(&w[i * d..(i + 1) * d]) {
+            *m += a * wv;
+        }
+    }
+    (0..d / 2).map(|t| [mean[2 * t], mean[2 * t + 1]]).collect()
 }
 
 /// Scratch buffers of an update (kept to avoid allocating in the step loop).
@@ -544,6 +662,41 @@ impl Belief {
         t: usize,
         z: Option<Point>,
     ) -> Result<UpdateFlags, BeliefError> {
+        self.check_measurement(robot, t, z)?;
+        let model: &HomotopicModel = &self.model;
+        let sensor = *model.sensor();
+        let noise = z.map_or(0.0, |z| sensor.noise_var_at(robot, z));
+        let d = model.dim();
+        let k_comp = model.n_components();
+        let mut terms = std::mem::take(&mut self.scratch.terms);
+        let mut gammas = std::mem::take(&mut self.scratch.gammas);
+        terms.clear();
+        terms.resize(k_comp, 0.0);
+        gammas.clear();
+        gammas.resize(k_comp, 0.0);
+        for (c, comp) in model.components().iter().enumerate() {
+            let st = &mut self.comps[c];
+            // v = L^{-1} Sigma_O,t: the whitened columns of time t (kept for the step window).
+            extend_pair(&st.chol, &mut st.pairs[t & 1], comp.cov.as_slice(), d, &self.obs, t);
+            let v = &st.pairs[t & 1].rows;
+            let (m, p) = pair_marginal(comp, d, t, v, &st.alpha);
+            let lg = sensor.log_gamma(robot, m, p);
+            let g = lg.exp();
+            gammas[c] = g;
+            terms[c] = if z.is_some() { lg } else { (-g).ln_1p() };
+            if let Some(z) = z {
+                let l = innovation_factor(p, noise);
+                let (ll, a) = log_normal2([z[0] - m[0], z[1] - m[1]], l);
+                st.log_lik += ll;
+                st.chol.push_rows2(v, l);
+                st.alpha.extend_from_slice(&a);
+            }
+        }
+        Ok(self.finish_update(robot, t, z, terms, gammas))
+    }
+
+    /// The checks of a measurement (time range and order, finite and bounded coordinates).
+    fn check_measurement(&self, robot: Point, t: usize, z: Option<Point>) -> Result<(), BeliefError> {
         let t_len = self.model.t_len();
         if t >= t_len {
             return Err(BeliefError::TimeOutOfRange { t, t_len });
@@ -572,38 +725,22 @@ impl Belief {
                 return Err(BeliefError::TimeOrder { t, last: last.t });
             }
         }
+        Ok(())
+    }
+
+    /// Everything of an update once the components' terms of the measurement (`terms`,
+    /// `gammas`, one per component) are known: `rho`, the homotopic belief, the weights, the
+    /// records and the caches.
+    fn finish_update(
+        &mut self,
+        robot: Point,
+        t: usize,
+        z: Option<Point>,
+        terms: Vec<f64>,
+        gammas: Vec<f64>,
+    ) -> UpdateFlags {
         let model: &HomotopicModel = &self.model;
-        let sensor = *model.sensor();
-        let noise = z.map_or(0.0, |z| sensor.noise_var_at(robot, z));
-        let d = model.dim();
         let tx = 2 * t;
-        let k_comp = model.n_components();
-        let mut terms = std::mem::take(&mut self.scratch.terms);
-        let mut gammas = std::mem::take(&mut self.scratch.gammas);
-        terms.clear();
-        terms.resize(k_comp, 0.0);
-        gammas.clear();
-        gammas.resize(k_comp, 0.0);
-        for (c, comp) in model.components().iter().enumerate() {
-            let st = &mut self.comps[c];
-            // v = L^{-1} Sigma_O,t: the whitened columns of time t (kept for the step window).
-            extend_pair(&st.chol, &mut st.pairs[t & 1], comp.cov.as_slice(), d, &self.obs, t);
-            let v = &st.pairs[t & 1].rows;
-            let (m, p) = pair_marginal(comp, d, t, v, &st.alpha);
-            let lg = sensor.log_gamma(robot, m, p);
-            let g = lg.exp();
-            gammas[c] = g;
-            terms[c] = if z.is_some() { lg } else { (-g).ln_1p() };
-            if let Some(z) = z {
-                let s = [p[0] + noise, p[1], p[2] + noise];
-                let sd = noise.sqrt();
-                let l = chol2(s).unwrap_or([sd, 0.0, sd]);
-                let (ll, a) = log_normal2([z[0] - m[0], z[1] - m[1]], l);
-                st.log_lik += ll;
-                st.chol.push_rows2(v, l);
-                st.alpha.extend_from_slice(&a);
-            }
-        }
         let mut rho_changed = false;
         if let Some(zp) = z {
             self.scratch.rho_before.clone_from(&self.rho.word().0);
@@ -657,11 +794,11 @@ impl Belief {
                 w.t = NO_TIME;
             }
         }
-        Ok(UpdateFlags {
+        UpdateFlags {
             ood: self.ood,
             degenerate,
             rho_changed,
-        })
+        }
     }
 
     fn check_c(&self, c: usize) -> Result<(), BeliefError> {
@@ -686,59 +823,73 @@ impl Belief {
     fn compute_marginals(&self, c: usize) -> ComponentMarginals {
         let comp = &self.model.components()[c];
         let st = &self.comps[c];
-        let d = self.model.dim();
-        let t_len = self.model.t_len();
-        let cs = comp.cov.as_slice();
-        let n = self.obs.len();
-        // W = L^{-1} Sigma_O: (row-major n x D); row i starts as column obs[i] of Sigma.
-        let mut w = vec![0.0; n * d];
-        for (i, &o) in self.obs.iter().enumerate() {
-            w[i * d..(i + 1) * d].copy_from_slice(&cs[o * d..(o + 1) * d]);
-        }
-        st.chol.forward_solve_rows(&mut w, d);
-        let mut mean: Vec<f64> = comp.mean.iter().copied().collect();
-        for (i, &a) in st.alpha.iter().enumerate() {
-            for (m, &wv) in mean.iter_mut().zip(&w[i * d..(i + 1) * d]) {
-                *m += a * wv;
-            }
-        }
-        let at = |r: usize, col: usize| cs[col * d + r];
-        let mut blocks: Vec<Sym2> = (0..t_len)
-            .map(|t| [at(2 * t, 2 * t), at(2 * t, 2 * t + 1), at(2 * t + 1, 2 * t + 1)])
-            .collect();
-        let mut cross: Vec<[f64; 4]> = (0..t_len - 1)
-            .map(|t| {
-                [
-                    at(2 * t, 2 * t + 2),
-                    at(2 * t, 2 * t + 3),
-                    at(2 * t + 1, 2 * t + 2),
-                    at(2 * t + 1, 2 * t + 3),
-                ]
-            })
-            .collect();
-        for i in 0..n {
-            let row = &w[i * d..(i + 1) * d];
-            for (t, b) in blocks.iter_mut().enumerate() {
-                let (x, y) = (row[2 * t], row[2 * t + 1]);
-                b[0] -= x * x;
-                b[1] -= x * y;
-                b[2] -= y * y;
-            }
-            for (t, x4) in cross.iter_mut().enumerate() {
-                let (x0, y0, x1, y1) = (row[2 * t], row[2 * t + 1], row[2 * t + 2], row[2 * t + 3]);
-                x4[0] -= x0 * x1;
-                x4[1] -= x0 * y1;
-                x4[2] -= y0 * x1;
-                x4[3] -= y0 * y1;
-            }
-        }
-        for b in &mut blocks {
-            *b = psd2(*b);
-        }
+        let pieces = marginal_pieces(comp, &st.chol, &self.obs, self.model.t_len());
         ComponentMarginals {
-            means: (0..t_len).map(|t| [mean[2 * t], mean[2 * t + 1]]).collect(),
-            blocks,
-            cross,
+            means: posterior_means(comp, &pieces.w, &st.alpha),
+            blocks: pieces.blocks,
+            cross: pieces.cross,
+        }
+    }
+
+    /// A detection `z_t = y` taken from `y` itself (noise `truth.noise`) after detections at
+    /// `0 .. t - 1` of the same kind: [`Belief::update`] with the components' trajectory-free
+    /// terms (the rows of the factor, the predictive covariances and the innovation factors)
+    /// read from `truth`, so only the means, `gamma_c` and the likelihood are computed. The
+    /// numbers are those of the update, which builds the same factor by the same operations.
+    /// The components' factors are left empty: [`Belief::install_truth_factor`] sets them.
+    pub(super) fn detect_on_truth(
+        &mut self,
+        y: Point,
+        t: usize,
+        truth: &TruthFactors,
+    ) -> Result<UpdateFlags, BeliefError> {
+        self.check_measurement(y, t, Some(y))?;
+        debug_assert_eq!(self.obs.len(), 2 * t);
+        let model: &HomotopicModel = &self.model;
+        let sensor = *model.sensor();
+        debug_assert_eq!(sensor.noise_var_at(y, y).to_bits(), truth.noise.to_bits());
+        let k_comp = model.n_components();
+        let mut terms = std::mem::take(&mut self.scratch.terms);
+        let mut gammas = std::mem::take(&mut self.scratch.gammas);
+        terms.clear();
+        terms.resize(k_comp, 0.0);
+        gammas.clear();
+        gammas.resize(k_comp, 0.0);
+        let tx = 2 * t;
+        for ((c, comp), f) in model.components().iter().enumerate().zip(&truth.comps) {
+            let st = &mut self.comps[c];
+            let (rx, ry) = (&f.chol.row(tx)[..tx], &f.chol.row(tx + 1)[..tx]);
+            let m = pair_mean(comp, t, rx.iter().copied().zip(ry.iter().copied()), &st.alpha);
+            let p = f.pred[t];
+            let lg = sensor.log_gamma(y, m, p);
+            gammas[c] = lg.exp();
+            terms[c] = lg;
+            let (ll, a) = log_normal2([y[0] - m[0], y[1] - m[1]], f.innov[t]);
+            st.log_lik += ll;
+            st.alpha.extend_from_slice(&a);
+        }
+        Ok(self.finish_update(y, t, Some(y), terms, gammas))
+    }
+
+    /// Set every component's factor to the first `2 n` rows of `truth`'s (after
+    /// [`Belief::detect_on_truth`] at `0 .. n - 1`).
+    pub(super) fn install_truth_factor(&mut self, truth: &TruthFactors, n: usize) {
+        for (st, f) in self.comps.iter_mut().zip(&truth.comps) {
+            st.chol = f.chol.prefix(2 * n);
+        }
+    }
+
+    /// Fill the all-times marginal cache from the trajectory-free `pieces` of every component
+    /// (those of [`marginal_pieces`] for this belief's factor and observed coordinates), as
+    /// [`Belief::compute_marginals`] would compute them.
+    pub(super) fn install_marginals(&self, pieces: &[MarginalPieces]) {
+        for ((c, comp), p) in self.model.components().iter().enumerate().zip(pieces) {
+            let m = ComponentMarginals {
+                means: posterior_means(comp, &p.w, &self.comps[c].alpha),
+                blocks: p.blocks.clone(),
+                cross: p.cross.clone(),
+            };
+            let _ = self.cache[c].set(m);
         }
     }
 

@@ -13,12 +13,14 @@
 //!   [`HomotopicModel::log_likelihoods`] (nats per track, and per 2-D point: divided by `T`).
 //!
 //! The posteriors are rebuilt by replaying the recorded measurements on a fresh belief, so the
-//! metrics cost evaluation time only.
+//! metrics cost evaluation time only. The mixture test draws only the samples its answer needs
+//! ([`crate::eval::in_mixture_hpd_early`]: the same answer as all [`HPD_SAMPLES`] draws, since
+//! each pair has its own generator).
 
 use std::sync::Arc;
 
 use crate::belief::{Belief, BeliefError, HomotopicModel, Measurement};
-use crate::eval::{argmax, in_gaussian_region, in_mixture_hpd, Mixture2};
+use crate::eval::{argmax, chi2_2_quantile, in_mixture_hpd_early, mahalanobis2, Mixture2};
 use crate::rng::{step_rng, Stream};
 use crate::Point;
 
@@ -63,17 +65,24 @@ pub fn coverage(
     let t_len = model.t_len();
     let mut belief = Belief::new(Arc::clone(model));
     let mut out = Coverage::default();
+    // The MAP test is `in_gaussian_region(y, mu, S, LEVEL)` with its quantile computed once.
+    let chi2 = chi2_2_quantile(LEVEL);
+    let mut mix: Mixture2 = (Vec::new(), Vec::new(), Vec::new());
+    let mut kept: Vec<usize> = Vec::new();
     for (k, m) in measurements.iter().enumerate() {
         belief.update(m.robot, m.t, m.z).map_err(|e| (m.t, e))?;
         let w = belief.weights();
         let Some(map) = argmax(w) else { continue };
         let floor = w[map] * WEIGHT_FLOOR;
-        let kept: Vec<usize> = (0..w.len()).filter(|&c| w[c] > floor).collect();
+        kept.clear();
+        kept.extend((0..w.len()).filter(|&c| w[c] > floor));
         for (s, &y) in truth.iter().enumerate().take(t_len).skip(m.t + 1) {
             let (mu, cov) = belief.marginal(map, s).map_err(|e| (s, e))?;
             out.pairs += 1;
-            out.map_inside += usize::from(in_gaussian_region(y, &mu, &cov, LEVEL));
-            let mut mix: Mixture2 = (Vec::new(), Vec::new(), Vec::new());
+            out.map_inside += usize::from(mahalanobis2(y, &mu, &cov) <= chi2);
+            mix.0.clear();
+            mix.1.clear();
+            mix.2.clear();
             for &c in &kept {
                 let (mu, cov) = belief.marginal(c, s).map_err(|e| (s, e))?;
                 mix.0.push(w[c]);
@@ -81,7 +90,7 @@ pub fn coverage(
                 mix.2.push(cov);
             }
             let mut rng = step_rng(seed, k * t_len + s, Stream::Evaluation);
-            out.mix_inside += usize::from(in_mixture_hpd(y, &mix, LEVEL, HPD_SAMPLES, &mut rng));
+            out.mix_inside += usize::from(in_mixture_hpd_early(y, &mix, LEVEL, HPD_SAMPLES, &mut rng));
         }
     }
     Ok(out)

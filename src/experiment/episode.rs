@@ -18,7 +18,9 @@
 use std::sync::Arc;
 use std::time::Instant;
 
-use crate::belief::{ground_truth_belief, simulate_measurement, Belief, HomotopicModel, Measurement, SensorParams};
+use crate::belief::{
+    ground_truth_belief_with_marginals, simulate_measurement, Belief, HomotopicModel, Measurement, SensorParams,
+};
 use crate::eval;
 use crate::gain::homotopic::kl_divergence;
 use crate::gain::{heatcube, GainKind};
@@ -462,8 +464,8 @@ pub(crate) fn run_prepared(
             reason: e.to_string(),
         })?;
     let (weight_kld, variational_divergence, truth_map_signature) = if cfg.ground_truth {
-        let gt = ground_truth_belief(model, truth).map_err(|source| ExperimentError::Belief { t: 0, source })?;
-        gt.prepare_marginals();
+        let gt = ground_truth_belief_with_marginals(model, truth)
+            .map_err(|source| ExperimentError::Belief { t: 0, source })?;
         let kld = measurements
             .iter()
             .map(|m| eval::weight_kld(gt.weights(), &m.weights))

@@ -206,22 +206,41 @@ pub fn build_for_belief(
             if !usable {
                 continue;
             }
-            if let Some(term) = ComponentTerm::new(sensor, coef, g.mu, *s) {
-                row.push(term);
+            // `ComponentTerm::new` with the pair's `gamma` terms computed above (the same
+            // `GammaTerm::new` of the same marginal).
+            let (alpha, beta) = coef;
+            if alpha > 0.0 || beta > 0.0 {
+                row.push(ComponentTerm {
+                    g: *g,
+                    alpha,
+                    beta,
+                    s: *s,
+                });
             }
         }
         pairs.push(row);
     }
 
-    // A lower bound of the maximum: the largest single-pair term of the three largest pairs.
-    let mut top: Vec<(f64, usize, usize)> = pairs
+    // Every pair's bound, once.
+    let bounds: Vec<Vec<f64>> = pairs
         .iter()
-        .enumerate()
-        .flat_map(|(r, row)| row.iter().enumerate().map(move |(i, p)| (p.bound(sensor), r, i)))
+        .map(|row| row.iter().map(|p| p.bound(sensor)).collect())
         .collect();
-    top.sort_by(|x, y| y.0.total_cmp(&x.0));
+
+    // A lower bound of the maximum: the largest single-pair term of the three largest pairs
+    // (largest bound first, ties in pair order, as a stable sort by decreasing bound gives).
+    let mut top: Vec<(f64, usize, usize)> = Vec::with_capacity(4);
+    for (r, row) in bounds.iter().enumerate() {
+        for (i, &b) in row.iter().enumerate() {
+            let pos = top.iter().position(|x| x.0.total_cmp(&b).is_lt()).unwrap_or(top.len());
+            if pos < 3 {
+                top.insert(pos, (b, r, i));
+                top.truncate(3);
+            }
+        }
+    }
     let mut m_lb = 0.0f64;
-    for &(_, r, i) in top.iter().take(3) {
+    for &(_, r, i) in &top {
         let p = &pairs[r][i];
         for x in &xs {
             m_lb = m_lb.max(p.at(sensor, x));
@@ -230,9 +249,8 @@ pub fn build_for_belief(
     let tau = TAU_REL * m_lb;
 
     // Pass 2: the entries, in the reference order, without the negligible terms.
-    for ((r, row), row_pairs) in values.chunks_mut(n_cells).enumerate().zip(&pairs) {
-        for p in row_pairs {
-            let b = p.bound(sensor);
+    for (((r, row), row_pairs), row_bounds) in values.chunks_mut(n_cells).enumerate().zip(&pairs).zip(&bounds) {
+        for (p, &b) in row_pairs.iter().zip(row_bounds) {
             if b < tau {
                 left_out[r] += b;
                 continue;
@@ -240,6 +258,7 @@ pub fn build_for_belief(
             let q_cut = if tau > 0.0 { 2.0 * (b / tau).ln() } else { f64::INFINITY };
             let inv = p.g.inv;
             let mut cut = false;
+            let homotopic_only = p.beta == 0.0;
             for (v, x) in row.iter_mut().zip(&xs) {
                 let (dx, dy) = (x[0] - p.g.mu[0], x[1] - p.g.mu[1]);
                 let q = inv[0] * dx * dx + 2.0 * inv[1] * dx * dy + inv[2] * dy * dy;
@@ -247,7 +266,13 @@ pub fn build_for_belief(
                     cut = true;
                     continue;
                 }
-                *v += p.with_gamma(sensor, x, p.g.scale * (-0.5 * q).exp());
+                let gam = p.g.scale * (-0.5 * q).exp();
+                // `with_gamma` of a term without a metric part, written out.
+                *v += if homotopic_only {
+                    p.alpha * gam
+                } else {
+                    p.with_gamma(sensor, x, gam)
+                };
             }
             if cut {
                 left_out[r] += tau;
