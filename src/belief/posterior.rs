@@ -260,12 +260,22 @@ fn extend_pair(chol: &PackedCholesky, pair: &mut ColumnPair, cs: &[f64], d: usiz
 }
 
 /// Posterior mean and (PSD-projected) 2 x 2 covariance of `y_t` from its whitened columns:
-/// `mu_t + W_t^T alpha` and `Sigma_tt - W_t^T W_t`.
+/// `mu_t + W_t^T alpha` and `Sigma_tt - W_t^T W_t`, in one pass over the rows (the update's
+/// hot loop), by the operations of [`pair_mean`] and [`pair_cov`] (each sum is its own chain,
+/// so the numbers are theirs).
 fn pair_marginal(comp: &super::Component, d: usize, t: usize, rows: &[[f64; 2]], alpha: &[f64]) -> (Point, Sym2) {
-    (
-        pair_mean(comp, t, rows.iter().map(|v| (v[0], v[1])), alpha),
-        pair_cov(comp, d, t, rows),
-    )
+    let cs = comp.cov.as_slice();
+    let tx = 2 * t;
+    let mut m = [comp.mean[tx], comp.mean[tx + 1]];
+    let mut p = [cs[tx * d + tx], cs[(tx + 1) * d + tx], cs[(tx + 1) * d + tx + 1]];
+    for (vi, &a) in rows.iter().zip(alpha) {
+        m[0] += vi[0] * a;
+        m[1] += vi[1] * a;
+        p[0] -= vi[0] * vi[0];
+        p[1] -= vi[0] * vi[1];
+        p[2] -= vi[1] * vi[1];
+    }
+    (m, psd2(p))
 }
 
 /// `mu_t + W_t^T alpha` from the whitened columns `(W_t[i, 0], W_t[i, 1])` of time `t`, summed

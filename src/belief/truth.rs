@@ -24,7 +24,7 @@
 //! every trajectory: per component the incremental Cholesky factor `L` of
 //! `Sigma + sigma0^2 I` (its rows `2t, 2t + 1` are the whitened columns of time `t`), the
 //! predictive covariances `P_t` of `y_t` given `y_0 .. y_{t-1}` and the factors of
-//! `P_t + sigma0^2 I`. The model computes them once ([`TruthFactors`], `O(K T^3)`, by the
+//! `P_t + sigma0^2 I`. The model computes them once (`TruthFactors`, `O(K T^3)`, by the
 //! update's own operations) and keeps them; a trajectory then costs the means
 //! `mu_t + L[2t.., ..2t] alpha` and the weight terms, `O(K T^2)`. The same holds for the
 //! all-times marginals of eq. 16: `W = L^{-1} Sigma` and the posterior blocks are kept
