@@ -20,6 +20,7 @@ use super::em::{fit_gmm_with_target, CovarianceTarget, EmConfig, GmmFit};
 use super::select::{select_class, ClassRequest, ClassSelection, ComponentCount, Ridge, SelectionConfig};
 use super::sensor::SensorParams;
 use super::shrink::{pooled_covariance, select_shrinkage, Shrinkage, ShrinkageChoice, ALPHAS};
+use super::truth::TruthCache;
 use super::vomp::{check_word, Vomp, VompConfig};
 use super::ModelError;
 use crate::data::Dataset;
@@ -203,6 +204,9 @@ pub struct HomotopicModel {
     sensor: SensorParams,
     fits: Vec<ClassFit>,
     shrinkage: ShrinkageChoice,
+    /// The ground truth's trajectory-free factors ([`super::truth`]), computed on first use.
+    #[serde(skip)]
+    truth: TruthCache,
 }
 
 /// The shrinkage of a fit with `cfg` on the classes `xts` (data scales `ridge_scales`): see
@@ -486,6 +490,7 @@ impl HomotopicModel {
             sensor: cfg.sensor,
             fits,
             shrinkage,
+            truth: TruthCache::default(),
         };
         model.validate()?;
         model.make_symmetric();
@@ -514,6 +519,7 @@ impl HomotopicModel {
             sensor,
             fits: Vec::new(),
             shrinkage: ShrinkageChoice::none(0.0),
+            truth: TruthCache::default(),
         };
         model.validate()?;
         model.make_symmetric();
@@ -655,10 +661,16 @@ impl HomotopicModel {
         &self.sensor
     }
 
+    /// The kept ground-truth factors.
+    pub(super) fn truth_cache(&self) -> &TruthCache {
+        &self.truth
+    }
+
     /// Replace the sensor parameters (validated).
     pub fn set_sensor(&mut self, sensor: SensorParams) -> Result<(), ModelError> {
         sensor.validate()?;
         self.sensor = sensor;
+        self.truth = TruthCache::default();
         Ok(())
     }
 
