@@ -357,6 +357,92 @@ def reference_episode(
     threshold: float = 0.8,
 ) -> dict[str, Any]: ...
 
+class MultiCore:
+    def __init__(
+        self, model: EnvModel, n_robots: int, n_targets: int, reward: str = "team"
+    ) -> None: ...
+    def reset(
+        self, seed: int, targets: list[int] | None, out: npt.NDArray[np.float32]
+    ) -> None: ...
+    def step_discrete(
+        self,
+        actions: npt.NDArray[np.int64],
+        out: npt.NDArray[np.float32],
+        rewards: npt.NDArray[np.float64],
+    ) -> bool: ...
+    def step_continuous(
+        self,
+        actions: npt.NDArray[np.float32],
+        out: npt.NDArray[np.float32],
+        rewards: npt.NDArray[np.float64],
+    ) -> bool: ...
+    @property
+    def obs_len(self) -> int: ...
+    def obs_fields(
+        self,
+    ) -> list[tuple[str, int, int, npt.NDArray[np.float32], npt.NDArray[np.float32]]]: ...
+    @property
+    def n_robots(self) -> int: ...
+    @property
+    def n_targets(self) -> int: ...
+    @property
+    def t(self) -> int: ...
+    @property
+    def episode_seed(self) -> int: ...
+    @property
+    def robots(self) -> list[tuple[float, float]]: ...
+    @property
+    def targets(self) -> list[int]: ...
+    def own_rewards(self) -> npt.NDArray[np.float64]: ...
+    def measurements(
+        self, j: int
+    ) -> list[tuple[int, tuple[float, float], tuple[float, float] | None]]: ...
+    def metrics(self, j: int) -> dict[str, float | bool | int]: ...
+    def class_belief(self, j: int) -> npt.NDArray[np.float64]: ...
+    def gain_map(self) -> npt.NDArray[np.float64]: ...
+    def plan(
+        self,
+        gain: str = "homotopic",
+        planner: str = "mcts",
+        iterations: int = 5000,
+        seed: int = 0,
+        threshold: float = 0.8,
+        coordinated: bool = True,
+    ) -> list[tuple[float, float, int, float] | None]: ...
+
+class MultiBatchCore:
+    def __init__(
+        self,
+        model: EnvModel,
+        n_robots: int,
+        n_targets: int,
+        num_envs: int,
+        reward: str = "team",
+    ) -> None: ...
+    @property
+    def num_envs(self) -> int: ...
+    def reset(self, seeds: npt.NDArray[np.uint64], out: npt.NDArray[np.float32]) -> None: ...
+    def step_discrete(
+        self,
+        actions: npt.NDArray[np.int64],
+        seeds: npt.NDArray[np.uint64],
+        out: npt.NDArray[np.float32],
+        rewards: npt.NDArray[np.float64],
+        terminated: npt.NDArray[np.bool_],
+        final_obs: npt.NDArray[np.float32],
+    ) -> None: ...
+    def step_continuous(
+        self,
+        actions: npt.NDArray[np.float32],
+        seeds: npt.NDArray[np.uint64],
+        out: npt.NDArray[np.float32],
+        rewards: npt.NDArray[np.float64],
+        terminated: npt.NDArray[np.bool_],
+        final_obs: npt.NDArray[np.float32],
+    ) -> None: ...
+    def metrics(self, i: int, j: int) -> dict[str, float | bool | int]: ...
+    def finished_metrics(self, i: int) -> list[dict[str, float | bool | int]]: ...
+
 class BatchCore:
     def __init__(
         self,

@@ -7,6 +7,8 @@
 //! * [`rng`]: stateless per-(seed, t) randomness, shared with the experiment runner.
 //! * [`single`]: [`TrackingEnv`], the single-episode state machine.
 //! * [`batch`]: [`BatchEnv`], N envs over one shared model, stepped in parallel.
+//! * [`track`]: one target's belief and the realised gain of measuring it (shared by both envs).
+//! * [`multi`]: several robots tracking several pedestrians at once.
 //! * [`mod@reference`]: the paper's plan-travel-sense protocol run directly on the belief.
 //! * [`Posterior`]: what the env needs from the online belief.
 
@@ -15,11 +17,13 @@ pub mod batch;
 mod belief_impl;
 pub mod config;
 mod error;
+pub mod multi;
 pub mod obs;
 mod posterior;
 pub mod reference;
 pub mod rng;
 pub mod single;
+pub mod track;
 
 pub use batch::{Autoreset, BatchBuffers, BatchEnv, BatchOut};
 pub use config::{parse_reward_mode, ActionMode, EnvConfig, RewardMode};

@@ -149,6 +149,15 @@ fn correlation(s: &Matrix2<f64>) -> f32 {
     }
 }
 
+/// The `robot` field: `(x - cx) / hx`, `(y - cy) / hy` (clipped to `[-1, 1]`) and
+/// `t / (T - 1)`, written into `o` (length 3).
+#[inline]
+pub fn robot_field(norm: &Normaliser, robot: [f64; 2], t: usize, t_len: usize, o: &mut [f32]) {
+    o[0] = norm.pos(0, robot[0]);
+    o[1] = norm.pos(1, robot[1]);
+    o[2] = unit(t as f64 / (t_len - 1).max(1) as f64);
+}
+
 /// Everything the observation is made of at one time.
 pub struct ObsInput<'a, B: Posterior> {
     /// The belief.
@@ -216,11 +225,7 @@ pub fn write<B: Posterior>(layout: &ObsLayout, norm: &Normaliser, inp: &ObsInput
                     o[2 * k + 1] = norm.pos(1, m[1]);
                 }
             }
-            "robot" => {
-                o[0] = norm.pos(0, inp.robot[0]);
-                o[1] = norm.pos(1, inp.robot[1]);
-                o[2] = unit(inp.t as f64 / (inp.t_len - 1).max(1) as f64);
-            }
+            "robot" => robot_field(norm, inp.robot, inp.t, inp.t_len, o),
             "weights" => {
                 for (dst, &v) in o.iter_mut().zip(weights) {
                     *dst = unit(v);

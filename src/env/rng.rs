@@ -9,11 +9,38 @@
 
 use rand::RngExt;
 
-use crate::rng::{step_rng, Stream};
+use crate::rng::{mix64, step_rng, Stream};
 
 /// Trajectory index of an episode over a split of `n > 0` trajectories.
 pub fn trajectory_index(seed: u64, n: usize) -> usize {
     step_rng(seed, 0, Stream::Episode).random_range(0..n)
+}
+
+/// `k` distinct trajectory indices (`1 <= k <= n`) of a multi-target episode: uniform draws
+/// from the same generator as [`trajectory_index`], repeats skipped, so the first is
+/// [`trajectory_index`]`(seed, n)`.
+pub fn trajectory_indices(seed: u64, n: usize, k: usize) -> Vec<usize> {
+    assert!(k >= 1 && k <= n, "need 1 <= k <= n, got k = {k}, n = {n}");
+    let mut rng = step_rng(seed, 0, Stream::Episode);
+    let mut out = Vec::with_capacity(k);
+    while out.len() < k {
+        let i = rng.random_range(0..n);
+        if !out.contains(&i) {
+            out.push(i);
+        }
+    }
+    out
+}
+
+/// Measurement seed of robot `robot` sensing target `target` in the episode seeded `seed`:
+/// `seed` itself for (0, 0), so one robot tracking one target draws the single env's
+/// measurements, and a SplitMix64 mix of the three otherwise (independent detections per
+/// robot and target).
+pub fn sensing_seed(seed: u64, robot: usize, target: usize) -> u64 {
+    if robot == 0 && target == 0 {
+        return seed;
+    }
+    mix64(seed ^ mix64(((robot as u64) << 32) | target as u64))
 }
 
 #[cfg(test)]
@@ -26,5 +53,26 @@ mod tests {
         assert!((0..50)
             .map(|s| trajectory_index(s, 10))
             .any(|i| i != trajectory_index(0, 10)));
+    }
+
+    #[test]
+    fn multi_target_choice_is_distinct_and_starts_with_the_single_choice() {
+        for seed in 0..20 {
+            let v = trajectory_indices(seed, 5, 3);
+            assert_eq!(v[0], trajectory_index(seed, 5));
+            let mut u = v.clone();
+            u.sort();
+            u.dedup();
+            assert_eq!(u.len(), 3);
+            assert_eq!(trajectory_indices(seed, 4, 4).len(), 4);
+        }
+        assert_eq!(sensing_seed(9, 0, 0), 9);
+        let s: Vec<u64> = (0..3)
+            .flat_map(|r| (0..3).map(move |j| sensing_seed(9, r, j)))
+            .collect();
+        let mut u = s.clone();
+        u.sort();
+        u.dedup();
+        assert_eq!(u.len(), 9);
     }
 }

@@ -26,23 +26,14 @@ use nalgebra::Vector2;
 use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, Decoded, Workspace};
 use super::obs::{self, Normaliser, ObsInput, ObsLayout};
 use super::rng::trajectory_index;
+use super::track::Track;
 use super::{ActionMode, EnvConfig, EnvError, Posterior};
 use crate::belief::{simulate_measurement, Measurement};
 use crate::data::Dataset;
-use crate::gain::homotopic::letter_kls;
-use crate::gain::kind::gain_slice_into;
-use crate::gain::metric::gaussian_mi;
 use crate::gain::GainKind;
 use crate::scene::{Point, Scene};
 
-/// Floor of the old class probability inside the homotopic reward's logarithm.
-const KL_FLOOR: f64 = 1e-12;
-
-/// Heap bytes a belief may keep across a reset (the memory-per-env target of docs/BENCHMARKS.md). Its buffers
-/// (factors of `2k x 2k` per component after `k` detections) are reused below this size, so
-/// steady-state episodes allocate nothing, and given back above it, so one detection-heavy
-/// episode does not pin its memory for the rest of the run.
-pub const RETAINED_HEAP: usize = 1 << 20;
+pub use super::track::RETAINED_HEAP;
 
 /// Everything the envs of a batch share: configuration, scene, prior belief, trajectories.
 #[derive(Debug)]
@@ -220,37 +211,23 @@ struct Episode {
 #[derive(Debug, Clone)]
 pub struct TrackingEnv<B: Posterior> {
     shared: Arc<EnvShared<B>>,
-    belief: B,
+    track: Track<B>,
     ep: Option<Episode>,
     gain: Vec<f64>,
-    kls: Vec<(i32, f64)>,
-    /// The homotopic belief and partial signature `kls` was computed from (it depends on
-    /// nothing else, and both change only when a detection changes `rho`).
-    kls_of: (Vec<f64>, Vec<i32>),
-    old_class: Vec<f64>,
-    class_belief: Vec<f64>,
-    info: Vec<f64>,
 }
 
 impl<B: Posterior> TrackingEnv<B> {
     /// A new env over shared state (no episode yet: call [`TrackingEnv::reset`]).
     pub fn new(shared: Arc<EnvShared<B>>) -> Self {
-        let k = shared.prior.n_components();
-        let h = shared.prior.classes().len();
         let g = if shared.config.gain_map {
             shared.scene.grid.len()
         } else {
             0
         };
         TrackingEnv {
-            belief: shared.prior.clone(),
+            track: Track::new(&shared),
             ep: None,
             gain: vec![0.0; g],
-            kls: Vec::with_capacity(2 * shared.scene.n_obstacles()),
-            kls_of: (Vec::with_capacity(h), Vec::new()),
-            old_class: vec![0.0; h],
-            class_belief: vec![0.0; h],
-            info: vec![0.0; k],
             shared,
         }
     }
@@ -289,12 +266,7 @@ impl<B: Posterior> TrackingEnv<B> {
         let off = self.shared.config.start_offset;
         let start = [y0[0] + off[0], y0[1] + off[1]];
         let robot = self.shared.workspace.clamp(start);
-        if self.belief.heap_bytes() > RETAINED_HEAP {
-            self.belief = self.shared.prior.clone();
-        } else {
-            self.belief.clone_from(&self.shared.prior);
-        }
-        self.info.fill(0.0);
+        self.track.reset(&self.shared.prior);
         let mut measurements = self.ep.take().map(|e| e.measurements).unwrap_or_default();
         measurements.clear();
         measurements.reserve(self.shared.t_len());
@@ -387,111 +359,24 @@ impl<B: Posterior> TrackingEnv<B> {
         let sh = &self.shared;
         let ep = self.ep.as_mut().ok_or(EnvError::NotReset)?;
         let target = sh.data.trajectories[ep.trajectory][ep.t];
-        let sensor = &sh.config.sensor;
-        let z = simulate_measurement(sensor, ep.seed, ep.t, ep.robot, target);
+        let z = simulate_measurement(&sh.config.sensor, ep.seed, ep.t, ep.robot, target);
         ep.detected = z.is_some();
         ep.measurements.push(Measurement {
             t: ep.t,
             robot: ep.robot,
             z,
         });
-        let (t, robot) = (ep.t, ep.robot);
-        let kind = sh.gain_kind();
-        let (metric, homotopic) = (kind.uses_metric(), kind.uses_letters());
-        let mut old_total = 0.0;
-        if metric {
-            self.belief.prepare(t, true);
-            old_total = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
-            if let Some(z) = z {
-                let r = sensor.noise_var(((robot[0] - z[0]).powi(2) + (robot[1] - z[1]).powi(2)).sqrt());
-                for (c, i) in self.info.iter_mut().enumerate() {
-                    let (_, p) = self.belief.marginal(c, t);
-                    *i += gaussian_mi(&p, r);
-                }
-            }
-        }
-        let mut open = true;
-        if homotopic {
-            self.old_class.copy_from_slice(self.belief.homotopic_belief());
-            self.refresh_kls();
-            open = crate::gain::kind::class_open(&self.kls);
-        }
-        self.belief
-            .update(robot, t, z)
-            .map_err(|reason| EnvError::Belief { t, reason })?;
-        let growth = if metric {
-            let new_total: f64 = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
-            new_total - old_total
-        } else {
-            0.0
-        };
-        // The realised gain has the kind's coefficients: `alpha = KL`, `beta` the metric weight.
-        let (kl, beta) = kind.coefficients(1.0, open, || {
-            self.belief
-                .homotopic_belief()
-                .iter()
-                .zip(&self.old_class)
-                .filter(|(&p, _)| p > 0.0)
-                .map(|(&p, &q)| p * (p / q.max(KL_FLOOR)).ln())
-                .sum::<f64>()
-                .max(0.0)
-        });
-        let reward = if metric { kl + beta * growth } else { kl };
-        Ok(reward)
-    }
-
-    /// Bring the letter informations `kls` up to date with the belief (recomputed only when
-    /// the homotopic belief or `rho` changed).
-    fn refresh_kls(&mut self) {
-        let (hom, rho) = (self.belief.homotopic_belief(), self.belief.rho().letters());
-        if self.kls_of.0 != hom || self.kls_of.1 != rho || self.kls_of.0.is_empty() {
-            let sh = &self.shared;
-            letter_kls(
-                sh.prior.classes(),
-                hom,
-                self.belief.rho(),
-                sh.scene.n_obstacles(),
-                &mut self.kls,
-            );
-            self.kls_of.0.clear();
-            self.kls_of.0.extend_from_slice(hom);
-            self.kls_of.1.clear();
-            self.kls_of.1.extend_from_slice(rho);
-        }
+        self.track.update(sh, ep.robot, ep.t, z)
     }
 
     fn write_obs(&mut self, out: &mut [f32]) {
-        let Some(t) = self.ep.as_ref().map(|e| e.t) else { return };
-        self.belief.prepare(t, false);
-        let map = self.shared.config.gain_map && t + 1 < self.shared.t_len();
-        if map && self.shared.gain_kind().uses_letters() {
-            self.refresh_kls();
-        }
-        let sh = &self.shared;
         let Some(ep) = self.ep.as_ref() else { return };
-        if sh.config.gain_map {
-            let t_next = ep.t + 1;
-            if map {
-                let kind = sh.gain_kind();
-                gain_slice_into(
-                    &self.belief,
-                    &sh.scene.rays,
-                    &sh.config.sensor,
-                    kind,
-                    &self.kls,
-                    t_next,
-                    &sh.cells,
-                    &sh.points,
-                    &mut self.gain,
-                );
-            } else {
-                self.gain.fill(0.0);
-            }
-        }
-        self.belief.class_belief_into(&mut self.class_belief);
+        let sh = &self.shared;
+        let gain = sh.config.gain_map.then_some(self.gain.as_mut_slice());
+        self.track.prepare_obs(sh, ep.t, gain);
         let inp = ObsInput {
-            belief: &self.belief,
-            class_belief: &self.class_belief,
+            belief: self.track.belief(),
+            class_belief: self.track.class_belief(),
             robot: ep.robot,
             t: ep.t,
             t_len: sh.t_len(),
@@ -550,23 +435,23 @@ impl<B: Posterior> TrackingEnv<B> {
 
     /// The current belief.
     pub fn belief(&self) -> &B {
-        &self.belief
+        self.track.belief()
     }
 
     /// The belief is out of distribution (no class compatible with its partial signature).
     pub fn ood(&self) -> bool {
-        self.belief.ood()
+        self.track.belief().ood()
     }
 
     /// Index of the most probable class (by the mixture's class marginal, as of the last
     /// observation).
     pub fn map_class(&self) -> usize {
-        crate::eval::argmax(&self.class_belief).unwrap_or(0)
+        crate::eval::argmax(self.track.class_belief()).unwrap_or(0)
     }
 
     /// The mixture's class marginal as of the last observation.
     pub fn class_belief(&self) -> &[f64] {
-        &self.class_belief
+        self.track.class_belief()
     }
 
     /// The true class word of the episode's trajectory, as the paper prints it.
@@ -591,7 +476,7 @@ impl<B: Posterior> TrackingEnv<B> {
         let ep = self.episode()?;
         Ok(episode_metrics(
             &self.shared,
-            &self.belief,
+            self.track.belief(),
             ep.trajectory,
             &ep.measurements,
         ))
@@ -600,18 +485,17 @@ impl<B: Posterior> TrackingEnv<B> {
     /// `DE(t)` of the episode so far for every t (see [`episode_displacement_errors`]).
     pub fn displacement_errors(&self) -> Result<Vec<f64>, EnvError> {
         let ep = self.episode()?;
-        Ok(episode_displacement_errors(&self.shared, &self.belief, ep.trajectory))
+        Ok(episode_displacement_errors(
+            &self.shared,
+            self.track.belief(),
+            ep.trajectory,
+        ))
     }
 
     /// Heap bytes held by this env beyond the shared state.
     pub fn heap_bytes(&self) -> usize {
-        let f = std::mem::size_of::<f64>();
-        self.belief.heap_bytes()
-            + (self.gain.capacity() + self.old_class.capacity() + self.class_belief.capacity() + self.info.capacity())
-                * f
-            + self.kls.capacity() * std::mem::size_of::<(i32, f64)>()
-            + self.kls_of.0.capacity() * f
-            + self.kls_of.1.capacity() * std::mem::size_of::<i32>()
+        self.track.heap_bytes()
+            + self.gain.capacity() * std::mem::size_of::<f64>()
             + self
                 .ep
                 .as_ref()
@@ -625,6 +509,7 @@ mod tests {
     use super::super::RewardMode;
     use super::*;
     use crate::gain::heatcube;
+    use crate::gain::homotopic::letter_kls;
     use crate::gain::MixtureView;
 
     fn in_bounds(layout: &ObsLayout, o: &[f32]) {

@@ -24,9 +24,9 @@ use crate::gain::MixtureView;
 use crate::Word;
 
 /// A measurement as Python sees it: `(t, (x, y) of the robot, (zx, zy) or None)`.
-type PyMeasurement = (usize, (f64, f64), Option<(f64, f64)>);
+pub(super) type PyMeasurement = (usize, (f64, f64), Option<(f64, f64)>);
 
-fn py_measurements(ms: &[crate::belief::Measurement]) -> Vec<PyMeasurement> {
+pub(super) fn py_measurements(ms: &[crate::belief::Measurement]) -> Vec<PyMeasurement> {
     ms.iter()
         .map(|m| (m.t, (m.robot[0], m.robot[1]), m.z.map(|z| (z[0], z[1]))))
         .collect()
@@ -90,7 +90,7 @@ fn dataset_from(
 /// and the configuration.
 #[pyclass(module = "hig_env._core", name = "EnvModel", frozen)]
 pub struct PyEnvModel {
-    shared: Arc<EnvShared<Belief>>,
+    pub(super) shared: Arc<EnvShared<Belief>>,
     from_cache: bool,
     cache_path: Option<String>,
 }
@@ -405,6 +405,14 @@ fn status(env: &TrackingEnv<Belief>) -> (usize, bool, usize, bool, usize) {
 /// `weight_kld`, `success`, `n_measurements`, `n_detections`.
 fn metrics_dict<'py>(py: Python<'py>, env: &TrackingEnv<Belief>) -> PyResult<Bound<'py, PyDict>> {
     let m = guard(|| py.detach(|| env.metrics()).map_err(to_py_err))?;
+    episode_metrics_dict(py, &m)
+}
+
+/// The metrics as a dict: `ade`, `weight_kld`, `success`, `n_measurements`, `n_detections`.
+pub(super) fn episode_metrics_dict<'py>(
+    py: Python<'py>,
+    m: &crate::env::EpisodeMetrics,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("ade", m.ade)?;
     d.set_item("weight_kld", m.weight_kld)?;

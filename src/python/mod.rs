@@ -10,6 +10,7 @@ mod env;
 mod errors;
 mod experiment;
 mod gain;
+mod multi;
 mod planner;
 mod scene;
 mod summary;
@@ -45,6 +46,8 @@ mod _core {
 
     #[pymodule_export]
     use super::env::{reference_episode, PyBatchCore, PyEnvModel, PyTrackingCore};
+    #[pymodule_export]
+    use super::multi::{PyMultiBatchCore, PyMultiCore};
 
     use pyo3::prelude::*;
 
@@ -65,6 +68,7 @@ fn _assert_send_sync() {
     is::<crate::Scene>();
     is::<crate::env::TrackingEnv<crate::belief::Belief>>();
     is::<crate::env::BatchEnv<crate::belief::Belief>>();
+    is::<crate::env::multi::MultiBatch<crate::belief::Belief>>();
     is::<crate::belief::Belief>();
     is::<crate::belief::HomotopicModel>();
 }

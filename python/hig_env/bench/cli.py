@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from ..gains import GAINS
+from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
 from .plots import write_plots
 from .policies import DEFAULT_POLICIES, POLICY_NAMES
 from .report import write_records
@@ -32,8 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--policies",
-        default=list(DEFAULT_POLICIES),
-        type=ct.comma_list(POLICY_NAMES, "policy"),
+        default=None,
+        type=ct.comma_list((*POLICY_NAMES, *MULTI_POLICIES), "policy"),
         help=f"comma-separated, from {', '.join(POLICY_NAMES)} "
         f"(default {','.join(DEFAULT_POLICIES)})",
     )
@@ -103,6 +104,15 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         type=ct.existing_dir,
         help="real data folder (default $HIG_ENV_DATA, else synthetic data)",
     )
+    p.add_argument(
+        "--multi",
+        nargs=2,
+        type=ct.positive_int,
+        default=None,
+        metavar=("N_ROBOTS", "N_TARGETS"),
+        help="benchmark the team planners on the multi-robot env of --env's scene instead "
+        "(coordinated vs independent planners vs random; --policies from the multi list)",
+    )
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -129,7 +139,12 @@ def env_kwargs_from(args: argparse.Namespace) -> dict[str, Any]:
 
 def main(args: argparse.Namespace) -> int:
     """Run the benchmark from parsed arguments; print the table and where the files went."""
-    policies = list(args.policies)
+    if getattr(args, "multi", None):
+        return multi_main(args)
+    policies = list(args.policies or DEFAULT_POLICIES)
+    bad = [p for p in policies if p not in POLICY_NAMES]
+    if bad:
+        raise SystemExit(f"bench: policies {bad} are multi-robot policies (use --multi)")
     t0 = time.perf_counter()
     result = run_bench(
         args.env,
@@ -158,4 +173,46 @@ def main(args: argparse.Namespace) -> int:
     print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
     for f in files:
         print(f"  {f.name}")
+    return 0
+
+
+def multi_main(args: argparse.Namespace) -> int:
+    """``bench --multi N_ROBOTS N_TARGETS``: the team policies on the multi env of the scene of
+    ``--env``; prints the table and writes ``episodes.csv``, ``summary.json``, ``table.txt``."""
+    from .multi import run_multi_bench
+
+    n_robots, n_targets = args.multi
+    policies = list(args.policies or DEFAULT_MULTI_POLICIES)
+    bad = [p for p in policies if p not in MULTI_POLICIES]
+    if bad:
+        known = ", ".join(MULTI_POLICIES)
+        known = ", ".join(MULTI_POLICIES)
+        raise SystemExit(f"bench --multi: unknown policies {bad}; known: {known}")
+    scene = args.env.split(":")[-1].removeprefix("HomotopicTracking-").removesuffix("-v0")
+    kw = env_kwargs_from(args)
+    kw.pop("obs_mode", None)
+    t0 = time.perf_counter()
+    result = run_multi_bench(
+        scene.lower(),
+        n_robots,
+        n_targets,
+        policies=policies,
+        episodes=args.episodes or 50,
+        seed=args.seed,
+        iterations=args.iterations,
+        env_kwargs=kw,
+        progress=not args.no_progress,
+    )
+    name = f"Multi-{scene}-{n_robots}x{n_targets}"
+    out = Path(args.out) if args.out else Path("hig-bench") / (
+        f"{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+    )
+    files = result.write(out)
+    n = args.episodes or 50
+    print(
+        f"\n{name}: {n} test episodes per policy ({result.data_source} data), seeds "
+        f"{args.seed}..{args.seed + n - 1}, MCTS {args.iterations} iterations per replanning\n"
+    )
+    print(result.table())
+    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -1,0 +1,336 @@
+"""Several robots tracking several pedestrians: a PettingZoo ``ParallelEnv`` on the Rust core.
+
+:func:`parallel_env` builds :class:`MultiTrackingEnv`; :func:`env` is its AEC form
+(PettingZoo's ``parallel_to_aec``); :func:`make` builds a registered id of :data:`MULTI_IDS`
+(``HomotopicTracking-Multi-<Scene>-v0``, 2 robots and 3 targets by default).
+
+One episode replays ``n_targets`` pedestrians of the split at once (chosen by the seed, or
+``options={"targets": [...]}``), each with its own homotopic belief. Every robot (agent
+``robot_<i>``) has the single env's action space and a per-robot observation: the single
+env's fields once per target (class belief, predicted position and covariance, ...), the gain
+map summed over targets, its own position and the other robots' positions (layout:
+``hig_env::env::multi::layout``). A sensing robot measures every target, each target's
+detection drawn independently. With ``reward="team"`` every robot receives the team reward
+(the realised gains of all measurements minus the measurement costs); with
+``reward="agent"`` each its own. With one robot and one target the env is the single env,
+bit for bit, for the same seed and actions.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+from gymnasium import spaces
+from gymnasium.utils import seeding
+
+from . import _core
+from .envs import _build
+from .errors import InvalidActionError, InvalidArgumentError, MissingDependencyError
+
+try:
+    from pettingzoo import ParallelEnv
+    from pettingzoo.utils.conversions import parallel_to_aec
+except ImportError as e:  # pragma: no cover - exercised only without the extra
+    raise MissingDependencyError(
+        "hig_env.multi needs PettingZoo: pip install 'hig-env[multi]'"
+    ) from e
+
+__all__ = [
+    "MULTI_IDS",
+    "MultiTrackingEnv",
+    "env",
+    "make",
+    "parallel_env",
+]
+
+#: Registered multi ids and their scenes (every scene with a single-env id).
+_MULTI_SCENES = {
+    "ATC": "atc",
+    "THOR": "thor",
+    "Sim3": "sim3",
+    "Sim4": "sim4",
+    "Sim5": "sim5",
+    "Sim6": "sim6",
+    "Sim7": "sim7",
+}
+
+#: The registered multi-robot env ids.
+MULTI_IDS = [f"HomotopicTracking-Multi-{name}-v0" for name in _MULTI_SCENES]
+
+#: Defaults of the registered ids.
+DEFAULT_ROBOTS, DEFAULT_TARGETS = 2, 3
+
+Obs = dict[str, npt.NDArray[np.float32]] | npt.NDArray[np.float32]
+
+
+def _count(name: str, v: Any) -> int:
+    if not _build.is_int(v) or v < 1:
+        raise InvalidArgumentError(f"{name} must be an integer >= 1, got {v!r}")
+    return int(v)
+
+
+class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
+    """``n_robots`` robots tracking ``n_targets`` pedestrians (see the module docs).
+
+    ``reset(options={"targets": [i, ...]})`` replays the given trajectories of the split
+    (``n_targets`` distinct indices); other option keys are ignored, as PettingZoo's API test
+    requires. Arguments are the single env's (:class:`hig_env.envs.HomotopicTrackingEnv`) plus
+    ``n_robots``, ``n_targets`` and ``reward`` (``"team"`` or ``"agent"``); ``split`` defaults
+    to ``"test"``. Terminated for every robot at t = T - 1; the last ``infos`` hold each
+    target's metrics (``infos[agent]["targets"]``, one dict per target as the single env's).
+    """
+
+    metadata = {
+        "name": "homotopic_tracking_multi_v0",
+        "render_modes": [],
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        scene: str = "atc",
+        n_robots: int = DEFAULT_ROBOTS,
+        n_targets: int = DEFAULT_TARGETS,
+        reward: str = "team",
+        include_empty: bool = False,
+        reward_mode: str = "homotopic",
+        measurement_cost: float = 0.0,
+        action_mode: str = "discrete",
+        data_dir: str | os.PathLike[str] | None = None,
+        split: str = "test",
+        seed_dataset: int = 0,
+        t_len: int = 100,
+        gain_map: bool = True,
+        obs_mode: str = "dict",
+        n_components: int | str = "auto",
+        reg_covar: float | str = "auto",
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None:
+            raise InvalidArgumentError(f"render_mode must be None, got {render_mode!r}")
+        n_robots, n_targets = _count("n_robots", n_robots), _count("n_targets", n_targets)
+        if reward not in ("team", "agent"):
+            raise InvalidArgumentError(f"reward must be 'team' or 'agent', got {reward!r}")
+        self.settings = _build.EnvSettings.from_kwargs(
+            scene=scene,
+            include_empty=include_empty,
+            reward_mode=reward_mode,
+            measurement_cost=measurement_cost,
+            action_mode=action_mode,
+            data_dir=data_dir,
+            split=split,
+            seed_dataset=seed_dataset,
+            t_len=t_len,
+            gain_map=gain_map,
+            obs_mode=obs_mode,
+            n_components=n_components,
+            reg_covar=reg_covar,
+        )
+        self.model, self.data_source = _build.build(self.settings)
+        if n_targets > self.model.n_trajectories:
+            raise InvalidArgumentError(
+                f"n_targets = {n_targets} is larger than the {split} split "
+                f"({self.model.n_trajectories} trajectories)"
+            )
+        self.core = _core.MultiCore(self.model, n_robots, n_targets, reward)
+        self.render_mode = None
+        self.reward = reward
+        self.n_robots, self.n_targets = n_robots, n_targets
+        self.possible_agents = [f"robot_{i}" for i in range(n_robots)]
+        self.agents: list[str] = []
+        self._index = {a: i for i, a in enumerate(self.possible_agents)}
+        fields = self.core.obs_fields()
+        self._slices = [(name, slice(off, off + n)) for name, off, n, _, _ in fields]
+        self._flat = self.settings.obs_mode == "flat"
+        if self._flat:
+            low = np.concatenate([np.asarray(lo, dtype=np.float32) for *_, lo, _ in fields])
+            high = np.concatenate([np.asarray(hi, dtype=np.float32) for *_, hi in fields])
+            obs_space: spaces.Space[Any] = spaces.Box(low=low, high=high, dtype=np.float32)
+        else:
+            obs_space = spaces.Dict(
+                {
+                    name: spaces.Box(low=lo, high=hi, shape=(n,), dtype=np.float32)
+                    for name, _, n, lo, hi in fields
+                }
+            )
+        self._discrete = self.model.action_mode == "discrete"
+        self.observation_spaces = {a: obs_space for a in self.possible_agents}
+        self.action_spaces = {a: _build.action_space(self.model) for a in self.possible_agents}
+        self._np_random: np.random.Generator | None = None
+        self._buf = np.zeros((n_robots, self.core.obs_len), dtype=np.float32)
+        self._rewards = np.zeros(n_robots, dtype=np.float64)
+
+    # -- PettingZoo API ----------------------------------------------------------------
+
+    def observation_space(self, agent: str) -> spaces.Space[Any]:
+        return self.observation_spaces[self._agent(agent)]
+
+    def action_space(self, agent: str) -> spaces.Space[Any]:
+        return self.action_spaces[self._agent(agent)]
+
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, Obs], dict[str, dict[str, Any]]]:
+        if seed is not None or self._np_random is None:
+            self._np_random, _ = seeding.np_random(seed)
+        targets = None
+        if options:
+            # Other keys are ignored: PettingZoo's API test resets with an arbitrary option.
+            targets = options.get("targets")
+            if targets is not None:
+                targets = list(targets)
+                if not all(_build.is_int(i) for i in targets):
+                    raise InvalidArgumentError(
+                        f"options['targets'] must be trajectory indices, got {targets!r}"
+                    )
+                targets = [int(i) for i in targets]
+        episode_seed = int(self._np_random.integers(2**63))
+        self.core.reset(episode_seed, targets, self._buf)
+        self.agents = list(self.possible_agents)
+        obs = self._observations()
+        infos = {a: self._info(i) for i, a in enumerate(self.agents)}
+        return obs, infos
+
+    def step(
+        self, actions: dict[str, Any]
+    ) -> tuple[
+        dict[str, Obs],
+        dict[str, float],
+        dict[str, bool],
+        dict[str, bool],
+        dict[str, dict[str, Any]],
+    ]:
+        if not self.agents:
+            raise InvalidActionError("step called after the episode ended; call reset")
+        if not isinstance(actions, dict):
+            raise InvalidActionError(
+                f"actions must be a dict from agent name to action, got {type(actions).__name__}"
+            )
+        unknown = [a for a in actions if a not in self._index]
+        if unknown:
+            raise InvalidActionError(
+                f"unknown agent names {unknown!r}; the agents are {self.possible_agents}"
+            )
+        missing = [a for a in self.agents if a not in actions]
+        if missing:
+            raise InvalidActionError(f"no action for agents {missing!r}")
+        if self._discrete:
+            a = np.array(
+                [self._discrete_action(ag, actions[ag]) for ag in self.possible_agents],
+                dtype=np.int64,
+            )
+            terminated = self.core.step_discrete(a, self._buf, self._rewards)
+        else:
+            c = np.stack([self._continuous_action(ag, actions[ag]) for ag in self.possible_agents])
+            terminated = self.core.step_continuous(c, self._buf, self._rewards)
+        agents = self.agents
+        obs = self._observations()
+        rewards = {a: float(self._rewards[i]) for i, a in enumerate(agents)}
+        terms = {a: bool(terminated) for a in agents}
+        truncs = {a: False for a in agents}
+        infos = {a: self._info(i) for i, a in enumerate(agents)}
+        if terminated:
+            per_target = [self.core.metrics(j) for j in range(self.n_targets)]
+            for info in infos.values():
+                info["targets_metrics"] = per_target
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
+
+    def render(self) -> None:
+        """No rendering for the multi env (``render_mode`` is always None)."""
+        return None
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+    def state(self) -> npt.NDArray[np.float32]:
+        """The global state: every robot's observation, concatenated in agent order."""
+        return self._buf.ravel().copy()
+
+    # -- helpers -----------------------------------------------------------------------
+
+    def _agent(self, agent: Any) -> str:
+        if agent not in self._index:
+            raise InvalidArgumentError(
+                f"unknown agent {agent!r}; the agents are {self.possible_agents}"
+            )
+        return agent
+
+    def _observations(self) -> dict[str, Obs]:
+        out: dict[str, Obs] = {}
+        for i, a in enumerate(self.possible_agents):
+            row = self._buf[i].copy()
+            out[a] = row if self._flat else {name: row[sl] for name, sl in self._slices}
+        return out
+
+    def _info(self, i: int) -> dict[str, Any]:
+        return {
+            "t": self.core.t,
+            "robot": i,
+            "targets": self.core.targets,
+            "own_reward": float(self.core.own_rewards()[i]),
+            "data_source": self.data_source,
+        }
+
+    def _discrete_action(self, agent: str, action: Any) -> int:
+        a = action
+        if isinstance(a, np.ndarray) and a.shape == () and np.issubdtype(a.dtype, np.integer):
+            a = a.item()
+        n = _core.N_ACTIONS
+        if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)):
+            raise InvalidActionError(
+                f"invalid action {action!r} of {agent}: expected an integer in 0..{n - 1}"
+            )
+        if not 0 <= a < n:
+            raise InvalidActionError(
+                f"invalid action {int(a)} of {agent}: discrete actions are 0..{n - 1}"
+            )
+        return int(a)
+
+    def _continuous_action(self, agent: str, action: Any) -> npt.NDArray[np.float32]:
+        a = np.asarray(action)
+        if a.shape != (3,) or a.dtype.kind != "f":
+            raise InvalidActionError(
+                f"invalid action {action!r} of {agent}: expected a float array of shape (3,), "
+                f"got dtype {a.dtype} and shape {a.shape}"
+            )
+        if not (np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)):
+            raise InvalidActionError(
+                f"invalid action {action!r} of {agent}: every component must be finite and "
+                "in [-1, 1]"
+            )
+        return a.astype(np.float32)
+
+
+def parallel_env(
+    scene: str = "atc",
+    n_robots: int = DEFAULT_ROBOTS,
+    n_targets: int = DEFAULT_TARGETS,
+    **kwargs: Any,
+) -> MultiTrackingEnv:
+    """The multi-robot env as a PettingZoo ``ParallelEnv`` (see :class:`MultiTrackingEnv`)."""
+    return MultiTrackingEnv(scene=scene, n_robots=n_robots, n_targets=n_targets, **kwargs)
+
+
+def env(
+    scene: str = "atc",
+    n_robots: int = DEFAULT_ROBOTS,
+    n_targets: int = DEFAULT_TARGETS,
+    **kwargs: Any,
+) -> Any:
+    """The multi-robot env in PettingZoo's AEC form (``parallel_to_aec`` of
+    :func:`parallel_env`)."""
+    return parallel_to_aec(parallel_env(scene, n_robots, n_targets, **kwargs))
+
+
+def make(env_id: str, **kwargs: Any) -> MultiTrackingEnv:
+    """The ``ParallelEnv`` of a registered id (:data:`MULTI_IDS`); ``kwargs`` override its
+    defaults (2 robots, 3 targets, the test split)."""
+    prefix, suffix = "HomotopicTracking-Multi-", "-v0"
+    name = env_id[len(prefix) : -len(suffix)] if env_id.startswith(prefix) else None
+    if not env_id.endswith(suffix) or name not in _MULTI_SCENES:
+        raise InvalidArgumentError(f"unknown multi env id {env_id!r}; known: {MULTI_IDS}")
+    return parallel_env(scene=_MULTI_SCENES[name], **kwargs)

@@ -1,0 +1,23 @@
+//! Several robots tracking several pedestrians at once, on the single env's pieces.
+//!
+//! * [`config`]: [`MultiConfig`] (counts, [`RewardSharing`]).
+//! * [`layout`]: the per-robot observation ([`MultiLayout`]).
+//! * [`env`]: [`MultiEnv`], the state machine, and [`MultiShared`].
+//! * [`batch`]: [`MultiBatch`], many multi envs stepped in parallel.
+//! * [`plan`]: the team reference policy (sequential allocation on the joint heatcube).
+//!
+//! Each target is a [`crate::env::track::Track`] (belief, realised gain, gain map), the
+//! actions and the workspace are the single env's, and the measurements come from
+//! [`crate::belief::simulate_measurement`] with one seed per (robot, target).
+
+pub mod batch;
+pub mod config;
+pub mod env;
+pub mod layout;
+pub mod plan;
+
+pub use batch::MultiBatch;
+pub use config::{MultiConfig, RewardSharing, MAX_ROBOTS};
+pub use env::{MultiEnv, MultiShared};
+pub use layout::MultiLayout;
+pub use plan::{detection_probability, plan_team};

@@ -1,0 +1,96 @@
+//! The team reference policy: one receding-horizon planner per robot on the joint heatcube,
+//! with sequential allocation (docs/DESIGN.md, "Several robots").
+//!
+//! With `H_j[t, x]` target j's heatcube ([`heatcube::for_belief`], times `t_now + 1 .. T - 1`)
+//! and robots planned in index order, robot k plans (the single planner, nodes above
+//! `threshold` of the cube's maximum) on the gain left by the robots before it:
+//!
+//! `R_k[t, x] = sum_j H_j[t, x] prod_{i < k} prod_{n in plan_i} (1 - P_j(x_n, t_n))`
+//!
+//! where `P_j(x, t) = sum_c w_c gamma_c(x, t)` is the predictive probability (eq. 10 summed
+//! over target j's mixture) that a measurement at `(x, t)` detects target j: a target that an
+//! earlier robot's plan is likely to detect is worth correspondingly less to the later robots.
+//! Uncoordinated planning (the independent baseline) gives every robot `R_k = sum_j H_j`.
+
+use nalgebra::Vector2;
+
+use super::MultiEnv;
+use crate::belief::Belief;
+use crate::env::{EnvError, PlanConfig};
+use crate::gain::{gamma, heatcube, MixtureView};
+use crate::planner::{nodes_from_values, Motion, Node, RobotState};
+use crate::rng::{step_rng, Stream};
+use crate::scene::Point;
+
+/// `P(x, t) = sum_c w_c gamma_c(x, t)`: the probability that a measurement at `x`, time `t`,
+/// detects the target of `belief`.
+pub fn detection_probability(belief: &Belief, x: Point, t: usize) -> f64 {
+    let sensor = belief.model().sensor();
+    let x = Vector2::new(x[0], x[1]);
+    (0..MixtureView::n_components(belief))
+        .map(|c| {
+            let w = MixtureView::weight(belief, c);
+            if w <= 0.0 {
+                return 0.0;
+            }
+            let (mu, s) = MixtureView::marginal(belief, c, t);
+            w * gamma(sensor, x, mu, &s)
+        })
+        .sum::<f64>()
+        .clamp(0.0, 1.0)
+}
+
+/// The next node of every robot (None: nothing reachable, or t = T - 1): sequential
+/// allocation when `coordinated`, every robot on the summed cube otherwise (module docs).
+pub fn plan_team(env: &MultiEnv<Belief>, cfg: &PlanConfig, coordinated: bool) -> Result<Vec<Option<Node>>, EnvError> {
+    let t = env.t();
+    let base = &env.shared().base;
+    let robots = env.robots()?;
+    let n_targets = env.n_targets();
+    if t + 1 >= base.t_len() {
+        return Ok(vec![None; robots.len()]);
+    }
+    let perr = |e: crate::planner::PlannerError| EnvError::Planner {
+        t,
+        reason: e.to_string(),
+    };
+    let motion = Motion::new(base.config.robot_speed, 1.0).map_err(perr)?;
+    let beliefs: Vec<&Belief> = (0..n_targets)
+        .map(|j| env.track(j).map(|tr| tr.belief()))
+        .collect::<Option<_>>()
+        .ok_or(EnvError::NotReset)?;
+    let cubes: Vec<_> = beliefs.iter().map(|b| heatcube::for_belief(b, cfg.gain, t)).collect();
+    let (t_first, n_times, points) = (cubes[0].t_first, cubes[0].n_times, &cubes[0].points);
+    let mut keep = vec![1.0; n_targets];
+    let mut values = vec![0.0; cubes[0].values.len()];
+    let mut out = Vec::with_capacity(robots.len());
+    for &pos in robots {
+        values.fill(0.0);
+        for (cube, &k) in cubes.iter().zip(&keep) {
+            for (v, &h) in values.iter_mut().zip(&cube.values) {
+                *v += k * h;
+            }
+        }
+        let nodes = nodes_from_values(&values, n_times, points, t_first, cfg.threshold).map_err(perr)?;
+        if nodes.is_empty() {
+            out.push(None);
+            continue;
+        }
+        let mut rng = step_rng(cfg.seed, t, Stream::Planner);
+        let plan = cfg
+            .planner
+            .plan(RobotState { pos, t }, &nodes, &motion, &mut rng)
+            .map_err(perr)?;
+        if coordinated {
+            if let Some(p) = &plan {
+                for n in &p.path {
+                    for (k, b) in keep.iter_mut().zip(&beliefs) {
+                        *k *= 1.0 - detection_probability(b, n.pos, n.t);
+                    }
+                }
+            }
+        }
+        out.push(plan.map(|p| p.first));
+    }
+    Ok(out)
+}

@@ -1,0 +1,178 @@
+//! One tracked target: its belief and the realised gain of a measurement of it.
+//!
+//! The single env holds one [`Track`], the multi-target env one per target; both pay the same
+//! reward for a measurement (docs/DESIGN.md section 10.2), computed here only:
+//!
+//! * homotopic: `KL(b_new || b_old) = sum_h b_new(h) ln(b_new(h) / max(b_old(h), 1e-12))`
+//!   of the class belief (the realised counterpart of eqs. 6-8);
+//! * metric: the growth of `I = sum_c w_c I_c`, where a detection at time t from x adds
+//!   `1/2 ln det(I + P_c,t / r)` to `I_c` (eq. 14, matrix determinant lemma);
+//! * hybrid and gated: the kind's coefficients ([`crate::gain::GainKind::coefficients`]).
+
+use super::{EnvError, EnvShared, Posterior};
+use crate::gain::homotopic::letter_kls;
+use crate::gain::kind::gain_slice_into;
+use crate::gain::metric::gaussian_mi;
+use crate::scene::Point;
+
+/// Floor of the old class probability inside the homotopic reward's logarithm.
+const KL_FLOOR: f64 = 1e-12;
+
+/// Heap bytes a belief may keep across a reset (the memory-per-env target of docs/BENCHMARKS.md). Its buffers
+/// (factors of `2k x 2k` per component after `k` detections) are reused below this size, so
+/// steady-state episodes allocate nothing, and given back above it, so one detection-heavy
+/// episode does not pin its memory for the rest of the run.
+pub const RETAINED_HEAP: usize = 1 << 20;
+
+/// A target's belief and the scratch of its reward and gain map.
+#[derive(Debug, Clone)]
+pub struct Track<B: Posterior> {
+    belief: B,
+    info: Vec<f64>,
+    kls: Vec<(i32, f64)>,
+    /// The homotopic belief and partial signature `kls` was computed from (it depends on
+    /// nothing else, and both change only when a detection changes `rho`).
+    kls_of: (Vec<f64>, Vec<i32>),
+    old_class: Vec<f64>,
+    class_belief: Vec<f64>,
+}
+
+impl<B: Posterior> Track<B> {
+    /// A track at the prior of `shared`.
+    pub fn new(shared: &EnvShared<B>) -> Self {
+        let k = shared.prior.n_components();
+        let h = shared.prior.classes().len();
+        Track {
+            belief: shared.prior.clone(),
+            info: vec![0.0; k],
+            kls: Vec::with_capacity(2 * shared.scene.n_obstacles()),
+            kls_of: (Vec::with_capacity(h), Vec::new()),
+            old_class: vec![0.0; h],
+            class_belief: vec![0.0; h],
+        }
+    }
+
+    /// Back to the prior (buffers kept up to [`RETAINED_HEAP`]).
+    pub fn reset(&mut self, prior: &B) {
+        if self.belief.heap_bytes() > RETAINED_HEAP {
+            self.belief = prior.clone();
+        } else {
+            self.belief.clone_from(prior);
+        }
+        self.info.fill(0.0);
+    }
+
+    /// The belief.
+    pub fn belief(&self) -> &B {
+        &self.belief
+    }
+
+    /// The class marginal as of the last [`Track::prepare_obs`].
+    pub fn class_belief(&self) -> &[f64] {
+        &self.class_belief
+    }
+
+    /// Condition on the measurement `z` taken at `t` from `robot` and return its realised
+    /// (uncosted) gain (see the module docs).
+    pub fn update(&mut self, shared: &EnvShared<B>, robot: Point, t: usize, z: Option<Point>) -> Result<f64, EnvError> {
+        let sensor = &shared.config.sensor;
+        let kind = shared.gain_kind();
+        let (metric, homotopic) = (kind.uses_metric(), kind.uses_letters());
+        let mut old_total = 0.0;
+        if metric {
+            self.belief.prepare(t, true);
+            old_total = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
+            if let Some(z) = z {
+                let r = sensor.noise_var(((robot[0] - z[0]).powi(2) + (robot[1] - z[1]).powi(2)).sqrt());
+                for (c, i) in self.info.iter_mut().enumerate() {
+                    let (_, p) = self.belief.marginal(c, t);
+                    *i += gaussian_mi(&p, r);
+                }
+            }
+        }
+        let mut open = true;
+        if homotopic {
+            self.old_class.copy_from_slice(self.belief.homotopic_belief());
+            self.refresh_kls(shared);
+            open = crate::gain::kind::class_open(&self.kls);
+        }
+        self.belief
+            .update(robot, t, z)
+            .map_err(|reason| EnvError::Belief { t, reason })?;
+        let growth = if metric {
+            let new_total: f64 = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
+            new_total - old_total
+        } else {
+            0.0
+        };
+        // The realised gain has the kind's coefficients: `alpha = KL`, `beta` the metric weight.
+        let (kl, beta) = kind.coefficients(1.0, open, || {
+            self.belief
+                .homotopic_belief()
+                .iter()
+                .zip(&self.old_class)
+                .filter(|(&p, _)| p > 0.0)
+                .map(|(&p, &q)| p * (p / q.max(KL_FLOOR)).ln())
+                .sum::<f64>()
+                .max(0.0)
+        });
+        Ok(if metric { kl + beta * growth } else { kl })
+    }
+
+    /// Bring the letter informations `kls` up to date with the belief (recomputed only when
+    /// the homotopic belief or `rho` changed).
+    fn refresh_kls(&mut self, shared: &EnvShared<B>) {
+        let (hom, rho) = (self.belief.homotopic_belief(), self.belief.rho().letters());
+        if self.kls_of.0 != hom || self.kls_of.1 != rho || self.kls_of.0.is_empty() {
+            letter_kls(
+                shared.prior.classes(),
+                hom,
+                self.belief.rho(),
+                shared.scene.n_obstacles(),
+                &mut self.kls,
+            );
+            self.kls_of.0.clear();
+            self.kls_of.0.extend_from_slice(hom);
+            self.kls_of.1.clear();
+            self.kls_of.1.extend_from_slice(rho);
+        }
+    }
+
+    /// Get ready to be observed at time `t`: the class marginal, and, when `gain` is given
+    /// (length of the grid), the unnormalised expected-gain map of sensing at `t + 1` on the
+    /// full grid written into it (all 0 at t = T - 1).
+    pub fn prepare_obs(&mut self, shared: &EnvShared<B>, t: usize, gain: Option<&mut [f64]>) {
+        self.belief.prepare(t, false);
+        if let Some(gain) = gain {
+            if t + 1 < shared.t_len() {
+                if shared.gain_kind().uses_letters() {
+                    self.refresh_kls(shared);
+                }
+                gain_slice_into(
+                    &self.belief,
+                    &shared.scene.rays,
+                    &shared.config.sensor,
+                    shared.gain_kind(),
+                    &self.kls,
+                    t + 1,
+                    &shared.cells,
+                    &shared.points,
+                    gain,
+                );
+            } else {
+                gain.fill(0.0);
+            }
+        }
+        self.belief.class_belief_into(&mut self.class_belief);
+    }
+
+    /// Heap bytes held by this track.
+    pub fn heap_bytes(&self) -> usize {
+        let f = std::mem::size_of::<f64>();
+        self.belief.heap_bytes()
+            + (self.old_class.capacity() + self.class_belief.capacity() + self.info.capacity()) * f
+            + self.kls.capacity() * std::mem::size_of::<(i32, f64)>()
+            + self.kls_of.0.capacity() * f
+            + self.kls_of.1.capacity() * std::mem::size_of::<i32>()
+    }
+}

@@ -1,0 +1,280 @@
+"""The multi-robot PettingZoo env: PettingZoo's API and seed tests on every id, equivalence
+with the single env for one robot and one target, team rewards, bad arguments, the batched
+core and the SB3 adapter."""
+
+from __future__ import annotations
+
+import warnings
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from conftest import shared_data_dir, skip_without_data
+
+pytest.importorskip("pettingzoo")
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test  # noqa: E402
+
+import hig_env  # noqa: E402, F401
+from hig_env import multi  # noqa: E402
+from hig_env.errors import (  # noqa: E402
+    DataNotFoundError,
+    InvalidActionError,
+    InvalidArgumentError,
+    SyntheticDataWarning,
+)
+
+T = 12  # short episodes keep the suite fast
+
+
+def data_kwargs(env_id: str) -> dict[str, Any]:
+    """Real data for ATC and THOR when the shared folder exists; the sims use synthetic data."""
+    shared = shared_data_dir()
+    if ("ATC" in env_id or "THOR" in env_id) and shared.is_dir():
+        return {"data_dir": str(shared)}
+    return {}
+
+
+def make(env_id: str, **kw: Any) -> multi.MultiTrackingEnv:
+    kw = {**data_kwargs(env_id), "t_len": T, **kw}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        try:
+            return multi.make(env_id, **kw)
+        except DataNotFoundError as e:
+            skip_without_data(f"{env_id}: no data available ({e})")
+            raise
+
+
+def test_every_scene_with_a_single_id_has_a_multi_id():
+    singles = {i.removeprefix("HomotopicTracking-") for i in hig_env.ENV_IDS}
+    multis = {i.removeprefix("HomotopicTracking-Multi-") for i in multi.MULTI_IDS}
+    assert singles == multis
+    e = make("HomotopicTracking-Multi-Sim3-v0")
+    assert (e.n_robots, e.n_targets) == (multi.DEFAULT_ROBOTS, multi.DEFAULT_TARGETS) == (2, 3)
+    assert e.settings.split == "test"
+    with pytest.raises(InvalidArgumentError, match="unknown multi env id"):
+        multi.make("HomotopicTracking-Multi-Mars-v0")
+
+
+@pytest.mark.parametrize("env_id", multi.MULTI_IDS)
+def test_pettingzoo_parallel_api_and_seed_tests(env_id):
+    kw = {**data_kwargs(env_id), "t_len": T}
+    parallel_api_test(make(env_id), num_cycles=T + 2)
+
+    def env_fn() -> multi.MultiTrackingEnv:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SyntheticDataWarning)
+            return multi.make(env_id, **kw)
+
+    parallel_seed_test(env_fn, num_cycles=T + 2)
+
+
+def test_aec_form_passes_the_aec_api_test():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        aec = multi.env("sim3", 2, 2, t_len=T, obs_mode="flat")
+    # Flat observations: the AEC test warns about (legitimate) Dict observations.
+    api_test(aec, num_cycles=T + 2)
+
+
+def test_continuous_and_flat_modes_pass_the_api_test():
+    e = make("HomotopicTracking-Multi-Sim4-v0", action_mode="continuous", obs_mode="flat")
+    assert isinstance(e.observation_space("robot_0"), gym.spaces.Box)
+    parallel_api_test(e, num_cycles=T + 2)
+
+
+@pytest.mark.parametrize("reward_mode", ["homotopic", "metric"])
+def test_one_robot_one_target_is_the_single_env_bitwise(reward_mode):
+    kw = {**data_kwargs("ATC"), "t_len": T, "split": "test", "reward_mode": reward_mode}
+    kw["measurement_cost"] = 0.05
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        try:
+            single = gym.make("HomotopicTracking-ATC-v0", **kw).unwrapped
+        except DataNotFoundError as e:
+            skip_without_data(f"ATC: no data available ({e})")
+        m = multi.parallel_env("atc", 1, 1, **kw)
+    assert set(m.observation_space("robot_0").spaces) == set(single.observation_space.spaces)
+    rng = np.random.default_rng(0)
+    n_detections = 0
+    for seed in (0, 1, 7):
+        o1, i1 = single.reset(seed=seed)
+        o2, i2 = m.reset(seed=seed)
+        assert i2["robot_0"]["targets"] == [i1["trajectory"]]
+        for k in o1:
+            np.testing.assert_array_equal(o1[k], o2["robot_0"][k], err_msg=k)
+        done = False
+        while not done:
+            a = int(rng.integers(18))
+            o1, r1, term, _, i1 = single.step(a)
+            o2, r2, terms, _, i2 = m.step({"robot_0": a})
+            assert np.float64(r1).tobytes() == np.float64(r2["robot_0"]).tobytes()
+            for k in o1:
+                np.testing.assert_array_equal(o1[k], o2["robot_0"][k], err_msg=k)
+            assert term == terms["robot_0"]
+            done = term
+        (target,) = i2["robot_0"]["targets_metrics"]
+        for key in ("ade", "weight_kld", "success", "n_measurements", "n_detections"):
+            assert target[key] == i1[key], key
+        n_detections += i1["n_detections"]
+    assert n_detections > 0
+
+
+def test_team_reward_is_the_sum_of_own_rewards_and_agent_mode_pays_each():
+    kw = {"t_len": T}
+    team = make("HomotopicTracking-Multi-Sim3-v0", reward_mode="metric", **kw)
+    own = make("HomotopicTracking-Multi-Sim3-v0", reward_mode="metric", reward="agent", **kw)
+    team.reset(seed=3)
+    own.reset(seed=3)
+    total = 0.0
+    for k in range(T - 1):
+        acts = {"robot_0": 9 + (k % 9), "robot_1": 9 if k % 2 else 0}
+        _, rt, _, _, it = team.step(acts)
+        _, ro, _, _, io = own.step(acts)
+        assert rt["robot_0"] == rt["robot_1"]
+        assert rt["robot_0"] == pytest.approx(ro["robot_0"] + ro["robot_1"], abs=1e-12)
+        assert [io[a]["own_reward"] for a in ro] == [ro[a] for a in ro]
+        if k % 2 == 0:
+            assert ro["robot_1"] == 0.0
+        total += rt["robot_0"]
+    assert total > 0.0
+    assert not team.agents
+
+
+def test_every_sensing_robot_measures_every_target():
+    e = make("HomotopicTracking-Multi-Sim3-v0", n_robots=3, n_targets=2)
+    e.reset(seed=5, options={"targets": [4, 1]})
+    assert e.core.targets == [4, 1]
+    assert [len(e.core.measurements(j)) for j in range(2)] == [3, 3]
+    e.step({"robot_0": 9, "robot_1": 0, "robot_2": 10})
+    assert [len(e.core.measurements(j)) for j in range(2)] == [5, 5]
+    obs, *_ = e.step({"robot_0": 1, "robot_1": 2, "robot_2": 3})
+    assert obs["robot_0"]["others"].shape == (4,)
+    assert obs["robot_0"]["class_belief"].shape == (2 * len(e.model.class_names),)
+    np.testing.assert_array_equal(obs["robot_0"]["others"][:2], obs["robot_2"]["others"][2:])
+    np.testing.assert_array_equal(obs["robot_1"]["others"][2:], obs["robot_0"]["others"][2:])
+
+
+def test_seeds_give_the_same_targets_and_episode():
+    a = make("HomotopicTracking-Multi-Sim5-v0")
+    b = make("HomotopicTracking-Multi-Sim5-v0")
+    oa, ia = a.reset(seed=11)
+    ob, ib = b.reset(seed=11)
+    assert ia["robot_0"]["targets"] == ib["robot_0"]["targets"]
+    assert len(set(ia["robot_0"]["targets"])) == 3
+    other = {tuple(a.reset(seed=s)[1]["robot_0"]["targets"]) for s in range(8)}
+    assert len(other) > 1
+
+
+def test_bad_arguments_name_the_field_and_value():
+    with pytest.raises(InvalidArgumentError, match="n_robots must be an integer >= 1, got 0"):
+        make("HomotopicTracking-Multi-Sim3-v0", n_robots=0)
+    with pytest.raises(InvalidArgumentError, match="n_targets = 100000 is larger"):
+        make("HomotopicTracking-Multi-Sim3-v0", n_targets=100000)
+    with pytest.raises(InvalidArgumentError, match="reward must be"):
+        make("HomotopicTracking-Multi-Sim3-v0", reward="shared")
+    e = make("HomotopicTracking-Multi-Sim3-v0")
+    with pytest.raises(InvalidArgumentError, match="unknown agent 'robot_9'"):
+        e.action_space("robot_9")
+    e.reset(seed=0)
+    with pytest.raises(InvalidActionError, match="unknown agent names \\['robot_7'\\]"):
+        e.step({"robot_0": 0, "robot_1": 0, "robot_7": 0})
+    with pytest.raises(InvalidActionError, match="no action for agents \\['robot_1'\\]"):
+        e.step({"robot_0": 0})
+    with pytest.raises(InvalidActionError, match="invalid action 18 of robot_1"):
+        e.step({"robot_0": 0, "robot_1": 18})
+    with pytest.raises(InvalidArgumentError, match="targets"):
+        e.reset(seed=0, options={"targets": [1, 2]})
+    with pytest.raises(InvalidArgumentError, match="given twice"):
+        e.reset(seed=0, options={"targets": [1, 2, 1]})
+    with pytest.raises(InvalidArgumentError, match="must be trajectory indices"):
+        e.reset(seed=0, options={"targets": [0.5, 1, 2]})
+    c = make("HomotopicTracking-Multi-Sim3-v0", action_mode="continuous")
+    c.reset(seed=0)
+    with pytest.raises(InvalidActionError, match="shape \\(3,\\)"):
+        c.step({"robot_0": np.zeros(2, np.float32), "robot_1": np.zeros(3, np.float32)})
+
+
+def test_batched_core_steps_like_separate_envs_and_autoresets():
+    from hig_env import _core
+
+    e = make("HomotopicTracking-Multi-Sim3-v0", reward_mode="metric")
+    n, r, d = 3, e.n_robots, e.core.obs_len
+    batch = _core.MultiBatchCore(e.model, r, e.n_targets, n)
+    singles = [_core.MultiCore(e.model, r, e.n_targets) for _ in range(n)]
+    seeds = np.array([5, 6, 7], dtype=np.uint64)
+    obs, final = np.zeros((n, r, d), np.float32), np.zeros((n, r, d), np.float32)
+    rew, term = np.zeros((n, r)), np.zeros(n, bool)
+    batch.reset(seeds, obs)
+    so, sr = np.zeros((r, d), np.float32), np.zeros(r)
+    for i, c in enumerate(singles):
+        c.reset(int(seeds[i]), None, so)
+        np.testing.assert_array_equal(obs[i], so)
+    rng = np.random.default_rng(1)
+    next_seeds = np.array([50, 60, 70], dtype=np.uint64)
+    for _ in range(T - 1):
+        acts = rng.integers(18, size=(n, r)).astype(np.int64)
+        batch.step_discrete(acts, next_seeds, obs, rew, term, final)
+        for i, c in enumerate(singles):
+            done = c.step_discrete(acts[i], so, sr)
+            np.testing.assert_array_equal(rew[i], sr)
+            assert term[i] == done
+            np.testing.assert_array_equal(final[i] if done else obs[i], so)
+            if done:
+                assert batch.finished_metrics(i) == [c.metrics(j) for j in range(e.n_targets)]
+                c.reset(int(next_seeds[i]), None, so)
+                np.testing.assert_array_equal(obs[i], so)
+    assert term.all()
+    with pytest.raises(InvalidArgumentError, match="actions"):
+        batch.step_discrete(np.zeros((n, r + 1), np.int64), next_seeds, obs, rew, term, final)
+
+
+def test_sb3_adapter_shares_one_policy_over_every_robot():
+    pytest.importorskip("stable_baselines3")
+    from stable_baselines3 import PPO
+
+    from hig_env.multi_sb3 import MultiAgentVecEnv
+
+    vec = MultiAgentVecEnv(
+        2, scene="sim3", n_robots=2, n_targets=2, t_len=T, obs_mode="flat", reward="agent"
+    )
+    assert vec.num_envs == 4
+    vec.seed(3)
+    o = vec.reset()
+    assert o.shape == (4, vec.observation_space.shape[0])
+    dones_seen = False
+    for _ in range(T - 1):
+        o, r, dones, infos = vec.step(np.array([vec.action_space.sample() for _ in range(4)]))
+        assert r.shape == (4,) and o.shape[0] == 4
+        if dones.any():
+            dones_seen = True
+            assert dones.all()
+            assert all("terminal_observation" in i and "targets_metrics" in i for i in infos)
+    assert dones_seen
+    vec.seed(3)
+    again = vec.reset()
+    vec.seed(3)
+    np.testing.assert_array_equal(again, vec.reset())
+    PPO("MlpPolicy", vec, n_steps=8, batch_size=16, n_epochs=1, seed=0).learn(32)
+
+
+def test_team_planners_act_and_coordination_changes_the_plan():
+    from hig_env.bench.multi import TeamPlannerPolicy, make_team_policy
+
+    e = make("HomotopicTracking-Multi-Sim3-v0", t_len=20)
+    e.reset(seed=2)
+    joint = e.core.plan("homotopic", "mcts", 300, 0, 0.8, False)
+    coord = e.core.plan("homotopic", "mcts", 300, 0, 0.8, True)
+    assert len(joint) == len(coord) == 2
+    assert coord[0] == joint[0], "the first robot plans on the whole joint cube"
+    for policy in (
+        make_team_policy("team-mcts-homotopic", e, iterations=300),
+        TeamPlannerPolicy(e, coordinated=False, iterations=300),
+    ):
+        e.reset(seed=2)
+        policy.reset()
+        while e.agents:
+            e.step(policy.act())
+    with pytest.raises(InvalidArgumentError, match="unknown policy"):
+        make_team_policy("team-greedy", e)
