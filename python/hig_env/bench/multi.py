@@ -243,9 +243,11 @@ def run_multi_bench(
     iterations: int = 5000,
     env_kwargs: dict[str, Any] | None = None,
     progress: bool = True,
+    split: str = "test",
 ) -> MultiBenchResult:
     """Run every policy on the same ``episodes`` episodes (reset seeds ``seed + i``, targets
-    chosen by the seed) of the multi env of ``scene`` (test split)."""
+    chosen by the seed) of the multi env of ``scene`` (the ``split`` split: the benchmark's is
+    the test split; design choices are validated on the training split)."""
     from .. import multi
 
     unknown = [p for p in policies if p not in MULTI_POLICIES]
@@ -255,7 +257,7 @@ def run_multi_bench(
         )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
-        env = multi.parallel_env(scene, n_robots, n_targets, split="test", **(env_kwargs or {}))
+        env = multi.parallel_env(scene, n_robots, n_targets, split=split, **(env_kwargs or {}))
     result = MultiBenchResult(
         env_id=f"{scene}:multi-{n_robots}x{n_targets}",
         n_robots=n_robots,

@@ -22,6 +22,10 @@ use crate::planner::{nodes_from_values, Motion, Node, RobotState};
 use crate::rng::{step_rng, Stream};
 use crate::scene::Point;
 
+/// Share of the joint cube's maximum below which a later robot's residual cube has no nodes
+/// (module docs; chosen on the ATC training split, docs/RESULTS.md "Several robots").
+pub const LATER_ROBOT_FLOOR: f64 = 0.25;
+
 /// `P(x, t) = sum_c w_c gamma_c(x, t)`: the probability that a measurement at `x`, time `t`,
 /// detects the target of `belief`.
 pub fn detection_probability(belief: &Belief, x: Point, t: usize) -> f64 {
@@ -64,6 +68,7 @@ pub fn plan_team(env: &MultiEnv<Belief>, cfg: &PlanConfig, coordinated: bool) ->
     let mut keep = vec![1.0; n_targets];
     let mut values = vec![0.0; cubes[0].values.len()];
     let mut out = Vec::with_capacity(robots.len());
+    let mut joint_max = None;
     for &pos in robots {
         values.fill(0.0);
         for (cube, &k) in cubes.iter().zip(&keep) {
@@ -71,7 +76,17 @@ pub fn plan_team(env: &MultiEnv<Belief>, cfg: &PlanConfig, coordinated: bool) ->
                 *v += k * h;
             }
         }
-        let nodes = nodes_from_values(&values, n_times, points, t_first, cfg.threshold).map_err(perr)?;
+        let max = values.iter().copied().fold(0.0, f64::max);
+        let joint = *joint_max.get_or_insert(max);
+        // Nodes are the cells worth `threshold` of max(R_k max, FLOOR x the joint maximum): a
+        // later robot only senses where enough of the team's best gain is left.
+        let cut = max.max(LATER_ROBOT_FLOOR * joint);
+        let threshold = if max > 0.0 { cfg.threshold * cut / max } else { 1.0 };
+        if threshold > 1.0 {
+            out.push(None);
+            continue;
+        }
+        let nodes = nodes_from_values(&values, n_times, points, t_first, threshold).map_err(perr)?;
         if nodes.is_empty() {
             out.push(None);
             continue;
