@@ -423,6 +423,7 @@ class MultiCore:
         seed: int = 0,
         threshold: float = 0.8,
         coordinated: bool = True,
+        floor: float = 0.1,
     ) -> list[tuple[float, float, int, float] | None]: ...
 
 class MultiBatchCore:

@@ -249,8 +249,9 @@ impl PyMultiCore {
 
     /// The team plan from the current beliefs and robots: each robot's next node
     /// `(x, y, t, value)` or None. `coordinated`: sequential allocation on the joint heatcube;
-    /// otherwise every robot plans on the summed heatcube alone (docs/DESIGN.md).
-    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = 5000, seed = 0, threshold = 0.8, coordinated = true))]
+    /// otherwise every robot plans on the summed heatcube alone (docs/DESIGN.md). `floor`: the
+    /// share of the joint maximum a later robot's nodes need (`f`, default 0.1).
+    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = 5000, seed = 0, threshold = 0.8, coordinated = true, floor = crate::env::multi::plan::LATER_ROBOT_FLOOR))]
     #[allow(clippy::too_many_arguments)]
     fn plan(
         &self,
@@ -261,10 +262,14 @@ impl PyMultiCore {
         seed: u64,
         threshold: f64,
         coordinated: bool,
+        floor: f64,
     ) -> PyResult<Vec<Option<PyNode>>> {
         let cfg = guard(|| PlanConfig::new(gain, planner, iterations, threshold, seed).map_err(to_py_err))?;
         let env = &self.env;
-        let nodes = guard(|| py.detach(|| plan_team(env, &cfg, coordinated)).map_err(to_py_err))?;
+        let nodes = guard(|| {
+            py.detach(|| plan_team(env, &cfg, coordinated, floor))
+                .map_err(to_py_err)
+        })?;
         Ok(nodes
             .into_iter()
             .map(|n| n.map(|n| (n.pos[0], n.pos[1], n.t, n.value)))

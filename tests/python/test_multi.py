@@ -278,3 +278,5 @@ def test_team_planners_act_and_coordination_changes_the_plan():
             e.step(policy.act())
     with pytest.raises(InvalidArgumentError, match="unknown policy"):
         make_team_policy("team-greedy", e)
+    with pytest.raises(InvalidArgumentError, match="floor = 2"):
+        e.core.plan("homotopic", "mcts", 300, 0, 0.8, True, 2.0)

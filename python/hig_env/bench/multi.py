@@ -57,7 +57,8 @@ DEFAULT_MULTI_POLICIES = ("team-mcts-homotopic", "independent-mcts-homotopic", "
 
 class TeamPlannerPolicy:
     """One receding-horizon planner per robot (``coordinated``: sequential allocation on the
-    joint heatcube; otherwise each on the summed heatcube alone), acting through the env."""
+    joint heatcube, later robots' nodes above ``floor`` of the joint maximum; otherwise each on
+    the summed heatcube alone), acting through the env."""
 
     def __init__(
         self,
@@ -67,8 +68,10 @@ class TeamPlannerPolicy:
         iterations: int = 5000,
         threshold: float = 0.8,
         seed: int = 0,
+        floor: float = 0.1,
     ) -> None:
         self.env, self.core = env, env.core
+        self.floor = float(floor)
         self.coordinated, self.gain = bool(coordinated), gain
         self.iterations, self.threshold, self.seed = int(iterations), float(threshold), int(seed)
         self.discrete = env.model.action_mode == "discrete"
@@ -103,6 +106,7 @@ class TeamPlannerPolicy:
                 self.seed,
                 self.threshold,
                 self.coordinated,
+                self.floor,
             )
             self._replan = False
         actions = {}
@@ -134,13 +138,21 @@ class TeamRandomPolicy:
         return {a: self.env.action_space(a).sample() for a in self.env.possible_agents}
 
 
-def make_team_policy(name: str, env: Any, *, iterations: int = 5000, seed: int = 0) -> Any:
-    """A team policy by name (:data:`MULTI_POLICIES`)."""
+def make_team_policy(
+    name: str, env: Any, *, iterations: int = 5000, seed: int = 0, floor: float = 0.1
+) -> Any:
+    """A team policy by name (:data:`MULTI_POLICIES`); ``floor`` is the coordinated planner's
+    allocation floor ``f``."""
     for prefix, coordinated in (("team-mcts-", True), ("independent-mcts-", False)):
         if name in MULTI_POLICIES and name.startswith(prefix):
             gain = name.removeprefix(prefix)
             return TeamPlannerPolicy(
-                env, coordinated=coordinated, gain=gain, iterations=iterations, seed=seed
+                env,
+                coordinated=coordinated,
+                gain=gain,
+                iterations=iterations,
+                seed=seed,
+                floor=floor,
             )
     if name == "random":
         return TeamRandomPolicy(env, seed=seed)
@@ -244,6 +256,7 @@ def run_multi_bench(
     env_kwargs: dict[str, Any] | None = None,
     progress: bool = True,
     split: str = "test",
+    floor: float = 0.1,
 ) -> MultiBenchResult:
     """Run every policy on the same ``episodes`` episodes (reset seeds ``seed + i``, targets
     chosen by the seed) of the multi env of ``scene`` (the ``split`` split: the benchmark's is
@@ -278,7 +291,9 @@ def run_multi_bench(
             t0 = time.perf_counter()
             env.reset(seed=seed + ep)
             if policy is None:
-                policy = make_team_policy(name, env, iterations=iterations, seed=seed)
+                policy = make_team_policy(
+                    name, env, iterations=iterations, seed=seed, floor=floor
+                )
             policy.reset()
             team_return, sensing, infos = 0.0, 0, {}
             while env.agents:

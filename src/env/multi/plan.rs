@@ -10,6 +10,8 @@
 //! where `P_j(x, t) = sum_c w_c gamma_c(x, t)` is the predictive probability (eq. 10 summed
 //! over target j's mixture) that a measurement at `(x, t)` detects target j: a target that an
 //! earlier robot's plan is likely to detect is worth correspondingly less to the later robots.
+//! Robot k's nodes are the cells above `threshold * max(max R_k, f * max R_0)`: a later robot
+//! senses only where at least the share `f` of the team's best gain is left.
 //! Uncoordinated planning (the independent baseline) gives every robot `R_k = sum_j H_j`.
 
 use nalgebra::Vector2;
@@ -22,9 +24,9 @@ use crate::planner::{nodes_from_values, Motion, Node, RobotState};
 use crate::rng::{step_rng, Stream};
 use crate::scene::Point;
 
-/// Share of the joint cube's maximum below which a later robot's residual cube has no nodes
-/// (module docs; chosen on the ATC training split, docs/RESULTS.md "Several robots").
-pub const LATER_ROBOT_FLOOR: f64 = 0.25;
+/// Default share `f` of the joint cube's maximum below which a later robot's residual cube has
+/// no nodes (module docs; chosen on the ATC training split, docs/RESULTS.md "Several robots").
+pub const LATER_ROBOT_FLOOR: f64 = 0.1;
 
 /// `P(x, t) = sum_c w_c gamma_c(x, t)`: the probability that a measurement at `x`, time `t`,
 /// detects the target of `belief`.
@@ -45,8 +47,21 @@ pub fn detection_probability(belief: &Belief, x: Point, t: usize) -> f64 {
 }
 
 /// The next node of every robot (None: nothing reachable, or t = T - 1): sequential
-/// allocation when `coordinated`, every robot on the summed cube otherwise (module docs).
-pub fn plan_team(env: &MultiEnv<Belief>, cfg: &PlanConfig, coordinated: bool) -> Result<Vec<Option<Node>>, EnvError> {
+/// allocation with the floor `floor` (`f` in `[0, 1]`, see the module docs) when
+/// `coordinated`, every robot on the summed cube otherwise.
+pub fn plan_team(
+    env: &MultiEnv<Belief>,
+    cfg: &PlanConfig,
+    coordinated: bool,
+    floor: f64,
+) -> Result<Vec<Option<Node>>, EnvError> {
+    if !(0.0..=1.0).contains(&floor) {
+        return Err(EnvError::InvalidConfig {
+            field: "floor",
+            value: floor.to_string(),
+            reason: "must be in [0, 1]".into(),
+        });
+    }
     let t = env.t();
     let base = &env.shared().base;
     let robots = env.robots()?;
@@ -80,7 +95,7 @@ pub fn plan_team(env: &MultiEnv<Belief>, cfg: &PlanConfig, coordinated: bool) ->
         let joint = *joint_max.get_or_insert(max);
         // Nodes are the cells worth `threshold` of max(R_k max, FLOOR x the joint maximum): a
         // later robot only senses where enough of the team's best gain is left.
-        let cut = max.max(LATER_ROBOT_FLOOR * joint);
+        let cut = max.max(floor * joint);
         let threshold = if max > 0.0 { cfg.threshold * cut / max } else { 1.0 };
         if threshold > 1.0 {
             out.push(None);
