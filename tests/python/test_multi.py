@@ -280,3 +280,25 @@ def test_team_planners_act_and_coordination_changes_the_plan():
         make_team_policy("team-greedy", e)
     with pytest.raises(InvalidArgumentError, match="floor = 2"):
         e.core.plan("homotopic", "mcts", 300, 0, 0.8, True, 2.0)
+
+
+def test_bench_multi_command_writes_its_records(tmp_path, capsys):
+    import json
+
+    from hig_env.__main__ import main
+
+    out = tmp_path / "bench"
+    argv = ["bench", "--multi", "2", "2", "--env", "HomotopicTracking-Sim3-v0", "--episodes", "2"]
+    argv += ["--iterations", "200", "--no-progress", "--out", str(out)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        assert main(argv) == 0
+    text = capsys.readouterr().out
+    for name in ("team-mcts-homotopic", "independent-mcts-homotopic", "random"):
+        assert name in text
+    meta = json.loads((out / "summary.json").read_text())
+    assert (meta["n_robots"], meta["n_targets"]) == (2, 2)
+    rows = (out / "episodes.csv").read_text().splitlines()
+    assert len(rows) == 1 + 3 * 2 * 2  # header, policies x episodes x targets
+    with pytest.raises(SystemExit):
+        main(["bench", "--multi", "2", "2", "--policies", "greedy", "--no-progress"])
