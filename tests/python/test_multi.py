@@ -226,6 +226,10 @@ def test_batched_core_steps_like_separate_envs_and_autoresets():
                 c.reset(int(next_seeds[i]), None, so)
                 np.testing.assert_array_equal(obs[i], so)
     assert term.all()
+    with pytest.raises(InvalidArgumentError, match="num_envs"):
+        _core.MultiBatchCore(e.model, r, e.n_targets, 10**15)
+    with pytest.raises(InvalidArgumentError, match="num_envs = 0"):
+        _core.MultiBatchCore(e.model, r, e.n_targets, 0)
     with pytest.raises(InvalidArgumentError, match="actions"):
         batch.step_discrete(np.zeros((n, r + 1), np.int64), next_seeds, obs, rew, term, final)
 

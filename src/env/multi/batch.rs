@@ -45,11 +45,30 @@ impl<B: Posterior> MultiBatch<B> {
                 reason: "must be >= 1".into(),
             });
         }
+        Self::check_memory(&shared, n)?;
         let envs = (0..n).map(|_| MultiEnv::new(Arc::clone(&shared))).collect();
         Ok(MultiBatch {
             shared,
             envs,
             finished: vec![Vec::new(); n],
+        })
+    }
+
+    /// The memory `n` envs take, from the footprint of one env after a reset (its heap and its
+    /// rows of the buffers); an [`EnvError::InvalidConfig`] naming `num_envs` when it exceeds
+    /// the available memory ([`crate::memory::check`]).
+    pub fn check_memory(shared: &Arc<MultiShared<B>>, n: usize) -> Result<(), EnvError> {
+        let mut probe = MultiEnv::new(Arc::clone(shared));
+        let r = shared.config.n_robots;
+        let mut rows = vec![0.0f32; r * shared.obs_len()];
+        probe.reset(0, None, &mut rows)?;
+        // Obs and final obs, in the core and in the caller, and the rewards.
+        let buffers = 4 * rows.len() * std::mem::size_of::<f32>() + 2 * r * 8 + 2;
+        let per_env = probe.heap_bytes() + std::mem::size_of::<MultiEnv<B>>() + buffers;
+        crate::memory::check(n as u128, per_env as u128, 0, "env").map_err(|reason| EnvError::InvalidConfig {
+            field: "num_envs",
+            value: n.to_string(),
+            reason,
         })
     }
 
