@@ -17,7 +17,12 @@
 //!   the information of the detections about the trajectory under component c (eq. 14 summed
 //!   over the measurement set). By the matrix determinant lemma a detection at time t from x
 //!   adds `1/2 ln det(I + P_c,t / r)` to `I_c`, with `P_c,t` the component's posterior
-//!   covariance of `y_t` before the detection and `r = sigma0^2 + alpha |x - z|`.
+//!   covariance of `y_t` before the detection and `r = sigma0^2 + alpha |x - z|`;
+//! * trajectory: the homotopic reward plus `mu` times the growth of `D = sum_c w_c D_c`,
+//!   `D_c` the reduction of the trajectory's mean squared error `1/T tr P_c` that the
+//!   detections brought under component c: a detection at time t adds
+//!   `1/T tr((P_c,t + r I)^-1 M_c,t)` ([`crate::gain::metric::mse_reduction`]). The gain's
+//!   cost per measurement is the planner's; in the env `measurement_cost` plays its part.
 
 use std::sync::{Arc, OnceLock};
 
@@ -510,6 +515,7 @@ mod tests {
     use super::*;
     use crate::gain::heatcube;
     use crate::gain::homotopic::letter_kls;
+    use crate::gain::metric::mse_reduction;
     use crate::gain::MixtureView;
 
     fn in_bounds(layout: &ObsLayout, o: &[f32]) {
@@ -708,6 +714,71 @@ mod tests {
                 new - old - 0.25
             );
         }
+    }
+
+    #[test]
+    fn trajectory_reward_is_homotopic_plus_weighted_mse_growth() {
+        let mu = 2.5;
+        let traj = RewardMode::Trajectory(crate::gain::TrajectoryGain {
+            weight: crate::gain::MetricWeight::new(mu).unwrap(),
+            cost: crate::gain::MetricWeight::new(0.3).unwrap(),
+        });
+        let cfg = |mode| EnvConfig {
+            reward_mode: mode,
+            ..EnvConfig::default()
+        };
+        let homotopic: Vec<f64> = {
+            let mut env = TrackingEnv::new(shared(cfg(RewardMode::Homotopic), 20, 1));
+            let mut o = vec![0.0; env.obs_len()];
+            env.reset(5, Some(1), &mut o).unwrap();
+            (0..19)
+                .map(|step| {
+                    env.step(if step % 2 == 0 { 9 + 1 } else { 1 }, &[], &mut o)
+                        .unwrap()
+                        .reward
+                })
+                .collect()
+        };
+        let sh = shared(cfg(traj), 20, 1);
+        let mut env = TrackingEnv::new(sh.clone());
+        let mut o = vec![0.0; env.obs_len()];
+        env.reset(5, Some(1), &mut o).unwrap();
+        let k = sh.prior.n_components();
+        let t_len = sh.t_len() as f64;
+        // Oracle: D_c accumulated from the marginals and mse blocks before each detection.
+        let mut d = vec![0.0; k];
+        let add = |d: &mut Vec<f64>, before: &StubBelief, m: Measurement| {
+            if let Some(z) = m.z {
+                let rv = sh
+                    .config
+                    .sensor
+                    .noise_var(((m.robot[0] - z[0]).powi(2) + (m.robot[1] - z[1]).powi(2)).sqrt());
+                for (c, dc) in d.iter_mut().enumerate() {
+                    let (_, p) = before.marginal(c, m.t);
+                    *dc += mse_reduction(&p, &before.mse_block(c, m.t), rv) / t_len;
+                }
+            }
+        };
+        add(&mut d, &sh.prior, env.measurements()[0]);
+        let mut grew = 0;
+        for (step, h) in homotopic.iter().enumerate() {
+            let sense = step % 2 == 0;
+            let before = env.belief().clone();
+            let old: f64 = before.weights().iter().zip(&d).map(|(w, i)| w * i).sum();
+            let r = env.step(if sense { 9 + 1 } else { 1 }, &[], &mut o).unwrap();
+            if sense {
+                add(&mut d, &before, *env.measurements().last().unwrap());
+            }
+            let new: f64 = env.belief().weights().iter().zip(&d).map(|(w, i)| w * i).sum();
+            let want = h + mu * (new - old);
+            assert!(
+                (r.reward - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                "{} vs {want}",
+                r.reward
+            );
+            grew += usize::from(new - old > 1e-9);
+        }
+        assert!(grew > 0);
     }
 
     #[test]

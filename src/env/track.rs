@@ -7,12 +7,17 @@
 //!   of the class belief (the realised counterpart of eqs. 6-8);
 //! * metric: the growth of `I = sum_c w_c I_c`, where a detection at time t from x adds
 //!   `1/2 ln det(I + P_c,t / r)` to `I_c` (eq. 14, matrix determinant lemma);
+//! * trajectory: the homotopic reward plus `mu` times the growth of `D = sum_c w_c D_c`,
+//!   `D_c` the reduction of the trajectory's mean squared error `1/T tr P_c` that the
+//!   detections brought under component c: a detection at time t adds
+//!   `1/T tr((P_c,t + r I)^-1 M_c,t)` ([`crate::gain::metric::mse_reduction`]). The gain's
+//!   cost per measurement is the planner's; in the env `measurement_cost` plays its part;
 //! * hybrid and gated: the kind's coefficients ([`crate::gain::GainKind::coefficients`]).
 
 use super::{EnvError, EnvShared, Posterior};
 use crate::gain::homotopic::letter_kls;
 use crate::gain::kind::gain_slice_into;
-use crate::gain::metric::gaussian_mi;
+use crate::gain::metric::{gaussian_mi, mse_reduction};
 use crate::scene::Point;
 
 /// Floor of the old class probability inside the homotopic reward's logarithm.
@@ -29,6 +34,7 @@ pub const RETAINED_HEAP: usize = 1 << 20;
 pub struct Track<B: Posterior> {
     belief: B,
     info: Vec<f64>,
+    mse_info: Vec<f64>,
     kls: Vec<(i32, f64)>,
     /// The homotopic belief and partial signature `kls` was computed from (it depends on
     /// nothing else, and both change only when a detection changes `rho`).
@@ -45,6 +51,7 @@ impl<B: Posterior> Track<B> {
         Track {
             belief: shared.prior.clone(),
             info: vec![0.0; k],
+            mse_info: vec![0.0; k],
             kls: Vec::with_capacity(2 * shared.scene.n_obstacles()),
             kls_of: (Vec::with_capacity(h), Vec::new()),
             old_class: vec![0.0; h],
@@ -60,6 +67,7 @@ impl<B: Posterior> Track<B> {
             self.belief.clone_from(prior);
         }
         self.info.fill(0.0);
+        self.mse_info.fill(0.0);
     }
 
     /// The belief.
@@ -77,16 +85,30 @@ impl<B: Posterior> Track<B> {
     pub fn update(&mut self, shared: &EnvShared<B>, robot: Point, t: usize, z: Option<Point>) -> Result<f64, EnvError> {
         let sensor = &shared.config.sensor;
         let kind = shared.gain_kind();
-        let (metric, homotopic) = (kind.uses_metric(), kind.uses_letters());
+        let (metric, homotopic, mse) = (kind.uses_metric(), kind.uses_letters(), kind.uses_mse());
         let mut old_total = 0.0;
-        if metric {
+        let mut old_mse = 0.0;
+        if metric || mse {
             self.belief.prepare(t, true);
             old_total = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
+            old_mse = self
+                .belief
+                .weights()
+                .iter()
+                .zip(&self.mse_info)
+                .map(|(w, i)| w * i)
+                .sum();
             if let Some(z) = z {
                 let r = sensor.noise_var(((robot[0] - z[0]).powi(2) + (robot[1] - z[1]).powi(2)).sqrt());
-                for (c, i) in self.info.iter_mut().enumerate() {
+                let t_len = shared.t_len() as f64;
+                for c in 0..self.info.len() {
                     let (_, p) = self.belief.marginal(c, t);
-                    *i += gaussian_mi(&p, r);
+                    if metric {
+                        self.info[c] += gaussian_mi(&p, r);
+                    }
+                    if mse {
+                        self.mse_info[c] += mse_reduction(&p, &self.belief.mse_block(c, t), r) / t_len;
+                    }
                 }
             }
         }
@@ -105,8 +127,21 @@ impl<B: Posterior> Track<B> {
         } else {
             0.0
         };
-        // The realised gain has the kind's coefficients: `alpha = KL`, `beta` the metric weight.
-        let (kl, beta) = kind.coefficients(1.0, open, || {
+        let mse_growth = if mse {
+            let new_total: f64 = self
+                .belief
+                .weights()
+                .iter()
+                .zip(&self.mse_info)
+                .map(|(w, i)| w * i)
+                .sum();
+            new_total - old_mse
+        } else {
+            0.0
+        };
+        // The realised gain has the kind's coefficients: `alpha = KL`, `beta` the metric weight,
+        // `delta` the trajectory weight.
+        let coef = kind.coefficients(1.0, open, || {
             self.belief
                 .homotopic_belief()
                 .iter()
@@ -116,7 +151,14 @@ impl<B: Posterior> Track<B> {
                 .sum::<f64>()
                 .max(0.0)
         });
-        Ok(if metric { kl + beta * growth } else { kl })
+        let mut reward = coef.alpha;
+        if metric {
+            reward += coef.beta * growth;
+        }
+        if mse {
+            reward += coef.delta * mse_growth;
+        }
+        Ok(reward)
     }
 
     /// Bring the letter informations `kls` up to date with the belief (recomputed only when
@@ -170,7 +212,11 @@ impl<B: Posterior> Track<B> {
     pub fn heap_bytes(&self) -> usize {
         let f = std::mem::size_of::<f64>();
         self.belief.heap_bytes()
-            + (self.old_class.capacity() + self.class_belief.capacity() + self.info.capacity()) * f
+            + (self.old_class.capacity()
+                + self.class_belief.capacity()
+                + self.info.capacity()
+                + self.mse_info.capacity())
+                * f
             + self.kls.capacity() * std::mem::size_of::<(i32, f64)>()
             + self.kls_of.0.capacity() * f
             + self.kls_of.1.capacity() * std::mem::size_of::<i32>()

@@ -472,7 +472,11 @@ mod tests {
 
     #[test]
     fn one_robot_one_target_is_the_single_env_bitwise() {
-        for mode in [RewardMode::Homotopic, RewardMode::Metric] {
+        let traj = RewardMode::Trajectory(crate::gain::TrajectoryGain {
+            weight: crate::gain::MetricWeight::new(2.5).unwrap(),
+            cost: crate::gain::MetricWeight::new(0.3).unwrap(),
+        });
+        for mode in [RewardMode::Homotopic, RewardMode::Metric, traj] {
             let cfg = EnvConfig {
                 reward_mode: mode,
                 measurement_cost: 0.125,
