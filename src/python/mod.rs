@@ -11,6 +11,7 @@ mod errors;
 mod experiment;
 mod gain;
 mod gain_kind;
+mod multi;
 mod planner;
 mod scene;
 mod summary;
@@ -55,6 +56,8 @@ mod _core {
 
     #[pymodule_export]
     use super::env::{reference_episode, PyBatchCore, PyEnvModel, PyTrackingCore};
+    #[pymodule_export]
+    use super::multi::{PyMultiBatchCore, PyMultiCore};
 
     use pyo3::prelude::*;
 
@@ -77,6 +80,7 @@ fn _assert_send_sync() {
     is::<crate::Scene>();
     is::<crate::env::TrackingEnv<crate::belief::Belief>>();
     is::<crate::env::BatchEnv<crate::belief::Belief>>();
+    is::<crate::env::multi::MultiBatch<crate::belief::Belief>>();
     is::<crate::belief::Belief>();
     is::<crate::belief::HomotopicModel>();
 }
