@@ -79,6 +79,9 @@ def test_ids_are_registered():
 @pytest.mark.parametrize("env_id", hig_env.ENV_IDS)
 def test_checkers_pass(env_id, action_mode, include_empty):
     env = make(env_id, action_mode=action_mode, include_empty=include_empty)
+    # The checkers sample the spaces: seeded, so a run is the same every time.
+    env.unwrapped.action_space.seed(0)
+    env.unwrapped.observation_space.seed(0)
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         gym_check_env(env.unwrapped)
