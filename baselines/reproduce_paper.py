@@ -323,7 +323,7 @@ def render(rows: list[dict[str, Any]], meta: dict[str, Any]) -> str:
     ]
     for label, empty in (("episodes (N), no ()", False), ("episodes (N), with ()", True)):
         cells = [
-            f"{r['episodes']} ({r['n_test']})"
+            f"{int(r['episodes'])} ({r['n_test']})"
             for r in (_get(rows, s, src, empty, "Ours") for s, src in cols)
         ]
         out.append(_row(label, cells))
