@@ -69,7 +69,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     |---|---|---|---|
     | ``class_belief`` | (H,) | [0, 1] | posterior class probabilities (sum of component weights per class) |
     | ``detected`` | (1,) | {0, 1} | the last measurement detected the pedestrian |
-    | ``gain_map`` | (ny*nx,) | [0, 1] | expected information gain (homotopic, eqs. 6-8, or metric, eq. 14, per ``reward_mode``) of sensing at each grid cell at t+1, divided by its maximum; masked cells 0; all 0 at the last step |
+    | ``gain_map`` | (ny*nx,) | [0, 1] | expected information gain (of the kind ``reward_mode`` names: homotopic, eqs. 6-8, metric, eq. 14, ...) of sensing at each grid cell at t+1, divided by its maximum; masked cells 0; all 0 at the last step |
     | ``homotopic_belief`` | (H,) | [0, 1] | ``p(h \\| rho_t)``, the class belief of the partial signature of the detections (eq. 1) |
     | ``n_measurements`` | (1,) | [0, 1] | measurements taken so far (the one at t = 0 included) / T |
     | ``pred_cov`` | (6,) | [0, 1], [0, 1], [-1, 1] twice | covariance of the highest-weight component at t and t+1: ``sd_x / (sd_x + hx)``, ``sd_y / (sd_y + hy)``, correlation |
@@ -98,8 +98,15 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
       ``sum_c w_c 1/2 ln det(Sigma_c,OO + R_O) / det(R_O)`` (eq. 14 over the measurement set;
       a detection adds ``1/2 ln det(I + P_c,t / r)`` per component by the matrix determinant
       lemma; a miss only moves the weights).
+    * ``reward_mode="hybrid[:lambda]"`` / ``"gated[:lambda]"``: homotopic plus ``lambda``
+      times metric (gated: only while a crossing can still change the class belief).
+    * ``reward_mode="trajectory[:mu[:c]]"``: homotopic plus ``mu`` times the growth of
+      ``sum_c w_c D_c``, ``D_c`` the reduction of the trajectory's mean squared error the
+      detections brought under component c (docs/DESIGN.md section 8.6); the planner's cost
+      ``c`` is not charged here, ``measurement_cost`` is.
 
-    Both minus ``measurement_cost`` for every sensing action.
+    Every mode minus ``measurement_cost`` for every sensing action (the names are those of
+    :data:`hig_env.GAINS`).
 
     ## Starting State
 
@@ -137,7 +144,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     |---|---|---|
     | ``scene`` | set by the id | ``"atc"``, ``"thor"``, ``"sim3"`` .. ``"sim7"`` |
     | ``include_empty`` | False | keep the class ``()`` of paths crossing no ray (the paper's ablation) |
-    | ``reward_mode`` | ``"homotopic"`` | ``"homotopic"`` or ``"metric"`` |
+    | ``reward_mode`` | ``"homotopic"`` | a gain of :data:`hig_env.GAINS` (``"homotopic"``, ``"metric"``, ``"hybrid"``, ``"gated"``, ``"trajectory"``, the last three with optional weights) |
     | ``measurement_cost`` | 0.0 | subtracted per sensing action |
     | ``action_mode`` | ``"discrete"`` | ``"discrete"`` or ``"continuous"`` |
     | ``data_dir`` | None | real data folder; None: ``$HIG_ENV_DATA``, else synthetic data with a :class:`hig_env.errors.SyntheticDataWarning` |
