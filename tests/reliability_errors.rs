@@ -263,8 +263,8 @@ fn gain_and_planner_errors_name_the_value() {
     );
     assert_eq!(
         e.to_string(),
-        "unknown gain kind \"entropy\"; expected \"homotopic\", \"metric\", \"hybrid\" or \"gated\" \
-         (the last two optionally with \":<weight>\")"
+        "unknown gain kind \"entropy\"; expected one of \"homotopic\", \"metric\", \
+         \"hybrid[:<weight>]\", \"gated[:<weight>]\", \"trajectory[:<mu>[:<cost>]]\""
     );
     let e = "gated:-1".parse::<GainKind>().unwrap_err();
     assert_eq!(e.to_string(), "gain weight must be finite and >= 0, got -1");

@@ -2,7 +2,7 @@
 //!
 //! * [`config`]: [`MultiConfig`] (counts, [`RewardSharing`]).
 //! * [`layout`]: the per-robot observation ([`MultiLayout`]).
-//! * [`env`]: [`MultiEnv`], the state machine, and [`MultiShared`].
+//! * [`mod@env`]: [`MultiEnv`], the state machine, and [`MultiShared`].
 //! * [`batch`]: [`MultiBatch`], many multi envs stepped in parallel.
 //! * [`plan`]: the team reference policy (sequential allocation on the joint heatcube).
 //!
