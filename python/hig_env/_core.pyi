@@ -379,9 +379,7 @@ class MultiCore:
     def __init__(
         self, model: EnvModel, n_robots: int, n_targets: int, reward: str = "team"
     ) -> None: ...
-    def reset(
-        self, seed: int, targets: list[int] | None, out: npt.NDArray[np.float32]
-    ) -> None: ...
+    def reset(self, seed: int, targets: list[int] | None, out: npt.NDArray[np.float32]) -> None: ...
     def step_discrete(
         self,
         actions: npt.NDArray[np.int64],

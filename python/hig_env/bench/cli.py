@@ -204,8 +204,10 @@ def multi_main(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
     )
     name = f"Multi-{scene}-{n_robots}x{n_targets}"
-    out = Path(args.out) if args.out else Path("hig-bench") / (
-        f"{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+    out = (
+        Path(args.out)
+        if args.out
+        else Path("hig-bench") / (f"{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
     )
     files = result.write(out)
     n = args.episodes or 50

@@ -291,9 +291,7 @@ def run_multi_bench(
             t0 = time.perf_counter()
             env.reset(seed=seed + ep)
             if policy is None:
-                policy = make_team_policy(
-                    name, env, iterations=iterations, seed=seed, floor=floor
-                )
+                policy = make_team_policy(name, env, iterations=iterations, seed=seed, floor=floor)
             policy.reset()
             team_return, sensing, infos = 0.0, 0, {}
             while env.agents:
