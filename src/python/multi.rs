@@ -96,9 +96,22 @@ impl PyMultiCore {
     /// `n_robots` robots tracking `n_targets` pedestrians of `model`'s split; `reward`:
     /// `"team"` (every robot gets the team reward) or `"agent"` (its own).
     #[new]
-    #[pyo3(signature = (model, n_robots, n_targets, reward = "team"))]
-    fn new(model: PyRef<'_, PyEnvModel>, n_robots: usize, n_targets: usize, reward: &str) -> PyResult<Self> {
-        let shared = build_shared(&model, n_robots, n_targets, reward)?;
+    #[pyo3(
+        signature = (model, n_robots, n_targets, reward = None),
+        text_signature = "(model, n_robots, n_targets, reward='team')"
+    )]
+    fn new(
+        model: &Bound<'_, PyAny>,
+        n_robots: &Bound<'_, PyAny>,
+        n_targets: &Bound<'_, PyAny>,
+        reward: Option<&Bound<'_, PyAny>>,
+    ) -> PyResult<Self> {
+        use super::convert::arg;
+        let model: PyRef<'_, PyEnvModel> = arg(model, "model")?;
+        let n_robots: usize = arg(n_robots, "n_robots")?;
+        let n_targets: usize = arg(n_targets, "n_targets")?;
+        let reward: String = reward.map_or(Ok("team".into()), |r| arg(r, "reward"))?;
+        let shared = build_shared(&model, n_robots, n_targets, &reward)?;
         Ok(PyMultiCore {
             env: MultiEnv::new(shared),
         })
@@ -287,15 +300,24 @@ pub struct PyMultiBatchCore {
 impl PyMultiBatchCore {
     /// `num_envs` envs of `n_robots` robots and `n_targets` targets over `model`.
     #[new]
-    #[pyo3(signature = (model, n_robots, n_targets, num_envs, reward = "team"))]
+    #[pyo3(
+        signature = (model, n_robots, n_targets, num_envs, reward = None),
+        text_signature = "(model, n_robots, n_targets, num_envs, reward='team')"
+    )]
     fn new(
-        model: PyRef<'_, PyEnvModel>,
-        n_robots: usize,
-        n_targets: usize,
-        num_envs: usize,
-        reward: &str,
+        model: &Bound<'_, PyAny>,
+        n_robots: &Bound<'_, PyAny>,
+        n_targets: &Bound<'_, PyAny>,
+        num_envs: &Bound<'_, PyAny>,
+        reward: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
-        let shared = build_shared(&model, n_robots, n_targets, reward)?;
+        use super::convert::arg;
+        let model: PyRef<'_, PyEnvModel> = arg(model, "model")?;
+        let n_robots: usize = arg(n_robots, "n_robots")?;
+        let n_targets: usize = arg(n_targets, "n_targets")?;
+        let num_envs: usize = arg(num_envs, "num_envs")?;
+        let reward: String = reward.map_or(Ok("team".into()), |r| arg(r, "reward"))?;
+        let shared = build_shared(&model, n_robots, n_targets, &reward)?;
         Ok(PyMultiBatchCore {
             batch: MultiBatch::new(shared, num_envs).map_err(to_py_err)?,
         })
