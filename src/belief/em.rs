@@ -142,13 +142,9 @@ fn m_step(xt: &DMatrix<f64>, resp: &[Vec<f64>], ridge: f64, target: Option<Covar
             }
             _ => cov.gemm(1.0 / nk, &centred, &centred.transpose(), 0.0),
         }
-        // Exact symmetry (the product is symmetric up to rounding).
+        // Exact symmetry (the product is symmetric up to rounding), then the ridge.
+        super::gaussian::symmetrise(&mut cov);
         for j in 0..d {
-            for i in 0..j {
-                let v = 0.5 * (cov[(i, j)] + cov[(j, i)]);
-                cov[(i, j)] = v;
-                cov[(j, i)] = v;
-            }
             cov[(j, j)] += ridge;
         }
         weights.push(nk);

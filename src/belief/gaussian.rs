@@ -269,6 +269,18 @@ pub fn log_normal2(e: [f64; 2], l: Sym2) -> (f64, [f64; 2]) {
     (ll, [a0, a1])
 }
 
+/// Exact symmetry of a matrix that is symmetric up to rounding: `m_ij = m_ji = (m_ij + m_ji) / 2`.
+pub(crate) fn symmetrise(m: &mut nalgebra::DMatrix<f64>) {
+    let d = m.nrows();
+    for j in 0..d {
+        for i in 0..j {
+            let v = 0.5 * (m[(i, j)] + m[(j, i)]);
+            m[(i, j)] = v;
+            m[(j, i)] = v;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

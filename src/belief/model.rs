@@ -531,14 +531,7 @@ impl HomotopicModel {
     /// may read an entry from whichever of its row or column lies closer in memory.
     pub(crate) fn make_symmetric(&mut self) {
         for c in &mut self.components {
-            let d = c.cov.nrows();
-            for j in 0..d {
-                for k in 0..j {
-                    let v = 0.5 * (c.cov[(j, k)] + c.cov[(k, j)]);
-                    c.cov[(j, k)] = v;
-                    c.cov[(k, j)] = v;
-                }
-            }
+            super::gaussian::symmetrise(&mut c.cov);
         }
     }
 

@@ -353,6 +353,19 @@ pub(super) struct MarginalPieces {
     pub(super) cross: Vec<[f64; 4]>,
 }
 
+/// `W = L^{-1} Sigma_O` (row-major `|obs| x D`) of `comp` with the factor `chol` of the
+/// coordinates `obs`: row `i` starts as column `obs[i]` of `Sigma` and is forward-solved.
+fn whitened_rows(comp: &super::Component, chol: &PackedCholesky, obs: &[usize]) -> Vec<f64> {
+    let cs = comp.cov.as_slice();
+    let d = comp.cov.nrows();
+    let mut w = vec![0.0; obs.len() * d];
+    for (i, &o) in obs.iter().enumerate() {
+        w[i * d..(i + 1) * d].copy_from_slice(&cs[o * d..(o + 1) * d]);
+    }
+    chol.forward_solve_rows(&mut w, d);
+    w
+}
+
 /// [`MarginalPieces`] of `comp` with the factor `chol` of the coordinates `obs` (`O(k^2 T)`).
 pub(super) fn marginal_pieces(
     comp: &super::Component,
@@ -363,12 +376,7 @@ pub(super) fn marginal_pieces(
     let d = 2 * t_len;
     let cs = comp.cov.as_slice();
     let n = obs.len();
-    // W = L^{-1} Sigma_O: (row-major n x D); row i starts as column obs[i] of Sigma.
-    let mut w = vec![0.0; n * d];
-    for (i, &o) in obs.iter().enumerate() {
-        w[i * d..(i + 1) * d].copy_from_slice(&cs[o * d..(o + 1) * d]);
-    }
-    chol.forward_solve_rows(&mut w, d);
+    let w = whitened_rows(comp, chol, obs);
     let at = |r: usize, col: usize| cs[col * d + r];
     let mut blocks: Vec<Sym2> = (0..t_len)
         .map(|t| [at(2 * t, 2 * t), at(2 * t, 2 * t + 1), at(2 * t + 1, 2 * t + 1)])
@@ -1043,11 +1051,7 @@ impl Belief {
         let t_len = self.model.t_len();
         let cs = comp.cov.as_slice();
         let n = self.obs.len();
-        let mut w = vec![0.0; n * d];
-        for (i, &o) in self.obs.iter().enumerate() {
-            w[i * d..(i + 1) * d].copy_from_slice(&cs[o * d..(o + 1) * d]);
-        }
-        st.chol.forward_solve_rows(&mut w, d);
+        let w = whitened_rows(comp, &st.chol, &self.obs);
         // P = Sigma - W^T W, column-major like Sigma (symmetric, so rows read the same).
         let mut p = cs.to_vec();
         for i in 0..n {

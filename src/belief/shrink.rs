@@ -38,7 +38,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::gaussian::LN_2PI;
+use super::gaussian::{symmetrise, LN_2PI};
 use super::ModelError;
 use crate::rng::mix64;
 
@@ -145,18 +145,6 @@ fn centred(xt: &DMatrix<f64>, idx: &[usize]) -> (DMatrix<f64>, nalgebra::DVector
     mean /= idx.len().max(1) as f64;
     let c = DMatrix::from_fn(d, idx.len(), |r, j| xt[(r, idx[j])] - mean[r]);
     (c, mean)
-}
-
-/// Exact symmetry of a product that is symmetric up to rounding.
-pub(crate) fn symmetrise(m: &mut DMatrix<f64>) {
-    let d = m.nrows();
-    for j in 0..d {
-        for i in 0..j {
-            let v = 0.5 * (m[(i, j)] + m[(j, i)]);
-            m[(i, j)] = v;
-            m[(j, i)] = v;
-        }
-    }
 }
 
 /// Held-out log densities of the columns of `e` (residuals in the eigenbasis) under
