@@ -179,6 +179,7 @@ pub fn build_for_belief(
     } else {
         0.0
     };
+    let t_len = belief.model().t_len() as f64;
     let mut left_out = vec![0.0f64; n_times];
     let mut pairs: Vec<Vec<ComponentTerm>> = Vec::with_capacity(n_times);
     for ((r, t), row_g) in times.clone().enumerate().zip(&gammas) {
