@@ -208,7 +208,6 @@ pub fn build_for_belief(
             if !usable {
                 continue;
             }
-            let t_len = belief.model().t_len() as f64;
             let mse = || belief.mse_block(c, t).map_or_else(|_| Matrix2::zeros(), |m| m / t_len);
             if let Some(term) = ComponentTerm::new(sensor, coef, g.mu, *s, mse) {
                 row.push(term);
