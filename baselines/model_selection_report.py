@@ -109,10 +109,14 @@ def render(results: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "one; N_C only where each training part has >= 10 tracks per component) and the "
         "relative ridges 1e-6 .. 1e-1, then the one-standard-error rule over N_C; the covariance "
         "of every component is then shrunk toward the pooled within-class covariance, "
-        "`(1 - alpha) S + alpha S_W + r s I`, with `(alpha, r)` chosen for the whole model by "
-        "5-fold cross-validated held-out log-likelihood with one component per class "
-        '(docs/DESIGN.md, "Model selection", "Covariance shrinkage"). *paper*: the paper\'s '
-        "fixed N_C (ATC 3, THÖR 4, sim 1) with ridge 1e-6 and no shrinkage.",
+        "`(1 - alpha) S + alpha S_W + r s I`, and every component given the tail "
+        "`(1 - eps) N(mu, Sigma) + eps N(mu, kappa Sigma)` (two components of one mean), with "
+        "`(alpha, r, eps, kappa)` chosen for the whole model by 5-fold cross-validated held-out "
+        "log-likelihood with one component per class "
+        '(docs/DESIGN.md, "Model selection", "Covariance shrinkage", "Heavy tails"). '
+        "*paper*: the paper's fixed N_C (ATC 3, THÖR 4, sim 1) with ridge 1e-6, Gaussian "
+        "components and no shrinkage. K counts the Gaussian components of the model (both "
+        "parts of a tailed component).",
         "",
         "**Calibration, paper N_C against auto.** pred. loglik: mean prior log-likelihood of "
         "the test tracks per 2-D point [nats]. Coverage: share of (measurement, later time) "
@@ -123,7 +127,7 @@ def render(results: list[dict[str, Any]], meta: dict[str, Any]) -> str:
         "",
         "| scene | data | train/test | K paper / auto | pred. loglik paper / auto "
         "| coverage MAP % paper / auto | coverage mix. % paper / auto | success % paper / auto "
-        "| fit s paper / auto | alpha, r (auto) |",
+        "| fit s paper / auto | alpha, r, eps, kappa (auto) |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in results:
@@ -136,24 +140,26 @@ def render(results: list[dict[str, Any]], meta: dict[str, Any]) -> str:
             f"| {p['coverage_mix_pct']:.1f} / {a['coverage_mix_pct']:.1f} "
             f"| {p['success_pct']:.0f} / {a['success_pct']:.0f} "
             f"| {p['fit_seconds']:.2f} / {a['fit_seconds']:.2f} "
-            f"| {a['shrinkage']['alpha']:g}, {a['shrinkage']['ridge']:.0e} |"
+            f"| {a['shrinkage']['alpha']:g}, {a['shrinkage']['ridge']:.0e}, "
+            f"{a['shrinkage']['tail_weight']:g}, {a['shrinkage']['tail_scale']:g} |"
         )
     out += [
         "",
-        "**Shrinkage (auto).** Best cross-validated held-out log-likelihood per track over the "
-        "ridges, for each weight `alpha` of the pooled covariance (`alpha = 0`: the ridge alone).",
+        "**Shrinkage and tails (auto).** Best cross-validated held-out log-likelihood per track "
+        "over the ridges, for each weight `alpha` of the pooled covariance (`alpha = 0`: the "
+        "ridge alone), with Gaussian components (G) and with the best tail (T).",
         "",
-        "| scene | data | " + " | ".join(f"alpha = {al:g}" for al in SHRINK_ALPHAS) + " |",
+        "| scene | data | " + " | ".join(f"alpha = {al:g} G / T" for al in SHRINK_ALPHAS) + " |",
         "|---|---|" + "---|" * len(SHRINK_ALPHAS),
     ]
     for r in results:
         cands = r["auto"]["shrinkage"]["candidates"]
         cells = []
         for al in SHRINK_ALPHAS:
-            vals = [
-                c["cv_loglik"] for c in cands if c["alpha"] == al and np.isfinite(c["cv_loglik"])
-            ]
-            cells.append(f"{max(vals):.1f}" if vals else "-")
+            of = [c for c in cands if c["alpha"] == al and np.isfinite(c["cv_loglik"])]
+            gauss = [c["cv_loglik"] for c in of if c["tail_weight"] == 0.0]
+            tail = [c["cv_loglik"] for c in of if c["tail_weight"] > 0.0]
+            cells.append(" / ".join(f"{max(v):.1f}" if v else "-" for v in (gauss, tail)))
         out.append(f"| {r['scene']} | {r['source']} | " + " | ".join(cells) + " |")
     out += [
         "",

@@ -143,12 +143,16 @@ _ClassSelection = TypedDict(
 class _ShrinkageCandidate(TypedDict):
     alpha: float
     ridge: float
+    tail_weight: float
+    tail_scale: float
     cv_loglik: float
 
 class _Shrinkage(TypedDict):
     selected: bool
     alpha: float
     ridge: float
+    tail_weight: float
+    tail_scale: float
     folds: int
     candidates: list[_ShrinkageCandidate]
 

@@ -19,7 +19,7 @@ use crate::Scene;
 pub const KIND: EntryKind = EntryKind {
     folder: "models",
     magic: b"HIGMODEC",
-    version: 2,
+    version: 3,
 };
 
 /// The cache key of the model fitted on `train` in `scene` with `cfg`.

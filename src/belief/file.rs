@@ -26,8 +26,8 @@ use crate::cache::frame::{self, FrameError};
 /// Magic bytes at the start of every model file.
 pub const MAGIC: [u8; 8] = *b"HIGMODEL";
 /// Format version written and read by this build (1: FNV-1a checksum, 28-byte header; 2: no
-/// covariance shrinkage record).
-pub const FORMAT_VERSION: u32 = 3;
+/// covariance shrinkage record; 3: no tail record).
+pub const FORMAT_VERSION: u32 = 4;
 /// Header length in bytes.
 pub const HEADER_LEN: usize = frame::HEADER_LEN;
 

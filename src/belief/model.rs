@@ -320,7 +320,9 @@ impl HomotopicModel {
         // more working copies per component of the class being fitted.
         let dim = 2 * dataset.t_len as u128;
         let per_component = 4 * dim * dim * 8;
-        let max_nc = fixed_nc.unwrap_or(default_components_per_class(&scene.name)).max(1);
+        // A selected tail doubles every component.
+        let tails = if matches!(cfg.reg_covar, Ridge::Auto) { 2 } else { 1 };
+        let max_nc = tails * fixed_nc.unwrap_or(default_components_per_class(&scene.name)).max(1);
         let n_comp = (dataset.classes.len().max(1) * max_nc) as u128;
         crate::memory::check(n_comp, per_component, 0, "mixture component").map_err(|reason| {
             ModelError::InvalidConfig {
@@ -471,13 +473,31 @@ impl HomotopicModel {
                 selection,
             });
             let p = fit.params;
+            let (eps, kappa) = (shrinkage.tail_weight, shrinkage.tail_scale);
             for ((w, mean), cov) in p.weights.into_iter().zip(p.means).zip(p.covariances) {
-                components.push(Component {
-                    class: k,
-                    weight_in_class: w,
-                    mean,
-                    cov,
-                });
+                if eps > 0.0 {
+                    // The contaminated normal (1 - eps) N(mu, Sigma) + eps N(mu, kappa Sigma) as
+                    // two components of one mean (docs/DESIGN.md, "Heavy tails").
+                    components.push(Component {
+                        class: k,
+                        weight_in_class: w * (1.0 - eps),
+                        mean: mean.clone(),
+                        cov: cov.clone(),
+                    });
+                    components.push(Component {
+                        class: k,
+                        weight_in_class: w * eps,
+                        mean,
+                        cov: cov * kappa,
+                    });
+                } else {
+                    components.push(Component {
+                        class: k,
+                        weight_in_class: w,
+                        mean,
+                        cov,
+                    });
+                }
             }
         }
         let mut model = HomotopicModel {

@@ -24,6 +24,23 @@
 //! where `m_h^{-f}`, `S_h^{-f}` and `S_W^{-f}` come from the tracks outside fold `f` only
 //! (folds are drawn per class, seeded).
 //!
+//! Heavy tails. Held-out tracks are much further from their class than a Gaussian allows (on
+//! ATC hours 9-12 the median of `e^T Sigma^-1 e / D` is 0.5-1.0 but its 90 % quantile 3-4 and
+//! its 99 % quantile 7-12, where a `D`-dimensional Gaussian keeps it within 1 +- 0.1), so a
+//! Gaussian class likelihood decides between classes far more sharply than the data allow.
+//! Every component may therefore be the contaminated normal
+//!
+//! `p(Y | c) = (1 - eps) N(Y; mu_c, Sigma_c) + eps N(Y; mu_c, kappa Sigma_c)`,
+//!
+//! stored as two components of the same mean (weights `(1 - eps) w_c` and `eps w_c`), so
+//! every belief, gain and ground-truth computation is unchanged. `(eps, kappa)` is chosen
+//! jointly with `(alpha, r)`: with `q = e^T Sigma^-1 e` and `ln det Sigma` of each held-out
+//! track, the tail candidates cost a log-sum-exp per track,
+//!
+//! `ln p = -1/2 (D ln 2 pi + ln det Sigma) + ln((1 - eps) e^{-q/2} + eps kappa^{-D/2} e^{-q/(2 kappa)})`,
+//!
+//! over [`TAIL_WEIGHTS`] x [`TAIL_SCALES`] and `eps = 0` (no tail).
+//!
 //! Cost. In the eigenbasis `V` of `S_W^{-f}` (eigenvalues `l_j`) the target part
 //! `alpha S_W + lambda_h I` is diagonal, `b_j = alpha l_j + lambda_h`, so with
 //! `U = V^T (Y_train - m) / sqrt(n)` (`D x n`) the Woodbury identity gives every candidate
@@ -44,6 +61,34 @@ use crate::rng::mix64;
 
 /// The shrinkage weights `alpha` tried by the selection.
 pub const ALPHAS: [f64; 6] = [0.0, 0.2, 0.4, 0.6, 0.8, 1.0];
+
+/// Tail weights `eps` tried by the selection (besides `eps = 0`).
+pub const TAIL_WEIGHTS: [f64; 5] = [0.05, 0.1, 0.2, 0.3, 0.5];
+/// Tail scales `kappa` tried by the selection.
+pub const TAIL_SCALES: [f64; 4] = [2.0, 4.0, 8.0, 16.0];
+
+/// The `(eps, kappa)` pairs of the selection: no tail first, then every weight and scale.
+fn tail_grid() -> Vec<(f64, f64)> {
+    let mut g = vec![(0.0, 1.0)];
+    g.extend(
+        TAIL_WEIGHTS
+            .iter()
+            .flat_map(|&e| TAIL_SCALES.iter().map(move |&k| (e, k))),
+    );
+    g
+}
+
+/// `ln((1 - eps) e^{-q/2} + eps kappa^{-d/2} e^{-q/(2 kappa)})`, the tail factor of a
+/// contaminated normal's log density at squared Mahalanobis distance `q` in `d` dimensions.
+pub fn tail_log_factor(q: f64, d: usize, eps: f64, kappa: f64) -> f64 {
+    if eps <= 0.0 {
+        return -0.5 * q;
+    }
+    let a = (1.0 - eps).ln() - 0.5 * q;
+    let b = eps.ln() - 0.5 * d as f64 * kappa.ln() - 0.5 * q / kappa;
+    let m = a.max(b);
+    m + ((a - m).exp() + (b - m).exp()).ln()
+}
 
 /// How the covariances of the model are regularised.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -72,6 +117,10 @@ pub struct ShrinkageCandidate {
     pub alpha: f64,
     /// Ridge `r`, relative to each class's data scale (absolute when `reg_relative` is off).
     pub ridge: f64,
+    /// Tail weight `eps` (0: Gaussian components).
+    pub tail_weight: f64,
+    /// Tail scale `kappa` (1 without a tail).
+    pub tail_scale: f64,
     /// Mean held-out log-likelihood per track, nats (NaN when some covariance was singular).
     pub cv_loglik: f64,
 }
@@ -80,6 +129,8 @@ impl PartialEq for ShrinkageCandidate {
     fn eq(&self, other: &Self) -> bool {
         self.alpha.to_bits() == other.alpha.to_bits()
             && self.ridge.to_bits() == other.ridge.to_bits()
+            && self.tail_weight.to_bits() == other.tail_weight.to_bits()
+            && self.tail_scale.to_bits() == other.tail_scale.to_bits()
             && self.cv_loglik.to_bits() == other.cv_loglik.to_bits()
     }
 }
@@ -93,9 +144,14 @@ pub struct ShrinkageChoice {
     pub alpha: f64,
     /// The relative ridge `r` (as configured).
     pub ridge: f64,
+    /// The tail weight `eps` of every component (0: Gaussian components).
+    pub tail_weight: f64,
+    /// The tail scale `kappa` (1 without a tail).
+    pub tail_scale: f64,
     /// Folds of the selection (0 when given).
     pub folds: usize,
-    /// Every evaluated candidate, `alpha` ascending then ridge ascending.
+    /// Every evaluated candidate, `alpha` ascending, then ridge ascending, then the tails (no
+    /// tail first, then `eps` ascending, `kappa` ascending).
     pub candidates: Vec<ShrinkageCandidate>,
 }
 
@@ -106,6 +162,8 @@ impl ShrinkageChoice {
             selected: false,
             alpha: 0.0,
             ridge,
+            tail_weight: 0.0,
+            tail_scale: 1.0,
             folds: 0,
             candidates: Vec::new(),
         }
@@ -147,10 +205,10 @@ fn centred(xt: &DMatrix<f64>, idx: &[usize]) -> (DMatrix<f64>, nalgebra::DVector
     (c, mean)
 }
 
-/// Held-out log densities of the columns of `e` (residuals in the eigenbasis) under
-/// `B + (1 - alpha) U U^T`, `B = diag(b)`; `None` when some `b_j <= 0` or the capacitance
-/// matrix is not positive definite.
-fn woodbury_log_densities(u: &DMatrix<f64>, e: &DMatrix<f64>, b: &[f64], alpha: f64) -> Option<Vec<f64>> {
+/// `ln det Sigma` and the squared Mahalanobis distances `e_j^T Sigma^-1 e_j` of the columns of
+/// `e` (residuals in the eigenbasis) under `Sigma = B + (1 - alpha) U U^T`, `B = diag(b)`;
+/// `None` when some `b_j <= 0` or the capacitance matrix is not positive definite.
+fn woodbury_quadratics(u: &DMatrix<f64>, e: &DMatrix<f64>, b: &[f64], alpha: f64) -> Option<(f64, Vec<f64>)> {
     let d = u.nrows();
     if b.iter().any(|&v| !(v > 0.0 && v.is_finite())) {
         return None;
@@ -184,12 +242,19 @@ fn woodbury_log_densities(u: &DMatrix<f64>, e: &DMatrix<f64>, b: &[f64], alpha: 
             *q -= col.norm_squared();
         }
     }
-    let c = -0.5 * (d as f64 * LN_2PI + log_det);
+    Some((log_det, quad))
+}
+
+/// Held-out Gaussian log densities from [`woodbury_quadratics`].
+#[cfg(test)]
+fn woodbury_log_densities(u: &DMatrix<f64>, e: &DMatrix<f64>, b: &[f64], alpha: f64) -> Option<Vec<f64>> {
+    let (log_det, quad) = woodbury_quadratics(u, e, b, alpha)?;
+    let c = -0.5 * (u.nrows() as f64 * LN_2PI + log_det);
     Some(quad.into_iter().map(|q| c - 0.5 * q).collect())
 }
 
-/// Choose `(alpha, r)` (see the module documentation) for the classes whose tracks are the
-/// columns of `classes[h]`, with data scales `scales[h]` (the ridge of class `h` is
+/// Choose `(alpha, r)` and the tail `(eps, kappa)` (see the module documentation) for the
+/// classes whose tracks are the columns of `classes[h]`, with data scales `scales[h]` (the ridge of class `h` is
 /// `r scales[h]`), `alphas` and `ridges` the grids, `folds` folds and `seed` the fold seed.
 pub fn select_shrinkage(
     classes: &[DMatrix<f64>],
@@ -223,7 +288,8 @@ pub fn select_shrinkage(
             f
         })
         .collect();
-    let n_pairs = alphas.len() * ridges.len();
+    let tails = tail_grid();
+    let n_pairs = alphas.len() * ridges.len() * tails.len();
     let mut sums = vec![0.0f64; n_pairs];
     let mut bad = vec![false; n_pairs];
     for f in 0..folds {
@@ -252,15 +318,22 @@ pub fn select_shrinkage(
             let e = &vt * resid;
             for (ai, &alpha) in alphas.iter().enumerate() {
                 for (ri, &r) in ridges.iter().enumerate() {
-                    let k = ai * ridges.len() + ri;
-                    if bad[k] {
+                    let k0 = (ai * ridges.len() + ri) * tails.len();
+                    if bad[k0..k0 + tails.len()].iter().all(|&b| b) {
                         continue;
                     }
                     let lam = r * scales[h];
                     let b: Vec<f64> = l.iter().map(|lj| alpha * lj + lam).collect();
-                    match woodbury_log_densities(&u, &e, &b, alpha) {
-                        Some(lp) if lp.iter().all(|v| v.is_finite()) => sums[k] += lp.iter().sum::<f64>(),
-                        _ => bad[k] = true,
+                    let found = woodbury_quadratics(&u, &e, &b, alpha)
+                        .filter(|(ld, q)| ld.is_finite() && q.iter().all(|v| v.is_finite()));
+                    let Some((log_det, quad)) = found else {
+                        bad[k0..k0 + tails.len()].iter_mut().for_each(|b| *b = true);
+                        continue;
+                    };
+                    let c = -0.5 * (d as f64 * LN_2PI + log_det) * quad.len() as f64;
+                    for (ti, &(eps, kappa)) in tails.iter().enumerate() {
+                        let tail: f64 = quad.iter().map(|&q| tail_log_factor(q, d, eps, kappa)).sum();
+                        sums[k0 + ti] += c + tail;
                     }
                 }
             }
@@ -269,10 +342,13 @@ pub fn select_shrinkage(
     let candidates: Vec<ShrinkageCandidate> = alphas
         .iter()
         .flat_map(|&alpha| ridges.iter().map(move |&ridge| (alpha, ridge)))
+        .flat_map(|(alpha, ridge)| tails.iter().map(move |&(eps, kappa)| (alpha, ridge, eps, kappa)))
         .enumerate()
-        .map(|(k, (alpha, ridge))| ShrinkageCandidate {
+        .map(|(k, (alpha, ridge, tail_weight, tail_scale))| ShrinkageCandidate {
             alpha,
             ridge,
+            tail_weight,
+            tail_scale,
             cv_loglik: if bad[k] || n_scored == 0 {
                 f64::NAN
             } else {
@@ -288,14 +364,16 @@ pub fn select_shrinkage(
                 Some(bc) if bc.cv_loglik >= c.cv_loglik => b,
                 _ => Some(c),
             });
-    let (alpha, ridge) = match best {
-        Some(c) => (c.alpha, c.ridge),
-        None => (0.0, ridges.iter().copied().fold(f64::NEG_INFINITY, f64::max)),
+    let (alpha, ridge, tail_weight, tail_scale) = match best {
+        Some(c) => (c.alpha, c.ridge, c.tail_weight, c.tail_scale),
+        None => (0.0, ridges.iter().copied().fold(f64::NEG_INFINITY, f64::max), 0.0, 1.0),
     };
     Ok(ShrinkageChoice {
         selected: true,
         alpha,
         ridge,
+        tail_weight,
+        tail_scale,
         folds,
         candidates,
     })
@@ -372,7 +450,7 @@ mod tests {
         let scales: Vec<f64> = vec![1.0; xs.len()];
         let choice = select_shrinkage(&xs, &scales, &ALPHAS, &[1e-4, 1e-3, 1e-2, 1e-1], 4, 0).unwrap();
         assert!(choice.alpha > 0.0, "{choice:?}");
-        assert_eq!(choice.candidates.len(), ALPHAS.len() * 4);
+        assert_eq!(choice.candidates.len(), ALPHAS.len() * 4 * tail_grid().len());
         let at = |a: f64| {
             choice
                 .candidates
@@ -382,6 +460,70 @@ mod tests {
                 .fold(f64::NEG_INFINITY, f64::max)
         };
         assert!(at(choice.alpha) > at(0.0) + 1.0, "{choice:?}");
+    }
+
+    #[test]
+    fn tail_factor_is_the_contaminated_density() {
+        let d = 7;
+        for &(q, eps, kappa) in &[(0.5, 0.1, 4.0), (30.0, 0.3, 8.0), (3000.0, 0.05, 16.0), (2.0, 0.0, 4.0)] {
+            let (q, eps, kappa): (f64, f64, f64) = (q, eps, kappa);
+            let direct =
+                ((1.0 - eps) * (-0.5 * q).exp() + eps * kappa.powf(-0.5 * d as f64) * (-0.5 * q / kappa).exp()).ln();
+            let got = tail_log_factor(q, d, eps, kappa);
+            if direct.is_finite() {
+                assert!(
+                    (got - direct).abs() < 1e-12 * direct.abs().max(1.0),
+                    "{got} vs {direct}"
+                );
+            } else {
+                // Far out the narrow part underflows; the broad part alone remains.
+                let broad = eps.ln() - 0.5 * d as f64 * kappa.ln() - 0.5 * q / kappa;
+                assert!((got - broad).abs() < 1e-9, "{got} vs {broad}");
+            }
+        }
+    }
+
+    /// Classes whose tracks share one deviation structure, each track's deviation scaled by
+    /// `scale(i)` (a constant: Gaussian; a heavy-tailed draw: a scale mixture).
+    fn scaled_classes(n: usize, d: usize, seed: u64, heavy: bool) -> Vec<DMatrix<f64>> {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..3)
+            .map(|c| {
+                let mut x = DMatrix::zeros(d, n);
+                for i in 0..n {
+                    // One in four tracks is five times further out when heavy.
+                    let s = if heavy && i % 4 == 0 { 5.0 } else { 1.0 };
+                    for r in 0..d {
+                        let z: f64 = StandardNormal.sample(&mut rng);
+                        x[(r, i)] = 3.0 * c as f64 + 0.1 * r as f64 + s * z;
+                    }
+                }
+                x
+            })
+            .collect()
+    }
+
+    #[test]
+    fn heavy_tails_are_selected_and_gaussian_data_keeps_none() {
+        let ridges = [1e-3, 1e-2, 1e-1];
+        let scales = vec![1.0; 3];
+        let heavy = select_shrinkage(&scaled_classes(60, 8, 1, true), &scales, &ALPHAS, &ridges, 5, 0).unwrap();
+        assert!(heavy.tail_weight > 0.0 && heavy.tail_scale > 1.0, "{heavy:?}");
+        let no_tail = heavy
+            .candidates
+            .iter()
+            .filter(|c| c.tail_weight == 0.0)
+            .map(|c| c.cv_loglik)
+            .fold(f64::NEG_INFINITY, f64::max);
+        let best = heavy
+            .candidates
+            .iter()
+            .map(|c| c.cv_loglik)
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(best > no_tail + 0.5, "tail {best} vs none {no_tail}");
+        let gauss = select_shrinkage(&scaled_classes(60, 8, 1, false), &scales, &ALPHAS, &ridges, 5, 0).unwrap();
+        assert_eq!(gauss.tail_weight, 0.0, "{gauss:?}");
+        assert_eq!(gauss.tail_scale, 1.0);
     }
 
     #[test]

@@ -325,8 +325,9 @@ impl PyHomotopicModel {
         Ok(out)
     }
 
-    /// The covariance shrinkage toward the pooled within-class covariance: a dict (selected,
-    /// alpha, ridge, folds, candidates: a list of dicts alpha, ridge, cv_loglik).
+    /// The covariance shrinkage toward the pooled within-class covariance and the components'
+    /// tail: a dict (selected, alpha, ridge, tail_weight, tail_scale, folds, candidates: a list
+    /// of dicts alpha, ridge, tail_weight, tail_scale, cv_loglik).
     #[getter]
     fn shrinkage<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.inner.shrinkage();
@@ -334,12 +335,16 @@ impl PyHomotopicModel {
         d.set_item("selected", s.selected)?;
         d.set_item("alpha", s.alpha)?;
         d.set_item("ridge", s.ridge)?;
+        d.set_item("tail_weight", s.tail_weight)?;
+        d.set_item("tail_scale", s.tail_scale)?;
         d.set_item("folds", s.folds)?;
         let cands = PyList::empty(py);
         for c in &s.candidates {
             let cd = PyDict::new(py);
             cd.set_item("alpha", c.alpha)?;
             cd.set_item("ridge", c.ridge)?;
+            cd.set_item("tail_weight", c.tail_weight)?;
+            cd.set_item("tail_scale", c.tail_scale)?;
             cd.set_item("cv_loglik", c.cv_loglik)?;
             cands.append(cd)?;
         }

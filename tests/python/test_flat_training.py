@@ -63,7 +63,8 @@ def test_train_flat_with_a_long_t_len_then_bench_the_model(tmp_path, vec_env):
         if vec_env == "native"
         else "".join(p.read_text() for p in (out / "train").glob("*.csv"))
     )
-    rows = [line for line in monitor.splitlines() if line and line[0].isdigit()]
+    # Episode rows: neither the JSON comment line nor the header (returns may be negative).
+    rows = [ln for ln in monitor.splitlines() if ln and ln[0] not in "#r"]
     assert rows and all(line.split(",")[1] == "149" for line in rows)
     assert "ade" in monitor.splitlines()[1]
     r = _run(

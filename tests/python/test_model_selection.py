@@ -171,10 +171,13 @@ def test_auto_shrinkage_is_the_best_candidate_and_pools_shared_structure():
     sh = m.shrinkage
     assert sh["selected"] and sh["folds"] == 5
     cands = sh["candidates"]
-    assert len(cands) == 6 * 6
+    # 6 weights x 6 ridges x (no tail + 5 tail weights x 4 tail scales).
+    assert len(cands) == 6 * 6 * 21
     assert sorted({c["alpha"] for c in cands}) == [0.0, 0.2, 0.4, 0.6, 0.8, 1.0]
+    assert all(c["tail_scale"] == 1.0 for c in cands if c["tail_weight"] == 0.0)
     best = max((c for c in cands if np.isfinite(c["cv_loglik"])), key=lambda c: c["cv_loglik"])
-    assert (sh["alpha"], sh["ridge"]) == (best["alpha"], best["ridge"])
+    chosen = (sh["alpha"], sh["ridge"], sh["tail_weight"], sh["tail_scale"])
+    assert chosen == (best["alpha"], best["ridge"], best["tail_weight"], best["tail_scale"])
     # 9 tracks per class in 24 dimensions, one deviation structure: pooling must win.
     ridge_only = max(c["cv_loglik"] for c in cands if c["alpha"] == 0.0)
     assert sh["alpha"] > 0 and best["cv_loglik"] > ridge_only + 5.0
@@ -185,6 +188,68 @@ def test_auto_shrinkage_is_the_best_candidate_and_pools_shared_structure():
     # Shrinkage raises the held-out likelihood of new tracks of the same structure.
     new_trajs, new_labels = shared_structure_data(2)
     assert m.log_likelihood(new_trajs).mean() > fixed.log_likelihood(new_trajs).mean()
+
+
+def heavy_tailed_data(seed: int, n_classes: int = 3, n: int = 40, t_len: int = 6):
+    """Straight tracks per class with smooth deviations; one track in four deviates five times
+    as far (a scale mixture, the heavy tails of real tracks)."""
+    rng = np.random.default_rng(seed)
+    s = np.linspace(0.0, 1.0, t_len)
+    trajs, labels = [], []
+    for h in range(n_classes):
+        for i in range(n):
+            scale = 5.0 if i % 4 == 0 else 1.0
+            speed = 1.0 + scale * 0.1 * rng.standard_normal()
+            side = scale * 0.3 * rng.standard_normal()
+            x = -8.0 + 16.0 * s * speed + scale * 0.05 * rng.standard_normal(t_len)
+            y = 3.0 * h + side + scale * 0.05 * rng.standard_normal(t_len)
+            trajs.append(np.stack([x, y], axis=-1))
+            labels.append((h + 1,))
+    return np.asarray(trajs), labels
+
+
+def test_heavy_tails_are_twin_components_of_the_contaminated_normal():
+    trajs, labels = heavy_tailed_data(4)
+    m = hig_env.HomotopicModel.fit(trajs, labels, "sim3", cache=False)
+    sh = m.shrinkage
+    eps, kappa = sh["tail_weight"], sh["tail_scale"]
+    assert eps > 0.0 and kappa > 1.0, sh
+    no_tail = max(c["cv_loglik"] for c in sh["candidates"] if c["tail_weight"] == 0.0)
+    assert max(c["cv_loglik"] for c in sh["candidates"]) > no_tail + 1.0
+    # Two components per class and Gaussian: one narrow, one kappa times as wide, same mean.
+    cls = m.component_class
+    assert m.n_components == 2 * len(m.classes)
+    means, covs, w_in = m.means, m.covariances(), m.weights_in_class
+    for h in range(len(m.classes)):
+        a, b = np.flatnonzero(cls == h)
+        np.testing.assert_array_equal(means[a], means[b])
+        np.testing.assert_allclose(covs[b], kappa * covs[a], rtol=1e-12)
+        np.testing.assert_allclose([w_in[a], w_in[b]], [1.0 - eps, eps], rtol=1e-12)
+    # The model's density of new tracks is the contaminated normal of the narrow part (SciPy).
+    new, new_labels = heavy_tailed_data(5)
+    x = new.reshape(len(new), -1)
+    prior = m.class_prior
+    per_class = []
+    for h in range(len(m.classes)):
+        a = np.flatnonzero(cls == h)[0]
+        mean, cov = means[a].reshape(-1), covs[a]
+        per_class.append(
+            np.log(prior[h])
+            + np.logaddexp(
+                np.log1p(-eps) + multivariate_normal(mean, cov).logpdf(x),
+                np.log(eps) + multivariate_normal(mean, kappa * cov).logpdf(x),
+            )
+        )
+    np.testing.assert_allclose(m.log_likelihood(new), logsumexp(per_class, axis=0), rtol=1e-9)
+    # A fixed ridge keeps Gaussian components (and fits new tracks worse); a fixed alpha with
+    # the ridge chosen still chooses the tail.
+    fixed = hig_env.HomotopicModel.fit(trajs, labels, "sim3", reg_covar=1e-3, cache=False)
+    assert fixed.shrinkage["tail_weight"] == 0.0 and fixed.n_components == len(m.classes)
+    assert m.log_likelihood(new).mean() > fixed.log_likelihood(new).mean()
+    fixed_alpha = hig_env.HomotopicModel.fit(
+        trajs, labels, "sim3", shrinkage=sh["alpha"], cache=False
+    )
+    assert fixed_alpha.shrinkage["tail_weight"] == eps
 
 
 @pytest.mark.parametrize("value", [-0.1, 1.5, float("nan"), "big", True])

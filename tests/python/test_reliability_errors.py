@@ -97,7 +97,7 @@ def write(tmp_path: Path, data: bytes, name: str = "m.model") -> str:
     return str(p)
 
 
-def model_header(payload: bytes, version: int = 3) -> bytes:
+def model_header(payload: bytes, version: int = 4) -> bytes:
     """The model-file header of ``payload``, its checksum from zlib's CRC-32 (an independent
     implementation of the core's checksum)."""
     return b"HIGMODEL" + struct.pack("<IQI", version, len(payload), zlib.crc32(payload))
@@ -112,8 +112,9 @@ def test_model_file_roundtrip(fitted_model, model_bytes, tmp_path):
     """A saved and loaded model equals the original in every field it exposes, bit for bit,
     and predicts the same: log-likelihoods, word probabilities and a belief's update."""
     m, orig = _core.HomotopicModel.load(write(tmp_path, model_bytes)), fitted_model
-    assert m.t_len == 4 and m.n_components == 2
-    for field in ("scene", "t_len", "classes", "n_components", "selection", "sensor"):
+    # One component per class, each with its tail part (the default ridge selection).
+    assert m.t_len == 4 and m.n_components == 4 and m.shrinkage["tail_weight"] > 0
+    for field in ("scene", "t_len", "classes", "n_components", "selection", "sensor", "shrinkage"):
         assert getattr(m, field) == getattr(orig, field), field
     for field in (
         "component_class",
@@ -168,7 +169,7 @@ def test_model_file_trailing_bytes(model_bytes, tmp_path):
 
 def test_model_file_wrong_version(model_bytes, tmp_path):
     b = model_bytes[:8] + struct.pack("<I", 7) + model_bytes[12:]
-    with pytest.raises(ModelFileError, match="has format version 7; this build reads version 3"):
+    with pytest.raises(ModelFileError, match="has format version 7; this build reads version 4"):
         _core.HomotopicModel.load(write(tmp_path, b))
 
 
