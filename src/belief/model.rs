@@ -119,7 +119,10 @@ pub struct ModelConfig {
     /// Shrinkage of every covariance toward the pooled within-class covariance
     /// ([`super::shrink`]): `Auto` (the default) chooses the weight `alpha` together with the
     /// ridge by cross-validation when `reg_covar` is `Auto`, and means no shrinkage when the
-    /// ridge is fixed; `Fixed(alpha)` uses that weight.
+    /// ridge is fixed; `Fixed(alpha)` uses that weight. With `reg_covar` `Auto` the components'
+    /// heavy tails `(eps, kappa)` are chosen in the same cross-validation (every component
+    /// then stored as a narrow and a `kappa` times wider part); a fixed ridge keeps Gaussian
+    /// components.
     pub shrinkage: Shrinkage,
     /// Whether the ridge is relative to the data scale (default) or absolute.
     pub reg_relative: bool,
