@@ -716,6 +716,25 @@ mod tests {
         }
     }
 
+    /// Rewards of one episode (reset seed 5, trajectory 1, T = 20) that senses at every other
+    /// step (action 10) and otherwise moves (action 1), under reward `mode`.
+    fn alternating_rewards(mode: RewardMode) -> Vec<f64> {
+        let cfg = EnvConfig {
+            reward_mode: mode,
+            ..EnvConfig::default()
+        };
+        let mut env = TrackingEnv::new(shared(cfg, 20, 1));
+        let mut o = vec![0.0; env.obs_len()];
+        env.reset(5, Some(1), &mut o).unwrap();
+        (0..19)
+            .map(|step| {
+                env.step(if step % 2 == 0 { 9 + 1 } else { 1 }, &[], &mut o)
+                    .unwrap()
+                    .reward
+            })
+            .collect()
+    }
+
     #[test]
     fn trajectory_reward_is_homotopic_plus_weighted_mse_growth() {
         let mu = 2.5;
@@ -727,18 +746,7 @@ mod tests {
             reward_mode: mode,
             ..EnvConfig::default()
         };
-        let homotopic: Vec<f64> = {
-            let mut env = TrackingEnv::new(shared(cfg(RewardMode::Homotopic), 20, 1));
-            let mut o = vec![0.0; env.obs_len()];
-            env.reset(5, Some(1), &mut o).unwrap();
-            (0..19)
-                .map(|step| {
-                    env.step(if step % 2 == 0 { 9 + 1 } else { 1 }, &[], &mut o)
-                        .unwrap()
-                        .reward
-                })
-                .collect()
-        };
+        let homotopic = alternating_rewards(RewardMode::Homotopic);
         let sh = shared(cfg(traj), 20, 1);
         let mut env = TrackingEnv::new(sh.clone());
         let mut o = vec![0.0; env.obs_len()];
@@ -785,26 +793,10 @@ mod tests {
     fn hybrid_reward_is_homotopic_plus_weighted_metric() {
         let lambda = 0.7;
         let hybrid = RewardMode::Hybrid(crate::gain::MetricWeight::new(lambda).unwrap());
-        let rewards = |mode: RewardMode| {
-            let cfg = EnvConfig {
-                reward_mode: mode,
-                ..EnvConfig::default()
-            };
-            let mut env = TrackingEnv::new(shared(cfg, 20, 1));
-            let mut o = vec![0.0; env.obs_len()];
-            env.reset(5, Some(1), &mut o).unwrap();
-            (0..19)
-                .map(|step| {
-                    env.step(if step % 2 == 0 { 9 + 1 } else { 1 }, &[], &mut o)
-                        .unwrap()
-                        .reward
-                })
-                .collect::<Vec<f64>>()
-        };
         let (h, m, y) = (
-            rewards(RewardMode::Homotopic),
-            rewards(RewardMode::Metric),
-            rewards(hybrid),
+            alternating_rewards(RewardMode::Homotopic),
+            alternating_rewards(RewardMode::Metric),
+            alternating_rewards(hybrid),
         );
         assert!(h.iter().any(|&r| r > 0.0) && m.iter().any(|&r| r > 0.0));
         for ((h, m), y) in h.iter().zip(&m).zip(&y) {
@@ -815,7 +807,7 @@ mod tests {
         }
         // Weight 0 is the homotopic reward exactly.
         assert_eq!(
-            rewards(RewardMode::Hybrid(crate::gain::MetricWeight::new(0.0).unwrap())),
+            alternating_rewards(RewardMode::Hybrid(crate::gain::MetricWeight::new(0.0).unwrap())),
             h
         );
     }

@@ -23,6 +23,31 @@ use crate::env::{
 use crate::gain::MixtureView;
 use crate::Word;
 
+/// `(name, offset, length, low, high)` of one observation field.
+pub(crate) type PyField<'py> = (
+    &'static str,
+    usize,
+    usize,
+    Bound<'py, PyArray1<f32>>,
+    Bound<'py, PyArray1<f32>>,
+);
+
+/// The observation fields of a layout as Python sees them (the single and the multi env).
+pub(crate) fn py_obs_fields<'py>(py: Python<'py>, fields: &[crate::env::ObsField]) -> Vec<PyField<'py>> {
+    fields
+        .iter()
+        .map(|f| {
+            (
+                f.name,
+                f.offset,
+                f.len,
+                PyArray1::from_slice(py, &f.low),
+                PyArray1::from_slice(py, &f.high),
+            )
+        })
+        .collect()
+}
+
 /// A measurement as Python sees it: `(t, (x, y) of the robot, (zx, zy) or None)`.
 pub(super) type PyMeasurement = (usize, (f64, f64), Option<(f64, f64)>);
 
@@ -222,31 +247,8 @@ impl PyEnvModel {
     }
 
     /// Fields of the flat observation: `(name, offset, length, low, high)`.
-    #[allow(clippy::type_complexity)]
-    fn obs_fields<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> Vec<(
-        &'static str,
-        usize,
-        usize,
-        Bound<'py, PyArray1<f32>>,
-        Bound<'py, PyArray1<f32>>,
-    )> {
-        self.shared
-            .layout
-            .fields
-            .iter()
-            .map(|f| {
-                (
-                    f.name,
-                    f.offset,
-                    f.len,
-                    PyArray1::from_slice(py, &f.low),
-                    PyArray1::from_slice(py, &f.high),
-                )
-            })
-            .collect()
+    fn obs_fields<'py>(&self, py: Python<'py>) -> Vec<PyField<'py>> {
+        py_obs_fields(py, &self.shared.layout.fields)
     }
 
     /// Trajectory length T.

@@ -13,7 +13,7 @@ use numpy::{
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use super::env::{episode_metrics_dict, py_measurements, PyEnvModel, PyMeasurement};
+use super::env::{episode_metrics_dict, py_measurements, py_obs_fields, PyEnvModel, PyField, PyMeasurement};
 use super::errors::{guard, named, to_py_err};
 use crate::belief::Belief;
 use crate::env::multi::batch::MultiBatchOut;
@@ -55,35 +55,35 @@ fn slice<'a, T: numpy::Element, D: numpy::ndarray::Dimension>(
         .map_err(|e| named(py, "InvalidArgumentError", format!("{what}: {e}")))
 }
 
-/// `(name, offset, length, low, high)` of one observation field.
-type PyField<'py> = (
-    &'static str,
-    usize,
-    usize,
-    Bound<'py, PyArray1<f32>>,
-    Bound<'py, PyArray1<f32>>,
-);
+/// One batched step with discrete or continuous actions (the other slice empty), the outputs
+/// checked and wrapped once, the GIL released around the step.
+#[allow(clippy::too_many_arguments)]
+fn step_batch(
+    py: Python<'_>,
+    batch: &mut MultiBatch<Belief>,
+    discrete: &[i64],
+    continuous: &[f32],
+    seeds: &PyReadonlyArray1<'_, u64>,
+    out: &mut PyReadwriteArray3<'_, f32>,
+    rewards: &mut PyReadwriteArray2<'_, f64>,
+    terminated: &mut PyReadwriteArray1<'_, bool>,
+    final_obs: &mut PyReadwriteArray3<'_, f32>,
+) -> PyResult<()> {
+    let s = slice(py, "seeds", seeds)?;
+    let out = MultiBatchOut {
+        obs: slice_mut(py, "out", out)?,
+        rewards: slice_mut(py, "rewards", rewards)?,
+        terminated: slice_mut(py, "terminated", terminated)?,
+        final_obs: slice_mut(py, "final_obs", final_obs)?,
+    };
+    guard(|| {
+        py.detach(|| batch.step(discrete, continuous, s, out))
+            .map_err(to_py_err)
+    })
+}
 
 /// A plan node as Python sees it: `(x, y, t, value)`.
 type PyNode = (f64, f64, usize, f64);
-
-fn obs_fields<'py>(py: Python<'py>, shared: &MultiShared<Belief>) -> Vec<PyField<'py>> {
-    shared
-        .layout
-        .obs
-        .fields
-        .iter()
-        .map(|f| {
-            (
-                f.name,
-                f.offset,
-                f.len,
-                PyArray1::from_slice(py, &f.low),
-                PyArray1::from_slice(py, &f.high),
-            )
-        })
-        .collect()
-}
 
 /// One multi-robot, multi-target env.
 #[pyclass(module = "hig_env._core", name = "MultiCore")]
@@ -177,7 +177,7 @@ impl PyMultiCore {
 
     /// Fields of a robot's flat observation: `(name, offset, length, low, high)`.
     fn obs_fields<'py>(&self, py: Python<'py>) -> Vec<PyField<'py>> {
-        obs_fields(py, self.env.shared())
+        py_obs_fields(py, &self.env.shared().layout.obs.fields)
     }
 
     /// Number of robots.
@@ -357,15 +357,8 @@ impl PyMultiBatchCore {
         mut final_obs: PyReadwriteArray3<'_, f32>,
     ) -> PyResult<()> {
         let a = slice(py, "actions", &actions)?;
-        let s = slice(py, "seeds", &seeds)?;
-        let out = MultiBatchOut {
-            obs: slice_mut(py, "out", &mut out)?,
-            rewards: slice_mut(py, "rewards", &mut rewards)?,
-            terminated: slice_mut(py, "terminated", &mut terminated)?,
-            final_obs: slice_mut(py, "final_obs", &mut final_obs)?,
-        };
-        let b = &mut self.batch;
-        guard(|| py.detach(|| b.step(a, &[], s, out)).map_err(to_py_err))
+        let (o, r, t, f) = (&mut out, &mut rewards, &mut terminated, &mut final_obs);
+        step_batch(py, &mut self.batch, a, &[], &seeds, o, r, t, f)
     }
 
     /// Step with continuous actions (float32, `(N, R, 3)`); as `step_discrete`.
@@ -381,15 +374,8 @@ impl PyMultiBatchCore {
         mut final_obs: PyReadwriteArray3<'_, f32>,
     ) -> PyResult<()> {
         let a = slice(py, "actions", &actions)?;
-        let s = slice(py, "seeds", &seeds)?;
-        let out = MultiBatchOut {
-            obs: slice_mut(py, "out", &mut out)?,
-            rewards: slice_mut(py, "rewards", &mut rewards)?,
-            terminated: slice_mut(py, "terminated", &mut terminated)?,
-            final_obs: slice_mut(py, "final_obs", &mut final_obs)?,
-        };
-        let b = &mut self.batch;
-        guard(|| py.detach(|| b.step(&[], a, s, out)).map_err(to_py_err))
+        let (o, r, t, f) = (&mut out, &mut rewards, &mut terminated, &mut final_obs);
+        step_batch(py, &mut self.batch, &[], a, &seeds, o, r, t, f)
     }
 
     /// Evaluation metrics of target `j` of env `i`'s current episode so far.
