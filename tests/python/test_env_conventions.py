@@ -208,6 +208,15 @@ def test_a_fresh_env_pickles():
     assert same_obs(c.reset(seed=1)[0], env.reset(seed=1)[0])
 
 
+def test_a_copy_keeps_the_model_arguments():
+    # The paper's model (fixed ridge: Gaussian components) must survive a pickle and a copy.
+    env = make(n_components=1, reg_covar=1e-6)
+    for c in (pickle.loads(pickle.dumps(env.unwrapped)), copy.deepcopy(env.unwrapped)):
+        assert c.settings == env.unwrapped.settings
+        assert c.settings.reg_covar == 1e-6 and c.settings.n_components == 1
+        assert c.model.n_components == env.unwrapped.model.n_components
+
+
 def test_headless_human_render():
     import matplotlib
 

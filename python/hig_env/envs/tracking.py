@@ -212,7 +212,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         n_components: int | str = "auto",
         reg_covar: float | str = "auto",
     ) -> None:
-        self._init_kwargs = {
+        # One dict of the model and episode arguments: the settings and what a pickle keeps.
+        args = {
             "scene": scene,
             "include_empty": include_empty,
             "reward_mode": reward_mode,
@@ -221,31 +222,19 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             "data_dir": data_dir,
             "split": split,
             "seed_dataset": seed_dataset,
-            "render_mode": render_mode,
             "t_len": t_len,
             "gain_map": gain_map,
             "obs_mode": obs_mode,
+            "n_components": n_components,
+            "reg_covar": reg_covar,
         }
+        self._init_kwargs = {**args, "render_mode": render_mode}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError(
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
                 f"got {render_mode!r}"
             )
-        self.settings = _build.EnvSettings.from_kwargs(
-            scene=scene,
-            include_empty=include_empty,
-            reward_mode=reward_mode,
-            measurement_cost=measurement_cost,
-            action_mode=action_mode,
-            data_dir=data_dir,
-            split=split,
-            seed_dataset=seed_dataset,
-            t_len=t_len,
-            gain_map=gain_map,
-            obs_mode=obs_mode,
-            n_components=n_components,
-            reg_covar=reg_covar,
-        )
+        self.settings = _build.EnvSettings.from_kwargs(**args)
         self.model, self.data_source = _build.build(self.settings)
         self.core = _core.TrackingCore(self.model)
         self.render_mode = render_mode
