@@ -23,6 +23,12 @@ def _interactive_backend() -> bool:
     return not any(name.endswith(b) or name == b for b in _NON_INTERACTIVE) and "inline" not in name
 
 
+def _blank(shape: tuple[int, ...]) -> np.ma.MaskedArray:
+    """A fully masked image of zeros. (``np.ma.masked_all`` leaves its data uninitialised, and
+    the colormap scales the data under the mask too: garbage there overflows.)"""
+    return np.ma.masked_array(np.zeros(shape), mask=True)
+
+
 class Renderer:
     """Draws frames of one :class:`hig_env.envs.HomotopicTrackingEnv`.
 
@@ -64,9 +70,8 @@ class Renderer:
         xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
         self._mask = np.asarray(scene.grid_mask).reshape(len(ys), len(xs))
         self._has_grid = len(xs) >= 2 and len(ys) >= 2
-        empty = np.ma.masked_all(self._mask.shape)
         self._gain = ax.imshow(
-            empty,
+            _blank(self._mask.shape),
             origin="lower",
             extent=grid_extent(xs, ys) if self._has_grid else (0, 1, 0, 1),
             cmap="viridis",
@@ -131,7 +136,7 @@ class Renderer:
             if m > 0.0:
                 self._gain.set_data(np.ma.masked_where(~self._mask | (g < 0.02 * m), g / m))
             else:
-                self._gain.set_data(np.ma.masked_all(self._mask.shape))
+                self._gain.set_data(_blank(self._mask.shape))
         traj = np.asarray(core.trajectory())
         self._path.set_data(traj[: t + 1, 0], traj[: t + 1, 1])
         self._ped.set_data(traj[t : t + 1, 0], traj[t : t + 1, 1])
