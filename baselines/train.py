@@ -1,4 +1,12 @@
-"""Train a stable-baselines3 agent on a hig-env tracking env.
+"""Train a learned policy on a hig-env tracking env: the imitation recipe (``--algo dagger``,
+behaviour cloning of the planner then DAgger, the documented default) or a stable-baselines3
+agent.
+
+    python baselines/train.py --algo dagger --env HomotopicTracking-ATC-v0 --seed 0 \\
+        --out runs/dagger-atc-s0
+
+writes ``policy.npz`` (a NumPy MLP, :mod:`hig_env.mlp`, with its provenance), ``config.yml``
+and ``rounds.json``; ``python -m hig_env bench --model runs/dagger-atc-s0/policy.npz`` plays it.
 
     python baselines/train.py --algo ppo --env HomotopicTracking-Sim3-v0 --timesteps 200000 \\
         --config baselines/configs/ppo.yml --seed 0 --out runs/ppo-sim3
@@ -39,7 +47,7 @@ import hig_env  # noqa: F401 - registers the env ids
 from hig_env.bench import EPISODE_METRICS
 from hig_env.errors import SyntheticDataWarning
 
-ALGOS = ("ppo", "dqn", "a2c", "maskable-ppo")
+ALGOS = ("dagger", "ppo", "dqn", "a2c", "maskable-ppo")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: Keys of a YAML entry that are not arguments of the algorithm.
 SPECIAL_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "policy_kwargs")
@@ -305,6 +313,89 @@ def train(
     return out_dir
 
 
+def _commit() -> str | None:
+    """The git commit of the working tree, if it is a clean checkout of one."""
+    import subprocess
+
+    root = Path(__file__).resolve().parent.parent
+    try:
+        head = subprocess.run(
+            ["git", "-C", os.fspath(root), "rev-parse", "HEAD"], capture_output=True, text=True
+        )
+        dirty = subprocess.run(
+            ["git", "-C", os.fspath(root), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+        )
+    except OSError:
+        return None
+    if head.returncode != 0:
+        return None
+    return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+
+
+def train_imitation(
+    env_id: str,
+    config: str | os.PathLike[str] | None = None,
+    seed: int = 0,
+    out: str | os.PathLike[str] | None = None,
+    hyperparams: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    command: str | None = None,
+) -> Path:
+    """The recipe of ``configs/dagger.yml`` (:func:`hig_env.imitation.train_dagger`): writes
+    ``policy.npz`` (the NumPy MLP with its provenance), ``config.yml`` and ``rounds.json``
+    (the log of every round) into ``out``."""
+    from hig_env.imitation import ImitationConfig, train_dagger
+    from hig_env.mlp import save_weights
+
+    config = Path(config) if config else CONFIG_DIR / "dagger.yml"
+    hp = load_hyperparams(config, env_id)
+    hp.update(hyperparams or {})
+    ekw = {**(hp.pop("env_kwargs", None) or {}), **(env_kwargs or {})}
+    if "net_arch" in hp:
+        hp["net_arch"] = tuple(hp["net_arch"])
+    cfg = ImitationConfig(env_id=env_id, env_kwargs=ekw, seed=seed, **hp)
+    scene = env_id.split(":")[-1].removeprefix("HomotopicTracking-").removesuffix("-v0")
+    out_dir = Path(out) if out else Path("runs") / f"dagger-{scene.lower()}-s{seed}"
+    if (out_dir / "policy.npz").exists():
+        raise SystemExit(f"{out_dir / 'policy.npz'} exists; pick another --out")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    import gymnasium as gym
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        probe = gym.make(env_id, **ekw).unwrapped
+    meta = {
+        "command": command,
+        "seed": seed,
+        "commit": _commit(),
+        "data": probe.data_source,
+        "config_file": os.fspath(config),
+    }
+    t0 = time.perf_counter()
+    weights, logs = train_dagger(cfg, meta=meta)
+    elapsed = time.perf_counter() - t0
+    weights.meta["train_seconds"] = elapsed
+    save_weights(out_dir / "policy.npz", weights)
+    resolved = {
+        "algo": "dagger",
+        "env_id": env_id,
+        "seed": seed,
+        "config_file": os.fspath(config),
+        "command": command,
+        "hyperparams": {k: v for k, v in weights.meta["recipe"].items() if k != "env_kwargs"},
+        "env_kwargs": ekw,
+    }
+    (out_dir / "config.yml").write_text(yaml.safe_dump(resolved, sort_keys=False))
+    rounds = [dict(vars(x)) for x in logs]
+    (out_dir / "rounds.json").write_text(
+        json.dumps({"seconds": elapsed, "rounds": rounds}, indent=2) + "\n"
+    )
+    print(f"trained dagger on {env_id} in {elapsed:.0f} s; outputs in {out_dir.resolve()}/")
+    return out_dir
+
+
 def _monitor_frames(out_dir: Path, name: str) -> list[Any]:
     """Rows of the Monitor CSV files of ``name`` (``train.monitor.csv`` or ``name/*.csv``)."""
     import csv
@@ -408,6 +499,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--device", default="cpu")
     p.add_argument("--verbose", type=int, default=1)
     a = p.parse_args(argv)
+    command = " ".join(
+        ["python", "baselines/train.py", *(argv if argv is not None else sys.argv[1:])]
+    )
+    if a.algo == "dagger":
+        train_imitation(
+            a.env,
+            config=a.config,
+            seed=a.seed,
+            out=a.out,
+            hyperparams=_parse_pairs(a.hyperparams, "--hyperparams"),
+            env_kwargs=_parse_pairs(a.env_kwargs, "--env-kwargs"),
+            command=command,
+        )
+        return 0
     import torch
 
     torch.set_num_threads(a.threads)
@@ -428,9 +533,7 @@ def main(argv: list[str] | None = None) -> int:
         env_kwargs=_parse_pairs(a.env_kwargs, "--env-kwargs"),
         device=a.device,
         verbose=a.verbose,
-        command=" ".join(
-            ["python", "baselines/train.py", *(argv if argv is not None else sys.argv[1:])]
-        ),
+        command=command,
     )
     return 0
 

@@ -280,6 +280,7 @@ class EnvModel:
         n_components: int | str | None = None,
         reg_covar: float | str | None = None,
         model_seed: int = 0,
+        node_map: bool = False,
     ) -> EnvModel: ...
     @property
     def homotopic_model(self) -> HomotopicModel: ...

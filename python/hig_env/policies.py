@@ -82,10 +82,23 @@ class RandomPolicy(Policy):
 class GreedyPolicy(Policy):
     """Move toward the best cell of the current expected-gain map (the gain of sensing at
     t + 1), and sense when the gain at the grid cell nearest to where the robot will be is at
-    least ``threshold`` times the map's maximum (and the maximum is above ``min_gain``)."""
+    least ``threshold`` times the map's maximum (and the maximum is above ``min_gain``).
+    ``gain`` names the map's gain (None: the env's, that of its ``reward_mode``); another gain
+    than the env's is read from a twin env (:class:`hig_env.observer.OwnObservation`)."""
 
-    def __init__(self, env: gym.Env, threshold: float = 0.5, min_gain: float = 1e-6) -> None:
+    def __init__(
+        self,
+        env: gym.Env,
+        threshold: float = 0.5,
+        min_gain: float = 1e-6,
+        gain: str | None = None,
+    ) -> None:
         super().__init__(env)
+        from .observer import OwnObservation
+
+        trained = {} if gain is None else {"reward_mode": check_gain("gain", gain)}
+        self.own = OwnObservation(env, trained, "greedy")
+        self._gain_core = self.own.observer.twin.core if self.own.observer else self.core
         if not 0.0 <= threshold <= 1.0:
             raise InvalidArgumentError(f"threshold must be in [0, 1], got {threshold!r}")
         self.threshold = float(threshold)
@@ -96,8 +109,15 @@ class GreedyPolicy(Policy):
         self._cells = np.c_[gx.ravel(), gy.ravel()]
         self._active = np.asarray(scene.grid_mask).ravel()
 
+    def reset(self) -> None:
+        self.own.reset()
+
     def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
-        g = np.asarray(self.core.gain_map(), dtype=float).ravel()
+        self.own(obs)
+        return self.own.record(self._greedy())
+
+    def _greedy(self) -> Any:
+        g = np.asarray(self._gain_core.gain_map(), dtype=float).ravel()
         g = np.where(self._active, g, 0.0)
         best = float(g.max()) if g.size else 0.0
         if best <= self.min_gain:
@@ -128,7 +148,10 @@ class MCTSPolicy(Policy):
     straight-line travel does; in discrete mode it takes the heading nearest to the node's
     direction (staying when within half a step). When no node is reachable it stays without
     sensing until the episode ends. The planner's generator at time t is derived from
-    ``(seed, t)``, so the policy is deterministic.
+    ``(seed, t)``, so the policy is deterministic. ``replan="step"`` plans again at every step
+    instead (the receding horizon at its shortest): the action is then a function of the
+    current state alone, which makes the policy an expert that can label any state, as
+    imitation learning needs (:mod:`hig_env.imitation`).
     """
 
     def __init__(
@@ -140,8 +163,12 @@ class MCTSPolicy(Policy):
         threshold: float = 0.8,
         seed: int = 0,
         variant: str = "tuned",
+        replan: str = "node",
     ) -> None:
         super().__init__(env)
+        if replan not in ("node", "step"):
+            raise InvalidArgumentError(f"replan must be 'node' or 'step', got {replan!r}")
+        self.replan = replan
         gain = check_gain("gain", gain)
         if planner not in ("mcts", "exact"):
             raise InvalidArgumentError(f"planner must be 'mcts' or 'exact', got {planner!r}")
@@ -162,7 +189,11 @@ class MCTSPolicy(Policy):
 
     def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
         t = self.core.t
-        if self._replan or (self.target is not None and self.target[2] <= t):
+        if (
+            self._replan
+            or self.replan == "step"
+            or (self.target is not None and self.target[2] <= t)
+        ):
             self.target = self.core.plan(
                 self.gain, self.planner_name, self.iterations, self.seed, self.threshold
             )

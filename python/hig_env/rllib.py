@@ -197,7 +197,8 @@ def load_rl_module(checkpoint: str | os.PathLike[str]) -> Any:
     inference mode."""
     from ray.rllib.core.rl_module.rl_module import RLModule
 
-    module = RLModule.from_checkpoint(os.fspath(rl_module_path(checkpoint)))
+    # RLlib reads checkpoints through pyarrow, which takes absolute paths (or URIs) only.
+    module = RLModule.from_checkpoint(os.fspath(Path(rl_module_path(checkpoint)).resolve()))
     module.eval()
     return module
 

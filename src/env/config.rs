@@ -65,6 +65,10 @@ pub struct EnvConfig {
     pub start_offset: [f64; 2],
     /// Include the next-step expected-gain map in the observation.
     pub gain_map: bool,
+    /// Include the planner's node maps (`node_value`, `node_wait`, [`super::nodes`]) in the
+    /// observation.
+    #[serde(default)]
+    pub node_map: bool,
 }
 
 impl Default for EnvConfig {
@@ -77,6 +81,7 @@ impl Default for EnvConfig {
             sensor: SensorModel::default(),
             start_offset: [0.01, 0.01],
             gain_map: true,
+            node_map: false,
         }
     }
 }

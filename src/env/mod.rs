@@ -4,6 +4,7 @@
 //! * [`config`]: [`EnvConfig`], [`RewardMode`], [`ActionMode`].
 //! * [`action`]: action encodings, moving inside the domain, action masks.
 //! * [`obs`]: the flat observation, its named fields and exact bounds.
+//! * [`nodes`]: the planner's reachable nodes as an observation (opt-in).
 //! * [`rng`]: stateless per-(seed, t) randomness, shared with the experiment runner.
 //! * [`single`]: [`TrackingEnv`], the single-episode state machine.
 //! * [`batch`]: [`BatchEnv`], N envs over one shared model, stepped in parallel.
@@ -18,6 +19,7 @@ mod belief_impl;
 pub mod config;
 mod error;
 pub mod multi;
+pub mod nodes;
 pub mod obs;
 mod posterior;
 pub mod reference;

@@ -9,6 +9,8 @@
 //! | `gain_map` | ny * nx | [0, 1] | expected gain of sensing at each grid cell at t + 1, divided by its maximum (masked cells 0; all 0 at t = T - 1); only when the gain map is on |
 //! | `homotopic_belief` | H | [0, 1] | `p(h \| rho_t)`, the class belief of the partial signature alone |
 //! | `n_measurements` | 1 | [0, 1] | measurements taken so far (t = 0 included) / T |
+//! | `node_value` | ny * nx | [0, 1] | best reachable planner node of each cell, over its maximum ([`super::nodes`]); only with the node view on |
+//! | `node_wait` | ny * nx | [0, 1] | steps to the cell's earliest reachable node / (T - 1), 1 if none; only with the node view on |
 //! | `pred_cov` | 6 | [0, 1] x2, [-1, 1] | MAP component's covariance at t then t + 1: `sd_x / (sd_x + hx)`, `sd_y / (sd_y + hy)`, correlation |
 //! | `pred_mean` | 4 | [-1, 1] | MAP component's mean at t then t + 1, normalised like the robot, clipped |
 //! | `robot` | 3 | [-1, 1] x2, [0, 1] | robot x, y normalised by the scene box (`(x - cx) / hx`), time `t / (T - 1)` |
@@ -47,9 +49,9 @@ pub struct ObsLayout {
 }
 
 impl ObsLayout {
-    /// Layout for `n_classes` classes, `n_components` components and a gain map of
-    /// `gain_cells` cells (0: no gain map).
-    pub fn new(n_classes: usize, n_components: usize, gain_cells: usize) -> ObsLayout {
+    /// Layout for `n_classes` classes, `n_components` components, a gain map of
+    /// `gain_cells` cells (0: no gain map) and node maps of `node_cells` cells (0: none).
+    pub fn new(n_classes: usize, n_components: usize, gain_cells: usize, node_cells: usize) -> ObsLayout {
         let mut fields = Vec::new();
         let mut offset = 0;
         let mut push = |name: &'static str, low: Vec<f32>, high: Vec<f32>| {
@@ -70,6 +72,10 @@ impl ObsLayout {
         }
         push("homotopic_belief", vec![0.0; n_classes], vec![1.0; n_classes]);
         push("n_measurements", vec![0.0], vec![1.0]);
+        if node_cells > 0 {
+            push("node_value", vec![0.0; node_cells], vec![1.0; node_cells]);
+            push("node_wait", vec![0.0; node_cells], vec![1.0; node_cells]);
+        }
         let cov_lo = vec![0.0, 0.0, -1.0, 0.0, 0.0, -1.0];
         push("pred_cov", cov_lo, vec![1.0; 6]);
         push("pred_mean", vec![-1.0; 4], vec![1.0; 4]);
@@ -176,6 +182,8 @@ pub struct ObsInput<'a, B: Posterior> {
     pub n_measurements: usize,
     /// Unnormalised gain map on the full grid (empty when off).
     pub gain: &'a [f64],
+    /// The planner's node maps (None when off).
+    pub nodes: Option<&'a super::nodes::NodeView>,
 }
 
 /// Write the observation into `out` (length `layout.len`). The values of every field are
@@ -210,6 +218,10 @@ pub fn write<B: Posterior>(layout: &ObsLayout, norm: &Normaliser, inp: &ObsInput
                 }
             }
             "n_measurements" => o[0] = unit(inp.n_measurements as f64 / inp.t_len as f64),
+            "node_value" | "node_wait" => match inp.nodes {
+                Some(v) => o.copy_from_slice(if f.name == "node_value" { &v.value } else { &v.wait }),
+                None => o.fill(0.0),
+            },
             "pred_cov" => {
                 for (k, t) in [inp.t, t1].into_iter().enumerate() {
                     let (_, s) = b.marginal(map, t);
@@ -242,7 +254,7 @@ mod tests {
 
     #[test]
     fn layout_is_sorted_and_contiguous() {
-        let l = ObsLayout::new(13, 39, 144);
+        let l = ObsLayout::new(13, 39, 144, 0);
         let names: Vec<_> = l.fields.iter().map(|f| f.name).collect();
         let mut sorted = names.clone();
         sorted.sort();
@@ -256,7 +268,14 @@ mod tests {
         }
         assert_eq!(off, l.len);
         assert_eq!(l.len, 13 + 1 + 144 + 13 + 1 + 6 + 4 + 3 + 39);
-        assert!(ObsLayout::new(2, 2, 0).field("gain_map").is_none());
+        assert!(ObsLayout::new(2, 2, 0, 0).field("gain_map").is_none());
+        let l = ObsLayout::new(2, 2, 5, 5);
+        let names: Vec<_> = l.fields.iter().map(|f| f.name).collect();
+        let mut sorted = names.clone();
+        sorted.sort();
+        assert_eq!(names, sorted);
+        assert_eq!(l.field("node_wait").unwrap().len, 5);
+        assert_eq!(l.len, 2 + 1 + 5 + 2 + 1 + 10 + 6 + 4 + 3 + 2);
     }
 
     #[test]

@@ -29,6 +29,7 @@ use std::sync::{Arc, OnceLock};
 use nalgebra::Vector2;
 
 use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, Decoded, Workspace};
+use super::nodes::NodeView;
 use super::obs::{self, Normaliser, ObsInput, ObsLayout};
 use super::rng::trajectory_index;
 use super::track::Track;
@@ -36,6 +37,7 @@ use super::{ActionMode, EnvConfig, EnvError, Posterior};
 use crate::belief::{simulate_measurement, Measurement};
 use crate::data::Dataset;
 use crate::gain::GainKind;
+use crate::planner::Motion;
 use crate::scene::{Point, Scene};
 
 pub use super::track::RETAINED_DETECTIONS;
@@ -92,7 +94,8 @@ impl<B: Posterior> EnvShared<B> {
             )));
         }
         let gain_cells = if config.gain_map { scene.grid.len() } else { 0 };
-        let layout = ObsLayout::new(prior.classes().len(), prior.n_components(), gain_cells);
+        let node_cells = if config.node_map { scene.grid.len() } else { 0 };
+        let layout = ObsLayout::new(prior.classes().len(), prior.n_components(), gain_cells, node_cells);
         let workspace = Workspace::of_scene(&scene);
         let norm = Normaliser::from_bounds(workspace.bounds());
         let cells = scene.grid.active();
@@ -219,6 +222,7 @@ pub struct TrackingEnv<B: Posterior> {
     track: Track<B>,
     ep: Option<Episode>,
     gain: Vec<f64>,
+    nodes: NodeView,
 }
 
 impl<B: Posterior> TrackingEnv<B> {
@@ -229,10 +233,16 @@ impl<B: Posterior> TrackingEnv<B> {
         } else {
             0
         };
+        let nodes = if shared.config.node_map {
+            NodeView::new(shared.scene.grid.len(), shared.t_len())
+        } else {
+            NodeView::default()
+        };
         TrackingEnv {
             track: Track::new(&shared),
             ep: None,
             gain: vec![0.0; g],
+            nodes,
             shared,
         }
     }
@@ -371,12 +381,24 @@ impl<B: Posterior> TrackingEnv<B> {
             robot: ep.robot,
             z,
         });
+        self.nodes.invalidate();
         self.track.update(sh, ep.robot, ep.t, z)
     }
 
     fn write_obs(&mut self, out: &mut [f32]) {
         let Some(ep) = self.ep.as_ref() else { return };
         let sh = &self.shared;
+        if self.nodes.is_on() {
+            if self.nodes.needs_cube(ep.t) {
+                self.track.gain_cube_into(sh, ep.t, self.nodes.cube_mut());
+                self.nodes.filled(ep.t);
+            }
+            // The speed was checked with the config, so the motion is valid.
+            if let Ok(motion) = Motion::new(sh.config.robot_speed, 1.0) {
+                self.nodes
+                    .update(ep.t, sh.t_len(), ep.robot, &motion, &sh.cells, &sh.points);
+            }
+        }
         let gain = sh.config.gain_map.then_some(self.gain.as_mut_slice());
         self.track.prepare_obs(sh, ep.t, gain);
         let inp = ObsInput {
@@ -388,6 +410,7 @@ impl<B: Posterior> TrackingEnv<B> {
             detected: ep.detected,
             n_measurements: ep.measurements.len(),
             gain: &self.gain,
+            nodes: self.nodes.is_on().then_some(&self.nodes),
         };
         obs::write(&sh.layout, &sh.norm, &inp, out);
     }
@@ -500,6 +523,7 @@ impl<B: Posterior> TrackingEnv<B> {
     /// Heap bytes held by this env beyond the shared state.
     pub fn heap_bytes(&self) -> usize {
         self.track.heap_bytes()
+            + self.nodes.heap_bytes()
             + self.gain.capacity() * std::mem::size_of::<f64>()
             + self
                 .ep
@@ -853,6 +877,68 @@ mod tests {
                 assert!((o[f.offset + k] as f64 - w / mx).abs() < 1e-6);
             }
         }
+    }
+
+    #[test]
+    fn node_maps_are_the_planners_reachable_nodes() {
+        // The view against the planner's own node set: the cube of the remaining times built by
+        // `heatcube::build`, thresholded by `nodes_from_values`, reachability by `Motion`.
+        let on = EnvConfig {
+            node_map: true,
+            ..EnvConfig::default()
+        };
+        let sh = shared(on, 20, 1);
+        let sh_off = shared(EnvConfig::default(), 20, 1);
+        let mut env = TrackingEnv::new(sh.clone());
+        let mut off = TrackingEnv::new(sh_off.clone());
+        let (mut o, mut o_off) = (vec![0.0; env.obs_len()], vec![0.0; off.obs_len()]);
+        env.reset(1, Some(1), &mut o).unwrap();
+        off.reset(1, Some(1), &mut o_off).unwrap();
+        let motion = Motion::new(sh.config.robot_speed, 1.0).unwrap();
+        let n = sh.scene.grid.len();
+        let (fv, fw) = (sh.layout.field("node_value").unwrap(), sh.layout.field("node_wait").unwrap());
+        let mut checked = 0;
+        for a in [3_i64, 12, 0, 9, 5, 14, 1, 10, 0, 0] {
+            env.step(a, &[], &mut o).unwrap();
+            off.step(a, &[], &mut o_off).unwrap();
+            // Every other field is unchanged by the view.
+            for f in &sh_off.layout.fields {
+                let g = sh.layout.field(f.name).unwrap();
+                assert_eq!(&o[g.offset..g.offset + g.len], &o_off[f.offset..f.offset + f.len], "{}", f.name);
+            }
+            let b = env.belief();
+            let mut kls = Vec::new();
+            letter_kls(b.classes(), b.homotopic_belief(), b.rho(), sh.scene.n_obstacles(), &mut kls);
+            let t = env.t();
+            let cube = heatcube::build(b, &sh.scene, &sh.config.sensor, sh.gain_kind(), &kls, t + 1..sh.t_len());
+            let nodes = crate::planner::nodes_from_values(
+                &cube.values,
+                cube.n_times,
+                &cube.points,
+                cube.t_first,
+                crate::planner::DEFAULT_THRESHOLD,
+            )
+            .unwrap();
+            let robot = env.robot().unwrap();
+            let mut value = vec![0.0f64; n];
+            let mut first = vec![usize::MAX; n];
+            for node in nodes.iter().filter(|nd| motion.can_reach(robot, t, nd.pos, nd.t)) {
+                let c = cube.cells[node.cell];
+                value[c] = value[c].max(node.value);
+                first[c] = first[c].min(node.t);
+            }
+            for c in 0..n {
+                assert!((o[fv.offset + c] as f64 - value[c]).abs() < 1e-6, "t {t} cell {c}");
+                let wait = if first[c] == usize::MAX {
+                    1.0
+                } else {
+                    (first[c] - t) as f64 / (sh.t_len() - 1) as f64
+                };
+                assert!((o[fw.offset + c] as f64 - wait).abs() < 1e-6, "t {t} cell {c}");
+            }
+            checked += value.iter().filter(|&&v| v > 0.0).count();
+        }
+        assert!(checked > 0, "no reachable node in the whole test");
     }
 
     #[test]

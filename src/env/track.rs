@@ -215,6 +215,32 @@ impl<B: Posterior> Track<B> {
         self.belief.class_belief_into(&mut self.class_belief);
     }
 
+    /// The unnormalised expected-gain heatcube of the times `t + 1 .. T - 1` on the full grid,
+    /// written into `cube` (`cube[tau * n + c]`, `n` the grid's size; the other times are left
+    /// as they are): one [`gain_slice_into`] per time, so slice `t + 1` is the gain map of
+    /// [`Track::prepare_obs`] at `t`.
+    pub fn gain_cube_into(&mut self, shared: &EnvShared<B>, t: usize, cube: &mut [f64]) {
+        let kind = shared.gain_kind();
+        if kind.uses_letters() {
+            self.refresh_kls(shared);
+        }
+        let n = shared.scene.grid.len();
+        for tau in t + 1..shared.t_len() {
+            self.belief.prepare(tau - 1, false);
+            gain_slice_into(
+                &self.belief,
+                &shared.scene.rays,
+                &shared.config.sensor,
+                kind,
+                &self.kls,
+                tau,
+                &shared.cells,
+                &shared.points,
+                &mut cube[tau * n..(tau + 1) * n],
+            );
+        }
+    }
+
     /// Heap bytes held by this track.
     pub fn heap_bytes(&self) -> usize {
         let f = std::mem::size_of::<f64>();

@@ -130,7 +130,8 @@ impl PyEnvModel {
     #[pyo3(signature = (
         scene, classes, train_trajectories, train_class_index, split_trajectories, split_class_index,
         source, *, cache = None, reward_mode = "homotopic", measurement_cost = 0.0,
-        action_mode = "discrete", gain_map = true, n_components = None, reg_covar = None, model_seed = 0
+        action_mode = "discrete", gain_map = true, n_components = None, reg_covar = None, model_seed = 0,
+        node_map = false
     ))]
     #[allow(clippy::too_many_arguments)]
     fn build(
@@ -150,6 +151,7 @@ impl PyEnvModel {
         n_components: Option<Bound<'_, PyAny>>,
         reg_covar: Option<Bound<'_, PyAny>>,
         model_seed: u64,
+        node_map: bool,
     ) -> PyResult<Self> {
         let scene = scene.inner.clone();
         let classes = classes
@@ -184,6 +186,7 @@ impl PyEnvModel {
             measurement_cost,
             action_mode: action_mode.parse().map_err(to_py_err)?,
             gain_map,
+            node_map,
             ..EnvConfig::default()
         };
         config.validate().map_err(to_py_err)?;

@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import glob
+import math
+import os
 import time
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
-from ..gains import GAINS
+from ..errors import InvalidArgumentError
+from ..gains import GAINS, TRAJECTORY_COST, check_gain
 from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
 from .plots import write_plots
-from .policies import DEFAULT_POLICIES, POLICY_NAMES
+from .policies import DEFAULT_POLICIES, POLICY_NAMES, check_policy
 from .report import write_records
 from .runner import DEFAULT_ENV, run_bench
 
@@ -34,16 +38,37 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--policies",
         default=None,
-        type=ct.comma_list((*POLICY_NAMES, *MULTI_POLICIES), "policy"),
-        help=f"comma-separated, from {', '.join(POLICY_NAMES)} "
-        f"(default {','.join(DEFAULT_POLICIES)})",
+        type=_policy_list,
+        help=f"comma-separated, from {', '.join(POLICY_NAMES)}, or a planner with a weighted "
+        f"gain such as mcts-trajectory:1:0.1 (default {','.join(DEFAULT_POLICIES)})",
     )
     p.add_argument(
         "--model",
+        action="append",
         default=None,
-        type=ct.existing_file,
-        help="a trained stable-baselines3 PPO, A2C, DQN or MaskablePPO zip to add "
-        "(needs the train extra: pip install 'hig-env[train]')",
+        metavar="PATH",
+        help="a trained policy to add: a NumPy MLP .npz (hig_env.mlp) or a stable-baselines3 "
+        "PPO, A2C, DQN or MaskablePPO zip (the train extra); repeat it, or give a glob "
+        "('runs/*/final_model.zip'), for several. Its env id and env arguments come from its "
+        "metadata or the config.yml beside it",
+    )
+    p.add_argument(
+        "--learned",
+        default="auto",
+        help="packaged learned policies to add, comma-separated (hig_env.mlp.packaged_policies), "
+        "'auto' (default: those trained on --env) or 'none'",
+    )
+    p.add_argument(
+        "--stochastic",
+        action="store_true",
+        help="learned policies sample their action distribution (rows named -stoch) instead "
+        "of taking its mode (-det)",
+    )
+    p.add_argument(
+        "--reference",
+        default=None,
+        help="the row the others are compared with, episode by episode (paired test; default "
+        "mcts-trajectory when it runs, else the first row)",
     )
     p.add_argument(
         "--rllib-checkpoint",
@@ -82,9 +107,18 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--reward-mode",
-        default="homotopic",
-        choices=GAINS,
-        help="the env's reward (default %(default)s)",
+        default=BENCH_REWARD,
+        type=_gain,
+        help=f"the env's reward, the return of every row: a gain of {', '.join(GAINS)}, with "
+        "weights such as trajectory:1:0.1 (default %(default)s, the learned policies' training "
+        "reward)",
+    )
+    p.add_argument(
+        "--measurement-cost",
+        default=BENCH_COST,
+        type=_cost,
+        help="subtracted from the return for every measurement, the same for every row "
+        "(default %(default)s, the trajectory gain's own cost per measurement)",
     )
     p.add_argument(
         "--action-mode",
@@ -105,6 +139,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="real data folder (default $HIG_ENV_DATA, else synthetic data)",
     )
     p.add_argument(
+        "--test-data-dir",
+        default=None,
+        type=ct.existing_dir,
+        help="real test trajectories from other files than --data-dir (other hours or days)",
+    )
+    p.add_argument(
         "--multi",
         nargs=2,
         type=ct.positive_int,
@@ -115,6 +155,81 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+#: The bench's reward and cost per measurement: the recipe's training reward
+#: (``baselines/configs/dagger.yml``) and the planner's objective, the trajectory gain net of
+#: its cost ``c`` (:data:`hig_env.gains.TRAJECTORY_COST`).
+BENCH_REWARD = "trajectory"
+BENCH_COST = TRAJECTORY_COST
+
+
+def _gain(text: str) -> str:
+    try:
+        return check_gain("--reward-mode", text)
+    except InvalidArgumentError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def _cost(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
+    if not (math.isfinite(v) and v >= 0):
+        raise argparse.ArgumentTypeError(f"must be finite and >= 0, got {text}")
+    return v
+
+
+def _policy_list(text: str) -> list[str]:
+    items = [x.strip() for x in text.split(",") if x.strip()]
+    if not items:
+        raise argparse.ArgumentTypeError("expected at least one policy")
+    if len(set(items)) != len(items):
+        raise argparse.ArgumentTypeError(f"a policy is named twice in {text!r}")
+    for x in items:
+        if x in MULTI_POLICIES and x not in POLICY_NAMES:
+            continue
+        try:
+            check_policy(x)
+        except InvalidArgumentError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+    return items
+
+
+def model_paths(specs: list[str] | None) -> list[str]:
+    """The ``--model`` values with globs expanded (in sorted order); a value that matches no
+    file is an :class:`InvalidArgumentError` naming it."""
+    out: list[str] = []
+    for spec in specs or []:
+        if any(c in spec for c in "*?["):
+            hits = sorted(glob.glob(spec))
+            if not hits:
+                raise InvalidArgumentError(f"--model {spec!r} matches no file")
+            out += hits
+        elif os.path.isfile(spec) or os.path.isfile(spec + ".zip"):
+            out.append(spec)
+        else:
+            raise InvalidArgumentError(f"--model {spec!r}: no such file")
+    return out
+
+
+def learned_names(text: str) -> list[str] | None:
+    """``--learned``: None for ``auto``, [] for ``none``, else the packaged names (checked)."""
+    from ..mlp import packaged_policies
+
+    if text == "auto":
+        return None
+    if text == "none":
+        return []
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    known = packaged_policies()
+    bad = [n for n in names if n not in known]
+    if bad:
+        raise InvalidArgumentError(
+            f"--learned: unknown packaged policy {bad[0]!r}; known: {', '.join(known)}"
+        )
+    return names
 
 
 def default_out_dir(env_id: str) -> Path:
@@ -129,9 +244,12 @@ def env_kwargs_from(args: argparse.Namespace) -> dict[str, Any]:
         "include_empty": bool(args.include_empty),
         "reward_mode": args.reward_mode,
         "action_mode": args.action_mode,
+        "measurement_cost": float(args.measurement_cost),
     }
     if args.data_dir:
         kw["data_dir"] = args.data_dir
+    if getattr(args, "test_data_dir", None):
+        kw["test_data_dir"] = args.test_data_dir
     if getattr(args, "obs_mode", None):
         kw["obs_mode"] = args.obs_mode
     return kw
@@ -142,9 +260,9 @@ def main(args: argparse.Namespace) -> int:
     if getattr(args, "multi", None):
         return multi_main(args)
     policies = list(args.policies or DEFAULT_POLICIES)
-    bad = [p for p in policies if p not in POLICY_NAMES]
+    bad = [p for p in policies if p in MULTI_POLICIES and p not in POLICY_NAMES]
     if bad:
-        raise SystemExit(f"bench: policies {bad} are multi-robot policies (use --multi)")
+        raise InvalidArgumentError(f"policies {bad} are multi-robot policies (use --multi)")
     t0 = time.perf_counter()
     result = run_bench(
         args.env,
@@ -152,13 +270,16 @@ def main(args: argparse.Namespace) -> int:
         episodes=args.episodes,
         seed=args.seed,
         iterations=args.iterations,
-        model=args.model,
+        models=model_paths(args.model),
+        learned=learned_names(args.learned),
+        deterministic=not args.stochastic,
         env_kwargs=env_kwargs_from(args),
         progress=not args.no_progress,
         rllib_checkpoint=args.rllib_checkpoint,
         ray=args.ray,
         ray_workers=args.ray_workers,
     )
+    result.reference = args.reference
     out = Path(args.out) if args.out else default_out_dir(args.env)
     files = write_records(result, out)
     if not args.no_plots:
@@ -167,9 +288,11 @@ def main(args: argparse.Namespace) -> int:
     print(
         f"\n{result.env_id}: {n} test episodes per policy ({result.n_trajectories} test "
         f"trajectories, {result.data_source} data), seeds {args.seed}..{args.seed + n - 1}, "
-        f"MCTS {args.iterations} iterations per replanning\n"
+        f"MCTS {args.iterations} iterations per replanning; return = {args.reward_mode} reward "
+        f"net of a measurement cost of {args.measurement_cost:g} per measurement\n"
     )
     print(result.table())
+    print(f"\n{result.intervals_table()}")
     print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
     for f in files:
         print(f"  {f.name}")
@@ -182,6 +305,11 @@ def multi_main(args: argparse.Namespace) -> int:
     from .multi import run_multi_bench
 
     n_robots, n_targets = args.multi
+    if args.model or args.rllib_checkpoint:
+        raise InvalidArgumentError(
+            "--multi benchmarks the team planners only; --model and --rllib-checkpoint are for "
+            "the single-robot bench"
+        )
     policies = list(args.policies or DEFAULT_MULTI_POLICIES)
     bad = [p for p in policies if p not in MULTI_POLICIES]
     if bad:
@@ -191,6 +319,7 @@ def multi_main(args: argparse.Namespace) -> int:
     scene = args.env.split(":")[-1].removeprefix("HomotopicTracking-").removesuffix("-v0")
     kw = env_kwargs_from(args)
     kw.pop("obs_mode", None)
+    kw.pop("test_data_dir", None)
     t0 = time.perf_counter()
     result = run_multi_bench(
         scene.lower(),
@@ -216,5 +345,6 @@ def multi_main(args: argparse.Namespace) -> int:
         f"{args.seed}..{args.seed + n - 1}, MCTS {args.iterations} iterations per replanning\n"
     )
     print(result.table())
+    print(f"\n{result.intervals_table()}")
     print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -19,10 +19,15 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import InvalidArgumentError, MissingDependencyError
+from ..observer import OwnObservation
 from ..policies import Policy
 
 __all__ = [
     "SPACE_KWARGS",
+    "MLPPolicyFactory",
+    "learned_factory",
+    "model_config",
+    "same_env_id",
     "RLlibPolicyFactory",
     "SB3Policy",
     "SB3PolicyFactory",
@@ -138,9 +143,12 @@ class SB3Policy(Policy):
         model: Any,
         deterministic: bool = True,
         normalize: Callable[[Any], Any] | None = None,
+        trained: dict[str, Any] | None = None,
+        name: str = "model",
     ) -> None:
         super().__init__(env)
-        space = self.base.observation_space
+        self.own = OwnObservation(env, dict(trained or {}), f"model {name!r}")
+        space = self.own.space(env)
         self.flatten: gym.spaces.Space[Any] | None = None
         if (
             model.observation_space != space
@@ -151,7 +159,7 @@ class SB3Policy(Policy):
         elif model.observation_space != space:
             raise InvalidArgumentError(
                 "the model was trained on another observation space than this env's: "
-                f"{model.observation_space} vs {self.base.observation_space}"
+                f"{model.observation_space} vs {space}"
             )
         if model.action_space != self.base.action_space:
             raise InvalidArgumentError(
@@ -163,13 +171,17 @@ class SB3Policy(Policy):
         self.normalize = normalize
         self.masked = type(model).__name__ == "MaskablePPO"
 
+    def reset(self) -> None:
+        self.own.reset()
+
     def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
+        obs = self.own(obs)
         if self.flatten is not None:
             obs = gym.spaces.flatten(self.flatten, obs)
         o = self.normalize(obs) if self.normalize is not None else obs
         kw = {"action_masks": self.base.action_masks()} if self.masked else {}
         action, _ = self.model.predict(o, deterministic=self.deterministic, **kw)
-        return action
+        return self.own.record(action)
 
 
 #: Env arguments that change the observation or action space: a model is evaluated with the
@@ -177,18 +189,31 @@ class SB3Policy(Policy):
 SPACE_KWARGS = ("action_mode", "gain_map", "t_len", "include_empty", "scene", "obs_mode")
 
 
-def model_env_kwargs(model: str | os.PathLike[str]) -> dict[str, Any]:
-    """The ``env_kwargs`` a model was trained with (``config.yml`` next to it, as written by
-    ``baselines/train.py``), or {} without that file."""
+def model_config(model: str | os.PathLike[str]) -> tuple[str | None, dict[str, Any]]:
+    """``(env id, env_kwargs)`` a model was trained with (``config.yml`` next to it, as written
+    by ``baselines/train.py``), or ``(None, {})`` without that file."""
     cfg = Path(model).resolve().parent / "config.yml"
     if not cfg.is_file():
-        return {}
+        return None, {}
     import yaml
 
     data = yaml.safe_load(cfg.read_text()) or {}
-    kw = dict(data.get("env_kwargs") or {}) if isinstance(data, dict) else {}
+    if not isinstance(data, dict):
+        raise InvalidArgumentError(f"{os.fspath(cfg)!r}: expected a mapping")
+    kw = dict(data.get("env_kwargs") or {})
     kw.pop("split", None)
-    return kw
+    env_id = data.get("env_id")
+    return (str(env_id) if env_id else None), kw
+
+
+def model_env_kwargs(model: str | os.PathLike[str]) -> dict[str, Any]:
+    """The ``env_kwargs`` a model was trained with (:func:`model_config`)."""
+    return model_config(model)[1]
+
+
+def same_env_id(a: str, b: str) -> bool:
+    """Whether two env ids name the same registered env (``"hig_env:"`` prefixes aside)."""
+    return a.split(":")[-1] == b.split(":")[-1]
 
 
 def train_kwargs(kwargs: dict[str, Any], trained: dict[str, Any]) -> None:
@@ -224,6 +249,10 @@ class SB3PolicyFactory:
         _torch_threads(torch_threads)
         self.model: Any = None
         self.model, self.algo = load_model(self.path)
+        self.env_id, self.env_kwargs = model_config(self.path)
+        p = self.path.resolve()
+        self.label = f"{p.parent.name}/{p.stem}"
+        self.name = f"{self.label}-{'det' if deterministic else 'stoch'}"
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k != "model"}
@@ -237,7 +266,14 @@ class SB3PolicyFactory:
         if self.model is None:
             self.model, _ = load_model(self.path)
         norm = obs_normalizer(self.path, env)
-        return SB3Policy(env, self.model, deterministic=self.deterministic, normalize=norm)
+        return SB3Policy(
+            env,
+            self.model,
+            deterministic=self.deterministic,
+            normalize=norm,
+            trained=self.env_kwargs,
+            name=self.label,
+        )
 
 
 class RLlibPolicyFactory:
@@ -252,9 +288,12 @@ class RLlibPolicyFactory:
     ) -> None:
         from .. import rllib
 
+        path = Path(path).resolve()
         self.module = rllib.load_rl_module(path)
         saved = rllib.checkpoint_env_config(path)
         self.algo = f"rllib-{saved.get('algo', 'policy')}"
+        self.name = f"{self.algo}-{'det' if deterministic else 'stoch'}"
+        self.env_id = saved.get("env_id")
         self.env_kwargs = rllib.trained_env_kwargs(path)
         self.deterministic, self.torch_threads = deterministic, torch_threads
 
@@ -263,3 +302,38 @@ class RLlibPolicyFactory:
 
         _torch_threads(self.torch_threads)
         return rllib.RLlibPolicy(env, self.module, deterministic=self.deterministic)
+
+
+class MLPPolicyFactory:
+    """Builds :class:`hig_env.mlp.MLPPolicy` from a ``.npz`` weights file or the name of a
+    packaged policy (:func:`hig_env.mlp.packaged_policies`); needs no torch."""
+
+    def __init__(self, spec: str | os.PathLike[str], deterministic: bool = True) -> None:
+        from ..mlp import load_weights, packaged_policies
+
+        packaged = packaged_policies()
+        if isinstance(spec, str) and spec in packaged:
+            path, self.label = packaged[spec], spec
+        else:
+            path = Path(spec)
+            self.label = path.stem
+        self.weights = load_weights(path)
+        self.deterministic = bool(deterministic)
+        self.name = f"{self.label}-{'det' if deterministic else 'stoch'}"
+        self.env_id = self.weights.meta.get("env_id")
+        self.env_kwargs = dict(self.weights.meta.get("env_kwargs") or {})
+
+    def __call__(self, env: gym.Env) -> Policy:
+        from ..mlp import MLPPolicy
+
+        return MLPPolicy(env, self.weights, deterministic=self.deterministic, name=self.label)
+
+
+def learned_factory(spec: str | os.PathLike[str], deterministic: bool = True) -> Any:
+    """The factory of a learned policy: a packaged policy's name or a ``.npz`` file (NumPy
+    MLP), else a stable-baselines3 zip."""
+    from ..mlp import packaged_policies
+
+    if (isinstance(spec, str) and spec in packaged_policies()) or Path(spec).suffix == ".npz":
+        return MLPPolicyFactory(spec, deterministic=deterministic)
+    return SB3PolicyFactory(spec, deterministic=deterministic)

@@ -6,10 +6,10 @@ from __future__ import annotations
 import gymnasium as gym
 
 from ..errors import InvalidArgumentError
-from ..gains import GAINS
+from ..gains import GAINS, check_gain
 from ..policies import GreedyPolicy, MCTSPolicy, Policy, RandomPolicy
 
-__all__ = ["DEFAULT_POLICIES", "POLICY_NAMES", "make_policy"]
+__all__ = ["DEFAULT_POLICIES", "POLICY_NAMES", "check_policy", "make_policy"]
 
 
 #: The policies the benchmark runs by default (a ``--model`` adds the learned one).
@@ -25,22 +25,47 @@ POLICY_NAMES = (
 )
 
 
+def check_policy(name: str) -> str:
+    """``name`` if it names a reference policy: one of :data:`POLICY_NAMES`, or a planner with
+    a weighted gain (``mcts-trajectory:1:0.1``, ``exact-hybrid:0.3``); else an
+    :class:`InvalidArgumentError` listing the known names."""
+    if name in POLICY_NAMES:
+        return name
+    for planner in ("mcts-paper", "mcts", "exact"):
+        gain = name.removeprefix(f"{planner}-") if name.startswith(f"{planner}-") else None
+        if gain is not None and ":" in gain:
+            try:
+                check_gain("policy gain", gain)
+            except InvalidArgumentError:
+                break
+            return name
+    import difflib
+
+    near = difflib.get_close_matches(name, POLICY_NAMES, n=1)
+    hint = f" (did you mean {near[0]!r}?)" if near else ""
+    raise InvalidArgumentError(
+        f"unknown policy {name!r}{hint}; known: {', '.join(POLICY_NAMES)}, and a planner with "
+        "a weighted gain such as 'mcts-trajectory:1:0.1'"
+    )
+
+
 def make_policy(name: str, env: gym.Env, *, iterations: int = 5000, seed: int = 0) -> Policy:
     """A reference policy by name (see :data:`POLICY_NAMES`): ``mcts-<gain>`` for every gain
     of :data:`hig_env.GAINS` (the tuned deterministic MCTS, ``iterations`` per replanning),
     ``mcts-paper-<gain>`` (the paper's Algorithm 1),
-    ``exact-*`` (the exact OPTW planner), ``greedy`` (= ``greedy-homotopic``: follows the env's
-    gain map) and ``random``; all seeded with ``seed``."""
-    if name in POLICY_NAMES and name.startswith("mcts-paper-"):
+    ``exact-*`` (the exact OPTW planner), ``greedy`` (= ``greedy-homotopic``: follows the
+    homotopic gain map, whatever the env's reward) and ``random``; all seeded with ``seed``."""
+    check_policy(name)
+    if name.startswith("mcts-paper-"):
         gain = name.removeprefix("mcts-paper-")
         return MCTSPolicy(
             env, gain=gain, planner="mcts", iterations=iterations, seed=seed, variant="paper"
         )
-    if name in POLICY_NAMES and name.split("-")[0] in ("mcts", "exact"):
+    if name.split("-")[0] in ("mcts", "exact"):
         planner, gain = name.split("-", 1)
         return MCTSPolicy(env, gain=gain, planner=planner, iterations=iterations, seed=seed)
     if name in ("greedy", "greedy-homotopic"):
-        return GreedyPolicy(env)
+        return GreedyPolicy(env, gain="homotopic")
     if name == "random":
         return RandomPolicy(env, seed=seed)
     raise InvalidArgumentError(f"unknown policy {name!r}; known: {', '.join(POLICY_NAMES)}")

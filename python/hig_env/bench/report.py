@@ -12,14 +12,19 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from .. import summary
+import numpy as np
+
+from .. import stats, summary
 
 if TYPE_CHECKING:
     from .runner import BenchResult, EpisodeRecord
 
 __all__ = [
+    "INTERVAL_METRICS",
     "RESULTS_PREAMBLE",
+    "format_intervals",
     "format_table",
+    "intervals",
     "markdown_table",
     "summarize",
     "update_markdown_section",
@@ -45,6 +50,89 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     return summary.format_summary([(r["policy"], r) for r in rows], label="policy", markdown=True)
 
 
+#: The per-episode metrics given with an interval: ``(key, label, episode value, statistic)``;
+#: the statistic over the episodes is the table's (a rate in %, a median or a mean).
+INTERVAL_METRICS: tuple[tuple[str, str, str, str], ...] = (
+    ("success", "success %", "success", "rate"),
+    ("n_measurements", "median meas.", "n_measurements", "median"),
+    ("ade", "mean_ade [m]", "ade", "mean_success"),
+    ("ret", "mean return", "ret", "mean"),
+)
+
+
+def _episode_values(recs: Sequence[EpisodeRecord], key: str, stat: str) -> np.ndarray:
+    v = np.array([float(getattr(r, key)) for r in recs], dtype=np.float64)
+    if stat == "mean_success":  # mean ADE over the successful episodes, as the table's
+        ok = np.array([bool(r.success) for r in recs])
+        v = np.where(ok, v, np.nan)
+    return v
+
+
+def _stat(stat: str) -> Any:
+    if stat == "rate":
+        return lambda a: 100.0 * float(np.mean(a))
+    if stat == "median":
+        return lambda a: float(np.median(a))
+    return lambda a: float(np.mean(a))
+
+
+def intervals(
+    records: dict[str, Sequence[EpisodeRecord]], reference: str, seed: int = 0
+) -> list[dict[str, Any]]:
+    """For every row and metric of :data:`INTERVAL_METRICS`: the statistic, its 95 % percentile
+    bootstrap interval over the episodes, and the paired comparison with the ``reference``
+    row on the same episodes (the mean per-episode difference and the sign-flip test's
+    p-value; :mod:`hig_env.stats`)."""
+    ref = records[reference]
+    out = []
+    for name, recs in records.items():
+        row: dict[str, Any] = {"policy": name}
+        for key, _, attr, stat in INTERVAL_METRICS:
+            v = _episode_values(recs, attr, stat)
+            f = _stat(stat)
+            finite = v[~np.isnan(v)]
+            row[key] = f(finite) if finite.size else float("nan")
+            row[f"{key}_ci"] = stats.bootstrap_ci(v, f, seed=seed)
+            if name != reference and len(recs) == len(ref):
+                w = _episode_values(ref, attr, stat)
+                scale = 100.0 if stat == "rate" else 1.0
+                d, p = stats.paired_test(v, w, seed=seed)
+                row[f"{key}_diff"] = scale * d
+                row[f"{key}_p"] = p
+        out.append(row)
+    return out
+
+
+def format_intervals(rows: Sequence[dict[str, Any]], reference: str) -> str:
+    """The intervals as a text table: ``value [low, high]`` per metric, then the paired
+    difference from the reference row and its p-value."""
+    head = ["policy", *(label for _, label, _, _ in INTERVAL_METRICS)]
+    head += [
+        f"{label} - ref (p)" for key, label, _, _ in INTERVAL_METRICS if key != "n_measurements"
+    ]
+    lines = []
+    for r in rows:
+        cells = [str(r["policy"])]
+        for key, _, _, _ in INTERVAL_METRICS:
+            lo, hi = r[f"{key}_ci"]
+            cells.append(f"{r[key]:.2f} [{lo:.2f}, {hi:.2f}]")
+        for key, _, _, _ in INTERVAL_METRICS:
+            if key == "n_measurements":
+                continue
+            cells.append(
+                f"{r[f'{key}_diff']:+.2f} ({r[f'{key}_p']:.3f})" if f"{key}_diff" in r else "-"
+            )
+        lines.append(cells)
+    widths = [max(len(x[i]) for x in [head, *lines]) for i in range(len(head))]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    title = (
+        f"95 % bootstrap intervals over episodes; differences from {reference} on the same "
+        "episodes (mean per episode) with the sign-flip test's two-sided p-value"
+    )
+    rule = "  ".join("-" * w for w in widths)
+    return "\n".join([title, fmt.format(*head), rule, *(fmt.format(*x) for x in lines)])
+
+
 def write_records(result: BenchResult, out_dir: str | os.PathLike[str]) -> list[Path]:
     """Write ``episodes.csv`` (one row per episode), ``summary.json`` and ``table.txt``."""
     out = Path(out_dir)
@@ -61,10 +149,14 @@ def write_records(result: BenchResult, out_dir: str | os.PathLike[str]) -> list[
         "n_trajectories": result.n_trajectories,
         "seed": result.seed,
         "iterations": result.iterations,
+        "reward_mode": result.env_kwargs.get("reward_mode"),
+        "measurement_cost": result.env_kwargs.get("measurement_cost", 0.0),
         "summary": result.summary(),
+        "reference": result.reference_row(),
+        "intervals": result.intervals(),
     }
     (out / "summary.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
-    (out / "table.txt").write_text(result.table() + "\n")
+    (out / "table.txt").write_text(result.table() + "\n\n" + result.intervals_table() + "\n")
     return [out / "episodes.csv", out / "summary.json", out / "table.txt"]
 
 

@@ -9,6 +9,7 @@ import time
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -17,9 +18,15 @@ import numpy.typing as npt
 
 from ..errors import InvalidArgumentError, SyntheticDataWarning
 from ..policies import Policy, run_episode
-from .learned import RLlibPolicyFactory, SB3PolicyFactory, model_env_kwargs, train_kwargs
-from .policies import DEFAULT_POLICIES, POLICY_NAMES, make_policy
-from .report import format_table, summarize
+from .learned import (
+    RLlibPolicyFactory,
+    SB3PolicyFactory,
+    learned_factory,
+    same_env_id,
+    train_kwargs,
+)
+from .policies import DEFAULT_POLICIES, check_policy, make_policy
+from .report import format_intervals, format_table, intervals, summarize
 
 __all__ = [
     "DEFAULT_ENV",
@@ -174,6 +181,27 @@ class BenchResult:
     #: The scene (``hig_env.Scene``) and the robot's workspace box, for the plots.
     scene: Any = field(default=None, repr=False)
     workspace: tuple[float, float, float, float] | None = None
+    #: The row the others are compared with (None: ``mcts-trajectory`` if it ran, else the
+    #: first row).
+    reference: str | None = None
+
+    def reference_row(self) -> str:
+        """The name of the reference row (see :attr:`reference`)."""
+        if self.reference is not None:
+            if self.reference not in self.records:
+                raise InvalidArgumentError(
+                    f"reference {self.reference!r} is not a row; rows: {', '.join(self.records)}"
+                )
+            return self.reference
+        return "mcts-trajectory" if "mcts-trajectory" in self.records else next(iter(self.records))
+
+    def intervals(self) -> list[dict[str, Any]]:
+        """:func:`hig_env.bench.report.intervals` of every row against the reference row."""
+        return intervals(self.records, self.reference_row())
+
+    def intervals_table(self) -> str:
+        """The intervals as a text table."""
+        return format_intervals(self.intervals(), self.reference_row())
 
     def summary(self) -> list[dict[str, Any]]:
         """:func:`summarize` of every policy, in run order."""
@@ -182,6 +210,17 @@ class BenchResult:
     def table(self) -> str:
         """The text table printed by the benchmark."""
         return format_table(self.summary())
+
+
+def default_learned(env_id: str) -> list[str]:
+    """The packaged learned policies trained on ``env_id`` (the bench's default rows)."""
+    from ..mlp import load_weights, packaged_policies
+
+    return [
+        name
+        for name, path in packaged_policies().items()
+        if same_env_id(str(load_weights(path).meta.get("env_id", "")), env_id)
+    ]
 
 
 def run_bench(
@@ -199,43 +238,63 @@ def run_bench(
     rllib_checkpoint: str | os.PathLike[str] | None = None,
     ray: str | bool | None = None,
     ray_workers: int | None = None,
+    models: Sequence[str | os.PathLike[str]] = (),
+    learned: Sequence[str] | None = (),
 ) -> BenchResult:
-    """Run the policies (and the model, if given) on the same test episodes of ``env_id``.
+    """Run the policies (and the learned ones, if given) on the same test episodes of ``env_id``.
 
-    ``episodes`` None: every test trajectory once. With a model, the env arguments that shape
-    the spaces (:data:`SPACE_KWARGS`) are the ones it was trained with, where known. Returns
-    the per-episode records (the model's first with ``model_first``). ``torch_threads`` sets
-    torch's thread count when a model is given (one thread is several times faster for these
-    small networks on a busy machine; None leaves it). ``rllib_checkpoint`` adds a trained
-    RLlib policy (an ``Algorithm.save_to_path`` folder) like ``model``. ``ray`` runs the
-    episodes as Ray tasks (:mod:`hig_env.ray_bench`): an address, or True for a local cluster
-    (``ray_workers`` tasks at once, default all its CPUs); the records are the local run's.
+    ``episodes`` None: every test trajectory once. ``models`` (and ``model``) are trained
+    policies: stable-baselines3 zips or NumPy MLP ``.npz`` files; ``learned`` names packaged
+    policies (None: every packaged policy trained on ``env_id``). A learned policy plays the
+    bench's episodes through the observation it was trained on
+    (:class:`hig_env.observer.OwnObservation`); one trained on another env id or other episode
+    settings is refused, naming the difference. Rows of learned policies are named
+    ``<model>-det`` or ``-stoch`` (``deterministic``). Returns the per-episode records (the
+    learned ones first with ``model_first``). ``torch_threads`` sets torch's thread count for
+    stable-baselines3 models (one thread is several times faster for these small networks on
+    a busy machine; None leaves it). ``rllib_checkpoint`` adds a trained RLlib policy (an
+    ``Algorithm.save_to_path`` folder). ``ray`` runs the episodes as Ray tasks
+    (:mod:`hig_env.ray_bench`): an address, or True for a local cluster (``ray_workers`` tasks
+    at once, default all its CPUs); the records are the local run's.
     """
     kwargs = dict(env_kwargs or {})
-    learned: list[tuple[str, Callable[[gym.Env], Policy]]] = []
-    if model is not None:
-        sb3 = SB3PolicyFactory(model, deterministic=deterministic, torch_threads=torch_threads)
-        learned.append((sb3.algo, sb3))
-        train_kwargs(kwargs, model_env_kwargs(model))
+    learned_rows: list[tuple[str, Callable[[gym.Env], Policy]]] = []
+    specs: list[str | os.PathLike[str]] = [*([model] if model is not None else []), *models]
+    names = default_learned(env_id) if learned is None else list(learned)
+    factories: list[Any] = [learned_factory(n, deterministic=deterministic) for n in names]
+    for spec in specs:
+        if Path(spec).suffix == ".npz":
+            factories.append(learned_factory(spec, deterministic=deterministic))
+        else:
+            factories.append(
+                SB3PolicyFactory(spec, deterministic=deterministic, torch_threads=torch_threads)
+            )
     if rllib_checkpoint is not None:
         rl = RLlibPolicyFactory(
             rllib_checkpoint, deterministic=deterministic, torch_threads=torch_threads
         )
-        learned.append((rl.algo, rl))
+        factories.append(rl)
         train_kwargs(kwargs, rl.env_kwargs)
+    for f in factories:
+        trained_id = getattr(f, "env_id", None)
+        if trained_id and not same_env_id(str(trained_id), env_id):
+            raise InvalidArgumentError(
+                f"{f.name} was trained on {trained_id}, the bench runs {env_id} (set --env)"
+            )
+        learned_rows.append((f.name, f))
     env = make_env(env_id, **kwargs)
     base = env.unwrapped
     n_traj = int(base.model.n_trajectories)
     plan = episode_plan(n_traj if episodes is None else int(episodes), n_traj, seed)
-    unknown = [n for n in policies if n not in POLICY_NAMES]  # fail here, not in a worker
-    if unknown:
-        known = ", ".join(POLICY_NAMES)
-        raise InvalidArgumentError(f"unknown policy {unknown[0]!r}; known: {known}")
+    for n in policies:  # fail here, not in a worker
+        check_policy(n)
     built: list[tuple[str, Callable[[gym.Env], Policy]]] = [
         (name, functools.partial(make_policy, name, iterations=iterations, seed=seed))
         for name in policies
     ]
-    built = learned + built if model_first else built + learned
+    for _, factory in learned_rows:  # a mismatch of episode settings fails here, at once
+        factory(env)
+    built = learned_rows + built if model_first else built + learned_rows
     if not built:
         raise InvalidArgumentError("no policies to run")
     names = [n for n, _ in built]

@@ -40,6 +40,8 @@ class EnvSettings:
     obs_mode: str = "dict"
     n_components: int | str = "auto"
     reg_covar: float | str = "auto"
+    node_map: bool = False
+    test_data_dir: str | None = None
 
     @classmethod
     def from_kwargs(
@@ -59,6 +61,8 @@ class EnvSettings:
         obs_mode: Any = "dict",
         n_components: Any = "auto",
         reg_covar: Any = "auto",
+        node_map: Any = False,
+        test_data_dir: Any = None,
     ) -> EnvSettings:
         """Validated settings from an env constructor's arguments (their defaults are the
         constructors'). A bad value raises :class:`InvalidArgumentError` naming the argument."""
@@ -101,6 +105,8 @@ class EnvSettings:
             obs_mode=choice("obs_mode", obs_mode, OBS_MODES),
             n_components=n_components,
             reg_covar=reg_covar,
+            node_map=flag("node_map", node_map),
+            test_data_dir=None if test_data_dir is None else os.fspath(test_data_dir),
         )
 
 
@@ -118,6 +124,7 @@ def load_split(settings: EnvSettings, split: str) -> datasets.Dataset:
         split,
         include_empty=s.include_empty,
         data_dir=s.data_dir,
+        test_data_dir=s.test_data_dir,
         seed=s.seed_dataset,
         t_len=s.t_len,
         warn=False,
@@ -136,12 +143,21 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
         s.scene,
         s.include_empty,
         s.data_dir,
+        s.test_data_dir,
         s.seed_dataset,
         s.t_len,
         s.n_components,
         s.reg_covar,
     )
-    memo_key = (*key_kw, s.split, s.reward_mode, s.measurement_cost, s.action_mode, s.gain_map)
+    memo_key = (
+        *key_kw,
+        s.split,
+        s.reward_mode,
+        s.measurement_cost,
+        s.action_mode,
+        s.gain_map,
+        s.node_map,
+    )
     hit = _MEMO.get(memo_key)
     if hit is None:
         train = load_split(s, "train")
@@ -161,6 +177,7 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
             gain_map=s.gain_map,
             n_components=s.n_components,
             reg_covar=s.reg_covar,
+            node_map=s.node_map,
         )
         hit = (model, train.source)
         _MEMO[memo_key] = hit

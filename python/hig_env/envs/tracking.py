@@ -72,13 +72,17 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     | ``gain_map`` | (ny*nx,) | [0, 1] | expected information gain (of the kind ``reward_mode`` names: homotopic, eqs. 6-8, metric, eq. 14, ...) of sensing at each grid cell at t+1, divided by its maximum; masked cells 0; all 0 at the last step |
     | ``homotopic_belief`` | (H,) | [0, 1] | ``p(h \\| rho_t)``, the class belief of the partial signature of the detections (eq. 1) |
     | ``n_measurements`` | (1,) | [0, 1] | measurements taken so far (the one at t = 0 included) / T |
+    | ``node_value`` | (ny*nx,) | [0, 1] | with ``node_map=True``: the planner's view, the best node (heatcube value of the remaining times t+1 .. T-1 at least 0.8 of the cube's maximum, divided by it) of each cell that the robot can still reach in time; 0 if none |
+    | ``node_wait`` | (ny*nx,) | [0, 1] | with ``node_map=True``: steps to the earliest reachable node of each cell, divided by T - 1; 1 if none |
     | ``pred_cov`` | (6,) | [0, 1], [0, 1], [-1, 1] twice | covariance of the highest-weight component at t and t+1: ``sd_x / (sd_x + hx)``, ``sd_y / (sd_y + hy)``, correlation |
     | ``pred_mean`` | (4,) | [-1, 1] | its mean at t and t+1, normalised like the robot, clipped |
     | ``robot`` | (3,) | [-1, 1], [-1, 1], [0, 1] | robot ``(x - cx) / hx``, ``(y - cy) / hy``, time ``t / (T - 1)`` |
     | ``weights`` | (K,) | [0, 1] | component weights |
 
     ``(cx, cy)`` and ``(hx, hy)`` are the centre and half-widths of the workspace box.
-    With ``gain_map=False`` the ``gain_map`` key is left out.
+    With ``gain_map=False`` the ``gain_map`` key is left out; ``node_value`` and ``node_wait``
+    are there only with ``node_map=True`` (docs/DESIGN.md section 10.4: what the planner sees,
+    for learned policies; it evaluates the heatcube once per measurement).
 
     ``obs_mode="flat"``: one float32 ``Box`` of shape ``(obs_len,)``, these fields
     concatenated in the table's (sorted) order, with the same bounds; it equals
@@ -153,6 +157,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
     | ``t_len`` | 100 | points per trajectory T |
     | ``gain_map`` | True | include the ``gain_map`` observation |
+    | ``test_data_dir`` | None | real test trajectories from other files than ``data_dir`` (other hours or days; :func:`hig_env.datasets.load`); the training split and the model stay ``data_dir`` 's |
+    | ``node_map`` | False | include the ``node_value`` and ``node_wait`` observations (the planner's reachable nodes) |
     | ``obs_mode`` | ``"dict"`` | ``"dict"`` (a Dict of Boxes) or ``"flat"`` (one Box) |
     | ``n_components`` | ``"auto"`` | Gaussian components per class of the fitted model: ``"auto"`` (chosen per class by cross-validated held-out log-likelihood), ``"paper"`` (ATC 3, THÖR 4, sim 1) or a positive integer |
     | ``reg_covar`` | ``"auto"`` | relative covariance ridge of the model: ``"auto"`` (chosen the same way) or a number >= 0 (the paper's is 1e-6) |
@@ -211,6 +217,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         obs_mode: str = "dict",
         n_components: int | str = "auto",
         reg_covar: float | str = "auto",
+        node_map: bool = False,
+        test_data_dir: str | os.PathLike[str] | None = None,
     ) -> None:
         # One dict of the model and episode arguments: the settings and what a pickle keeps.
         args = {
@@ -227,6 +235,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             "obs_mode": obs_mode,
             "n_components": n_components,
             "reg_covar": reg_covar,
+            "node_map": node_map,
+            "test_data_dir": test_data_dir,
         }
         self._init_kwargs = {**args, "render_mode": render_mode}
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:

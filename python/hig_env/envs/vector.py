@@ -56,6 +56,8 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         obs_mode: str = "dict",
         n_components: int | str = "auto",
         reg_covar: float | str = "auto",
+        node_map: bool = False,
+        test_data_dir: str | os.PathLike[str] | None = None,
     ) -> None:
         if not _build.is_int(num_envs) or num_envs < 1:
             raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
@@ -81,6 +83,8 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             obs_mode=obs_mode,
             n_components=n_components,
             reg_covar=reg_covar,
+            node_map=node_map,
+            test_data_dir=test_data_dir,
         )
         self.model, self.data_source = _build.build(self.settings)
         self.num_envs = int(num_envs)

@@ -339,6 +339,7 @@ impl<B: Posterior> MultiEnv<B> {
                 detected: ep.detected[j],
                 n_measurements: ep.measurements[j].len(),
                 gain: if j == 0 { &self.gain } else { &[] },
+                nodes: None,
             };
             obs::write(
                 &base.layout,

@@ -1,0 +1,23 @@
+# The learning recipe (docs/RESULTS.md, "Learned policies"): behaviour cloning of the MCTS
+# planner, then DAgger rounds in which the planner labels the states the network visits
+# (hig_env.imitation). rl-zoo style: a `default` entry, env entries laid over it key by key.
+# Keys: the fields of hig_env.imitation.ImitationConfig, and env_kwargs (HomotopicTrackingEnv
+# arguments). The reward is the planner's objective realised: the trajectory gain net of its
+# cost per measurement (0.1); node_map=True shows the network the planner's reachable nodes.
+default:
+  env_kwargs:
+    reward_mode: trajectory
+    measurement_cost: 0.1
+    node_map: true
+  expert_gain: trajectory
+  expert_iterations: 5000
+  demo_episodes: 300
+  dagger_rounds: 3
+  dagger_episodes: 150
+  val_episodes: 60
+  epochs: 30
+  batch_size: 256
+  learning_rate: 0.001
+  net_arch: [256, 256]
+  activation: tanh
+  workers: 2

@@ -1,0 +1,306 @@
+"""Learning from the planner: behaviour cloning and DAgger with the MCTS planner as the expert.
+
+The planner (:class:`hig_env.MCTSPolicy`) is an expert available at every state, in
+milliseconds. With ``replan="step"`` its action is a function of the current state alone, so it
+can label any state a learner visits. :func:`train_dagger` runs
+
+1. behaviour cloning: ``demo_episodes`` episodes of the expert on the training split, every
+   (observation, action mask, expert action) kept; a network fitted to them by cross-entropy
+   of the masked logits;
+2. ``dagger_rounds`` rounds of DAgger (Ross et al., 2011): ``dagger_episodes`` episodes played
+   by the current network (its deterministic action), every visited state labelled by the
+   expert and added to the data, the network fitted again on all of it.
+
+After every round the network plays ``val_episodes`` further training-split episodes; the
+round with the best mean return (the env's reward net of its cost) is kept. Episodes are played
+in ``workers`` processes by the NumPy forward pass (:class:`hig_env.mlp.MLPWeights`), so the
+workers need no torch; only the fitting uses torch (the ``train`` extra). The network is an MLP
+on the flat observation (``obs_mode="flat"``) with invalid actions masked out of the softmax.
+Every episode's seed comes from ``seed``, so a run is reproducible.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import numpy.typing as npt
+
+from .errors import InvalidArgumentError
+from .mlp import MLPWeights
+
+__all__ = ["ImitationConfig", "RoundLog", "collect", "fit", "train_dagger"]
+
+
+@dataclass
+class ImitationConfig:
+    """The recipe's settings (``baselines/configs/dagger.yml`` holds the documented ones)."""
+
+    env_id: str = "HomotopicTracking-ATC-v0"
+    #: Arguments of the training env (the split is always ``"train"``).
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    #: The expert's gain and MCTS iterations per plan.
+    expert_gain: str = "trajectory"
+    expert_iterations: int = 5000
+    demo_episodes: int = 300
+    dagger_rounds: int = 3
+    dagger_episodes: int = 150
+    val_episodes: int = 60
+    epochs: int = 30
+    batch_size: int = 256
+    learning_rate: float = 1e-3
+    net_arch: tuple[int, ...] = (256, 256)
+    activation: str = "tanh"
+    seed: int = 0
+    workers: int = 2
+
+    def check(self) -> None:
+        """Raise :class:`InvalidArgumentError` naming the first bad field."""
+        for name in ("demo_episodes", "val_episodes", "epochs", "batch_size", "workers"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 1:
+                raise InvalidArgumentError(f"{name} must be an integer >= 1, got {v!r}")
+        for name in ("dagger_rounds", "dagger_episodes", "expert_iterations"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+                raise InvalidArgumentError(f"{name} must be an integer >= 0, got {v!r}")
+        if not (isinstance(self.learning_rate, float) and 0 < self.learning_rate < 1):
+            raise InvalidArgumentError(
+                f"learning_rate must be a float in (0, 1), got {self.learning_rate!r}"
+            )
+        if self.activation not in ("tanh", "relu"):
+            raise InvalidArgumentError(
+                f"activation must be 'tanh' or 'relu', got {self.activation!r}"
+            )
+        if not self.net_arch or any(not isinstance(n, int) or n < 1 for n in self.net_arch):
+            raise InvalidArgumentError(
+                f"net_arch must be positive layer sizes, got {self.net_arch!r}"
+            )
+
+
+@dataclass
+class RoundLog:
+    """One round: its data, fit and validation."""
+
+    round: int
+    samples: int
+    fit_seconds: float
+    collect_seconds: float
+    train_accuracy: float
+    val_return: float
+    val_success: float
+    val_measurements: float
+    val_ade: float
+
+
+def _episode_seeds(seed: int, stage: int, n: int) -> list[int]:
+    """``n`` reset seeds of a stage (0: demonstrations, r: DAgger round r, -1: validation),
+    disjoint across stages and runs with other seeds."""
+    ss = np.random.SeedSequence([int(seed), 7919, int(stage) + 1])
+    return [int(s) for s in ss.generate_state(n, np.uint32)]
+
+
+# ---- episodes in worker processes -------------------------------------------------------------
+
+_WORKER: dict[str, Any] = {}
+
+
+def _make_env(env_id: str, env_kwargs: dict[str, Any]) -> Any:
+    import warnings
+
+    import gymnasium as gym
+
+    from .errors import SyntheticDataWarning
+
+    kw = {**env_kwargs, "split": "train", "obs_mode": "flat"}
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        return gym.make(env_id, **kw).unwrapped
+
+
+def _init_worker(env_id: str, env_kwargs: dict[str, Any], gain: str, iterations: int) -> None:
+    from .policies import MCTSPolicy
+
+    env = _make_env(env_id, env_kwargs)
+    _WORKER["env"] = env
+    _WORKER["expert"] = MCTSPolicy(env, gain=gain, iterations=iterations, replan="step")
+
+
+def _play(job: tuple[int, MLPWeights | None, bool]) -> dict[str, Any]:
+    """One episode: the expert acts when ``weights`` is None, else the network; every state is
+    labelled by the expert when ``label``. Returns the arrays and the episode's metrics."""
+    seed, weights, label = job
+    env, expert = _WORKER["env"], _WORKER["expert"]
+    obs, info = env.reset(seed=seed)
+    expert.reset()
+    xs, masks, acts = [], [], []
+    total, done = 0.0, False
+    while not done:
+        mask = np.asarray(info["action_mask"], dtype=bool)
+        a_exp = expert.act(obs, info) if (label or weights is None) else None
+        if label:
+            xs.append(np.asarray(obs, dtype=np.float32))
+            masks.append(mask)
+            acts.append(int(a_exp))
+        if weights is None:
+            a = int(a_exp)
+        else:
+            z = np.where(mask, weights.logits(obs), -np.inf)
+            a = int(np.argmax(z))
+        obs, r, term, trunc, info = env.step(np.int64(a))
+        total += float(r)
+        done = term or trunc
+    n_obs, n_x, n_a = len(xs), env.observation_space.shape[0], env.action_space.n
+    return {
+        "obs": np.asarray(xs, dtype=np.float32).reshape(n_obs, n_x),
+        "mask": np.asarray(masks, dtype=bool).reshape(n_obs, n_a),
+        "action": np.asarray(acts, dtype=np.int64),
+        "return": total,
+        "success": bool(info["success"]),
+        "n_measurements": int(info["n_measurements"]),
+        "ade": float(info["ade"]),
+    }
+
+
+def collect(
+    pool: Any, seeds: Sequence[int], weights: MLPWeights | None, label: bool
+) -> list[dict[str, Any]]:
+    """Play the episodes ``seeds`` in the pool (see :func:`_play`), in seed order."""
+    return list(pool.map(_play, [(s, weights, label) for s in seeds], chunksize=1))
+
+
+# ---- fitting -------------------------------------------------------------------------------
+
+
+def _network(n_in: int, n_out: int, cfg: ImitationConfig) -> Any:
+    import torch
+    from torch import nn
+
+    torch.manual_seed(cfg.seed)
+    act = nn.Tanh if cfg.activation == "tanh" else nn.ReLU
+    layers: list[Any] = []
+    width = n_in
+    for n in cfg.net_arch:
+        layers += [nn.Linear(width, n), act()]
+        width = n
+    layers.append(nn.Linear(width, n_out))
+    return nn.Sequential(*layers)
+
+
+def fit(
+    net: Any,
+    obs: npt.NDArray[np.float32],
+    mask: npt.NDArray[np.bool_],
+    action: npt.NDArray[np.int64],
+    cfg: ImitationConfig,
+    seed: int,
+) -> float:
+    """Fit ``net`` to the expert's actions by cross-entropy of the masked logits (Adam,
+    ``cfg.epochs`` passes of shuffled mini-batches); returns the final training accuracy."""
+    import torch
+
+    g = torch.Generator().manual_seed(int(seed))
+    x = torch.from_numpy(obs)
+    m = torch.from_numpy(mask)
+    y = torch.from_numpy(action)
+    opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate)
+    n = x.shape[0]
+    for _ in range(cfg.epochs):
+        perm = torch.randperm(n, generator=g)
+        for i in range(0, n, cfg.batch_size):
+            idx = perm[i : i + cfg.batch_size]
+            logits = net(x[idx]).masked_fill(~m[idx], -1e9)
+            loss = torch.nn.functional.cross_entropy(logits, y[idx])
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+    with torch.no_grad():
+        pred = net(x).masked_fill(~m, -1e9).argmax(dim=1)
+        return float((pred == y).float().mean())
+
+
+def to_weights(net: Any, cfg: ImitationConfig, meta: dict[str, Any]) -> MLPWeights:
+    """The torch network as :class:`MLPWeights` (for the NumPy forward pass and the file)."""
+    from torch import nn
+
+    layers = [
+        (m.weight.detach().numpy().copy(), m.bias.detach().numpy().copy())
+        for m in net
+        if isinstance(m, nn.Linear)
+    ]
+    return MLPWeights(layers, {**meta, "activation": cfg.activation})
+
+
+def train_dagger(
+    cfg: ImitationConfig,
+    meta: dict[str, Any] | None = None,
+    log: Callable[[str], None] = print,
+) -> tuple[MLPWeights, list[RoundLog]]:
+    """Behaviour cloning then DAgger (see the module docs). Returns the kept network (with
+    ``meta`` and the recipe's settings in its metadata) and the log of every round."""
+    import torch
+
+    cfg.check()
+    torch.set_num_threads(1)
+    ctx = mp.get_context("spawn" if os.name == "nt" else "forkserver")
+    init = (cfg.env_id, dict(cfg.env_kwargs), cfg.expert_gain, cfg.expert_iterations)
+    logs: list[RoundLog] = []
+    base_meta = {
+        **(meta or {}),
+        "env_id": cfg.env_id,
+        "env_kwargs": {**cfg.env_kwargs, "obs_mode": "flat"},
+        "recipe": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
+    }
+    best: tuple[float, MLPWeights] | None = None
+    with ctx.Pool(cfg.workers, initializer=_init_worker, initargs=init) as pool:
+        t0 = time.perf_counter()
+        data = collect(pool, _episode_seeds(cfg.seed, 0, cfg.demo_episodes), None, True)
+        collect_s = time.perf_counter() - t0
+        obs = np.concatenate([d["obs"] for d in data])
+        mask = np.concatenate([d["mask"] for d in data])
+        act = np.concatenate([d["action"] for d in data])
+        net = _network(obs.shape[1], mask.shape[1], cfg)
+        val_seeds = _episode_seeds(cfg.seed, -1, cfg.val_episodes)
+        weights: MLPWeights | None = None
+        for r in range(cfg.dagger_rounds + 1):
+            if r > 0:
+                t0 = time.perf_counter()
+                new = collect(pool, _episode_seeds(cfg.seed, r, cfg.dagger_episodes), weights, True)
+                collect_s = time.perf_counter() - t0
+                obs = np.concatenate([obs, *(d["obs"] for d in new)])
+                mask = np.concatenate([mask, *(d["mask"] for d in new)])
+                act = np.concatenate([act, *(d["action"] for d in new)])
+            t0 = time.perf_counter()
+            acc = fit(net, obs, mask, act, cfg, seed=cfg.seed * 1000 + r)
+            fit_s = time.perf_counter() - t0
+            weights = to_weights(net, cfg, {**base_meta, "round": r})
+            val = collect(pool, val_seeds, weights, False)
+            entry = RoundLog(
+                round=r,
+                samples=int(obs.shape[0]),
+                fit_seconds=fit_s,
+                collect_seconds=collect_s,
+                train_accuracy=acc,
+                val_return=float(np.mean([v["return"] for v in val])),
+                val_success=float(np.mean([v["success"] for v in val])),
+                val_measurements=float(np.median([v["n_measurements"] for v in val])),
+                val_ade=float(np.nanmean([v["ade"] for v in val if v["success"]] or [np.nan])),
+            )
+            logs.append(entry)
+            log(
+                f"round {r}: {entry.samples} samples, accuracy {acc:.3f}, validation return "
+                f"{entry.val_return:.3f}, success {100 * entry.val_success:.1f} %, median "
+                f"measurements {entry.val_measurements:g}, ADE {entry.val_ade:.3f} m "
+                f"(collect {collect_s:.0f} s, fit {fit_s:.0f} s)"
+            )
+            if best is None or entry.val_return > best[0]:
+                best = (entry.val_return, weights)
+    assert best is not None
+    kept = best[1]
+    kept.meta["rounds"] = [asdict(x) for x in logs]
+    return kept, logs

@@ -1,0 +1,190 @@
+"""Learned policies as plain weights: a multilayer perceptron over the flat observation, stored
+in a ``.npz`` file (no pickle) and run by a NumPy forward pass, so playing one needs no torch.
+
+The network maps the flat observation ``x`` (the fields in sorted key order, as
+``obs_mode="flat"`` and ``gymnasium.spaces.flatten`` lay them out) to the logits of the
+``Discrete(18)`` actions:
+
+    h_0 = x,  h_k = f(W_k h_{k-1} + b_k) (k = 1 .. L - 1),  logits = W_L h_{L-1} + b_L,
+
+with ``f`` = tanh or ReLU. Invalid actions (``info["action_mask"]``) get logit ``-inf``; the
+deterministic policy takes the argmax, the stochastic one samples the softmax.
+
+The file holds ``w0, b0, .., w{L}, b{L}`` and ``meta``, a JSON text with the activation, the
+observation keys and length, and the provenance: the env id and arguments it was trained with,
+the command, seed, data and commit that made it. The packaged policies
+(:func:`packaged_policies`) are in ``hig_env/weights/``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import numpy.typing as npt
+
+from .errors import InvalidArgumentError
+from .observer import OwnObservation
+from .policies import Policy
+
+__all__ = ["MLPPolicy", "MLPWeights", "load_weights", "packaged_policies", "save_weights"]
+
+_ACTIVATIONS = ("tanh", "relu")
+FORMAT = 1
+
+
+class MLPWeights:
+    """The layers ``[(W_k, b_k)]`` (``W_k`` of shape ``(out, in)``) and the metadata."""
+
+    def __init__(self, layers: list[tuple[np.ndarray, np.ndarray]], meta: dict[str, Any]) -> None:
+        if not layers:
+            raise InvalidArgumentError("an MLP needs at least one layer")
+        act = meta.get("activation")
+        if act not in _ACTIVATIONS:
+            raise InvalidArgumentError(f"activation must be one of {_ACTIVATIONS}, got {act!r}")
+        for k, (w, b) in enumerate(layers):
+            if w.ndim != 2 or b.shape != (w.shape[0],):
+                raise InvalidArgumentError(
+                    f"layer {k}: weight {w.shape} and bias {b.shape} do not fit"
+                )
+            if k and w.shape[1] != layers[k - 1][0].shape[0]:
+                raise InvalidArgumentError(
+                    f"layer {k} takes {w.shape[1]} inputs, layer {k - 1} gives "
+                    f"{layers[k - 1][0].shape[0]}"
+                )
+            if not (np.all(np.isfinite(w)) and np.all(np.isfinite(b))):
+                raise InvalidArgumentError(f"layer {k} has a non-finite weight")
+        self.layers = [(np.asarray(w, np.float64), np.asarray(b, np.float64)) for w, b in layers]
+        self.meta = dict(meta)
+        self.activation = act
+
+    @property
+    def obs_len(self) -> int:
+        return int(self.layers[0][0].shape[1])
+
+    @property
+    def n_actions(self) -> int:
+        return int(self.layers[-1][0].shape[0])
+
+    def logits(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """The logits of a flat observation (or a batch of them, one per row)."""
+        h = np.asarray(x, dtype=np.float64)
+        f = np.tanh if self.activation == "tanh" else (lambda v: np.maximum(v, 0.0))
+        for k, (w, b) in enumerate(self.layers):
+            h = h @ w.T + b
+            if k < len(self.layers) - 1:
+                h = f(h)
+        return h
+
+
+def save_weights(path: str | os.PathLike[str], weights: MLPWeights) -> Path:
+    """Write ``weights`` to ``path`` (a ``.npz``; an existing file is refused)."""
+    p = Path(path)
+    if p.suffix != ".npz":
+        raise InvalidArgumentError(f"weights go to a .npz file, got {os.fspath(path)!r}")
+    if p.exists():
+        raise InvalidArgumentError(f"{os.fspath(p)!r} exists; remove it or pick another name")
+    arrays: dict[str, Any] = {}
+    for k, (w, b) in enumerate(weights.layers):
+        arrays[f"w{k}"] = w.astype(np.float32)
+        arrays[f"b{k}"] = b.astype(np.float32)
+    meta = {**weights.meta, "format": FORMAT, "activation": weights.activation}
+    arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
+    p.parent.mkdir(parents=True, exist_ok=True)
+    tmp = p.with_name(p.name + ".part")
+    with open(tmp, "wb") as f:
+        np.savez(f, **arrays)
+    os.replace(tmp, p)
+    return p
+
+
+def load_weights(path: str | os.PathLike[str]) -> MLPWeights:
+    """Read a ``.npz`` written by :func:`save_weights` (no pickle is loaded)."""
+    p = Path(path)
+    if not p.is_file():
+        raise InvalidArgumentError(f"weights file {os.fspath(path)!r} does not exist")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            meta = json.loads(str(z["meta"]))
+            n = sum(1 for k in z.files if k.startswith("w"))
+            layers = [(z[f"w{k}"], z[f"b{k}"]) for k in range(n)]
+    except (OSError, ValueError, KeyError) as e:
+        raise InvalidArgumentError(f"{os.fspath(p)!r} is not an MLP weights file: {e}") from e
+    if meta.get("format") != FORMAT:
+        raise InvalidArgumentError(
+            f"{os.fspath(p)!r} has format {meta.get('format')!r}, this version reads {FORMAT}"
+        )
+    return MLPWeights(layers, meta)
+
+
+def packaged_policies() -> dict[str, Path]:
+    """The learned policies shipped with the package: ``{name: path}``, the name being the
+    file's stem (e.g. ``"dagger-atc"``)."""
+    root = resources.files("hig_env") / "weights"
+    out = {}
+    if root.is_dir():
+        for entry in sorted(root.iterdir(), key=lambda e: e.name):
+            if entry.name.endswith(".npz"):
+                out[entry.name.removesuffix(".npz")] = Path(os.fspath(entry))
+    return out
+
+
+class MLPPolicy(Policy):
+    """An :class:`MLPWeights` network acting in a tracking env (Discrete actions).
+
+    The network reads the observation it was trained on: when the env's observation settings
+    differ from the training ones (``meta["env_kwargs"]``), it observes through an
+    :class:`hig_env.observer.Observer` (:class:`hig_env.observer.OwnObservation`); episode
+    settings that differ are refused.
+    ``deterministic=False`` samples the masked softmax with a generator seeded at every
+    :meth:`reset` from ``(seed, the episode seed)``.
+    """
+
+    def __init__(
+        self,
+        env: gym.Env,
+        weights: MLPWeights | str | os.PathLike[str],
+        deterministic: bool = True,
+        seed: int = 0,
+        name: str = "mlp",
+    ) -> None:
+        super().__init__(env)
+        if not isinstance(weights, MLPWeights):
+            weights = load_weights(weights)
+        if not self.discrete:
+            raise InvalidArgumentError("MLP policies act in discrete action mode only")
+        self.weights = weights
+        trained = dict(weights.meta.get("env_kwargs") or {})
+        self.own = OwnObservation(env, trained, f"policy {name!r}")
+        space = self.own.space(env)
+        self.flatten = space if isinstance(space, gym.spaces.Dict) else None
+        n = int(gym.spaces.flatdim(space))
+        if n != weights.obs_len:
+            raise InvalidArgumentError(
+                f"policy {name!r} takes observations of length {weights.obs_len}, the env gives {n}"
+            )
+        self.deterministic, self.seed = bool(deterministic), int(seed)
+        self._rng = np.random.default_rng(self.seed)
+
+    def reset(self) -> None:
+        self.own.reset()
+        ss = np.random.SeedSequence([self.seed, int(self.core.episode_seed)])
+        self._rng = np.random.default_rng(ss)
+
+    def act(self, obs: Any, info: dict[str, Any]) -> Any:
+        obs = self.own(obs)
+        x = gym.spaces.flatten(self.flatten, obs) if self.flatten is not None else obs
+        z = self.weights.logits(x)
+        mask = np.asarray(info.get("action_mask", np.ones(z.shape, bool)), dtype=bool)
+        z = np.where(mask, z, -np.inf)
+        if self.deterministic:
+            a = int(np.argmax(z))
+        else:
+            p = np.exp(z - z.max())
+            a = int(self._rng.choice(z.size, p=p / p.sum()))
+        return self.own.record(np.int64(a))
