@@ -344,8 +344,9 @@ def train_imitation(
     command: str | None = None,
 ) -> Path:
     """The recipe of ``configs/dagger.yml`` (:func:`hig_env.imitation.train_dagger`): writes
-    ``policy.npz`` (the NumPy MLP with its provenance), ``config.yml`` and ``rounds.json``
-    (the log of every round) into ``out``."""
+    ``policy.npz`` (the NumPy MLP with its provenance), ``bc.npz`` (the behaviour-cloning
+    network of round 0), ``config.yml`` and ``rounds.json`` (the log of every round) into
+    ``out``."""
     from hig_env.imitation import ImitationConfig, train_dagger
     from hig_env.mlp import save_weights
 
@@ -374,10 +375,11 @@ def train_imitation(
         "config_file": os.fspath(config),
     }
     t0 = time.perf_counter()
-    weights, logs = train_dagger(cfg, meta=meta)
+    weights, cloned, logs = train_dagger(cfg, meta=meta)
     elapsed = time.perf_counter() - t0
     weights.meta["train_seconds"] = elapsed
     save_weights(out_dir / "policy.npz", weights)
+    save_weights(out_dir / "bc.npz", cloned)
     resolved = {
         "algo": "dagger",
         "env_id": env_id,

@@ -16,6 +16,7 @@ default:
   dagger_episodes: 150
   val_episodes: 60
   epochs: 30
+  dagger_epochs: 10
   batch_size: 256
   learning_rate: 0.001
   net_arch: [256, 256]

@@ -31,6 +31,7 @@ from ._core import (
 from .errors import HigEnvError
 from .experiment import run_experiment, summarize
 from .gains import GAINS
+from .mlp import MLPPolicy
 from .policies import GreedyPolicy, MCTSPolicy, RandomPolicy
 
 __all__ = [
@@ -38,6 +39,7 @@ __all__ = [
     "GAINS",
     "GreedyPolicy",
     "MCTSPolicy",
+    "MLPPolicy",
     "RandomPolicy",
     "Belief",
     "HigEnvError",

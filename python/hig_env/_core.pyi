@@ -368,6 +368,14 @@ class TrackingCore:
         seed: int = 0,
         threshold: float = 0.8,
     ) -> tuple[float, float, int, float] | None: ...
+    def plan_on_view(
+        self,
+        gain: str = "homotopic",
+        planner: str = "mcts",
+        iterations: int = 5000,
+        seed: int = 0,
+        threshold: float = 0.8,
+    ) -> tuple[float, float, int, float] | None: ...
 
 def reference_episode(
     model: EnvModel,

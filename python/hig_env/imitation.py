@@ -2,14 +2,16 @@
 
 The planner (:class:`hig_env.MCTSPolicy`) is an expert available at every state, in
 milliseconds. With ``replan="step"`` its action is a function of the current state alone, so it
-can label any state a learner visits. :func:`train_dagger` runs
+can label any state a learner visits; with the node view on (``node_map=True``) it plans on the
+env's own heatcube (``heatcube="env"``), which changes only at a measurement. :func:`train_dagger` runs
 
 1. behaviour cloning: ``demo_episodes`` episodes of the expert on the training split, every
    (observation, action mask, expert action) kept; a network fitted to them by cross-entropy
-   of the masked logits;
+   of the masked logits (``epochs`` passes);
 2. ``dagger_rounds`` rounds of DAgger (Ross et al., 2011): ``dagger_episodes`` episodes played
    by the current network (its deterministic action), every visited state labelled by the
-   expert and added to the data, the network fitted again on all of it.
+   expert and added to the data, the network fitted again on all of it (``dagger_epochs``
+   passes, starting from the last fit).
 
 After every round the network plays ``val_episodes`` further training-split episodes; the
 round with the best mean return (the env's reward net of its cost) is kept. Episodes are played
@@ -51,7 +53,9 @@ class ImitationConfig:
     dagger_rounds: int = 3
     dagger_episodes: int = 150
     val_episodes: int = 60
+    #: Passes over the data at the first fit, and at every DAgger round's (warm-started) fit.
     epochs: int = 30
+    dagger_epochs: int = 10
     batch_size: int = 256
     learning_rate: float = 1e-3
     net_arch: tuple[int, ...] = (256, 256)
@@ -61,7 +65,8 @@ class ImitationConfig:
 
     def check(self) -> None:
         """Raise :class:`InvalidArgumentError` naming the first bad field."""
-        for name in ("demo_episodes", "val_episodes", "epochs", "batch_size", "workers"):
+        positive = ("demo_episodes", "val_episodes", "epochs", "dagger_epochs", "batch_size")
+        for name in (*positive, "workers"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 1:
                 raise InvalidArgumentError(f"{name} must be an integer >= 1, got {v!r}")
@@ -128,7 +133,11 @@ def _init_worker(env_id: str, env_kwargs: dict[str, Any], gain: str, iterations:
 
     env = _make_env(env_id, env_kwargs)
     _WORKER["env"] = env
-    _WORKER["expert"] = MCTSPolicy(env, gain=gain, iterations=iterations, replan="step")
+    # The expert plans at every step; on the env's own heatcube when it holds one of its gain.
+    cube = "env" if env.settings.node_map and env.settings.reward_mode == gain else "fresh"
+    _WORKER["expert"] = MCTSPolicy(
+        env, gain=gain, iterations=iterations, replan="step", heatcube=cube
+    )
 
 
 def _play(job: tuple[int, MLPWeights | None, bool]) -> dict[str, Any]:
@@ -199,9 +208,10 @@ def fit(
     action: npt.NDArray[np.int64],
     cfg: ImitationConfig,
     seed: int,
+    epochs: int,
 ) -> float:
     """Fit ``net`` to the expert's actions by cross-entropy of the masked logits (Adam,
-    ``cfg.epochs`` passes of shuffled mini-batches); returns the final training accuracy."""
+    ``epochs`` passes of shuffled mini-batches); returns the final training accuracy."""
     import torch
 
     g = torch.Generator().manual_seed(int(seed))
@@ -210,7 +220,7 @@ def fit(
     y = torch.from_numpy(action)
     opt = torch.optim.Adam(net.parameters(), lr=cfg.learning_rate)
     n = x.shape[0]
-    for _ in range(cfg.epochs):
+    for _ in range(epochs):
         perm = torch.randperm(n, generator=g)
         for i in range(0, n, cfg.batch_size):
             idx = perm[i : i + cfg.batch_size]
@@ -240,9 +250,10 @@ def train_dagger(
     cfg: ImitationConfig,
     meta: dict[str, Any] | None = None,
     log: Callable[[str], None] = print,
-) -> tuple[MLPWeights, list[RoundLog]]:
+) -> tuple[MLPWeights, MLPWeights, list[RoundLog]]:
     """Behaviour cloning then DAgger (see the module docs). Returns the kept network (with
-    ``meta`` and the recipe's settings in its metadata) and the log of every round."""
+    ``meta`` and the recipe's settings in its metadata), the behaviour-cloning network (round
+    0: imitation of the demonstrations alone) and the log of every round."""
     import torch
 
     cfg.check()
@@ -276,9 +287,12 @@ def train_dagger(
                 mask = np.concatenate([mask, *(d["mask"] for d in new)])
                 act = np.concatenate([act, *(d["action"] for d in new)])
             t0 = time.perf_counter()
-            acc = fit(net, obs, mask, act, cfg, seed=cfg.seed * 1000 + r)
+            epochs = cfg.epochs if r == 0 else cfg.dagger_epochs
+            acc = fit(net, obs, mask, act, cfg, seed=cfg.seed * 1000 + r, epochs=epochs)
             fit_s = time.perf_counter() - t0
             weights = to_weights(net, cfg, {**base_meta, "round": r})
+            if r == 0:
+                first = weights
             val = collect(pool, val_seeds, weights, False)
             entry = RoundLog(
                 round=r,
@@ -303,4 +317,5 @@ def train_dagger(
     assert best is not None
     kept = best[1]
     kept.meta["rounds"] = [asdict(x) for x in logs]
-    return kept, logs
+    first.meta["rounds"] = [asdict(logs[0])]
+    return kept, first, logs

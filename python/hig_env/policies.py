@@ -151,7 +151,10 @@ class MCTSPolicy(Policy):
     ``(seed, t)``, so the policy is deterministic. ``replan="step"`` plans again at every step
     instead (the receding horizon at its shortest): the action is then a function of the
     current state alone, which makes the policy an expert that can label any state, as
-    imitation learning needs (:mod:`hig_env.imitation`).
+    imitation learning needs (:mod:`hig_env.imitation`). ``heatcube="env"`` plans on the
+    heatcube the env already holds for its node view (``node_map=True``, the cube of the last
+    measurement, of the reward's gain, which must be ``gain``), so that planning at every step
+    costs the search alone; ``"fresh"`` (default) builds it from the belief at every plan.
     """
 
     def __init__(
@@ -164,11 +167,15 @@ class MCTSPolicy(Policy):
         seed: int = 0,
         variant: str = "tuned",
         replan: str = "node",
+        heatcube: str = "fresh",
     ) -> None:
         super().__init__(env)
         if replan not in ("node", "step"):
             raise InvalidArgumentError(f"replan must be 'node' or 'step', got {replan!r}")
+        if heatcube not in ("fresh", "env"):
+            raise InvalidArgumentError(f"heatcube must be 'fresh' or 'env', got {heatcube!r}")
         self.replan = replan
+        self._plan = self.core.plan_on_view if heatcube == "env" else self.core.plan
         gain = check_gain("gain", gain)
         if planner not in ("mcts", "exact"):
             raise InvalidArgumentError(f"planner must be 'mcts' or 'exact', got {planner!r}")
@@ -194,7 +201,7 @@ class MCTSPolicy(Policy):
             or self.replan == "step"
             or (self.target is not None and self.target[2] <= t)
         ):
-            self.target = self.core.plan(
+            self.target = self._plan(
                 self.gain, self.planner_name, self.iterations, self.seed, self.threshold
             )
             self._replan = False

@@ -67,6 +67,13 @@ impl NodeView {
         &mut self.cube
     }
 
+    /// The cube's slices of the times `from .. to` (row `tau - from` is time `tau` on the full
+    /// grid); valid once [`NodeView::filled`] for a time before `from`.
+    pub fn cube(&self, from: usize, to: usize) -> &[f64] {
+        let n = self.value.len();
+        &self.cube[from * n..to * n]
+    }
+
     /// Mark the cube as holding the times after `t`.
     pub fn filled(&mut self, t: usize) {
         self.from = Some(t + 1);

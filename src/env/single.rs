@@ -520,6 +520,56 @@ impl<B: Posterior> TrackingEnv<B> {
         ))
     }
 
+    /// The planner's next node from the robot's state, planned on the heatcube the node view
+    /// holds ([`super::nodes`]): the cube of the last measurement, so that planning at every
+    /// step costs the search alone. It is the cube the gain map's slices are made of
+    /// ([`Track::gain_cube_into`]), of the reward's gain kind; `cfg.gain` must be that kind.
+    /// None when no node is reachable (or t = T - 1). An error when the node view is off.
+    pub fn plan_on_view(&self, cfg: &super::PlanConfig) -> Result<Option<crate::planner::Node>, EnvError> {
+        let sh = &self.shared;
+        let ep = self.episode()?;
+        let bad = |field: &'static str, value: String, reason: &str| EnvError::InvalidConfig {
+            field,
+            value,
+            reason: reason.into(),
+        };
+        if !self.nodes.is_on() {
+            return Err(bad("node_map", "false".into(), "planning on the env's heatcube needs the node view"));
+        }
+        if cfg.gain != sh.gain_kind() {
+            return Err(bad(
+                "gain",
+                cfg.gain.to_string(),
+                "must be the env's reward kind, the kind of its heatcube",
+            ));
+        }
+        let t_len = sh.t_len();
+        if ep.t + 1 >= t_len || self.nodes.needs_cube(ep.t) {
+            return Ok(None);
+        }
+        let n = sh.scene.grid.len();
+        let n_times = t_len - ep.t - 1;
+        let cube = self.nodes.cube(ep.t + 1, t_len);
+        let mut values = Vec::with_capacity(n_times * sh.cells.len());
+        for row in cube.chunks_exact(n) {
+            values.extend(sh.cells.iter().map(|&c| row[c]));
+        }
+        let points: Vec<Point> = sh.points.iter().map(|p| [p[0], p[1]]).collect();
+        let perr = |e: crate::planner::PlannerError| EnvError::Planner {
+            t: ep.t,
+            reason: e.to_string(),
+        };
+        let nodes = crate::planner::nodes_from_values(&values, n_times, &points, ep.t + 1, cfg.threshold).map_err(perr)?;
+        if nodes.is_empty() {
+            return Ok(None);
+        }
+        let motion = Motion::new(sh.config.robot_speed, 1.0).map_err(perr)?;
+        let mut rng = crate::rng::step_rng(cfg.seed, ep.t, crate::rng::Stream::Planner);
+        let root = crate::planner::RobotState { pos: ep.robot, t: ep.t };
+        let plan = cfg.planner.plan(root, &nodes, &motion, &mut rng).map_err(perr)?;
+        Ok(plan.map(|p| p.first))
+    }
+
     /// Heap bytes held by this env beyond the shared state.
     pub fn heap_bytes(&self) -> usize {
         self.track.heap_bytes()

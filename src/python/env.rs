@@ -617,6 +617,25 @@ impl PyTrackingCore {
         Ok(node.map(|n| (n.pos[0], n.pos[1], n.t, n.value)))
     }
 
+    /// As `plan`, on the heatcube of the env's node view (`node_map=True`): the cube of the last
+    /// measurement, so that planning again at every step costs the search alone. `gain` must be
+    /// the env's reward kind. Returns the first node `(x, y, t, value)`, or None.
+    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = 5000, seed = 0, threshold = 0.8))]
+    fn plan_on_view(
+        &self,
+        py: Python<'_>,
+        gain: &str,
+        planner: &str,
+        iterations: usize,
+        seed: u64,
+        threshold: f64,
+    ) -> PyResult<Option<(f64, f64, usize, f64)>> {
+        let cfg = guard(|| PlanConfig::new(gain, planner, iterations, threshold, seed).map_err(to_py_err))?;
+        let env = &self.env;
+        let node = guard(|| py.detach(|| env.plan_on_view(&cfg)).map_err(to_py_err))?;
+        Ok(node.map(|n| (n.pos[0], n.pos[1], n.t, n.value)))
+    }
+
     /// Posterior means of component `c` at every time, `(T, 2)`.
     fn component_means<'py>(&self, py: Python<'py>, c: usize) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let env = &self.env;
