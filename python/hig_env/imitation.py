@@ -3,7 +3,8 @@
 The planner (:class:`hig_env.MCTSPolicy`) is an expert available at every state, in
 milliseconds. With ``replan="step"`` its action is a function of the current state alone, so it
 can label any state a learner visits; with the node view on (``node_map=True``) it plans on the
-env's own heatcube (``heatcube="env"``), which changes only at a measurement. :func:`train_dagger` runs
+env's own heatcube (``heatcube="env"``), which changes only at a measurement.
+:func:`train_dagger` runs
 
 1. behaviour cloning: ``demo_episodes`` episodes of the expert on the training split, every
    (observation, action mask, expert action) kept; a network fitted to them by cross-entropy

@@ -213,7 +213,9 @@ def test_policy_observes_through_its_training_observation():
     rb, ib = run_episode(other, MLPPolicy(other, w), seed=7, options={"trajectory": 1})
     for k in ("n_measurements", "n_detections", "ade", "success"):
         assert ia[k] == ib[k], k
-    np.testing.assert_array_equal(own.unwrapped.core.measurements(), other.unwrapped.core.measurements())
+    np.testing.assert_array_equal(
+        own.unwrapped.core.measurements(), other.unwrapped.core.measurements()
+    )
 
 
 def test_bench_refuses_a_policy_trained_on_other_episodes(tmp_path):
