@@ -155,20 +155,23 @@ def record_demonstrations(
                 bar.update(1)
         if bar is not None:
             bar.close()
-        ds = minari.create_dataset_from_buffers(
-            dataset_id=dataset_id,
-            buffer=buffers,
-            env=env.unwrapped.spec if env.unwrapped.spec is not None else env_id,
-            algorithm_name=f"hig_env {policy} (iterations={iterations}, seed={seed})",
-            description=(
-                f"{episodes} episodes of the {policy} planner in {env_id} with env arguments "
-                f"{kwargs}; episode i was reset with seed {seed} + i."
-            ),
-            observation_space=env.observation_space,
-            action_space=env.action_space,
-            data_format="arrow",
-        )
-        return ds
+        with warnings.catch_warnings():
+            # Minari asks for a code link and an author; the description names the package, the
+            # planner and its settings.
+            warnings.filterwarnings("ignore", message=".* is set to None", category=UserWarning)
+            return minari.create_dataset_from_buffers(
+                dataset_id=dataset_id,
+                buffer=buffers,
+                env=env.unwrapped.spec if env.unwrapped.spec is not None else env_id,
+                algorithm_name=f"hig_env {policy} (iterations={iterations}, seed={seed})",
+                description=(
+                    f"{episodes} episodes of the {policy} planner in {env_id} with env "
+                    f"arguments {kwargs}; episode i was reset with seed {seed} + i."
+                ),
+                observation_space=env.observation_space,
+                action_space=env.action_space,
+                data_format="arrow",
+            )
 
 
 def replay_returns(

@@ -104,6 +104,10 @@ class RoundLog:
     val_ade: float
 
 
+def _mean(values: list[float]) -> float:
+    return float(np.mean(values)) if values else float("nan")
+
+
 def _episode_seeds(seed: int, stage: int, n: int) -> list[int]:
     """``n`` reset seeds of a stage (0: demonstrations, r: DAgger round r, -1: validation),
     disjoint across stages and runs with other seeds."""
@@ -304,7 +308,7 @@ def train_dagger(
                 val_return=float(np.mean([v["return"] for v in val])),
                 val_success=float(np.mean([v["success"] for v in val])),
                 val_measurements=float(np.median([v["n_measurements"] for v in val])),
-                val_ade=float(np.nanmean([v["ade"] for v in val if v["success"]] or [np.nan])),
+                val_ade=_mean([v["ade"] for v in val if v["success"]]),
             )
             logs.append(entry)
             log(

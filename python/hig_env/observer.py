@@ -6,7 +6,8 @@ map follows ``reward_mode``; ``gain_map``, ``node_map`` and ``obs_mode`` add or 
 others the episodes themselves (:data:`EPISODE_KWARGS`: the scene, the trajectories, the model,
 the actions). A policy trained with other observation settings than the env it is evaluated in
 plays through an :class:`Observer`: a twin env with the evaluated env's episode settings and the
-policy's observation settings, reset to the same (seed, trajectory) and stepped with the same
+policy's observation settings, started on the same episode (the core's episode seed and
+trajectory, :meth:`hig_env.envs.HomotopicTrackingEnv.start_episode`) and stepped with the same
 actions. Every draw of an episode is a function of its seed and time step, and the belief does not
 depend on the observation settings, so the twin's episode is the evaluated one; the evaluated
 env's reward, and so every policy's return, is unchanged. Episode settings that differ are
@@ -92,9 +93,7 @@ class Observer:
     def reset(self) -> Any:
         """Reset the twin to the source env's episode; its first observation."""
         src = self.source
-        self.obs, _ = self.twin.reset(
-            seed=int(src.episode_seed), options={"trajectory": int(src.trajectory_index)}
-        )
+        self.obs, _ = self.twin.start_episode(int(src.episode_seed), int(src.trajectory_index))
         return self.obs
 
     def step(self, action: Any) -> Any:

@@ -18,6 +18,8 @@ from hig_env.errors import InvalidArgumentError, SyntheticDataWarning
 from hig_env.mlp import MLPPolicy, MLPWeights, load_weights, packaged_policies, save_weights
 from hig_env.policies import MCTSPolicy, RandomPolicy, run_episode
 
+pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+
 SIM3 = "HomotopicTracking-Sim3-v0"
 VIEW = {"node_map": True, "reward_mode": "trajectory", "measurement_cost": 0.1}
 
@@ -52,7 +54,8 @@ def test_node_view_fields_bounds_and_checker():
 
 
 def test_node_view_leaves_every_other_field_unchanged():
-    a, b = make(split="test", **VIEW), make(split="test", reward_mode="trajectory")
+    a = make(split="test", **VIEW)
+    b = make(split="test", reward_mode="trajectory", measurement_cost=0.1)
     oa, ia = a.reset(seed=5)
     ob, _ = b.reset(seed=5)
     rng = np.random.default_rng(0)
@@ -213,9 +216,7 @@ def test_policy_observes_through_its_training_observation():
     rb, ib = run_episode(other, MLPPolicy(other, w), seed=7, options={"trajectory": 1})
     for k in ("n_measurements", "n_detections", "ade", "success"):
         assert ia[k] == ib[k], k
-    np.testing.assert_array_equal(
-        own.unwrapped.core.measurements(), other.unwrapped.core.measurements()
-    )
+    assert list(own.unwrapped.core.measurements()) == list(other.unwrapped.core.measurements())
 
 
 def test_bench_refuses_a_policy_trained_on_other_episodes(tmp_path):

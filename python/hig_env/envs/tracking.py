@@ -287,9 +287,18 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
                         f"{self.model.n_trajectories} trajectories"
                     )
                 trajectory = int(trajectory)
-        episode_seed = int(self.np_random.integers(2**63))
+        return self.start_episode(int(self.np_random.integers(2**63)), trajectory)
+
+    def start_episode(
+        self, episode_seed: int, trajectory: int | None = None
+    ) -> tuple[Obs, dict[str, Any]]:
+        """Start the episode of the core's ``episode_seed`` (``env.unwrapped.core.
+        episode_seed``, the seed every draw of an episode derives from) on ``trajectory``
+        (None: the seed's), as :meth:`reset` does after deriving that seed from its own: an env
+        with other observation settings replays another env's episode this way
+        (:class:`hig_env.observer.Observer`). Returns the first observation and info."""
         buf = np.empty(self._obs_len, dtype=np.float32)
-        status = self.core.reset(episode_seed, trajectory, buf)
+        status = self.core.reset(int(episode_seed), trajectory, buf)
         self._episode_seed, self._actions = episode_seed, []
         self._true_signature = self.core.true_signature
         self._trajectory = self.core.trajectory_index
