@@ -11,12 +11,12 @@ default:
     node_map: true
   expert_gain: trajectory
   expert_iterations: 5000
-  demo_episodes: 300
+  demo_episodes: 200
   dagger_rounds: 3
-  dagger_episodes: 150
+  dagger_episodes: 100
   val_episodes: 60
-  epochs: 30
-  dagger_epochs: 10
+  epochs: 20
+  dagger_epochs: 20
   batch_size: 256
   learning_rate: 0.001
   net_arch: [256, 256]

@@ -50,13 +50,13 @@ class ImitationConfig:
     #: The expert's gain and MCTS iterations per plan.
     expert_gain: str = "trajectory"
     expert_iterations: int = 5000
-    demo_episodes: int = 300
+    demo_episodes: int = 200
     dagger_rounds: int = 3
-    dagger_episodes: int = 150
+    dagger_episodes: int = 100
     val_episodes: int = 60
     #: Passes over the data at the first fit, and at every DAgger round's (warm-started) fit.
-    epochs: int = 30
-    dagger_epochs: int = 10
+    epochs: int = 20
+    dagger_epochs: int = 20
     batch_size: int = 256
     learning_rate: float = 1e-3
     net_arch: tuple[int, ...] = (256, 256)
