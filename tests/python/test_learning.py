@@ -268,18 +268,19 @@ def test_bench_rows_name_det_and_stoch_and_state_the_cost(tmp_path):
     sto = run_bench(
         SIM3, ["random"], 3, models=[p], env_kwargs=kw, deterministic=False, progress=False
     )
-    assert list(det.records) == ["random", "m-det"]
-    assert list(sto.records) == ["random", "m-stoch"]
+    row = f"{tmp_path.name}/m"
+    assert list(det.records) == ["random", f"{row}-det"]
+    assert list(sto.records) == ["random", f"{row}-stoch"]
     files = write_records(det, tmp_path / "out")
     meta = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert meta["measurement_cost"] == 0.25
     assert meta["reference"] == "random"
-    assert {r["policy"] for r in meta["intervals"]} == {"random", "m-det"}
+    assert {r["policy"] for r in meta["intervals"]} == {"random", f"{row}-det"}
     assert files[-1].read_text().count("bootstrap") == 1
     # The return is net of the same cost for every row: without it, each episode's return
     # grows by the cost times its measurements after t = 0.
     free = run_bench(SIM3, ["random"], 3, models=[p], progress=False)
-    for name in ("random", "m-det"):
+    for name in ("random", f"{row}-det"):
         for a, b in zip(det.records[name], free.records[name], strict=True):
             assert b.ret - a.ret == pytest.approx(0.25 * (a.n_measurements - 1))
 

@@ -316,7 +316,7 @@ class MLPPolicyFactory:
             path, self.label = packaged[spec], spec
         else:
             path = Path(spec)
-            self.label = path.stem
+            self.label = f"{path.resolve().parent.name}/{path.stem}"
         self.weights = load_weights(path)
         self.deterministic = bool(deterministic)
         self.name = f"{self.label}-{'det' if deterministic else 'stoch'}"
