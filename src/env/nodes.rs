@@ -1,6 +1,6 @@
 //! The planner's view as an observation: the OPTW nodes of the expected-gain heatcube that the
 //! robot can still reach (the opt-in `node_value` and `node_wait` fields, docs/DESIGN.md
-//! section 10.4).
+//! section 10.5).
 //!
 //! The planner (docs/DESIGN.md section 9) sees the whole heatcube of the remaining times
 //! `G(c, tau)`, `tau = t + 1 .. T - 1`, thresholded at `theta` times its maximum

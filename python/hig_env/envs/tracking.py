@@ -81,7 +81,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
 
     ``(cx, cy)`` and ``(hx, hy)`` are the centre and half-widths of the workspace box.
     With ``gain_map=False`` the ``gain_map`` key is left out; ``node_value`` and ``node_wait``
-    are there only with ``node_map=True`` (docs/DESIGN.md section 10.4: what the planner sees,
+    are there only with ``node_map=True`` (docs/DESIGN.md section 10.5: what the planner sees,
     for learned policies; it evaluates the heatcube once per measurement).
 
     ``obs_mode="flat"``: one float32 ``Box`` of shape ``(obs_len,)``, these fields
