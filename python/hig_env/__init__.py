@@ -65,8 +65,8 @@ def _register_envs() -> None:
     """Register ``HomotopicTracking-{ATC,THOR,Sim3..Sim7}-v0`` with Gymnasium.
 
     The entry point wraps the env in :class:`hig_env.envs.EpisodeEnd`, a step limit that
-    follows ``t_len`` (``gymnasium.make(id, t_len=T).spec.max_episode_steps`` is T) and puts
-    the episode metrics in ``info`` on truncation too; so no ``TimeLimit`` is registered."""
+    follows ``t_len`` (``gymnasium.make(id, t_len=T).spec.max_episode_steps`` is T), so no
+    ``TimeLimit`` is registered."""
     from gymnasium.envs.registration import register, registry
 
     for name, scene in _ENV_IDS.items():

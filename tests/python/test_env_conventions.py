@@ -98,7 +98,7 @@ def test_metrics_on_truncation_by_the_step_limit():
         _, _, term, trunc, info = env.step(9 if k % 3 == 0 else 1)
         assert not term
         assert trunc == (k == 6)
-        assert ("ade" in info) == trunc
+        assert all(m in info for m in METRICS)
     want = env.unwrapped.core.metrics()
     assert {k: info[k] for k in METRICS} == want
     # The metrics of the state are those of the env's own computation: the ADE is the mean of
@@ -251,7 +251,8 @@ def test_vector_env_infos_and_attributes_match_the_single_env():
     _, vinfo = vec.reset(seed=0)
     sb3.seed(0)
     sb3.reset()
-    step_keys = set(info)
+    # The single env has the metrics in every info; the batch in the info that ends an episode.
+    step_keys = set(info) - {"ade", "weight_kld", "success", "n_detections"}
     assert step_keys <= {k for k in vinfo if not k.startswith("_")}
     assert step_keys <= set(sb3.reset_infos[0])
     assert vinfo["trajectory"][0] == info["trajectory"]

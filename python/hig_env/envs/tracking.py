@@ -123,16 +123,22 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
 
     Terminated when t reaches T - 1 (after T - 1 steps). The registered ids wrap the env in
     :class:`hig_env.envs.EpisodeEnd`, a step limit that follows ``t_len`` (``env.spec.
-    max_episode_steps`` is T, a safety net that does not fire) and that adds the metrics when
-    it truncates; ``EpisodeEnd(gymnasium.make(id), max_episode_steps=n)`` cuts episodes to
-    n steps with the metrics (a ``TimeLimit`` of ``gymnasium.make(id, max_episode_steps=n)``
-    truncates outside it, without them).
-    The final step's ``info``, terminated or truncated, adds the evaluation metrics: ``ade``
-    (average displacement error of the highest-weight component), ``weight_kld`` (eq. 15,
-    against the ground truth of docs/DESIGN.md section 12.2: the belief after a detection at
-    every point of the whole trajectory, as :func:`hig_env.run_experiment` uses it),
-    ``success`` (a detection after t = 0) and ``n_detections``; ``env.unwrapped.core.metrics()`` gives them at any time.
-    Every step's ``info`` holds ``t``, ``detected``, ``n_measurements``, ``true_signature`` and
+    max_episode_steps`` is T, a safety net that does not fire); any other step limit cuts
+    episodes shorter: ``gymnasium.make(id, max_episode_steps=n)``, a ``TimeLimit`` anywhere in
+    the wrapper stack, ``EpisodeEnd(env, max_episode_steps=n)``.
+
+    The evaluation metrics are in every ``info`` (``reset``'s too), as those of the episode so
+    far, so the last ``info`` of an episode holds the end-of-episode metrics whatever ended
+    it (termination, any step limit, a vector env's, stable-baselines3's
+    ``Monitor(env, info_keywords=("ade", "success"))`` reads them there): ``ade`` (average
+    displacement error ``(1/T) sum_t ||y_t - mu_t||`` of the highest-weight component's
+    posterior mean ``mu_t`` over the whole trajectory ``y``), ``weight_kld`` (eq. 15, against
+    the ground truth of docs/DESIGN.md section 12.2: the belief after a detection at every
+    point of the whole trajectory, as :func:`hig_env.run_experiment` uses it), ``success`` (a
+    detection after t = 0), ``n_measurements`` and ``n_detections``. They depend on the
+    measurements only, so the env computes them only when a measurement is taken
+    (``env.unwrapped.core.metrics()`` is the same computation).
+    Every step's ``info`` also holds ``t``, ``detected``, ``true_signature`` and
     ``map_signature`` (class words as the paper prints them, e.g. ``(+1,+2)``),
     ``data_source`` (``"real"`` or ``"synthetic"``), ``ood`` (no class is compatible with the
     partial signature), ``trajectory`` (index in the split) and, in discrete mode,
@@ -251,6 +257,10 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         # The current episode for pickling: (episode seed, trajectory, actions so far).
         self._episode_seed: int | None = None
         self._actions: list[Any] = []
+        # The episode's metrics and the measurement count they are of (they change only when
+        # a measurement is taken, so they are computed then).
+        self._metrics: dict[str, Any] = {}
+        self._metrics_at = -1
 
     # -- Gymnasium API -------------------------------------------------------------------
 
@@ -281,6 +291,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         buf = np.empty(self._obs_len, dtype=np.float32)
         status = self.core.reset(episode_seed, trajectory, buf)
         self._episode_seed, self._actions = episode_seed, []
+        self._metrics_at = -1
         self._true_signature = self.core.true_signature
         self._trajectory = self.core.trajectory_index
         if self._renderer is not None:
@@ -300,8 +311,6 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         self._actions.append(a)
         reward, terminated = float(out[0]), bool(out[1])
         info = self._info(out[2:])
-        if terminated:
-            info.update(self.core.metrics())
         if self.render_mode == "human":
             self.render()
         return self._obs(buf), reward, terminated, False, info
@@ -369,7 +378,10 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
 
     def _info(self, status: tuple[Any, ...]) -> dict[str, Any]:
         t, detected, n_meas, ood, map_class = status
+        if n_meas != self._metrics_at:
+            self._metrics, self._metrics_at = self.core.metrics(), n_meas
         info = {
+            **self._metrics,
             "t": t,
             "detected": detected,
             "n_measurements": n_meas,

@@ -32,7 +32,10 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
     ``map_signature``, ``true_signature``, ``data_source``, ``trajectory`` and, in discrete
     mode, ``action_mask`` of shape ``(num_envs, 18)``), and its end-of-episode metrics
     (``ade``, ``weight_kld``, ``success``, ``n_detections``) for sub-envs whose episode ended in
-    this step, terminated or truncated (with Gymnasium's ``_key`` masks). ``obs_mode="flat"``
+    this step, terminated or truncated (with Gymnasium's ``_key`` masks): the batch ends its
+    episodes itself (at t = T - 1 or at ``max_episode_steps``), so the step that ends one is
+    known and its info holds the metrics; the single env, which any outer ``TimeLimit`` may
+    cut, has them in every info instead. ``obs_mode="flat"``
     gives observations of shape ``(num_envs, obs_len)``.
     """
 

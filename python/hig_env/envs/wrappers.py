@@ -12,25 +12,16 @@ __all__ = ["EpisodeEnd", "episode_end_spec", "make_tracking_env"]
 
 
 class EpisodeEnd(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArgs):
-    """The end of an episode, whichever way it comes: the step limit follows ``t_len`` and the
-    evaluation metrics come on truncation too.
+    """The step limit of the registered ids, which follows ``t_len``.
 
-    * Truncates at ``max_episode_steps`` steps (None: the env's T, ``t_len``; an episode
-      terminates after T - 1 steps, so this limit is a safety net, as ``TimeLimit``'s is), and
-      reports it as ``env.spec.max_episode_steps`` unless an inner ``TimeLimit`` is tighter.
-    * When the episode is truncated (by this limit or by a ``TimeLimit`` inside, e.g.
-      ``gymnasium.make(id, max_episode_steps=20)``), the last ``info`` gets the same
-      end-of-episode metrics a terminated episode has (``ade``, ``weight_kld``, ``success``,
-      ``n_measurements``, ``n_detections``), so ``Monitor(env, info_keywords=("ade",
-      "success"))`` works whichever way an episode ends.
+    Truncates at ``max_episode_steps`` steps (None: the env's T, ``t_len``; an episode
+    terminates after T - 1 steps, so this limit is a safety net, as ``TimeLimit``'s is), and
+    reports it as ``env.spec.max_episode_steps`` unless an inner ``TimeLimit`` is tighter.
 
-    The registered ids' entry point (:func:`make_tracking_env`) applies it, so it sits inside
-    the wrappers ``gymnasium.make`` adds: a ``TimeLimit`` of ``gymnasium.make(id,
-    max_episode_steps=n)`` lies outside it and truncates without the metrics. To cut episodes
-    short with the metrics, wrap the made env: ``EpisodeEnd(gymnasium.make(id),
-    max_episode_steps=n)`` (``env.unwrapped.core.metrics()`` also gives them at any time).
-    (Gymnasium's ``additional_wrappers`` would sit outside, but ``make_vec`` refuses them
-    for the native vector env.)
+    The end-of-episode metrics (``ade``, ``weight_kld``, ``success``, ``n_measurements``,
+    ``n_detections``) need no wrapper: the env puts those of the episode so far in every
+    ``info``, so the last ``info`` holds them whichever limit ends the episode (this one,
+    a ``TimeLimit`` of ``gymnasium.make(id, max_episode_steps=n)`` or one anywhere else).
     """
 
     def __init__(self, env: gym.Env[Any, Any], max_episode_steps: int | None = None) -> None:
@@ -61,8 +52,6 @@ class EpisodeEnd(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArg
         self._elapsed += 1
         if self._elapsed >= self.max_episode_steps:
             truncated = True
-        if truncated and not terminated and "ade" not in info:
-            info = {**info, **self.env.unwrapped.core.metrics()}
         return obs, reward, terminated, truncated, info
 
     @property
