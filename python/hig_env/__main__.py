@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import NoReturn
 
 import numpy as np
 
@@ -43,27 +42,21 @@ def _bench(args: argparse.Namespace) -> int:
     return bench_main(args)
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse with its error as one line (``prog: error: message``, exit status 2), without
-    the usage block, which ``--help`` prints."""
-
-    def error(self, message: str) -> NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
-def build_parser() -> argparse.ArgumentParser:
-    """The ``python -m hig_env`` parser with its three commands."""
-    from ._core import __version__
+def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
+    """The ``python -m hig_env`` parser with its three commands (``prog``: the program name in
+    messages, by default the one the user typed: ``hig-env`` or ``python -m hig_env``)."""
+    from .cli_parser import CommandParser, add_version, program_name
     from .experiment_cli import add_arguments as experiment_arguments
 
-    parser = _Parser(prog="python -m hig_env", description=__doc__)
-    parser.add_argument("--version", action="version", version=f"hig-env {__version__}")
+    parser = CommandParser(prog=prog or program_name(), description=__doc__)
+    add_version(parser)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser(
         "demo",
         help="print the built-in scenes and sample h-signatures",
         description="Print the built-in scenes and the h-signatures of a few straight walks.",
     )
+    add_version(p)
     p.set_defaults(func=_demo)
     e = sub.add_parser(
         "experiment",
@@ -73,6 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
         "episodes.csv, episodes.jsonl, summary.json, table.txt and plots to an output folder.",
     )
     experiment_arguments(e)
+    add_version(e)
     e.set_defaults(func=_experiment)
     p = sub.add_parser(
         "bench",
@@ -82,6 +76,7 @@ def build_parser() -> argparse.ArgumentParser:
         "plots to an output folder.",
     )
     _bench_arguments(p)
+    add_version(p)
     p.set_defaults(func=_bench)
     return parser
 

@@ -7,6 +7,8 @@ import argparse
 import os
 from collections.abc import Callable, Sequence
 
+from .cli_parser import did_you_mean
+
 
 def positive_int(text: str) -> int:
     """An integer >= 1."""
@@ -64,7 +66,7 @@ def scene_name(text: str) -> str:
     v = text.lower()
     if v not in names:
         raise argparse.ArgumentTypeError(
-            f"unknown scene {text!r}; known: {', '.join(names)} (any case)"
+            f"unknown scene {text!r}{did_you_mean(v, names)}; known: {', '.join(names)} (any case)"
         )
     return v
 
@@ -76,13 +78,18 @@ def env_id(text: str) -> str:
     name = text.split(":")[-1]
     if name not in hig_env.ENV_IDS:
         raise argparse.ArgumentTypeError(
-            f"unknown env id {text!r}; known: {', '.join(hig_env.ENV_IDS)}"
+            f"unknown env id {text!r}{did_you_mean(name, hig_env.ENV_IDS)}; known: "
+            f"{', '.join(hig_env.ENV_IDS)}"
         )
     return text
 
 
-def comma_list(known: Sequence[str], what: str) -> Callable[[str], list[str]]:
-    """A comma-separated, non-empty list of names from ``known``."""
+def comma_list(
+    known: Sequence[str], what: str, lists: Sequence[tuple[str, Sequence[str]]] = ()
+) -> Callable[[str], list[str]]:
+    """A comma-separated, non-empty list of names from ``known``; an unknown name is named
+    with the closest known ones. ``lists``: ``(label, names)`` pairs that the message shows
+    instead of ``known`` (e.g. the policies of ``bench`` and of ``bench --multi``), each once."""
 
     def parse(text: str) -> list[str]:
         items = [x.strip() for x in text.split(",") if x.strip()]
@@ -90,12 +97,42 @@ def comma_list(known: Sequence[str], what: str) -> Callable[[str], list[str]]:
             raise argparse.ArgumentTypeError(f"expected at least one {what}")
         bad = [x for x in items if x not in known]
         if bad:
-            raise argparse.ArgumentTypeError(
-                f"unknown {what} {', '.join(map(repr, bad))}; known: {', '.join(known)}"
+            names = ", ".join(f"{x!r}{did_you_mean(x, known)}" for x in bad)
+            shown = "; ".join(f"{label}: {', '.join(v)}" for label, v in lists) or (
+                f"known: {', '.join(dict.fromkeys(known))}"
             )
+            raise argparse.ArgumentTypeError(f"unknown {what} {names}; {shown}")
         if len(set(items)) != len(items):
             raise argparse.ArgumentTypeError(f"a {what} is named twice in {text!r}")
         return items
 
     parse.__name__ = what  # argparse names the type in its messages
     return parse
+
+
+def policy_list(single: Sequence[str], multi: Sequence[str]) -> Callable[[str], list[str]]:
+    """``bench --policies``: names of ``single`` (the single-robot bench) or of ``multi``
+    (``bench --multi``); the message lists each command's policies once."""
+    return comma_list(
+        tuple(dict.fromkeys((*single, *multi))),
+        "policy",
+        (("bench", single), ("bench --multi", multi)),
+    )
+
+
+def gain_spec(text: str) -> str:
+    """A gain as the core reads it (a name of :data:`hig_env.GAINS`, ``hybrid:<weight>``,
+    ``gated:<weight>``, ``trajectory:<mu>[:<cost>]``)."""
+    from .errors import InvalidArgumentError
+    from .gains import GAINS, check_gain
+
+    kind = text.split(":", 1)[0]
+    if kind not in GAINS:
+        raise argparse.ArgumentTypeError(
+            f"unknown gain {text!r}{did_you_mean(kind, GAINS)}; known: {', '.join(GAINS)} "
+            "(hybrid:<weight>, gated:<weight>, trajectory:<mu>[:<cost>] set their weights)"
+        )
+    try:
+        return check_gain("gain", text)
+    except InvalidArgumentError as e:
+        raise argparse.ArgumentTypeError(str(e)) from None

@@ -37,6 +37,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         "--gain",
         nargs="+",
         default=["homotopic"],
+        type=ct.gain_spec,
         help="information gain(s) of the heatcube, names of hig_env.GAINS (homotopic, metric, "
         "hybrid, gated, trajectory; hybrid:<weight> / gated:<weight> set the weight, "
         "trajectory:<mu>:<cost> the weight and cost; default homotopic)",

@@ -54,6 +54,90 @@ def test_version(capsys):
     assert capsys.readouterr().out.strip() == f"hig-env {hig_env.__version__}"
 
 
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (
+            ["bench", "--polices", "x"],
+            "unrecognized arguments: --polices x (did you mean '--policies'?)",
+        ),
+        (
+            ["bench", "--episode", "5"],
+            "unrecognized arguments: --episode 5 (did you mean '--episodes'?)",
+        ),
+        (["bench", "--iter=5"], "(did you mean '--iterations'?)"),
+        (["bnech"], "invalid choice: 'bnech' (did you mean 'bench'?)"),
+        (["bench", "--reward-mode", "homotopc"], "'homotopc' (did you mean 'homotopic'?)"),
+        (
+            ["bench", "--policies", "mcts-homotopc"],
+            "'mcts-homotopc' (did you mean 'mcts-homotopic'?)",
+        ),
+        (
+            ["bench", "--env", "HomotopicTracking-Sim33-v0"],
+            "(did you mean 'HomotopicTracking-Sim3-v0'?)",
+        ),
+        (["experiment", "--scene", "atx"], "unknown scene 'atx' (did you mean 'atc'?)"),
+        (
+            ["experiment", "--gain", "homotopc"],
+            "unknown gain 'homotopc' (did you mean 'homotopic'?)",
+        ),
+        (["experiment", "--planner", "exakt"], "(did you mean 'exact'?)"),
+    ],
+)
+def test_misspelt_options_and_values_name_the_closest(argv, needle, capsys):
+    line = fails(argv, capsys)
+    assert needle in line
+    # The command the option was given to reports it, under the program's name.
+    command = "" if argv[0] == "bnech" else f" {argv[0]}"
+    assert line.startswith(f"python -m hig_env{command}: error: "), line
+
+
+def test_options_are_not_matched_by_prefix(capsys):
+    for argv in (
+        ["bench", "--episode", "5"],
+        ["bench", "--no-plot"],
+        ["experiment", "--iter", "9"],
+    ):
+        assert "unrecognized arguments" in fails(argv, capsys)
+    args = build_parser().parse_args(["bench", "--episodes", "5", "--no-plots"])
+    assert args.episodes == 5 and args.no_plots
+
+
+def test_errors_name_the_program_the_user_typed(monkeypatch, capsys):
+    import subprocess
+
+    monkeypatch.setattr(sys, "argv", ["/usr/local/bin/hig-env", "bench", "--polices", "x"])
+    assert fails(sys.argv[1:], capsys).startswith("hig-env bench: error: unrecognized")
+    out = subprocess.run(
+        [sys.executable, "-m", "hig_env", "bench", "--polices", "x"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 2
+    assert out.stderr.startswith("python -m hig_env bench: error: unrecognized"), out.stderr
+
+
+def test_the_unknown_policy_message_lists_each_commands_policies_once(capsys):
+    from hig_env.bench.multi import MULTI_POLICIES
+    from hig_env.bench.policies import POLICY_NAMES
+
+    line = fails(["bench", "--policies", "foo"], capsys)
+    single, multi = line.split("; bench: ")[1].split("; bench --multi: ")
+    multi = multi.removesuffix(" (see --help)")
+    assert single.split(", ") == list(POLICY_NAMES)
+    assert multi.split(", ") == list(MULTI_POLICIES)
+    assert len(set(POLICY_NAMES)) == len(POLICY_NAMES)
+
+
+@pytest.mark.parametrize("command", ["demo", "experiment", "bench"])
+def test_every_command_has_version(command, capsys):
+    with pytest.raises(SystemExit) as e:
+        main([command, "--version"])
+    assert e.value.code == 0
+    assert capsys.readouterr().out.strip() == f"hig-env {hig_env.__version__}"
+
+
 def test_every_option_has_help():
     parser = build_parser()
     subs = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")

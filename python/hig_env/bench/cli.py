@@ -34,7 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--policies",
         default=None,
-        type=ct.comma_list((*POLICY_NAMES, *MULTI_POLICIES), "policy"),
+        type=ct.policy_list(POLICY_NAMES, MULTI_POLICIES),
         help=f"comma-separated, from {', '.join(POLICY_NAMES)} "
         f"(default {','.join(DEFAULT_POLICIES)})",
     )
