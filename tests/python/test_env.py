@@ -516,8 +516,12 @@ def test_model_is_cached_on_disk(tmp_path, monkeypatch):
     assert make("HomotopicTracking-ATC-v0", t_len=12).unwrapped.model.model_cached
     files[0].write_bytes(b"not a model")
     _build._MEMO.clear()
-    with pytest.warns(CacheWarning, match=str(files[0])):
-        env = gym.make("HomotopicTracking-ATC-v0", t_len=12, **data_kwargs("ATC"))
+    with warnings.catch_warnings():
+        # Without real data the env also warns that it is synthetic; pytest.warns re-emits
+        # that warning on exit, which this filter (outside it) lets pass.
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        with pytest.warns(CacheWarning, match=str(files[0])):
+            env = gym.make("HomotopicTracking-ATC-v0", t_len=12, **data_kwargs("ATC"))
     assert not env.unwrapped.model.model_cached
     _build._MEMO.clear()
     assert make("HomotopicTracking-ATC-v0", t_len=12).unwrapped.model.model_cached
