@@ -9,6 +9,7 @@ inside the core surfaces as :class:`InternalError`.
 
 from __future__ import annotations
 
+import os
 import warnings
 
 __all__ = [
@@ -81,13 +82,36 @@ class SyntheticDataWarning(UserWarning):
 def warn_synthetic_data(scene: str, stacklevel: int = 2) -> None:
     """Issue the one :class:`SyntheticDataWarning` of a dataset or env of ``scene`` that fell
     back to the built-in synthetic data; ``stacklevel`` counts from the caller of this
-    function (2: the line that called the caller)."""
-    warnings.warn(
-        f"hig_env: no real data configured for scene {scene!r}; using the built-in "
-        "synthetic dataset (set data_dir= or HIG_ENV_DATA for real data)",
-        SyntheticDataWarning,
-        stacklevel=stacklevel + 1,
-    )
+    function (2: the line that called the caller).
+
+    Without ``HIG_ENV_DATA`` it says that no real data is configured; with it (a folder that
+    holds no data for this scene, e.g. one without Implicit-Crowds output for a simulated
+    scene) it names the folder and what the scene reads, as the error of ``data_dir=`` at the
+    same folder does."""
+    folder = os.environ.get("HIG_ENV_DATA")
+    if folder:
+        message = (
+            f"hig_env: HIG_ENV_DATA = {folder} holds no data for scene {scene!r}: "
+            f"{_missing_data(scene, folder)}; using the built-in synthetic dataset"
+        )
+    else:
+        message = (
+            f"hig_env: no real data configured for scene {scene!r}; using the built-in "
+            "synthetic dataset (set data_dir= or HIG_ENV_DATA for real data)"
+        )
+    warnings.warn(message, SyntheticDataWarning, stacklevel=stacklevel + 1)
+
+
+def _missing_data(scene: str, folder: str) -> str:
+    """Why ``folder`` has no data for ``scene``: the reason of the ``DataNotFoundError`` that
+    ``data_dir=folder`` raises (the files the scene reads and where they were looked for)."""
+    from . import _core
+
+    try:
+        _core.load_dataset(scene, data_dir=folder, cache="")
+    except DataNotFoundError as e:
+        return str(e).removeprefix(f"no data for scene {scene}: ")
+    return "its files hold no usable tracks"
 
 
 class CacheWarning(UserWarning):

@@ -150,16 +150,25 @@ pub fn scene_files(scene: &str, path: &Path) -> Result<Vec<PathBuf>, DataError> 
     })
 }
 
+/// What `scene` reads, for messages: the formats, and for a simulated scene the one file name.
+fn scene_data_description(scene: &str) -> String {
+    let formats = scene_formats(scene)
+        .iter()
+        .map(|f| f.name())
+        .collect::<Vec<_>>()
+        .join(" or ");
+    match scene {
+        "atc" | "thor" => format!("file of the expected format ({formats})"),
+        _ => format!("{}Output.csv ({formats})", sim_scenario(scene)),
+    }
+}
+
 fn no_data(scene: &str, path: &Path) -> DataError {
     DataError::NoData {
         scene: scene.to_string(),
         reason: format!(
-            "no file of the expected format ({}) under {} (looked in {}/{} and in the folder itself)",
-            scene_formats(scene)
-                .iter()
-                .map(|f| f.name())
-                .collect::<Vec<_>>()
-                .join(" or "),
+            "no {} under {} (looked in {}/{} and in the folder itself)",
+            scene_data_description(scene),
             path.display(),
             path.display(),
             scene_folder(scene)
@@ -502,6 +511,19 @@ mod tests {
         let b = tracks_for(&scene, &TrackSource::Synthetic { seed: 0 }).unwrap();
         assert!(!a.train.is_empty());
         assert_eq!(a.train, b.train);
+    }
+
+    #[test]
+    fn a_folder_without_the_scenes_file_names_the_file_it_reads() {
+        let fx = Fixture::new();
+        let root = fx.dir.path();
+        std::fs::create_dir_all(root.join("implicit-crowds")).unwrap();
+        // Implicit-Crowds output of another scenario: the right format, not sim3's file.
+        std::fs::write(root.join("implicit-crowds/twoObsOutput.csv"), sim_output(3)).unwrap();
+        let e = resolve_source_with("sim3", Some(root), None, None, 0).unwrap_err().to_string();
+        assert!(e.contains("no threeObsExitsVarySizeOutput.csv (an Implicit-Crowds output"), "{e}");
+        let e = resolve_source_with("thor", Some(root), None, None, 0).unwrap_err().to_string();
+        assert!(e.contains("no file of the expected format (a THÖR CSV"), "{e}");
     }
 
     fn sim_output(n: usize) -> String {

@@ -338,3 +338,57 @@ def test_synthetic_fallback_warns_like_the_env(monkeypatch: pytest.MonkeyPatch) 
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         assert datasets.load("sim3", t_len=20, warn=False).source == "synthetic"
+
+
+def _implicit_output(rows: int) -> str:
+    """Implicit-Crowds output: one line per agent, ``x0,y0,x1,y1,...``."""
+    return "".join(
+        "".join(f"{-10 + 20 * k / 29:.3f},{-8 + 0.5 * i:.3f}," for k in range(30)) + "\n"
+        for i in range(rows)
+    )
+
+
+def test_a_folder_without_the_scenes_file_gets_one_message_naming_it(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import gymnasium as gym
+
+    from hig_env.errors import SyntheticDataWarning
+
+    # The output of another scenario: the right format, but not sim3's file.
+    (tmp_path / "implicit-crowds").mkdir()
+    (tmp_path / "implicit-crowds" / "twoObsOutput.csv").write_text(_implicit_output(4))
+    reason = (
+        "no threeObsExitsVarySizeOutput.csv (an Implicit-Crowds output file (x0,y0,x1,y1,...)) "
+        f"under {tmp_path} (looked in {tmp_path}/implicit-crowds and in the folder itself)"
+    )
+    with pytest.raises(DataNotFoundError) as e:
+        datasets.load("sim3", data_dir=tmp_path, cache=False)
+    assert str(e.value) == f"no data for scene sim3: {reason}"
+    monkeypatch.setenv("HIG_ENV_DATA", str(tmp_path))
+    want = (
+        f"hig_env: HIG_ENV_DATA = {tmp_path} holds no data for scene 'sim3': {reason}; "
+        "using the built-in synthetic dataset"
+    )
+    with pytest.warns(SyntheticDataWarning) as got:
+        assert datasets.load("sim3", t_len=20).source == "synthetic"
+    assert [str(w.message) for w in got] == [want]
+    with pytest.warns(SyntheticDataWarning) as got:
+        gym.make("HomotopicTracking-Sim3-v0", t_len=20).close()
+    assert [str(w.message) for w in got] == [want]
+    monkeypatch.delenv("HIG_ENV_DATA")
+    with pytest.warns(SyntheticDataWarning, match="no real data configured for scene 'sim3'"):
+        datasets.load("sim3", t_len=20)
+
+
+def test_no_scene_reads_eth_ucy_and_the_readme_does_not_say_so(tmp_path: Path) -> None:
+    (tmp_path / "eth-ucy").mkdir()
+    rows = "".join(
+        f"{10 * f}\t{p}\t{0.3 * f:.2f}\t{p - 0.1 * f:.2f}\n" for f in range(20) for p in (1, 2)
+    )
+    (tmp_path / "eth-ucy" / "biwi_eth.txt").write_text(rows)
+    for scene in ("atc", "thor", "sim3"):
+        with pytest.raises(DataNotFoundError, match=f"no data for scene {scene}: no "):
+            datasets.load(scene, data_dir=tmp_path, cache=False)
+    readme = (Path(__file__).resolve().parents[2] / "README.md").read_text()
+    assert "ETH" not in readme and "UCY" not in readme
