@@ -3,7 +3,8 @@
 # Keys: n_envs, n_timesteps, policy, normalize (false, true or a "dict(...)" of VecNormalize
 # arguments), env_kwargs (HomotopicTrackingEnv arguments), policy_kwargs ("dict(...)"),
 # and PPO's own arguments; "lin_<x>" is a schedule decaying linearly from x to 0.
-default:
+# Each env entry merges `default` (`<<: *default`), so rl-zoo3, which reads one entry, sees it.
+default: &default
   n_envs: 8
   n_timesteps: !!float 2e5
   policy: MultiInputPolicy
@@ -25,7 +26,9 @@ default:
 # The training runs reported in docs/RESULTS.md ("Learned policies"): 1M steps each, about
 # 5-10 minutes on a 2-core machine (3,000-3,600 env steps/s with the native batched env).
 HomotopicTracking-Sim3-v0:
+  <<: *default
   n_timesteps: !!float 1e6
 
 HomotopicTracking-ATC-v0:
+  <<: *default
   n_timesteps: !!float 1e6
