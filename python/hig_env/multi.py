@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 import numpy.typing as npt
+from gymnasium import logger as gym_logger
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
@@ -80,12 +81,14 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
     requires. Arguments are the single env's (:class:`hig_env.envs.HomotopicTrackingEnv`) plus
     ``n_robots``, ``n_targets`` and ``reward`` (``"team"`` or ``"agent"``); ``split`` defaults
     to ``"test"``. Terminated for every robot at t = T - 1; the last ``infos`` hold each
-    target's metrics (``infos[agent]["targets"]``, one dict per target as the single env's).
+    target's metrics (``infos[agent]["targets_metrics"]``, one dict per target as the single env's).
+    ``render_mode="rgb_array"`` or ``"human"`` draws the team (:meth:`render`).
     """
 
     metadata = {
         "name": "homotopic_tracking_multi_v0",
-        "render_modes": [],
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 8,
         "is_parallelizable": True,
     }
 
@@ -109,8 +112,11 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
         reg_covar: float | str = "auto",
         render_mode: str | None = None,
     ) -> None:
-        if render_mode is not None:
-            raise InvalidArgumentError(f"render_mode must be None, got {render_mode!r}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise InvalidArgumentError(
+                f"render_mode must be one of {self.metadata['render_modes']} or None, "
+                f"got {render_mode!r}"
+            )
         n_robots, n_targets = _count("n_robots", n_robots), _count("n_targets", n_targets)
         if reward not in ("team", "agent"):
             raise InvalidArgumentError(f"reward must be 'team' or 'agent', got {reward!r}")
@@ -136,7 +142,8 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
                 f"({self.model.n_trajectories} trajectories)"
             )
         self.core = _core.MultiCore(self.model, n_robots, n_targets, reward)
-        self.render_mode = None
+        self.render_mode = render_mode
+        self._renderer: Any = None
         self.reward = reward
         self.n_robots, self.n_targets = n_robots, n_targets
         self.possible_agents = [f"robot_{i}" for i in range(n_robots)]
@@ -192,6 +199,10 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
         self.agents = list(self.possible_agents)
         obs = self._observations()
         infos = {a: self._info(i) for i, a in enumerate(self.agents)}
+        if self._renderer is not None:
+            self._renderer.reset()
+        if self.render_mode == "human":
+            self.render()
         return obs, infos
 
     def step(
@@ -237,14 +248,31 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
             for info in infos.values():
                 info["targets_metrics"] = per_target
             self.agents = []
+        if self.render_mode == "human":
+            self.render()
         return obs, rewards, terms, truncs, infos
 
-    def render(self) -> None:
-        """No rendering for the multi env (``render_mode`` is always None)."""
-        return None
+    def render(self) -> npt.NDArray[np.uint8] | None:
+        """The current frame (:class:`hig_env.render.TeamRenderer`: every robot and its sensor
+        range, every target's path and detections, the team's gain map): an ``(H, W, 3)``
+        uint8 array with ``render_mode="rgb_array"``; with ``"human"`` a window, updated by
+        ``reset`` and ``step`` too (None is returned)."""
+        if self.render_mode is None:
+            gym_logger.warn(
+                "render() called without a render_mode; pass render_mode='rgb_array' or 'human'"
+            )
+            return None
+        from .render import TeamRenderer  # lazy: matplotlib only when rendering
+
+        if self._renderer is None:
+            self._renderer = TeamRenderer(self, human=self.render_mode == "human")
+        return self._renderer.draw()
 
     def close(self) -> None:
-        """Nothing to release."""
+        """Release the render window or figure, if any."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
     def state(self) -> npt.NDArray[np.float32]:
         """The global state: every robot's observation, concatenated in agent order."""

@@ -1,9 +1,10 @@
 """Drawing a tracking env with matplotlib (imported only when rendering).
 
-One frame shows the scene (domain boundary, obstacles and their rays), the expected-gain map
-of the next step, the pedestrian's path so far, the robot, its measurements (robot positions
-when sensing, detections as crosses) and the predicted means of the highest-weight
-components from now on.
+:class:`Renderer` draws the single env: the scene (domain boundary, obstacles and their rays),
+the expected-gain map of the next step, the pedestrian's path so far, the robot and its sensor
+range, its measurements (robot positions when sensing, detections as crosses) and the
+predicted means of the highest-weight components from now on. :class:`TeamRenderer` draws the
+multi env: every robot, every target and the team's gain map.
 """
 
 from __future__ import annotations
@@ -23,35 +24,46 @@ def _interactive_backend() -> bool:
     return not any(name.endswith(b) or name == b for b in _NON_INTERACTIVE) and "inline" not in name
 
 
+#: The gain map's colour map and opacity.
+GAIN_CMAP, GAIN_ALPHA = "viridis", 0.45
+
+
+def _gain_color() -> Any:
+    """The gain map's colour at its maximum (for the legend)."""
+    import matplotlib
+
+    return matplotlib.colormaps[GAIN_CMAP](1.0)
+
+
 def _blank(shape: tuple[int, ...]) -> np.ma.MaskedArray:
     """A fully masked image of zeros. (``np.ma.masked_all`` leaves its data uninitialised, and
     the colormap scales the data under the mask too: garbage there overflows.)"""
     return np.ma.masked_array(np.zeros(shape), mask=True)
 
 
-class Renderer:
-    """Draws frames of one :class:`hig_env.envs.HomotopicTrackingEnv`.
+class _Frames:
+    """The figure, the scene and the frame loop shared by :class:`Renderer` and
+    :class:`TeamRenderer`.
 
     ``human=False``: an off-screen Agg figure; :meth:`draw` returns ``(H, W, 3)`` uint8.
     ``human=True``: a pyplot window updated by :meth:`draw` (which returns None); on a
     non-interactive backend (no display) the frame is drawn off-screen only.
 
     The scene, the axes and the legend are drawn once; a frame updates the data of the few
-    artists that change (gain map, paths, markers, title) and, off-screen, draws only those
-    over a saved copy of the static background (blitting), which keeps a frame at a few
-    milliseconds.
+    artists that change (subclasses list them in ``_dynamic`` and set them in ``_update``)
+    and, off-screen, draws only those over a saved copy of the static background (blitting),
+    which keeps a frame at a few milliseconds.
     """
 
-    def __init__(self, env: Any, human: bool = False, width: float = 7.0, dpi: int = 80) -> None:
-        from matplotlib.lines import Line2D
-
+    def __init__(
+        self, model: Any, fps: float, human: bool, width: float = 7.0, dpi: int = 80
+    ) -> None:
         from .drawing import draw_scene, grid_extent, set_limits
 
-        self.env = env
         self.human = human
-        self.top_k = 3
-        scene = env.model.scene
-        x0, x1, y0, y1 = env.model.workspace
+        self._fps = fps
+        scene = model.scene
+        x0, x1, y0, y1 = model.workspace
         height = float(np.clip(width * (y1 - y0) / max(x1 - x0, 1e-9), 0.5 * width, 1.5 * width))
         size = (width, height + 0.5)
         if human and _interactive_backend():
@@ -64,9 +76,9 @@ class Renderer:
 
             self.fig = agg_figure(*size, dpi=dpi)
             self._pyplot = False
-        ax = self.ax = self.fig.add_axes((0.08, 0.1, 0.9, 0.79))
+        ax = self.ax = self.fig.add_axes((0.08, 0.1, 0.9, 0.76))
         draw_scene(ax, scene, rays=True, labels=True)
-        set_limits(ax, env.model.workspace, pad=0.03)
+        set_limits(ax, model.workspace, pad=0.03)
         xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
         self._mask = np.asarray(scene.grid_mask).reshape(len(ys), len(xs))
         self._has_grid = len(xs) >= 2 and len(ys) >= 2
@@ -74,13 +86,106 @@ class Renderer:
             _blank(self._mask.shape),
             origin="lower",
             extent=grid_extent(xs, ys) if self._has_grid else (0, 1, 0, 1),
-            cmap="viridis",
-            alpha=0.45,
+            cmap=GAIN_CMAP,
+            alpha=GAIN_ALPHA,
             vmin=0.0,
             vmax=1.0,
             zorder=1,
             interpolation="nearest",
         )
+        self._title = ax.set_title(" ", fontsize=9)
+        self._circle = _circle(0.0, 0.0, model.sensor_range)
+        self._dynamic: list[Any] = []
+        self._background: Any = None
+
+    def _legend(self, handles: list[Any]) -> None:
+        """The static legend above the axes (so it never lies under the moving artists), with
+        the scene's rays and the gain map after ``handles``."""
+        from matplotlib.lines import Line2D
+        from matplotlib.patches import Patch
+
+        handles = [
+            *handles,
+            Line2D([], [], color="0.45", lw=0.6, ls="--", label="obstacle rays"),
+            Patch(facecolor=_gain_color(), alpha=GAIN_ALPHA, label="expected gain (next step)"),
+        ]
+        self.fig.legend(
+            handles=handles,
+            loc="upper center",
+            bbox_to_anchor=(0.53, 1.0),
+            ncol=4,
+            fontsize=7,
+            frameon=False,
+        )
+        for a in self._dynamic:
+            a.set_animated(not self._pyplot)
+
+    def _draw_gain(self, g: npt.NDArray[np.float64]) -> None:
+        """The gain map ``g`` (the full grid, row-major ``(ny, nx)``) over the walkable cells,
+        divided by its maximum; cells below 2 % of it are left clear."""
+        if not self._has_grid:
+            return
+        g = np.asarray(g, dtype=float).reshape(self._mask.shape)
+        m = float(g.max())
+        if m > 0.0:
+            self._gain.set_data(np.ma.masked_where(~self._mask | (g < 0.02 * m), g / m))
+        else:
+            self._gain.set_data(_blank(self._mask.shape))
+
+    def _update(self) -> None:
+        raise NotImplementedError
+
+    def draw(self) -> npt.NDArray[np.uint8] | None:
+        """Draw the current state; the RGB frame (off-screen) or None (a window)."""
+        self._update()
+        if self._pyplot:
+            import matplotlib.pyplot as plt
+
+            self.fig.canvas.draw_idle()
+            plt.pause(1.0 / self._fps)
+            return None
+        canvas = self.fig.canvas
+        if self._background is None:
+            canvas.draw()  # the static figure; the animated artists are left out
+            self._background = canvas.copy_from_bbox(self.fig.bbox)
+        else:
+            canvas.restore_region(self._background)
+        for a in self._dynamic:
+            self.fig.draw_artist(a)
+        if self.human:
+            return None
+        frame = np.asarray(canvas.buffer_rgba())[..., :3]
+        return np.ascontiguousarray(frame, dtype=np.uint8)
+
+    def reset(self) -> None:
+        """Start of a new episode (nothing kept between episodes)."""
+
+    def close(self) -> None:
+        """Release the figure."""
+        if self._pyplot:
+            import matplotlib.pyplot as plt
+
+            plt.close(self.fig)
+        self.fig = None
+
+
+class Renderer(_Frames):
+    """Draws frames of one :class:`hig_env.envs.HomotopicTrackingEnv` (see :class:`_Frames`
+    for the modes): the scene, the expected-gain map of the next step (the env's
+    ``gain_map`` observation before its division by the maximum), the pedestrian's path so
+    far, the robot and its sensor range, its measurements (robot positions when sensing,
+    detections as crosses) and the predicted means of the highest-weight components from now
+    on."""
+
+    def __init__(self, env: Any, human: bool = False, width: float = 7.0, dpi: int = 80) -> None:
+        from matplotlib.lines import Line2D
+
+        super().__init__(
+            env.model, float(env.metadata.get("render_fps", 8)), human, width=width, dpi=dpi
+        )
+        self.env = env
+        self.top_k = 3
+        ax = self.ax
         # The dynamic artists, created empty and given data every frame.
         (self._path,) = ax.plot([], [], color="tab:blue", lw=1.5, zorder=5)
         (self._ped,) = ax.plot([], [], "o", color="tab:blue", ms=6, zorder=6)
@@ -92,7 +197,6 @@ class Renderer:
         (self._det,) = ax.plot([], [], "x", color="black", ms=6, zorder=7)
         (self._robot,) = ax.plot([], [], "s", color="tab:red", ms=8, zorder=8)
         (self._range,) = ax.plot([], [], color="tab:red", lw=0.6, alpha=0.5, zorder=8)
-        self._title = ax.set_title(" ", fontsize=9)
         self._dynamic = [
             self._gain,
             self._path,
@@ -104,39 +208,21 @@ class Renderer:
             self._range,
             self._title,
         ]
-        handles = [
-            Line2D([], [], marker="o", color="tab:blue", label="pedestrian"),
-            Line2D([], [], color="tab:orange", lw=2.0, label="predicted means"),
-            Line2D([], [], marker="x", ls="", color="black", label="detections"),
-            Line2D([], [], marker="s", ls="", color="tab:red", label="robot"),
-        ]
-        # Above the axes, so the static legend never lies under the moving artists.
-        self.fig.legend(
-            handles=handles,
-            loc="upper center",
-            bbox_to_anchor=(0.53, 1.0),
-            ncol=4,
-            fontsize=7,
-            frameon=False,
+        self._legend(
+            [
+                Line2D([], [], marker="o", color="tab:blue", label="pedestrian"),
+                Line2D([], [], color="tab:orange", lw=2.0, label="predicted means"),
+                Line2D([], [], marker="x", ls="", color="black", label="detections"),
+                Line2D([], [], marker="s", ls="", color="tab:red", label="robot"),
+                Line2D([], [], marker=".", ls="", color="tab:red", label="sensed from"),
+                Line2D([], [], color="tab:red", lw=0.6, alpha=0.5, label="sensor range"),
+            ]
         )
-        self._circle = _circle(0.0, 0.0, env.model.sensor_range)
-        self._background: Any = None
-        for a in self._dynamic:
-            a.set_animated(not self._pyplot)
-
-    def reset(self) -> None:
-        """Start of a new episode (nothing kept between episodes)."""
 
     def _update(self) -> None:
         core = self.env.core
         t = core.t
-        if self._has_grid:
-            g = np.asarray(core.gain_map(), dtype=float)
-            m = float(g.max()) if g.size else 0.0
-            if m > 0.0:
-                self._gain.set_data(np.ma.masked_where(~self._mask | (g < 0.02 * m), g / m))
-            else:
-                self._gain.set_data(_blank(self._mask.shape))
+        self._draw_gain(np.asarray(core.gain_map(), dtype=float))
         traj = np.asarray(core.trajectory())
         self._path.set_data(traj[: t + 1, 0], traj[: t + 1, 1])
         self._ped.set_data(traj[t : t + 1, 0], traj[t : t + 1, 1])
@@ -161,35 +247,91 @@ class Renderer:
         map_sig = self.env.model.class_names[core.status()[4]]
         self._title.set_text(f"t = {t}   true {core.true_signature}   MAP {map_sig}")
 
-    def draw(self) -> npt.NDArray[np.uint8] | None:
-        """Draw the current state; the RGB frame (off-screen) or None (a window)."""
-        self._update()
-        if self._pyplot:
-            import matplotlib.pyplot as plt
 
-            self.fig.canvas.draw_idle()
-            plt.pause(1.0 / float(self.env.metadata.get("render_fps", 8)))
-            return None
-        canvas = self.fig.canvas
-        if self._background is None:
-            canvas.draw()  # the static figure; the animated artists are left out
-            self._background = canvas.copy_from_bbox(self.fig.bbox)
-        else:
-            canvas.restore_region(self._background)
-        for a in self._dynamic:
-            self.fig.draw_artist(a)
-        if self.human:
-            return None
-        frame = np.asarray(canvas.buffer_rgba())[..., :3]
-        return np.ascontiguousarray(frame, dtype=np.uint8)
+#: Colours of the robots and of the targets of the multi env's frames (cycled).
+ROBOT_COLORS = ("tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
+TARGET_COLORS = ("tab:blue", "tab:green", "tab:cyan", "tab:orange", "tab:gray")
 
-    def close(self) -> None:
-        """Release the figure."""
-        if self._pyplot:
-            import matplotlib.pyplot as plt
 
-            plt.close(self.fig)
-        self.fig = None  # type: ignore[assignment]
+class TeamRenderer(_Frames):
+    """Draws frames of a :class:`hig_env.multi.MultiTrackingEnv` (see :class:`_Frames` for
+    the modes): the scene, the team's gain map (the expected gain of sensing at each cell at
+    t + 1, summed over the targets: the ``gain_map`` the robots observe, before its division
+    by the maximum), every target's path so far (one colour each) with its detections
+    (crosses of its colour), and every robot (a square of its own colour) with its sensor
+    range. The title names each target's most probable class."""
+
+    def __init__(self, env: Any, human: bool = False, width: float = 7.0, dpi: int = 80) -> None:
+        from matplotlib.lines import Line2D
+
+        super().__init__(
+            env.model, float(env.metadata.get("render_fps", 8)), human, width=width, dpi=dpi
+        )
+        self.env = env
+        ax = self.ax
+        self._trajectories = np.asarray(env.model.trajectories())
+        self._paths, self._peds, self._dets = [], [], []
+        for j in range(env.n_targets):
+            c = TARGET_COLORS[j % len(TARGET_COLORS)]
+            self._paths.append(ax.plot([], [], color=c, lw=1.5, zorder=5)[0])
+            self._peds.append(ax.plot([], [], "o", color=c, ms=6, zorder=6)[0])
+            self._dets.append(ax.plot([], [], "x", color=c, ms=7, mew=2, zorder=7)[0])
+        self._robots, self._ranges = [], []
+        for i in range(env.n_robots):
+            c = ROBOT_COLORS[i % len(ROBOT_COLORS)]
+            self._robots.append(ax.plot([], [], "s", color=c, ms=8, zorder=8)[0])
+            self._ranges.append(ax.plot([], [], color=c, lw=0.6, alpha=0.6, zorder=8)[0])
+        self._dynamic = [
+            self._gain,
+            *self._paths,
+            *self._dets,
+            *self._peds,
+            *self._robots,
+            *self._ranges,
+            self._title,
+        ]
+        self._legend(
+            [
+                *(
+                    Line2D(
+                        [], [], marker="o", color=self._paths[j].get_color(), label=f"target {j}"
+                    )
+                    for j in range(env.n_targets)
+                ),
+                *(
+                    Line2D(
+                        [],
+                        [],
+                        marker="s",
+                        ls="",
+                        color=self._robots[i].get_color(),
+                        label=f"robot_{i} + sensor range",
+                    )
+                    for i in range(env.n_robots)
+                ),
+                Line2D([], [], marker="x", ls="", color="0.3", mew=2, label="its detections"),
+            ]
+        )
+
+    def _update(self) -> None:
+        env, core = self.env, self.env.core
+        t = core.t
+        self._draw_gain(np.asarray(core.gain_map(), dtype=float))
+        names = env.model.class_names
+        maps = []
+        for j, k in enumerate(core.targets):
+            traj = self._trajectories[k]
+            self._paths[j].set_data(traj[: t + 1, 0], traj[: t + 1, 1])
+            self._peds[j].set_data(traj[t : t + 1, 0], traj[t : t + 1, 1])
+            det = np.array(
+                [m[2] for m in core.measurements(j) if m[2] is not None], dtype=float
+            ).reshape(-1, 2)
+            self._dets[j].set_data(det[:, 0], det[:, 1])
+            maps.append(names[int(np.argmax(core.class_belief(j)))])
+        for i, (rx, ry) in enumerate(core.robots):
+            self._robots[i].set_data([rx], [ry])
+            self._ranges[i].set_data(self._circle[:, 0] + rx, self._circle[:, 1] + ry)
+        self._title.set_text(f"t = {t}   MAP per target: {'  '.join(maps)}")
 
 
 def _circle(x: float, y: float, r: float, n: int = 48) -> npt.NDArray[np.float64]:
@@ -241,13 +383,43 @@ def save_frames(out_dir: str, steps: int = 40, seed: int = 1, **env_kwargs: Any)
     return paths
 
 
+def save_team_frame(
+    out_dir: str, scene: str = "sim3", steps: int = 25, seed: int = 0, **env_kwargs: Any
+) -> str:
+    """Render the multi env of ``scene`` (2 robots, 3 targets) after ``steps`` steps of the
+    coordinated team planner and save it as ``<out_dir>/multi_<scene>.png``; returns the
+    path."""
+    import os
+
+    import matplotlib.image as mpimg
+
+    from .bench.multi import TeamPlannerPolicy
+    from .multi import parallel_env
+
+    os.makedirs(out_dir, exist_ok=True)
+    team = parallel_env(scene, render_mode="rgb_array", **env_kwargs)
+    team.reset(seed=seed)
+    planner = TeamPlannerPolicy(team, coordinated=True, iterations=500)
+    for _ in range(steps):
+        if not team.agents:
+            break
+        team.step(planner.act())
+    path = os.path.join(out_dir, f"multi_{scene}.png")
+    mpimg.imsave(path, team.render())
+    team.close()
+    return path
+
+
 if __name__ == "__main__":
     import argparse
 
-    p = argparse.ArgumentParser(description="Save one rendered frame per scene.")
+    p = argparse.ArgumentParser(
+        description="Save one rendered frame per scene and one of the multi env (sim3)."
+    )
     p.add_argument("--out", default="docs/img")
     p.add_argument("--data-dir", default=None)
     a = p.parse_args()
     kw = {"data_dir": a.data_dir} if a.data_dir else {}
     for path in save_frames(a.out, **kw):
         print(path)
+    print(save_team_frame(a.out))

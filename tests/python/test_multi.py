@@ -196,6 +196,59 @@ def test_bad_arguments_name_the_field_and_value():
         c.step({"robot_0": np.zeros(2, np.float32), "robot_1": np.zeros(3, np.float32)})
 
 
+def test_render_modes_pass_pettingzoo_render_test():
+    import matplotlib
+
+    matplotlib.use("Agg")  # "human" draws off-screen without a display
+    from pettingzoo.test import render_test
+
+    def env_fn(render_mode: str | None = None) -> Any:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", SyntheticDataWarning)
+            return multi.env("sim3", t_len=T, render_mode=render_mode)
+
+    assert multi.MultiTrackingEnv.metadata["render_modes"] == ["human", "rgb_array"]
+    render_test(env_fn)
+    with pytest.raises(InvalidArgumentError, match="render_mode must be one of"):
+        make("HomotopicTracking-Multi-Sim3-v0", render_mode="ansi")
+
+
+def test_rgb_array_frames_draw_every_robot_target_and_the_team_gain_map():
+    e = make("HomotopicTracking-Multi-Sim3-v0", n_robots=3, n_targets=2, render_mode="rgb_array")
+    e.reset(seed=4)
+    first = e.render()
+    assert first.dtype == np.uint8 and first.ndim == 3 and first.shape[2] == 3
+    frames = [first]
+    for k in range(5):
+        e.step({a: (9 if k % 2 else 1 + i) for i, a in enumerate(e.agents)})
+        frames.append(e.render())
+    assert all(f.shape == first.shape for f in frames)
+    assert all((a != b).any() for a, b in zip(frames, frames[1:], strict=False))
+    # What is drawn is the env's state: each robot at its position with its sensor circle,
+    # each target's path so far and its detections, the team's gain map over its maximum.
+    r, core, t = e._renderer, e.core, e.core.t
+    assert len(r._robots) == 3 and len(r._paths) == 2
+    for i, (x, y) in enumerate(core.robots):
+        assert (r._robots[i].get_xdata()[0], r._robots[i].get_ydata()[0]) == (x, y)
+        ring = np.c_[r._ranges[i].get_xdata(), r._ranges[i].get_ydata()] - (x, y)
+        assert np.allclose(np.hypot(*ring.T), e.model.sensor_range)
+    trajectories = e.model.trajectories()
+    for j, k in enumerate(core.targets):
+        assert np.array_equal(r._paths[j].get_xdata(), trajectories[k][: t + 1, 0])
+        n_det = sum(m[2] is not None for m in core.measurements(j))
+        assert len(r._dets[j].get_xdata()) == n_det
+    g = core.gain_map()
+    drawn = r._gain.get_array()
+    if g.max() > 0:
+        shown = ~np.ma.getmaskarray(drawn)
+        assert np.allclose(drawn[shown], (g / g.max())[shown]) and shown.any()
+    # Distinct colours for the robots and for the targets.
+    colours = [a.get_color() for a in (*r._robots, *r._paths)]
+    assert len(set(colours)) == len(colours)
+    e.close()
+    e.close()
+
+
 def test_batched_core_steps_like_separate_envs_and_autoresets():
     from hig_env import _core
 
