@@ -520,9 +520,16 @@ mod tests {
         std::fs::create_dir_all(root.join("implicit-crowds")).unwrap();
         // Implicit-Crowds output of another scenario: the right format, not sim3's file.
         std::fs::write(root.join("implicit-crowds/twoObsOutput.csv"), sim_output(3)).unwrap();
-        let e = resolve_source_with("sim3", Some(root), None, None, 0).unwrap_err().to_string();
-        assert!(e.contains("no threeObsExitsVarySizeOutput.csv (an Implicit-Crowds output"), "{e}");
-        let e = resolve_source_with("thor", Some(root), None, None, 0).unwrap_err().to_string();
+        let e = resolve_source_with("sim3", Some(root), None, None, 0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("no threeObsExitsVarySizeOutput.csv (an Implicit-Crowds output"),
+            "{e}"
+        );
+        let e = resolve_source_with("thor", Some(root), None, None, 0)
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("no file of the expected format (a THÖR CSV"), "{e}");
     }
 
