@@ -82,7 +82,8 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
     ``n_robots``, ``n_targets`` and ``reward`` (``"team"`` or ``"agent"``); ``split`` defaults
     to ``"test"``. Terminated for every robot at t = T - 1; the last ``infos`` hold each
     target's metrics (``infos[agent]["targets_metrics"]``, one dict per target as the single env's).
-    ``render_mode="rgb_array"`` or ``"human"`` draws the team (:meth:`render`).
+    ``render_mode="rgb_array"`` or ``"human"`` draws the team (:meth:`render`; the team's gain
+    map too unless ``render_gain_map=False``).
     """
 
     metadata = {
@@ -111,6 +112,7 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
         n_components: int | str = "auto",
         reg_covar: float | str = "auto",
         render_mode: str | None = None,
+        render_gain_map: bool = True,
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError(
@@ -143,6 +145,9 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
             )
         self.core = _core.MultiCore(self.model, n_robots, n_targets, reward)
         self.render_mode = render_mode
+        if not isinstance(render_gain_map, (bool, np.bool_)):
+            raise InvalidArgumentError(f"render_gain_map must be a bool, got {render_gain_map!r}")
+        self.render_gain_map = bool(render_gain_map)
         self._renderer: Any = None
         self.reward = reward
         self.n_robots, self.n_targets = n_robots, n_targets
@@ -265,7 +270,9 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
         from .render import TeamRenderer  # lazy: matplotlib only when rendering
 
         if self._renderer is None:
-            self._renderer = TeamRenderer(self, human=self.render_mode == "human")
+            self._renderer = TeamRenderer(
+                self, human=self.render_mode == "human", gain_map=self.render_gain_map
+            )
         return self._renderer.draw()
 
     def close(self) -> None:

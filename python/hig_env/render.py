@@ -56,7 +56,13 @@ class _Frames:
     """
 
     def __init__(
-        self, model: Any, fps: float, human: bool, width: float = 7.0, dpi: int = 80
+        self,
+        model: Any,
+        fps: float,
+        human: bool,
+        width: float = 7.0,
+        dpi: int = 80,
+        gain_map: bool = True,
     ) -> None:
         from .drawing import draw_scene, grid_extent, set_limits
 
@@ -82,6 +88,7 @@ class _Frames:
         xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
         self._mask = np.asarray(scene.grid_mask).reshape(len(ys), len(xs))
         self._has_grid = len(xs) >= 2 and len(ys) >= 2
+        self._show_gain = gain_map
         self._gain = ax.imshow(
             _blank(self._mask.shape),
             origin="lower",
@@ -104,11 +111,14 @@ class _Frames:
         from matplotlib.lines import Line2D
         from matplotlib.patches import Patch
 
-        handles = [
-            *handles,
-            Line2D([], [], color="0.45", lw=0.6, ls="--", label="obstacle rays"),
-            Patch(facecolor=_gain_color(), alpha=GAIN_ALPHA, label="expected gain (next step)"),
-        ]
+        handles = [*handles, Line2D([], [], color="0.45", lw=0.6, ls="--", label="obstacle rays")]
+        if self._show_gain:
+            handles.append(
+                Patch(facecolor=_gain_color(), alpha=GAIN_ALPHA, label="expected gain (next step)")
+            )
+        else:
+            self._dynamic.remove(self._gain)
+            self._gain.set_visible(False)
         self.fig.legend(
             handles=handles,
             loc="upper center",
@@ -123,7 +133,7 @@ class _Frames:
     def _draw_gain(self, g: npt.NDArray[np.float64]) -> None:
         """The gain map ``g`` (the full grid, row-major ``(ny, nx)``) over the walkable cells,
         divided by its maximum; cells below 2 % of it are left clear."""
-        if not self._has_grid:
+        if not (self._has_grid and self._show_gain):
             return
         g = np.asarray(g, dtype=float).reshape(self._mask.shape)
         m = float(g.max())
@@ -177,11 +187,23 @@ class Renderer(_Frames):
     detections as crosses) and the predicted means of the highest-weight components from now
     on."""
 
-    def __init__(self, env: Any, human: bool = False, width: float = 7.0, dpi: int = 80) -> None:
+    def __init__(
+        self,
+        env: Any,
+        human: bool = False,
+        width: float = 7.0,
+        dpi: int = 80,
+        gain_map: bool = True,
+    ) -> None:
         from matplotlib.lines import Line2D
 
         super().__init__(
-            env.model, float(env.metadata.get("render_fps", 8)), human, width=width, dpi=dpi
+            env.model,
+            float(env.metadata.get("render_fps", 8)),
+            human,
+            width=width,
+            dpi=dpi,
+            gain_map=gain_map,
         )
         self.env = env
         self.top_k = 3
@@ -261,11 +283,23 @@ class TeamRenderer(_Frames):
     (crosses of its colour), and every robot (a square of its own colour) with its sensor
     range. The title names each target's most probable class."""
 
-    def __init__(self, env: Any, human: bool = False, width: float = 7.0, dpi: int = 80) -> None:
+    def __init__(
+        self,
+        env: Any,
+        human: bool = False,
+        width: float = 7.0,
+        dpi: int = 80,
+        gain_map: bool = True,
+    ) -> None:
         from matplotlib.lines import Line2D
 
         super().__init__(
-            env.model, float(env.metadata.get("render_fps", 8)), human, width=width, dpi=dpi
+            env.model,
+            float(env.metadata.get("render_fps", 8)),
+            human,
+            width=width,
+            dpi=dpi,
+            gain_map=gain_map,
         )
         self.env = env
         ax = self.ax

@@ -61,3 +61,24 @@ def test_record_video_writes_an_mp4(tmp_path):
     env.close()
     videos = list(folder.glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+def test_the_gain_map_layer_is_optional():
+    from hig_env.errors import InvalidArgumentError
+
+    on, off = make(), make(render_gain_map=False)
+    for env in (on, off):
+        env.reset(seed=0)
+        for a in (9, 1, 1):
+            env.step(a)
+    assert on.unwrapped.core.gain_map().max() > 0  # there is a gain to draw
+    with_gain, without = on.render(), off.render()
+    assert with_gain.shape == without.shape and (with_gain != without).any()
+    # Off, the gain image is hidden and the legend does not name it; on, both are there.
+    legend = [t.get_text() for t in off.unwrapped._renderer.fig.legends[0].get_texts()]
+    assert not off.unwrapped._renderer._gain.get_visible()
+    assert "expected gain (next step)" not in legend
+    legend = [t.get_text() for t in on.unwrapped._renderer.fig.legends[0].get_texts()]
+    assert "expected gain (next step)" in legend and "sensor range" in legend
+    with pytest.raises(InvalidArgumentError, match="render_gain_map must be a bool"):
+        make(render_gain_map="no")

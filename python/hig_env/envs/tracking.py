@@ -157,6 +157,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     | ``split`` | ``"train"`` | which split the episodes replay: ``"train"`` or ``"test"`` |
     | ``seed_dataset`` | 0 | seed of the dataset split (and of the synthetic generator) |
     | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
+    | ``render_gain_map`` | True | draw the expected-gain map (the ``gain_map`` observation) under the frame; False leaves the scene bare |
     | ``t_len`` | 100 | points per trajectory T |
     | ``gain_map`` | True | include the ``gain_map`` observation |
     | ``obs_mode`` | ``"dict"`` | ``"dict"`` (a Dict of Boxes) or ``"flat"`` (one Box) |
@@ -217,6 +218,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         obs_mode: str = "dict",
         n_components: int | str = "auto",
         reg_covar: float | str = "auto",
+        render_gain_map: bool = True,
     ) -> None:
         # One dict of the model and episode arguments: the settings and what a pickle keeps.
         args = {
@@ -234,7 +236,10 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             "n_components": n_components,
             "reg_covar": reg_covar,
         }
-        self._init_kwargs = {**args, "render_mode": render_mode}
+        self._init_kwargs = {**args, "render_mode": render_mode, "render_gain_map": render_gain_map}
+        if not isinstance(render_gain_map, (bool, np.bool_)):
+            raise InvalidArgumentError(f"render_gain_map must be a bool, got {render_gain_map!r}")
+        self.render_gain_map = bool(render_gain_map)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise InvalidArgumentError(
                 f"render_mode must be one of {self.metadata['render_modes']} or None, "
@@ -324,7 +329,9 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         from .. import render as _render  # lazy: matplotlib only when rendering
 
         if self._renderer is None:
-            self._renderer = _render.Renderer(self, human=self.render_mode == "human")
+            self._renderer = _render.Renderer(
+                self, human=self.render_mode == "human", gain_map=self.render_gain_map
+            )
         return self._renderer.draw()
 
     def close(self) -> None:

@@ -59,6 +59,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         obs_mode: str = "dict",
         n_components: int | str = "auto",
         reg_covar: float | str = "auto",
+        render_gain_map: bool = True,
     ) -> None:
         if not _build.is_int(num_envs) or num_envs < 1:
             raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
@@ -68,8 +69,10 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             raise InvalidArgumentError(
                 f"max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}"
             )
-        if render_mode is not None:
-            raise InvalidArgumentError("the vector env does not render; use the single env")
+        if render_mode is not None or render_gain_map is not True:
+            raise InvalidArgumentError(
+                "the vector env does not render (render_mode, render_gain_map); use the single env"
+            )
         self.settings = _build.EnvSettings.from_kwargs(
             scene=scene,
             include_empty=include_empty,
