@@ -11,6 +11,7 @@ from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from .. import cli_types as ct
 from ..errors import InvalidArgumentError
 from ..gains import GAINS, TRAJECTORY_COST, check_gain
 from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
@@ -182,19 +183,21 @@ def _cost(text: str) -> float:
 
 
 def _policy_list(text: str) -> list[str]:
-    items = [x.strip() for x in text.split(",") if x.strip()]
-    if not items:
-        raise argparse.ArgumentTypeError("expected at least one policy")
-    if len(set(items)) != len(items):
-        raise argparse.ArgumentTypeError(f"a policy is named twice in {text!r}")
-    for x in items:
-        if x in MULTI_POLICIES and x not in POLICY_NAMES:
-            continue
+    """``--policies``: names of the single-robot or the ``--multi`` bench, or a planner with a
+    weighted gain (``mcts-trajectory:1:0.1``)."""
+    try:
+        return ct.policy_list(POLICY_NAMES, MULTI_POLICIES)(text)
+    except argparse.ArgumentTypeError as unknown:
+        items = [x.strip() for x in text.split(",") if x.strip()]
         try:
-            check_policy(x)
-        except InvalidArgumentError as e:
-            raise argparse.ArgumentTypeError(str(e)) from None
-    return items
+            for x in items:
+                if x not in POLICY_NAMES and x not in MULTI_POLICIES:
+                    check_policy(x)
+        except InvalidArgumentError:
+            raise unknown from None
+        if len(set(items)) != len(items):
+            raise
+        return items
 
 
 def model_paths(specs: list[str] | None) -> list[str]:

@@ -32,7 +32,10 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
     ``map_signature``, ``true_signature``, ``data_source``, ``trajectory`` and, in discrete
     mode, ``action_mask`` of shape ``(num_envs, 18)``), and its end-of-episode metrics
     (``ade``, ``weight_kld``, ``success``, ``n_detections``) for sub-envs whose episode ended in
-    this step, terminated or truncated (with Gymnasium's ``_key`` masks). ``obs_mode="flat"``
+    this step, terminated or truncated (with Gymnasium's ``_key`` masks): the batch ends its
+    episodes itself (at t = T - 1 or at ``max_episode_steps``), so the step that ends one is
+    known and its info holds the metrics; the single env, which any outer ``TimeLimit`` may
+    cut, has them in every info instead. ``obs_mode="flat"``
     gives observations of shape ``(num_envs, obs_len)``.
     """
 
@@ -58,6 +61,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         reg_covar: float | str = "auto",
         node_map: bool = False,
         test_data_dir: str | os.PathLike[str] | None = None,
+        render_gain_map: bool = True,
     ) -> None:
         if not _build.is_int(num_envs) or num_envs < 1:
             raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
@@ -67,8 +71,10 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             raise InvalidArgumentError(
                 f"max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}"
             )
-        if render_mode is not None:
-            raise InvalidArgumentError("the vector env does not render; use the single env")
+        if render_mode is not None or render_gain_map is not True:
+            raise InvalidArgumentError(
+                "the vector env does not render (render_mode, render_gain_map); use the single env"
+            )
         self.settings = _build.EnvSettings.from_kwargs(
             scene=scene,
             include_empty=include_empty,
