@@ -16,6 +16,9 @@
 //! * `always`: one env that follows the pedestrian and senses at every step (the detection-heavy
 //!   worst case of the belief's memory).
 //!
+//! `HIG_ENV_BENCH_MODEL=gaussian` runs the env on Gaussian components (the fixed ridge 1e-6,
+//! `n_components` chosen per class) instead of the default model (`atc_env::chosen_model`).
+//!
 //! Prints steps per second and the heap held per env; with `COUNT_W` set, the single-env
 //! modes also print how many components have a weight above 0, above 1e-12 and above a
 //! fraction of the largest weight, on average over the steps. Under `valgrind --tool=callgrind` use a

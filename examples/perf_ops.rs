@@ -21,6 +21,8 @@
 //! computed), `calibration` (the calibration records of
 //! recorded metric-MCTS episodes on trajectories 0, 1, .., 7 in turn). Without valgrind it
 //! prints the wall time per operation.
+//! `HIG_ENV_BENCH_MODEL=gaussian` uses Gaussian components (the fixed ridge 1e-6) instead of the
+//! default model.
 
 #[path = "../benches/common/atc_env.rs"]
 mod atc_env;

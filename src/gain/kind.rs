@@ -383,11 +383,106 @@ pub fn component_term<M: MixtureView + ?Sized>(
     ComponentTerm::new(sensor, coef, mu, s, || view.mse_block(c, t) / view.t_len() as f64)
 }
 
-/// Add the gain of every component at time `t >= 1` to `out`: `out[cells[j]] += gain(points[j],
-/// t)`. The one evaluation of [`GainKind`]'s expected gain (the reference heatcube row and the
-/// env's gain map).
+/// `1 / ln 2`.
+const INV_LN_2: f64 = std::f64::consts::LOG2_E;
+/// Smallest biased binary exponent (`e + 1023`) of a partial sum next to which a term is
+/// tested for being lost to rounding: `e >= -900`, far above the subnormal range, so every
+/// rounding error of the term and of its bound is relative.
+const NOOP_MIN_BIASED_EXP: f64 = 123.0;
+/// Largest biased binary exponent of a finite number.
+const MAX_BIASED_EXP: f64 = 2046.0;
+/// Smallest exponent `-q/2` of `gamma`'s Gaussian at which a term is tested (`e^{-700}` is a
+/// normal number, so `gamma` carries only relative rounding errors).
+const NOOP_MIN_LOG_GAMMA: f64 = -700.0;
+
+/// The threshold of [`lost_to_rounding`] for a term bound `B e^{lg}`: `log2 B + 55 + 1023`.
+#[inline]
+fn loss_offset(bound: f64) -> f64 {
+    bound.ln() * INV_LN_2 + 55.0 + 1023.0
+}
+
+/// Would adding a non-negative term `T <= B e^{lg}` to the partial sum `s` leave `s` unchanged
+/// (`fl(s + T) = s`)? `offset` is [`loss_offset`] of `B`. In round-to-nearest `fl(s + T) = s`
+/// when `T < ulp(s) / 2 = 2^(e - 53)`, `e` the binary exponent of `s`; the test asks for
+/// `T < 2^(e - 55)` (a factor 4 below), which covers the rounding of the bound and of the
+/// term's own evaluation: `log2 B + lg / ln 2 + 55 + 1023 < e + 1023`. Only for a positive
+/// normal `s` with `e >= -900` (the sign bit makes a negative `s` fail the range test, as
+/// 0, subnormals, infinities and NaN do); a NaN bound fails the comparison.
+#[inline]
+fn lost_to_rounding(s: f64, offset: f64, lg: f64) -> bool {
+    let biased = (s.to_bits() >> 52) as f64;
+    lg > NOOP_MIN_LOG_GAMMA
+        && (NOOP_MIN_BIASED_EXP..=MAX_BIASED_EXP).contains(&biased)
+        && offset + lg * INV_LN_2 < biased
+}
+
+/// Add the gain of every component at time `t >= 1` to `out`: `out[cell] += gain(x, t)` for
+/// each `(cell, x)` of `cells` and `points`. The one evaluation of [`GainKind`]'s expected
+/// gain (the reference heatcube row and the env's gain map).
+///
+/// The components are added in order, one term per cell,
+/// `T_c(x) = gamma_c(x) (alpha_c + beta_c MI_c(x) + delta_c D_c(x))`,
+/// and a term is skipped where adding it cannot change the sum:
+/// `T_c(x) <= B_c e^{-q_c(x)/2}` with `B_c` its bound ([`ComponentTerm::bound`]) and `q_c` the
+/// quadratic form of `gamma_c`, so when `ln B_c - q_c(x)/2` is below `ln(ulp(s)/8)` of the
+/// partial sum `s` at the cell, `fl(s + T_c(x)) = s` (`lost_to_rounding`) and the term is
+/// never evaluated (no exponential). A component whose terms are lost at every cell even with
+/// the largest expected letter information `G_c <= sum_i KL_i` (every crossing probability at
+/// most 1) is skipped before its crossing probabilities are computed. Both skips leave every
+/// value bit for bit as the plain sum of every term in component order.
 #[allow(clippy::too_many_arguments)]
 pub fn add_gain<M: MixtureView + ?Sized>(
+    view: &M,
+    rays: &[Ray],
+    sensor: &SensorModel,
+    kind: GainKind,
+    kls: &[(i32, f64)],
+    t: usize,
+    cells: impl Iterator<Item = usize> + Clone,
+    points: &[Vector2<f64>],
+    out: &mut [f64],
+) {
+    let open = class_open(kls);
+    let sum_kl: f64 = kls.iter().map(|(_, kl)| kl).sum();
+    let t_len = view.t_len() as f64;
+    for c in 0..view.n_components() {
+        let w = view.weight(c);
+        if w <= 0.0 {
+            continue;
+        }
+        let largest = kind.coefficients(w, open, || sum_kl);
+        if !largest.any() {
+            continue;
+        }
+        let (mu, s) = view.marginal(c, t);
+        let mse = || view.mse_block(c, t) / t_len;
+        let Some(upper) = ComponentTerm::new(sensor, largest, mu, s, mse) else {
+            continue;
+        };
+        let upper_offset = loss_offset(upper.bound(sensor));
+        let lost = |x: &Vector2<f64>, cell: usize| lost_to_rounding(out[cell], upper_offset, -0.5 * upper.g.quad(*x));
+        if cells.clone().zip(points).all(|(cell, x)| lost(x, cell)) {
+            continue;
+        }
+        let Some(term) = component_term(view, rays, sensor, kind, kls, c, t) else {
+            continue;
+        };
+        let offset = loss_offset(term.bound(sensor));
+        for (cell, x) in cells.clone().zip(points) {
+            let q = term.g.quad(*x);
+            if lost_to_rounding(out[cell], offset, -0.5 * q) {
+                continue;
+            }
+            out[cell] += term.with_gamma(sensor, x, term.g.from_quad(q));
+        }
+    }
+}
+
+/// [`add_gain`] without the skips: every term of every component evaluated and added in
+/// order (the oracle of the tests).
+#[cfg(test)]
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn add_gain_every_term<M: MixtureView + ?Sized>(
     view: &M,
     rays: &[Ray],
     sensor: &SensorModel,
@@ -446,6 +541,180 @@ pub fn gain_slice_into<M: MixtureView + ?Sized>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::belief::{Belief, Component, HomotopicModel, SensorParams, Vomp, VompConfig};
+    use crate::gain::homotopic::letter_kls;
+    use crate::scene::{Point, Scene};
+    use crate::Word;
+    use nalgebra::{DMatrix, DVector};
+    use std::sync::Arc;
+
+    /// Three straight-line classes in sim3, every component the contaminated normal
+    /// `(1 - eps) N(mu, S) + eps N(mu, kappa S)` stored as two components (as the fitted
+    /// default model stores it), `kappa = 16`.
+    fn tailed_model(t_len: usize) -> HomotopicModel {
+        let scene = Scene::builtin("sim3").unwrap();
+        let line = |y0: f64, y1: f64| -> Vec<Point> {
+            (0..t_len)
+                .map(|t| {
+                    let f = t as f64 / (t_len - 1) as f64;
+                    [-9.0 + 18.0 * f, y0 + (y1 - y0) * f]
+                })
+                .collect()
+        };
+        let tracks = [line(-6.0, -6.0), line(-1.0, -1.5), line(5.0, 4.0)];
+        let classes: Vec<Word> = tracks.iter().map(|p| scene.reduced_signature(p).unwrap()).collect();
+        let vomp = Vomp::fit(&classes, scene.n_obstacles(), VompConfig::default()).unwrap();
+        let d = 2 * t_len;
+        let cov = |s: f64| {
+            DMatrix::from_fn(d, d, |i, j| {
+                let (ti, tj) = ((i / 2) as f64, (j / 2) as f64);
+                if i % 2 == j % 2 {
+                    s * (-(ti - tj).powi(2) / 30.0).exp() + if i == j { 0.02 } else { 0.0 }
+                } else {
+                    0.0
+                }
+            })
+        };
+        let (eps, kappa) = (0.3, 16.0);
+        let mut comps = Vec::new();
+        for (k, p) in tracks.iter().enumerate() {
+            for (w, dy, s) in [(0.7, 0.0, 0.5), (0.3, 0.6, 1.0)] {
+                let mean = DVector::from_iterator(d, p.iter().flat_map(|q| [q[0], q[1] + dy]));
+                comps.push(Component {
+                    class: k,
+                    weight_in_class: w * (1.0 - eps),
+                    mean: mean.clone(),
+                    cov: cov(s),
+                });
+                comps.push(Component {
+                    class: k,
+                    weight_in_class: w * eps,
+                    mean,
+                    cov: cov(s) * kappa,
+                });
+            }
+        }
+        HomotopicModel::from_parts(scene, t_len, classes, vomp, comps, SensorParams::default()).unwrap()
+    }
+
+    /// The gain map with the skips equals the sum of every term bit for bit, for every kind,
+    /// along an episode of detections and misses in which most components fall to tiny
+    /// weights (so that terms are lost to rounding and skipped).
+    #[test]
+    fn skipped_terms_leave_the_gain_map_bit_for_bit() {
+        let t_len = 30;
+        let model = Arc::new(tailed_model(t_len));
+        let scene = model.scene().clone();
+        let sensor = *model.sensor();
+        let cells = scene.grid.active();
+        let points: Vec<Vector2<f64>> = cells
+            .iter()
+            .map(|&i| {
+                let p = scene.grid.point(i);
+                Vector2::new(p[0], p[1])
+            })
+            .collect();
+        let kinds = [
+            GainKind::Homotopic,
+            GainKind::Metric,
+            GainKind::Hybrid(MetricWeight::DEFAULT),
+            GainKind::Gated(MetricWeight::new(0.5).unwrap()),
+            GainKind::Trajectory(TrajectoryGain::DEFAULT),
+        ];
+        let mut belief = Belief::new(Arc::clone(&model));
+        let mut kls = Vec::new();
+        let (mut lost, mut compared) = (0usize, 0usize);
+        for t in 0..t_len - 1 {
+            // The target walks the middle class a little off its mean; every third step senses
+            // from next to it, the others miss from afar.
+            let f = t as f64 / (t_len - 1) as f64;
+            let y = [-9.0 + 18.0 * f, -1.0 - 0.5 * f + 0.3 * (t as f64).sin()];
+            if t % 3 == 0 {
+                belief
+                    .update([y[0] + 0.5, y[1]], t, Some([y[0] + 0.05, y[1] - 0.02]))
+                    .unwrap();
+            } else {
+                belief.update([y[0] + 6.0, y[1] + 3.0], t, None).unwrap();
+            }
+            belief.prepare_window(t, false);
+            letter_kls(
+                model.classes(),
+                belief.homotopic_belief(),
+                belief.rho(),
+                scene.n_obstacles(),
+                &mut kls,
+            );
+            for kind in kinds {
+                let mut got = vec![0.0; scene.grid.len()];
+                let mut want = vec![0.0; scene.grid.len()];
+                add_gain(
+                    &belief,
+                    &scene.rays,
+                    &sensor,
+                    kind,
+                    &kls,
+                    t + 1,
+                    cells.iter().copied(),
+                    &points,
+                    &mut got,
+                );
+                add_gain_every_term(
+                    &belief,
+                    &scene.rays,
+                    &sensor,
+                    kind,
+                    &kls,
+                    t + 1,
+                    cells.iter().copied(),
+                    &points,
+                    &mut want,
+                );
+                for (a, b) in got.iter().zip(&want) {
+                    assert_eq!(a.to_bits(), b.to_bits(), "{kind} at t = {}: {a} vs {b}", t + 1);
+                }
+                compared += 1;
+                // Count the terms the plain sum adds without effect: the skips had work to do.
+                let mut acc = vec![0.0; scene.grid.len()];
+                for c in 0..belief.n_components() {
+                    let Some(term) = component_term(&belief, &scene.rays, &sensor, kind, &kls, c, t + 1) else {
+                        continue;
+                    };
+                    for (&cell, x) in cells.iter().zip(&points) {
+                        let v = term.at(&sensor, x);
+                        lost += usize::from(acc[cell] > 0.0 && acc[cell] + v == acc[cell] && v > 0.0);
+                        acc[cell] += v;
+                    }
+                }
+            }
+        }
+        assert_eq!(compared, kinds.len() * (t_len - 1));
+        assert!(
+            lost > 1000,
+            "only {lost} terms lost to rounding: the skips were not exercised"
+        );
+    }
+
+    #[test]
+    fn lost_to_rounding_claims_only_terms_below_an_eighth_of_an_ulp() {
+        // ulp(1) / 2 = 2^-53: a term bound below 2^-55 is claimed lost; 2^-54 is not.
+        let at = |b: f64, s: f64| lost_to_rounding(s, loss_offset(b), 0.0);
+        assert!(at(2f64.powi(-56), 1.0));
+        assert!(1.0 + 2f64.powi(-56) == 1.0);
+        assert!(!at(2f64.powi(-54), 1.0));
+        assert!(!at(2f64.powi(-54), 1.5));
+        assert!(at(2f64.powi(-56), 1.99));
+        assert!(!at(1e-300, 0.0));
+        assert!(!at(1e-300, -1.0));
+        assert!(!at(1e-300, 2f64.powi(-950)));
+        assert!(!at(f64::NAN, 1.0));
+        assert!(!at(1e-300, f64::INFINITY));
+        assert!(!at(1e-300, f64::NAN));
+        assert!(at(3.0e10 * 2f64.powi(-57), 3.0e10));
+        // The exponent of gamma enters as e^{lg}; below e^{-700} nothing is claimed.
+        assert!(lost_to_rounding(1.0, loss_offset(1.0), -60.0));
+        assert!(!lost_to_rounding(1.0, loss_offset(1.0), -30.0));
+        assert!(!lost_to_rounding(1.0, loss_offset(1.0), -701.0));
+    }
 
     #[test]
     fn names_parse_and_print_back() {

@@ -77,12 +77,23 @@ impl GammaTerm {
         GammaTerm { mu, inv, scale }
     }
 
+    /// The quadratic form `q = (x - mu)^T (S + r^2 I)^(-1) (x - mu)` of `gamma` at `x`.
+    #[inline]
+    pub fn quad(&self, x: Vector2<f64>) -> f64 {
+        let (dx, dy) = (x[0] - self.mu[0], x[1] - self.mu[1]);
+        self.inv[0] * dx * dx + 2.0 * self.inv[1] * dx * dy + self.inv[2] * dy * dy
+    }
+
+    /// `gamma` from its quadratic form `q` ([`GammaTerm::quad`]): `scale e^{-q/2}`.
+    #[inline]
+    pub fn from_quad(&self, q: f64) -> f64 {
+        self.scale * (-0.5 * q).exp()
+    }
+
     /// `gamma` at sensing location `x`.
     #[inline]
     pub fn eval(&self, x: Vector2<f64>) -> f64 {
-        let (dx, dy) = (x[0] - self.mu[0], x[1] - self.mu[1]);
-        let q = self.inv[0] * dx * dx + 2.0 * self.inv[1] * dx * dy + self.inv[2] * dy * dy;
-        self.scale * (-0.5 * q).exp()
+        self.from_quad(self.quad(x))
     }
 }
 
