@@ -356,3 +356,65 @@ def test_imitation_config_names_a_bad_field():
 def test_hig_env_exports():
     assert hig_env.MCTSPolicy is MCTSPolicy
     assert hig_env.MLPPolicy is MLPPolicy
+
+
+# ---- the bench command line ----------------------------------------------------------------
+
+
+def _main(argv):
+    from hig_env.__main__ import main
+
+    return main(argv)
+
+
+def test_bench_cli_refuses_multi_with_a_model(tmp_path, capsys):
+    p = tmp_path / "m.npz"
+    save_weights(p, _weights(np.random.default_rng(0), [4, 18], env_id=SIM3))
+    with pytest.raises(SystemExit) as e:
+        _main(["bench", "--multi", "2", "2", "--model", str(p), "--no-progress"])
+    assert e.value.code == 2
+    assert "--multi benchmarks the team planners only" in capsys.readouterr().err
+
+
+def test_bench_cli_model_globs_and_weighted_gains(tmp_path, capsys):
+    from hig_env.bench.cli import model_paths
+
+    for name in ("a", "b"):
+        (tmp_path / name).mkdir()
+        save_weights(tmp_path / name / "policy.npz", _weights(np.random.default_rng(0), [4, 18]))
+    got = model_paths([str(tmp_path / "*" / "policy.npz")])
+    assert [p.split("/")[-2] for p in got] == ["a", "b"]
+    with pytest.raises(InvalidArgumentError, match="matches no file"):
+        model_paths([str(tmp_path / "*.zip")])
+    out = tmp_path / "out"
+    rc = _main(
+        [
+            "bench",
+            "--env",
+            SIM3,
+            "--episodes",
+            "2",
+            "--policies",
+            "mcts-trajectory:1:0.2,random",
+            "--reward-mode",
+            "trajectory:1:0.2",
+            "--measurement-cost",
+            "0.2",
+            "--iterations",
+            "100",
+            "--learned",
+            "none",
+            "--no-plots",
+            "--no-progress",
+            "--out",
+            str(out),
+        ]
+    )
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "trajectory:1:0.2 reward net of a measurement cost of 0.2" in text
+    meta = json.loads((out / "summary.json").read_text())
+    assert [r["policy"] for r in meta["summary"]] == ["mcts-trajectory:1:0.2", "random"]
+    assert meta["measurement_cost"] == 0.2
+    with pytest.raises(SystemExit):
+        _main(["bench", "--policies", "mcts-trajectory:x", "--no-progress"])
