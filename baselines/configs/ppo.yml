@@ -23,8 +23,9 @@ default: &default
   env_kwargs:
     measurement_cost: 0.01
 
-# The training runs reported in docs/RESULTS.md ("Learned policies"): 1M steps each, about
-# 5-10 minutes on a 2-core machine (3,000-3,600 env steps/s with the native batched env).
+# 1M steps per env id. The learned policies of docs/RESULTS.md ("Learned policies") come from
+# the imitation recipe (dagger.yml), not from this file; PPO alone is slower to learn the task
+# (the README's "Training agents"). Throughput: docs/BENCHMARKS.md.
 HomotopicTracking-Sim3-v0:
   <<: *default
   n_timesteps: !!float 1e6

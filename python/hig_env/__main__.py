@@ -30,6 +30,47 @@ def _experiment(args: argparse.Namespace) -> int:
     return experiment_main(args)
 
 
+def _demos_arguments(p: argparse.ArgumentParser) -> None:
+    from . import cli_types as ct
+    from .bench.runner import DEFAULT_ENV
+
+    p.add_argument("dataset_id", help="the Minari dataset id, e.g. hig/atc-mcts-trajectory-v0")
+    p.add_argument(
+        "--env", default=DEFAULT_ENV, type=ct.env_id, help="env id (default %(default)s)"
+    )
+    p.add_argument(
+        "--policy", default="mcts-trajectory", help="a bench policy (default %(default)s)"
+    )
+    p.add_argument("--episodes", type=ct.positive_int, default=100, help="default %(default)s")
+    p.add_argument("--seed", type=ct.non_negative_int, default=0, help="seed of episode 0")
+    p.add_argument("--iterations", type=ct.positive_int, default=5000, help="MCTS iterations")
+    p.add_argument(
+        "--split", default="train", choices=("train", "test"), help="default %(default)s"
+    )
+    p.add_argument("--root", default=None, help="datasets folder (default $MINARI_DATASETS_PATH)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def _demos(args: argparse.Namespace) -> int:
+    from .bench.policies import check_policy
+    from .demos import record_demonstrations
+
+    check_policy(args.policy)
+    ds = record_demonstrations(
+        args.dataset_id,
+        args.env,
+        args.policy,
+        args.episodes,
+        env_kwargs={"split": args.split},
+        seed=args.seed,
+        iterations=args.iterations,
+        root=args.root,
+        progress=not args.no_progress,
+    )
+    print(f"recorded {ds.total_episodes} episodes, {ds.total_steps} steps as {args.dataset_id!r}")
+    return 0
+
+
 def _bench_arguments(p: argparse.ArgumentParser) -> None:
     from .bench import add_arguments
 
@@ -70,14 +111,23 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     e.set_defaults(func=_experiment)
     p = sub.add_parser(
         "bench",
-        help="benchmark MCTS, greedy, random and a trained model on the same test episodes",
-        description="Run MCTS (homotopic and metric gain), greedy, random and optionally a "
-        "trained stable-baselines3 model on the same test episodes; print a table and write "
-        "plots to an output folder.",
+        help="benchmark MCTS, greedy, random and learned policies on the same test episodes",
+        description="Run MCTS (homotopic, metric and trajectory gain), the packaged learned "
+        "policy, greedy, random and optionally trained models on the same test episodes; print "
+        "a table with intervals and write plots to an output folder.",
     )
     _bench_arguments(p)
     add_version(p)
     p.set_defaults(func=_bench)
+    d = sub.add_parser(
+        "demos",
+        help="record a planner's episodes as a Minari dataset (expert demonstrations)",
+        description="Play a bench policy (default the MCTS planner with the trajectory gain) "
+        "on seeded episodes and store them as a Minari dataset (needs the train extra).",
+    )
+    _demos_arguments(d)
+    add_version(d)
+    d.set_defaults(func=_demos)
     return parser
 
 

@@ -418,3 +418,16 @@ def test_bench_cli_model_globs_and_weighted_gains(tmp_path, capsys):
     assert meta["measurement_cost"] == 0.2
     with pytest.raises(SystemExit):
         _main(["bench", "--policies", "mcts-trajectory:x", "--no-progress"])
+
+
+def test_demos_command_records_a_dataset(tmp_path, capsys):
+    pytest.importorskip("minari")
+    rc = _main(
+        ["demos", "hig/sim3-cli-v0", "--env", SIM3, "--episodes", "2", "--iterations", "100"]
+        + ["--root", str(tmp_path), "--no-progress"]
+    )
+    assert rc == 0
+    assert "recorded 2 episodes" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as e:
+        _main(["demos", "hig/x-v0", "--policy", "mcts-nope", "--root", str(tmp_path)])
+    assert e.value.code == 2
