@@ -118,6 +118,61 @@ def bounds(agg: dict[str, tuple[float, float, float]], ref: dict[str, float]) ->
     }
 
 
+def planner_validation_return(task: str, seed: int, n: int, data: dict[str, Any]) -> float:
+    """Mean return of ``mcts-trajectory`` on a training seed's validation episodes (the
+    training split, :func:`hig_env.imitation.train_dagger`'s validation seeds)."""
+    import warnings
+
+    import gymnasium as gym
+
+    from hig_env.errors import SyntheticDataWarning
+    from hig_env.imitation import _episode_seeds
+    from hig_env.policies import MCTSPolicy, run_episode
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        kw = {"reward_mode": "trajectory", "measurement_cost": 0.1, **data}
+        env = gym.make(TASKS[task][0], split="train", **kw)
+    pol = MCTSPolicy(env, gain="trajectory")
+    return float(np.mean([run_episode(env, pol, seed=s)[0] for s in _episode_seeds(seed, -1, n)]))
+
+
+def learning_curve(task: str, runs: Path, seeds: list[int], data: dict[str, Any]) -> Path | None:
+    """``docs/img/learning_curve_dagger_<task>.png``: the validation return after every round
+    (labelled states on the x axis), the mean over seeds with the 95 % bootstrap band over
+    seeds, and the planner's return on the same validation episodes as a reference line."""
+    logs = []
+    for s in seeds:
+        f = runs / f"{task}-s{s}" / "rounds.json"
+        if not f.exists():
+            return None
+        logs.append(json.loads(f.read_text())["rounds"])
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    n_rounds = min(len(x) for x in logs)
+    ret = np.array([[r["val_return"] for r in x[:n_rounds]] for x in logs])
+    samples = np.mean([[r["samples"] for r in x[:n_rounds]] for x in logs], axis=0)
+    band = np.array([stats.bootstrap_ci(ret[:, k]) for k in range(n_rounds)])
+    n_val = int(logs[0][0].get("val_episodes", 60)) if "val_episodes" in logs[0][0] else 60
+    ref = np.mean([planner_validation_return(task, s, n_val, data) for s in seeds])
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    ax.plot(samples, ret.mean(axis=0), "o-", label=f"recipe, mean of {len(seeds)} seeds")
+    ax.fill_between(samples, band[:, 0], band[:, 1], alpha=0.25, label="95 % bootstrap band")
+    ax.axhline(ref, color="k", ls="--", label="mcts-trajectory")
+    ax.set_xlabel("labelled states (round 0: demonstrations; then DAgger rounds)")
+    ax.set_ylabel("validation return")
+    ax.set_title(TASKS[task][1])
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    out = REPO / "docs" / "img" / f"learning_curve_dagger_{task}.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 def task_block(task: str, runs: Path, seeds: list[int], data: dict[str, Any], rl: bool) -> str:
     variants = {"recipe (BC + DAgger)": "policy.npz", "imitation alone (BC)": "bc.npz"}
     models: dict[str, list[Path]] = {
@@ -177,6 +232,9 @@ def task_block(task: str, runs: Path, seeds: list[int], data: dict[str, Any], rl
             f"Training wall time per seed: {', '.join(f'{t:.1f}' for t in times)} min "
             "(two trainings shared the 2 cores).",
         ]
+    curve = learning_curve(task, runs, seeds, data)
+    if curve is not None:
+        lines += ["", f"![learning curve](img/{curve.name})"]
     return "\n".join(lines)
 
 
