@@ -156,7 +156,10 @@ def learning_curve(task: str, runs: Path, seeds: list[int], data: dict[str, Any]
     ret = np.array([[r["val_return"] for r in x[:n_rounds]] for x in logs])
     samples = np.mean([[r["samples"] for r in x[:n_rounds]] for x in logs], axis=0)
     band = np.array([stats.bootstrap_ci(ret[:, k]) for k in range(n_rounds)])
-    n_val = int(logs[0][0].get("val_episodes", 60)) if "val_episodes" in logs[0][0] else 60
+    import yaml
+
+    cfg = yaml.safe_load((runs / f"{task}-s{seeds[0]}" / "config.yml").read_text())
+    n_val = int(cfg["hyperparams"]["val_episodes"])
     ref = np.mean([planner_validation_return(task, s, n_val, data) for s in seeds])
     fig, ax = plt.subplots(figsize=(6, 3.6))
     ax.plot(samples, ret.mean(axis=0), "o-", label=f"recipe, mean of {len(seeds)} seeds")
