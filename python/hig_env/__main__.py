@@ -95,6 +95,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
+    except KeyboardInterrupt:  # a signal outside a run's own handling (e.g. while loading)
+        print(f"{parser.prog} {args.command}: interrupted", file=sys.stderr)
+        return 130
     except HigEnvError as e:
         message = " ".join(str(e).split())
         parser.exit(2, f"{parser.prog} {args.command}: error: {message}\n")

@@ -19,6 +19,7 @@ user cache directory, ``models/``), keyed by the training data and the model set
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Collection
 from typing import Any
 
 import numpy as np
@@ -150,6 +151,8 @@ def run_experiment(
     cache: bool | str | os.PathLike[str] = True,
     max_test_per_class: Any = datasets.DEFAULT,
     progress: Any = None,
+    skip: Collection[int] = (),
+    on_results: Callable[[list[dict[str, Any]]], None] | None = None,
 ) -> list[dict[str, Any]]:
     """Run the tracking experiment on the test split of ``scene``.
 
@@ -186,9 +189,14 @@ def run_experiment(
         progress: a progress bar (``tqdm``) advanced by the number of episodes done; the
             episodes then run in chunks (the results are the same: an episode's streams
             depend only on ``seed`` and its index).
+        skip: test-split indices (``index`` of a result) not to run, e.g. those an
+            interrupted run has finished; the others are the episodes they would have been.
+        on_results: called with the results of every chunk of episodes as soon as it
+            finishes (the episodes then run in chunks as with ``progress``).
 
     Returns:
-        One dict per episode with ``index`` (in the test split), ``success``,
+        One dict per episode with ``index`` (in the test split), ``episode`` (its position
+        among the episodes asked for), ``success``,
         ``n_measurements`` (the initial one included), ``n_detections``, ``n_replans``,
         ``stop``, ``ade``, ``de`` (T,), ``wall_time`` and ``eval_time`` (s),
         ``true_signature`` and ``map_signature`` (tuples; also ``*_str`` as the paper writes
@@ -214,6 +222,11 @@ def run_experiment(
     if iterations < 1:
         raise InvalidArgumentError(f"iterations must be >= 1, got {iterations}")
     compare_names = [str(c) for c in compare]
+    if isinstance(skip, (str, bytes)) or not isinstance(skip, Collection):
+        raise InvalidArgumentError(f"skip must be a collection of integers, got {skip!r}")
+    skipped = {_skip_index(v) for v in skip}
+    if on_results is not None and not callable(on_results):
+        raise InvalidArgumentError(f"on_results must be callable or None, got {on_results!r}")
     common = dict(
         data_dir=data_dir,
         test_data_dir=test_data_dir,
@@ -239,13 +252,16 @@ def run_experiment(
             )
         rng = np.random.default_rng(seed)
         indices = sorted(int(i) for i in rng.choice(n, size=int(episodes), replace=False))
+    episode_of = {i: k for k, i in enumerate(indices)}
+    indices = [i for i in indices if i not in skipped]
     trajectories = np.ascontiguousarray(test.trajectories, dtype=np.float64)
     # Chunks of about 2 % of the episodes (at least 2, one per core) for the progress bar.
-    step = len(indices) if progress is None else max(2, len(indices) // 50)
+    chunked = progress is not None or on_results is not None
+    step = max(2, len(indices) // 50) if chunked else len(indices)
     results = []
     for start in range(0, len(indices), max(step, 1)):
         chunk = indices[start : start + step]
-        results += _core.run_episodes(
+        done = _core.run_episodes(
             model,
             trajectories,
             chunk,
@@ -260,18 +276,28 @@ def run_experiment(
             sensor_range=sensor_range,
             max_replans=max_replans,
         )
+        for r in done:
+            r["episode"] = episode_of[int(r["index"])]
+            r["scene"] = scene
+            r["gain"] = gain
+            r["planner"] = planner
+            r["variant"] = variant
+            r["compare"] = list(compare_names)
+            r["data_source"] = test.source
+            r["true_signature_str"] = format_word(list(r["true_signature"]))
+            r["map_signature_str"] = format_word(list(r["map_signature"]))
+        results += done
+        if on_results is not None:
+            on_results(done)
         if progress is not None:
             progress.update(len(chunk))
-    for r in results:
-        r["scene"] = scene
-        r["gain"] = gain
-        r["planner"] = planner
-        r["variant"] = variant
-        r["compare"] = list(compare_names)
-        r["data_source"] = test.source
-        r["true_signature_str"] = format_word(list(r["true_signature"]))
-        r["map_signature_str"] = format_word(list(r["map_signature"]))
     return results
+
+
+def _skip_index(v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+        raise InvalidArgumentError(f"skip must hold test-split indices (integers), got {v!r}")
+    return int(v)
 
 
 def planner_ratios(results: list[dict[str, Any]]) -> dict[str, dict[str, float]]:

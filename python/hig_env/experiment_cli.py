@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
+import stat
 import time
 from datetime import datetime
 from pathlib import Path
@@ -107,7 +109,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--json",
         default=None,
-        help="also write every episode's result to this file (JSON Lines, one episode a line)",
+        help="also write every episode's result to this file (JSON Lines, one episode a "
+        "line) at the end; a FIFO, device or folder is refused, an existing file kept unless "
+        "--overwrite or --resume",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted run in --out (same options): run only the episodes "
+        "it has not finished",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the run already in --out (otherwise a used folder is refused)",
     )
     p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -153,7 +168,7 @@ def records(name: str, results: list[dict[str, Any]], seed: int) -> list[Any]:
         out.append(
             EpisodeRecord(
                 policy=name,
-                episode=k,
+                episode=int(r.get("episode", k)),
                 seed=int(episode_seed(seed, int(r["index"]))),
                 trajectory=int(r["index"]),
                 ret=float(np.sum(r["kl_reward"])),
@@ -172,18 +187,110 @@ def records(name: str, results: list[dict[str, Any]], seed: int) -> list[Any]:
     return out
 
 
+def check_json_target(path: str, replace: bool) -> Path:
+    """The ``--json`` file, checked before any work: not a FIFO, device or folder, in a
+    writable folder, and not an existing file unless ``replace``."""
+    from .bench.output import OutputFolderError
+
+    target = Path(path)
+    try:
+        st = os.stat(target)
+    except FileNotFoundError:
+        st = None
+    except OSError as e:
+        raise OutputFolderError(f"--json {target} cannot be used: {e.strerror}") from None
+    if st is not None:
+        if not stat.S_ISREG(st.st_mode):
+            kind = "a folder" if stat.S_ISDIR(st.st_mode) else "not a regular file"
+            raise OutputFolderError(f"--json {target} is {kind}")
+        if not replace:
+            raise OutputFolderError(
+                f"--json {target} exists: pass --overwrite to replace it, or another file"
+            )
+    parent = target.absolute().parent
+    if not parent.is_dir():
+        raise OutputFolderError(f"--json {target}: the folder {parent} does not exist")
+    if not os.access(parent, os.W_OK | os.X_OK) or (
+        st is not None and not os.access(target, os.W_OK)
+    ):
+        raise OutputFolderError(f"--json {target} is not writable")
+    return target
+
+
+def _line(r: dict[str, Any]) -> dict[str, Any]:
+    return json.loads(json.dumps({k: _jsonable(v) for k, v in r.items()}))
+
+
 def main(args: argparse.Namespace) -> int:
-    """Run the experiment from parsed arguments; print the table and where the files went."""
-    from ._core import Scene
-    from .bench import BenchResult, write_plots, write_records
-    from .experiment import planner_ratios, run_experiment
+    """Run the experiment from parsed arguments; print the table and where the files went.
+
+    Each finished episode is appended to ``episodes.csv`` and ``episodes.jsonl`` in ``--out``
+    at once; SIGINT or SIGTERM stops the run with one line and the summary of what finished;
+    ``--resume`` runs the rest."""
+    from .bench import write_plots
+    from .bench.cli import stopped
+    from .bench.output import EpisodeJournal, discard_if_unused, prepare_out_dir, read_journal
+    from .bench.recording import run_identity
+    from .bench.runner import ROW_FIELDS
+    from .bench.stopping import RunInterrupted, held_signals, stop_on_signals
+    from .errors import HigEnvError
 
     t0 = time.perf_counter()
-    compare = ["exact", "mcts", "mcts-paper"] if args.compare else []
+    out = Path(args.out) if args.out else default_out_dir(args.scene)
+    json_target = check_json_target(args.json, args.overwrite or args.resume) if args.json else None
     methods = [(g, p) for g in args.gain for p in args.planner]
-    by_method: dict[str, list[Any]] = {}
-    raw: dict[str, list[dict[str, Any]]] = {}
-    sources: set[str] = set()
+    raw: dict[str, list[dict[str, Any]]] = {method_name(g, p, args.variant): [] for g, p in methods}
+    with stop_on_signals():
+        try:
+            out = prepare_out_dir(
+                out, run_identity("experiment", args), resume=args.resume, overwrite=args.overwrite
+            )
+            if args.resume:
+                for r in read_journal(out):
+                    name = method_name(r["gain"], r["planner"], r["variant"])
+                    if name in raw:
+                        raw[name] = [q for q in raw[name] if q["index"] != r["index"]] + [r]
+            previous = [(n, r) for n, rs in raw.items() for r in rs]
+            rows = [records(n, [r], args.seed)[0].row() for n, r in previous]
+            lines = [r for _, r in previous]
+            with EpisodeJournal(out, ROW_FIELDS, rows=rows, lines=lines) as journal:
+                _run_methods(args, methods, raw, journal)
+            with held_signals():
+                result, files = _write_results(args, raw, out, json_target)
+            if files and not args.no_plots:
+                files += write_plots(result, out)
+        except RunInterrupted as e:
+            with held_signals():
+                result, files = _write_results(args, raw, out, json_target)
+            return stopped("experiment", e.signal_name, out, files, result)
+        except HigEnvError:
+            if out.is_dir():
+                discard_if_unused(out)
+            raise
+    n = len(next(iter(result.records.values())))
+    print(
+        f"\nscene {args.scene} ({result.data_source} data): {n} test episodes per method, "
+        f"seed {args.seed}, MCTS {args.iterations} iterations per replanning ({args.variant})\n"
+    )
+    print(result.table())
+    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
+    for f in files:
+        print(f"  {f.name}")
+    return 0
+
+
+def _run_methods(
+    args: argparse.Namespace,
+    methods: list[tuple[str, str]],
+    raw: dict[str, list[dict[str, Any]]],
+    journal: Any,
+) -> None:
+    """Run every method's episodes not in ``raw`` yet, appending each to ``raw`` and
+    ``journal`` as it finishes."""
+    from .bench.stopping import check
+    from .experiment import planner_ratios, run_experiment
+
+    compare = ["exact", "mcts", "mcts-paper"] if args.compare else []
     bar = None
     if not args.no_progress:
         from tqdm.auto import tqdm
@@ -192,9 +299,18 @@ def main(args: argparse.Namespace) -> int:
     try:
         for gain, planner in methods:
             name = method_name(gain, planner, args.variant)
+            check()
             if bar is not None:
                 bar.set_postfix_str(name)
-            res = run_experiment(
+
+            def keep(results: list[dict[str, Any]], name: str = name) -> None:
+                for r in results:
+                    line = _line(r)
+                    raw[name].append(line)
+                    journal.append(records(name, [line], args.seed)[0].row(), line)
+                check()
+
+            run_experiment(
                 args.scene,
                 gain=gain,
                 planner=planner,
@@ -209,26 +325,12 @@ def main(args: argparse.Namespace) -> int:
                 compare=compare,
                 detection=args.detection,
                 progress=bar,
+                skip=[int(r["index"]) for r in raw[name]],
+                on_results=keep,
             )
-            raw[name] = res
-            by_method[name] = records(name, res, args.seed)
-            sources.update(str(r["data_source"]) for r in res)
     finally:
         if bar is not None:
             bar.close()
-    scene = Scene.builtin(args.scene)
-    n = len(next(iter(by_method.values())))
-    result = BenchResult(
-        env_id=f"experiment {args.scene}",
-        env_kwargs={"include_empty": args.include_empty, "variant": args.variant},
-        data_source=", ".join(sorted(sources)),
-        n_trajectories=n,
-        seed=args.seed,
-        iterations=args.iterations,
-        records=by_method,
-        scene=scene,
-        workspace=scene.workspace,
-    )
     if args.compare:
         for name, res in raw.items():
             for other, q in planner_ratios(res).items():
@@ -237,27 +339,42 @@ def main(args: argparse.Namespace) -> int:
                     f"mean {q['mean']:.4f}, min {q['min']:.3f}, >= 95 % in "
                     f"{q['share_95']:.1f} %, optimal in {q['share_optimal']:.1f} %"
                 )
-    out = Path(args.out) if args.out else default_out_dir(args.scene)
-    files = write_records(result, out)
-    lines = out / "episodes.jsonl"
-    with open(lines, "w") as f:
-        for res in raw.values():
-            for r in res:
-                f.write(json.dumps({k: _jsonable(v) for k, v in r.items()}) + "\n")
-    files.append(lines)
-    if args.json:
-        Path(args.json).write_text(lines.read_text())
-    if not args.no_plots:
-        files += write_plots(result, out)
-    print(
-        f"\nscene {args.scene} ({result.data_source} data): {n} test episodes per method, "
-        f"seed {args.seed}, MCTS {args.iterations} iterations per replanning ({args.variant})\n"
+
+
+def _write_results(
+    args: argparse.Namespace,
+    raw: dict[str, list[dict[str, Any]]],
+    out: Path,
+    json_target: Path | None,
+) -> tuple[Any, list[Path]]:
+    """The summary files of the finished episodes (each method's in test-split order) and
+    the ``--json`` copy."""
+    from ._core import Scene
+    from .bench import BenchResult
+    from .bench.output import replace_file
+    from .bench.recording import write_summary
+
+    for res in raw.values():
+        res.sort(key=lambda r: int(r["index"]))
+    by_method = {name: records(name, res, args.seed) for name, res in raw.items()}
+    sources = {str(r["data_source"]) for res in raw.values() for r in res}
+    scene = Scene.builtin(args.scene)
+    result = BenchResult(
+        env_id=f"experiment {args.scene}",
+        env_kwargs={"include_empty": args.include_empty, "variant": args.variant},
+        data_source=", ".join(sorted(sources)),
+        n_trajectories=max((len(r) for r in raw.values()), default=0),
+        seed=args.seed,
+        iterations=args.iterations,
+        records=by_method,
+        scene=scene,
+        workspace=scene.workspace,
     )
-    print(result.table())
-    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
-    for f in files:
-        print(f"  {f.name}")
-    return 0
+    lines = [r for res in raw.values() for r in res]
+    files = write_summary(result, out, extra_lines=lines)
+    if files and json_target is not None:
+        replace_file(json_target, "".join(json.dumps(r) + "\n" for r in lines))
+    return result, files
 
 
 def default_out_dir(scene: str) -> Path:

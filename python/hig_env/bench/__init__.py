@@ -8,7 +8,8 @@ and detection outcomes wherever it senses at the same time and place. Policies a
 the env's own action interface (:mod:`hig_env.policies`); a trained stable-baselines3 model
 (PPO, A2C, DQN or MaskablePPO) plays through :class:`SB3Policy`, a trained RLlib policy (a
 checkpoint) through :class:`hig_env.rllib.RLlibPolicy`. Because the episodes are independent,
-``--ray`` runs them as Ray tasks (:mod:`hig_env.ray_bench`) with the same records.
+they run in parallel on every core by default (``--workers``), or with ``--ray`` as Ray tasks
+(:mod:`hig_env.ray_bench`), with the same records.
 
 The metrics are the ones the env reports in the final step's ``info``: ``success`` (a
 detection after t = 0), ``n_measurements`` (t = 0 included), ``ade`` (mean over t of
@@ -22,7 +23,14 @@ One module per job:
   :func:`make_policy`), the one place a benchmark policy is registered;
 * :mod:`.learned`: loading a trained stable-baselines3 model (the ``train`` extra) and
   :class:`SB3Policy`; the factories of learned policies (SB3 and RLlib);
-* :mod:`.runner`: the episode plan, :func:`run_policy`, :func:`run_bench` and the records;
+* :mod:`.runner`: the episode plan, :func:`play_episode` (one policy's record of one planned
+  episode), :func:`run_policy`, :func:`run_bench` and the records;
+* :mod:`.pool`: the episodes on several cores (``--workers``, default every core), with the
+  records of the one-core run;
+* :mod:`.output`: the output folder checked before any work, ``run.json`` and the journal
+  (``episodes.csv``, ``episodes.jsonl``) appended per finished episode;
+* :mod:`.recording`: a run's identity, ``--resume`` and the summary of what finished;
+* :mod:`.stopping`: SIGINT and SIGTERM stop a run between episodes;
 * :mod:`.report`: the summary rows (the core's summary), tables, record files and Markdown
   sections;
 * :mod:`.plots`: the PNGs;
@@ -65,10 +73,12 @@ from .report import (
 from .runner import (
     DEFAULT_ENV,
     EPISODE_METRICS,
+    BenchInterrupted,
     BenchResult,
     EpisodeRecord,
     episode_plan,
     make_env,
+    play_episode,
     run_bench,
     run_policy,
 )
@@ -80,6 +90,7 @@ __all__ = [
     "POLICY_NAMES",
     "RESULTS_PREAMBLE",
     "SPACE_KWARGS",
+    "BenchInterrupted",
     "BenchResult",
     "EpisodeRecord",
     "RLlibPolicyFactory",
@@ -96,6 +107,7 @@ __all__ = [
     "make_policy",
     "markdown_table",
     "model_env_kwargs",
+    "play_episode",
     "plot_displacement_error",
     "plot_heatcube",
     "plot_measurements",

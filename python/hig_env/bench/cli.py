@@ -3,17 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import signal
+import sys
 import time
 from datetime import datetime
 from pathlib import Path
 from typing import Any
 
+from ..errors import HigEnvError, InvalidArgumentError
 from ..gains import GAINS
 from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
+from .output import discard_if_unused, prepare_out_dir
 from .plots import write_plots
 from .policies import DEFAULT_POLICIES, POLICY_NAMES
-from .report import write_records
-from .runner import DEFAULT_ENV, run_bench
+from .recording import finished_records, journal_writer, open_journal, run_identity, write_summary
+from .runner import DEFAULT_ENV, BenchInterrupted, BenchResult, run_bench
+from .stopping import RunInterrupted, check, held_signals, stop_on_signals
 
 __all__ = ["add_arguments", "default_out_dir", "env_kwargs_from", "main"]
 
@@ -67,7 +72,30 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         default=None,
         help="Ray tasks at once (default: all the cluster's CPUs)",
     )
-    p.add_argument("--out", default=None, help="output folder (default hig-bench/<env>-<time>)")
+    p.add_argument(
+        "--workers",
+        type=ct.positive_int,
+        default=None,
+        help="processes playing episodes at once (default: every core this process may use; "
+        "1: in this process)",
+    )
+    p.add_argument(
+        "--out",
+        default=None,
+        help="output folder (default hig-bench/<env>-<time>); each finished episode is "
+        "appended to its episodes.csv and episodes.jsonl at once",
+    )
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted run in --out (same options): play only the episodes "
+        "it has not finished",
+    )
+    p.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace the run already in --out (otherwise a used folder is refused)",
+    )
     p.add_argument(
         "--seed", type=ct.non_negative_int, default=0, help="seed of episode 0 (default 0)"
     )
@@ -146,23 +174,48 @@ def main(args: argparse.Namespace) -> int:
     if bad:
         raise SystemExit(f"bench: policies {bad} are multi-robot policies (use --multi)")
     t0 = time.perf_counter()
-    result = run_bench(
-        args.env,
-        policies=policies,
-        episodes=args.episodes,
-        seed=args.seed,
-        iterations=args.iterations,
-        model=args.model,
-        env_kwargs=env_kwargs_from(args),
-        progress=not args.no_progress,
-        rllib_checkpoint=args.rllib_checkpoint,
-        ray=args.ray,
-        ray_workers=args.ray_workers,
-    )
     out = Path(args.out) if args.out else default_out_dir(args.env)
-    files = write_records(result, out)
-    if not args.no_plots:
-        files += write_plots(result, out)
+    run = run_identity("bench", args)
+    with stop_on_signals():
+        try:
+            out = prepare_out_dir(out, run, resume=args.resume, overwrite=args.overwrite)
+            finished = finished_records(out) if args.resume else []
+            check()
+            with open_journal(out, finished) as journal:
+                result = run_bench(
+                    args.env,
+                    policies=policies,
+                    episodes=args.episodes,
+                    seed=args.seed,
+                    iterations=args.iterations,
+                    model=args.model,
+                    env_kwargs=env_kwargs_from(args),
+                    progress=not args.no_progress,
+                    rllib_checkpoint=args.rllib_checkpoint,
+                    ray=args.ray,
+                    ray_workers=args.ray_workers,
+                    workers=args.workers,
+                    on_record=journal_writer(journal),
+                    finished=finished,
+                )
+        except BenchInterrupted as e:
+            with held_signals():
+                files = write_summary(e.result, out)
+            return stopped("bench", e.signal_name, out, files, e.result)
+        except RunInterrupted as e:
+            return stopped("bench", e.signal_name, out, [], None)
+        except HigEnvError:
+            if out.is_dir():
+                discard_if_unused(out)
+            raise
+        files = []
+        try:
+            with held_signals():
+                files = write_summary(result, out)
+            if not args.no_plots:
+                files += write_plots(result, out)
+        except RunInterrupted as e:
+            return stopped("bench", e.signal_name, out, files, result)
     n = len(next(iter(result.records.values())))
     print(
         f"\n{result.env_id}: {n} test episodes per policy ({result.n_trajectories} test "
@@ -176,22 +229,49 @@ def main(args: argparse.Namespace) -> int:
     return 0
 
 
+def stopped(
+    command: str, signal_name: str, out: Path, files: list[Path], result: BenchResult | None
+) -> int:
+    """Report a run stopped by a signal in one line (stderr); the exit status 128 + the
+    signal's number."""
+    n = 0 if result is None else sum(len(r) for r in result.records.values())
+    what = (
+        f"wrote the summary of the {n} finished episodes to {out.resolve()}/"
+        if files
+        else f"no episode had finished ({out.resolve()}/ holds no records)"
+    )
+    print(
+        f"{command}: stopped by {signal_name}; {what}; continue with --resume --out {out}",
+        file=sys.stderr,
+        flush=True,
+    )
+    return 128 + int(getattr(signal, signal_name))
+
+
 def multi_main(args: argparse.Namespace) -> int:
     """``bench --multi N_ROBOTS N_TARGETS``: the team policies on the multi env of the scene of
     ``--env``; prints the table and writes ``episodes.csv``, ``summary.json``, ``table.txt``."""
     from .multi import run_multi_bench
 
     n_robots, n_targets = args.multi
+    if args.resume:
+        raise InvalidArgumentError("bench --multi: --resume is not available with --multi")
     policies = list(args.policies or DEFAULT_MULTI_POLICIES)
     bad = [p for p in policies if p not in MULTI_POLICIES]
     if bad:
-        known = ", ".join(MULTI_POLICIES)
         known = ", ".join(MULTI_POLICIES)
         raise SystemExit(f"bench --multi: unknown policies {bad}; known: {known}")
     scene = args.env.split(":")[-1].removeprefix("HomotopicTracking-").removesuffix("-v0")
     kw = env_kwargs_from(args)
     kw.pop("obs_mode", None)
     t0 = time.perf_counter()
+    name = f"Multi-{scene}-{n_robots}x{n_targets}"
+    out = (
+        Path(args.out)
+        if args.out
+        else Path("hig-bench") / (f"{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
+    )
+    out = prepare_out_dir(out, run_identity("bench", args), resume=False, overwrite=args.overwrite)
     result = run_multi_bench(
         scene.lower(),
         n_robots,
@@ -202,12 +282,6 @@ def multi_main(args: argparse.Namespace) -> int:
         iterations=args.iterations,
         env_kwargs=kw,
         progress=not args.no_progress,
-    )
-    name = f"Multi-{scene}-{n_robots}x{n_targets}"
-    out = (
-        Path(args.out)
-        if args.out
-        else Path("hig-bench") / (f"{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
     )
     files = result.write(out)
     n = args.episodes or 50

@@ -3,12 +3,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any
 
 import gymnasium as gym
@@ -19,15 +20,20 @@ from ..errors import InvalidArgumentError, SyntheticDataWarning
 from ..policies import Policy, run_episode
 from .learned import RLlibPolicyFactory, SB3PolicyFactory, model_env_kwargs, train_kwargs
 from .policies import DEFAULT_POLICIES, POLICY_NAMES, make_policy
+from .pool import EpisodeTask, check_workers, iter_records
 from .report import format_table, summarize
+from .stopping import check
 
 __all__ = [
     "DEFAULT_ENV",
     "EPISODE_METRICS",
+    "ROW_FIELDS",
+    "BenchInterrupted",
     "BenchResult",
     "EpisodeRecord",
     "episode_plan",
     "make_env",
+    "play_episode",
     "run_bench",
     "run_policy",
 ]
@@ -47,6 +53,28 @@ def make_env(env_id: str = DEFAULT_ENV, split: str = "test", **kwargs: Any) -> g
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
         return gym.make(env_id, split=split, **kwargs)
+
+
+#: The columns of ``episodes.csv``: the scalar fields of :class:`EpisodeRecord`.
+ROW_FIELDS = (
+    "policy",
+    "episode",
+    "seed",
+    "trajectory",
+    "ret",
+    "success",
+    "n_measurements",
+    "n_detections",
+    "ade",
+    "weight_kld",
+    "wall_time",
+    "true_signature",
+    "map_signature",
+    "coverage_pairs",
+    "coverage_map_inside",
+    "coverage_mix_inside",
+    "prior_loglik_per_point",
+)
 
 
 @dataclass
@@ -81,27 +109,30 @@ class EpisodeRecord:
     prior_loglik_per_point: float = float("nan")
 
     def row(self) -> dict[str, Any]:
-        """The scalar fields (a CSV row)."""
-        keys = (
-            "policy",
-            "episode",
-            "seed",
-            "trajectory",
-            "ret",
-            "success",
-            "n_measurements",
-            "n_detections",
-            "ade",
-            "weight_kld",
-            "wall_time",
-            "true_signature",
-            "map_signature",
-            "coverage_pairs",
-            "coverage_map_inside",
-            "coverage_mix_inside",
-            "prior_loglik_per_point",
-        )
-        return {k: getattr(self, k) for k in keys}
+        """The scalar fields (a CSV row, the columns :data:`ROW_FIELDS`)."""
+        return {k: getattr(self, k) for k in ROW_FIELDS}
+
+    def to_json(self) -> dict[str, Any]:
+        """Every field as JSON values (``de`` and ``measurements`` as lists);
+        :meth:`from_json` gives the record back exactly (floats round-trip through JSON)."""
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
+        d["de"] = [float(x) for x in np.asarray(self.de, dtype=np.float64)]
+        d["measurements"] = [
+            [int(t), [float(p[0]), float(p[1])], None if z is None else [float(z[0]), float(z[1])]]
+            for t, p, z in self.measurements
+        ]
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict[str, Any]) -> EpisodeRecord:
+        """The record of a :meth:`to_json` dict."""
+        kw = {f.name: d[f.name] for f in fields(cls) if f.name in d}
+        kw["de"] = np.asarray(d["de"], dtype=np.float64)
+        kw["measurements"] = [
+            (int(t), (float(p[0]), float(p[1])), None if z is None else (float(z[0]), float(z[1])))
+            for t, p, z in d["measurements"]
+        ]
+        return cls(**kw)
 
 
 def episode_plan(n_episodes: int, n_trajectories: int, seed: int = 0) -> list[tuple[int, int, int]]:
@@ -110,6 +141,43 @@ def episode_plan(n_episodes: int, n_trajectories: int, seed: int = 0) -> list[tu
     if n_episodes < 1:
         raise InvalidArgumentError(f"episodes must be >= 1, got {n_episodes}")
     return [(i, seed + i, i % n_trajectories) for i in range(n_episodes)]
+
+
+def play_episode(
+    env: gym.Env, policy: Policy, name: str, episode: int, seed: int, trajectory: int
+) -> EpisodeRecord:
+    """One planned episode ``(episode, seed, trajectory)`` of ``policy`` (named ``name``) on
+    ``env``: its record. A function of its arguments alone (bar ``wall_time``), wherever and
+    in whatever order it runs."""
+    core = env.unwrapped.core
+    t0 = time.perf_counter()
+    total, info = run_episode(env, policy, seed=seed, options={"trajectory": trajectory})
+    wall = time.perf_counter() - t0
+    if "ade" not in info:  # truncated by a wrapper before the end: metrics of the state
+        info = {**info, **core.metrics()}
+    measurements = list(core.measurements())
+    calib = env.unwrapped.model.calibration(int(core.trajectory_index), measurements, seed)
+    return EpisodeRecord(
+        policy=name,
+        episode=episode,
+        seed=seed,
+        trajectory=trajectory,
+        ret=total,
+        success=bool(info["success"]),
+        n_measurements=int(info["n_measurements"]),
+        n_detections=int(info["n_detections"]),
+        ade=float(info["ade"]),
+        weight_kld=float(info["weight_kld"]),
+        wall_time=wall,
+        true_signature=str(info["true_signature"]),
+        map_signature=str(info["map_signature"]),
+        de=np.asarray(core.displacement_errors()),
+        measurements=measurements,
+        coverage_pairs=int(calib["coverage_pairs"]),
+        coverage_map_inside=int(calib["coverage_map_inside"]),
+        coverage_mix_inside=int(calib["coverage_mix_inside"]),
+        prior_loglik_per_point=float(calib["prior_loglik_per_point"]),
+    )
 
 
 def run_policy(
@@ -121,39 +189,9 @@ def run_policy(
 ) -> list[EpisodeRecord]:
     """Run ``policy`` on the planned episodes of ``env``; ``progress`` (a tqdm bar or None) is
     advanced once per episode."""
-    core = env.unwrapped.core
     out = []
     for episode, seed, trajectory in plan:
-        t0 = time.perf_counter()
-        total, info = run_episode(env, policy, seed=seed, options={"trajectory": trajectory})
-        wall = time.perf_counter() - t0
-        if "ade" not in info:  # truncated by a wrapper before the end: metrics of the state
-            info = {**info, **core.metrics()}
-        measurements = list(core.measurements())
-        calib = env.unwrapped.model.calibration(int(core.trajectory_index), measurements, seed)
-        out.append(
-            EpisodeRecord(
-                policy=name,
-                episode=episode,
-                seed=seed,
-                trajectory=trajectory,
-                ret=total,
-                success=bool(info["success"]),
-                n_measurements=int(info["n_measurements"]),
-                n_detections=int(info["n_detections"]),
-                ade=float(info["ade"]),
-                weight_kld=float(info["weight_kld"]),
-                wall_time=wall,
-                true_signature=str(info["true_signature"]),
-                map_signature=str(info["map_signature"]),
-                de=np.asarray(core.displacement_errors()),
-                measurements=measurements,
-                coverage_pairs=int(calib["coverage_pairs"]),
-                coverage_map_inside=int(calib["coverage_map_inside"]),
-                coverage_mix_inside=int(calib["coverage_mix_inside"]),
-                prior_loglik_per_point=float(calib["prior_loglik_per_point"]),
-            )
-        )
+        out.append(play_episode(env, policy, name, episode, seed, trajectory))
         if progress is not None:
             progress.update(1)
     return out
@@ -184,6 +222,16 @@ class BenchResult:
         return format_table(self.summary())
 
 
+class BenchInterrupted(KeyboardInterrupt):
+    """:func:`run_bench` stopped by a signal: ``result`` holds the records that finished
+    (each policy's in episode order), ``signal_name`` the signal."""
+
+    def __init__(self, result: BenchResult, signal_name: str = "SIGINT") -> None:
+        super().__init__(signal_name)
+        self.result = result
+        self.signal_name = signal_name
+
+
 def run_bench(
     env_id: str = DEFAULT_ENV,
     policies: Sequence[str] = DEFAULT_POLICIES,
@@ -199,6 +247,9 @@ def run_bench(
     rllib_checkpoint: str | os.PathLike[str] | None = None,
     ray: str | bool | None = None,
     ray_workers: int | None = None,
+    workers: int | None = None,
+    on_record: Callable[[EpisodeRecord], None] | None = None,
+    finished: Sequence[EpisodeRecord] = (),
 ) -> BenchResult:
     """Run the policies (and the model, if given) on the same test episodes of ``env_id``.
 
@@ -210,6 +261,13 @@ def run_bench(
     RLlib policy (an ``Algorithm.save_to_path`` folder) like ``model``. ``ray`` runs the
     episodes as Ray tasks (:mod:`hig_env.ray_bench`): an address, or True for a local cluster
     (``ray_workers`` tasks at once, default all its CPUs); the records are the local run's.
+
+    Without Ray the episodes run on ``workers`` processes (:mod:`.pool`; None: every core
+    this process may use, 1: in this process), with the records of the one-core run.
+    ``on_record`` is called with each record as it finishes (in finishing order);
+    ``finished`` are records of an earlier part of the same run (``--resume``), kept and not
+    played again. SIGINT or SIGTERM (with :func:`.stopping.stop_on_signals`) or Ctrl-C stops
+    the workers and raises :class:`BenchInterrupted` holding the records that finished.
     """
     kwargs = dict(env_kwargs or {})
     learned: list[tuple[str, Callable[[gym.Env], Policy]]] = []
@@ -224,6 +282,7 @@ def run_bench(
         learned.append((rl.algo, rl))
         train_kwargs(kwargs, rl.env_kwargs)
     env = make_env(env_id, **kwargs)
+    check()
     base = env.unwrapped
     n_traj = int(base.model.n_trajectories)
     plan = episode_plan(n_traj if episodes is None else int(episodes), n_traj, seed)
@@ -241,36 +300,76 @@ def run_bench(
     names = [n for n, _ in built]
     if len(set(names)) != len(names):
         raise InvalidArgumentError(f"policy names repeat: {names}")
-    records: dict[str, list[EpisodeRecord]] = {}
+    workers = check_workers(workers)
+    done = {(r.policy, r.episode) for r in finished}
+    records: dict[str, list[EpisodeRecord]] = {
+        name: [r for r in finished if r.policy == name] for name in names
+    }
+    tasks: list[EpisodeTask] = []
+    for episode, ep_seed, trajectory in plan:
+        todo = tuple(n for n in names if (n, episode) not in done)
+        if todo:
+            tasks.append((episode, ep_seed, trajectory, todo))
+
+    def result() -> BenchResult:
+        for recs in records.values():
+            recs.sort(key=lambda r: r.episode)
+        return BenchResult(
+            env_id=env_id,
+            env_kwargs=kwargs,
+            data_source=str(base.data_source),
+            n_trajectories=n_traj,
+            seed=seed,
+            iterations=iterations,
+            records=records,
+            env=env,
+            scene=base.model.scene,
+            workspace=tuple(base.model.workspace),
+        )
+
+    def take(rec: EpisodeRecord, counted: bool = False) -> None:
+        records[rec.policy].append(rec)
+        if on_record is not None:
+            on_record(rec)
+        if bar is not None and not counted:
+            bar.update(1)
+
     bar = None
     if progress:
         from tqdm.auto import tqdm
 
-        bar = tqdm(total=len(plan) * len(built), unit="ep", desc=env_id, dynamic_ncols=True)
+        bar = tqdm(
+            total=len(plan) * len(built),
+            initial=len(done),
+            unit="ep",
+            desc=env_id,
+            dynamic_ncols=True,
+        )
     try:
         if ray is not None and ray is not False:
             from ..ray_bench import RayEpisodeRunner, env_payload
 
             runner = RayEpisodeRunner(None if ray is True else str(ray), workers=ray_workers)
-            runner.submit(env_payload(env, env_id, kwargs), built, plan)
-            records = runner.collect(bar)
+            payload = env_payload(env, env_id, kwargs)
+            if not done:
+                runner.submit(payload, built, plan)
+            for name, factory in built if done else ():
+                todo_plan = [p for p in plan if (name, p[0]) not in done]
+                if todo_plan:
+                    runner.submit(payload, [(name, factory)], todo_plan)
+            for recs in runner.collect(bar).values():
+                for rec in recs:
+                    take(rec, counted=True)
         else:
-            for name, factory in built:
-                if bar is not None:
-                    bar.set_postfix_str(name)
-                records[name] = run_policy(env, factory(env), name, plan, bar)
+            with contextlib.closing(
+                iter_records(env, env_id, kwargs, built, tasks, workers)
+            ) as stream:
+                for rec in stream:
+                    take(rec)
+    except KeyboardInterrupt as e:
+        name = getattr(e, "signal_name", "SIGINT")
+        raise BenchInterrupted(result(), name) from None
     finally:
         if bar is not None:
             bar.close()
-    return BenchResult(
-        env_id=env_id,
-        env_kwargs=kwargs,
-        data_source=str(base.data_source),
-        n_trajectories=n_traj,
-        seed=seed,
-        iterations=iterations,
-        records=records,
-        env=env,
-        scene=base.model.scene,
-        workspace=tuple(base.model.workspace),
-    )
+    return result()
