@@ -216,6 +216,7 @@ fn dataset(ys: &[f64], n: usize, jitter: f64, stand: Option<Point>) -> Dataset {
         class_of,
         classes,
         source: DataSource::Synthetic,
+        cleaning: Default::default(),
     }
 }
 

@@ -19,10 +19,10 @@ overrides it), keyed by scene, source, parameters and seed.
 
 from __future__ import annotations
 
-import operator
 import os
+import warnings
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -30,7 +30,8 @@ import numpy.typing as npt
 
 from . import _core
 from ._core import Scene, format_word
-from .errors import InvalidArgumentError, warn_synthetic_data
+from .checks import check_int, check_number, check_path
+from .errors import DataFileWarning, DataFormatError, InvalidArgumentError, warn_synthetic_data
 
 __all__ = ["Dataset", "load", "load_implicit_crowds", "plot_dataset"]
 
@@ -57,6 +58,12 @@ class Dataset:
         scene: the :class:`hig_env.Scene` the labels refer to.
         split: ``"train"`` or ``"test"``.
         data_path: the real-data path used, or None.
+        cleaning: what reading and cleaning did to the raw tracks the split was drawn from
+            (docs/DATA.md, "Cleaning report"): ``tracks_read``, ``duplicate_rows_dropped``,
+            ``tracks_resorted``, ``tracks_dropped`` (by rule) and ``tracks_kept``.
+        unread_files: ``(file, reason)`` of every file of the data folders that was not
+            read (notes, images, other formats or scenes, and the suspicious ones
+            :func:`load` warns about).
     """
 
     trajectories: npt.NDArray[np.float64]
@@ -67,6 +74,8 @@ class Dataset:
     scene: Scene
     split: str
     data_path: str | None
+    cleaning: dict[str, Any] = field(default_factory=dict)
+    unread_files: list[tuple[str, str]] = field(default_factory=list)
 
     def __len__(self) -> int:
         return int(self.trajectories.shape[0])
@@ -106,17 +115,26 @@ def _from_dict(d: dict[str, Any], split: str) -> Dataset:
         scene=d["scene"],
         split=split,
         data_path=d["data_path"],
+        cleaning=dict(d.get("cleaning", {})),
+        unread_files=[(str(f), str(r)) for f, r, _ in d.get("unread_files", [])],
     )
 
 
+def _report_unread(unread: list[tuple[str, str, bool]], strict: bool) -> None:
+    """Warn (:class:`DataFileWarning`) about each suspicious unread file, or with ``strict``
+    raise :class:`DataFormatError` naming them all."""
+    suspicious = [(f, r) for f, r, s in unread if s]
+    if not suspicious:
+        return
+    if strict:
+        listed = "; ".join(f"{f}: {r}" for f, r in suspicious)
+        raise DataFormatError(f"data files not read (strict=True): {listed}")
+    for f, r in suspicious:
+        warnings.warn(f"hig_env: data file {f} not read: {r}", DataFileWarning, stacklevel=3)
+
+
 def _int(name: str, v: Any, lo: int) -> int:
-    try:
-        i = operator.index(v)
-    except TypeError:
-        raise InvalidArgumentError(f"{name} must be an integer, got {v!r}") from None
-    if i < lo:
-        raise InvalidArgumentError(f"{name} must be >= {lo}, got {i}")
-    return i
+    return check_int(name, v, lo, 2**64 - 1)
 
 
 def _opt_int(name: str, v: Any, lo: int) -> int | None:
@@ -133,12 +151,7 @@ def _cap(name: str, v: Any) -> int | None:
 
 
 def _path(name: str, v: Any) -> str | None:
-    if v is None:
-        return None
-    try:
-        return os.fspath(v)
-    except TypeError:
-        raise InvalidArgumentError(f"{name} must be a path, got {v!r}") from None
+    return check_path(name, v)
 
 
 def _common(
@@ -159,12 +172,7 @@ def _common(
     if not isinstance(include_empty, (bool, np.bool_)):
         raise InvalidArgumentError(f"include_empty must be a bool, got {include_empty!r}")
     if test_fraction is not DEFAULT and test_fraction is not None:
-        try:
-            test_fraction = float(test_fraction)
-        except (TypeError, ValueError):
-            raise InvalidArgumentError(
-                f"test_fraction must be a number, got {test_fraction!r}"
-            ) from None
+        test_fraction = check_number("test_fraction", test_fraction)
     else:
         test_fraction = None
     if resampling not in ("index", "time"):
@@ -203,6 +211,7 @@ def load(
     cache: bool | str | os.PathLike[str] = True,
     *,
     warn: bool = True,
+    strict: bool = False,
 ) -> Dataset:
     """Load one split of a scene's dataset.
 
@@ -227,6 +236,9 @@ def load(
         warn: issue a :class:`hig_env.errors.SyntheticDataWarning` (the env's warning) when
             no real data is configured and the synthetic dataset is returned; the env passes
             False and warns once itself.
+        strict: a text file of the data folders that fits no format (a header only, ``;``
+            separators, words) is an error instead of a :class:`DataFileWarning`. Every
+            file not read is in :attr:`Dataset.unread_files` with the reason.
 
     Raises:
         DataNotFoundError: no data for the scene (the message names ``HIG_ENV_DATA``).
@@ -244,6 +256,8 @@ def load(
         test_fraction=test_fraction,
         resampling=resampling,
     )
+    if not isinstance(strict, (bool, np.bool_)):
+        raise InvalidArgumentError(f"strict must be a bool, got {strict!r}")
     if cache is True:
         cache_arg = None
     elif cache is False:
@@ -257,6 +271,7 @@ def load(
         cache=cache_arg,
         **kw,
     )
+    _report_unread(list(pair[which].get("unread_files", [])), bool(strict))
     ds = _from_dict(pair[which], split)
     if warn and ds.source == "synthetic":
         warn_synthetic_data(ds.scene.name, stacklevel=2)

@@ -25,6 +25,7 @@ __all__ = [
     "InternalError",
     "SyntheticDataWarning",
     "CacheWarning",
+    "DataFileWarning",
     "warn_synthetic_data",
 ]
 
@@ -88,6 +89,11 @@ def warn_synthetic_data(scene: str, stacklevel: int = 2) -> None:
         SyntheticDataWarning,
         stacklevel=stacklevel + 1,
     )
+
+
+class DataFileWarning(UserWarning):
+    """A file of a data folder that looks like data but fits no format (a header only, ``;``
+    separators, words) was not read; the message names the file and why."""
 
 
 class CacheWarning(UserWarning):

@@ -15,7 +15,7 @@ use super::Dataset;
 
 /// Version of what a cached dataset holds; bump it when cleaning, labelling or splitting
 /// changes.
-pub const CACHE_VERSION: u32 = 2;
+pub const CACHE_VERSION: u32 = 3;
 
 /// The dataset entries.
 pub const KIND: EntryKind = EntryKind {
@@ -78,6 +78,7 @@ mod tests {
             class_of: vec![0; n],
             classes: vec![Word(vec![1, -2])],
             source: DataSource::Real("/x".into()),
+            cleaning: Default::default(),
         }
     }
 

@@ -315,6 +315,25 @@ pub struct Cleaned {
     pub kept: Vec<LabelledTrack>,
     /// Number of tracks dropped by each rule.
     pub rejected: std::collections::BTreeMap<Rejection, usize>,
+    /// What reading and cleaning did, rule by rule.
+    pub report: CleaningReport,
+}
+
+/// What reading and cleaning did to a set of raw tracks: `tracks_read = tracks_kept +
+/// sum(tracks_dropped)`; rows dropped or re-sorted while reading ([`super::ReadNotes`]) are
+/// counted over all of them.
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct CleaningReport {
+    /// Raw tracks read.
+    pub tracks_read: usize,
+    /// Rows dropped because they repeat the row before them exactly (the track is kept).
+    pub duplicate_rows_dropped: usize,
+    /// Tracks whose rows were out of time order and were sorted by time.
+    pub tracks_resorted: usize,
+    /// Tracks dropped by each rule.
+    pub tracks_dropped: std::collections::BTreeMap<Rejection, usize>,
+    /// Tracks kept.
+    pub tracks_kept: usize,
 }
 
 /// Clean and label every track (see [`clean_track`]).
@@ -327,6 +346,13 @@ pub fn clean_tracks(scene: &Scene, tracks: &[Track], cfg: &CleaningConfig) -> Re
             Err(r) => *out.rejected.entry(r).or_insert(0) += 1,
         }
     }
+    out.report = CleaningReport {
+        tracks_read: tracks.len(),
+        duplicate_rows_dropped: tracks.iter().map(|t| t.read.duplicate_rows).sum(),
+        tracks_resorted: tracks.iter().filter(|t| t.read.resorted).count(),
+        tracks_dropped: out.rejected.clone(),
+        tracks_kept: out.kept.len(),
+    };
     Ok(out)
 }
 
@@ -339,6 +365,7 @@ mod tests {
             id: "t".into(),
             times: (0..points.len()).map(|i| i as f64).collect(),
             points,
+            read: Default::default(),
         }
     }
 

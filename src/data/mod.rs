@@ -19,7 +19,7 @@ pub mod source;
 pub mod split;
 
 pub use classes::ClassConfig;
-pub use clean::{CleaningConfig, LabelledTrack, Rejection};
+pub use clean::{CleaningConfig, CleaningReport, LabelledTrack, Rejection};
 pub use error::DataError;
 pub use resample::Resampling;
 pub use source::{load_dataset, tracks_for, LoadRequest, TrackSource};
@@ -31,6 +31,15 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Point, Word};
 
+/// What reading a file did to one track's rows (counted in [`CleaningReport`]).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ReadNotes {
+    /// Rows dropped because they repeat the row before them exactly (time and position).
+    pub duplicate_rows: usize,
+    /// The rows were not in time order and were sorted by time.
+    pub resorted: bool,
+}
+
 /// A raw track as read from a file: one pedestrian's positions in time order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Track {
@@ -40,6 +49,8 @@ pub struct Track {
     pub times: Vec<f64>,
     /// Positions in metres.
     pub points: Vec<Point>,
+    /// What reading did to the rows (sorted, duplicates dropped).
+    pub read: ReadNotes,
 }
 
 /// Where a dataset came from.
@@ -79,6 +90,8 @@ pub struct Dataset {
     pub classes: Vec<Word>,
     /// Provenance.
     pub source: DataSource,
+    /// What reading and cleaning did to the tracks this split was drawn from.
+    pub cleaning: CleaningReport,
 }
 
 impl Dataset {

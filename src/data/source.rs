@@ -25,7 +25,7 @@ use serde::Serialize;
 use super::cache::{self, CachePolicy};
 use super::classes::ClassConfig;
 use super::loaders::implicit_crowds;
-use super::loaders::{find_files, load_file, load_path, sniff, Format};
+use super::loaders::{find_files_reporting, load_file, load_path, sniff, Format, Unread};
 use super::split::{build_dataset_from, DatasetConfig};
 use super::{DataError, DataSource, Dataset, Track};
 use crate::cache::Outcome;
@@ -48,6 +48,8 @@ pub enum TrackSource {
         train: Vec<PathBuf>,
         /// Files of the test tracks, for a split by files.
         test: Option<Vec<PathBuf>>,
+        /// The other files of the folders, not read, and why.
+        unread: Vec<Unread>,
     },
     /// The built-in synthetic generator, with this seed.
     Synthetic {
@@ -114,47 +116,90 @@ fn file_name(p: &Path) -> String {
 /// The data files of `scene` at `path` (a file, the scene's folder, or a folder holding it);
 /// empty when there is none.
 pub fn scene_files(scene: &str, path: &Path) -> Result<Vec<PathBuf>, DataError> {
+    Ok(scene_files_reporting(scene, path)?.0)
+}
+
+/// [`scene_files`] with every other file of the folder and why it is not read: the files
+/// [`find_files_reporting`] passes over, and the data files of other THÖR experiments or other
+/// simulated scenarios (not suspicious: other scenes read them).
+pub fn scene_files_reporting(scene: &str, path: &Path) -> Result<(Vec<PathBuf>, Vec<Unread>), DataError> {
     if !path.exists() {
         return Err(DataError::NotFound {
             path: path.display().to_string(),
         });
     }
     if path.is_file() {
-        return Ok(vec![path.to_path_buf()]);
+        return Ok((vec![path.to_path_buf()], Vec::new()));
     }
     let sub = path.join(scene_folder(scene));
     let dir = if sub.is_dir() { sub } else { path.to_path_buf() };
-    let found = find_files(&dir, scene_formats(scene))?;
+    let (found, mut unread) = find_files_reporting(&dir, scene_formats(scene))?;
     let files: Vec<PathBuf> = found.into_iter().map(|(p, _)| p).collect();
-    Ok(match scene {
-        "atc" => files,
+    let (keep, other): (Vec<PathBuf>, Vec<PathBuf>) = match scene {
+        "atc" => (files, Vec::new()),
         "thor" => {
-            let exp3: Vec<PathBuf> = files
-                .iter()
-                .filter(|p| {
-                    let n = file_name(p).to_ascii_lowercase();
-                    n.contains("thor3") || n.contains("exp-3")
-                })
-                .cloned()
-                .collect();
-            if exp3.is_empty() {
-                files
+            let is_exp3 = |p: &PathBuf| {
+                let n = file_name(p).to_ascii_lowercase();
+                n.contains("thor3") || n.contains("exp-3")
+            };
+            if files.iter().any(is_exp3) {
+                files.into_iter().partition(is_exp3)
             } else {
-                exp3
+                (files, Vec::new())
             }
         }
         _ => {
             let want = format!("{}Output.csv", sim_scenario(scene));
-            files.into_iter().filter(|p| file_name(p) == want).collect()
+            // Other scenarios' files are theirs: not suspicious here.
+            for u in &mut unread {
+                if file_name(&u.path) != want {
+                    u.suspicious = false;
+                }
+            }
+            files.into_iter().partition(|p| file_name(p) == want)
         }
-    })
+    };
+    let reason = match scene {
+        "thor" => "a THÖR run of another experiment (the exp-3 runs are read)".to_string(),
+        _ => format!(
+            "another scenario's file (this scene reads {}Output.csv)",
+            sim_scenario(scene)
+        ),
+    };
+    unread.extend(other.into_iter().map(|p| Unread {
+        path: p,
+        reason: reason.clone(),
+        suspicious: false,
+    }));
+    unread.sort_by(|a, b| a.path.cmp(&b.path));
+    Ok((keep, unread))
 }
 
-fn no_data(scene: &str, path: &Path) -> DataError {
+/// "no data" naming where it looked and every file it found there and why it was not read.
+fn no_data(scene: &str, path: &Path, unread: &[Unread]) -> DataError {
+    let files = if unread.is_empty() {
+        "; it holds no file".to_string()
+    } else {
+        let shown: Vec<String> = unread
+            .iter()
+            .take(10)
+            .map(|u| format!("{} ({})", u.path.display(), u.reason))
+            .collect();
+        let more = unread.len().saturating_sub(10);
+        format!(
+            "; not read: {}{}",
+            shown.join(", "),
+            if more > 0 {
+                format!(" and {more} more")
+            } else {
+                String::new()
+            }
+        )
+    };
     DataError::NoData {
         scene: scene.to_string(),
         reason: format!(
-            "no file of the expected format ({}) under {} (looked in {}/{} and in the folder itself)",
+            "no file of the expected format ({}) under {} (looked in {}/{} and in the folder itself){files}",
             scene_formats(scene)
                 .iter()
                 .map(|f| f.name())
@@ -177,16 +222,17 @@ pub fn resolve_source_with(
     seed: u64,
 ) -> Result<TrackSource, DataError> {
     if let Some(dir) = data_dir {
-        let train = scene_files(scene, dir)?;
+        let (train, mut unread) = scene_files_reporting(scene, dir)?;
         if train.is_empty() {
-            return Err(no_data(scene, dir));
+            return Err(no_data(scene, dir, &unread));
         }
         let test = match test_data_dir {
             Some(t) => {
-                let f = scene_files(scene, t)?;
+                let (f, more) = scene_files_reporting(scene, t)?;
                 if f.is_empty() {
-                    return Err(no_data(scene, t));
+                    return Err(no_data(scene, t, &more));
                 }
+                unread.extend(more);
                 Some(f)
             }
             None => None,
@@ -195,6 +241,7 @@ pub fn resolve_source_with(
             root: dir.to_path_buf(),
             train,
             test,
+            unread,
         });
     }
     if let Some(t) = test_data_dir {
@@ -211,12 +258,13 @@ pub fn resolve_source_with(
                 reason: format!("{DATA_ENV} = {} does not exist", dir.display()),
             });
         }
-        let train = scene_files(scene, dir)?;
+        let (train, unread) = scene_files_reporting(scene, dir)?;
         if !train.is_empty() {
             return Ok(TrackSource::Real {
                 root: dir.to_path_buf(),
                 train,
                 test: None,
+                unread,
             });
         }
     }
@@ -359,6 +407,15 @@ fn report(outcome: &Outcome) {
 /// [`load_dataset`] returning how the cache was used (its warnings name the file) instead of
 /// printing them.
 pub fn load_dataset_reporting(scene: &Scene, req: &LoadRequest) -> Result<((Dataset, Dataset), Outcome), DataError> {
+    load_dataset_unread(scene, req).map(|(pair, outcome, _)| (pair, outcome))
+}
+
+/// [`load_dataset_reporting`] with the files of the data folders that were not read, and why.
+#[allow(clippy::type_complexity)]
+pub fn load_dataset_unread(
+    scene: &Scene,
+    req: &LoadRequest,
+) -> Result<((Dataset, Dataset), Outcome, Vec<Unread>), DataError> {
     req.config.validate()?;
     let source = resolve_source(
         &scene.name,
@@ -385,7 +442,12 @@ pub fn load_dataset_reporting(scene: &Scene, req: &LoadRequest) -> Result<((Data
         }
         _ => req.config.clone(),
     };
-    load_from_source_reporting(scene, &source, &cfg, &req.cache)
+    let unread = match &source {
+        TrackSource::Real { unread, .. } => unread.clone(),
+        TrackSource::Synthetic { .. } => Vec::new(),
+    };
+    let (pair, outcome) = load_from_source_reporting(scene, &source, &cfg, &req.cache)?;
+    Ok((pair, outcome, unread))
 }
 
 /// Build (or read from the cache) the datasets of an already resolved source (warnings to

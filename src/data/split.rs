@@ -15,7 +15,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::classes::{class_counts, select_classes, summary, ClassConfig};
-use super::clean::{clean_tracks, CleaningConfig, LabelledTrack};
+use super::clean::{clean_tracks, CleaningConfig, CleaningReport, LabelledTrack};
 use super::{DataError, DataSource, Dataset, Track};
 use crate::{Scene, Word};
 
@@ -148,6 +148,7 @@ fn assemble(
             .collect(),
         classes: classes.to_vec(),
         source: source.clone(),
+        cleaning: CleaningReport::default(),
     }
 }
 
@@ -170,15 +171,19 @@ pub fn build_dataset_from(
 ) -> Result<(Dataset, Dataset), DataError> {
     cfg.validate()?;
     let t_len = cfg.cleaning.t_len;
-    let train = clean_tracks(scene, &tracks, &cfg.cleaning)?.kept;
+    let cleaned = clean_tracks(scene, &tracks, &cfg.cleaning)?;
+    let (train, train_report) = (cleaned.kept, cleaned.report);
     let labels: Vec<Word> = train.iter().map(|t| t.label.clone()).collect();
+    let mut test_report = None;
     let (split, test) = match test_tracks {
         None => (
             stratified_split(&labels, &cfg.classes, cfg.test_fraction, cfg.seed)?,
             None,
         ),
         Some(tt) => {
-            let test = clean_tracks(scene, &tt, &cfg.cleaning)?.kept;
+            let cleaned = clean_tracks(scene, &tt, &cfg.cleaning)?;
+            test_report = Some(cleaned.report);
+            let test = cleaned.kept;
             let test_labels: Vec<Word> = test.iter().map(|t| t.label.clone()).collect();
             (
                 separate_split(&labels, &test_labels, &cfg.classes, cfg.seed)?,
@@ -194,10 +199,11 @@ pub fn build_dataset_from(
         });
     }
     let test_pool = test.as_deref().unwrap_or(&train);
-    Ok((
-        assemble(scene, t_len, &train, &split.train, &split.classes, &source),
-        assemble(scene, t_len, test_pool, &split.test, &split.classes, &source),
-    ))
+    let mut train_ds = assemble(scene, t_len, &train, &split.train, &split.classes, &source);
+    let mut test_ds = assemble(scene, t_len, test_pool, &split.test, &split.classes, &source);
+    test_ds.cleaning = test_report.unwrap_or_else(|| train_report.clone());
+    train_ds.cleaning = train_report;
+    Ok((train_ds, test_ds))
 }
 
 #[cfg(test)]
@@ -282,6 +288,7 @@ mod tests {
                 id: i.to_string(),
                 times: (0..25).map(|k| k as f64).collect(),
                 points: pts,
+                read: Default::default(),
             });
         }
         let mut cfg = DatasetConfig::for_scene(&scene);

@@ -214,6 +214,7 @@ pub fn shared(config: EnvConfig, t_len: usize, n_per_class: usize) -> Arc<EnvSha
         class_of,
         classes,
         source: DataSource::Synthetic,
+        cleaning: Default::default(),
     };
     Arc::new(EnvShared::new(config, scene, prior, Arc::new(data)).expect("valid stub env"))
 }

@@ -222,6 +222,7 @@ impl PyHomotopicModel {
             class_of,
             classes,
             source: DataSource::Synthetic,
+            cleaning: Default::default(),
         };
         let n_components = n_components
             .map(|v| component_count(py, &v))

@@ -12,7 +12,9 @@ use super::errors::warn_cache;
 use super::errors::{guard, named, to_py_err};
 use super::scene::PyScene;
 use crate::data::cache::CachePolicy;
-use crate::data::{source, DataError, DataSource, Dataset, DatasetConfig, LoadRequest, Resampling};
+use crate::data::{
+    source, CleaningReport, DataError, DataSource, Dataset, DatasetConfig, LoadRequest, Rejection, Resampling,
+};
 use crate::Scene;
 
 /// A `DataError` as its `hig_env.errors` exception, with `file` and `line` attributes.
@@ -116,6 +118,29 @@ fn to_dict<'py>(py: Python<'py>, ds: &Dataset, scene: &Scene) -> PyResult<Bound<
         },
     )?;
     d.set_item("scene", PyScene { inner: scene.clone() })?;
+    d.set_item("cleaning", cleaning_dict(py, &ds.cleaning)?)?;
+    Ok(d)
+}
+
+/// The cleaning report as a dict: counts, and `tracks_dropped` by rule name.
+fn cleaning_dict<'py>(py: Python<'py>, r: &CleaningReport) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("tracks_read", r.tracks_read)?;
+    d.set_item("duplicate_rows_dropped", r.duplicate_rows_dropped)?;
+    d.set_item("tracks_resorted", r.tracks_resorted)?;
+    let dropped = PyDict::new(py);
+    for (rule, n) in &r.tracks_dropped {
+        let name = match rule {
+            Rejection::TooFewSamples => "too_few_samples",
+            Rejection::FarFromBoundary => "far_from_boundary",
+            Rejection::ShortDisplacement => "short_displacement",
+            Rejection::ShortLength => "short_length",
+            Rejection::Backwards => "backwards",
+        };
+        dropped.set_item(name, *n)?;
+    }
+    d.set_item("tracks_dropped", dropped)?;
+    d.set_item("tracks_kept", r.tracks_kept)?;
     Ok(d)
 }
 
@@ -175,12 +200,19 @@ pub fn load_dataset<'py>(
         config,
         cache,
     };
-    let ((train, test), outcome) = guard(|| {
-        py.detach(|| source::load_dataset_reporting(&scene, &req))
+    let ((train, test), outcome, unread) = guard(|| {
+        py.detach(|| source::load_dataset_unread(&scene, &req))
             .map_err(data_err)
     })?;
     warn_cache(py, &outcome)?;
-    Ok((to_dict(py, &train, &scene)?, to_dict(py, &test, &scene)?))
+    let unread: Vec<(String, String, bool)> = unread
+        .into_iter()
+        .map(|u| (u.path.display().to_string(), u.reason, u.suspicious))
+        .collect();
+    let (train, test) = (to_dict(py, &train, &scene)?, to_dict(py, &test, &scene)?);
+    train.set_item("unread_files", unread.clone())?;
+    test.set_item("unread_files", unread)?;
+    Ok((train, test))
 }
 
 /// Build train and test datasets from an Implicit-Crowds scenario and its output file, in the

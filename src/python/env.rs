@@ -108,6 +108,7 @@ fn dataset_from(
         class_of,
         classes: classes.to_vec(),
         source,
+        cleaning: Default::default(),
     })
 }
 

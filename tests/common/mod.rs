@@ -48,6 +48,7 @@ pub fn sim3_walks(n: usize, t_len: usize, min_count: usize, seed: u64) -> Datase
         class_of: Vec::new(),
         classes: Vec::new(),
         source: DataSource::Synthetic,
+        cleaning: Default::default(),
     };
     for (h, trajs) in by_class {
         if trajs.len() < min_count {

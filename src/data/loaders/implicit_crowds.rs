@@ -253,6 +253,7 @@ pub fn parse_output(file: &str, text: &str, dt: f64) -> Result<Vec<Track>, DataE
             id: i.to_string(),
             times: (0..points.len()).map(|k| k as f64 * dt).collect(),
             points,
+            read: Default::default(),
         });
     }
     Ok(out)

@@ -23,7 +23,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use super::{DataError, Track};
+use super::{DataError, ReadNotes, Track};
 
 /// The file formats the loaders read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -228,7 +228,9 @@ pub(crate) struct Row<'a> {
     pub point: crate::Point,
 }
 
-/// Group rows into tracks by id (in order of first appearance), each sorted by time (stable).
+/// Group rows into tracks by id (in order of first appearance), each sorted by time (stable),
+/// with every row that repeats the one before it exactly (same time and position) dropped;
+/// [`Track::read`] counts both.
 pub(crate) fn group_tracks(rows: Vec<Row<'_>>) -> Vec<Track> {
     let mut index: HashMap<&str, usize> = HashMap::new();
     let mut tracks: Vec<Track> = Vec::new();
@@ -238,6 +240,7 @@ pub(crate) fn group_tracks(rows: Vec<Row<'_>>) -> Vec<Track> {
                 id: r.id.to_string(),
                 times: vec![],
                 points: vec![],
+                read: ReadNotes::default(),
             });
             tracks.len() - 1
         });
@@ -250,6 +253,18 @@ pub(crate) fn group_tracks(rows: Vec<Row<'_>>) -> Vec<Track> {
             order.sort_by(|&a, &b| t.times[a].total_cmp(&t.times[b]));
             t.times = order.iter().map(|&i| t.times[i]).collect();
             t.points = order.iter().map(|&i| t.points[i]).collect();
+            t.read.resorted = true;
+        }
+        let n = t.times.len();
+        let keep: Vec<bool> = (0..n)
+            .map(|i| i == 0 || t.times[i] != t.times[i - 1] || t.points[i] != t.points[i - 1])
+            .collect();
+        if keep.contains(&false) {
+            let mut k = keep.iter();
+            t.times.retain(|_| *k.next().unwrap_or(&true));
+            let mut k = keep.iter();
+            t.points.retain(|_| *k.next().unwrap_or(&true));
+            t.read.duplicate_rows = n - t.times.len();
         }
     }
     tracks
@@ -370,16 +385,77 @@ fn file_identity(p: &Path) -> (u64, u64, PathBuf) {
 /// accepted format ([`DataError::HeaderLine`]), and a data file that is not a regular file (a
 /// FIFO: [`DataError::Io`], refused before it is opened).
 pub fn find_files(dir: &Path, accept: &[Format]) -> Result<Vec<(PathBuf, Format)>, DataError> {
+    Ok(find_files_reporting(dir, accept)?.0)
+}
+
+/// A file of a data folder that is not read, and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Unread {
+    /// The file.
+    pub path: PathBuf,
+    /// Why it is not read.
+    pub reason: String,
+    /// True for a text file that fits no format at all (a header only, `;` separators, words):
+    /// likely data meant to be read, a warning (an error under `strict`). False for what is
+    /// plainly something else: notes, images, data of another format or scene.
+    pub suspicious: bool,
+}
+
+fn format_names(accept: &[Format]) -> String {
+    accept.iter().map(|f| f.name()).collect::<Vec<_>>().join(" or ")
+}
+
+/// Why a text file whose first data line fits no format is not read (`None`: it is a header
+/// line before accepted data, an error).
+fn unread_reason(lines: &[Line<'_>], accept: &[Format]) -> (String, bool) {
+    let first = lines[0].text;
+    let shown: String = first.chars().take(60).collect();
+    if let Some(f) = lines.get(1).and_then(|l| sniff_line(l.text)) {
+        return (
+            format!("a header line, then {} data, not {}", f.name(), format_names(accept)),
+            false,
+        );
+    }
+    if lines.len() == 1 {
+        return (format!("a single line and no number on it ({shown:?}): no data"), true);
+    }
+    let by_semicolon: Vec<&str> = first.split(';').collect();
+    if by_semicolon.len() > 1 && by_semicolon.iter().all(|f| f.trim().parse::<f64>().is_ok()) {
+        return (
+            format!(
+                "fields separated by ';' on line {} (the formats use ',', tabs or spaces)",
+                lines[0].no
+            ),
+            true,
+        );
+    }
+    (
+        format!(
+            "no number on its first line ({shown:?}): not {} data",
+            format_names(accept)
+        ),
+        true,
+    )
+}
+
+/// [`find_files`] with every other file under `dir` and why it is not read ([`Unread`]).
+pub fn find_files_reporting(dir: &Path, accept: &[Format]) -> Result<(Vec<(PathBuf, Format)>, Vec<Unread>), DataError> {
     if accept.is_empty() {
         return Err(DataError::config("accept", "[]", "need at least one format"));
     }
     let mut out = Vec::new();
+    let mut unread = Vec::new();
     for p in walk_files(dir)? {
         let is_text = p
             .extension()
             .and_then(|e| e.to_str())
             .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "csv" | "txt" | "tsv"));
         if !is_text {
+            unread.push(Unread {
+                path: p,
+                reason: "not a .csv, .txt or .tsv file".into(),
+                suspicious: false,
+            });
             continue;
         }
         let text = read_text(&p)?;
@@ -391,7 +467,11 @@ pub fn find_files(dir: &Path, accept: &[Format]) -> Result<Vec<(PathBuf, Format)
         };
         match sniff_line(first.text) {
             Some(f) if accept.contains(&f) => out.push((p, f)),
-            Some(_) => {}
+            Some(f) => unread.push(Unread {
+                path: p,
+                reason: format!("{} data, not {}", f.name(), format_names(accept)),
+                suspicious: false,
+            }),
             None => {
                 let fields: Vec<&str> = first.text.split([',', '\t', ' ']).filter(|f| !f.is_empty()).collect();
                 if fields.iter().any(|f| f.trim().parse::<f64>().is_ok()) {
@@ -414,11 +494,18 @@ pub fn find_files(dir: &Path, accept: &[Format]) -> Result<Vec<(PathBuf, Format)
                         text: first.text.chars().take(80).collect(),
                         format: f.name(),
                     });
+                } else {
+                    let (reason, suspicious) = unread_reason(&lines, accept);
+                    unread.push(Unread {
+                        path: p,
+                        reason,
+                        suspicious,
+                    });
                 }
             }
         }
     }
-    Ok(out)
+    Ok((out, unread))
 }
 
 /// Load a file, or every file of an accepted format under a folder.
@@ -525,6 +612,64 @@ mod tests {
             load_path(&fx.dir.path().join("nope"), &[Format::Thor]),
             Err(DataError::NotFound { .. })
         ));
+    }
+
+    #[test]
+    fn every_file_not_read_is_named_with_its_reason() {
+        let fx = Fixture::new();
+        let good = "1351040400.991,9551000,-22.174,2.548,0.781,1.971\n\
+                    1351040401.991,9551000,-22.074,2.548,0.781,1.971\n";
+        fx.file("good.csv", good);
+        fx.file("semicolon.csv", &good.replace(',', ";"));
+        fx.file("header.csv", "time,id,x,y,v,angle\n");
+        fx.file("foo.csv", "foo\n");
+        fx.file("notes.md", "about the data\n");
+        fx.file("eth.txt", "1 2 3.0 4.0\n");
+        fx.file("boundary.csv", "x_m,y_m\n1,2\n");
+        let accept = [Format::AtcRaw, Format::Atc1Hz];
+        let (found, unread) = find_files_reporting(fx.dir.path(), &accept).unwrap();
+        assert_eq!(found.len(), 1);
+        assert!(found[0].0.ends_with("good.csv"));
+        let by_name = |n: &str| {
+            unread
+                .iter()
+                .find(|u| u.path.ends_with(n))
+                .unwrap_or_else(|| panic!("{n} not named: {unread:?}"))
+        };
+        assert_eq!(unread.len(), 6, "{unread:?}");
+        for (name, needle, suspicious) in [
+            ("semicolon.csv", "separated by ';'", true),
+            ("header.csv", "a single line and no number", true),
+            ("foo.csv", "a single line and no number on it (\"foo\")", true),
+            ("notes.md", "not a .csv, .txt or .tsv file", false),
+            ("eth.txt", "an ETH/UCY text file", false),
+            (
+                "boundary.csv",
+                "a header line, then an Implicit-Crowds output file",
+                false,
+            ),
+        ] {
+            let u = by_name(name);
+            assert!(u.reason.contains(needle), "{name}: {}", u.reason);
+            assert_eq!(u.suspicious, suspicious, "{name}");
+        }
+    }
+
+    #[test]
+    fn a_repeated_row_is_dropped_not_its_track_and_resorting_is_noted() {
+        let text = "2.0,7,1.0,0.0,0,0\n0.0,7,0.0,0.0,0,0\n0.0,7,0.0,0.0,0,0\n1.0,7,0.5,0.0,0,0\n\
+                    0.0,8,3.0,0.0,0,0\n0.5,8,3.5,0.0,0,0\n";
+        let t = super::thor::parse("t.csv", text).unwrap();
+        assert_eq!(t.len(), 2);
+        assert_eq!(t[0].times, vec![0.0, 1.0, 2.0]);
+        assert_eq!(
+            t[0].read,
+            ReadNotes {
+                duplicate_rows: 1,
+                resorted: true
+            }
+        );
+        assert_eq!(t[1].read, ReadNotes::default());
     }
 
     const THOR_A: &str = "0.0,1,0.0,0.0,0,0\n0.4,1,1.0,0.0,0,0\n";

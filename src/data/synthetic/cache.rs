@@ -18,7 +18,7 @@ use crate::scene::Scene;
 pub const KIND: EntryKind = EntryKind {
     folder: "synthetic",
     magic: b"HIGSYNTH",
-    version: 2,
+    version: 3,
 };
 
 /// How [`generate_cached`] obtained its tracks.

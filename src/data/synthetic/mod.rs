@@ -197,6 +197,7 @@ fn session(
             id: format!("{}-s{}-c{:04}-w{:04}", scene.name, seed, chunk, idx),
             times,
             points,
+            read: Default::default(),
         };
         match check_track(scene, &track) {
             Ok(()) => tracks.push((idx, track)),
