@@ -26,6 +26,7 @@ import numpy as np
 
 from . import _core, datasets
 from ._core import HomotopicModel, format_word
+from .checks import check_int, check_number
 from .errors import InvalidArgumentError
 from .gains import check_gain
 from .summary import format_summary, summarize
@@ -67,17 +68,13 @@ def check_model_choice(n_components: Any, reg_covar: Any) -> tuple[int | str, fl
             raise InvalidArgumentError(
                 f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
             )
-    elif (
-        not isinstance(reg_covar, (int, float, np.integer, np.floating))
-        or isinstance(reg_covar, (bool, np.bool_))
-        or not np.isfinite(reg_covar)
-        or reg_covar < 0
-    ):
-        raise InvalidArgumentError(
-            f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
-        )
     else:
-        reg_covar = float(reg_covar)
+        try:
+            reg_covar = check_number("reg_covar", reg_covar, 0.0)
+        except InvalidArgumentError:
+            raise InvalidArgumentError(
+                f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
+            ) from None
     return n_components, reg_covar
 
 
@@ -216,11 +213,9 @@ def run_experiment(
     gain = check_gain("gain", gain)
     planner = _choice("planner", planner, _PLANNERS)
     variant = _choice("variant", variant, _VARIANTS)
-    for name, v in (("iterations", iterations), ("seed", seed)):
-        if not isinstance(v, (int, np.integer)) or isinstance(v, bool) or v < 0:
-            raise InvalidArgumentError(f"{name} must be a non-negative integer, got {v!r}")
-    if iterations < 1:
-        raise InvalidArgumentError(f"iterations must be >= 1, got {iterations}")
+    iterations = check_int("iterations", iterations, 1)
+    seed = check_int("seed", seed, 0, 2**64 - 1)
+    threshold = check_number("threshold", threshold, 0.0, 1.0)
     compare_names = [str(c) for c in compare]
     if isinstance(skip, (str, bytes)) or not isinstance(skip, Collection):
         raise InvalidArgumentError(f"skip must be a collection of integers, got {skip!r}")

@@ -16,6 +16,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from .checks import check_int, check_number
 from .errors import InvalidArgumentError
 from .gains import check_gain
 
@@ -27,9 +28,12 @@ class Policy:
 
     def __init__(self, env: gym.Env) -> None:
         self.env = env
-        self.base = env.unwrapped
+        self.base = getattr(env, "unwrapped", None)
         if not hasattr(self.base, "core") or not hasattr(self.base, "model"):
-            raise InvalidArgumentError("policies need a hig_env tracking env")
+            raise InvalidArgumentError(
+                f"env must be a hig_env tracking env (gymnasium.make of a HomotopicTracking id), "
+                f"got {env!r:.80}"
+            )
         self.core = self.base.core
         self.discrete = self.base.model.action_mode == "discrete"
         self.speed = float(self.base.model.robot_speed)
@@ -67,8 +71,8 @@ class RandomPolicy(Policy):
     def __init__(self, env: gym.Env, seed: int | None = None) -> None:
         super().__init__(env)
         self.space = copy.deepcopy(env.action_space)
-        self.seed = seed
-        self.space.seed(seed)
+        self.seed = None if seed is None else check_int("seed", seed, 0, 2**64 - 1)
+        self.space.seed(self.seed)
 
     def reset(self) -> None:
         if self.seed is not None:
@@ -86,10 +90,8 @@ class GreedyPolicy(Policy):
 
     def __init__(self, env: gym.Env, threshold: float = 0.5, min_gain: float = 1e-6) -> None:
         super().__init__(env)
-        if not 0.0 <= threshold <= 1.0:
-            raise InvalidArgumentError(f"threshold must be in [0, 1], got {threshold!r}")
-        self.threshold = float(threshold)
-        self.min_gain = float(min_gain)
+        self.threshold = check_number("threshold", threshold, 0.0, 1.0)
+        self.min_gain = check_number("min_gain", min_gain, 0.0)
         scene = self.base.model.scene
         xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
         gx, gy = np.meshgrid(xs, ys)
@@ -150,7 +152,9 @@ class MCTSPolicy(Policy):
         self.gain, self.planner, self.variant = gain, planner, variant
         #: The core's planner name: ``"exact"``, ``"mcts"`` (tuned) or ``"mcts-paper"``.
         self.planner_name = "mcts-paper" if planner == "mcts" and variant == "paper" else planner
-        self.iterations, self.threshold, self.seed = int(iterations), float(threshold), int(seed)
+        self.iterations = check_int("iterations", iterations, 1, 2**32 - 1)
+        self.threshold = check_number("threshold", threshold, 0.0, 1.0)
+        self.seed = check_int("seed", seed, 0, 2**64 - 1)
         self.target: tuple[float, float, int, float] | None = None
         self._replan = True
         self.nodes: list[tuple[float, float, int, float]] = []

@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core
+from .checks import check_int
 
 __all__ = ["SyntheticTrack", "cache_path", "cache_status", "config", "generate"]
 
@@ -72,6 +73,9 @@ def generate(
     default (enough for the paper's class counts). With ``progress``, a tqdm bar appears when
     generation takes more than half a second (never on a cache hit).
     """
+    seed = check_int("seed", seed, 0, 2**64 - 1)
+    if n_walkers is not None:
+        n_walkers = check_int("n_walkers", n_walkers, 1, 2**64 - 1)
     bar = None
 
     def report(done: int, total: int) -> None:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from collections import OrderedDict
 from dataclasses import dataclass
 from typing import Any
@@ -11,6 +10,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .. import _core, datasets
+from ..checks import check_number, check_path
 from ..errors import InvalidArgumentError, warn_synthetic_data
 from ..gains import check_gain
 
@@ -81,18 +81,14 @@ class EnvSettings:
         from ..experiment import check_model_choice
 
         n_components, reg_covar = check_model_choice(n_components, reg_covar)
-        cost = measurement_cost
-        if isinstance(cost, (bool, np.bool_)) or not isinstance(cost, (int, float, np.floating)):
-            raise InvalidArgumentError(f"measurement_cost must be a number, got {cost!r}")
-        if not (np.isfinite(cost) and cost >= 0):
-            raise InvalidArgumentError(f"measurement_cost must be finite and >= 0, got {cost!r}")
+        cost = check_number("measurement_cost", measurement_cost, 0.0)
         return cls(
             scene=choice("scene", scene.lower() if isinstance(scene, str) else scene, _SCENES),
             include_empty=flag("include_empty", include_empty),
             reward_mode=check_gain("reward_mode", reward_mode),
-            measurement_cost=float(cost),
+            measurement_cost=cost,
             action_mode=choice("action_mode", action_mode, ("discrete", "continuous")),
-            data_dir=None if data_dir is None else os.fspath(data_dir),
+            data_dir=check_path("data_dir", data_dir),
             split=choice("split", split, ("train", "test")),
             seed_dataset=integer("seed_dataset", seed_dataset, 0),
             t_len=integer("t_len", t_len, 3),
