@@ -30,11 +30,11 @@ GAINS: tuple[str, ...] = tuple(_CORE_GAINS)
 
 def check_gain(field: str, value: Any) -> str:
     """``value`` if it names a gain kind as the core reads it (a name of :data:`GAINS`,
-    ``"hybrid:<weight>"``, ``"gated:<weight>"``, ``"trajectory:<mu>[:<cost>]"`` with finite
-    numbers >= 0), else an :class:`InvalidArgumentError` naming ``field``."""
+    ``"hybrid:<weight>"``, ``"gated:<weight>"``, ``"trajectory:<mu>[:<cost>]"`` with numbers
+    in ``[0, 1e12]`` and no whitespace), else an :class:`InvalidArgumentError` naming ``field``."""
     bad = (
         f"{field} must be one of {GAINS}, 'hybrid:<weight>', 'gated:<weight>' or "
-        f"'trajectory:<mu>[:<cost>]' with finite numbers >= 0, got {value!r}"
+        f"'trajectory:<mu>[:<cost>]' with numbers in [0, 1e12] and no spaces, got {value!r}"
     )
     if not isinstance(value, str):
         raise InvalidArgumentError(bad)

@@ -28,11 +28,17 @@ from gymnasium.utils import seeding
 
 from . import _core
 from .envs import _build
-from .errors import InvalidActionError, InvalidArgumentError, MissingDependencyError
+from .errors import (
+    InvalidActionError,
+    InvalidArgumentError,
+    MissingDependencyError,
+    ResetNeededError,
+)
 
 try:
     from pettingzoo import ParallelEnv
     from pettingzoo.utils.conversions import parallel_to_aec
+    from pettingzoo.utils.wrappers import BaseWrapper
 except ImportError as e:  # pragma: no cover - exercised only without the extra
     raise MissingDependencyError(
         "hig_env.multi needs PettingZoo: pip install 'hig-env[multi]'"
@@ -160,6 +166,7 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
         self.observation_spaces = {a: obs_space for a in self.possible_agents}
         self.action_spaces = {a: _build.action_space(self.model) for a in self.possible_agents}
         self._np_random: np.random.Generator | None = None
+        self._started = False
         self._buf = np.zeros((n_robots, self.core.obs_len), dtype=np.float32)
         self._rewards = np.zeros(n_robots, dtype=np.float64)
 
@@ -189,6 +196,7 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
                 targets = [int(i) for i in targets]
         episode_seed = int(self._np_random.integers(2**63))
         self.core.reset(episode_seed, targets, self._buf)
+        self._started = True
         self.agents = list(self.possible_agents)
         obs = self._observations()
         infos = {a: self._info(i) for i, a in enumerate(self.agents)}
@@ -203,8 +211,10 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
         dict[str, bool],
         dict[str, dict[str, Any]],
     ]:
+        if not self._started:
+            raise ResetNeededError("step called before reset; call reset first")
         if not self.agents:
-            raise InvalidActionError("step called after the episode ended; call reset")
+            raise ResetNeededError("step called after the episode ended; call reset")
         if not isinstance(actions, dict):
             raise InvalidActionError(
                 f"actions must be a dict from agent name to action, got {type(actions).__name__}"
@@ -218,13 +228,10 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
         if missing:
             raise InvalidActionError(f"no action for agents {missing!r}")
         if self._discrete:
-            a = np.array(
-                [self._discrete_action(ag, actions[ag]) for ag in self.possible_agents],
-                dtype=np.int64,
-            )
-            terminated = self.core.step_discrete(a, self._buf, self._rewards)
+            a = np.array([self.check_action(ag, actions[ag]) for ag in self.possible_agents])
+            terminated = self.core.step_discrete(a.astype(np.int64), self._buf, self._rewards)
         else:
-            c = np.stack([self._continuous_action(ag, actions[ag]) for ag in self.possible_agents])
+            c = np.stack([self.check_action(ag, actions[ag]) for ag in self.possible_agents])
             terminated = self.core.step_continuous(c, self._buf, self._rewards)
         agents = self.agents
         obs = self._observations()
@@ -249,6 +256,14 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
     def state(self) -> npt.NDArray[np.float32]:
         """The global state: every robot's observation, concatenated in agent order."""
         return self._buf.ravel().copy()
+
+    def check_action(self, agent: str, action: Any) -> int | npt.NDArray[np.float32]:
+        """``action`` of ``agent`` as the core takes it (an int, or a float32 array of shape
+        (3,)); :class:`InvalidActionError` naming the agent for anything outside the action
+        space."""
+        if self._discrete:
+            return self._discrete_action(agent, action)
+        return self._continuous_action(agent, action)
 
     # -- helpers -----------------------------------------------------------------------
 
@@ -322,8 +337,30 @@ def env(
     **kwargs: Any,
 ) -> Any:
     """The multi-robot env in PettingZoo's AEC form (``parallel_to_aec`` of
-    :func:`parallel_env`)."""
-    return parallel_to_aec(parallel_env(scene, n_robots, n_targets, **kwargs))
+    :func:`parallel_env`), which checks each agent's action at the ``step`` that gives it:
+    a bad one raises :class:`InvalidActionError` there and is not kept, so the env goes on
+    with the next good action."""
+    par = parallel_env(scene, n_robots, n_targets, **kwargs)
+    return _CheckedAEC(parallel_to_aec(par), par)
+
+
+class _CheckedAEC(BaseWrapper):  # type: ignore[misc]
+    """An AEC env over :class:`MultiTrackingEnv` that refuses a bad action when it is given
+    (``parallel_to_aec`` keeps every action until the last agent's and only then steps)."""
+
+    def __init__(self, aec: Any, parallel: MultiTrackingEnv) -> None:
+        super().__init__(aec)
+        self._parallel = parallel
+
+    def step(self, action: Any) -> None:
+        if not self._parallel._started:
+            raise ResetNeededError("step called before reset; call reset first")
+        agent = self.agent_selection
+        if not (self.terminations.get(agent) or self.truncations.get(agent)):
+            if not self._parallel.agents:
+                raise ResetNeededError("step called after the episode ended; call reset")
+            self._parallel.check_action(agent, action)
+        super().step(action)
 
 
 def make(env_id: str, **kwargs: Any) -> MultiTrackingEnv:

@@ -117,7 +117,8 @@ pub enum Lookup {
     Hit(Vec<u8>),
     /// No file.
     Missing,
-    /// A sound file of another version or key (rebuilt quietly).
+    /// A sound file of another key (rebuilt quietly; another version has another file name,
+    /// so a version field that does not match the name is [`Lookup::Corrupt`]).
     Stale,
     /// A damaged file (the reason).
     Corrupt(String),
@@ -132,7 +133,10 @@ pub fn read_entry(path: &Path, kind: &EntryKind, key: &[u8]) -> Lookup {
     };
     let payload = match frame::decode(&bytes, kind.magic, kind.version) {
         Ok(p) => p,
-        Err(frame::FrameError::Version { .. }) => return Lookup::Stale,
+        // The file name carries the version: another one in the header is damage.
+        Err(frame::FrameError::Version { found, supported }) => {
+            return Lookup::Corrupt(format!("its version field says {found}, its name version {supported}"))
+        }
         Err(e) => return Lookup::Corrupt(e.to_string()),
     };
     let Some((len, rest)) = payload.split_first_chunk::<8>() else {
@@ -184,8 +188,22 @@ pub fn cached<T, E>(
         path: dir.map(|d| entry_path(d, kind, name, key)),
         ..Outcome::default()
     };
+    if let (Some(d), Some(p)) = (dir, out.path.clone()) {
+        if let Some(why) = unusable_entry(d, &p) {
+            // Not a file a rebuild could replace: built without the cache, one warning.
+            if first_warning_for(&p) {
+                out.warnings.push(format!(
+                    "hig_env: cache entry {} {why}; skipped (built, not cached)",
+                    p.display()
+                ));
+            }
+            out.path = None;
+            return Ok((build()?, out));
+        }
+    }
+    let mut damaged = None;
     if let Some(p) = &out.path {
-        let reason = match read_entry(p, kind, key) {
+        damaged = match read_entry(p, kind, key) {
             Lookup::Hit(data) => match decode(&data) {
                 Ok(v) => {
                     out.hit = true;
@@ -196,12 +214,6 @@ pub fn cached<T, E>(
             Lookup::Corrupt(r) => Some(r),
             Lookup::Missing | Lookup::Stale => None,
         };
-        if let Some(r) = reason {
-            out.warnings.push(format!(
-                "hig_env: cache file {} is damaged ({r}); rebuilt and replaced",
-                p.display()
-            ));
-        }
     }
     let value = build()?;
     if let Some(p) = &out.path {
@@ -211,8 +223,75 @@ pub fn cached<T, E>(
                 .map(|e| format!("cannot write {}: {e}", p.display())),
             Err(e) => Some(e),
         };
+        if let Some(r) = damaged {
+            out.warnings.push(match &out.write_error {
+                None => format!(
+                    "hig_env: cache file {} is damaged ({r}); rebuilt and replaced",
+                    p.display()
+                ),
+                Some(e) => format!(
+                    "hig_env: cache file {} is damaged ({r}); rebuilt, but not replaced ({e})",
+                    p.display()
+                ),
+            });
+        }
     }
     Ok((value, out))
+}
+
+/// Why the entry file `path` under the cache folder `dir` cannot hold an entry, if so: the
+/// folder (or the entry's sub-folder) is not a folder, or the entry is not a regular file (a
+/// FIFO, a folder, a link to a device). Only looks (`stat`), never opens.
+fn unusable_entry(dir: &Path, path: &Path) -> Option<String> {
+    for folder in [Some(dir), path.parent()].into_iter().flatten() {
+        if let Ok(m) = std::fs::metadata(folder) {
+            if !m.is_dir() {
+                return Some(format!(
+                    "cannot be made: {} is not a folder (check {CACHE_ENV})",
+                    folder.display()
+                ));
+            }
+        }
+    }
+    match std::fs::metadata(path) {
+        Ok(m) if !m.is_file() => Some(format!("is {}, not a regular file", file_kind(&m))),
+        _ => None,
+    }
+}
+
+fn file_kind(m: &std::fs::Metadata) -> &'static str {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        let t = m.file_type();
+        if t.is_fifo() {
+            return "a FIFO";
+        }
+        if t.is_char_device() || t.is_block_device() {
+            return "a device";
+        }
+        if t.is_socket() {
+            return "a socket";
+        }
+    }
+    if m.is_dir() {
+        "a folder"
+    } else {
+        "not a regular file"
+    }
+}
+
+/// True the first time it is called for `path` in this process (one warning per unusable
+/// entry, however many times it is looked up).
+fn first_warning_for(path: &Path) -> bool {
+    use std::collections::HashSet;
+    use std::sync::{Mutex, OnceLock};
+    static WARNED: OnceLock<Mutex<HashSet<PathBuf>>> = OnceLock::new();
+    let set = WARNED.get_or_init(|| Mutex::new(HashSet::new()));
+    match set.lock() {
+        Ok(mut s) => s.insert(path.to_path_buf()),
+        Err(_) => true,
+    }
 }
 
 #[cfg(test)]
@@ -264,13 +343,52 @@ mod tests {
             std::fs::write(&p, &bad).unwrap();
             let (w, o) = get(dir.path(), b"k1", &mut builds);
             assert_eq!(w, v);
-            if (8..12).contains(&i) {
-                continue; // a version field that changed reads as another version
-            }
+            // The version field too: another version would have another file name.
             assert_eq!(o.warnings.len(), 1, "byte {i}");
+            assert!(o.warnings[0].contains("rebuilt and replaced"), "{}", o.warnings[0]);
             assert!(o.warnings[0].contains(&p.display().to_string()));
             assert_eq!(std::fs::read(&p).unwrap(), good, "byte {i}: rewritten");
         }
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn an_entry_that_cannot_be_replaced_is_skipped_with_one_true_warning() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut builds = 0;
+        // A FIFO, a folder and a link to a device where the entry's file would be.
+        for (i, make) in [
+            (|p: &Path| assert!(std::process::Command::new("mkfifo").arg(p).status().unwrap().success())) as fn(&Path),
+            |p: &Path| std::fs::create_dir(p).unwrap(),
+            |p: &Path| std::os::unix::fs::symlink("/dev/null", p).unwrap(),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let key = format!("key{i}").into_bytes();
+            let p = entry_path(dir.path(), &K, "x", &key);
+            std::fs::create_dir_all(p.parent().unwrap()).unwrap();
+            make(&p);
+            let (_, o) = get(dir.path(), &key, &mut builds);
+            assert_eq!(o.warnings.len(), 1, "{:?}", o.warnings);
+            assert!(
+                o.warnings[0].contains("not a regular file; skipped (built, not cached)"),
+                "{}",
+                o.warnings[0]
+            );
+            assert!(!o.warnings[0].contains("replaced"));
+            // Looked up again: built again, no second warning.
+            let (_, o) = get(dir.path(), &key, &mut builds);
+            assert!(o.warnings.is_empty() && !o.hit);
+            assert!(std::fs::symlink_metadata(&p).is_ok(), "left as it was");
+        }
+        // The cache folder itself a file.
+        let file = dir.path().join("a-file");
+        std::fs::write(&file, b"x").unwrap();
+        let (_, o) = get(&file, b"k", &mut builds);
+        assert_eq!(o.warnings.len(), 1, "{:?}", o.warnings);
+        assert!(o.warnings[0].contains("is not a folder"), "{}", o.warnings[0]);
+        assert_eq!(std::fs::read(&file).unwrap(), b"x");
     }
 
     #[test]

@@ -10,8 +10,8 @@ pub enum GainError {
         /// The name given.
         value: String,
     },
-    /// A hybrid or gated gain weight that is not finite and >= 0.
-    #[error("gain weight must be finite and >= 0, got {value}")]
+    /// A hybrid, gated or trajectory gain weight outside `[0, MetricWeight::MAX]`.
+    #[error("gain weight must be a number in [0, 1e12], got {value}")]
     BadWeight {
         /// The weight given.
         value: f64,

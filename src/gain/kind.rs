@@ -43,8 +43,9 @@ use super::metric::{gaussian_mi, mse_reduction};
 use super::{GainError, GammaTerm, MixtureView, SensorModel};
 use crate::scene::Ray;
 
-/// Weight `lambda >= 0` (finite) of the metric term in [`GainKind::Hybrid`], in nats of
-/// class information per nat of position information.
+/// Weight `lambda` of the metric term in [`GainKind::Hybrid`], in nats of class information
+/// per nat of position information: `0 <= lambda <= MetricWeight::MAX` (also the gate weight
+/// of [`GainKind::Gated`] and the `mu` and cost of [`GainKind::Trajectory`]).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct MetricWeight(f64);
 
@@ -53,9 +54,14 @@ impl MetricWeight {
     /// protocol (docs/RESULTS.md, "Gain validation").
     pub const DEFAULT: MetricWeight = MetricWeight(1.0);
 
-    /// A weight; an error names the value unless it is finite and `>= 0`.
+    /// The largest weight, `1e12`: far beyond any useful trade-off (the default is 1), and
+    /// small enough that a gain times it stays finite (a weight near `f64::MAX` turned every
+    /// return into `inf`).
+    pub const MAX: f64 = 1e12;
+
+    /// A weight; an error names the value unless `0 <= value <= MAX`.
     pub fn new(value: f64) -> Result<MetricWeight, GainError> {
-        if value.is_finite() && value >= 0.0 {
+        if (0.0..=Self::MAX).contains(&value) {
             Ok(MetricWeight(value + 0.0))
         } else {
             Err(GainError::BadWeight { value })
@@ -238,7 +244,13 @@ impl std::str::FromStr for GainKind {
                     value: other.to_string(),
                 };
                 let (name, rest) = other.split_once(':').ok_or_else(unknown)?;
-                let number = |w: &str| w.trim().parse::<f64>().map_err(|_| unknown());
+                // No whitespace anywhere, as in the bare names (" homotopic" is unknown too).
+                let number = |w: &str| {
+                    if w.is_empty() || w.contains(char::is_whitespace) {
+                        return Err(unknown());
+                    }
+                    w.parse::<f64>().map_err(|_| unknown())
+                };
                 match name {
                     "hybrid" => Ok(GainKind::Hybrid(MetricWeight::new(number(rest)?)?)),
                     "gated" => Ok(GainKind::Gated(MetricWeight::new(number(rest)?)?)),
@@ -458,7 +470,20 @@ mod tests {
         assert_eq!(k, GainKind::Hybrid(MetricWeight::new(0.25).unwrap()));
         assert_eq!(k.to_string(), "hybrid:0.25");
         assert_eq!(k.to_string().parse::<GainKind>().unwrap(), k);
-        for bad in ["hybrid:-1", "hybrid:nan", "hybrid:x", "kl", "Hybrid"] {
+        for bad in [
+            "hybrid:-1",
+            "hybrid:nan",
+            "hybrid:x",
+            "kl",
+            "Hybrid",
+            "hybrid:1e308",
+            "hybrid:1e13",
+            "gated: 1",
+            "gated:1 ",
+            "trajectory:1: 2",
+            " homotopic",
+            "hybrid:",
+        ] {
             assert!(bad.parse::<GainKind>().is_err(), "{bad}");
         }
         assert!(GainKind::Homotopic.uses_letters() && !GainKind::Homotopic.uses_metric());

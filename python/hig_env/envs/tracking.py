@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core
-from ..errors import InvalidActionError, InvalidArgumentError
+from ..errors import InvalidActionError, InvalidArgumentError, ResetNeededError
 from . import _build
 
 #: An observation: the Dict of fields, or the flat vector with ``obs_mode="flat"``.
@@ -312,6 +312,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
                 "render() called without a render_mode; pass render_mode='rgb_array' or 'human'"
             )
             return None
+        if self._episode_seed is None:
+            raise ResetNeededError("render called before reset; call reset first")
         from .. import render as _render  # lazy: matplotlib only when rendering
 
         if self._renderer is None:
