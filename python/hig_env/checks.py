@@ -62,16 +62,19 @@ def check_number(
             value = value.item()
         else:
             raise InvalidArgumentError(f"{name} must be a number, got {_shown(value)}")
+    bounds = "".join(
+        [" finite" if finite else "", f" and >= {lo:g}" if lo is not None else ""]
+        + [f" and <= {hi:g}" if hi is not None else ""]
+    ).removeprefix(" and")
+    wanted = f"{name} must be{bounds}" if bounds else f"{name} must be a number"
     try:
         v = float(value)
     except OverflowError:
-        raise InvalidArgumentError(f"{name} is out of range, got {_shown(value)}") from None
+        raise InvalidArgumentError(f"{wanted}, got {_shown(value)} (out of range)") from None
     if math.isnan(v) or (finite and math.isinf(v)):
-        raise InvalidArgumentError(f"{name} must be a finite number, got {_shown(value)}")
-    if lo is not None and v < lo:
-        raise InvalidArgumentError(f"{name} must be >= {lo}, got {_shown(value)}")
-    if hi is not None and v > hi:
-        raise InvalidArgumentError(f"{name} must be <= {hi}, got {_shown(value)}")
+        raise InvalidArgumentError(f"{wanted}, got {_shown(value)}")
+    if (lo is not None and v < lo) or (hi is not None and v > hi):
+        raise InvalidArgumentError(f"{wanted}, got {_shown(value)}")
     return v
 
 
@@ -82,7 +85,7 @@ def check_path(name: str, value: Any) -> str | None:
         return None
     if isinstance(value, bytes) or not isinstance(value, (str, os.PathLike)):
         raise InvalidArgumentError(
-            f"{name} must be a path (str or os.PathLike), got {_shown(value)}"
+            f"{name} must be a path, got {_shown(value)} (a str or os.PathLike)"
         )
     path = os.fspath(value)
     if not isinstance(path, str):

@@ -298,7 +298,9 @@ def test_env_var_and_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> N
     b = datasets.load("thor", cache=cache)
     np.testing.assert_array_equal(a.trajectories, b.trajectories)
     files[0].write_bytes(b"HIGENVDS\x01\x00\x00\x00 broken")
-    c = datasets.load("thor", cache=cache)
+    # The file name carries the version: another version in its header is damage.
+    with pytest.warns(hig_env.errors.CacheWarning, match="version field says 1"):
+        c = datasets.load("thor", cache=cache)
     np.testing.assert_array_equal(a.trajectories, c.trajectories)
     assert a.labels == c.labels
 

@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+from hig_env.__main__ import main
 from hig_env.bench import run_bench
 from hig_env.bench.output import EpisodeJournal, OutputFolderError, prepare_out_dir, read_journal
 from hig_env.errors import SyntheticDataWarning
@@ -142,33 +143,23 @@ def _read_only(tmp_path: Path) -> Path:
         (_read_only, "cannot be created"),
     ],
 )
-def test_out_that_cannot_hold_a_run_fails_at_once(tmp_path, command, target, needle):
+def test_out_that_cannot_hold_a_run_fails_at_once(tmp_path, command, target, needle, capsys):
     out = target(tmp_path)
     argv = BENCH if command == "bench" else EXPERIMENT
-    t0 = time.perf_counter()
-    p = run([*argv, "--out", str(out)], timeout=30)
-    elapsed = time.perf_counter() - t0
+    p = run([*argv, "--out", str(out)], timeout=60)
     lines = p.stderr.strip().splitlines()
     assert p.returncode == 2, p.stderr
     assert len(lines) == 1 and needle in lines[0] and str(out) in lines[0], lines
-    assert elapsed < 1.0 + _startup_seconds(), elapsed
+    # The check itself, timed in this process (an interpreter's start-up on a busy machine
+    # is not the command's): well under a second, before any work.
+    t0 = time.perf_counter()
+    with pytest.raises(SystemExit) as e:
+        main([*argv[argv.index(command) :], "--out", str(out)])
+    assert e.value.code == 2
+    assert time.perf_counter() - t0 < 1.0
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
     if out.name == "file.txt":
         assert out.read_text() == "mine\n"
-
-
-_STARTUP: list[float] = []
-
-
-def _startup_seconds() -> float:
-    """The interpreter's start and import of the command line on this machine (measured
-    once), which the one second is counted after."""
-    if not _STARTUP:
-        t0 = time.perf_counter()
-        subprocess.run(
-            [sys.executable, "-c", "import hig_env.__main__"], check=True, capture_output=True
-        )
-        _STARTUP.append(time.perf_counter() - t0)
-    return _STARTUP[0]
 
 
 def test_read_only_folder_is_refused(tmp_path):
@@ -184,16 +175,20 @@ def test_read_only_folder_is_refused(tmp_path):
         (tmp_path / "ro").chmod(0o755)
 
 
-def test_experiment_json_onto_a_fifo_or_a_folder_fails_at_once(tmp_path):
+def test_experiment_json_onto_a_fifo_or_a_folder_fails_at_once(tmp_path, capsys):
+    argv = EXPERIMENT[EXPERIMENT.index("experiment") :]
     for target, needle in ((_fifo(tmp_path), "not a regular file"), (tmp_path, "is a folder")):
-        t0 = time.perf_counter()
-        p = run([*EXPERIMENT, "--out", str(tmp_path / "o"), "--json", str(target)], timeout=30)
+        p = run([*EXPERIMENT, "--out", str(tmp_path / "o"), "--json", str(target)], timeout=60)
         assert p.returncode == 2, p.stderr
         lines = p.stderr.strip().splitlines()
         assert len(lines) == 1 and needle in lines[0], lines
-        assert time.perf_counter() - t0 < 1.0 + _startup_seconds()
+        t0 = time.perf_counter()
+        with pytest.raises(SystemExit):
+            main([*argv, "--out", str(tmp_path / "o"), "--json", str(target)])
+        assert time.perf_counter() - t0 < 1.0
+        capsys.readouterr()
     existing = _file(tmp_path)
-    p = run([*EXPERIMENT, "--out", str(tmp_path / "o2"), "--json", str(existing)], timeout=30)
+    p = run([*EXPERIMENT, "--out", str(tmp_path / "o2"), "--json", str(existing)], timeout=60)
     assert p.returncode == 2 and "exists" in p.stderr
     assert existing.read_text() == "mine\n"
 

@@ -438,8 +438,11 @@ fn unread_reason(lines: &[Line<'_>], accept: &[Format]) -> (String, bool) {
     )
 }
 
+/// The data files of a folder with their formats, and the files not read.
+pub type FoundFiles = (Vec<(PathBuf, Format)>, Vec<Unread>);
+
 /// [`find_files`] with every other file under `dir` and why it is not read ([`Unread`]).
-pub fn find_files_reporting(dir: &Path, accept: &[Format]) -> Result<(Vec<(PathBuf, Format)>, Vec<Unread>), DataError> {
+pub fn find_files_reporting(dir: &Path, accept: &[Format]) -> Result<FoundFiles, DataError> {
     if accept.is_empty() {
         return Err(DataError::config("accept", "[]", "need at least one format"));
     }
