@@ -267,7 +267,7 @@ fn gain_and_planner_errors_name_the_value() {
          \"hybrid[:<weight>]\", \"gated[:<weight>]\", \"trajectory[:<mu>[:<cost>]]\""
     );
     let e = "gated:-1".parse::<GainKind>().unwrap_err();
-    assert_eq!(e.to_string(), "gain weight must be finite and >= 0, got -1");
+    assert_eq!(e.to_string(), "gain weight must be a number in [0, 1e12], got -1");
     let cells = vec![[0.0, 0.0], [1.0, 0.0]];
     let e = Heatcube::new(3, 2, cells.clone(), vec![0.0, 1.0, f64::NAN, 0.5]).unwrap_err();
     assert_eq!(
