@@ -271,7 +271,9 @@ def multi_main(args: argparse.Namespace) -> int:
         if args.out
         else Path("hig-bench") / (f"{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
     )
-    out = prepare_out_dir(out, run_identity("bench", args), resume=False, overwrite=args.overwrite)
+    out = prepare_out_dir(
+        out, run_identity("bench", args), overwrite=args.overwrite, resumable=False
+    )
     result = run_multi_bench(
         scene.lower(),
         n_robots,

@@ -131,6 +131,7 @@ def prepare_out_dir(
     resume: bool = False,
     overwrite: bool = False,
     what: str = "--out",
+    resumable: bool = True,
 ) -> Path:
     """Check and set up the output folder of a run before any work; return it.
 
@@ -138,7 +139,8 @@ def prepare_out_dir(
     record). A new or empty folder gets ``run.json``; ``resume`` needs the folder's
     ``run.json`` to equal ``run``; a folder with files and neither flag is refused;
     ``overwrite`` removes the files of :data:`RUN_FILES` first and refuses a folder holding
-    any other file. Raises :class:`OutputFolderError` (one line, naming the folder).
+    any other file; ``resumable=False`` (a command without ``--resume``) leaves it out of the
+    advice. Raises :class:`OutputFolderError` (one line, naming the folder).
     """
     if resume and overwrite:
         raise OutputFolderError("--resume and --overwrite exclude each other")
@@ -169,9 +171,10 @@ def prepare_out_dir(
     if present:
         if not overwrite:
             held = "another run" if "run.json" in present else f"{len(present)} files"
+            advice = "pass --resume to continue it, " if resumable else "pass "
             raise OutputFolderError(
-                f"{what} {out} already holds {held}: pass --resume to continue it, "
-                "--overwrite to replace it, or another folder"
+                f"{what} {out} already holds {held}: {advice}--overwrite to replace it, "
+                "or another folder"
             )
         foreign = [n for n in present if n not in RUN_FILES]
         if foreign:
