@@ -26,6 +26,7 @@ __all__ = [
     "InternalError",
     "SyntheticDataWarning",
     "CacheWarning",
+    "DataFileWarning",
     "warn_synthetic_data",
 ]
 
@@ -112,6 +113,11 @@ def _missing_data(scene: str, folder: str) -> str:
     except DataNotFoundError as e:
         return str(e).removeprefix(f"no data for scene {scene}: ")
     return "its files hold no usable tracks"
+
+
+class DataFileWarning(UserWarning):
+    """A file of a data folder that looks like data but fits no format (a header only, ``;``
+    separators, words) was not read; the message names the file and why."""
 
 
 class CacheWarning(UserWarning):
