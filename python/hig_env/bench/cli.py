@@ -216,6 +216,8 @@ def _policy_list(text: str) -> list[str]:
         return ct.policy_list(POLICY_NAMES, MULTI_POLICIES)(text)
     except argparse.ArgumentTypeError as unknown:
         items = [x.strip() for x in text.split(",") if x.strip()]
+        if not items:
+            raise
         try:
             for x in items:
                 if x not in POLICY_NAMES and x not in MULTI_POLICIES:
