@@ -92,13 +92,6 @@ pub fn read_cache(path: &Path, cfg: &SyntheticConfig, seed: u64) -> Result<Vec<T
     }
 }
 
-/// Write a cache file atomically.
-pub fn write_cache(path: &Path, cfg: &SyntheticConfig, seed: u64, tracks: &[Track]) -> Result<(), String> {
-    let data = postcard::to_allocvec(tracks).map_err(|e| e.to_string())?;
-    store::write_entry(path, &KIND, &cache_key(cfg, seed), &data)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
-}
-
 /// State of a dataset's cache file: `"disabled"` (no cache folder), `"missing"`, `"valid"`, or
 /// `"invalid: <reason>"`.
 pub fn probe(cfg: &SyntheticConfig, seed: u64) -> Result<String, SyntheticError> {
