@@ -4,7 +4,9 @@
 //! * Folder: `$HIG_ENV_CACHE_DIR` when set and not empty, else the user's cache directory +
 //!   `hig-env` ([`default_dir`]). The old variable `HIG_ENV_CACHE` is refused with an error
 //!   naming the one to use ([`CacheError::RemovedVariable`]).
-//! * Entries: `<folder>/<kind>/<name>-<CRC-32 of the key>.bin`, each a [`frame`] whose payload
+//! * Entries: `<folder>/<kind>/<name>-v<kind version>-<CRC-32 of the key, 8 hex digits>-<key
+//!   length, hex>.bin` ([`entry_path`]; characters of `name` other than ASCII letters, digits,
+//!   `-` and `_` become `_`), each a [`frame`] whose payload
 //!   is `key length (u64 LE) | key | data`; the full key is stored and compared, so two keys
 //!   with one digest never mix. Users: datasets (`datasets/`), synthetic tracks
 //!   (`synthetic/`) and fitted models (`models/`, [`crate::belief::cache`]).
@@ -99,7 +101,8 @@ fn safe_name(name: &str) -> String {
         .collect()
 }
 
-/// The file of entry `key` of `kind` under the cache folder `dir`, named `name-<digest>.bin`.
+/// The file of entry `key` of `kind` under the cache folder `dir`:
+/// `dir/<kind.folder>/<name>-v<kind.version>-<CRC-32 of key, 8 hex digits>-<key.len(), hex>.bin`.
 pub fn entry_path(dir: &Path, kind: &EntryKind, name: &str, key: &[u8]) -> PathBuf {
     dir.join(kind.folder).join(format!(
         "{}-v{}-{:08x}-{:x}.bin",
@@ -245,6 +248,13 @@ mod tests {
             |v| postcard::to_allocvec(v).map_err(|e| e.to_string()),
         );
         r.unwrap()
+    }
+
+    #[test]
+    fn entry_file_names_follow_the_documented_pattern() {
+        let p = entry_path(Path::new("/c"), &K, "a b/c", b"key");
+        let expected = format!("a_b_c-v1-{:08x}-3.bin", frame::checksum(b"key"));
+        assert_eq!(p, Path::new("/c/test").join(expected));
     }
 
     #[test]
