@@ -20,8 +20,9 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
+pub use crate::belief::gaussian::{chi2_2_quantile, log_sum_exp, mahalanobis2};
 use crate::belief::gaussian::LN_2PI;
-use crate::gain::MixtureView;
+use crate::belief::MixtureView;
 use crate::Point;
 
 const LOG_FLOOR: f64 = 1e-20;
@@ -91,15 +92,6 @@ pub fn marginal_mixture<M: MixtureView + ?Sized>(view: &M, t: usize) -> Mixture2
     out
 }
 
-/// `ln sum_i exp(v_i)`, computed stably (negative infinity for no terms).
-pub fn log_sum_exp(v: impl Iterator<Item = f64> + Clone) -> f64 {
-    let m = v.clone().fold(f64::NEG_INFINITY, f64::max);
-    if !m.is_finite() {
-        return m;
-    }
-    m + v.map(|x| (x - m).exp()).sum::<f64>().ln()
-}
-
 /// Hershey-Olsen variational approximation of `KL(f || g)` between two planar mixtures.
 pub fn variational_divergence(f: &Mixture2, g: &Mixture2) -> f64 {
     let (fw, fm, fs) = f;
@@ -122,23 +114,6 @@ pub fn trajectory_variational_divergence<F: MixtureView + ?Sized, G: MixtureView
         .map(|t| variational_divergence(&marginal_mixture(f, t), &marginal_mixture(g, t)))
         .sum();
     sum / t_len as f64
-}
-
-/// `chi2_2(level) = -2 ln(1 - level)`, the `level` quantile of the chi-square law with two
-/// degrees of freedom (5.991 for 0.95).
-pub fn chi2_2_quantile(level: f64) -> f64 {
-    -2.0 * (1.0 - level).ln()
-}
-
-/// Squared Mahalanobis distance `(y - mu)^T S^{-1} (y - mu)` of a planar point (infinite when
-/// `S` is singular).
-pub fn mahalanobis2(y: Point, mu: &Vector2<f64>, s: &Matrix2<f64>) -> f64 {
-    let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
-    if det.is_nan() || det <= 0.0 {
-        return f64::INFINITY;
-    }
-    let (dx, dy) = (y[0] - mu[0], y[1] - mu[1]);
-    (s[(1, 1)] * dx * dx - (s[(0, 1)] + s[(1, 0)]) * dx * dy + s[(0, 0)] * dy * dy) / det
 }
 
 /// Whether `y` lies in the `level` ellipse of `N(mu, S)`.

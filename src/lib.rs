@@ -2,24 +2,27 @@
 //!
 //! Homotopic information gain for sparse active target tracking, as a library.
 //!
-//! The pipeline, one module per stage, each using only the ones above it (docs/DESIGN.md
-//! section 2):
+//! The modules by layer, each using only modules of lower layers (docs/DESIGN.md section 2.1,
+//! the same numbers; `tests/python/test_layers.py` checks the rule):
 //!
-//! 1. [`rng`]: stateless per-(seed, time, stream) generators.
-//! 2. [`scene`]: the domain, its obstacles, one upward ray per obstacle, the sensing grid.
-//! 3. [`homotopy`]: h-signature words of polylines (crossings of the rays), free-group
+//! 0. [`rng`]: stateless per-(seed, time, stream) generators. [`scene`]: the domain, its
+//!    obstacles, one upward ray per obstacle, the sensing grid. [`cache`]: the on-disk cache
+//!    (folder, checked entries, atomic writes). [`memory`]: size arguments checked against the
+//!    available memory.
+//! 1. [`homotopy`]: h-signature words of polylines (crossings of the rays), free-group
 //!    reduction and prefix compatibility.
-//! 4. [`data`]: trajectories and labelled datasets (loaders, cleaning, splits, synthetic data).
-//! 5. [`belief`]: the VOMP class prior, the homotopic Gaussian mixture, the sensor model and
+//! 2. [`data`]: trajectories and labelled datasets (loaders, cleaning, splits, synthetic data).
+//! 3. [`belief`]: the VOMP class prior, the homotopic Gaussian mixture, the sensor model and
 //!    simulated measurements, the online posterior and the ground-truth mixture.
-//! 6. [`gain`]: homotopic and metric information gain and the heatcube; [`eval`]: DE/ADE,
+//! 4. [`gain`]: homotopic and metric information gain and the heatcube; [`eval`]: DE/ADE,
 //!    weight KLD and variational divergence.
-//! 7. [`planner`]: OPTW nodes from a heatcube, MCTS (tuned and the paper's) and the exact
+//! 5. [`planner`]: OPTW nodes from a heatcube, MCTS (tuned and the paper's) and the exact
 //!    longest-path planner, straight-line travel.
-//! 8. [`experiment`]: the paper's tracking protocol on test trajectories, batches and the
+//! 6. [`experiment`]: the paper's tracking protocol on test trajectories, batches and the
 //!    episode summary.
-//! 9. [`mod@env`]: the tracking environment (single and batched) and its reference policy, which
-//!    runs the experiment's protocol.
+//! 7. [`mod@env`]: the tracking environment (single, batched and multi-robot) and its
+//!    reference policy, which runs the experiment's protocol.
+//! 8. `python` (feature `python`): the PyO3 binding.
 //!
 //! The PyO3 binding (`python`, feature `python`) only converts types, releases the GIL and
 //! maps errors.

@@ -1,6 +1,11 @@
 //! Small Gaussian-algebra kernels: a lower-triangular Cholesky factor in packed row storage
-//! that grows by rows (the incremental factor of `Sigma_OO + R_O`, paper eqs. 4-5), and
-//! closed-form 2 x 2 helpers.
+//! that grows by rows (the incremental factor of `Sigma_OO + R_O`, paper eqs. 4-5),
+//! closed-form 2 x 2 helpers, the stable `ln sum exp`, the squared Mahalanobis distance of a
+//! planar point and the chi-square quantile with two degrees of freedom.
+
+use nalgebra::{Matrix2, Vector2};
+
+use crate::Point;
 
 /// `ln(2 pi)`.
 pub const LN_2PI: f64 = 1.837_877_066_409_345_5;
@@ -279,6 +284,32 @@ pub(crate) fn symmetrise(m: &mut nalgebra::DMatrix<f64>) {
             m[(j, i)] = v;
         }
     }
+}
+
+/// `ln sum_i exp(v_i)`, computed stably (negative infinity for no terms).
+pub fn log_sum_exp(v: impl Iterator<Item = f64> + Clone) -> f64 {
+    let m = v.clone().fold(f64::NEG_INFINITY, f64::max);
+    if !m.is_finite() {
+        return m;
+    }
+    m + v.map(|x| (x - m).exp()).sum::<f64>().ln()
+}
+
+/// `chi2_2(level) = -2 ln(1 - level)`, the `level` quantile of the chi-square law with two
+/// degrees of freedom (5.991 for 0.95).
+pub fn chi2_2_quantile(level: f64) -> f64 {
+    -2.0 * (1.0 - level).ln()
+}
+
+/// Squared Mahalanobis distance `(y - mu)^T S^{-1} (y - mu)` of a planar point (infinite when
+/// `S` is singular).
+pub fn mahalanobis2(y: Point, mu: &Vector2<f64>, s: &Matrix2<f64>) -> f64 {
+    let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
+    if det.is_nan() || det <= 0.0 {
+        return f64::INFINITY;
+    }
+    let (dx, dy) = (y[0] - mu[0], y[1] - mu[1]);
+    (s[(1, 1)] * dx * dx - (s[(0, 1)] + s[(1, 0)]) * dx * dy + s[(0, 0)] * dy * dy) / det
 }
 
 #[cfg(test)]

@@ -26,9 +26,7 @@ use super::ModelError;
 use crate::data::Dataset;
 use crate::{Point, Scene, Word};
 
-/// Largest trajectory length a model may have: its covariances are `2T x 2T`, 32 MB per
-/// component at T = 1000 (the paper uses T = 100).
-pub const MAX_T_LEN: usize = 1000;
+pub use crate::data::MAX_T_LEN;
 
 /// One Gaussian component of the homotopic mixture.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -756,7 +754,7 @@ impl HomotopicModel {
             rows.push(lp);
         }
         Ok((0..tracks.len())
-            .map(|i| crate::eval::log_sum_exp(rows.iter().map(|r| r[i])))
+            .map(|i| super::gaussian::log_sum_exp(rows.iter().map(|r| r[i])))
             .collect())
     }
 

@@ -300,7 +300,7 @@ impl FirstPointBlocks {
     /// `A = S_{00} + lam I`.
     fn coverage(&self, xt: &DMatrix<f64>, test: &[usize], lam: f64) -> (usize, usize) {
         let t_len = self.diag.len();
-        let q = crate::eval::chi2_2_quantile(COVERAGE_LEVEL);
+        let q = super::gaussian::chi2_2_quantile(COVERAGE_LEVEL);
         let g0 = self.diag[0];
         let (a, b, c) = (g0[0] + lam, g0[1], g0[2] + lam);
         let det = a * c - b * b;
@@ -329,7 +329,7 @@ impl FirstPointBlocks {
                     self.mean[2 * s + 1] + k10 * dx0 + k11 * dy0,
                 );
                 let y = [xt[(2 * s, i)], xt[(2 * s + 1, i)]];
-                inside += usize::from(crate::eval::mahalanobis2(y, &mu, &cov) <= q);
+                inside += usize::from(super::gaussian::mahalanobis2(y, &mu, &cov) <= q);
                 tested += 1;
             }
         }

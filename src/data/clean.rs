@@ -133,13 +133,13 @@ impl CleaningConfig {
         if self.t_len < 2 {
             return Err(DataError::config("t_len", self.t_len, "need at least 2 points"));
         }
-        if self.t_len > crate::belief::model::MAX_T_LEN {
+        if self.t_len > super::MAX_T_LEN {
             return Err(DataError::config(
                 "t_len",
                 self.t_len,
                 &format!(
                     "at most {} points (a model holds 2T x 2T covariances)",
-                    crate::belief::model::MAX_T_LEN
+                    super::MAX_T_LEN
                 ),
             ));
         }

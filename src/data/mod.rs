@@ -31,6 +31,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::{Point, Word};
 
+/// Largest trajectory length a dataset or a model may have: a model's covariances are
+/// `2T x 2T`, 32 MB per component at T = 1000 (the paper uses T = 100).
+pub const MAX_T_LEN: usize = 1000;
+
 /// A raw track as read from a file: one pedestrian's positions in time order.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Track {

@@ -14,7 +14,7 @@ pub mod homotopic;
 pub mod kind;
 pub mod metric;
 
-use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
+use nalgebra::{Matrix2, Vector2};
 
 pub use error::GainError;
 pub use heatcube::Heatcube;
@@ -22,27 +22,8 @@ pub use kind::{GainKind, MetricWeight, TrajectoryGain};
 
 mod error;
 
-mod view;
-
-/// Read access to a Gaussian mixture over trajectories `y_0 .. y_{T-1}` in the plane.
-pub trait MixtureView {
-    /// Number of components K.
-    fn n_components(&self) -> usize;
-    /// Trajectory length T.
-    fn t_len(&self) -> usize;
-    /// Normalised weight of component `c`.
-    fn weight(&self, c: usize) -> f64;
-    /// Homotopy class (index into the class list) of component `c`.
-    fn class_of(&self, c: usize) -> usize;
-    /// Mean and covariance of `y_t` under component `c`.
-    fn marginal(&self, c: usize, t: usize) -> (Vector2<f64>, Matrix2<f64>);
-    /// Mean and covariance of `(x_t, y_t, x_{t+1}, y_{t+1})` under component `c` (`t + 1 < T`).
-    fn joint(&self, c: usize, t: usize) -> (Vector4<f64>, Matrix4<f64>);
-    /// `M_c,t = sum_s Cov(y_t, y_s) Cov(y_s, y_t)` under component `c`: the `t`-th 2 x 2
-    /// diagonal block of the squared covariance of the whole trajectory (the `trajectory`
-    /// gain's term, [`metric::mse_reduction`]).
-    fn mse_block(&self, c: usize, t: usize) -> Matrix2<f64>;
-}
+/// The read access of the gains to a mixture over trajectories (defined with the belief).
+pub use crate::belief::MixtureView;
 
 /// The sensor model of the gains is the belief's (paper eqs. 2, 9, 10).
 pub use crate::belief::SensorParams as SensorModel;
