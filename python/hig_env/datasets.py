@@ -291,7 +291,7 @@ def load_implicit_crowds(
     )
     scenario_p = _path("scenario", scenario)
     output_p = _path("output", output)
-    pair = _core.load_implicit_crowds(scenario_p, output_p, **kw)
+    pair = _core.load_implicit_crowds(scenario_p, output_p, **kw)  # type: ignore[arg-type]
     return _from_dict(pair[which], split)
 
 

@@ -214,7 +214,7 @@ def run_experiment(
     if iterations < 1:
         raise InvalidArgumentError(f"iterations must be >= 1, got {iterations}")
     compare_names = [str(c) for c in compare]
-    common = dict(
+    common: dict[str, Any] = dict(
         data_dir=data_dir,
         test_data_dir=test_data_dir,
         include_empty=include_empty,
@@ -242,7 +242,7 @@ def run_experiment(
     trajectories = np.ascontiguousarray(test.trajectories, dtype=np.float64)
     # Chunks of about 2 % of the episodes (at least 2, one per core) for the progress bar.
     step = len(indices) if progress is None else max(2, len(indices) // 50)
-    results = []
+    results: list[dict[str, Any]] = []
     for start in range(0, len(indices), max(step, 1)):
         chunk = indices[start : start + step]
         results += _core.run_episodes(

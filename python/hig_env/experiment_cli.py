@@ -123,7 +123,9 @@ def method_name(gain: str, planner: str, variant: str = "tuned") -> str:
 
 def _jsonable(v: Any) -> Any:
     if isinstance(v, np.ndarray):
-        return np.where(np.isnan(v), None, v).tolist() if v.dtype.kind == "f" else v.tolist()
+        if v.dtype.kind == "f":
+            return np.where(np.isnan(v), None, v).tolist()  # type: ignore[call-overload]
+        return v.tolist()
     if isinstance(v, (np.integer, np.floating, np.bool_)):
         return v.item()
     if isinstance(v, tuple):
@@ -256,8 +258,8 @@ def main(args: argparse.Namespace) -> int:
     )
     print(result.table())
     print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
-    for f in files:
-        print(f"  {f.name}")
+    for path in files:
+        print(f"  {path.name}")
     return 0
 
 

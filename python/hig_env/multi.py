@@ -73,7 +73,7 @@ def _count(name: str, v: Any) -> int:
     return int(v)
 
 
-class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
+class MultiTrackingEnv(ParallelEnv):
     """``n_robots`` robots tracking ``n_targets`` pedestrians (see the module docs).
 
     ``reset(options={"targets": [i, ...]})`` replays the given trajectories of the split
@@ -86,7 +86,7 @@ class MultiTrackingEnv(ParallelEnv):  # type: ignore[misc]
     map too unless ``render_gain_map=False``).
     """
 
-    metadata = {
+    metadata: dict[str, Any] = {
         "name": "homotopic_tracking_multi_v0",
         "render_modes": ["human", "rgb_array"],
         "render_fps": 8,

@@ -99,9 +99,9 @@ class MultiAgentVecEnv(VecEnv):
                 acts, seeds, self._obs, self._rewards, self._terminated, self._final
             )
         else:
-            acts = np.ascontiguousarray(a, dtype=np.float32).reshape(self.n_envs, self.n_robots, 3)
+            moves = np.ascontiguousarray(a, dtype=np.float32).reshape(self.n_envs, self.n_robots, 3)
             self.core.step_continuous(
-                acts, seeds, self._obs, self._rewards, self._terminated, self._final
+                moves, seeds, self._obs, self._rewards, self._terminated, self._final
             )
         dones = np.repeat(self._terminated, self.n_robots)
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]

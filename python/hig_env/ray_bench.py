@@ -63,7 +63,7 @@ class EnvPayload:
 def env_payload(env: gym.Env, env_id: str, env_kwargs: dict[str, Any]) -> EnvPayload:
     """The payload of a tracking env made with ``gymnasium.make(env_id, split="test",
     **env_kwargs)`` (as :func:`hig_env.bench.make_env` does)."""
-    cached = env.unwrapped.model.cache_path
+    cached = env.unwrapped.model.cache_path  # type: ignore[attr-defined]
     root = _core.cache_dir()
     model_file = None
     if cached is not None and root is not None and Path(cached).is_file():
@@ -103,7 +103,7 @@ def _worker_env(payload: EnvPayload) -> gym.Env:
             dest = _install_model(payload.model_file)
         env = bench.make_env(payload.env_id, **payload.env_kwargs)
         if payload.model_file is not None:
-            cached = env.unwrapped.model.cache_path
+            cached = env.unwrapped.model.cache_path  # type: ignore[attr-defined]
             here = Path(cached) if cached is not None else Path("<no cache>")
             if here != dest:
                 raise InvalidArgumentError(

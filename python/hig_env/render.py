@@ -154,7 +154,7 @@ class _Frames:
             self.fig.canvas.draw_idle()
             plt.pause(1.0 / self._fps)
             return None
-        canvas = self.fig.canvas
+        canvas: Any = self.fig.canvas  # the Agg canvas (buffer and blitting methods)
         if self._background is None:
             canvas.draw()  # the static figure; the animated artists are left out
             self._background = canvas.copy_from_bbox(self.fig.bbox)
@@ -176,7 +176,7 @@ class _Frames:
             import matplotlib.pyplot as plt
 
             plt.close(self.fig)
-        self.fig = None
+        self.fig = None  # type: ignore[assignment]
 
 
 class Renderer(_Frames):
@@ -409,8 +409,9 @@ def save_frames(out_dir: str, steps: int = 40, seed: int = 1, **env_kwargs: Any)
             obs, _, term, trunc, info = env.step(policy(obs, info))
             if term or trunc:
                 break
-        frame = env.render()
-        path = os.path.join(out_dir, f"env_{env.unwrapped.settings.scene}.png")
+        frame: Any = env.render()
+        scene_name = env.unwrapped.settings.scene  # type: ignore[attr-defined]
+        path = os.path.join(out_dir, f"env_{scene_name}.png")
         mpimg.imsave(path, frame)
         env.close()
         paths.append(path)
@@ -439,7 +440,8 @@ def save_team_frame(
             break
         team.step(planner.act())
     path = os.path.join(out_dir, f"multi_{scene}.png")
-    mpimg.imsave(path, team.render())
+    frame: Any = team.render()
+    mpimg.imsave(path, frame)
     team.close()
     return path
 

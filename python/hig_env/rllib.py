@@ -80,7 +80,7 @@ class FlatObservation(gym.Wrapper[Any, Any, Any, Any]):
             raise InvalidArgumentError(
                 "FlatObservation wraps a tracking env made with obs_mode='flat'"
             )
-        self._discrete = base.model.action_mode == "discrete"
+        self._discrete = base.model.action_mode == "discrete"  # type: ignore[attr-defined]
         if action_mask and not self._discrete:
             raise InvalidArgumentError(
                 "action_mask=True needs action_mode='discrete' (continuous actions have no mask)"
@@ -96,7 +96,7 @@ class FlatObservation(gym.Wrapper[Any, Any, Any, Any]):
     def _out(self, obs: Any, info: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
         if not self._discrete:
             return obs, info
-        mask = np.asarray(self.env.unwrapped.action_masks(), dtype=bool)
+        mask = np.asarray(self.env.unwrapped.action_masks(), dtype=np.bool_)  # type: ignore[attr-defined]
         info["action_mask"] = mask
         if self.action_mask:
             return {"action_mask": mask.astype(np.float32), "observations": obs}, info
@@ -116,7 +116,8 @@ def flat_layout(env: gym.Env) -> list[tuple[str, slice]]:
     """``(key, slice)`` of every observation field in the flat observation (any tracking env
     or a wrapper of one): the ``Dict`` keys in sorted order, as ``gymnasium.spaces.flatten``
     lays them out."""
-    return [(name, slice(off, off + n)) for name, off, n, _, _ in env.unwrapped.model.obs_fields()]
+    fields = env.unwrapped.model.obs_fields()  # type: ignore[attr-defined]
+    return [(name, slice(off, off + n)) for name, off, n, _, _ in fields]
 
 
 def make_env(env_id: str, env_config: Mapping[str, Any] | None = None) -> gym.Env:
@@ -199,7 +200,7 @@ def load_rl_module(checkpoint: str | os.PathLike[str]) -> Any:
 
     # RLlib reads checkpoints through pyarrow, which takes absolute paths (or URIs) only.
     module = RLModule.from_checkpoint(os.fspath(Path(rl_module_path(checkpoint)).resolve()))
-    module.eval()
+    module.eval()  # type: ignore[attr-defined]
     return module
 
 
@@ -252,7 +253,7 @@ class RLlibPolicy(Policy):
             isinstance(space, spaces.Dict) and "action_mask" in space.spaces
         )
         want = space["observations"] if isinstance(space, spaces.Dict) else space
-        if want is None or tuple(want.shape) != tuple(flat.shape):
+        if want is None or tuple(want.shape) != tuple(flat.shape):  # type: ignore[arg-type]
             raise InvalidArgumentError(
                 "the RLlib module was trained on another observation space than this env's "
                 f"flat observation: {want} vs {flat}"
@@ -269,7 +270,7 @@ class RLlibPolicy(Policy):
         flat = torch.from_numpy(np.asarray(vec, dtype=np.float32)[None])
         if not self.masked:
             return {"obs": flat}
-        mask = np.asarray(self.base.action_masks(), dtype=np.float32)[None]
+        mask = np.asarray(self.base.action_masks(), dtype=np.float32)[None]  # type: ignore[attr-defined]
         return {"obs": {"action_mask": torch.from_numpy(mask), "observations": flat}}
 
     def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:

@@ -55,7 +55,7 @@ class EpisodeEnd(gym.Wrapper[Any, Any, Any, Any], gym.utils.RecordConstructorArg
         return obs, reward, terminated, truncated, info
 
     @property
-    def spec(self) -> EnvSpec | None:
+    def spec(self) -> EnvSpec | None:  # type: ignore[override]
         """The inner spec with this wrapper added and ``max_episode_steps`` the effective
         limit (the smaller of an inner ``TimeLimit``'s and this one's)."""
         if self._cached_spec is not None:
