@@ -20,8 +20,8 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-pub use crate::belief::gaussian::{chi2_2_quantile, log_sum_exp, mahalanobis2};
 use crate::belief::gaussian::LN_2PI;
+pub use crate::belief::gaussian::{chi2_2_quantile, log_sum_exp, mahalanobis2};
 use crate::belief::MixtureView;
 use crate::Point;
 

@@ -35,6 +35,6 @@ pub use posterior::{Belief, ComponentMarginals, UpdateInfo, WeightTerms};
 pub use select::{Candidate, ClassSelection, ComponentCount, Ridge, SelectionConfig, SelectionMethod};
 pub use sensor::{simulate_measurement, DetectionModel, Measurement, SensorParams};
 pub use shrink::{Shrinkage, ShrinkageCandidate, ShrinkageChoice};
-pub use view::MixtureView;
 pub use truth::{ground_truth_belief, ground_truth_belief_with_marginals};
+pub use view::MixtureView;
 pub use vomp::{compatible_mass, homotopic_belief, homotopic_belief_into, is_compatible, Vomp, VompConfig};

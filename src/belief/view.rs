@@ -25,7 +25,6 @@ pub trait MixtureView {
     fn mse_block(&self, c: usize, t: usize) -> Matrix2<f64>;
 }
 
-
 impl MixtureView for Belief {
     fn n_components(&self) -> usize {
         self.model().n_components()
