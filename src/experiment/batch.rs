@@ -9,6 +9,7 @@ use crate::belief::HomotopicModel;
 use crate::rng::mix64;
 use crate::Point;
 
+use super::calibration::prior_logliks;
 use super::episode::{prepare_model, run_prepared};
 use super::{EpisodeResult, ExperimentConfig, ExperimentError};
 
@@ -52,36 +53,4 @@ pub fn run_batch_indices(
         .zip(prior_loglik)
         .map(|(&i, ll)| run_prepared(&model, &trajectories[i], cfg, episode_seed(cfg.seed, i), i, ll))
         .collect()
-}
-
-/// The prior predictive log-likelihood of `trajectories[indices]` (NaN for all without
-/// [`ExperimentConfig::calibration`] or for a trajectory of the wrong length, which its episode
-/// reports).
-pub(crate) fn prior_logliks(
-    model: &HomotopicModel,
-    trajectories: &[Vec<Point>],
-    indices: &[usize],
-    cfg: &ExperimentConfig,
-) -> Result<Vec<f64>, ExperimentError> {
-    let t_len = model.t_len();
-    let ok: Vec<&[Point]> = indices
-        .iter()
-        .map(|&i| trajectories[i].as_slice())
-        .filter(|t| t.len() == t_len && t.iter().all(|p| p[0].is_finite() && p[1].is_finite()))
-        .collect();
-    if !cfg.calibration || ok.is_empty() {
-        return Ok(vec![f64::NAN; indices.len()]);
-    }
-    let mut values = model.log_likelihoods(&ok)?.into_iter();
-    Ok(indices
-        .iter()
-        .map(|&i| {
-            let t = &trajectories[i];
-            if t.len() == t_len && t.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
-                values.next().unwrap_or(f64::NAN)
-            } else {
-                f64::NAN
-            }
-        })
-        .collect())
 }

@@ -24,6 +24,8 @@ use crate::eval::{argmax, chi2_2_quantile, in_mixture_hpd_early, mahalanobis2, M
 use crate::rng::{step_rng, Stream};
 use crate::Point;
 
+use super::{ExperimentConfig, ExperimentError};
+
 /// Nominal level of the coverage regions.
 pub const LEVEL: f64 = 0.95;
 /// Monte Carlo draws per highest-density-region test.
@@ -94,4 +96,36 @@ pub fn coverage(
         }
     }
     Ok(out)
+}
+
+/// The prior predictive log-likelihood of `trajectories[indices]` (NaN for all without
+/// [`ExperimentConfig::calibration`] or for a trajectory of the wrong length, which its episode
+/// reports).
+pub(crate) fn prior_logliks(
+    model: &HomotopicModel,
+    trajectories: &[Vec<Point>],
+    indices: &[usize],
+    cfg: &ExperimentConfig,
+) -> Result<Vec<f64>, ExperimentError> {
+    let t_len = model.t_len();
+    let ok: Vec<&[Point]> = indices
+        .iter()
+        .map(|&i| trajectories[i].as_slice())
+        .filter(|t| t.len() == t_len && t.iter().all(|p| p[0].is_finite() && p[1].is_finite()))
+        .collect();
+    if !cfg.calibration || ok.is_empty() {
+        return Ok(vec![f64::NAN; indices.len()]);
+    }
+    let mut values = model.log_likelihoods(&ok)?.into_iter();
+    Ok(indices
+        .iter()
+        .map(|&i| {
+            let t = &trajectories[i];
+            if t.len() == t_len && t.iter().all(|p| p[0].is_finite() && p[1].is_finite()) {
+                values.next().unwrap_or(f64::NAN)
+            } else {
+                f64::NAN
+            }
+        })
+        .collect())
 }

@@ -210,7 +210,7 @@ pub fn run_episode(
     cfg.validate()?;
     let model = prepare_model(model, cfg.sensor)?;
     check_truth(&model, truth, 0)?;
-    let ll = super::batch::prior_logliks(&model, &[truth.to_vec()], &[0], cfg)?[0];
+    let ll = super::calibration::prior_logliks(&model, &[truth.to_vec()], &[0], cfg)?[0];
     run_prepared(&model, truth, cfg, cfg.seed, 0, ll)
 }
 

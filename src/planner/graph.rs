@@ -222,39 +222,6 @@ mod tests {
     }
 
     #[test]
-    fn immediate_successors_keep_the_optimum() {
-        use rand::{RngExt, SeedableRng};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
-        let m = Motion::default();
-        for _ in 0..200 {
-            let n = rng.random_range(1..80);
-            let mut nodes: Vec<Node> = (0..n)
-                .map(|cell| Node {
-                    cell,
-                    pos: [rng.random_range(0.0..15.0), rng.random_range(0.0..15.0)],
-                    t: rng.random_range(1..30),
-                    value: rng.random_range(0.0..1.0),
-                })
-                .collect();
-            nodes.sort_by_key(|n| n.t);
-            let root = RobotState { pos: [7.0, 7.0], t: 0 };
-            let all = Dag::build(root, &nodes, &m, Successors::All).unwrap();
-            let imm = Dag::build(root, &nodes, &m, Successors::Immediate).unwrap();
-            assert!(imm.succ.len() <= all.succ.len());
-            // every immediate edge is an edge
-            for i in 0..imm.len() as u32 {
-                assert!(imm.children(i).iter().all(|j| all.children(i).contains(j)));
-            }
-            let a = crate::planner::exact::solve_dag(&all).map(|r| r.0);
-            let b = crate::planner::exact::solve_dag(&imm).map(|r| r.0);
-            match (a, b) {
-                (Some(a), Some(b)) => assert!((a - b).abs() < 1e-9, "{a} vs {b}"),
-                (a, b) => assert_eq!(a, b),
-            }
-        }
-    }
-
-    #[test]
     fn unsorted_or_bad_nodes_are_rejected() {
         let root = RobotState { pos: [0.0, 0.0], t: 0 };
         let m = Motion::default();

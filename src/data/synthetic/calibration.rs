@@ -423,6 +423,13 @@ fn sim(name: &str, n_walkers: usize) -> SyntheticConfig {
 /// Names of the scenes with a calibrated config.
 pub(crate) const SCENES: [&str; 7] = ["atc", "thor", "sim3", "sim4", "sim5", "sim6", "sim7"];
 
+impl SyntheticConfig {
+    /// The calibrated config of a built-in scene (`atc`, `thor`, `sim3` .. `sim7`).
+    pub fn for_scene(name: &str) -> Result<SyntheticConfig, SyntheticError> {
+        config_for(name)
+    }
+}
+
 pub(crate) fn config_for(name: &str) -> Result<SyntheticConfig, SyntheticError> {
     Ok(match name {
         "atc" => atc(),

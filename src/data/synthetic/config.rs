@@ -2,7 +2,6 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::calibration;
 use super::SyntheticError;
 use crate::{Point, Word};
 
@@ -163,11 +162,6 @@ pub struct SyntheticConfig {
 pub const MAX_WALKERS: usize = 1_000_000;
 
 impl SyntheticConfig {
-    /// The calibrated config of a built-in scene (`atc`, `thor`, `sim3` .. `sim7`).
-    pub fn for_scene(name: &str) -> Result<SyntheticConfig, SyntheticError> {
-        calibration::config_for(name)
-    }
-
     /// The same config with another number of walkers.
     pub fn with_walkers(mut self, n_walkers: usize) -> SyntheticConfig {
         self.n_walkers = n_walkers;
