@@ -6,7 +6,8 @@
   modules of lower layers; the crate root's re-exports (`crate::Point`, ...) count as the
   module they come from.
 * Inside each folder, the files do not import each other in a circle (`super::x`,
-  `crate::<folder>::x`, and names the folder's `mod.rs` re-exports from `x`).
+  `crate::<folder>::x`, and names the folder's `mod.rs` re-exports from `x`), apart from the
+  circles of `KNOWN_CIRCLES`.
 """
 
 from __future__ import annotations
