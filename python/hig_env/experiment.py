@@ -222,7 +222,7 @@ def run_experiment(
     skipped = {_skip_index(v) for v in skip}
     if on_results is not None and not callable(on_results):
         raise InvalidArgumentError(f"on_results must be callable or None, got {on_results!r}")
-    common = dict(
+    common: dict[str, Any] = dict(
         data_dir=data_dir,
         test_data_dir=test_data_dir,
         include_empty=include_empty,
@@ -253,7 +253,7 @@ def run_experiment(
     # Chunks of about 2 % of the episodes (at least 2, one per core) for the progress bar.
     chunked = progress is not None or on_results is not None
     step = max(2, len(indices) // 50) if chunked else len(indices)
-    results = []
+    results: list[dict[str, Any]] = []
     for start in range(0, len(indices), max(step, 1)):
         chunk = indices[start : start + step]
         done = _core.run_episodes(

@@ -138,7 +138,9 @@ def method_name(gain: str, planner: str, variant: str = "tuned") -> str:
 
 def _jsonable(v: Any) -> Any:
     if isinstance(v, np.ndarray):
-        return np.where(np.isnan(v), None, v).tolist() if v.dtype.kind == "f" else v.tolist()
+        if v.dtype.kind == "f":
+            return np.where(np.isnan(v), None, v).tolist()  # type: ignore[call-overload]
+        return v.tolist()
     if isinstance(v, (np.integer, np.floating, np.bool_)):
         return v.item()
     if isinstance(v, tuple):

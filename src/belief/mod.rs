@@ -26,6 +26,7 @@ pub mod select;
 pub mod sensor;
 pub mod shrink;
 pub mod truth;
+pub mod view;
 pub mod vomp;
 
 pub use error::{BeliefError, ModelError};
@@ -35,4 +36,5 @@ pub use select::{Candidate, ClassSelection, ComponentCount, Ridge, SelectionConf
 pub use sensor::{simulate_measurement, DetectionModel, Measurement, SensorParams};
 pub use shrink::{Shrinkage, ShrinkageCandidate, ShrinkageChoice};
 pub use truth::{ground_truth_belief, ground_truth_belief_with_marginals};
+pub use view::MixtureView;
 pub use vomp::{compatible_mass, homotopic_belief, homotopic_belief_into, is_compatible, Vomp, VompConfig};
