@@ -81,7 +81,15 @@ impl NodeView {
 
     /// Compute the node maps at time `t` for the robot at `robot` (see the module docs);
     /// `cells` are the active grid cells and `points` their locations.
-    pub fn update(&mut self, t: usize, t_len: usize, robot: Point, motion: &Motion, cells: &[usize], points: &[Vector2<f64>]) {
+    pub fn update(
+        &mut self,
+        t: usize,
+        t_len: usize,
+        robot: Point,
+        motion: &Motion,
+        cells: &[usize],
+        points: &[Vector2<f64>],
+    ) {
         self.value.fill(0.0);
         self.wait.fill(1.0);
         let n = self.value.len();

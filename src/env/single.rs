@@ -534,7 +534,11 @@ impl<B: Posterior> TrackingEnv<B> {
             reason: reason.into(),
         };
         if !self.nodes.is_on() {
-            return Err(bad("node_map", "false".into(), "planning on the env's heatcube needs the node view"));
+            return Err(bad(
+                "node_map",
+                "false".into(),
+                "planning on the env's heatcube needs the node view",
+            ));
         }
         if cfg.gain != sh.gain_kind() {
             return Err(bad(
@@ -559,7 +563,8 @@ impl<B: Posterior> TrackingEnv<B> {
             t: ep.t,
             reason: e.to_string(),
         };
-        let nodes = crate::planner::nodes_from_values(&values, n_times, &points, ep.t + 1, cfg.threshold).map_err(perr)?;
+        let nodes =
+            crate::planner::nodes_from_values(&values, n_times, &points, ep.t + 1, cfg.threshold).map_err(perr)?;
         if nodes.is_empty() {
             return Ok(None);
         }
@@ -946,7 +951,10 @@ mod tests {
         off.reset(1, Some(1), &mut o_off).unwrap();
         let motion = Motion::new(sh.config.robot_speed, 1.0).unwrap();
         let n = sh.scene.grid.len();
-        let (fv, fw) = (sh.layout.field("node_value").unwrap(), sh.layout.field("node_wait").unwrap());
+        let (fv, fw) = (
+            sh.layout.field("node_value").unwrap(),
+            sh.layout.field("node_wait").unwrap(),
+        );
         let mut checked = 0;
         for a in [3_i64, 12, 0, 9, 5, 14, 1, 10, 0, 0] {
             env.step(a, &[], &mut o).unwrap();
@@ -954,11 +962,22 @@ mod tests {
             // Every other field is unchanged by the view.
             for f in &sh_off.layout.fields {
                 let g = sh.layout.field(f.name).unwrap();
-                assert_eq!(&o[g.offset..g.offset + g.len], &o_off[f.offset..f.offset + f.len], "{}", f.name);
+                assert_eq!(
+                    &o[g.offset..g.offset + g.len],
+                    &o_off[f.offset..f.offset + f.len],
+                    "{}",
+                    f.name
+                );
             }
             let b = env.belief();
             let mut kls = Vec::new();
-            letter_kls(b.classes(), b.homotopic_belief(), b.rho(), sh.scene.n_obstacles(), &mut kls);
+            letter_kls(
+                b.classes(),
+                b.homotopic_belief(),
+                b.rho(),
+                sh.scene.n_obstacles(),
+                &mut kls,
+            );
             let t = env.t();
             let cube = heatcube::build(b, &sh.scene, &sh.config.sensor, sh.gain_kind(), &kls, t + 1..sh.t_len());
             let nodes = crate::planner::nodes_from_values(
