@@ -95,13 +95,14 @@ def test_train_then_evaluate_ppo_on_sim3(tmp_path, sim3_available):
     assert r.returncode == 0, r.stderr[-3000:]
     rows = {line.split()[0]: line.split() for line in r.stdout.splitlines() if line.strip()}
     assert "success" in rows["policy"]
-    for name in ("ppo", "mcts-homotopic", "mcts-metric", "random"):
+    model_row = f"{out.name}/final_model-det"  # the run folder and file, deterministic
+    for name in (model_row, "mcts-homotopic", "mcts-metric", "random"):
         cells = rows[name]
         assert cells[1] == "4", cells  # episodes
         assert 0.0 <= float(cells[2]) <= 100.0  # success %
         assert float(cells[3]) >= 1  # median measurements (t = 0 counts)
-    order = [k for k in rows if k in ("ppo", "mcts-homotopic", "mcts-metric", "random")]
-    assert order[0] == "ppo"
+    order = [k for k in rows if k in (model_row, "mcts-homotopic", "mcts-metric", "random")]
+    assert order[0] == model_row
 
 
 def test_bench_runs_every_policy_on_the_same_episodes(tmp_path, sim3_available):
