@@ -362,7 +362,9 @@ def test_a_folder_without_the_scenes_file_gets_one_message_naming_it(
     (tmp_path / "implicit-crowds" / "twoObsOutput.csv").write_text(_implicit_output(4))
     reason = (
         "no threeObsExitsVarySizeOutput.csv (an Implicit-Crowds output file (x0,y0,x1,y1,...)) "
-        f"under {tmp_path} (looked in {tmp_path}/implicit-crowds and in the folder itself)"
+        f"under {tmp_path} (looked in {tmp_path}/implicit-crowds and in the folder itself); "
+        f"not read: {tmp_path}/implicit-crowds/twoObsOutput.csv (another scenario's file "
+        "(this scene reads threeObsExitsVarySizeOutput.csv))"
     )
     with pytest.raises(DataNotFoundError) as e:
         datasets.load("sim3", data_dir=tmp_path, cache=False)

@@ -15,7 +15,7 @@ from typing import Any
 
 from .. import cli_types as ct
 from ..errors import HigEnvError, InvalidArgumentError
-from ..gains import GAINS, TRAJECTORY_COST, check_gain
+from ..gains import GAINS, TRAJECTORY_COST
 from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
 from .output import discard_if_unused, prepare_out_dir
 from .plots import write_plots
@@ -193,10 +193,7 @@ BENCH_COST = TRAJECTORY_COST
 
 
 def _gain(text: str) -> str:
-    try:
-        return check_gain("--reward-mode", text)
-    except InvalidArgumentError as e:
-        raise argparse.ArgumentTypeError(str(e)) from None
+    return ct.gain_spec(text)
 
 
 def _cost(text: str) -> float:
@@ -242,7 +239,7 @@ def model_paths(specs: list[str] | None) -> list[str]:
         elif os.path.isfile(spec) or os.path.isfile(spec + ".zip"):
             out.append(spec)
         else:
-            raise InvalidArgumentError(f"--model {spec!r}: no such file")
+            raise InvalidArgumentError(f"--model: file {spec!r} does not exist")
     return out
 
 
