@@ -4,6 +4,7 @@ trained on the flat mode or behind ``FlattenObservation``."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -80,7 +81,10 @@ def test_train_flat_with_a_long_t_len_then_bench_the_model(tmp_path, vec_env):
         tmp_path,
     )  # fmt: skip
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "ppo" in r.stdout and "obs_mode" in (tmp_path / "bench" / "summary.json").read_text()
+    # The model's row, named by its run folder; its long t_len is the bench's (from config.yml).
+    summary = json.loads((tmp_path / "bench" / "summary.json").read_text())
+    assert "ppo-flat/final_model-det" in [row["policy"] for row in summary["summary"]]
+    assert summary["env_kwargs"]["t_len"] == 150
 
 
 def test_a_model_trained_behind_flatten_observation_evaluates(tmp_path):
@@ -104,5 +108,6 @@ def test_a_model_trained_behind_flatten_observation_evaluates(tmp_path):
         env_kwargs={"t_len": 20},
         progress=False,
     )
-    assert list(result.records) == ["random", "ppo"]
-    assert all(r.n_measurements >= 1 for r in result.records["ppo"])
+    row = f"{tmp_path.name}/flat-det"
+    assert list(result.records) == ["random", row]
+    assert all(r.n_measurements >= 1 for r in result.records[row])

@@ -226,8 +226,11 @@ def test_bench_refuses_a_policy_trained_on_other_episodes(tmp_path):
     n = gym.spaces.flatdim(env.observation_space)
     w = _weights(np.random.default_rng(0), [n, 18], env_id=SIM3, env_kwargs={"t_len": 50})
     p = save_weights(tmp_path / "t50.npz", w)
-    with pytest.raises(InvalidArgumentError, match="t_len = 50"):
-        run_bench(SIM3, policies=["random"], episodes=1, models=[p], progress=False)
+    with pytest.raises(InvalidArgumentError, match="trained with t_len = 50"):
+        run_bench(SIM3, ["random"], 1, models=[p], env_kwargs={"t_len": 100}, progress=False)
+    # Not given, the model's episode settings are the bench's.
+    res = run_bench(SIM3, ["random"], 1, models=[p], workers=1, progress=False)
+    assert res.env_kwargs["t_len"] == 50 and len(res.records["random"][0].de) == 50
     w2 = _weights(np.random.default_rng(0), [n, 18], env_id="HomotopicTracking-ATC-v0")
     p2 = save_weights(tmp_path / "atc.npz", w2)
     with pytest.raises(InvalidArgumentError, match="trained on HomotopicTracking-ATC-v0"):

@@ -18,6 +18,7 @@ import numpy as np
 import numpy.typing as npt
 
 from ..errors import InvalidArgumentError, SyntheticDataWarning
+from ..observer import EPISODE_KWARGS
 from ..policies import Policy, run_episode
 from .learned import (
     RLlibPolicyFactory,
@@ -295,7 +296,8 @@ def run_bench(
     policies (None: every packaged policy trained on ``env_id``). A learned policy plays the
     bench's episodes through the observation it was trained on
     (:class:`hig_env.observer.OwnObservation`); one trained on another env id or other episode
-    settings is refused, naming the difference. Rows of learned policies are named
+    settings than the ones given in ``env_kwargs`` is refused, naming the difference; an episode
+    setting not given is the first learned policy's. Rows of learned policies are named
     ``<model>-det`` or ``-stoch`` (``deterministic``). Returns the per-episode records (the
     learned ones first with ``model_first``). ``torch_threads`` sets torch's thread count for
     stable-baselines3 models (one thread is several times faster for these small networks on
@@ -329,12 +331,32 @@ def run_bench(
         )
         factories.append(rl)
         train_kwargs(kwargs, rl.env_kwargs)
+    given = dict(kwargs)
+    adopted: dict[str, tuple[Any, str]] = {}
     for f in factories:
         trained_id = getattr(f, "env_id", None)
         if trained_id and not same_env_id(str(trained_id), env_id):
             raise InvalidArgumentError(
                 f"{f.name} was trained on {trained_id}, the bench runs {env_id} (set --env)"
             )
+        # Episode settings a model was trained with are the bench's unless given: the first
+        # model sets them, a given value or another model that differs is refused.
+        trained = dict(getattr(f, "env_kwargs", None) or {})
+        for k in EPISODE_KWARGS:
+            if k == "scene" or k not in trained:
+                continue
+            if k in given and given[k] != trained[k]:
+                raise InvalidArgumentError(
+                    f"{f.name} was trained with {k} = {trained[k]!r}, the bench runs "
+                    f"{k} = {given[k]!r}"
+                )
+            if k in adopted and adopted[k][0] != trained[k]:
+                raise InvalidArgumentError(
+                    f"{f.name} was trained with {k} = {trained[k]!r}, {adopted[k][1]} with "
+                    f"{k} = {adopted[k][0]!r}: bench them apart"
+                )
+            adopted.setdefault(k, (trained[k], f.name))
+            kwargs[k] = trained[k]
         learned_rows.append((f.name, f))
     env = make_env(env_id, **kwargs)
     check()
