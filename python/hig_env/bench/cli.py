@@ -423,6 +423,5 @@ def multi_main(args: argparse.Namespace) -> int:
         f"{args.seed}..{args.seed + n - 1}, MCTS {args.iterations} iterations per replanning\n"
     )
     print(result.table())
-    print(f"\n{result.intervals_table()}")
     print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s")
     return 0
