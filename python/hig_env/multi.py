@@ -379,7 +379,7 @@ def env(
     return _CheckedAEC(parallel_to_aec(par), par)
 
 
-class _CheckedAEC(BaseWrapper):  # type: ignore[misc]
+class _CheckedAEC(BaseWrapper):
     """An AEC env over :class:`MultiTrackingEnv` that refuses a bad action when it is given
     (``parallel_to_aec`` keeps every action until the last agent's and only then steps)."""
 
