@@ -16,11 +16,12 @@ refused, naming each.
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import gymnasium as gym
 
-from .errors import InvalidArgumentError
+from .errors import InvalidArgumentError, SyntheticDataWarning
 
 __all__ = [
     "EPISODE_KWARGS",
@@ -87,7 +88,10 @@ class Observer:
         )
         kwargs.update(overrides)
         self.source = env.unwrapped.core
-        self.twin = HomotopicTrackingEnv(**kwargs)
+        with warnings.catch_warnings():
+            # The source env has said where its data comes from; the twin's is the same.
+            warnings.simplefilter("ignore", SyntheticDataWarning)
+            self.twin = HomotopicTrackingEnv(**kwargs)
         self.obs: Any = None
 
     def reset(self) -> Any:

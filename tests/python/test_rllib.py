@@ -192,7 +192,7 @@ def test_ppo_trains_checkpoints_restores_and_bench_evaluates_it(ray_local, tmp_p
     for ck in ("checkpoint", "checkpoints/iter_0001", "checkpoints/iter_0002"):
         assert (out / ck / "rllib_checkpoint.json").is_file(), ck
         assert (out / ck / hig_rllib.ENV_CONFIG_FILE).is_file(), ck
-    assert [s["policy"] for s in res["summary"]] == ["rllib-ppo", "mcts-metric"]
+    assert [s["policy"] for s in res["summary"]] == ["rllib-ppo-det", "mcts-metric"]
     assert (out / "eval" / "episodes.csv").read_text().count("\n") == 1 + 2 * 4
 
     # Restoring the algorithm (here without env runner actors) gives the trained weights,
@@ -221,9 +221,9 @@ def test_ppo_trains_checkpoints_restores_and_bench_evaluates_it(ray_local, tmp_p
     import csv
 
     with open(out / "eval" / "episodes.csv") as f:
-        ev = [r for r in csv.DictReader(f) if r["policy"] == "rllib-ppo"]
+        ev = [r for r in csv.DictReader(f) if r["policy"] == "rllib-ppo-det"]
     assert [int(r["n_measurements"]) for r in ev] == [
-        r.n_measurements for r in local.records["rllib-ppo"]
+        r.n_measurements for r in local.records["rllib-ppo-det"]
     ]
     evaluate = _load_script("evaluate")
     res = evaluate.evaluate(
@@ -232,7 +232,7 @@ def test_ppo_trains_checkpoints_restores_and_bench_evaluates_it(ray_local, tmp_p
     )  # fmt: skip
     # evaluate.py also takes the measurement cost the policy was trained with (0.01):
     # the same episodes, each return lower by the cost of its sensing actions.
-    for name in ("rllib-ppo", "mcts-metric"):
+    for name in ("rllib-ppo-det", "mcts-metric"):
         for a, b in zip(local.records[name], res.records[name], strict=True):
             assert (a.n_measurements, a.ade, a.map_signature) == (
                 b.n_measurements, b.ade, b.map_signature)  # fmt: skip
