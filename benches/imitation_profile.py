@@ -56,7 +56,7 @@ def main() -> None:
             label = expert.act(obs, info)
             t1 = time.perf_counter()
             mask = np.asarray(info["action_mask"], dtype=bool)
-            act = int(np.argmax(np.where(mask, weights.logits(obs), -np.inf)))
+            act = weights.greedy(obs, mask)
             t2 = time.perf_counter()
             xs.append(obs)
             masks.append(mask)

@@ -164,8 +164,7 @@ def _play(job: tuple[int, MLPWeights | None, bool]) -> dict[str, Any]:
         if weights is None:
             a = int(a_exp)
         else:
-            z = np.where(mask, weights.logits(obs), -np.inf)
-            a = int(np.argmax(z))
+            a = weights.greedy(obs, mask)
         obs, r, term, trunc, info = env.step(np.int64(a))
         total += float(r)
         done = term or trunc

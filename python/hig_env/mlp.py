@@ -71,6 +71,14 @@ class MLPWeights:
     def n_actions(self) -> int:
         return int(self.layers[-1][0].shape[0])
 
+    def masked_logits(self, x: npt.ArrayLike, mask: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """The logits of one flat observation, ``-inf`` where ``mask`` is False."""
+        return np.where(np.asarray(mask, dtype=bool), self.logits(x), -np.inf)
+
+    def greedy(self, x: npt.ArrayLike, mask: npt.ArrayLike) -> int:
+        """The deterministic policy's action: the argmax of :meth:`masked_logits`."""
+        return int(np.argmax(self.masked_logits(x, mask)))
+
     def logits(self, x: npt.ArrayLike) -> npt.NDArray[np.float64]:
         """The logits of a flat observation (or a batch of them, one per row)."""
         h = np.asarray(x, dtype=np.float64)
@@ -179,12 +187,11 @@ class MLPPolicy(Policy):
     def act(self, obs: Any, info: dict[str, Any]) -> Any:
         obs = self.own(obs)
         x = gym.spaces.flatten(self.flatten, obs) if self.flatten is not None else obs
-        z = self.weights.logits(x)
-        mask = np.asarray(info.get("action_mask", np.ones(z.shape, bool)), dtype=bool)
-        z = np.where(mask, z, -np.inf)
+        mask = info.get("action_mask", np.ones(self.weights.n_actions, bool))
         if self.deterministic:
-            a = int(np.argmax(z))
+            a = self.weights.greedy(x, mask)
         else:
+            z = self.weights.masked_logits(x, mask)
             p = np.exp(z - z.max())
             a = int(self._rng.choice(z.size, p=p / p.sum()))
         return self.own.record(np.int64(a))

@@ -329,11 +329,13 @@ class MLPPolicyFactory:
         return MLPPolicy(env, self.weights, deterministic=self.deterministic, name=self.label)
 
 
-def learned_factory(spec: str | os.PathLike[str], deterministic: bool = True) -> Any:
+def learned_factory(
+    spec: str | os.PathLike[str], deterministic: bool = True, torch_threads: int | None = 1
+) -> Any:
     """The factory of a learned policy: a packaged policy's name or a ``.npz`` file (NumPy
-    MLP), else a stable-baselines3 zip."""
+    MLP), else a stable-baselines3 zip (played with ``torch_threads`` torch threads)."""
     from ..mlp import packaged_policies
 
     if (isinstance(spec, str) and spec in packaged_policies()) or Path(spec).suffix == ".npz":
         return MLPPolicyFactory(spec, deterministic=deterministic)
-    return SB3PolicyFactory(spec, deterministic=deterministic)
+    return SB3PolicyFactory(spec, deterministic=deterministic, torch_threads=torch_threads)

@@ -10,7 +10,6 @@ import time
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -22,7 +21,6 @@ from ..observer import EPISODE_KWARGS
 from ..policies import Policy, run_episode
 from .learned import (
     RLlibPolicyFactory,
-    SB3PolicyFactory,
     learned_factory,
     same_env_id,
     train_kwargs,
@@ -318,13 +316,7 @@ def run_bench(
     specs: list[str | os.PathLike[str]] = [*([model] if model is not None else []), *models]
     names = default_learned(env_id) if learned is None else list(learned)
     factories: list[Any] = [learned_factory(n, deterministic=deterministic) for n in names]
-    for spec in specs:
-        if Path(spec).suffix == ".npz":
-            factories.append(learned_factory(spec, deterministic=deterministic))
-        else:
-            factories.append(
-                SB3PolicyFactory(spec, deterministic=deterministic, torch_threads=torch_threads)
-            )
+    factories += [learned_factory(s, deterministic, torch_threads) for s in specs]
     if rllib_checkpoint is not None:
         rl = RLlibPolicyFactory(
             rllib_checkpoint, deterministic=deterministic, torch_threads=torch_threads
