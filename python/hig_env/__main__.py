@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 
 import numpy as np
 
@@ -131,15 +133,28 @@ def build_parser(prog: str | None = None) -> argparse.ArgumentParser:
     return parser
 
 
+def _ignore_late_signals() -> None:
+    """The command's output is complete: SIGINT or SIGTERM from now until the process exits
+    must not turn a finished run into a crash (status -2 or -15 and no message)."""
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_IGN)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run a command; a bad option or a failing run prints one ``error:`` line and exits
-    with status 2 (argparse's convention)."""
+    with status 2 (argparse's convention). A signal outside a run's own handling prints one
+    ``interrupted`` line and gives 130. Run as the program (``argv`` None), a signal after
+    the command has finished is ignored: the process exits with the command's status."""
     from .errors import HigEnvError
 
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.func(args))
+        try:
+            return int(args.func(args))
+        finally:
+            if argv is None and threading.current_thread() is threading.main_thread():
+                _ignore_late_signals()
     except KeyboardInterrupt:  # a signal outside a run's own handling (e.g. while loading)
         print(f"{parser.prog} {args.command}: interrupted", file=sys.stderr)
         return 130

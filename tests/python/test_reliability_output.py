@@ -370,3 +370,20 @@ def test_journal_cuts_a_partial_last_line(tmp_path):
     assert read_journal(tmp_path) == [{"a": 1}, {"a": 2}]
     assert (tmp_path / "episodes.jsonl").read_text().endswith("}\n")
     assert (tmp_path / "episodes.csv").read_text() == 'a,b\n1,"x,y"\n2,z\n'
+
+
+def test_a_signal_after_the_command_finished_keeps_its_status():
+    # The window the random-moment tests hit only by chance: the command has written all
+    # its output, the process has not exited yet.
+    code = (
+        "import os, signal, sys\n"
+        "from hig_env.__main__ import main\n"
+        "sys.argv = ['hig-env', 'demo']\n"
+        "status = main()\n"
+        "os.kill(os.getpid(), signal.SIGINT)\n"
+        "os.kill(os.getpid(), signal.SIGTERM)\n"
+        "sys.exit(status)\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0, (p.returncode, p.stderr)
+    assert "Traceback" not in p.stderr
