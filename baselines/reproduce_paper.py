@@ -185,10 +185,12 @@ def run_with_experiment(
 ) -> list[dict[str, Any]]:
     """The same rows from :func:`hig_env.run_experiment` (the paper's protocol run on the
     belief directly): repeat ``k`` is ``run_experiment(..., seed=seed + k)`` over every test
-    trajectory (or a seeded subset of ``max_episodes // repeats``)."""
+    trajectory (or a seeded subset of ``max_episodes // repeats``); a row's ``policy`` is the
+    experiment's method name (``mcts-homotopic@experiment``)."""
     from tqdm.auto import tqdm
 
     from hig_env import datasets, run_experiment
+    from hig_env.experiment_cli import method_name
     from hig_env.summary import summarize
 
     cases = _cases(scenes, data_dir)
@@ -217,7 +219,7 @@ def run_with_experiment(
                     bar.update(1)
                 rows.append(
                     {
-                        "policy": name,
+                        "policy": method_name(gain, "mcts"),
                         **summarize(res),
                         "scene": scene,
                         "source": str(test.source),

@@ -5,8 +5,10 @@ prints the summary table and writes an output folder like ``bench``'s
 (``hig-experiment/<scene>-<date>-<time>/``): ``episodes.csv`` (one row per episode, the
 ``bench`` column names), ``episodes.jsonl`` (every field of every episode, one JSON object a
 line), ``summary.json``, ``table.txt`` and the plots ``measurements.png``, ``de_t.png`` and
-``sensing_heatmap.png``. Each method is named as a ``bench`` policy: ``mcts-homotopic``,
-``exact-metric``, ``mcts-paper-homotopic`` (the paper's MCTS variant), ...
+``sensing_heatmap.png``. Each method is named by :func:`method_name`: the ``bench`` policy
+name of its planner, gain and variant followed by ``@experiment`` (``mcts-homotopic@experiment``,
+``exact-metric@experiment``, ``mcts-paper-homotopic@experiment`` for the paper's MCTS variant),
+because this protocol's episodes are not ``bench``'s (docs/DESIGN.md section 11.1).
 """
 
 from __future__ import annotations
@@ -24,7 +26,10 @@ import numpy as np
 
 from . import cli_types as ct
 
-__all__ = ["add_arguments", "main", "method_name", "records"]
+__all__ = ["PROTOCOL_SUFFIX", "add_arguments", "bench_name", "main", "method_name", "records"]
+
+#: What follows the ``bench`` policy name in the name of an experiment method.
+PROTOCOL_SUFFIX = "@experiment"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -130,10 +135,21 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def method_name(gain: str, planner: str, variant: str = "tuned") -> str:
-    """The ``bench`` policy name of a method: ``<planner>[-paper]-<gain>``."""
-    if planner == "mcts" and variant == "paper":
-        return f"mcts-paper-{gain}"
-    return f"{planner}-{gain}"
+    """The name of an experiment method: ``<planner>[-paper]-<gain>@experiment``, the ``bench``
+    policy name of the same planner, gain and variant followed by :data:`PROTOCOL_SUFFIX`.
+    The two commands run a planner under different protocols (straight travel to the node
+    against the env's actions, other draws of the detections: docs/DESIGN.md section 11.1), so
+    their results never share a name."""
+    base = f"mcts-paper-{gain}" if planner == "mcts" and variant == "paper" else f"{planner}-{gain}"
+    return base + PROTOCOL_SUFFIX
+
+
+def bench_name(name: str) -> str | None:
+    """The ``bench`` policy name of the experiment method ``name`` (``mcts-homotopic`` for
+    ``mcts-homotopic@experiment``); ``None`` if ``name`` is not an experiment method's."""
+    if name.endswith(PROTOCOL_SUFFIX) and len(name) > len(PROTOCOL_SUFFIX):
+        return name.removesuffix(PROTOCOL_SUFFIX)
+    return None
 
 
 def _jsonable(v: Any) -> Any:

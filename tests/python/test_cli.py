@@ -195,7 +195,7 @@ def test_experiment_writes_a_folder_like_bench(tmp_path, capsys):
             == 0
         )
     printed = capsys.readouterr().out
-    assert "mcts-homotopic" in printed and "exact-homotopic" in printed
+    assert "mcts-homotopic@experiment" in printed and "exact-homotopic@experiment" in printed
     for name in ("episodes.csv", "summary.json", "table.txt", "measurements.png", "de_t.png"):
         assert (out_e / name).is_file(), name
     assert (out_e / "sensing_heatmap.png").is_file()
@@ -204,12 +204,60 @@ def test_experiment_writes_a_folder_like_bench(tmp_path, capsys):
     with open(out_b / "episodes.csv") as f:
         bench_rows = list(csv.DictReader(f))
     assert list(exp_rows[0]) == list(bench_rows[0])
-    assert {r["policy"] for r in exp_rows} == {"mcts-homotopic", "exact-homotopic"}
+    # The experiment's methods are named apart from bench's policies (another protocol).
+    names = {"mcts-homotopic@experiment", "exact-homotopic@experiment"}
+    assert {r["policy"] for r in exp_rows} == names
+    bench_names = {r["policy"] for r in bench_rows}
+    assert {"greedy", "random"} <= bench_names
+    assert not any(n.endswith("@experiment") for n in bench_names)
     exp_summary = json.loads((out_e / "summary.json").read_text())["summary"]
     bench_summary = json.loads((out_b / "summary.json").read_text())["summary"]
     assert list(exp_summary[0]) == list(bench_summary[0])
+    assert {r["policy"] for r in exp_summary} == names
+    table = (out_e / "table.txt").read_text()
+    assert all(n in table for n in names)
     lines = (out_e / "episodes.jsonl").read_text().splitlines()
     assert len(lines) == 6
     first = json.loads(lines[0])
     assert first["planner"] == "mcts" and len(first["de"]) == 100
     assert (tmp_path / "all.jsonl").read_text().splitlines() == lines
+
+
+def test_experiment_methods_are_bench_names_with_the_protocol_suffix():
+    from hig_env.bench import POLICY_NAMES
+    from hig_env.experiment_cli import bench_name, method_name
+
+    assert method_name("homotopic", "mcts") == "mcts-homotopic@experiment"
+    assert method_name("metric", "exact", "paper") == "exact-metric@experiment"
+    assert method_name("homotopic", "mcts", "paper") == "mcts-paper-homotopic@experiment"
+    assert method_name("trajectory:1:0.1", "mcts") == "mcts-trajectory:1:0.1@experiment"
+    for gain in hig_env.GAINS:
+        for planner, variant in (("mcts", "tuned"), ("mcts", "paper"), ("exact", "tuned")):
+            name = method_name(gain, planner, variant)
+            assert name not in POLICY_NAMES and bench_name(name) in POLICY_NAMES
+    assert not any(n.endswith("@experiment") for n in POLICY_NAMES)
+    assert bench_name("mcts-homotopic") is None and bench_name("@experiment") is None
+
+
+@pytest.mark.parametrize(
+    "policies", ["mcts-homotopic@experiment", "greedy,exact-metric@experiment"]
+)
+def test_bench_refuses_an_experiment_method_naming_the_command(policies, capsys):
+    line = fails(["bench", "--policies", policies], capsys)
+    name = next(p for p in policies.split(",") if p.endswith("@experiment"))
+    assert f"policy {name!r} is a method of the experiment protocol" in line
+    assert "`python -m hig_env experiment`" in line
+    assert f"as {name.removesuffix('@experiment')!r}" in line
+
+
+def test_an_unknown_name_with_the_suffix_is_an_unknown_policy(capsys):
+    line = fails(["bench", "--policies", "mcts-homotopc@experiment"], capsys)
+    assert "unknown policy 'mcts-homotopc@experiment'" in line
+
+
+def test_run_bench_refuses_an_experiment_method_too():
+    from hig_env.bench import run_bench
+    from hig_env.errors import InvalidArgumentError
+
+    with pytest.raises(InvalidArgumentError, match="method of the experiment protocol"):
+        run_bench("HomotopicTracking-Sim3-v0", policies=["mcts-homotopic@experiment"])

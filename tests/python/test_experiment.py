@@ -3,6 +3,7 @@ recomputations of its metrics from the recorded measurements."""
 
 from __future__ import annotations
 
+import csv
 import statistics
 
 import numpy as np
@@ -287,14 +288,17 @@ def test_command_line_prints_the_summary(atc_dir, cache, capsys, tmp_path):
     )
     assert rc == 0
     out = capsys.readouterr().out
-    assert "exact-homotopic" in out and "exact-metric" in out
+    assert "exact-homotopic@experiment" in out and "exact-metric@experiment" in out
+    assert "exact-homotopic@experiment: mcts-paper / exact over" in out
     assert "success %" in out and "median meas." in out
     assert "mcts-paper / exact" in out
     import json
 
     lines = out_json.read_text().splitlines()  # JSON Lines: one episode a line
     assert len(lines) == 4 and all(json.loads(x)["planner"] == "exact" for x in lines)
-    assert (tmp_path / "exp" / "episodes.csv").is_file()
+    with open(tmp_path / "exp" / "episodes.csv") as f:
+        policies = {r["policy"] for r in csv.DictReader(f)}
+    assert policies == {"exact-homotopic@experiment", "exact-metric@experiment"}
 
 
 def test_test_trajectories_from_other_files(atc_dir, tmp_path):

@@ -19,7 +19,7 @@ from ..gains import GAINS, TRAJECTORY_COST
 from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
 from .output import discard_if_unused, prepare_out_dir
 from .plots import write_plots
-from .policies import DEFAULT_POLICIES, POLICY_NAMES, check_policy
+from .policies import DEFAULT_POLICIES, POLICY_NAMES, check_policy, experiment_method_error
 from .recording import finished_records, journal_writer, open_journal, run_identity, write_summary
 from .runner import DEFAULT_ENV, BenchInterrupted, BenchResult, run_bench
 from .stopping import RunInterrupted, check, held_signals, stop_on_signals
@@ -220,6 +220,9 @@ def _policy_list(text: str) -> list[str]:
                 if x not in POLICY_NAMES and x not in MULTI_POLICIES:
                     check_policy(x)
         except InvalidArgumentError:
+            wrong_command = experiment_method_error(x)
+            if wrong_command is not None:
+                raise argparse.ArgumentTypeError(wrong_command) from None
             raise unknown from None
         if len(set(items)) != len(items):
             raise

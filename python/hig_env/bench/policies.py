@@ -6,10 +6,17 @@ from __future__ import annotations
 import gymnasium as gym
 
 from ..errors import InvalidArgumentError
+from ..experiment_cli import bench_name
 from ..gains import GAINS, check_gain
 from ..policies import GreedyPolicy, MCTSPolicy, Policy, RandomPolicy
 
-__all__ = ["DEFAULT_POLICIES", "POLICY_NAMES", "check_policy", "make_policy"]
+__all__ = [
+    "DEFAULT_POLICIES",
+    "POLICY_NAMES",
+    "check_policy",
+    "experiment_method_error",
+    "make_policy",
+]
 
 
 #: The policies the benchmark runs by default (a ``--model`` adds the learned one).
@@ -28,9 +35,13 @@ POLICY_NAMES = (
 def check_policy(name: str) -> str:
     """``name`` if it names a reference policy: one of :data:`POLICY_NAMES`, or a planner with
     a weighted gain (``mcts-trajectory:1:0.1``, ``exact-hybrid:0.3``); else an
-    :class:`InvalidArgumentError` listing the known names."""
+    :class:`InvalidArgumentError` listing the known names, or saying that a name ending in
+    ``@experiment`` is the ``experiment`` command's."""
     if name in POLICY_NAMES:
         return name
+    wrong_command = experiment_method_error(name)
+    if wrong_command is not None:
+        raise InvalidArgumentError(wrong_command)
     for planner in ("mcts-paper", "mcts", "exact"):
         gain = name.removeprefix(f"{planner}-") if name.startswith(f"{planner}-") else None
         if gain is not None and ":" in gain:
@@ -46,6 +57,24 @@ def check_policy(name: str) -> str:
     raise InvalidArgumentError(
         f"unknown policy {name!r}{hint}; known: {', '.join(POLICY_NAMES)}, and a planner with "
         "a weighted gain such as 'mcts-trajectory:1:0.1'"
+    )
+
+
+def experiment_method_error(name: str) -> str | None:
+    """The message for ``name`` if it is the ``experiment`` command's name of a reference
+    policy (``mcts-homotopic@experiment``): that method runs under the paper protocol, not
+    through the env; ``None`` for any other name."""
+    same = bench_name(name)
+    if same is None:
+        return None
+    try:
+        check_policy(same)
+    except InvalidArgumentError:
+        return None
+    return (
+        f"policy {name!r} is a method of the experiment protocol: run it with `python -m "
+        f"hig_env experiment`; bench runs the same planner through the env as {same!r} "
+        "(docs/DESIGN.md section 11.1)"
     )
 
 
