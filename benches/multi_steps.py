@@ -53,7 +53,7 @@ def main() -> None:
     p.add_argument("--num-envs", type=int, default=16)
     p.add_argument("--data-dir", default=None)
     a = p.parse_args()
-    kw = {"data_dir": a.data_dir} if a.data_dir else {}
+    kw = {"split": "test", **({"data_dir": a.data_dir} if a.data_dir else {})}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
         env = multi.parallel_env(a.scene, a.robots, a.targets, **kw)

@@ -22,7 +22,9 @@
 //!    episode summary.
 //! 7. [`mod@env`]: the tracking environment (single, batched and multi-robot) and its
 //!    reference policy, which runs the experiment's protocol.
-//! 8. `python` (feature `python`): the PyO3 binding.
+//! 8. [`params`]: the table of every user-facing parameter (name, type, default, check, doc),
+//!    its defaults read from the configurations above.
+//! 9. `python` (feature `python`): the PyO3 binding.
 //!
 //! The PyO3 binding (`python`, feature `python`) only converts types, releases the GIL and
 //! maps errors.
@@ -39,6 +41,7 @@ pub mod experiment;
 pub mod gain;
 pub mod homotopy;
 pub mod memory;
+pub mod params;
 pub mod planner;
 pub mod rng;
 pub mod scene;

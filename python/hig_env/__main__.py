@@ -9,6 +9,7 @@ import threading
 
 import numpy as np
 
+from . import params
 from ._core import Scene, format_word
 
 
@@ -45,9 +46,17 @@ def _demos_arguments(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--episodes", type=ct.positive_int, default=100, help="default %(default)s")
     p.add_argument("--seed", type=ct.non_negative_int, default=0, help="seed of episode 0")
-    p.add_argument("--iterations", type=ct.positive_int, default=5000, help="MCTS iterations")
     p.add_argument(
-        "--split", default="train", choices=("train", "test"), help="default %(default)s"
+        "--iterations",
+        type=ct.positive_int,
+        default=params.default("iterations"),
+        help="MCTS iterations (default %(default)s)",
+    )
+    p.add_argument(
+        "--split",
+        default=params.default("split"),
+        choices=params.choices("split"),
+        help="default %(default)s",
     )
     p.add_argument("--root", default=None, help="datasets folder (default $MINARI_DATASETS_PATH)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")

@@ -73,7 +73,7 @@ def load_dataset(
     max_test_per_class: int | None = None,
     test_fraction: float | None = None,
     resampling: str | None = None,
-    cache: str | None = None,
+    cache: bool | str | os.PathLike[str] | None = None,
 ) -> tuple[dict[str, object], dict[str, object]]: ...
 def load_implicit_crowds(
     scenario: str,
@@ -247,7 +247,7 @@ class Belief:
 def fit_gaussian_mixture(
     x: npt.NDArray[np.float64],
     n_components: int,
-    reg_covar: float = 1e-6,
+    ridge: float = 1e-6,
     seed: int = 0,
     tol: float = 1e-3,
     max_iter: int = 100,
@@ -584,6 +584,8 @@ def summarize(
     pred_loglik: Sequence[float] | None = None,
 ) -> dict[str, float]: ...
 def summary_columns() -> list[dict[str, str | float | int]]: ...
+def parameters_table() -> list[dict[str, Any]]: ...
+def check_parameter(name: str, value: object) -> Any: ...
 def format_summary(
     rows: Sequence[tuple[str, dict[str, float | None]]],
     label: str = "method",

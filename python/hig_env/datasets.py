@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
+from . import _core, params
 from ._core import Scene, format_word
 from .checks import check_int, check_number, check_path
 from .errors import DataFileWarning, DataFormatError, InvalidArgumentError, warn_synthetic_data
@@ -197,7 +197,7 @@ def _split(split: Any) -> int:
 
 def load(
     scene: str | Scene,
-    split: str = "train",
+    split: str = params.default("split"),
     include_empty: bool = False,
     data_dir: str | os.PathLike[str] | None = None,
     seed: int = 0,
@@ -258,12 +258,7 @@ def load(
     )
     if not isinstance(strict, (bool, np.bool_)):
         raise InvalidArgumentError(f"strict must be a bool, got {strict!r}")
-    if cache is True:
-        cache_arg = None
-    elif cache is False:
-        cache_arg = ""
-    else:
-        cache_arg = _path("cache", cache)
+    cache_arg = cache if isinstance(cache, bool) else _path("cache", cache)
     pair = _core.load_dataset(
         scene,
         data_dir=_path("data_dir", data_dir),
@@ -281,7 +276,7 @@ def load(
 def load_implicit_crowds(
     scenario: str | os.PathLike[str],
     output: str | os.PathLike[str],
-    split: str = "train",
+    split: str = params.default("split"),
     include_empty: bool = False,
     seed: int = 0,
     t_len: int = 100,

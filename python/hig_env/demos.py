@@ -25,6 +25,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from . import params
 from .errors import InvalidArgumentError, MissingDependencyError, SyntheticDataWarning
 
 __all__ = ["record_demonstrations", "replay_returns"]
@@ -120,7 +121,7 @@ def record_demonstrations(
     *,
     env_kwargs: dict[str, Any] | None = None,
     seed: int = 0,
-    iterations: int = 5000,
+    iterations: int = params.default("iterations"),
     root: str | os.PathLike[str] | None = None,
     progress: bool = False,
 ) -> Any:

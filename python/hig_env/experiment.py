@@ -24,15 +24,13 @@ from typing import Any
 
 import numpy as np
 
-from . import _core, datasets
+from . import _core, datasets, params
 from ._core import HomotopicModel, format_word
-from .checks import check_int, check_number
+from .checks import check_int
 from .errors import InvalidArgumentError
-from .gains import check_gain
 from .summary import format_summary, summarize
 
 __all__ = [
-    "check_model_choice",
     "fit_model",
     "format_summary",
     "planner_ratios",
@@ -40,51 +38,14 @@ __all__ = [
     "summarize",
 ]
 
-_PLANNERS = ("mcts", "exact")
-_VARIANTS = ("tuned", "paper")
-
-
-def check_model_choice(n_components: Any, reg_covar: Any) -> tuple[int | str, float | str]:
-    """Validated ``n_components`` (a positive integer, ``"auto"`` or ``"paper"``) and
-    ``reg_covar`` (a finite number >= 0 or ``"auto"``); a bad value raises
-    :class:`InvalidArgumentError` naming the argument and the value."""
-    if isinstance(n_components, str):
-        if n_components not in ("auto", "paper"):
-            raise InvalidArgumentError(
-                f'n_components must be a positive integer, "auto" or "paper", got {n_components!r}'
-            )
-    elif (
-        not isinstance(n_components, (int, np.integer))
-        or isinstance(n_components, (bool, np.bool_))
-        or n_components < 1
-    ):
-        raise InvalidArgumentError(
-            f'n_components must be a positive integer, "auto" or "paper", got {n_components!r}'
-        )
-    else:
-        n_components = int(n_components)
-    if isinstance(reg_covar, str):
-        if reg_covar != "auto":
-            raise InvalidArgumentError(
-                f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
-            )
-    else:
-        try:
-            reg_covar = check_number("reg_covar", reg_covar, 0.0)
-        except InvalidArgumentError:
-            raise InvalidArgumentError(
-                f'reg_covar must be a finite number >= 0 or "auto", got {reg_covar!r}'
-            ) from None
-    return n_components, reg_covar
-
 
 def fit_model(
     train: datasets.Dataset,
-    n_components: int | str = "auto",
+    n_components: int | str = params.default("n_components"),
     seed: int = 0,
     cache: bool | str | os.PathLike[str] = True,
     *,
-    reg_covar: float | str = "auto",
+    reg_covar: float | str = params.default("reg_covar"),
 ) -> HomotopicModel:
     """The homotopic model fitted on ``train``, read from the on-disk cache when the same data
     and settings were fitted before.
@@ -98,7 +59,8 @@ def fit_model(
     key and the policy live in the core (``hig_env::belief::cache``), a damaged cache file is
     refitted with a ``CacheWarning``.
     """
-    n_components, reg_covar = check_model_choice(n_components, reg_covar)
+    n_components = params.check("n_components", n_components)
+    reg_covar = params.check("reg_covar", reg_covar)
     if not isinstance(cache, bool):
         cache = os.fspath(cache)
     return HomotopicModel.fit(
@@ -112,12 +74,6 @@ def fit_model(
     )
 
 
-def _choice(name: str, value: Any, allowed: tuple[str, ...]) -> str:
-    if value not in allowed:
-        raise InvalidArgumentError(f"{name} must be one of {allowed}, got {value!r}")
-    return str(value)
-
-
 def _planner_name(planner: str, variant: str) -> str:
     if planner == "exact":
         return "exact"
@@ -126,21 +82,21 @@ def _planner_name(planner: str, variant: str) -> str:
 
 def run_experiment(
     scene: str,
-    gain: str = "homotopic",
-    planner: str = "mcts",
+    gain: str = params.default("gain"),
+    planner: str = params.default("planner"),
     episodes: int | None = None,
     seed: int = 0,
     data_dir: str | os.PathLike[str] | None = None,
     test_data_dir: str | os.PathLike[str] | None = None,
-    iterations: int = 5000,
-    threshold: float = 0.8,
-    include_empty: bool = False,
-    variant: str = "tuned",
+    iterations: int = params.default("iterations"),
+    threshold: float = params.default("threshold"),
+    include_empty: bool = params.default("include_empty"),
+    variant: str = params.default("variant"),
     *,
     compare: tuple[str, ...] | list[str] = (),
     ground_truth: bool = True,
-    n_components: int | str = "auto",
-    reg_covar: float | str = "auto",
+    n_components: int | str = params.default("n_components"),
+    reg_covar: float | str = params.default("reg_covar"),
     dataset_seed: int = 0,
     detection: str | None = None,
     sensor_range: float | None = None,
@@ -210,12 +166,17 @@ def run_experiment(
         ``replan_compared``, ``heatcube_seconds``, ``plan_seconds``) and ``robot_path``, plus
         ``gain``, ``planner``, ``variant`` and ``scene``.
     """
-    gain = check_gain("gain", gain)
-    planner = _choice("planner", planner, _PLANNERS)
-    variant = _choice("variant", variant, _VARIANTS)
-    iterations = check_int("iterations", iterations, 1)
+    gain, planner, variant, iterations, threshold = (
+        params.check(name, value)
+        for name, value in (
+            ("gain", gain),
+            ("planner", planner),
+            ("variant", variant),
+            ("iterations", iterations),
+            ("threshold", threshold),
+        )
+    )
     seed = check_int("seed", seed, 0, 2**64 - 1)
-    threshold = check_number("threshold", threshold, 0.0, 1.0)
     compare_names = [str(c) for c in compare]
     if isinstance(skip, (str, bytes)) or not isinstance(skip, Collection):
         raise InvalidArgumentError(f"skip must be a collection of integers, got {skip!r}")

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from . import cli_types as ct
+from . import params
 
 __all__ = ["PROTOCOL_SUFFIX", "add_arguments", "bench_name", "main", "method_name", "records"]
 
@@ -36,14 +37,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     """The ``experiment`` command's arguments (bad values are argparse errors, exit code 2)."""
     p.add_argument(
         "--scene",
-        default="atc",
+        default=params.default("scene"),
         type=ct.scene_name,
         help="built-in scene, any case: atc, thor, sim3 .. sim7 (default %(default)s)",
     )
     p.add_argument(
         "--gain",
         nargs="+",
-        default=["homotopic"],
+        default=[params.default("gain")],
         type=ct.gain_spec,
         help="information gain(s) of the heatcube, names of hig_env.GAINS (homotopic, metric, "
         "hybrid, gated, trajectory; hybrid:<weight> / gated:<weight> set the weight, "
@@ -52,14 +53,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--planner",
         nargs="+",
-        default=["mcts"],
-        choices=["mcts", "exact"],
+        default=[params.default("planner")],
+        choices=params.choices("planner"),
         help="planner(s): MCTS or the exact longest path (default mcts)",
     )
     p.add_argument(
         "--variant",
-        default="tuned",
-        choices=["tuned", "paper"],
+        default=params.default("variant"),
+        choices=params.choices("variant"),
         help="MCTS settings: tuned (default) or paper (Algorithm 1 as published)",
     )
     p.add_argument(
@@ -86,13 +87,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--iterations",
         type=ct.positive_int,
-        default=5000,
+        default=params.default("iterations"),
         help="MCTS iterations per replanning (default %(default)s)",
     )
     p.add_argument(
         "--threshold",
         type=ct.unit_fraction,
-        default=0.8,
+        default=params.default("threshold"),
         help="node threshold, a fraction of the heatcube's maximum in [0, 1] (default %(default)s)",
     )
     p.add_argument(

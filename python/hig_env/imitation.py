@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from . import params
 from .errors import InvalidArgumentError
 from .mlp import MLPWeights
 
@@ -49,7 +50,7 @@ class ImitationConfig:
     env_kwargs: dict[str, Any] = field(default_factory=dict)
     #: The expert's gain and MCTS iterations per plan.
     expert_gain: str = "trajectory"
-    expert_iterations: int = 5000
+    expert_iterations: int = params.default("iterations")
     demo_episodes: int = 200
     dagger_rounds: int = 3
     dagger_episodes: int = 100

@@ -27,7 +27,7 @@ from gymnasium import logger as gym_logger
 from gymnasium import spaces
 from gymnasium.utils import seeding
 
-from . import _core
+from . import _core, params
 from .envs import _build
 from .errors import (
     InvalidActionError,
@@ -67,16 +67,10 @@ _MULTI_SCENES = {
 #: The registered multi-robot env ids.
 MULTI_IDS = [f"HomotopicTracking-Multi-{name}-v0" for name in _MULTI_SCENES]
 
-#: Defaults of the registered ids.
-DEFAULT_ROBOTS, DEFAULT_TARGETS = 2, 3
+#: Defaults of the registered ids (the core's parameter table).
+DEFAULT_ROBOTS, DEFAULT_TARGETS = params.default("n_robots"), params.default("n_targets")
 
 Obs = dict[str, npt.NDArray[np.float32]] | npt.NDArray[np.float32]
-
-
-def _count(name: str, v: Any) -> int:
-    if not _build.is_int(v) or v < 1:
-        raise InvalidArgumentError(f"{name} must be an integer >= 1, got {v!r}")
-    return int(v)
 
 
 class MultiTrackingEnv(ParallelEnv):
@@ -85,49 +79,46 @@ class MultiTrackingEnv(ParallelEnv):
     ``reset(options={"targets": [i, ...]})`` replays the given trajectories of the split
     (``n_targets`` distinct indices); other option keys are ignored, as PettingZoo's API test
     requires. Arguments are the single env's (:class:`hig_env.envs.HomotopicTrackingEnv`) plus
-    ``n_robots``, ``n_targets`` and ``reward`` (``"team"`` or ``"agent"``); ``split`` defaults
-    to ``"test"``. Terminated for every robot at t = T - 1; the last ``infos`` hold each
-    target's metrics (``infos[agent]["targets_metrics"]``, one dict per target as the single env's).
+    ``n_robots``, ``n_targets`` and ``reward`` (``"team"`` or ``"agent"``), all with the
+    defaults of the core's parameter table (:mod:`hig_env.params`). Terminated for every robot
+    at t = T - 1; the last ``infos`` hold each target's metrics
+    (``infos[agent]["targets_metrics"]``, one dict per target as the single env's).
     ``render_mode="rgb_array"`` or ``"human"`` draws the team (:meth:`render`; the team's gain
     map too unless ``render_gain_map=False``).
     """
 
     metadata: dict[str, Any] = {
         "name": "homotopic_tracking_multi_v0",
-        "render_modes": ["human", "rgb_array"],
+        "render_modes": list(params.choices("render_mode")),
         "render_fps": 8,
         "is_parallelizable": True,
     }
 
     def __init__(
         self,
-        scene: str = "atc",
-        n_robots: int = DEFAULT_ROBOTS,
-        n_targets: int = DEFAULT_TARGETS,
-        reward: str = "team",
-        include_empty: bool = False,
-        reward_mode: str = "homotopic",
-        measurement_cost: float = 0.0,
-        action_mode: str = "discrete",
-        data_dir: str | os.PathLike[str] | None = None,
-        split: str = "test",
-        seed_dataset: int = 0,
-        t_len: int = 100,
-        gain_map: bool = True,
-        obs_mode: str = "dict",
-        n_components: int | str = "auto",
-        reg_covar: float | str = "auto",
-        render_mode: str | None = None,
-        render_gain_map: bool = True,
+        scene: str = params.default("scene"),
+        n_robots: int = params.default("n_robots"),
+        n_targets: int = params.default("n_targets"),
+        reward: str = params.default("reward"),
+        include_empty: bool = params.default("include_empty"),
+        reward_mode: str = params.default("reward_mode"),
+        measurement_cost: float = params.default("measurement_cost"),
+        action_mode: str = params.default("action_mode"),
+        data_dir: str | os.PathLike[str] | None = params.default("data_dir"),
+        split: str = params.default("split"),
+        seed_dataset: int = params.default("seed_dataset"),
+        t_len: int = params.default("t_len"),
+        gain_map: bool = params.default("gain_map"),
+        obs_mode: str = params.default("obs_mode"),
+        n_components: int | str = params.default("n_components"),
+        reg_covar: float | str = params.default("reg_covar"),
+        render_mode: str | None = params.default("render_mode"),
+        render_gain_map: bool = params.default("render_gain_map"),
     ) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InvalidArgumentError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
-        n_robots, n_targets = _count("n_robots", n_robots), _count("n_targets", n_targets)
-        if reward not in ("team", "agent"):
-            raise InvalidArgumentError(f"reward must be 'team' or 'agent', got {reward!r}")
+        render_mode = params.check("render_mode", render_mode)
+        n_robots = params.check("n_robots", n_robots)
+        n_targets = params.check("n_targets", n_targets)
+        reward = params.check("reward", reward)
         self.settings = _build.EnvSettings.from_kwargs(
             scene=scene,
             include_empty=include_empty,
@@ -151,9 +142,7 @@ class MultiTrackingEnv(ParallelEnv):
             )
         self.core = _core.MultiCore(self.model, n_robots, n_targets, reward)
         self.render_mode = render_mode
-        if not isinstance(render_gain_map, (bool, np.bool_)):
-            raise InvalidArgumentError(f"render_gain_map must be a bool, got {render_gain_map!r}")
-        self.render_gain_map = bool(render_gain_map)
+        self.render_gain_map = params.check("render_gain_map", render_gain_map)
         self._renderer: Any = None
         self.reward = reward
         self.n_robots, self.n_targets = n_robots, n_targets
@@ -356,7 +345,7 @@ class MultiTrackingEnv(ParallelEnv):
 
 
 def parallel_env(
-    scene: str = "atc",
+    scene: str = params.default("scene"),
     n_robots: int = DEFAULT_ROBOTS,
     n_targets: int = DEFAULT_TARGETS,
     **kwargs: Any,
@@ -366,7 +355,7 @@ def parallel_env(
 
 
 def env(
-    scene: str = "atc",
+    scene: str = params.default("scene"),
     n_robots: int = DEFAULT_ROBOTS,
     n_targets: int = DEFAULT_TARGETS,
     **kwargs: Any,

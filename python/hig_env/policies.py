@@ -15,7 +15,7 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
+from . import _core, params
 from .checks import check_int, check_number
 from .errors import InvalidArgumentError
 from .gains import check_gain
@@ -86,14 +86,14 @@ class RandomPolicy(Policy):
 class GreedyPolicy(Policy):
     """Move toward the best cell of the current expected-gain map (the gain of sensing at
     t + 1), and sense when the gain at the grid cell nearest to where the robot will be is at
-    least ``threshold`` times the map's maximum (and the maximum is above ``min_gain``).
+    least ``sense_threshold`` times the map's maximum (and the maximum is above ``min_gain``).
     ``gain`` names the map's gain (None: the env's, that of its ``reward_mode``); another gain
     than the env's is read from a twin env (:class:`hig_env.observer.OwnObservation`)."""
 
     def __init__(
         self,
         env: gym.Env,
-        threshold: float = 0.5,
+        sense_threshold: float = 0.5,
         min_gain: float = 1e-6,
         gain: str | None = None,
     ) -> None:
@@ -103,7 +103,7 @@ class GreedyPolicy(Policy):
         trained = {} if gain is None else {"reward_mode": check_gain("gain", gain)}
         self.own = OwnObservation(env, trained, "greedy")
         self._gain_core = self.own.observer.twin.core if self.own.observer else self.core
-        self.threshold = check_number("threshold", threshold, 0.0, 1.0)
+        self.sense_threshold = check_number("sense_threshold", sense_threshold, 0.0, 1.0)
         self.min_gain = check_number("min_gain", min_gain, 0.0)
         scene = self.base.model.scene
         xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
@@ -131,7 +131,7 @@ class GreedyPolicy(Policy):
         nxt = np.array([rx, ry]) + (delta if dist <= self.speed else delta * self.speed / dist)
         act = np.flatnonzero(self._active)
         near = act[int(np.argmin(np.sum((self._cells[act] - nxt) ** 2, axis=1)))]
-        sense = bool(g[near] >= self.threshold * best)
+        sense = bool(g[near] >= self.sense_threshold * best)
         return self._move((float(target[0]), float(target[1])), sense)
 
 
@@ -162,12 +162,12 @@ class MCTSPolicy(Policy):
     def __init__(
         self,
         env: gym.Env,
-        gain: str = "homotopic",
-        planner: str = "mcts",
-        iterations: int = 5000,
-        threshold: float = 0.8,
+        gain: str = params.default("gain"),
+        planner: str = params.default("planner"),
+        iterations: int = params.default("iterations"),
+        threshold: float = params.default("threshold"),
         seed: int = 0,
-        variant: str = "tuned",
+        variant: str = params.default("variant"),
         replan: str = "node",
         heatcube: str = "fresh",
     ) -> None:
@@ -178,16 +178,16 @@ class MCTSPolicy(Policy):
             raise InvalidArgumentError(f"heatcube must be 'fresh' or 'env', got {heatcube!r}")
         self.replan = replan
         self._plan = self.core.plan_on_view if heatcube == "env" else self.core.plan
-        gain = check_gain("gain", gain)
-        if planner not in ("mcts", "exact"):
-            raise InvalidArgumentError(f"planner must be 'mcts' or 'exact', got {planner!r}")
-        if variant not in ("tuned", "paper"):
-            raise InvalidArgumentError(f"variant must be 'tuned' or 'paper', got {variant!r}")
+        gain, planner, variant = (
+            params.check("gain", gain),
+            params.check("planner", planner),
+            params.check("variant", variant),
+        )
         self.gain, self.planner, self.variant = gain, planner, variant
         #: The core's planner name: ``"exact"``, ``"mcts"`` (tuned) or ``"mcts-paper"``.
         self.planner_name = "mcts-paper" if planner == "mcts" and variant == "paper" else planner
-        self.iterations = check_int("iterations", iterations, 1, 2**32 - 1)
-        self.threshold = check_number("threshold", threshold, 0.0, 1.0)
+        self.iterations = params.check("iterations", iterations)
+        self.threshold = params.check("threshold", threshold)
         self.seed = check_int("seed", seed, 0, 2**64 - 1)
         self.target: tuple[float, float, int, float] | None = None
         self._replan = True

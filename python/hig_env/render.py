@@ -14,6 +14,8 @@ from typing import Any
 import numpy as np
 import numpy.typing as npt
 
+from . import params
+
 _NON_INTERACTIVE = ("agg", "pdf", "svg", "ps", "cairo", "template", "pgf")
 
 
@@ -419,7 +421,11 @@ def save_frames(out_dir: str, steps: int = 40, seed: int = 1, **env_kwargs: Any)
 
 
 def save_team_frame(
-    out_dir: str, scene: str = "sim3", steps: int = 25, seed: int = 0, **env_kwargs: Any
+    out_dir: str,
+    scene: str = params.default("scene"),
+    steps: int = 25,
+    seed: int = 0,
+    **env_kwargs: Any,
 ) -> str:
     """Render the multi env of ``scene`` (2 robots, 3 targets) after ``steps`` steps of the
     coordinated team planner and save it as ``<out_dir>/multi_<scene>.png``; returns the
@@ -458,4 +464,4 @@ if __name__ == "__main__":
     kw = {"data_dir": a.data_dir} if a.data_dir else {}
     for path in save_frames(a.out, **kw):
         print(path)
-    print(save_team_frame(a.out))
+    print(save_team_frame(a.out, scene="sim3"))

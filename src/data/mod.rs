@@ -40,6 +40,9 @@ pub struct ReadNotes {
     pub resorted: bool,
 }
 
+/// Points per trajectory by default (the paper's T = 100).
+pub const DEFAULT_T_LEN: usize = 100;
+
 /// Largest trajectory length a dataset or a model may have: a model's covariances are
 /// `2T x 2T`, 32 MB per component at T = 1000 (the paper uses T = 100).
 pub const MAX_T_LEN: usize = 1000;

@@ -21,7 +21,7 @@ use rand::Rng;
 
 pub use error::PlannerError;
 pub use graph::Successors;
-pub use mcts::{Choice, Expansion, MctsConfig, Rollout};
+pub use mcts::{Choice, Expansion, MctsConfig, Rollout, DEFAULT_ITERATIONS};
 pub use nodes::{nodes_from_values, nodes_of, time_windows, Heatcube, Node, TimeWindow, DEFAULT_THRESHOLD};
 pub use travel::{reachable, travel, Motion};
 

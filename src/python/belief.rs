@@ -754,16 +754,17 @@ fn params_dict<'py>(py: Python<'py>, d: &Bound<'py, PyDict>, prefix: &str, p: &G
 }
 
 /// EM for a full-covariance Gaussian mixture on the rows of `x` (N, D) with an absolute ridge
-/// `reg_covar`: the per-class fit of `HomotopicModel.fit`, exposed for diagnostics. Returns a
+/// `ridge` added to every covariance's diagonal (the model's `reg_covar` is relative, another
+/// quantity): the per-class fit of `HomotopicModel.fit`, exposed for diagnostics. Returns a
 /// dict with weights, means, covariances, the k-means initialisation (init_weights,
 /// init_means, init_covariances), n_iter, converged and lower_bound.
 #[pyfunction]
-#[pyo3(signature = (x, n_components, reg_covar = 1e-6, seed = 0, tol = 1e-3, max_iter = 100))]
+#[pyo3(signature = (x, n_components, ridge = 1e-6, seed = 0, tol = 1e-3, max_iter = 100))]
 pub fn fit_gaussian_mixture<'py>(
     py: Python<'py>,
     x: PyReadonlyArray2<'_, f64>,
     n_components: usize,
-    reg_covar: f64,
+    ridge: f64,
     seed: u64,
     tol: f64,
     max_iter: usize,
@@ -782,7 +783,7 @@ pub fn fit_gaussian_mixture<'py>(
     let xt = DMatrix::from_fn(dim, n, |r, c| a[[c, r]]);
     let cfg = EmConfig {
         n_components,
-        ridge: reg_covar,
+        ridge,
         tol,
         max_iter,
     };

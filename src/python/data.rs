@@ -11,7 +11,6 @@ use pyo3::types::PyDict;
 use super::errors::warn_cache;
 use super::errors::{guard, named, to_py_err};
 use super::scene::PyScene;
-use crate::data::cache::CachePolicy;
 use crate::data::{
     source, CleaningReport, DataError, DataSource, Dataset, DatasetConfig, LoadRequest, Rejection, Resampling,
 };
@@ -154,7 +153,8 @@ pub fn cache_dir() -> PyResult<Option<String>> {
 
 /// Build (or read from the cache) the train and test datasets of a scene.
 ///
-/// `cache`: None for the default cache directory, "" for no cache, else a directory.
+/// `cache`: True for the default cache folder, False or None (the default) for none, else a
+/// folder (as every `cache` argument of the module).
 #[pyfunction]
 #[pyo3(signature = (
     scene, *, data_dir = None, test_data_dir = None, seed = 0, t_len = None, include_empty = false,
@@ -175,7 +175,7 @@ pub fn load_dataset<'py>(
     max_test_per_class: Option<i64>,
     test_fraction: Option<f64>,
     resampling: Option<String>,
-    cache: Option<PathBuf>,
+    cache: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(Bound<'py, PyDict>, Bound<'py, PyDict>)> {
     let scene = scene_arg(py, scene)?;
     let o = Overrides {
@@ -190,9 +190,8 @@ pub fn load_dataset<'py>(
     };
     let config = guard(|| configure(py, &scene, o))?;
     let cache = match cache {
-        None => CachePolicy::Default,
-        Some(p) if p.as_os_str().is_empty() => CachePolicy::Off,
-        Some(p) => CachePolicy::Dir(p),
+        Some(c) => super::convert::cache_policy(py, c)?,
+        None => crate::data::cache::CachePolicy::Off,
     };
     let req = LoadRequest {
         data_dir,

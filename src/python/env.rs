@@ -597,7 +597,7 @@ impl PyTrackingCore {
     /// times (`gain`: "homotopic" or "metric"), threshold it to nodes, and run the planner
     /// (`planner`: "mcts" or "exact"; the generator at time t is `step_rng(seed, t, Planner)`).
     /// Returns the first node `(x, y, t, value)`, or None when no node is reachable.
-    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = 5000, seed = 0, threshold = 0.8))]
+    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = crate::planner::DEFAULT_ITERATIONS, seed = 0, threshold = crate::planner::DEFAULT_THRESHOLD))]
     fn plan(
         &self,
         py: Python<'_>,
@@ -621,7 +621,7 @@ impl PyTrackingCore {
     /// As `plan`, on the heatcube of the env's node view (`node_map=True`): the cube of the last
     /// measurement, so that planning again at every step costs the search alone. `gain` must be
     /// the env's reward kind. Returns the first node `(x, y, t, value)`, or None.
-    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = 5000, seed = 0, threshold = 0.8))]
+    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = crate::planner::DEFAULT_ITERATIONS, seed = 0, threshold = crate::planner::DEFAULT_THRESHOLD))]
     fn plan_on_view(
         &self,
         py: Python<'_>,
@@ -650,7 +650,7 @@ impl PyTrackingCore {
 /// Returns `{"measurements": [(t, (x, y), (zx, zy) or None)], "nodes": [(x, y, t, value)],
 /// "metrics": {...}}`.
 #[pyfunction]
-#[pyo3(signature = (model, seed, trajectory, gain = "homotopic", planner = "mcts", iterations = 5000, plan_seed = 0, threshold = 0.8))]
+#[pyo3(signature = (model, seed, trajectory, gain = "homotopic", planner = "mcts", iterations = crate::planner::DEFAULT_ITERATIONS, plan_seed = 0, threshold = crate::planner::DEFAULT_THRESHOLD))]
 #[allow(clippy::too_many_arguments)]
 pub fn reference_episode<'py>(
     py: Python<'py>,

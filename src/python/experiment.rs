@@ -158,8 +158,8 @@ fn result_dict<'py>(py: Python<'py>, index: usize, r: &EpisodeResult) -> PyResul
 /// parallel with the GIL released. Returns one dict per episode, in the order of `indices`.
 #[pyfunction]
 #[pyo3(signature = (
-    model, trajectories, indices = None, *, gain = "homotopic", planner = "mcts", iterations = 5000,
-    threshold = 0.8, seed = 0, compare = Vec::new(), ground_truth = true, calibration = true, detection = None,
+    model, trajectories, indices = None, *, gain = "homotopic", planner = "mcts", iterations = crate::planner::DEFAULT_ITERATIONS,
+    threshold = crate::planner::DEFAULT_THRESHOLD, seed = 0, compare = Vec::new(), ground_truth = true, calibration = true, detection = None,
     sensor_range = None, max_replans = None, speed = 1.0
 ))]
 #[allow(clippy::too_many_arguments)]

@@ -12,6 +12,7 @@ mod experiment;
 mod gain;
 mod gain_kind;
 mod multi;
+mod params;
 mod planner;
 mod scene;
 mod summary;
@@ -46,6 +47,8 @@ mod _core {
     use super::gain::crossing_probabilities;
     #[pymodule_export]
     use super::gain_kind::parse_gain;
+    #[pymodule_export]
+    use super::params::{check_parameter, parameters_table};
     #[pymodule_export]
     use super::planner::{heatcube_nodes, plan_heatcube};
     #[pymodule_export]

@@ -264,7 +264,7 @@ impl PyMultiCore {
     /// `(x, y, t, value)` or None. `coordinated`: sequential allocation on the joint heatcube;
     /// otherwise every robot plans on the summed heatcube alone (docs/DESIGN.md). `floor`: the
     /// share of the joint maximum a later robot's nodes need (`f`, default 0.1).
-    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = 5000, seed = 0, threshold = 0.8, coordinated = true, floor = crate::env::multi::plan::LATER_ROBOT_FLOOR))]
+    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = crate::planner::DEFAULT_ITERATIONS, seed = 0, threshold = crate::planner::DEFAULT_THRESHOLD, coordinated = true, floor = crate::env::multi::plan::LATER_ROBOT_FLOOR))]
     #[allow(clippy::too_many_arguments)]
     fn plan(
         &self,

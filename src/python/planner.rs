@@ -86,7 +86,7 @@ pub(crate) fn make_planner(
 /// or None when no node is reachable.
 #[pyfunction]
 #[pyo3(signature = (
-    values, cells, t_first, robot, t_now, planner = "mcts", iterations = 5000, threshold = 0.8,
+    values, cells, t_first, robot, t_now, planner = "mcts", iterations = crate::planner::DEFAULT_ITERATIONS, threshold = crate::planner::DEFAULT_THRESHOLD,
     kappa = 1.0, speed = 1.0, seed = 0, variant = "tuned", rollout_epsilon = None
 ))]
 #[allow(clippy::too_many_arguments)]
@@ -138,7 +138,7 @@ pub(crate) fn plan_heatcube<'py>(
 /// The OPTW nodes of a heatcube: dict of equal-length arrays cell, x, y, t and value
 /// (normalised by the cube's maximum), sorted by time then cell.
 #[pyfunction]
-#[pyo3(signature = (values, cells, t_first, threshold = 0.8))]
+#[pyo3(signature = (values, cells, t_first, threshold = crate::planner::DEFAULT_THRESHOLD))]
 pub(crate) fn heatcube_nodes<'py>(
     py: Python<'py>,
     values: PyReadonlyArray2<'py, f64>,

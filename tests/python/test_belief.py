@@ -69,7 +69,7 @@ def test_em_matches_sklearn_on_held_out_data(t_len):
     data = data[rng.permutation(len(data))]
     train, test = data[:600], data[600:]
     ridge = 1e-6
-    ours = hig_env.fit_gaussian_mixture(train, 3, reg_covar=ridge, seed=0)
+    ours = hig_env.fit_gaussian_mixture(train, 3, ridge=ridge, seed=0)
     assert ours["converged"]
     np.testing.assert_allclose(ours["weights"].sum(), 1.0, rtol=0, atol=1e-12)
     sk = sklearn_mixture.GaussianMixture(
@@ -105,7 +105,7 @@ def test_model_fit_uses_the_same_em():
     assert len(set(labels)) == 1
     m = hig_env.HomotopicModel.fit(trajs, labels, "sim3", n_components=2, reg_covar=1e-6, seed=5)
     direct = hig_env.fit_gaussian_mixture(
-        trajs.reshape(len(trajs), -1), 2, reg_covar=float(m.ridges[0]), seed=5
+        trajs.reshape(len(trajs), -1), 2, ridge=float(m.ridges[0]), seed=5
     )
     np.testing.assert_array_equal(m.weights_in_class, direct["weights"])
     np.testing.assert_array_equal(m.means.reshape(2, -1), direct["means"])

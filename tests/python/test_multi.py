@@ -16,7 +16,7 @@ pytest.importorskip("pettingzoo")
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test  # noqa: E402
 
 import hig_env  # noqa: E402, F401
-from hig_env import multi  # noqa: E402
+from hig_env import multi, params  # noqa: E402
 from hig_env.errors import (  # noqa: E402
     DataNotFoundError,
     InvalidActionError,
@@ -52,7 +52,7 @@ def test_every_scene_with_a_single_id_has_a_multi_id():
     assert singles == multis
     e = make("HomotopicTracking-Multi-Sim3-v0")
     assert (e.n_robots, e.n_targets) == (multi.DEFAULT_ROBOTS, multi.DEFAULT_TARGETS) == (2, 3)
-    assert e.settings.split == "test"
+    assert e.settings.split == params.default("split") == "train"  # as the single env
     with pytest.raises(InvalidArgumentError, match="unknown multi env id"):
         multi.make("HomotopicTracking-Multi-Mars-v0")
 

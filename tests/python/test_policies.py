@@ -138,7 +138,7 @@ def test_greedy_and_random_policies_act_in_the_action_space():
     # there is gain: checked on the first states (over seeds and steps) with a gain map above
     # the policy's floor.
     env = make(t_len=30)
-    greedy = hig_env.GreedyPolicy(env, threshold=0.0)
+    greedy = hig_env.GreedyPolicy(env, sense_threshold=0.0)
     core = env.unwrapped.core
     scene = env.unwrapped.model.scene
     gx, gy = np.meshgrid(np.asarray(scene.grid_x), np.asarray(scene.grid_y))

@@ -132,7 +132,7 @@ def _targets(env):
         ("iterations", BAD_INT, lambda v: MCTSPolicy(env, iterations=v)),
         ("seed", BAD_INT, lambda v: MCTSPolicy(env, seed=v)),
         ("threshold", BAD_NUMBER, lambda v: MCTSPolicy(env, threshold=v)),
-        ("threshold", BAD_NUMBER, lambda v: GreedyPolicy(env, threshold=v)),
+        ("sense_threshold", BAD_NUMBER, lambda v: GreedyPolicy(env, sense_threshold=v)),
         ("min_gain", BAD_NUMBER, lambda v: GreedyPolicy(env, min_gain=v)),
         ("seed", BAD_INT, lambda v: RandomPolicy(env, seed=v)),
         ("seed", BAD_INT, lambda v: datasets.load("sim3", seed=v)),

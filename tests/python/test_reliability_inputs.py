@@ -225,14 +225,18 @@ def test_bad_vector_actions_continuous():
         (
             {"measurement_cost": -0.1},
             InvalidArgumentError,
-            "measurement_cost must be finite and >= 0",
+            "measurement_cost must be a finite number >= 0",
         ),
         (
             {"measurement_cost": float("nan")},
             InvalidArgumentError,
-            "measurement_cost must be finite",
+            "measurement_cost must be a finite number",
         ),
-        ({"measurement_cost": "1"}, InvalidArgumentError, "measurement_cost must be a number"),
+        (
+            {"measurement_cost": "1"},
+            InvalidArgumentError,
+            "measurement_cost must be a finite number >= 0, got '1'",
+        ),
         ({"reward_mode": "kl"}, InvalidArgumentError, r"reward_mode must be one of \('homotopic'"),
         ({"action_mode": "box"}, InvalidArgumentError, r"action_mode must be one of \('discrete'"),
         ({"split": "val"}, InvalidArgumentError, r"split must be one of \('train', 'test'\)"),

@@ -14,8 +14,9 @@ from pathlib import Path
 from typing import Any
 
 from .. import cli_types as ct
+from .. import params
 from ..errors import HigEnvError, InvalidArgumentError
-from ..gains import GAINS, TRAJECTORY_COST
+from ..gains import GAINS
 from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
 from .output import discard_if_unused, prepare_out_dir
 from .plots import write_plots
@@ -127,7 +128,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--iterations",
         type=ct.positive_int,
-        default=5000,
+        default=params.default("iterations"),
         help="MCTS iterations per replanning (default %(default)s)",
     )
     p.add_argument(
@@ -157,7 +158,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--obs-mode",
         default=None,
-        choices=("dict", "flat"),
+        choices=params.choices("obs_mode"),
         help="the env's observation layout (default dict, or the model's)",
     )
     p.add_argument(
@@ -188,8 +189,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 #: The bench's reward and cost per measurement: the recipe's training reward
 #: (``baselines/configs/dagger.yml``) and the planner's objective, the trajectory gain net of
 #: its cost ``c`` (:data:`hig_env.gains.TRAJECTORY_COST`).
-BENCH_REWARD = "trajectory"
-BENCH_COST = TRAJECTORY_COST
+BENCH_REWARD = params.default("eval_reward_mode")
+BENCH_COST = params.default("eval_measurement_cost")
 
 
 def _gain(text: str) -> str:

@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .. import _core
+from .. import _core, params
 from ..errors import InvalidArgumentError, SyntheticDataWarning
 from ..gains import GAINS
 
@@ -65,10 +65,10 @@ class TeamPlannerPolicy:
         env: Any,
         coordinated: bool = True,
         gain: str = "homotopic",
-        iterations: int = 5000,
-        threshold: float = 0.8,
+        iterations: int = params.default("iterations"),
+        threshold: float = params.default("threshold"),
         seed: int = 0,
-        floor: float = 0.1,
+        floor: float = params.default("floor"),
     ) -> None:
         self.env, self.core = env, env.core
         self.floor = float(floor)
@@ -139,7 +139,12 @@ class TeamRandomPolicy:
 
 
 def make_team_policy(
-    name: str, env: Any, *, iterations: int = 5000, seed: int = 0, floor: float = 0.1
+    name: str,
+    env: Any,
+    *,
+    iterations: int = params.default("iterations"),
+    seed: int = 0,
+    floor: float = params.default("floor"),
 ) -> Any:
     """A team policy by name (:data:`MULTI_POLICIES`); ``floor`` is the coordinated planner's
     allocation floor ``f``."""
@@ -252,11 +257,11 @@ def run_multi_bench(
     policies: Sequence[str] = DEFAULT_MULTI_POLICIES,
     episodes: int = 50,
     seed: int = 0,
-    iterations: int = 5000,
+    iterations: int = params.default("iterations"),
     env_kwargs: dict[str, Any] | None = None,
     progress: bool = True,
-    split: str = "test",
-    floor: float = 0.1,
+    split: str = params.default("eval_split"),
+    floor: float = params.default("floor"),
 ) -> MultiBenchResult:
     """Run every policy on the same ``episodes`` episodes (reset seeds ``seed + i``, targets
     chosen by the seed) of the multi env of ``scene`` (the ``split`` split: the benchmark's is

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from .. import params
 from ..errors import InvalidArgumentError
 from ..experiment_cli import bench_name
 from ..gains import GAINS, check_gain
@@ -78,7 +79,9 @@ def experiment_method_error(name: str) -> str | None:
     )
 
 
-def make_policy(name: str, env: gym.Env, *, iterations: int = 5000, seed: int = 0) -> Policy:
+def make_policy(
+    name: str, env: gym.Env, *, iterations: int = params.default("iterations"), seed: int = 0
+) -> Policy:
     """A reference policy by name (see :data:`POLICY_NAMES`): ``mcts-<gain>`` for every gain
     of :data:`hig_env.GAINS` (the tuned deterministic MCTS, ``iterations`` per replanning),
     ``mcts-paper-<gain>`` (the paper's Algorithm 1),

@@ -16,6 +16,7 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
+from .. import params
 from ..errors import InvalidArgumentError, SyntheticDataWarning
 from ..observer import EPISODE_KWARGS
 from ..policies import Policy, run_episode
@@ -53,7 +54,9 @@ DEFAULT_ENV = "HomotopicTracking-ATC-v0"
 EPISODE_METRICS = ("ade", "weight_kld", "success", "n_measurements", "n_detections")
 
 
-def make_env(env_id: str = DEFAULT_ENV, split: str = "test", **kwargs: Any) -> gym.Env:
+def make_env(
+    env_id: str = DEFAULT_ENV, split: str = params.default("eval_split"), **kwargs: Any
+) -> gym.Env:
     """``gymnasium.make(env_id, split=split, **kwargs)`` without the synthetic-data warning
     (the data source is reported by :class:`BenchResult` instead)."""
     with warnings.catch_warnings():
@@ -271,7 +274,7 @@ def run_bench(
     policies: Sequence[str] = DEFAULT_POLICIES,
     episodes: int | None = None,
     seed: int = 0,
-    iterations: int = 5000,
+    iterations: int = params.default("iterations"),
     model: str | os.PathLike[str] | None = None,
     env_kwargs: dict[str, Any] | None = None,
     progress: bool = True,

@@ -9,101 +9,44 @@ from typing import Any
 import numpy as np
 from gymnasium import spaces
 
-from .. import _core, datasets
-from ..checks import check_number, check_path
-from ..errors import InvalidArgumentError, warn_synthetic_data
-from ..gains import check_gain
+from .. import _core, datasets, params
+from ..errors import warn_synthetic_data
 
-_SCENES = ("atc", "thor", "sim3", "sim4", "sim5", "sim6", "sim7")
-#: Observation layouts: a Dict of Boxes, or one flat Box (the Dict's fields concatenated in
-#: its sorted key order, i.e. ``gymnasium.spaces.flatten`` of the Dict observation).
-OBS_MODES = ("dict", "flat")
 _MEMO: OrderedDict[tuple[Any, ...], tuple[_core.EnvModel, str]] = OrderedDict()
 _MEMO_SIZE = 8
 
 
 @dataclass(frozen=True)
 class EnvSettings:
-    """Validated keyword arguments of a tracking env."""
+    """Validated keyword arguments of a tracking env: the ``env`` rows of the core's
+    parameter table (:mod:`hig_env.params`), their defaults and checks."""
 
-    scene: str
-    include_empty: bool
-    reward_mode: str
-    measurement_cost: float
-    action_mode: str
-    data_dir: str | None
-    split: str
-    seed_dataset: int
-    t_len: int
-    gain_map: bool
-    cache: bool
-    obs_mode: str = "dict"
-    n_components: int | str = "auto"
-    reg_covar: float | str = "auto"
-    node_map: bool = False
-    test_data_dir: str | None = None
+    scene: str = params.default("scene")
+    include_empty: bool = params.default("include_empty")
+    reward_mode: str = params.default("reward_mode")
+    measurement_cost: float = params.default("measurement_cost")
+    action_mode: str = params.default("action_mode")
+    data_dir: str | None = params.default("data_dir")
+    split: str = params.default("split")
+    seed_dataset: int = params.default("seed_dataset")
+    t_len: int = params.default("t_len")
+    gain_map: bool = params.default("gain_map")
+    cache: bool = params.default("cache")
+    obs_mode: str = params.default("obs_mode")
+    n_components: int | str = params.default("n_components")
+    reg_covar: float | str = params.default("reg_covar")
+    node_map: bool = params.default("node_map")
+    test_data_dir: str | None = params.default("test_data_dir")
 
     @classmethod
-    def from_kwargs(
-        cls,
-        *,
-        scene: Any,
-        include_empty: Any,
-        reward_mode: Any,
-        measurement_cost: Any,
-        action_mode: Any,
-        data_dir: Any,
-        split: Any,
-        seed_dataset: Any,
-        t_len: Any,
-        gain_map: Any,
-        cache: Any = True,
-        obs_mode: Any = "dict",
-        n_components: Any = "auto",
-        reg_covar: Any = "auto",
-        node_map: Any = False,
-        test_data_dir: Any = None,
-    ) -> EnvSettings:
-        """Validated settings from an env constructor's arguments (their defaults are the
-        constructors'). A bad value raises :class:`InvalidArgumentError` naming the argument."""
-
-        def choice(name: str, v: Any, options: tuple[str, ...]) -> str:
-            if not isinstance(v, str) or v not in options:
-                raise InvalidArgumentError(f"{name} must be one of {options}, got {v!r}")
-            return v
-
-        def flag(name: str, v: Any) -> bool:
-            if not isinstance(v, (bool, np.bool_)):
-                raise InvalidArgumentError(f"{name} must be a bool, got {v!r}")
-            return bool(v)
-
-        def integer(name: str, v: Any, lo: int) -> int:
-            if not is_int(v) or v < lo:
-                raise InvalidArgumentError(f"{name} must be an integer >= {lo}, got {v!r}")
-            return int(v)
-
-        from ..experiment import check_model_choice
-
-        n_components, reg_covar = check_model_choice(n_components, reg_covar)
-        cost = check_number("measurement_cost", measurement_cost, 0.0)
-        return cls(
-            scene=choice("scene", scene.lower() if isinstance(scene, str) else scene, _SCENES),
-            include_empty=flag("include_empty", include_empty),
-            reward_mode=check_gain("reward_mode", reward_mode),
-            measurement_cost=cost,
-            action_mode=choice("action_mode", action_mode, ("discrete", "continuous")),
-            data_dir=check_path("data_dir", data_dir),
-            split=choice("split", split, ("train", "test")),
-            seed_dataset=integer("seed_dataset", seed_dataset, 0),
-            t_len=integer("t_len", t_len, 3),
-            gain_map=flag("gain_map", gain_map),
-            cache=flag("cache", cache),
-            obs_mode=choice("obs_mode", obs_mode, OBS_MODES),
-            n_components=n_components,
-            reg_covar=reg_covar,
-            node_map=flag("node_map", node_map),
-            test_data_dir=check_path("test_data_dir", test_data_dir),
-        )
+    def from_kwargs(cls, **kwargs: Any) -> EnvSettings:
+        """Validated settings from an env constructor's arguments (those not given keep the
+        table's defaults). A bad value raises :class:`InvalidArgumentError` naming the
+        argument; an argument that is not a setting raises ``TypeError``."""
+        unknown = set(kwargs) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise TypeError(f"unknown env settings {sorted(unknown)}")
+        return cls(**params.check_all(**kwargs))
 
 
 def is_int(v: Any) -> bool:

@@ -9,7 +9,7 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from .. import _core
+from .. import _core, params
 from ..errors import InvalidActionError, InvalidArgumentError, ResetNeededError
 from . import _build
 
@@ -150,25 +150,10 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
 
     ## Arguments
 
-    | argument | default | meaning |
-    |---|---|---|
-    | ``scene`` | set by the id | ``"atc"``, ``"thor"``, ``"sim3"`` .. ``"sim7"`` |
-    | ``include_empty`` | False | keep the class ``()`` of paths crossing no ray (the paper's ablation) |
-    | ``reward_mode`` | ``"homotopic"`` | a gain of :data:`hig_env.GAINS` (``"homotopic"``, ``"metric"``, ``"hybrid"``, ``"gated"``, ``"trajectory"``, the last three with optional weights) |
-    | ``measurement_cost`` | 0.0 | subtracted per sensing action |
-    | ``action_mode`` | ``"discrete"`` | ``"discrete"`` or ``"continuous"`` |
-    | ``data_dir`` | None | real data folder; None: ``$HIG_ENV_DATA``, else synthetic data with a :class:`hig_env.errors.SyntheticDataWarning` |
-    | ``split`` | ``"train"`` | which split the episodes replay: ``"train"`` or ``"test"`` |
-    | ``seed_dataset`` | 0 | seed of the dataset split (and of the synthetic generator) |
-    | ``render_mode`` | None | ``"rgb_array"`` or ``"human"`` |
-    | ``render_gain_map`` | True | draw the expected-gain map (the ``gain_map`` observation) under the frame; False leaves the scene bare |
-    | ``t_len`` | 100 | points per trajectory T |
-    | ``gain_map`` | True | include the ``gain_map`` observation |
-    | ``test_data_dir`` | None | real test trajectories from other files than ``data_dir`` (other hours or days; :func:`hig_env.datasets.load`); the training split and the model stay ``data_dir`` 's |
-    | ``node_map`` | False | include the ``node_value`` and ``node_wait`` observations (the planner's reachable nodes) |
-    | ``obs_mode`` | ``"dict"`` | ``"dict"`` (a Dict of Boxes) or ``"flat"`` (one Box) |
-    | ``n_components`` | ``"auto"`` | Gaussian components per class of the fitted model: ``"auto"`` (chosen per class by cross-validated held-out log-likelihood), ``"paper"`` (ATC 3, THÖR 4, sim 1) or a positive integer |
-    | ``reg_covar`` | ``"auto"`` | relative covariance ridge of the model: ``"auto"`` (chosen the same way) or a number >= 0 (the paper's is 1e-6) |
+    The ``env`` rows of the core's parameter table (:mod:`hig_env.params`, which checks every
+    argument); ``scene`` is set by the id.
+
+    {env_arguments}
 
     The model is fitted on the training split and cached in the user cache directory
     (``$HIG_ENV_CACHE_DIR`` overrides it), so building an env again is fast. The env pickles
@@ -206,27 +191,30 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     (1, 'float', False)
     """
 
-    metadata: dict[str, Any] = {"render_modes": ["human", "rgb_array"], "render_fps": 8}
+    metadata: dict[str, Any] = {
+        "render_modes": list(params.choices("render_mode")),
+        "render_fps": 8,
+    }
 
     def __init__(
         self,
-        scene: str = "atc",
-        include_empty: bool = False,
-        reward_mode: str = "homotopic",
-        measurement_cost: float = 0.0,
-        action_mode: str = "discrete",
-        data_dir: str | os.PathLike[str] | None = None,
-        split: str = "train",
-        seed_dataset: int = 0,
-        render_mode: str | None = None,
-        t_len: int = 100,
-        gain_map: bool = True,
-        obs_mode: str = "dict",
-        n_components: int | str = "auto",
-        reg_covar: float | str = "auto",
-        node_map: bool = False,
-        test_data_dir: str | os.PathLike[str] | None = None,
-        render_gain_map: bool = True,
+        scene: str = params.default("scene"),
+        include_empty: bool = params.default("include_empty"),
+        reward_mode: str = params.default("reward_mode"),
+        measurement_cost: float = params.default("measurement_cost"),
+        action_mode: str = params.default("action_mode"),
+        data_dir: str | os.PathLike[str] | None = params.default("data_dir"),
+        split: str = params.default("split"),
+        seed_dataset: int = params.default("seed_dataset"),
+        render_mode: str | None = params.default("render_mode"),
+        t_len: int = params.default("t_len"),
+        gain_map: bool = params.default("gain_map"),
+        obs_mode: str = params.default("obs_mode"),
+        n_components: int | str = params.default("n_components"),
+        reg_covar: float | str = params.default("reg_covar"),
+        node_map: bool = params.default("node_map"),
+        test_data_dir: str | os.PathLike[str] | None = params.default("test_data_dir"),
+        render_gain_map: bool = params.default("render_gain_map"),
     ) -> None:
         # One dict of the model and episode arguments: the settings and what a pickle keeps.
         args = {
@@ -247,14 +235,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             "test_data_dir": test_data_dir,
         }
         self._init_kwargs = {**args, "render_mode": render_mode, "render_gain_map": render_gain_map}
-        if not isinstance(render_gain_map, (bool, np.bool_)):
-            raise InvalidArgumentError(f"render_gain_map must be a bool, got {render_gain_map!r}")
-        self.render_gain_map = bool(render_gain_map)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise InvalidArgumentError(
-                f"render_mode must be one of {self.metadata['render_modes']} or None, "
-                f"got {render_mode!r}"
-            )
+        self.render_gain_map = params.check("render_gain_map", render_gain_map)
+        render_mode = params.check("render_mode", render_mode)
         self.settings = _build.EnvSettings.from_kwargs(**args)
         self.model, self.data_source = _build.build(self.settings)
         self.core = _core.TrackingCore(self.model)
@@ -453,3 +435,8 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
                 f"invalid action {action!r}: every component must be finite and in [-1, 1]"
             )
         return np.ascontiguousarray(a, dtype=np.float32)
+
+
+HomotopicTrackingEnv.__doc__ = (HomotopicTrackingEnv.__doc__ or "").replace(
+    "{env_arguments}", params.doc_table("env").replace("\n", "\n    ")
+)

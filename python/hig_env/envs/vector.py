@@ -12,7 +12,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
-from .. import _core
+from .. import _core, params
 from ..errors import InvalidActionError, InvalidArgumentError
 from . import _build
 
@@ -45,23 +45,23 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         self,
         num_envs: int = 1,
         max_episode_steps: int | None = None,
-        scene: str = "atc",
-        include_empty: bool = False,
-        reward_mode: str = "homotopic",
-        measurement_cost: float = 0.0,
-        action_mode: str = "discrete",
-        data_dir: str | os.PathLike[str] | None = None,
-        split: str = "train",
-        seed_dataset: int = 0,
-        render_mode: str | None = None,
-        t_len: int = 100,
-        gain_map: bool = True,
-        obs_mode: str = "dict",
-        n_components: int | str = "auto",
-        reg_covar: float | str = "auto",
-        node_map: bool = False,
-        test_data_dir: str | os.PathLike[str] | None = None,
-        render_gain_map: bool = True,
+        scene: str = params.default("scene"),
+        include_empty: bool = params.default("include_empty"),
+        reward_mode: str = params.default("reward_mode"),
+        measurement_cost: float = params.default("measurement_cost"),
+        action_mode: str = params.default("action_mode"),
+        data_dir: str | os.PathLike[str] | None = params.default("data_dir"),
+        split: str = params.default("split"),
+        seed_dataset: int = params.default("seed_dataset"),
+        render_mode: str | None = params.default("render_mode"),
+        t_len: int = params.default("t_len"),
+        gain_map: bool = params.default("gain_map"),
+        obs_mode: str = params.default("obs_mode"),
+        n_components: int | str = params.default("n_components"),
+        reg_covar: float | str = params.default("reg_covar"),
+        node_map: bool = params.default("node_map"),
+        test_data_dir: str | os.PathLike[str] | None = params.default("test_data_dir"),
+        render_gain_map: bool = params.default("render_gain_map"),
     ) -> None:
         if not _build.is_int(num_envs) or num_envs < 1:
             raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
@@ -71,7 +71,9 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             raise InvalidArgumentError(
                 f"max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}"
             )
-        if render_mode is not None or render_gain_map is not True:
+        if params.check("render_mode", render_mode) is not None or not params.check(
+            "render_gain_map", render_gain_map
+        ):
             raise InvalidArgumentError(
                 "the vector env does not render (render_mode, render_gain_map); use the single env"
             )

@@ -28,6 +28,12 @@ impl std::str::FromStr for RewardSharing {
     }
 }
 
+/// Robots of the team by default.
+pub const DEFAULT_ROBOTS: usize = 2;
+
+/// Pedestrians tracked at once by default.
+pub const DEFAULT_TARGETS: usize = 3;
+
 /// Largest number of robots (each robot's sensing stream is keyed by its index).
 pub const MAX_ROBOTS: usize = 64;
 

@@ -17,7 +17,8 @@ pub mod layout;
 pub mod plan;
 
 pub use batch::MultiBatch;
-pub use config::{MultiConfig, RewardSharing, MAX_ROBOTS};
+pub use config::{MultiConfig, RewardSharing, DEFAULT_ROBOTS, DEFAULT_TARGETS, MAX_ROBOTS};
 pub use env::{MultiEnv, MultiShared};
 pub use layout::MultiLayout;
+pub use plan::LATER_ROBOT_FLOOR;
 pub use plan::{detection_probability, plan_team};
