@@ -194,7 +194,9 @@ def test_checks_normalise_and_name_the_argument():
     assert params.check("reg_covar", 0) == 0.0 and isinstance(params.check("reg_covar", 0), float)
     assert params.check("data_dir", Path("/x")) == "/x"
     assert params.check("render_mode", None) is None
-    with pytest.raises(InvalidArgumentError, match=r"^iterations must be an integer in \[1, 4294967295\], got 0$"):
+    with pytest.raises(
+        InvalidArgumentError, match=r"^iterations must be an integer in \[1, 4294967295\], got 0$"
+    ):
         params.check("iterations", 0)
     with pytest.raises(InvalidArgumentError, match=r"^threshold .* got nan$"):
         params.check("threshold", float("nan"))
