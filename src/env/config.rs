@@ -10,7 +10,12 @@ use crate::gain::{GainKind, SensorModel};
 ///
 /// * homotopic: `KL(b_new || b_old)` of the homotopic class belief (eqs. 6-8, realised);
 /// * metric: growth of `sum_c w_c 1/2 ln det(Sigma_c,OO + R_O) / det(R_O)` (eq. 14, realised);
-/// * hybrid(lambda): the homotopic reward plus `lambda` times the metric one.
+/// * hybrid(lambda): the homotopic reward plus `lambda` times the metric one;
+/// * gated(lambda): the hybrid reward while a crossing can still change the class belief, the
+///   homotopic one once the class is settled;
+/// * trajectory(mu, c): the homotopic reward plus `mu` times the growth of `sum_c w_c D_c`, the
+///   reduction of the trajectory's mean squared error under component c (section 8.6); the
+///   planner's cost `c` is not charged, `measurement_cost` is.
 pub type RewardMode = GainKind;
 
 /// Parse a reward mode (a gain kind name); the error names the field.

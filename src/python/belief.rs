@@ -517,11 +517,13 @@ impl PyBelief {
     fn update<'py>(
         &mut self,
         py: Python<'py>,
-        x: Vec<f64>,
+        x: &Bound<'py, PyAny>,
         t: i64,
-        z: Option<Vec<f64>>,
+        z: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let t = self.time(py, t)?;
+        let x = super::convert::reals(x, "x")?;
+        let z = z.map(|z| super::convert::reals(z, "z")).transpose()?;
         let x = finite_point(py, "x", pair(py, "x", &x)?)?;
         let z = z.map(|z| finite_point(py, "z", pair(py, "z", &z)?)).transpose()?;
         let info = guard(|| self.inner.update(x, t, z).map_err(to_py_err))?;

@@ -51,6 +51,57 @@ where
     })
 }
 
+/// A short repr of `v` for a message (at most 80 characters).
+pub(crate) fn shown(v: &Bound<'_, PyAny>) -> String {
+    let text = v.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into());
+    if text.chars().count() <= 80 {
+        text
+    } else {
+        text.chars().take(77).collect::<String>() + "..."
+    }
+}
+
+/// `v` is a bool (Python's or NumPy's), which is not read as a number.
+fn is_bool(v: &Bound<'_, PyAny>) -> bool {
+    v.is_instance_of::<pyo3::types::PyBool>() || v.get_type().name().map(|n| n.to_string() == "bool").unwrap_or(false)
+}
+
+/// One real number (a Python or NumPy int or float; not a bool, a string or bytes) as `f64`;
+/// anything else raises `InvalidArgumentError` naming the argument.
+pub(crate) fn real(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<f64> {
+    use pyo3::types::{PyByteArray, PyBytes, PyString};
+    let text =
+        obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() || obj.is_instance_of::<PyByteArray>();
+    match (text || is_bool(obj), obj.extract::<f64>()) {
+        (false, Ok(v)) => Ok(v),
+        _ => Err(named(
+            obj.py(),
+            "InvalidArgumentError",
+            format!("{name} must be a real number, got {}", shown(obj)),
+        )),
+    }
+}
+
+/// A sequence of real numbers (each as [`real`]); a string, bytes or another element raises
+/// `InvalidArgumentError` naming the argument.
+pub(crate) fn reals(obj: &Bound<'_, PyAny>, name: &str) -> PyResult<Vec<f64>> {
+    use pyo3::types::{PyByteArray, PyBytes, PyString};
+    let bad = || {
+        named(
+            obj.py(),
+            "InvalidArgumentError",
+            format!("{name} must be a sequence of real numbers, got {}", shown(obj)),
+        )
+    };
+    if obj.is_instance_of::<PyString>() || obj.is_instance_of::<PyBytes>() || obj.is_instance_of::<PyByteArray>() {
+        return Err(bad());
+    }
+    let items = obj.try_iter().map_err(|_| bad())?;
+    items
+        .map(|v| v.and_then(|v| real(&v, name)).map_err(|_| bad()))
+        .collect()
+}
+
 /// Read an `(N, 2)` float array of points, rejecting other shapes and non-finite values.
 pub(crate) fn points_from_array(py: Python<'_>, what: &str, arr: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<Point>> {
     let a = arr.as_array();

@@ -125,9 +125,12 @@ impl PyMultiCore {
         &mut self,
         py: Python<'_>,
         seed: u64,
-        targets: Option<Vec<usize>>,
+        targets: Option<&Bound<'_, PyAny>>,
         mut out: PyReadwriteArray2<'_, f32>,
     ) -> PyResult<()> {
+        let targets = targets
+            .map(|t| super::convert::arg::<Vec<usize>>(t, "targets"))
+            .transpose()?;
         let buf = slice_mut(py, "out", &mut out)?;
         let env = &mut self.env;
         guard(|| {

@@ -3,6 +3,7 @@
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
 
+use super::convert::shown;
 use super::errors::named;
 use crate::params::{check, parameters, Input, ParamError, Value};
 
@@ -14,16 +15,6 @@ fn value_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
         Value::Float(f) => PyFloat::new(py, *f).into_any(),
         Value::Str(s) => PyString::new(py, s).into_any(),
     })
-}
-
-/// A short repr of `v` for a message (at most 80 characters).
-fn shown(v: &Bound<'_, PyAny>) -> String {
-    let text = v.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into());
-    if text.chars().count() <= 80 {
-        text
-    } else {
-        text.chars().take(77).collect::<String>() + "..."
-    }
 }
 
 /// The rows of the table: dicts with `name`, `type`, `default`, `check` (what it accepts, as

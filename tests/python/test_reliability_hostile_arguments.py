@@ -66,7 +66,7 @@ def test_mcts_iterations(env, value):
 def test_threshold_of_run_experiment_and_policies(env, value):
     refused("threshold", run_experiment, "sim3", threshold=value)
     refused("threshold", MCTSPolicy, env, threshold=value)
-    refused("threshold", GreedyPolicy, env, threshold=value)
+    refused("sense_threshold", GreedyPolicy, env, sense_threshold=value)
 
 
 @pytest.mark.parametrize("value", ["0", b"0", 0.0, -1, 2**64, True])

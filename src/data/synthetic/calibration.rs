@@ -420,8 +420,8 @@ fn sim(name: &str, n_walkers: usize) -> SyntheticConfig {
     }
 }
 
-/// Names of the scenes with a calibrated config.
-pub(crate) const SCENES: [&str; 7] = ["atc", "thor", "sim3", "sim4", "sim5", "sim6", "sim7"];
+/// Names of the scenes with a calibrated config: every built-in scene.
+pub(crate) const SCENES: [&str; 7] = crate::scene::BUILTIN_SCENES;
 
 impl SyntheticConfig {
     /// The calibrated config of a built-in scene (`atc`, `thor`, `sim3` .. `sim7`).
