@@ -34,9 +34,6 @@ use crate::Scene;
 /// Environment variable naming the real-data folder.
 pub const DATA_ENV: &str = "HIG_ENV_DATA";
 
-/// Version of the synthetic generator's output, part of the cache key of synthetic datasets.
-pub const SYNTHETIC_GENERATOR_VERSION: u32 = super::synthetic::GENERATOR_VERSION;
-
 /// Where the tracks of a dataset come from.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum TrackSource {
@@ -393,7 +390,8 @@ pub fn cache_key(scene: &Scene, source: &TrackSource, cfg: &DatasetConfig) -> Ve
             test: test.as_deref().map(file_stamps),
         },
         TrackSource::Synthetic { .. } => SourceKey::Synthetic {
-            generator: SYNTHETIC_GENERATOR_VERSION,
+            // The synthetic generator's version is part of a synthetic dataset's cache key.
+            generator: super::synthetic::GENERATOR_VERSION,
         },
     };
     postcard::to_allocvec(&(cache::CACHE_VERSION, scene, src, cfg)).unwrap_or_default()

@@ -63,7 +63,7 @@ pub(crate) fn shown(v: &Bound<'_, PyAny>) -> String {
 
 /// `v` is a bool (Python's or NumPy's), which is not read as a number.
 fn is_bool(v: &Bound<'_, PyAny>) -> bool {
-    v.is_instance_of::<pyo3::types::PyBool>() || v.get_type().name().map(|n| n.to_string() == "bool").unwrap_or(false)
+    v.is_instance_of::<pyo3::types::PyBool>() || v.get_type().name().map(|n| n == "bool").unwrap_or(false)
 }
 
 /// One real number (a Python or NumPy int or float; not a bool, a string or bytes) as `f64`;
