@@ -32,6 +32,7 @@ _ARITY = re.compile(
 _ARG = re.compile(r"^argument '(\w+)': ")
 _DTYPE = re.compile(r"from=(\S+?),")
 _TYPE = re.compile(r"'(\w+)' object")
+_NOT_TYPE = re.compile(r"\bnot (\w+)$")
 _INSTALLED = "_hig_env_arguments_checked"
 
 
@@ -63,7 +64,7 @@ def _convert(e: Exception, name: str, f: Callable[..., Any], args: Any, kwargs: 
             f"{name}: argument {arg!r} = {_value_text(bound[arg])}: {msg[m.end() :]}"
         )
     msg = " ".join(msg.split())
-    suspect = _suspect(e, msg, bound)
+    suspect = _suspect(e, msg, bound, f)
     if suspect is not None:
         arg, v = suspect
         if isinstance(e, OverflowError):
@@ -75,10 +76,14 @@ def _convert(e: Exception, name: str, f: Callable[..., Any], args: Any, kwargs: 
     return InvalidArgumentError(f"{name}: {msg}")
 
 
-def _suspect(e: Exception, msg: str, bound: dict[str, Any]) -> tuple[str, Any] | None:
+def _suspect(
+    e: Exception, msg: str, bound: dict[str, Any], f: Callable[..., Any]
+) -> tuple[str, Any] | None:
     """The argument the extraction error ``e`` is most likely about: for an overflow the
     first int that is negative or needs more than 63 bits, for a NumPy dtype mismatch the
-    first array of the dtype named, else the first argument of the type named."""
+    first array of the dtype named, for "must be real number, not str" the first argument of
+    that type whose default is a number (else the first of that type), else the first
+    argument of the type named."""
     items = [(k, v) for k, v in bound.items() if k != "self"]
     if isinstance(e, OverflowError):
         return next(
@@ -92,10 +97,20 @@ def _suspect(e: Exception, msg: str, bound: dict[str, Any]) -> tuple[str, Any] |
     m = _DTYPE.search(msg)
     if m is not None:
         return next(((k, v) for k, v in items if str(getattr(v, "dtype", "")) == m[1]), None)
-    m = _TYPE.search(msg)
-    if m is not None:
-        return next(((k, v) for k, v in items if type(v).__name__ == m[1]), None)
-    return None
+    m = _TYPE.search(msg) or _NOT_TYPE.search(msg)
+    if m is None:
+        return None
+    typed = [(k, v) for k, v in items if type(v).__name__ == m[1]]
+    try:
+        defaults = {k: p.default for k, p in inspect.signature(f).parameters.items()}
+    except (TypeError, ValueError):
+        defaults = {}
+    numeric = [
+        (k, v)
+        for k, v in typed
+        if isinstance(defaults.get(k), (int, float)) and not isinstance(defaults.get(k), bool)
+    ]
+    return next(iter(numeric or typed), None)
 
 
 def _wrap(f: Callable[..., Any], name: str) -> Callable[..., Any]:

@@ -19,6 +19,7 @@ overrides it), keyed by scene, source, parameters and seed.
 
 from __future__ import annotations
 
+import inspect
 import os
 import warnings
 from collections import Counter
@@ -33,7 +34,7 @@ from ._core import Scene, format_word
 from .checks import check_int, check_number, check_path
 from .errors import DataFileWarning, DataFormatError, InvalidArgumentError, warn_synthetic_data
 
-__all__ = ["Dataset", "load", "load_implicit_crowds", "plot_dataset"]
+__all__ = ["Dataset", "load", "load_implicit_crowds", "load_splits", "plot_dataset"]
 
 
 class _Default:
@@ -154,6 +155,19 @@ def _path(name: str, v: Any) -> str | None:
     return check_path(name, v)
 
 
+#: The selection arguments of :func:`load` that :func:`_common` checks.
+_SELECTION = (
+    "seed",
+    "t_len",
+    "include_empty",
+    "min_class_count",
+    "max_train_per_class",
+    "max_test_per_class",
+    "test_fraction",
+    "resampling",
+)
+
+
 def _common(
     *,
     split: Any,
@@ -198,10 +212,10 @@ def _split(split: Any) -> int:
 def load(
     scene: str | Scene,
     split: str = params.default("split"),
-    include_empty: bool = False,
+    include_empty: bool = params.default("include_empty"),
     data_dir: str | os.PathLike[str] | None = None,
     seed: int = 0,
-    t_len: int = 100,
+    t_len: int = params.default("t_len"),
     min_class_count: int | None = DEFAULT,
     max_train_per_class: int | None = DEFAULT,
     max_test_per_class: int | None = DEFAULT,
@@ -256,6 +270,42 @@ def load(
         test_fraction=test_fraction,
         resampling=resampling,
     )
+    pair = _load_pair(scene, data_dir, test_data_dir, cache, strict, kw, which)
+    ds = pair[which]
+    if warn and ds.source == "synthetic":
+        warn_synthetic_data(ds.scene.name, stacklevel=2)
+    return ds
+
+
+def load_splits(
+    scene: str | Scene, *, warn: bool = True, strict: bool = False, **kwargs: Any
+) -> tuple[Dataset, Dataset]:
+    """Both splits of a scene's dataset from one load: ``(train, test)``. The keyword
+    arguments and their defaults are those of :func:`load` (without ``split``); the data is
+    read, cleaned and split once."""
+    if "split" in kwargs:
+        raise InvalidArgumentError("load_splits returns both splits: it takes no split")
+    bound = inspect.signature(load).bind(scene, **kwargs)
+    bound.apply_defaults()
+    a = bound.arguments
+    _, kw = _common(split="train", **{k: a[k] for k in _SELECTION})
+    pair = _load_pair(scene, a["data_dir"], a["test_data_dir"], a["cache"], strict, kw, 0)
+    if warn and pair[0].source == "synthetic":
+        warn_synthetic_data(pair[0].scene.name, stacklevel=2)
+    return pair
+
+
+def _load_pair(
+    scene: str | Scene,
+    data_dir: Any,
+    test_data_dir: Any,
+    cache: Any,
+    strict: Any,
+    kw: dict[str, Any],
+    which: int,
+) -> tuple[Dataset, Dataset]:
+    """The core's load of both splits; the unread files are reported once (of split
+    ``which``: both splits list the same files)."""
     if not isinstance(strict, (bool, np.bool_)):
         raise InvalidArgumentError(f"strict must be a bool, got {strict!r}")
     cache_arg = cache if isinstance(cache, bool) else _path("cache", cache)
@@ -267,19 +317,16 @@ def load(
         **kw,
     )
     _report_unread(list(pair[which].get("unread_files", [])), bool(strict))
-    ds = _from_dict(pair[which], split)
-    if warn and ds.source == "synthetic":
-        warn_synthetic_data(ds.scene.name, stacklevel=2)
-    return ds
+    return _from_dict(pair[0], "train"), _from_dict(pair[1], "test")
 
 
 def load_implicit_crowds(
     scenario: str | os.PathLike[str],
     output: str | os.PathLike[str],
     split: str = params.default("split"),
-    include_empty: bool = False,
+    include_empty: bool = params.default("include_empty"),
     seed: int = 0,
-    t_len: int = 100,
+    t_len: int = params.default("t_len"),
     min_class_count: int | None = DEFAULT,
     max_train_per_class: int | None = DEFAULT,
     max_test_per_class: int | None = DEFAULT,

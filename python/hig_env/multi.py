@@ -18,7 +18,6 @@ bit for bit, for the same seed and actions.
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 import numpy as np
@@ -78,7 +77,8 @@ class MultiTrackingEnv(ParallelEnv):
 
     ``reset(options={"targets": [i, ...]})`` replays the given trajectories of the split
     (``n_targets`` distinct indices); other option keys are ignored, as PettingZoo's API test
-    requires. Arguments are the single env's (:class:`hig_env.envs.HomotopicTrackingEnv`) plus
+    requires. Arguments are the single env's (:class:`hig_env.envs.HomotopicTrackingEnv`, the
+    model and episode ones as keywords) plus
     ``n_robots``, ``n_targets`` and ``reward`` (``"team"`` or ``"agent"``), all with the
     defaults of the core's parameter table (:mod:`hig_env.params`). Terminated for every robot
     at t = T - 1; the last ``infos`` hold each target's metrics
@@ -100,44 +100,23 @@ class MultiTrackingEnv(ParallelEnv):
         n_robots: int = params.default("n_robots"),
         n_targets: int = params.default("n_targets"),
         reward: str = params.default("reward"),
-        include_empty: bool = params.default("include_empty"),
-        reward_mode: str = params.default("reward_mode"),
-        measurement_cost: float = params.default("measurement_cost"),
-        action_mode: str = params.default("action_mode"),
-        data_dir: str | os.PathLike[str] | None = params.default("data_dir"),
-        split: str = params.default("split"),
-        seed_dataset: int = params.default("seed_dataset"),
-        t_len: int = params.default("t_len"),
-        gain_map: bool = params.default("gain_map"),
-        obs_mode: str = params.default("obs_mode"),
-        n_components: int | str = params.default("n_components"),
-        reg_covar: float | str = params.default("reg_covar"),
         render_mode: str | None = params.default("render_mode"),
         render_gain_map: bool = params.default("render_gain_map"),
+        **env_kwargs: Any,
     ) -> None:
         render_mode = params.check("render_mode", render_mode)
         n_robots = params.check("n_robots", n_robots)
         n_targets = params.check("n_targets", n_targets)
         reward = params.check("reward", reward)
-        self.settings = _build.EnvSettings.from_kwargs(
-            scene=scene,
-            include_empty=include_empty,
-            reward_mode=reward_mode,
-            measurement_cost=measurement_cost,
-            action_mode=action_mode,
-            data_dir=data_dir,
-            split=split,
-            seed_dataset=seed_dataset,
-            t_len=t_len,
-            gain_map=gain_map,
-            obs_mode=obs_mode,
-            n_components=n_components,
-            reg_covar=reg_covar,
-        )
+        if env_kwargs.get("node_map"):
+            raise InvalidArgumentError(
+                "node_map is an observation of the single env; the multi env has no node maps"
+            )
+        self.settings = _build.EnvSettings.from_kwargs(scene=scene, **env_kwargs)
         self.model, self.data_source = _build.build(self.settings)
         if n_targets > self.model.n_trajectories:
             raise InvalidArgumentError(
-                f"n_targets = {n_targets} is larger than the {split} split "
+                f"n_targets = {n_targets} is larger than the {self.settings.split} split "
                 f"({self.model.n_trajectories} trajectories)"
             )
         self.core = _core.MultiCore(self.model, n_robots, n_targets, reward)

@@ -52,10 +52,9 @@ def test_the_table_lists_every_env_argument_with_its_default():
     assert set(env) == in_scope
     for name, value in env.items():
         assert value == TABLE[name].default, name
-    vec = _defaults(HomotopicTrackingVectorEnv.__init__)
-    assert set(env) <= set(vec)
-    for name in env:
-        assert vec[name] == TABLE[name].default, name
+    # The vector env takes the single env's arguments as keywords, checked by EnvSettings.
+    vec = inspect.signature(HomotopicTrackingVectorEnv.__init__).parameters
+    assert set(vec) == {"self", "num_envs", "max_episode_steps", "env_kwargs"}
     fields = {f.name: f.default for f in dataclasses.fields(EnvSettings)}
     for name, value in fields.items():
         assert value == TABLE[name].default, name

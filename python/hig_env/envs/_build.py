@@ -54,13 +54,12 @@ def is_int(v: Any) -> bool:
     return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
 
 
-def load_split(settings: EnvSettings, split: str) -> datasets.Dataset:
-    """The ``split`` of the dataset the settings name (scene, empty class, data folder, seed,
-    T)."""
+def load_splits(settings: EnvSettings) -> tuple[datasets.Dataset, datasets.Dataset]:
+    """``(train, test)`` of the dataset the settings name (scene, empty class, data folders,
+    seed, T), read once."""
     s = settings
-    return datasets.load(
+    return datasets.load_splits(
         s.scene,
-        split,
         include_empty=s.include_empty,
         data_dir=s.data_dir,
         test_data_dir=s.test_data_dir,
@@ -99,8 +98,8 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
     )
     hit = _MEMO.get(memo_key)
     if hit is None:
-        train = load_split(s, "train")
-        part = train if s.split == "train" else load_split(s, s.split)
+        train, test = load_splits(s)
+        part = train if s.split == "train" else test
         model = _core.EnvModel.build(
             train.scene,
             [list(c) for c in train.classes],

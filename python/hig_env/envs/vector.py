@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import os
 from typing import Any
 
 import gymnasium as gym
@@ -42,27 +41,11 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
     metadata: dict[str, Any] = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(
-        self,
-        num_envs: int = 1,
-        max_episode_steps: int | None = None,
-        scene: str = params.default("scene"),
-        include_empty: bool = params.default("include_empty"),
-        reward_mode: str = params.default("reward_mode"),
-        measurement_cost: float = params.default("measurement_cost"),
-        action_mode: str = params.default("action_mode"),
-        data_dir: str | os.PathLike[str] | None = params.default("data_dir"),
-        split: str = params.default("split"),
-        seed_dataset: int = params.default("seed_dataset"),
-        render_mode: str | None = params.default("render_mode"),
-        t_len: int = params.default("t_len"),
-        gain_map: bool = params.default("gain_map"),
-        obs_mode: str = params.default("obs_mode"),
-        n_components: int | str = params.default("n_components"),
-        reg_covar: float | str = params.default("reg_covar"),
-        node_map: bool = params.default("node_map"),
-        test_data_dir: str | os.PathLike[str] | None = params.default("test_data_dir"),
-        render_gain_map: bool = params.default("render_gain_map"),
+        self, num_envs: int = 1, max_episode_steps: int | None = None, **env_kwargs: Any
     ) -> None:
+        """``env_kwargs``: the single env's arguments, checked by the core's parameter table
+        (:mod:`hig_env.params`; ``render_mode`` and ``render_gain_map`` only as None / True:
+        the batch does not render)."""
         if not _build.is_int(num_envs) or num_envs < 1:
             raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if max_episode_steps is not None and (
@@ -71,29 +54,15 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             raise InvalidArgumentError(
                 f"max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}"
             )
+        render_mode = env_kwargs.pop("render_mode", params.default("render_mode"))
+        render_gain_map = env_kwargs.pop("render_gain_map", params.default("render_gain_map"))
         if params.check("render_mode", render_mode) is not None or not params.check(
             "render_gain_map", render_gain_map
         ):
             raise InvalidArgumentError(
                 "the vector env does not render (render_mode, render_gain_map); use the single env"
             )
-        self.settings = _build.EnvSettings.from_kwargs(
-            scene=scene,
-            include_empty=include_empty,
-            reward_mode=reward_mode,
-            measurement_cost=measurement_cost,
-            action_mode=action_mode,
-            data_dir=data_dir,
-            split=split,
-            seed_dataset=seed_dataset,
-            t_len=t_len,
-            gain_map=gain_map,
-            obs_mode=obs_mode,
-            n_components=n_components,
-            reg_covar=reg_covar,
-            node_map=node_map,
-            test_data_dir=test_data_dir,
-        )
+        self.settings = _build.EnvSettings.from_kwargs(**env_kwargs)
         self.model, self.data_source = _build.build(self.settings)
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
@@ -104,7 +73,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             "next_step",
             None if max_episode_steps is None else int(max_episode_steps),
         )
-        self.single_observation_space = _build.observation_space(self.model, obs_mode)
+        self.single_observation_space = _build.observation_space(self.model, self.settings.obs_mode)
         self.single_action_space = _build.action_space(self.model)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
