@@ -135,13 +135,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
-def method_name(gain: str, planner: str, variant: str = "tuned") -> str:
+def method_name(gain: str, planner: str, variant: str = params.default("variant")) -> str:
     """The name of an experiment method: ``<planner>[-paper]-<gain>@experiment``, the ``bench``
     policy name of the same planner, gain and variant followed by :data:`PROTOCOL_SUFFIX`.
     The two commands run a planner under different protocols (straight travel to the node
     against the env's actions, other draws of the detections: docs/DESIGN.md section 11.1), so
     their results never share a name."""
-    base = f"mcts-paper-{gain}" if planner == "mcts" and variant == "paper" else f"{planner}-{gain}"
+    base = f"{params.planner_name(planner, variant)}-{gain}"
     return base + PROTOCOL_SUFFIX
 
 

@@ -23,7 +23,16 @@ import numpy as np
 
 from . import _core
 
-__all__ = ["PARAMETERS", "Parameter", "check", "check_all", "choices", "default", "doc_table"]
+__all__ = [
+    "PARAMETERS",
+    "Parameter",
+    "check",
+    "check_all",
+    "choices",
+    "default",
+    "doc_table",
+    "planner_name",
+]
 
 
 @dataclass(frozen=True)
@@ -82,6 +91,14 @@ def choices(name: str) -> tuple[str, ...]:
     if c is None:
         raise KeyError(f"{name} is not a choice")
     return c
+
+
+def planner_name(planner: str, variant: str) -> str:
+    """The core's name of the ``planner`` and ``variant`` rows' choice: ``"exact"``, ``"mcts"``
+    (tuned) or ``"mcts-paper"`` (the paper's Algorithm 1); the bench's policy names and the
+    experiment's method names begin with it."""
+    planner, variant = check("planner", planner), check("variant", variant)
+    return "mcts-paper" if planner == "mcts" and variant == "paper" else planner
 
 
 def doc_table(scope: str) -> str:

@@ -185,7 +185,7 @@ class MCTSPolicy(Policy):
         )
         self.gain, self.planner, self.variant = gain, planner, variant
         #: The core's planner name: ``"exact"``, ``"mcts"`` (tuned) or ``"mcts-paper"``.
-        self.planner_name = "mcts-paper" if planner == "mcts" and variant == "paper" else planner
+        self.planner_name = params.planner_name(planner, variant)
         self.iterations = params.check("iterations", iterations)
         self.threshold = params.check("threshold", threshold)
         self.seed = check_int("seed", seed, 0, 2**64 - 1)
