@@ -134,3 +134,26 @@ def test_messages_name_the_argument_and_value(instances, call, message):
 def test_wrong_number_of_arguments_stays_a_type_error():
     with pytest.raises(TypeError, match="missing 1 required positional argument"):
         _core.episode_seed(1)
+
+
+@pytest.mark.parametrize("x", [("a", "b"), b"ab", "ab", (True, 0.0), [0.0, None], 5])
+def test_belief_update_refuses_what_is_not_a_pair_of_numbers(instances, x):
+    with pytest.raises(InvalidArgumentError, match=r"^x must be a sequence of real numbers, got "):
+        instances["Belief"].copy().update(x, 1)
+    with pytest.raises(InvalidArgumentError, match=r"^z must be a sequence of real numbers, got "):
+        instances["Belief"].copy().update((0.0, 0.0), 1, x)
+
+
+def test_a_number_argument_given_a_string_is_named():
+    trajectories = np.zeros((4, 20, 2))
+    with pytest.raises(InvalidArgumentError, match=r"argument 'tol' = 'x': must be real number"):
+        _core.HomotopicModel.fit(trajectories, [[1]] * 4, "sim3", tol="x")
+
+
+def test_multi_core_reset_names_a_negative_target(instances):
+    core = _core.MultiCore(instances["EnvModel"], 1, 2)
+    out = np.zeros((1, core.obs_len), np.float32)
+    with pytest.raises(InvalidArgumentError, match=r"argument 'targets' = \[-1, 0\]"):
+        core.reset(0, [-1, 0], out)
+    core.reset(0, [0, 1], out)  # still usable
+    assert core.targets == [0, 1]
