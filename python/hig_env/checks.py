@@ -13,6 +13,8 @@ import operator
 import os
 from typing import Any
 
+import numpy as np
+
 from .errors import InvalidArgumentError
 
 __all__ = ["check_int", "check_number", "check_path"]
@@ -32,7 +34,7 @@ def check_int(name: str, value: Any, lo: int | None = None, hi: int | None = Non
             and getattr(value, "shape", None) == ()
             and value.dtype.kind in "iu"
         ):
-            value = value.item()
+            value = np.asarray(value).item()
         else:
             raise InvalidArgumentError(f"{name} must be an integer, got {_shown(value)}")
     v = operator.index(value)
@@ -59,7 +61,7 @@ def check_number(
             and getattr(value, "shape", None) == ()
             and value.dtype.kind in "iuf"
         ):
-            value = value.item()
+            value = np.asarray(value).item()
         else:
             raise InvalidArgumentError(f"{name} must be a number, got {_shown(value)}")
     bounds = "".join(

@@ -316,7 +316,8 @@ def _load_pair(
         cache=cache_arg,
         **kw,
     )
-    _report_unread(list(pair[which].get("unread_files", [])), bool(strict))
+    unread: Any = pair[which].get("unread_files", [])
+    _report_unread(list(unread), bool(strict))
     return _from_dict(pair[0], "train"), _from_dict(pair[1], "test")
 
 

@@ -161,9 +161,9 @@ def _play(job: tuple[int, MLPWeights | None, bool]) -> dict[str, Any]:
         if label:
             xs.append(np.asarray(obs, dtype=np.float32))
             masks.append(mask)
-            acts.append(int(a_exp))
+            acts.append(int(a_exp))  # type: ignore[arg-type]  # labelled: a_exp is set
         if weights is None:
-            a = int(a_exp)
+            a = int(a_exp)  # type: ignore[arg-type]  # no learner: the expert acts
         else:
             a = weights.greedy(obs, mask)
         obs, r, term, trunc, info = env.step(np.int64(a))

@@ -138,7 +138,7 @@ def packaged_policies() -> dict[str, Path]:
     if root.is_dir():
         for entry in sorted(root.iterdir(), key=lambda e: e.name):
             if entry.name.endswith(".npz"):
-                out[entry.name.removesuffix(".npz")] = Path(os.fspath(entry))
+                out[entry.name.removesuffix(".npz")] = Path(str(entry))
     return out
 
 
@@ -186,7 +186,7 @@ class MLPPolicy(Policy):
 
     def act(self, obs: Any, info: dict[str, Any]) -> Any:
         obs = self.own(obs)
-        x = gym.spaces.flatten(self.flatten, obs) if self.flatten is not None else obs
+        x: Any = gym.spaces.flatten(self.flatten, obs) if self.flatten is not None else obs
         mask = info.get("action_mask", np.ones(self.weights.n_actions, bool))
         if self.deterministic:
             a = self.weights.greedy(x, mask)

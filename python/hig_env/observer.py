@@ -87,7 +87,8 @@ class Observer:
             measurement_cost=s.measurement_cost,
         )
         kwargs.update(overrides)
-        self.source = env.unwrapped.core
+        unwrapped: Any = env.unwrapped
+        self.source = unwrapped.core
         with warnings.catch_warnings():
             # The source env has said where its data comes from; the twin's is the same.
             warnings.simplefilter("ignore", SyntheticDataWarning)

@@ -9,7 +9,7 @@ after every ``env.reset`` (or use :func:`run_episode`).
 from __future__ import annotations
 
 import copy
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -28,7 +28,7 @@ class Policy:
 
     def __init__(self, env: gym.Env) -> None:
         self.env = env
-        self.base = getattr(env, "unwrapped", None)
+        self.base = cast(Any, getattr(env, "unwrapped", None))
         if not hasattr(self.base, "core") or not hasattr(self.base, "model"):
             raise InvalidArgumentError(
                 f"env must be a hig_env tracking env (gymnasium.make of a HomotopicTracking id), "

@@ -270,7 +270,7 @@ class RLlibPolicy(Policy):
         flat = torch.from_numpy(np.asarray(vec, dtype=np.float32)[None])
         if not self.masked:
             return {"obs": flat}
-        mask = np.asarray(self.base.action_masks(), dtype=np.float32)[None]  # type: ignore[attr-defined]
+        mask = np.asarray(self.base.action_masks(), dtype=np.float32)[None]
         return {"obs": {"action_mask": torch.from_numpy(mask), "observations": flat}}
 
     def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:

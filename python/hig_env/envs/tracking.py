@@ -321,7 +321,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             self.render()
         return self._obs(buf), reward, terminated, False, info
 
-    def render(self) -> npt.NDArray[np.uint8] | None:
+    def render(self) -> Any:  # an (H, W, 3) uint8 frame, or None
         if self.render_mode is None:
             gym.logger.warn(
                 "render() called without a render_mode; pass render_mode='rgb_array' or 'human'"

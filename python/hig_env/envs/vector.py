@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, cast
 
 import gymnasium as gym
 import numpy as np
@@ -90,6 +90,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         self._rew = np.zeros(self.num_envs, dtype=np.float64)
         self._every = np.ones(self.num_envs, dtype=np.bool_)
         self._source = np.full(self.num_envs, self.data_source, dtype=object)
+        self._last_obs: Any = None  # the last observations (None before the first reset)
 
     # -- seeding -------------------------------------------------------------------------
 
@@ -110,12 +111,13 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
     ) -> tuple[dict[str, npt.NDArray[np.float32]], dict[str, Any]]:
         n = self.num_envs
         if _build.is_int(seed):
-            super().reset(seed=int(seed))
-            seeds: list[int | None] = [int(seed) + i for i in range(n)]
+            s0 = int(cast(int, seed))
+            super().reset(seed=s0)
+            seeds: list[int | None] = [s0 + i for i in range(n)]
         elif seed is None:
             seeds = [None] * n
         else:
-            seeds = list(seed)
+            seeds = list(cast("list[int | None]", seed))
             if len(seeds) != n:
                 raise InvalidArgumentError(f"reset got {len(seeds)} seeds for {n} envs")
         options = dict(options or {})
@@ -147,7 +149,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
             ep[i] = self._draw(i)
         obs = np.zeros((n, self._d), dtype=np.float32)
         if mask is not None:
-            obs[:] = self._last_obs if hasattr(self, "_last_obs") else 0.0
+            obs[:] = self._last_obs if self._last_obs is not None else 0.0
         self.core.reset(ep, obs, trajectories, None if mask is None else mask.astype(bool))
         for i in range(n):
             if mask is None or mask[i]:
