@@ -193,20 +193,11 @@ def train(
     command: str | None = None,
 ) -> Path:
     """Train and save; returns the output folder (see the module docstring)."""
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import VecNormalize
 
     cls = algo_class(algo)
     config = Path(config) if config else CONFIG_DIR / f"{algo}.yml"
-    hp = load_hyperparams(config, env_id)
-    hp.update(hyperparams or {})
-    if env_kwargs:
-        hp["env_kwargs"] = {**(hp.get("env_kwargs") or {}), **env_kwargs}
-    if n_envs is not None:
-        hp["n_envs"] = n_envs
-    if timesteps is not None:
-        hp["n_timesteps"] = timesteps
+    hp = resolve_hyperparams(config, env_id, hyperparams, env_kwargs, n_envs, timesteps)
     n_envs_ = int(hp.get("n_envs", 1))
     total = int(float(hp.get("n_timesteps", 1e5)))
     ekw = dict(hp.get("env_kwargs") or {})
@@ -215,23 +206,10 @@ def train(
     out_dir.mkdir(parents=True, exist_ok=True)
 
     set_random_seed(seed)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SyntheticDataWarning)
-        venv = make_vec(env_id, n_envs_, seed, vec_env, ekw, out_dir / "train")
-        n_eval_envs = max(1, min(n_envs_, eval_episodes))
-        eval_venv = make_vec(
-            env_id, n_eval_envs, seed + 10_000, vec_env, ekw, out_dir / "eval", split="train"
-        )
     norm = _normalize_kwargs(hp.get("normalize"))
-    if norm is not None:
-        venv = VecNormalize(venv, **norm)
-        eval_venv = VecNormalize(
-            eval_venv,
-            training=False,
-            norm_reward=False,
-            **{k: v for k, v in norm.items() if k not in ("training", "norm_reward")},
-        )
-
+    venv, eval_venv = training_envs(
+        env_id, n_envs_, seed, vec_env, ekw, out_dir, eval_episodes, norm
+    )
     tb = None
     if tensorboard:
         try:
@@ -239,15 +217,9 @@ def train(
         except ImportError:
             raise SystemExit("--tensorboard needs the tensorboard package installed") from None
         tb = os.fspath(out_dir / "tb")
-    # A Dict observation takes SB3's MultiInputPolicy; the flat one (obs_mode="flat") a plain
-    # MlpPolicy, whatever the YAML's default entry says.
-    flat = ekw.get("obs_mode") == "flat"
-    policy = hp.get("policy", "MlpPolicy" if flat else "MultiInputPolicy")
-    if flat and policy == "MultiInputPolicy":
-        policy = "MlpPolicy"
-    hp["policy"] = policy
+    hp["policy"] = policy_name(hp, ekw)
     model = cls(
-        policy,
+        hp["policy"],
         venv,
         seed=seed,
         device=device,
@@ -255,29 +227,8 @@ def train(
         tensorboard_log=tb,
         **algo_kwargs(hp),
     )
-
-    if algo == "maskable-ppo":
-        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as EvalCb
-    else:
-        EvalCb = EvalCallback  # noqa: N806
-    callbacks = CallbackList(
-        [
-            EvalCb(
-                eval_venv,
-                n_eval_episodes=eval_episodes,
-                eval_freq=max(eval_freq // n_envs_, 1),
-                log_path=os.fspath(out_dir),
-                best_model_save_path=os.fspath(out_dir),
-                deterministic=True,
-                verbose=verbose,
-            ),
-            CheckpointCallback(
-                save_freq=max(save_freq // n_envs_, 1),
-                save_path=os.fspath(out_dir / "checkpoints"),
-                name_prefix=algo,
-                save_vecnormalize=norm is not None,
-            ),
-        ]
+    callbacks = training_callbacks(
+        algo, eval_venv, out_dir, n_envs_, eval_freq, eval_episodes, save_freq, norm, verbose
     )
     resolved = {
         "algo": algo,
@@ -311,6 +262,108 @@ def train(
             f"({timing['steps_per_second']:.0f} steps/s); outputs in {out_dir.resolve()}/"
         )
     return out_dir
+
+
+def resolve_hyperparams(
+    config: Path,
+    env_id: str,
+    hyperparams: dict[str, Any] | None,
+    env_kwargs: dict[str, Any] | None,
+    n_envs: int | None,
+    timesteps: int | None,
+) -> dict[str, Any]:
+    """The hyperparameters of ``env_id`` in ``config`` with the command line's overrides."""
+    hp = load_hyperparams(config, env_id)
+    hp.update(hyperparams or {})
+    if env_kwargs:
+        hp["env_kwargs"] = {**(hp.get("env_kwargs") or {}), **env_kwargs}
+    if n_envs is not None:
+        hp["n_envs"] = n_envs
+    if timesteps is not None:
+        hp["n_timesteps"] = timesteps
+    return hp
+
+
+def training_envs(
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    vec_env: str,
+    env_kwargs: dict[str, Any],
+    out_dir: Path,
+    eval_episodes: int,
+    norm: dict[str, Any] | None,
+) -> tuple[Any, Any]:
+    """The training envs and the evaluation envs (training split, seeds from ``seed +
+    10000``), both ``VecNormalize``-wrapped when ``norm`` is given (the evaluation's frozen)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        venv = make_vec(env_id, n_envs, seed, vec_env, env_kwargs, out_dir / "train")
+        n_eval_envs = max(1, min(n_envs, eval_episodes))
+        eval_venv = make_vec(
+            env_id, n_eval_envs, seed + 10_000, vec_env, env_kwargs, out_dir / "eval", split="train"
+        )
+    if norm is not None:
+        venv = VecNormalize(venv, **norm)
+        eval_venv = VecNormalize(
+            eval_venv,
+            training=False,
+            norm_reward=False,
+            **{k: v for k, v in norm.items() if k not in ("training", "norm_reward")},
+        )
+    return venv, eval_venv
+
+
+def policy_name(hp: dict[str, Any], env_kwargs: dict[str, Any]) -> str:
+    """SB3's policy class name: a Dict observation takes ``MultiInputPolicy``, the flat one
+    (``obs_mode="flat"``) a plain ``MlpPolicy``, whatever the YAML's default entry says."""
+    flat = env_kwargs.get("obs_mode") == "flat"
+    policy = str(hp.get("policy", "MlpPolicy" if flat else "MultiInputPolicy"))
+    if flat and policy == "MultiInputPolicy":
+        policy = "MlpPolicy"
+    return policy
+
+
+def training_callbacks(
+    algo: str,
+    eval_venv: Any,
+    out_dir: Path,
+    n_envs: int,
+    eval_freq: int,
+    eval_episodes: int,
+    save_freq: int,
+    norm: dict[str, Any] | None,
+    verbose: int,
+) -> Any:
+    """The evaluation callback (masked for ``maskable-ppo``) every ``eval_freq`` env steps and
+    the checkpoint callback every ``save_freq`` env steps."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+
+    if algo == "maskable-ppo":
+        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as EvalCb
+    else:
+        EvalCb = EvalCallback  # noqa: N806
+    return CallbackList(
+        [
+            EvalCb(
+                eval_venv,
+                n_eval_episodes=eval_episodes,
+                eval_freq=max(eval_freq // n_envs, 1),
+                log_path=os.fspath(out_dir),
+                best_model_save_path=os.fspath(out_dir),
+                deterministic=True,
+                verbose=verbose,
+            ),
+            CheckpointCallback(
+                save_freq=max(save_freq // n_envs, 1),
+                save_path=os.fspath(out_dir / "checkpoints"),
+                name_prefix=algo,
+                save_vecnormalize=norm is not None,
+            ),
+        ]
+    )
 
 
 def _commit() -> str | None:

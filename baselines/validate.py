@@ -71,6 +71,29 @@ def parse_hours(text: str) -> list[int]:
     return out
 
 
+def summary_row(
+    config: tuple[str, Any, bool], planner: str, iterations: int, seed: int, **data: Any
+) -> dict[str, Any]:
+    """The summary of the ATC experiment of ``config`` = ``(gain, n_components,
+    include_empty)`` without the ground truth, labelled with ``config``; ``data`` are the data
+    arguments of :func:`hig_env.run_experiment` (none: the default synthetic data)."""
+    gain, n_c, empty = config
+    res = hig_env.run_experiment(
+        "atc",
+        gain=gain,
+        planner=planner,
+        iterations=iterations,
+        seed=seed,
+        include_empty=empty,
+        n_components=n_c,
+        ground_truth=False,
+        **data,
+    )
+    s = hig_env.summarize(res)
+    s.update(gain=gain, n_components=n_c, include_empty=empty)
+    return s
+
+
 def run_split(
     atc_dir: Path,
     train_hours: Sequence[int],
@@ -88,21 +111,15 @@ def run_split(
         test = link_folder(hour_files(atc_dir, test_hours), Path(tmp) / "test")
         for gain, n_c, empty in configs:
             t0 = time.perf_counter()
-            res = hig_env.run_experiment(
-                "atc",
-                gain=gain,
-                planner=planner,
-                iterations=iterations,
-                seed=seed,
+            s = summary_row(
+                (gain, n_c, empty),
+                planner,
+                iterations,
+                seed,
                 data_dir=train,
                 test_data_dir=test,
-                include_empty=empty,
-                n_components=n_c,
                 max_test_per_class=None,
-                ground_truth=False,
             )
-            s = hig_env.summarize(res)
-            s.update(gain=gain, n_components=n_c, include_empty=empty)
             rows.append(s)
             print(
                 f"  train {_hours(train_hours)} test {_hours(test_hours)} {gain:>14} N_C={n_c} "
@@ -174,7 +191,8 @@ def table(rows: list[dict[str, Any]], fold: bool = False) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
+def parser() -> argparse.ArgumentParser:
+    """The command's arguments."""
     p = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
@@ -216,45 +234,18 @@ def main(argv: list[str] | None = None) -> int:
         default="gain-validation",
         help="marker name of the docs/RESULTS.md section --write replaces (default %(default)s)",
     )
-    args = p.parse_args(argv)
+    return p
 
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     train_hours, test_hours = parse_hours(args.train_hours), parse_hours(args.test_hours)
     if set(train_hours) & set(test_hours):
         raise SystemExit("training and test hours overlap")
     empties = {"both": (False, True), "in": (True,), "out": (False,)}[args.empty]
     n_cs = [int(n) if n.isdigit() else n for n in args.n_components]
     gains = list(args.gains)
-    cv_rows: list[dict[str, Any]] = []
-    chosen: dict[tuple[str, Any, bool], str] = {}
-    grids = {
-        "hybrid": [f"{w:g}" for w in args.cv or []],
-        "gated": [f"{w:g}" for w in args.cv or []],
-        "trajectory": list(args.cv_trajectory or []),
-    }
-    weighted = [g for g in gains if grids.get(g)]
-    if weighted:
-        half = len(train_hours) // 2
-        folds = [(train_hours[:half], train_hours[half:]), (train_hours[half:], train_hours[:half])]
-        configs = [
-            (_weighted(g, w), n, e)
-            for g in weighted
-            for w in grids[g]
-            for n in n_cs
-            for e in empties
-        ]
-        for a, b in folds:
-            print(f"cross-validation fold: train {_hours(a)}, test {_hours(b)}", flush=True)
-            for r in run_split(
-                args.atc_dir, a, b, configs, args.planner, args.iterations, args.seed
-            ):
-                r["fold"] = f"{_hours(a)} / {_hours(b)}"
-                cv_rows.append(r)
-        for g in weighted:
-            for n in n_cs:
-                for e in empties:
-                    rs = [r for r in cv_rows if r["n_components"] == n and r["include_empty"] == e]
-                    chosen[(g, n, e)] = choose_weight(rs, g, grids[g])
-        print(f"chosen weights: {chosen}", flush=True)
+    cv_rows, chosen = cross_validate(args, train_hours, gains, n_cs, empties)
 
     def configs_for(n: Any, e: bool) -> list[tuple[str, Any, bool]]:
         return [
@@ -285,47 +276,102 @@ def main(argv: list[str] | None = None) -> int:
                 )
         print(table(syn_rows))
     if args.write:
-        commit = subprocess.run(
-            ["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True
-        ).stdout.strip()
-        stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
         cmd = "python baselines/validate.py " + " ".join(argv if argv is not None else sys.argv[1:])
-        body = [
-            f"Written by `{cmd}` at commit `{commit}`, {stamp}; planner `{args.planner}`"
-            + (f" ({args.iterations} iterations)" if args.planner == "mcts" else "")
-            + f", seed {args.seed}. Model fitted on ATC hours {_hours(train_hours)}, every track "
-            f"of hours {_hours(test_hours)} tracked once. Success: at least one detection after "
-            "t = 0; ADE of the final MAP component; N_C: Gaussian components per class.",
-            "",
-            table(rows),
-        ]
-        if syn_rows:
-            body += [
-                "",
-                "The same rows on the default synthetic ATC data (its seeded random split, test "
-                "caps as the scene's defaults):",
-                "",
-                table(syn_rows),
-            ]
-        if cv_rows:
-            body += [
-                "",
-                "Cross-validation of the weights within the training hours (chosen: "
-                + "; ".join(
-                    f"{g}, N_C = {n}, () {'kept' if e else 'left out'}: {w}"
-                    for (g, n, e), w in chosen.items()
-                )
-                + "):",
-                "",
-                table(cv_rows, fold=True),
-            ]
+        body = results_section(
+            cmd, args, train_hours, test_hours, (rows, syn_rows, cv_rows), chosen
+        )
         bench.update_markdown_section(
             REPO / "docs" / "RESULTS.md",
             args.section,
             f"Gain validation (ATC, split by hour; planner {args.planner})",
-            "\n".join(body),
+            body,
         )
     return 0
+
+
+def cross_validate(
+    args: argparse.Namespace,
+    train_hours: Sequence[int],
+    gains: Sequence[str],
+    n_cs: Sequence[Any],
+    empties: Sequence[bool],
+) -> tuple[list[dict[str, Any]], dict[tuple[str, Any, bool], str]]:
+    """The cross-validation rows of the weighted gains of ``gains`` over two folds of the
+    training hours, and the weight chosen per ``(gain, n_components, include_empty)``."""
+    cv_rows: list[dict[str, Any]] = []
+    chosen: dict[tuple[str, Any, bool], str] = {}
+    grids = {
+        "hybrid": [f"{w:g}" for w in args.cv or []],
+        "gated": [f"{w:g}" for w in args.cv or []],
+        "trajectory": list(args.cv_trajectory or []),
+    }
+    weighted = [g for g in gains if grids.get(g)]
+    if not weighted:
+        return cv_rows, chosen
+    half = len(train_hours) // 2
+    folds = [(train_hours[:half], train_hours[half:]), (train_hours[half:], train_hours[:half])]
+    configs = [
+        (_weighted(g, w), n, e) for g in weighted for w in grids[g] for n in n_cs for e in empties
+    ]
+    for a, b in folds:
+        print(f"cross-validation fold: train {_hours(a)}, test {_hours(b)}", flush=True)
+        for r in run_split(args.atc_dir, a, b, configs, args.planner, args.iterations, args.seed):
+            r["fold"] = f"{_hours(a)} / {_hours(b)}"
+            cv_rows.append(r)
+    for g in weighted:
+        for n in n_cs:
+            for e in empties:
+                rs = [r for r in cv_rows if r["n_components"] == n and r["include_empty"] == e]
+                chosen[(g, n, e)] = choose_weight(rs, g, grids[g])
+    print(f"chosen weights: {chosen}", flush=True)
+    return cv_rows, chosen
+
+
+def results_section(
+    cmd: str,
+    args: argparse.Namespace,
+    train_hours: Sequence[int],
+    test_hours: Sequence[int],
+    tables: tuple[list[dict[str, Any]], list[dict[str, Any]], list[dict[str, Any]]],
+    chosen: dict[tuple[str, Any, bool], str],
+) -> str:
+    """The text of the "Gain validation" section of docs/RESULTS.md: the test-hour rows, the
+    synthetic rows and the cross-validation rows of ``tables``, written by ``cmd``."""
+    rows, syn_rows, cv_rows = tables
+    commit = subprocess.run(
+        ["git", "rev-parse", "--short", "HEAD"], cwd=REPO, capture_output=True, text=True
+    ).stdout.strip()
+    stamp = datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC")
+    body = [
+        f"Written by `{cmd}` at commit `{commit}`, {stamp}; planner `{args.planner}`"
+        + (f" ({args.iterations} iterations)" if args.planner == "mcts" else "")
+        + f", seed {args.seed}. Model fitted on ATC hours {_hours(train_hours)}, every track "
+        f"of hours {_hours(test_hours)} tracked once. Success: at least one detection after "
+        "t = 0; ADE of the final MAP component; N_C: Gaussian components per class.",
+        "",
+        table(rows),
+    ]
+    if syn_rows:
+        body += [
+            "",
+            "The same rows on the default synthetic ATC data (its seeded random split, test "
+            "caps as the scene's defaults):",
+            "",
+            table(syn_rows),
+        ]
+    if cv_rows:
+        body += [
+            "",
+            "Cross-validation of the weights within the training hours (chosen: "
+            + "; ".join(
+                f"{g}, N_C = {n}, () {'kept' if e else 'left out'}: {w}"
+                for (g, n, e), w in chosen.items()
+            )
+            + "):",
+            "",
+            table(cv_rows, fold=True),
+        ]
+    return "\n".join(body)
 
 
 def run_synthetic(
@@ -334,18 +380,7 @@ def run_synthetic(
     """The rows of ``configs`` on the default synthetic ATC data."""
     rows = []
     for gain, n_c, empty in configs:
-        res = hig_env.run_experiment(
-            "atc",
-            gain=gain,
-            planner=planner,
-            iterations=iterations,
-            seed=seed,
-            include_empty=empty,
-            n_components=n_c,
-            ground_truth=False,
-        )
-        s = hig_env.summarize(res)
-        s.update(gain=gain, n_components=n_c, include_empty=empty)
+        s = summary_row((gain, n_c, empty), planner, iterations, seed)
         rows.append(s)
         print(
             f"  synthetic {gain:>14} N_C={n_c} () {'in ' if empty else 'out'}: success "

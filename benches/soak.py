@@ -30,6 +30,8 @@ import resource
 import sys
 import time
 import warnings
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
@@ -77,8 +79,9 @@ def core_obs_len(env: object, n: int) -> int:
     return int(model.obs_len)
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def parser() -> argparse.ArgumentParser:
+    """The command's arguments."""
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
     ap.add_argument("--steps", type=int, default=1_000_000, help="total env steps")
     ap.add_argument("--num-envs", type=int, default=16, help="sub-envs (1: the single env)")
     ap.add_argument("--scene", default="sim3", help="env id suffix scene (default sim3)")
@@ -103,8 +106,11 @@ def main(argv: list[str] | None = None) -> int:
         default=None,
         help="exit status 1 when the anonymous RSS after warm-up grew by more than this (%%)",
     )
-    a = ap.parse_args(argv)
+    return ap
 
+
+def build_env(a: argparse.Namespace) -> tuple[Any, str]:
+    """The env the arguments ``a`` ask for (reset with seed 0) and its id."""
     names = {"atc": "ATC", "thor": "THOR"}
     env_id = f"HomotopicTracking-{names.get(a.scene, a.scene.capitalize())}-v0"
     kw = {"t_len": a.t_len}
@@ -115,20 +121,27 @@ def main(argv: list[str] | None = None) -> int:
         if a.sb3:
             from hig_env.sb3 import HigVecEnv
 
-            env = HigVecEnv(a.num_envs, env_id=env_id, **kw)
+            env: Any = HigVecEnv(a.num_envs, env_id=env_id, **kw)
         elif a.num_envs == 1:
             env = gym.make(env_id, max_episode_steps=a.t_len + 10, **kw)
         else:
             env = gym.make_vec(
                 env_id, num_envs=a.num_envs, vectorization_mode="vector_entry_point", **kw
             )
-    n = a.num_envs
-    rng = np.random.default_rng(0)
     if a.sb3:
         env.seed(0)
-        obs = env.reset()
+        env.reset()
     else:
-        obs, _ = env.reset(seed=0)
+        env.reset(seed=0)
+    return env, env_id
+
+
+def stepper(a: argparse.Namespace, env: Any) -> Callable[[], tuple[bool, int]]:
+    """One step of random discrete actions on every sub-env of ``env`` (or of the batch core
+    with ``--core``) per call: whether an observation or reward was not finite, and the
+    episodes that ended."""
+    n = a.num_envs
+    rng = np.random.default_rng(0)
     if a.core:
         from hig_env import _core
 
@@ -136,6 +149,42 @@ def main(argv: list[str] | None = None) -> int:
         flat = np.zeros((n, core_obs_len(env, n)), np.float32)
         bufs = [np.zeros(n), np.zeros(n, bool), np.zeros(n, bool), np.zeros(n, bool)]
         core.reset(np.arange(n, dtype=np.uint64), flat)
+
+        def step_core() -> tuple[bool, int]:
+            acts = rng.integers(0, 18, size=n)
+            seeds = rng.integers(0, 2**63, size=n).astype(np.uint64)
+            core.step(acts, seeds, flat, *bufs)
+            bad = not (np.isfinite(flat).all() and np.isfinite(bufs[0]).all())
+            return bad, int(np.count_nonzero(bufs[1]))
+
+        return step_core
+
+    def step_env() -> tuple[bool, int]:
+        if a.sb3:
+            obs, r, dones, _ = env.step(rng.integers(0, 18, size=n))
+            values = obs.values() if isinstance(obs, dict) else [obs]
+            bad = not np.isfinite(r).all() or any(not np.isfinite(v).all() for v in values)
+            return bad, int(np.count_nonzero(dones))
+        if n == 1:
+            obs, r, term, trunc, _ = env.step(int(rng.integers(18)))
+            bad = not np.isfinite(r) or any(not np.isfinite(v).all() for v in obs.values())
+            if term or trunc:
+                env.reset()
+                return bad, 1
+            return bad, 0
+        obs, r, term, trunc, _ = env.step(rng.integers(0, 18, size=n))
+        bad = not np.isfinite(r).all() or any(not np.isfinite(v).all() for v in obs.values())
+        return bad, int(np.count_nonzero(term | trunc))
+
+    return step_env
+
+
+def soak(
+    a: argparse.Namespace, step: Callable[[], tuple[bool, int]]
+) -> tuple[list[tuple[int, int, int, float]], int, int, int]:
+    """Run ``step`` for ``--steps`` env steps (or ``--max-seconds``), sampling the memory and
+    printing every sample: ``(samples, steps, steps with NaN, episodes)``; a sample is
+    ``(steps, RSS KiB, anonymous RSS KiB, seconds)``."""
     samples: list[tuple[int, int, int, float]] = []
     t0 = time.perf_counter()
     steps = 0
@@ -154,32 +203,23 @@ def main(argv: list[str] | None = None) -> int:
             next_sample += a.sample_every
             if a.max_seconds is not None and el > a.max_seconds:
                 break
-        if a.core:
-            acts = rng.integers(0, 18, size=n)
-            seeds = rng.integers(0, 2**63, size=n).astype(np.uint64)
-            core.step(acts, seeds, flat, *bufs)
-            bad = not (np.isfinite(flat).all() and np.isfinite(bufs[0]).all())
-            episodes += int(np.count_nonzero(bufs[1]))
-        elif a.sb3:
-            obs, r, dones, _ = env.step(rng.integers(0, 18, size=n))
-            values = obs.values() if isinstance(obs, dict) else [obs]
-            bad = not np.isfinite(r).all() or any(not np.isfinite(v).all() for v in values)
-            episodes += int(np.count_nonzero(dones))
-        elif n == 1:
-            obs, r, term, trunc, _ = env.step(int(rng.integers(18)))
-            bad = not np.isfinite(r) or any(not np.isfinite(v).all() for v in obs.values())
-            if term or trunc:
-                obs, _ = env.reset()
-                episodes += 1
-        else:
-            obs, r, term, trunc, _ = env.step(rng.integers(0, 18, size=n))
-            bad = not np.isfinite(r).all() or any(not np.isfinite(v).all() for v in obs.values())
-            episodes += int(np.count_nonzero(term | trunc))
+        bad, ended = step()
+        episodes += ended
         nan_seen += int(bad)
-        steps += n
+        steps += a.num_envs
     samples.append((steps, *rss_kib(), time.perf_counter() - t0))
-    env.close()
+    return samples, steps, nan_seen, episodes
 
+
+def summarize(
+    a: argparse.Namespace,
+    env_id: str,
+    samples: list[tuple[int, int, int, float]],
+    steps: int,
+    nan_seen: int,
+    episodes: int,
+) -> dict[str, Any]:
+    """The run's summary (the keys of the JSON the command prints)."""
     elapsed = samples[-1][3]
     after = [s for s in samples if s[0] >= a.warmup * steps] or samples[-1:]
     x = np.array([s[0] for s in after], float)
@@ -188,9 +228,9 @@ def main(argv: list[str] | None = None) -> int:
     rss_after = np.array([s[1] for s in after], float)
     anon_growth = growth_pct(y)
     rss_growth = growth_pct(rss_after)
-    summary = {
+    return {
         "env_id": env_id,
-        "num_envs": n,
+        "num_envs": a.num_envs,
         "layer": "core" if a.core else "sb3" if a.sb3 else "gymnasium",
         "t_len": a.t_len,
         "steps": steps,
@@ -214,10 +254,19 @@ def main(argv: list[str] | None = None) -> int:
         "python": sys.version.split()[0],
         "cpus": os.cpu_count(),
     }
+
+
+def main(argv: list[str] | None = None) -> int:
+    a = parser().parse_args(argv)
+    env, env_id = build_env(a)
+    samples, steps, nan_seen, episodes = soak(a, stepper(a, env))
+    env.close()
+    summary = summarize(a, env_id, samples, steps, nan_seen, episodes)
     print(json.dumps(summary, indent=2))
     if a.json:
         with open(a.json, "w", encoding="utf-8") as f:
             json.dump({"summary": summary, "samples": samples}, f, indent=1)
+    anon_growth = summary["anon_growth_after_warmup_pct"]
     too_much = a.max_growth is not None and anon_growth > a.max_growth
     if too_much:
         print(

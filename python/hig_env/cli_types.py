@@ -136,3 +136,20 @@ def gain_spec(text: str) -> str:
         return check_gain("gain", text)
     except InvalidArgumentError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def add_data_dir_arguments(p: argparse.ArgumentParser) -> None:
+    """The commands' ``--data-dir`` and ``--test-data-dir`` (real data, as for
+    :func:`hig_env.datasets.load`)."""
+    p.add_argument(
+        "--data-dir",
+        default=None,
+        type=existing_dir,
+        help="real data folder (default $HIG_ENV_DATA, else synthetic data)",
+    )
+    p.add_argument(
+        "--test-data-dir",
+        default=None,
+        type=existing_dir,
+        help="real test trajectories from other files than --data-dir (other hours or days)",
+    )

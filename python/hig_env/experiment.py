@@ -18,6 +18,7 @@ user cache directory, ``models/``), keyed by the training data and the model set
 
 from __future__ import annotations
 
+import functools
 import os
 from collections.abc import Callable, Collection
 from typing import Any
@@ -166,23 +167,52 @@ def run_experiment(
         ``replan_compared``, ``heatcube_seconds``, ``plan_seconds``) and ``robot_path``, plus
         ``gain``, ``planner``, ``variant`` and ``scene``.
     """
-    gain, planner, variant, iterations, threshold = (
-        params.check(name, value)
-        for name, value in (
-            ("gain", gain),
-            ("planner", planner),
-            ("variant", variant),
-            ("iterations", iterations),
-            ("threshold", threshold),
-        )
+    gain, planner, variant, iterations, threshold = map(
+        params.check, _CHECKED, (gain, planner, variant, iterations, threshold)
     )
     seed = check_int("seed", seed, 0, 2**64 - 1)
+    skipped = _skipped(skip, on_results)
+    train, test = _load_splits(
+        scene, data_dir, test_data_dir, include_empty, dataset_seed, max_test_per_class
+    )
+    model = fit_model(
+        train, n_components=n_components, reg_covar=reg_covar, seed=dataset_seed, cache=cache
+    )
     compare_names = [str(c) for c in compare]
-    if isinstance(skip, (str, bytes)) or not isinstance(skip, Collection):
-        raise InvalidArgumentError(f"skip must be a collection of integers, got {skip!r}")
-    skipped = {_skip_index(v) for v in skip}
-    if on_results is not None and not callable(on_results):
-        raise InvalidArgumentError(f"on_results must be callable or None, got {on_results!r}")
+    play = functools.partial(
+        _core.run_episodes,
+        model,
+        np.ascontiguousarray(test.trajectories, dtype=np.float64),
+        gain=gain,
+        planner=_planner_name(planner, variant),
+        iterations=int(iterations),
+        threshold=float(threshold),
+        seed=int(seed),
+        compare=compare_names,
+        ground_truth=bool(ground_truth),
+        detection=detection,
+        sensor_range=sensor_range,
+        max_replans=max_replans,
+    )
+    labels = dict(scene=scene, gain=gain, planner=planner, variant=variant, compare=compare_names)
+    labels["data_source"] = test.source
+    indices = _episode_indices(len(test), episodes, seed)
+    return _run_chunks(play, indices, skipped, labels, progress, on_results)
+
+
+#: The arguments of :func:`run_experiment` checked against the parameter table.
+_CHECKED = ("gain", "planner", "variant", "iterations", "threshold")
+
+
+def _load_splits(
+    scene: str,
+    data_dir: str | os.PathLike[str] | None,
+    test_data_dir: str | os.PathLike[str] | None,
+    include_empty: bool,
+    dataset_seed: int,
+    max_test_per_class: Any,
+) -> tuple[datasets.Dataset, datasets.Dataset]:
+    """The training and the test split of ``scene``, as :func:`run_experiment` takes them."""
     common: dict[str, Any] = dict(
         data_dir=data_dir,
         test_data_dir=test_data_dir,
@@ -193,53 +223,57 @@ def run_experiment(
     test = datasets.load(
         scene, split="test", max_test_per_class=max_test_per_class, warn=False, **common
     )
-    model = fit_model(
-        train, n_components=n_components, reg_covar=reg_covar, seed=dataset_seed, cache=cache
-    )
-    n = len(test)
+    return train, test
+
+
+def _skipped(skip: Any, on_results: Any) -> set[int]:
+    """The test-split indices of ``skip`` (checked), after checking ``on_results``."""
+    if isinstance(skip, (str, bytes)) or not isinstance(skip, Collection):
+        raise InvalidArgumentError(f"skip must be a collection of integers, got {skip!r}")
+    skipped = {_skip_index(v) for v in skip}
+    if on_results is not None and not callable(on_results):
+        raise InvalidArgumentError(f"on_results must be callable or None, got {on_results!r}")
+    return skipped
+
+
+def _episode_indices(n: int, episodes: Any, seed: int) -> list[int]:
+    """The test-split indices of the experiment's episodes: all ``n`` (``episodes`` None), or
+    a sorted random subset of ``episodes`` drawn with ``seed``."""
     if episodes is None:
-        indices = list(range(n))
-    else:
-        if not isinstance(episodes, (int, np.integer)) or isinstance(episodes, bool):
-            raise InvalidArgumentError(f"episodes must be an integer or None, got {episodes!r}")
-        if not 1 <= episodes <= n:
-            raise InvalidArgumentError(
-                f"episodes must be in 1..{n} (the size of the test split), got {episodes}"
-            )
-        rng = np.random.default_rng(seed)
-        indices = sorted(int(i) for i in rng.choice(n, size=int(episodes), replace=False))
+        return list(range(n))
+    if not isinstance(episodes, (int, np.integer)) or isinstance(episodes, bool):
+        raise InvalidArgumentError(f"episodes must be an integer or None, got {episodes!r}")
+    if not 1 <= episodes <= n:
+        raise InvalidArgumentError(
+            f"episodes must be in 1..{n} (the size of the test split), got {episodes}"
+        )
+    rng = np.random.default_rng(seed)
+    return sorted(int(i) for i in rng.choice(n, size=int(episodes), replace=False))
+
+
+def _run_chunks(
+    play: Callable[[list[int]], list[dict[str, Any]]],
+    indices: list[int],
+    skipped: set[int],
+    labels: dict[str, Any],
+    progress: Any,
+    on_results: Callable[[list[dict[str, Any]]], None] | None,
+) -> list[dict[str, Any]]:
+    """``play`` the episodes of ``indices`` not in ``skipped``, labelled with ``labels``, in
+    chunks when there is a ``progress`` bar or ``on_results`` (called with every chunk)."""
     episode_of = {i: k for k, i in enumerate(indices)}
     indices = [i for i in indices if i not in skipped]
-    trajectories = np.ascontiguousarray(test.trajectories, dtype=np.float64)
     # Chunks of about 2 % of the episodes (at least 2, one per core) for the progress bar.
     chunked = progress is not None or on_results is not None
     step = max(2, len(indices) // 50) if chunked else len(indices)
     results: list[dict[str, Any]] = []
     for start in range(0, len(indices), max(step, 1)):
         chunk = indices[start : start + step]
-        done = _core.run_episodes(
-            model,
-            trajectories,
-            chunk,
-            gain=gain,
-            planner=_planner_name(planner, variant),
-            iterations=int(iterations),
-            threshold=float(threshold),
-            seed=int(seed),
-            compare=compare_names,
-            ground_truth=bool(ground_truth),
-            detection=detection,
-            sensor_range=sensor_range,
-            max_replans=max_replans,
-        )
+        done = play(chunk)
         for r in done:
             r["episode"] = episode_of[int(r["index"])]
-            r["scene"] = scene
-            r["gain"] = gain
-            r["planner"] = planner
-            r["variant"] = variant
-            r["compare"] = list(compare_names)
-            r["data_source"] = test.source
+            r.update(labels)
+            r["compare"] = list(labels["compare"])
             r["true_signature_str"] = format_word(list(r["true_signature"]))
             r["map_signature_str"] = format_word(list(r["map_signature"]))
         results += done

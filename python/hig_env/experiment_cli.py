@@ -72,18 +72,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--seed", type=ct.non_negative_int, default=0, help="experiment seed (default 0)"
     )
-    p.add_argument(
-        "--data-dir",
-        default=None,
-        type=ct.existing_dir,
-        help="real data folder (default $HIG_ENV_DATA, else synthetic data)",
-    )
-    p.add_argument(
-        "--test-data-dir",
-        default=None,
-        type=ct.existing_dir,
-        help="take the test trajectories from this folder (other hours or days)",
-    )
+    ct.add_data_dir_arguments(p)
     p.add_argument(
         "--iterations",
         type=ct.positive_int,

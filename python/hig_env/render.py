@@ -52,24 +52,25 @@ class _Frames:
     non-interactive backend (no display) the frame is drawn off-screen only.
 
     The scene, the axes and the legend are drawn once; a frame updates the data of the few
-    artists that change (subclasses list them in ``_dynamic`` and set them in ``_update``)
-    and, off-screen, draws only those over a saved copy of the static background (blitting),
-    which keeps a frame at a few milliseconds.
+    artists that change (subclasses create them in ``_add_artists``, list them in
+    ``_dynamic`` and set them in ``_update``) and, off-screen, draws only those over a saved
+    copy of the static background (blitting), which keeps a frame at a few milliseconds.
     """
 
     def __init__(
         self,
-        model: Any,
-        fps: float,
-        human: bool,
+        env: Any,
+        human: bool = False,
         width: float = 7.0,
         dpi: int = 80,
         gain_map: bool = True,
     ) -> None:
         from .drawing import draw_scene, grid_extent, set_limits
 
+        self.env = env
+        model = env.model
         self.human = human
-        self._fps = fps
+        self._fps = float(env.metadata.get("render_fps", 8))
         scene = model.scene
         x0, x1, y0, y1 = model.workspace
         height = float(np.clip(width * (y1 - y0) / max(x1 - x0, 1e-9), 0.5 * width, 1.5 * width))
@@ -106,6 +107,11 @@ class _Frames:
         self._circle = _circle(0.0, 0.0, model.sensor_range)
         self._dynamic: list[Any] = []
         self._background: Any = None
+        self._add_artists()
+
+    def _add_artists(self) -> None:
+        """Create the artists of a frame (listed in ``_dynamic``) and the legend."""
+        raise NotImplementedError
 
     def _legend(self, handles: list[Any]) -> None:
         """The static legend above the axes (so it never lies under the moving artists), with
@@ -189,25 +195,9 @@ class Renderer(_Frames):
     detections as crosses) and the predicted means of the highest-weight components from now
     on."""
 
-    def __init__(
-        self,
-        env: Any,
-        human: bool = False,
-        width: float = 7.0,
-        dpi: int = 80,
-        gain_map: bool = True,
-    ) -> None:
+    def _add_artists(self) -> None:
         from matplotlib.lines import Line2D
 
-        super().__init__(
-            env.model,
-            float(env.metadata.get("render_fps", 8)),
-            human,
-            width=width,
-            dpi=dpi,
-            gain_map=gain_map,
-        )
-        self.env = env
         self.top_k = 3
         ax = self.ax
         # The dynamic artists, created empty and given data every frame.
@@ -285,25 +275,10 @@ class TeamRenderer(_Frames):
     (crosses of its colour), and every robot (a square of its own colour) with its sensor
     range. The title names each target's most probable class."""
 
-    def __init__(
-        self,
-        env: Any,
-        human: bool = False,
-        width: float = 7.0,
-        dpi: int = 80,
-        gain_map: bool = True,
-    ) -> None:
+    def _add_artists(self) -> None:
         from matplotlib.lines import Line2D
 
-        super().__init__(
-            env.model,
-            float(env.metadata.get("render_fps", 8)),
-            human,
-            width=width,
-            dpi=dpi,
-            gain_map=gain_map,
-        )
-        self.env = env
+        env = self.env
         ax = self.ax
         self._trajectories = np.asarray(env.model.trajectories())
         self._paths, self._peds, self._dets = [], [], []

@@ -30,8 +30,24 @@ __all__ = ["add_arguments", "default_out_dir", "env_kwargs_from", "main"]
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     """The ``bench`` command's arguments (bad values are argparse errors, exit code 2)."""
-    from .. import cli_types as ct
+    _add_policy_arguments(p)
+    _add_run_arguments(p)
+    _add_env_arguments(p)
+    p.add_argument(
+        "--multi",
+        nargs=2,
+        type=ct.positive_int,
+        default=None,
+        metavar=("N_ROBOTS", "N_TARGETS"),
+        help="benchmark the team planners on the multi-robot env of --env's scene instead "
+        "(coordinated vs independent planners vs random; --policies from the multi list)",
+    )
+    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
+
+def _add_policy_arguments(p: argparse.ArgumentParser) -> None:
+    """The env, the episodes and the rows: the policies and the learned ones."""
     p.add_argument(
         "--env", default=DEFAULT_ENV, type=ct.env_id, help="env id (default %(default)s)"
     )
@@ -84,6 +100,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         help="a trained RLlib policy to add (an Algorithm.save_to_path folder; needs the ray "
         "extra: pip install 'hig-env[ray]')",
     )
+
+
+def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """Where the episodes run and where their records go."""
     p.add_argument(
         "--ray",
         nargs="?",
@@ -122,6 +142,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="replace the run already in --out (otherwise a used folder is refused)",
     )
+
+
+def _add_env_arguments(p: argparse.ArgumentParser) -> None:
+    """The env's settings, the same for every row."""
     p.add_argument(
         "--seed", type=ct.non_negative_int, default=0, help="seed of episode 0 (default 0)"
     )
@@ -161,29 +185,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         choices=params.choices("obs_mode"),
         help="the env's observation layout (default dict, or the model's)",
     )
-    p.add_argument(
-        "--data-dir",
-        default=None,
-        type=ct.existing_dir,
-        help="real data folder (default $HIG_ENV_DATA, else synthetic data)",
-    )
-    p.add_argument(
-        "--test-data-dir",
-        default=None,
-        type=ct.existing_dir,
-        help="real test trajectories from other files than --data-dir (other hours or days)",
-    )
-    p.add_argument(
-        "--multi",
-        nargs=2,
-        type=ct.positive_int,
-        default=None,
-        metavar=("N_ROBOTS", "N_TARGETS"),
-        help="benchmark the team planners on the multi-robot env of --env's scene instead "
-        "(coordinated vs independent planners vs random; --policies from the multi list)",
-    )
-    p.add_argument("--no-plots", action="store_true", help="skip the PNGs")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    ct.add_data_dir_arguments(p)
 
 
 #: The bench's reward and cost per measurement: the recipe's training reward

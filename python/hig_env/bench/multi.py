@@ -18,8 +18,6 @@ over all targets, mean team return, sensing actions per episode and wall time.
 
 from __future__ import annotations
 
-import csv
-import json
 import os
 import time
 import warnings
@@ -33,6 +31,7 @@ import numpy as np
 from .. import _core, params
 from ..errors import InvalidArgumentError, SyntheticDataWarning
 from ..gains import GAINS
+from .report import write_results
 
 __all__ = [
     "DEFAULT_MULTI_POLICIES",
@@ -229,13 +228,6 @@ class MultiBenchResult:
 
     def write(self, out_dir: str | os.PathLike[str]) -> list[Path]:
         """``episodes.csv`` (one row per episode and target), ``summary.json``, ``table.txt``."""
-        out = Path(out_dir)
-        out.mkdir(parents=True, exist_ok=True)
-        rows = [r for rs in self.rows.values() for r in rs]
-        with open(out / "episodes.csv", "w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(rows[0]))
-            w.writeheader()
-            w.writerows(rows)
         meta = {
             "env_id": self.env_id,
             "n_robots": self.n_robots,
@@ -245,9 +237,8 @@ class MultiBenchResult:
             "iterations": self.iterations,
             "summary": self.summary(),
         }
-        (out / "summary.json").write_text(json.dumps(meta, indent=2))
-        (out / "table.txt").write_text(self.table() + "\n")
-        return [out / "episodes.csv", out / "summary.json", out / "table.txt"]
+        rows = [r for rs in self.rows.values() for r in rs]
+        return write_results(out_dir, rows, meta, self.table())
 
 
 def run_multi_bench(

@@ -29,6 +29,7 @@ __all__ = [
     "summarize",
     "update_markdown_section",
     "write_records",
+    "write_results",
 ]
 
 
@@ -135,13 +136,6 @@ def format_intervals(rows: Sequence[dict[str, Any]], reference: str) -> str:
 
 def write_records(result: BenchResult, out_dir: str | os.PathLike[str]) -> list[Path]:
     """Write ``episodes.csv`` (one row per episode), ``summary.json`` and ``table.txt``."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    rows = [r.row() for recs in result.records.values() for r in recs]
-    with open(out / "episodes.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
     meta = {
         "env_id": result.env_id,
         "env_kwargs": result.env_kwargs,
@@ -155,8 +149,27 @@ def write_records(result: BenchResult, out_dir: str | os.PathLike[str]) -> list[
         "reference": result.reference_row(),
         "intervals": result.intervals(),
     }
+    rows = [r.row() for recs in result.records.values() for r in recs]
+    table = result.table() + "\n\n" + result.intervals_table()
+    return write_results(out_dir, rows, meta, table)
+
+
+def write_results(
+    out_dir: str | os.PathLike[str],
+    rows: Sequence[dict[str, Any]],
+    meta: dict[str, Any],
+    table: str,
+) -> list[Path]:
+    """Write ``rows`` to ``episodes.csv`` (the columns of the first row), ``meta`` to
+    ``summary.json`` and ``table`` to ``table.txt`` in ``out_dir`` (created); their paths."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "episodes.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
     (out / "summary.json").write_text(json.dumps(meta, indent=2, default=str) + "\n")
-    (out / "table.txt").write_text(result.table() + "\n\n" + result.intervals_table() + "\n")
+    (out / "table.txt").write_text(table + "\n")
     return [out / "episodes.csv", out / "summary.json", out / "table.txt"]
 
 

@@ -315,7 +315,6 @@ def run_bench(
     the workers and raises :class:`BenchInterrupted` holding the records that finished.
     """
     kwargs = dict(env_kwargs or {})
-    learned_rows: list[tuple[str, Callable[[gym.Env], Policy]]] = []
     specs: list[str | os.PathLike[str]] = [*([model] if model is not None else []), *models]
     names = default_learned(env_id) if learned is None else list(learned)
     factories: list[Any] = [learned_factory(n, deterministic=deterministic) for n in names]
@@ -326,62 +325,20 @@ def run_bench(
         )
         factories.append(rl)
         train_kwargs(kwargs, rl.env_kwargs)
-    given = dict(kwargs)
-    adopted: dict[str, tuple[Any, str]] = {}
-    for f in factories:
-        trained_id = getattr(f, "env_id", None)
-        if trained_id and not same_env_id(str(trained_id), env_id):
-            raise InvalidArgumentError(
-                f"{f.name} was trained on {trained_id}, the bench runs {env_id} (set --env)"
-            )
-        # Episode settings a model was trained with are the bench's unless given: the first
-        # model sets them, a given value or another model that differs is refused.
-        trained = dict(getattr(f, "env_kwargs", None) or {})
-        for k in EPISODE_KWARGS:
-            if k == "scene" or k not in trained:
-                continue
-            if k in given and given[k] != trained[k]:
-                raise InvalidArgumentError(
-                    f"{f.name} was trained with {k} = {trained[k]!r}, the bench runs "
-                    f"{k} = {given[k]!r}"
-                )
-            if k in adopted and adopted[k][0] != trained[k]:
-                raise InvalidArgumentError(
-                    f"{f.name} was trained with {k} = {trained[k]!r}, {adopted[k][1]} with "
-                    f"{k} = {adopted[k][0]!r}: bench them apart"
-                )
-            adopted.setdefault(k, (trained[k], f.name))
-            kwargs[k] = trained[k]
-        learned_rows.append((f.name, f))
+    _adopt_episode_settings(factories, env_id, kwargs)
+    learned_rows: list[tuple[str, Callable[[gym.Env], Policy]]] = [(f.name, f) for f in factories]
     env = make_env(env_id, **kwargs)
     check()
     base = env.unwrapped
     n_traj = int(base.model.n_trajectories)
     plan = episode_plan(n_traj if episodes is None else int(episodes), n_traj, seed)
-    for n in policies:  # fail here, not in a worker
-        check_policy(n)
-    built: list[tuple[str, Callable[[gym.Env], Policy]]] = [
-        (name, functools.partial(make_policy, name, iterations=iterations, seed=seed))
-        for name in policies
-    ]
-    for _, factory in learned_rows:  # a mismatch of episode settings fails here, at once
-        factory(env)
-    built = learned_rows + built if model_first else built + learned_rows
-    if not built:
-        raise InvalidArgumentError("no policies to run")
+    built = _policy_rows(policies, learned_rows, env, iterations, seed, model_first)
     names = [n for n, _ in built]
-    if len(set(names)) != len(names):
-        raise InvalidArgumentError(f"policy names repeat: {names}")
     workers = check_workers(workers)
     done = {(r.policy, r.episode) for r in finished}
     records: dict[str, list[EpisodeRecord]] = {
         name: [r for r in finished if r.policy == name] for name in names
     }
-    tasks: list[EpisodeTask] = []
-    for episode, ep_seed, trajectory in plan:
-        todo = tuple(n for n in names if (n, episode) not in done)
-        if todo:
-            tasks.append((episode, ep_seed, trajectory, todo))
 
     def result() -> BenchResult:
         for recs in records.values():
@@ -406,33 +363,13 @@ def run_bench(
         if bar is not None and not counted:
             bar.update(1)
 
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(
-            total=len(plan) * len(built),
-            initial=len(done),
-            unit="ep",
-            desc=env_id,
-            dynamic_ncols=True,
-        )
+    bar = _progress_bar(env_id, len(plan) * len(built), len(done)) if progress else None
     try:
         if ray is not None and ray is not False:
-            from ..ray_bench import RayEpisodeRunner, env_payload
-
-            runner = RayEpisodeRunner(None if ray is True else str(ray), workers=ray_workers)
-            payload = env_payload(env, env_id, kwargs)
-            if not done:
-                runner.submit(payload, built, plan)
-            for name, factory in built if done else ():
-                todo_plan = [p for p in plan if (name, p[0]) not in done]
-                if todo_plan:
-                    runner.submit(payload, [(name, factory)], todo_plan)
-            for recs in runner.collect(bar).values():
-                for rec in recs:
-                    take(rec, counted=True)
+            for rec in _ray_records(env, env_id, kwargs, built, plan, done, ray, ray_workers, bar):
+                take(rec, counted=True)
         else:
+            tasks = _pending_tasks(plan, names, done)
             with contextlib.closing(
                 iter_records(env, env_id, kwargs, built, tasks, workers)
             ) as stream:
@@ -445,3 +382,108 @@ def run_bench(
         if bar is not None:
             bar.close()
     return result()
+
+
+def _adopt_episode_settings(factories: Sequence[Any], env_id: str, kwargs: dict[str, Any]) -> None:
+    """Check the learned policies ``factories`` against the bench's ``env_id`` and episode
+    settings ``kwargs``, and set in ``kwargs`` the episode settings they were trained with.
+
+    A policy trained on another env id is refused. An episode setting (bar the scene) a
+    policy was trained with is the bench's unless given: the first policy sets it, and a given
+    value or another policy's that differs is refused, naming both."""
+    given = dict(kwargs)
+    adopted: dict[str, tuple[Any, str]] = {}
+    for f in factories:
+        trained_id = getattr(f, "env_id", None)
+        if trained_id and not same_env_id(str(trained_id), env_id):
+            raise InvalidArgumentError(
+                f"{f.name} was trained on {trained_id}, the bench runs {env_id} (set --env)"
+            )
+        trained = dict(getattr(f, "env_kwargs", None) or {})
+        for k in EPISODE_KWARGS:
+            if k == "scene" or k not in trained:
+                continue
+            if k in given and given[k] != trained[k]:
+                raise InvalidArgumentError(
+                    f"{f.name} was trained with {k} = {trained[k]!r}, the bench runs "
+                    f"{k} = {given[k]!r}"
+                )
+            if k in adopted and adopted[k][0] != trained[k]:
+                raise InvalidArgumentError(
+                    f"{f.name} was trained with {k} = {trained[k]!r}, {adopted[k][1]} with "
+                    f"{k} = {adopted[k][0]!r}: bench them apart"
+                )
+            adopted.setdefault(k, (trained[k], f.name))
+            kwargs[k] = trained[k]
+
+
+def _policy_rows(
+    policies: Sequence[str],
+    learned_rows: list[tuple[str, Callable[[gym.Env], Policy]]],
+    env: gym.Env,
+    iterations: int,
+    seed: int,
+    model_first: bool,
+) -> list[tuple[str, Callable[[gym.Env], Policy]]]:
+    """``(name, policy factory)`` of every row, the learned ones first with ``model_first``;
+    every name and every learned policy's settings are checked here, before any episode."""
+    for n in policies:  # fail here, not in a worker
+        check_policy(n)
+    built: list[tuple[str, Callable[[gym.Env], Policy]]] = [
+        (name, functools.partial(make_policy, name, iterations=iterations, seed=seed))
+        for name in policies
+    ]
+    for _, factory in learned_rows:  # a mismatch of episode settings fails here, at once
+        factory(env)
+    built = learned_rows + built if model_first else built + learned_rows
+    if not built:
+        raise InvalidArgumentError("no policies to run")
+    names = [n for n, _ in built]
+    if len(set(names)) != len(names):
+        raise InvalidArgumentError(f"policy names repeat: {names}")
+    return built
+
+
+def _pending_tasks(
+    plan: Sequence[tuple[int, int, int]], names: Sequence[str], done: set[tuple[str, int]]
+) -> list[EpisodeTask]:
+    """The episodes of ``plan`` with the rows of ``names`` that have no record in ``done``."""
+    tasks: list[EpisodeTask] = []
+    for episode, ep_seed, trajectory in plan:
+        todo = tuple(n for n in names if (n, episode) not in done)
+        if todo:
+            tasks.append((episode, ep_seed, trajectory, todo))
+    return tasks
+
+
+def _progress_bar(env_id: str, total: int, initial: int) -> Any:
+    """A tqdm bar of ``total`` episodes, ``initial`` of them done."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=initial, unit="ep", desc=env_id, dynamic_ncols=True)
+
+
+def _ray_records(
+    env: gym.Env,
+    env_id: str,
+    kwargs: dict[str, Any],
+    built: list[tuple[str, Callable[[gym.Env], Policy]]],
+    plan: Sequence[tuple[int, int, int]],
+    done: set[tuple[str, int]],
+    ray: str | bool,
+    ray_workers: int | None,
+    bar: Any,
+) -> list[EpisodeRecord]:
+    """The records of the rows ``built`` on the episodes of ``plan`` not in ``done``, played
+    as Ray tasks (``ray``: an address, or True for a local cluster); ``bar`` is advanced."""
+    from ..ray_bench import RayEpisodeRunner, env_payload
+
+    runner = RayEpisodeRunner(None if ray is True else str(ray), workers=ray_workers)
+    payload = env_payload(env, env_id, kwargs)
+    if not done:
+        runner.submit(payload, built, plan)
+    for name, factory in built if done else ():
+        todo_plan = [p for p in plan if (name, p[0]) not in done]
+        if todo_plan:
+            runner.submit(payload, [(name, factory)], todo_plan)
+    return [rec for recs in runner.collect(bar).values() for rec in recs]
