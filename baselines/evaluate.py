@@ -23,9 +23,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from hig_env import bench
+from hig_env.cli_types import key_value_pairs
 
 DEFAULT_POLICIES = ("mcts-homotopic", "mcts-metric", "random")
 
@@ -94,10 +93,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="also write records and plots here")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
-    kw: dict[str, Any] = {}
-    for pair in a.env_kwargs or []:
-        k, _, v = pair.partition("=")
-        kw[k.strip()] = yaml.safe_load(v)
+    kw = key_value_pairs(a.env_kwargs, "--env-kwargs")
     evaluate(
         a.model,
         a.env,

@@ -30,9 +30,7 @@ import numpy as np
 import hig_env
 from hig_env import bench, datasets
 from hig_env.experiment import fit_model
-
-sys.path.insert(0, os.fspath(Path(__file__).resolve().parent))
-from reproduce_paper import _commit, _machine  # noqa: E402
+from hig_env.provenance import describe_commit, machine
 
 REPO = Path(__file__).resolve().parents[1]
 SCENES = ("atc", "sim3", "sim4", "sim5", "sim6", "sim7", "thor")
@@ -210,8 +208,8 @@ def main(argv: list[str] | None = None) -> int:
             ["python", "baselines/model_selection_report.py", *(argv or sys.argv[1:])]
         ),
         "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "commit": _commit(),
-        "machine": _machine(),
+        "commit": describe_commit(REPO),
+        "machine": machine(),
         "seconds": time.perf_counter() - t0,
         "episodes": a.episodes,
     }

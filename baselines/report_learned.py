@@ -57,8 +57,7 @@ METRICS = (
 
 def hour_folders(atc_dir: Path, root: Path) -> tuple[Path, Path]:
     """Folders of links to the training (9-12) and test (13-15) hour files."""
-    sys.path.insert(0, os.fspath(Path(__file__).resolve().parent))
-    from validate import hour_files, link_folder
+    from hig_env.atc_hours import hour_files, link_folder
 
     train, test = root / "atc-hours" / "train", root / "atc-hours" / "test"
     if not train.is_dir():
@@ -126,7 +125,7 @@ def planner_validation_return(task: str, seed: int, n: int, data: dict[str, Any]
     import gymnasium as gym
 
     from hig_env.errors import SyntheticDataWarning
-    from hig_env.imitation import _episode_seeds
+    from hig_env.imitation import episode_seeds
     from hig_env.policies import MCTSPolicy, run_episode
 
     with warnings.catch_warnings():
@@ -134,7 +133,7 @@ def planner_validation_return(task: str, seed: int, n: int, data: dict[str, Any]
         kw = {"reward_mode": "trajectory", "measurement_cost": 0.1, **data}
         env = gym.make(TASKS[task][0], split="train", **kw)
     pol = MCTSPolicy(env, gain="trajectory")
-    return float(np.mean([run_episode(env, pol, seed=s)[0] for s in _episode_seeds(seed, -1, n)]))
+    return float(np.mean([run_episode(env, pol, seed=s)[0] for s in episode_seeds(seed, -1, n)]))
 
 
 def learning_curve(task: str, runs: Path, seeds: list[int], data: dict[str, Any]) -> Path | None:

@@ -31,8 +31,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
-import subprocess
 import sys
 import time
 from collections.abc import Iterable
@@ -42,6 +40,7 @@ from typing import Any
 
 import hig_env
 from hig_env import bench
+from hig_env.provenance import describe_commit, machine
 
 REPO = Path(__file__).resolve().parents[1]
 SCENES = ("Sim3", "Sim4", "Sim5", "Sim6", "Sim7", "ATC", "THOR")
@@ -403,31 +402,6 @@ RUNNER_TEXT = {
 }
 
 
-def _commit() -> str:
-    try:
-        return subprocess.run(
-            ["git", "describe", "--always", "--dirty"],
-            cwd=REPO,
-            capture_output=True,
-            text=True,
-            check=True,
-        ).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-
-
-def _machine() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"{os.cpu_count()} cores ({cpu}), Python {platform.python_version()}"
-
-
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--data-dir", default=None, help="real ATC/THÖR data (also run synthetic)")
@@ -488,8 +462,8 @@ def main(argv: list[str] | None = None) -> int:
             ]
         ),
         "date": datetime.now(timezone.utc).strftime("%Y-%m-%d %H:%M UTC"),
-        "commit": _commit(),
-        "machine": _machine(),
+        "commit": describe_commit(REPO),
+        "machine": machine(),
         "seconds": time.perf_counter() - t0,
         "seed": a.seed,
         "iterations": a.iterations,

@@ -39,8 +39,14 @@ import yaml
 
 from hig_env import bench
 from hig_env import rllib as hig_rllib
+from hig_env.rllib_training import (
+    add_training_arguments,
+    algorithm_config,
+    runner_metrics,
+    training_options,
+)
+from hig_env.training_curve import TrainingProgress, plot_training_curve
 
-ALGOS = ("ppo", "dqn")
 DEFAULT_ENV_KWARGS = {"measurement_cost": 0.01}
 PROGRESS_FIELDS = (
     "iteration",
@@ -53,70 +59,9 @@ PROGRESS_FIELDS = (
 )
 
 
-def parse_pairs(pairs: list[str] | None, what: str) -> dict[str, Any]:
-    """``key=value`` strings (YAML values) as a dict; a pair without ``=`` is an error."""
-    out: dict[str, Any] = {}
-    for pair in pairs or []:
-        k, sep, v = pair.partition("=")
-        if not sep or not k.strip():
-            raise SystemExit(f"{what}: expected key=value, got {pair!r}")
-        out[k.strip()] = yaml.safe_load(v)
-    return out
-
-
-def build_config(
-    algo: str,
-    env_id: str,
-    env_config: dict[str, Any],
-    num_env_runners: int,
-    seed: int,
-    hyperparams: dict[str, Any] | None = None,
-    rollout_fragment_length: int | str = "auto",
-    num_envs_per_env_runner: int = 1,
-) -> Any:
-    """The RLlib ``AlgorithmConfig`` of ``algo`` on ``env_id`` (registered by
-    :func:`hig_env.rllib.register`), episode metrics logged by
-    :func:`hig_env.rllib.log_episode_metrics`."""
-    if algo == "ppo":
-        from ray.rllib.algorithms.ppo import PPOConfig
-
-        config = PPOConfig()
-    elif algo == "dqn":
-        from ray.rllib.algorithms.dqn import DQNConfig
-
-        config = DQNConfig()
-    else:
-        raise SystemExit(f"--algo must be one of {ALGOS}, got {algo!r}")
-    return (
-        config.environment(env_id, env_config=env_config)
-        .env_runners(
-            num_env_runners=num_env_runners,
-            num_envs_per_env_runner=num_envs_per_env_runner,
-            rollout_fragment_length=rollout_fragment_length,
-        )
-        .training(**(hyperparams or {}))
-        .callbacks(on_episode_end=hig_rllib.log_episode_metrics)
-        .debugging(seed=seed)
-    )
-
-
 def progress_row(iteration: int, result: dict[str, Any], seconds: float) -> dict[str, Any]:
     """One ``progress.csv`` row from an ``algo.train()`` result."""
-    runners = result.get("env_runners", {})
-
-    def get(key: str) -> float:
-        v = runners.get(key)
-        return float(v) if v is not None else float("nan")
-
-    return {
-        "iteration": iteration,
-        "env_steps": int(result.get("num_env_steps_sampled_lifetime", 0)),
-        "episodes": int(runners.get("num_episodes_lifetime", 0)),
-        "return_mean": get("episode_return_mean"),
-        "success_rate": get("success"),
-        "measurements_mean": get("n_measurements"),
-        "iteration_s": seconds,
-    }
+    return {"iteration": iteration, **runner_metrics(result), "iteration_s": seconds}
 
 
 def save_checkpoint(algo: Any, path: Path, meta: dict[str, Any]) -> Path:
@@ -136,37 +81,23 @@ def plot_learning_curve(
     """``learning_curve.png``: mean return of the last 100 training episodes against env steps
     (the evaluation's mean returns per policy as horizontal lines), and their success rate
     and measurements per episode."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(10, 3.8), dpi=110)
-    FigureCanvasAgg(fig)
-    ax1 = fig.add_subplot(1, 2, 1)
-    ax2 = fig.add_subplot(1, 2, 2)
     steps = np.array([r["env_steps"] for r in rows], dtype=float)
-    ret = np.array([r["return_mean"] for r in rows], dtype=float)
-    ax1.plot(steps, ret, "o-", ms=3, color="tab:blue", lw=1.2, label="training (last 100 ep.)")
-    for k, (name, value) in enumerate((eval_returns or {}).items()):
-        color = ("tab:red", "tab:orange", "tab:green", "tab:purple")[k % 4]
-        ax1.axhline(value, color=color, ls="--", lw=1, label=f"test: {name}")
-    succ = 100 * np.array([r["success_rate"] for r in rows], dtype=float)
-    meas = np.array([r["measurements_mean"] for r in rows], dtype=float)
-    ax2.plot(steps, succ, "o-", ms=3, color="tab:green", lw=1.2)
-    ax2.set_ylabel("success % (last 100 ep.)", fontsize=8, color="tab:green")
-    ax2.set_ylim(0, 105)
-    ax3 = ax2.twinx()
-    ax3.plot(steps, meas, "o-", ms=3, color="tab:purple", lw=1.2)
-    ax3.set_ylabel("measurements per episode", fontsize=8, color="tab:purple")
-    ax3.tick_params(labelsize=7)
-    for ax in (ax1, ax2):
-        ax.set_xlabel("env steps", fontsize=8)
-        ax.tick_params(labelsize=7)
-    ax1.set_ylabel("episode return", fontsize=8)
-    ax1.legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    fig.savefig(path)
-    return path
+
+    def returns(ax: Any) -> None:
+        ret = np.array([r["return_mean"] for r in rows], dtype=float)
+        ax.plot(steps, ret, "o-", ms=3, color="tab:blue", lw=1.2, label="training (last 100 ep.)")
+        for k, (name, value) in enumerate((eval_returns or {}).items()):
+            color = ("tab:red", "tab:orange", "tab:green", "tab:purple")[k % 4]
+            ax.axhline(value, color=color, ls="--", lw=1, label=f"test: {name}")
+
+    progress = TrainingProgress(
+        steps=steps,
+        success_pct=100 * np.array([r["success_rate"] for r in rows], dtype=float),
+        measurements=np.array([r["measurements_mean"] for r in rows], dtype=float),
+        window="last 100 ep.",
+        style="o-",
+    )
+    return plot_training_curve(path, title, returns, progress)
 
 
 def train(
@@ -206,7 +137,7 @@ def train(
     meta = {"env_id": env_id, "algo": algo, "env_config": env_config, "seed": seed}
     connect(address, num_cpus=num_cpus if num_cpus is not None else num_env_runners + 1)
     hig_rllib.register()
-    config = build_config(
+    config = algorithm_config(
         algo,
         env_id,
         env_config,
@@ -283,18 +214,8 @@ def train(
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--env", default="HomotopicTracking-Sim3-v0", help="env id")
-    p.add_argument("--algo", default="ppo", choices=ALGOS)
-    p.add_argument("--iterations", type=int, default=10, help="algo.train() calls")
-    p.add_argument("--num-env-runners", type=int, default=2)
+    add_training_arguments(p, "algo.train() calls", 2, "env runners")
     p.add_argument("--num-envs-per-env-runner", type=int, default=1)
-    p.add_argument("--rollout-fragment-length", default="auto", help="'auto' or an int")
-    p.add_argument("--address", default=None, help="Ray cluster address (default: local)")
-    p.add_argument("--num-cpus", type=int, default=None, help="CPUs of a local Ray instance")
-    p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--env-kwargs", nargs="*", help="env arguments, key=value (YAML values)")
-    p.add_argument("--hyperparams", nargs="*", help="config.training() arguments, key=value")
     p.add_argument("--checkpoint-freq", type=int, default=0, help="iterations (0: end only)")
     p.add_argument(
         "--eval-episodes", type=int, default=None, help="test episodes (default all, 0: none)"
@@ -302,21 +223,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--eval-policies", default="mcts-homotopic,mcts-metric")
     p.add_argument("--mcts-iterations", type=int, default=5000)
     a = p.parse_args(argv)
-    frag: int | str = a.rollout_fragment_length
-    if frag != "auto":
-        frag = int(frag)
     train(
         a.env,
-        algo=a.algo,
-        iterations=a.iterations,
-        num_env_runners=a.num_env_runners,
-        out=a.out,
-        address=a.address,
-        num_cpus=a.num_cpus,
-        seed=a.seed,
-        env_kwargs=parse_pairs(a.env_kwargs, "--env-kwargs"),
-        hyperparams=parse_pairs(a.hyperparams, "--hyperparams"),
-        rollout_fragment_length=frag,
+        **training_options(a),
         num_envs_per_env_runner=a.num_envs_per_env_runner,
         checkpoint_freq=a.checkpoint_freq,
         eval_episodes=a.eval_episodes,

@@ -45,7 +45,10 @@ import yaml
 
 import hig_env  # noqa: F401 - registers the env ids
 from hig_env.bench import EPISODE_METRICS
+from hig_env.cli_types import key_value_pairs
 from hig_env.errors import SyntheticDataWarning
+from hig_env.provenance import git_commit
+from hig_env.training_curve import TrainingProgress, plot_training_curve
 
 ALGOS = ("dagger", "ppo", "dqn", "a2c", "maskable-ppo")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
@@ -113,16 +116,6 @@ def algo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
     pk = hp.get("policy_kwargs")
     if pk:
         out["policy_kwargs"] = _eval_dict(pk) if isinstance(pk, str) else dict(pk)
-    return out
-
-
-def _parse_pairs(pairs: list[str] | None, what: str) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for p in pairs or []:
-        if "=" not in p:
-            raise SystemExit(f"{what}: expected key=value, got {p!r}")
-        k, v = p.split("=", 1)
-        out[k.strip()] = yaml.safe_load(v)
     return out
 
 
@@ -366,27 +359,6 @@ def training_callbacks(
     )
 
 
-def _commit() -> str | None:
-    """The git commit of the working tree, if it is a clean checkout of one."""
-    import subprocess
-
-    root = Path(__file__).resolve().parent.parent
-    try:
-        head = subprocess.run(
-            ["git", "-C", os.fspath(root), "rev-parse", "HEAD"], capture_output=True, text=True
-        )
-        dirty = subprocess.run(
-            ["git", "-C", os.fspath(root), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
-        )
-    except OSError:
-        return None
-    if head.returncode != 0:
-        return None
-    return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
-
-
 def train_imitation(
     env_id: str,
     config: str | os.PathLike[str] | None = None,
@@ -423,7 +395,7 @@ def train_imitation(
     meta = {
         "command": command,
         "seed": seed,
-        "commit": _commit(),
+        "commit": git_commit(Path(__file__).resolve().parent.parent),
         "data": probe.data_source,
         "config_file": os.fspath(config),
     }
@@ -483,55 +455,43 @@ def plot_learning_curve(out_dir: str | os.PathLike[str], title: str = "") -> Pat
     """``learning_curve.png``: the return of training episodes (rolling mean over 100) and the
     periodic evaluations (mean and standard deviation), and the training episodes' success
     rate and measurements per episode."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     out_dir = Path(out_dir)
     rows = _monitor_frames(out_dir, "train")
-    fig = Figure(figsize=(10, 3.8), dpi=110)
-    FigureCanvasAgg(fig)
-    ax1 = fig.add_subplot(1, 2, 1)
-    ax2 = fig.add_subplot(1, 2, 2)
+    steps = np.cumsum([float(r["l"]) for r in rows])
+    ev = out_dir / "evaluations.npz"
+
+    def returns(ax: Any) -> None:
+        if rows:
+            ret = np.array([float(r["r"]) for r in rows])
+            ax.plot(
+                steps, _rolling(ret, 100), color="tab:blue", lw=1.2, label="training (rolling 100)"
+            )
+        if ev.is_file():
+            d = np.load(ev)
+            mean, std = d["results"].mean(axis=1), d["results"].std(axis=1)
+            ax.errorbar(
+                d["timesteps"],
+                mean,
+                yerr=std,
+                color="tab:red",
+                fmt="o-",
+                ms=3,
+                lw=1,
+                capsize=2,
+                label="evaluation (mean, sd)",
+            )
+
+    progress = None
     if rows:
-        steps = np.cumsum([float(r["l"]) for r in rows])
-        ret = np.array([float(r["r"]) for r in rows])
-        ax1.plot(
-            steps, _rolling(ret, 100), color="tab:blue", lw=1.2, label="training (rolling 100)"
-        )
         succ = np.array([r.get("success", "") in ("True", "1", "1.0") for r in rows], float)
         meas = np.array([float(r.get("n_measurements") or "nan") for r in rows])
-        ax2.plot(steps, 100 * _rolling(succ, 100), color="tab:green", lw=1.2, label="success %")
-        ax2.set_ylabel("success % (rolling 100)", fontsize=8, color="tab:green")
-        ax2.set_ylim(0, 105)
-        ax3 = ax2.twinx()
-        ax3.plot(steps, _rolling(meas, 100), color="tab:purple", lw=1.2)
-        ax3.set_ylabel("measurements per episode", fontsize=8, color="tab:purple")
-        ax3.tick_params(labelsize=7)
-    ev = out_dir / "evaluations.npz"
-    if ev.is_file():
-        d = np.load(ev)
-        mean, std = d["results"].mean(axis=1), d["results"].std(axis=1)
-        ax1.errorbar(
-            d["timesteps"],
-            mean,
-            yerr=std,
-            color="tab:red",
-            fmt="o-",
-            ms=3,
-            lw=1,
-            capsize=2,
-            label="evaluation (mean, sd)",
+        progress = TrainingProgress(
+            steps=steps,
+            success_pct=100 * _rolling(succ, 100),
+            measurements=_rolling(meas, 100),
+            window="rolling 100",
         )
-    for ax in (ax1, ax2):
-        ax.set_xlabel("env steps", fontsize=8)
-        ax.tick_params(labelsize=7)
-    ax1.set_ylabel("episode return", fontsize=8)
-    ax1.legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path = out_dir / "learning_curve.png"
-    fig.savefig(path)
-    return path
+    return plot_training_curve(out_dir / "learning_curve.png", title, returns, progress)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -563,8 +523,8 @@ def main(argv: list[str] | None = None) -> int:
             config=a.config,
             seed=a.seed,
             out=a.out,
-            hyperparams=_parse_pairs(a.hyperparams, "--hyperparams"),
-            env_kwargs=_parse_pairs(a.env_kwargs, "--env-kwargs"),
+            hyperparams=key_value_pairs(a.hyperparams, "--hyperparams"),
+            env_kwargs=key_value_pairs(a.env_kwargs, "--env-kwargs"),
             command=command,
         )
         return 0
@@ -584,8 +544,8 @@ def main(argv: list[str] | None = None) -> int:
         eval_episodes=a.eval_episodes,
         save_freq=a.save_freq,
         tensorboard=a.tensorboard,
-        hyperparams=_parse_pairs(a.hyperparams, "--hyperparams"),
-        env_kwargs=_parse_pairs(a.env_kwargs, "--env-kwargs"),
+        hyperparams=key_value_pairs(a.hyperparams, "--hyperparams"),
+        env_kwargs=key_value_pairs(a.env_kwargs, "--env-kwargs"),
         device=a.device,
         verbose=a.verbose,
         command=command,

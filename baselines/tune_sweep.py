@@ -25,11 +25,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-sys.path.insert(0, os.fspath(Path(__file__).resolve().parent))
-
-from rllib_train import ALGOS, build_config, parse_pairs  # noqa: E402
-
-from hig_env import rllib as hig_rllib  # noqa: E402
+from hig_env import rllib as hig_rllib
+from hig_env.rllib_training import (
+    add_training_arguments,
+    algorithm_config,
+    runner_metrics,
+    training_options,
+)
 
 COLUMNS = (
     ("trial", "trial", "{}"),
@@ -96,7 +98,7 @@ def sweep(
     env_config["measurement_cost"] = tune.grid_search([float(c) for c in measurement_costs])
     hp = {k: v for k, v in (hyperparams or {}).items() if k != "lr"}
     hp["lr"] = tune.grid_search([float(x) for x in lrs])
-    config = build_config(
+    config = algorithm_config(
         algo,
         env_id,
         env_config,
@@ -125,22 +127,17 @@ def sweep(
         if res.error is not None:
             raise RuntimeError(f"trial {k} failed: {res.error}")
         cfg, m = res.config, res.metrics or {}
-        runners = m.get("env_runners", {})
-
-        def get(key: str, runners: dict[str, Any] = runners) -> float:
-            v = runners.get(key)
-            return float(v) if v is not None else float("nan")
-
+        got = runner_metrics(m)
         rows.append(
             {
                 "trial": k,
                 "measurement_cost": float(cfg["env_config"]["measurement_cost"]),
                 "lr": float(cfg["lr"]),
                 "seed": int(cfg.get("seed") or seed),
-                "env_steps": int(m.get("num_env_steps_sampled_lifetime", 0)),
-                "return_mean": get("episode_return_mean"),
-                "success_pct": 100 * get("success"),
-                "measurements_mean": get("n_measurements"),
+                "env_steps": got["env_steps"],
+                "return_mean": got["return_mean"],
+                "success_pct": 100 * got["success_rate"],
+                "measurements_mean": got["measurements_mean"],
                 "time_s": float(m.get("time_total_s", float("nan"))),
             }
         )
@@ -163,41 +160,19 @@ def sweep(
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
-    p.add_argument("--env", default="HomotopicTracking-Sim3-v0", help="env id")
-    p.add_argument("--algo", default="ppo", choices=ALGOS)
-    p.add_argument("--iterations", type=int, default=10, help="algo.train() calls per trial")
+    add_training_arguments(p, "algo.train() calls per trial", 0, "env runners per trial")
     p.add_argument("--measurement-cost", type=float, nargs="+", default=[0.0, 0.01])
     p.add_argument("--lr", type=float, nargs="+", default=[1e-4, 3e-4])
     p.add_argument("--samples", type=int, default=1, help="seeds per combination")
-    p.add_argument("--num-env-runners", type=int, default=0, help="per trial")
     p.add_argument("--max-concurrent", type=int, default=1, help="trials at once")
-    p.add_argument("--rollout-fragment-length", default="auto")
-    p.add_argument("--address", default=None, help="Ray cluster address (default: local)")
-    p.add_argument("--num-cpus", type=int, default=None, help="CPUs of a local Ray instance")
-    p.add_argument("--out", required=True)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--env-kwargs", nargs="*", help="other env arguments, key=value")
-    p.add_argument("--hyperparams", nargs="*", help="config.training() arguments, key=value")
     a = p.parse_args(argv)
-    frag: int | str = a.rollout_fragment_length
-    if frag != "auto":
-        frag = int(frag)
     sweep(
         a.env,
-        algo=a.algo,
-        iterations=a.iterations,
+        **training_options(a),
         measurement_costs=tuple(a.measurement_cost),
         lrs=tuple(a.lr),
         samples=a.samples,
-        num_env_runners=a.num_env_runners,
         max_concurrent=a.max_concurrent,
-        out=a.out,
-        address=a.address,
-        num_cpus=a.num_cpus,
-        seed=a.seed,
-        env_kwargs=parse_pairs(a.env_kwargs, "--env-kwargs"),
-        hyperparams=parse_pairs(a.hyperparams, "--hyperparams"),
-        rollout_fragment_length=frag,
     )
     return 0
 

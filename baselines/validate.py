@@ -23,52 +23,20 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 import hig_env
 from hig_env import bench
+from hig_env.atc_hours import hour_files, hours_label, link_folder, parse_hours
 
 REPO = Path(__file__).resolve().parents[1]
-_HOUR_FILE = re.compile(r"^atc-\d+-(\d+)_(?:test|train)\.csv$")
-
-
-def hour_files(atc_dir: Path, hours: Iterable[int]) -> list[Path]:
-    """The CSV files of ``atc_dir`` that belong to ``hours`` (an error names a missing hour)."""
-    want = set(hours)
-    found: dict[int, list[Path]] = {}
-    for f in sorted(atc_dir.iterdir()):
-        m = _HOUR_FILE.match(f.name)
-        if m and int(m.group(1)) in want:
-            found.setdefault(int(m.group(1)), []).append(f)
-    missing = sorted(want - set(found))
-    if missing:
-        raise SystemExit(f"{atc_dir}: no ATC file for hour(s) {missing}")
-    return [f for h in sorted(found) for f in found[h]]
-
-
-def link_folder(files: Sequence[Path], dest: Path) -> Path:
-    """``dest`` (created) holding one symbolic link per file."""
-    dest.mkdir(parents=True, exist_ok=False)
-    for f in files:
-        (dest / f.name).symlink_to(f.resolve())
-    return dest
-
-
-def parse_hours(text: str) -> list[int]:
-    """``"9-12"`` or ``"9,11"`` as a list of hours."""
-    out: list[int] = []
-    for part in text.split(","):
-        a, _, b = part.partition("-")
-        out.extend(range(int(a), int(b or a) + 1))
-    return out
 
 
 def summary_row(
@@ -122,22 +90,14 @@ def run_split(
             )
             rows.append(s)
             print(
-                f"  train {_hours(train_hours)} test {_hours(test_hours)} {gain:>14} N_C={n_c} "
-                f"() {'in ' if empty else 'out'}: success {s['success_pct']:5.1f} %, median "
-                f"meas. {s['median_measurements']:.1f}, ADE {s['mean_ade']:.2f} / "
+                f"  train {hours_label(train_hours)} test {hours_label(test_hours)} {gain:>14} "
+                f"N_C={n_c} () {'in ' if empty else 'out'}: success {s['success_pct']:5.1f} %, "
+                f"median meas. {s['median_measurements']:.1f}, ADE {s['mean_ade']:.2f} / "
                 f"{s['mean_ade_all']:.2f} m, class acc. {s['class_accuracy_pct']:.1f} %, "
                 f"{int(s['episodes'])} episodes ({time.perf_counter() - t0:.0f} s)",
                 flush=True,
             )
     return rows
-
-
-def _hours(h: Sequence[int]) -> str:
-    return (
-        f"{min(h)}-{max(h)}"
-        if list(h) == list(range(min(h), max(h) + 1))
-        else ",".join(map(str, h))
-    )
 
 
 def choose_weight(cv: list[dict[str, Any]], gain: str, weights: Sequence[str]) -> str:
@@ -314,9 +274,9 @@ def cross_validate(
         (_weighted(g, w), n, e) for g in weighted for w in grids[g] for n in n_cs for e in empties
     ]
     for a, b in folds:
-        print(f"cross-validation fold: train {_hours(a)}, test {_hours(b)}", flush=True)
+        print(f"cross-validation fold: train {hours_label(a)}, test {hours_label(b)}", flush=True)
         for r in run_split(args.atc_dir, a, b, configs, args.planner, args.iterations, args.seed):
-            r["fold"] = f"{_hours(a)} / {_hours(b)}"
+            r["fold"] = f"{hours_label(a)} / {hours_label(b)}"
             cv_rows.append(r)
     for g in weighted:
         for n in n_cs:
@@ -345,8 +305,8 @@ def results_section(
     body = [
         f"Written by `{cmd}` at commit `{commit}`, {stamp}; planner `{args.planner}`"
         + (f" ({args.iterations} iterations)" if args.planner == "mcts" else "")
-        + f", seed {args.seed}. Model fitted on ATC hours {_hours(train_hours)}, every track "
-        f"of hours {_hours(test_hours)} tracked once. Success: at least one detection after "
+        + f", seed {args.seed}. Model fitted on ATC hours {hours_label(train_hours)}, every track "
+        f"of hours {hours_label(test_hours)} tracked once. Success: at least one detection after "
         "t = 0; ADE of the final MAP component; N_C: Gaussian components per class.",
         "",
         table(rows),

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import os
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from .cli_parser import did_you_mean
 
@@ -153,3 +154,17 @@ def add_data_dir_arguments(p: argparse.ArgumentParser) -> None:
         type=existing_dir,
         help="real test trajectories from other files than --data-dir (other hours or days)",
     )
+
+
+def key_value_pairs(pairs: Sequence[str] | None, what: str) -> dict[str, Any]:
+    """``key=value`` strings (YAML values, e.g. ``t_len=50``, ``net_arch=[64, 64]``) as a dict;
+    a pair without ``=`` or with an empty key is an error naming the option ``what``."""
+    import yaml  # the train and ray extras
+
+    out: dict[str, Any] = {}
+    for pair in pairs or []:
+        k, sep, v = pair.partition("=")
+        if not sep or not k.strip():
+            raise SystemExit(f"{what}: expected key=value, got {pair!r}")
+        out[k.strip()] = yaml.safe_load(v)
+    return out

@@ -38,7 +38,7 @@ from . import params
 from .errors import InvalidArgumentError
 from .mlp import MLPWeights
 
-__all__ = ["ImitationConfig", "RoundLog", "collect", "fit", "train_dagger"]
+__all__ = ["ImitationConfig", "RoundLog", "collect", "episode_seeds", "fit", "train_dagger"]
 
 
 @dataclass
@@ -109,7 +109,7 @@ def _mean(values: list[float]) -> float:
     return float(np.mean(values)) if values else float("nan")
 
 
-def _episode_seeds(seed: int, stage: int, n: int) -> list[int]:
+def episode_seeds(seed: int, stage: int, n: int) -> list[int]:
     """``n`` reset seeds of a stage (0: demonstrations, r: DAgger round r, -1: validation),
     disjoint across stages and runs with other seeds."""
     ss = np.random.SeedSequence([int(seed), 7919, int(stage) + 1])
@@ -275,18 +275,18 @@ def train_dagger(
     best: tuple[float, MLPWeights] | None = None
     with ctx.Pool(cfg.workers, initializer=_init_worker, initargs=init) as pool:
         t0 = time.perf_counter()
-        data = collect(pool, _episode_seeds(cfg.seed, 0, cfg.demo_episodes), None, True)
+        data = collect(pool, episode_seeds(cfg.seed, 0, cfg.demo_episodes), None, True)
         collect_s = time.perf_counter() - t0
         obs = np.concatenate([d["obs"] for d in data])
         mask = np.concatenate([d["mask"] for d in data])
         act = np.concatenate([d["action"] for d in data])
         net = _network(obs.shape[1], mask.shape[1], cfg)
-        val_seeds = _episode_seeds(cfg.seed, -1, cfg.val_episodes)
+        val_seeds = episode_seeds(cfg.seed, -1, cfg.val_episodes)
         weights: MLPWeights | None = None
         for r in range(cfg.dagger_rounds + 1):
             if r > 0:
                 t0 = time.perf_counter()
-                new = collect(pool, _episode_seeds(cfg.seed, r, cfg.dagger_episodes), weights, True)
+                new = collect(pool, episode_seeds(cfg.seed, r, cfg.dagger_episodes), weights, True)
                 collect_s = time.perf_counter() - t0
                 obs = np.concatenate([obs, *(d["obs"] for d in new)])
                 mask = np.concatenate([mask, *(d["mask"] for d in new)])

@@ -22,6 +22,7 @@ import hig_env
 from hig_env import bench
 from hig_env import rllib as hig_rllib
 from hig_env.errors import InvalidArgumentError, SyntheticDataWarning
+from hig_env.rllib_training import algorithm_config
 
 REPO = Path(__file__).resolve().parents[2]
 SIM3 = "HomotopicTracking-Sim3-v0"
@@ -197,7 +198,7 @@ def test_ppo_trains_checkpoints_restores_and_bench_evaluates_it(ray_local, tmp_p
 
     # Restoring the algorithm (here without env runner actors) gives the trained weights,
     # which the bench policy plays.
-    config = train.build_config("ppo", SIM3, {"t_len": 30}, 0, 1, TINY_PPO)
+    config = algorithm_config("ppo", SIM3, {"t_len": 30}, 0, 1, TINY_PPO)
     algo = config.build_algo()
     try:
         before = {k: np.asarray(v).copy() for k, v in algo.get_module().get_state().items()}
