@@ -5,9 +5,9 @@
 
 Runs the coordinated planner (``team-mcts-homotopic``) with every floor and the independent
 planners on the same episodes of the *training* split (reset seeds ``seed ..``), 2 robots and
-3 targets, and prints per-target success, median measurements per target, mean ADE and
-sensing actions per episode (docs/RESULTS.md, "Several robots"). The benchmark itself runs on
-the test split with the floor kept here.
+3 targets, and prints per-target success, median measurements per target, mean ADE over all
+targets (``mean_ade_all``) and sensing actions per episode (docs/RESULTS.md, "Several
+robots"). The benchmark itself runs on the test split with the floor kept here.
 """
 
 from __future__ import annotations
@@ -28,7 +28,14 @@ def main() -> None:
     p.add_argument("--targets", type=int, default=3)
     a = p.parse_args()
     kw = {"data_dir": a.data_dir} if a.data_dir else {}
-    heads = ("policy", "f", "target success %", "median meas./target", "mean ADE [m]", "sensing")
+    heads = (
+        "policy",
+        "f",
+        "target success %",
+        "median meas./target",
+        "mean_ade_all [m]",
+        "sensing",
+    )
     print("| " + " | ".join(heads) + " |")
     print("|---|---|---|---|---|---|")
     runs = [("team-mcts-homotopic", float(f)) for f in a.floors.split(",")]
@@ -49,8 +56,8 @@ def main() -> None:
         (s,) = r.summary()
         f = f"{floor:g}" if name.startswith("team") else "-"
         print(
-            f"| {name} | {f} | {s['target_success_pct']:.1f} | {s['median_meas_per_target']:.1f} "
-            f"| {s['mean_ade']:.2f} | {s['mean_sensing_actions']:.1f} |",
+            f"| {name} | {f} | {s['success_pct']:.1f} | {s['median_measurements']:.1f} "
+            f"| {s['mean_ade_all']:.2f} | {s['mean_sensing_actions']:.1f} |",
             flush=True,
         )
 

@@ -359,3 +359,31 @@ def test_bench_multi_command_writes_its_records(tmp_path, capsys):
     assert len(rows) == 1 + 3 * 2 * 2  # header, policies x episodes x targets
     with pytest.raises(SystemExit):
         main(["bench", "--multi", "2", "2", "--policies", "greedy", "--no-progress"])
+
+
+def test_multi_bench_summary_is_the_cores():
+    from hig_env.bench.multi import TARGET_COLUMNS, run_multi_bench
+    from hig_env.summary import summarize
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        res = run_multi_bench(
+            "sim3", 2, 2, policies=("random",), episodes=4, progress=False, env_kwargs={"t_len": 30}
+        )
+    (s,) = res.summary()
+    rows = res.rows["random"]
+    assert (s["episodes"], s["targets"]) == (4, 8)
+    ade = np.array([r["ade"] for r in rows])
+    ok = np.array([r["success"] for r in rows])
+    assert s["success_pct"] == pytest.approx(100 * ok.mean())
+    assert s["mean_ade_all"] == pytest.approx(ade.mean())
+    # mean_ade is over the successful (episode, target) pairs, as the core's summary
+    assert s["mean_ade"] == pytest.approx(ade[ok].mean()) if ok.any() else np.isnan(s["mean_ade"])
+    as_episodes = [
+        {**r, "wall_time": r["wall"], "true_signature": (), "map_signature": ()} for r in rows
+    ]
+    core = summarize(as_episodes)
+    for key in TARGET_COLUMNS:
+        np.testing.assert_equal(s[key], core[key], err_msg=key)
+    table = res.table()
+    assert "mean_ade [m]" in table and "mean_ade_all [m]" in table

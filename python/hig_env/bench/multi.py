@@ -11,9 +11,11 @@ Policies (:data:`MULTI_POLICIES`):
 
 Every policy travels straight to its next node and senses only at the node's time, like
 :class:`hig_env.policies.MCTSPolicy`; all robots replan after any robot measured. The report
-has, per policy: per-target success (% of targets with a detection after t = 0), median
-measurements per target (t = 0 included; a sensing robot measures every target), mean ADE
-over all targets, mean team return, sensing actions per episode and wall time.
+has, per policy, the core's summary of the (episode, target) pairs (:func:`summarize_targets`):
+per-target success (% of pairs with a detection after t = 0), median measurements per target
+(t = 0 included; a sensing robot measures every target), ``mean_ade`` over the successful
+pairs and ``mean_ade_all`` over all; and per episode the mean team return, sensing actions and
+wall time.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ import numpy as np
 from .. import _core, params
 from ..errors import InvalidArgumentError, SyntheticDataWarning
 from ..gains import GAINS
+from ..summary import COLUMNS
 from .report import write_results
 
 __all__ = [
@@ -41,6 +44,7 @@ __all__ = [
     "TeamRandomPolicy",
     "make_team_policy",
     "run_multi_bench",
+    "summarize_targets",
 ]
 
 #: Names :func:`make_team_policy` accepts.
@@ -163,6 +167,46 @@ def make_team_policy(
     raise InvalidArgumentError(f"unknown policy {name!r}; known: {', '.join(MULTI_POLICIES)}")
 
 
+#: The core's summary columns of a multi bench row (per (episode, target) pair).
+TARGET_COLUMNS = (
+    "success_pct",
+    "median_measurements",
+    "mean_detections",
+    "mean_ade",
+    "mean_ade_all",
+    "mean_weight_kld",
+)
+
+#: Those of them in the printed table.
+TABLE_COLUMNS = ("success_pct", "median_measurements", "mean_ade", "mean_ade_all")
+
+
+def summarize_targets(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
+    """The core's summary (:func:`hig_env.summary.summarize`, ``_core.summarize``) of
+    (episode, target) rows of :func:`run_multi_bench`, each pair counted as an episode:
+    ``success_pct`` the share of pairs with a detection after t = 0, ``mean_ade`` over the
+    successful pairs and ``mean_ade_all`` over all, ``median_measurements`` per target (a
+    sensing robot measures every target). The multi env does not report a target's true
+    class, so ``class_accuracy_pct`` is NaN; the return and the wall time are the episode's,
+    see :meth:`MultiBenchResult.summary`."""
+    if not rows:
+        raise InvalidArgumentError("summarize_targets needs at least one row")
+    s = dict(
+        _core.summarize(
+            success=[bool(r["success"]) for r in rows],
+            n_measurements=[int(r["n_measurements"]) for r in rows],
+            n_detections=[int(r["n_detections"]) for r in rows],
+            ade=[float(r["ade"]) for r in rows],
+            wall_time=[float(r["wall"]) for r in rows],
+            class_correct=[False] * len(rows),
+            weight_kld=[float(r["weight_kld"]) for r in rows],
+            ret=[float(r["team_return"]) for r in rows],
+        )
+    )
+    s["class_accuracy_pct"] = float("nan")
+    return s
+
+
 @dataclass
 class MultiBenchResult:
     """Episodes of every team policy on one multi env: one row per (episode, target)."""
@@ -176,19 +220,21 @@ class MultiBenchResult:
     rows: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
 
     def summary(self) -> list[dict[str, Any]]:
-        """Per policy: episodes, per-target success %, median measurements per target, mean ADE
-        over all targets, mean team return, mean sensing actions per episode, median wall time
-        per episode (ms)."""
+        """Per policy: ``episodes``, ``targets`` (the (episode, target) pairs), the core's
+        summary columns of the pairs (:func:`summarize_targets`: ``success_pct``,
+        ``median_measurements``, ``mean_detections``, ``mean_ade`` over the successful pairs,
+        ``mean_ade_all`` over all, ``mean_weight_kld``), and per episode the mean team return,
+        the mean sensing actions and the median wall time (ms)."""
         out = []
         for name, rows in self.rows.items():
             episodes = {r["episode"]: r for r in rows}
+            core = summarize_targets(rows)
             out.append(
                 {
                     "policy": name,
                     "episodes": len(episodes),
-                    "target_success_pct": 100.0 * float(np.mean([r["success"] for r in rows])),
-                    "median_meas_per_target": float(np.median([r["n_measurements"] for r in rows])),
-                    "mean_ade": float(np.mean([r["ade"] for r in rows])),
+                    "targets": len(rows),
+                    **{k: core[k] for k in TARGET_COLUMNS},
                     "mean_team_return": float(
                         np.mean([e["team_return"] for e in episodes.values()])
                     ),
@@ -202,13 +248,16 @@ class MultiBenchResult:
         return out
 
     def table(self, markdown: bool = False) -> str:
-        """The summary as an aligned text table (or Markdown)."""
+        """The summary as an aligned text table (or Markdown); the columns of the core's
+        summary have its headers and decimals (:data:`hig_env.summary.COLUMNS`)."""
+        core = {c["key"]: c for c in COLUMNS}
         cols = [
             ("policy", "policy", "{}"),
             ("episodes", "episodes", "{}"),
-            ("target_success_pct", "target success %", "{:.1f}"),
-            ("median_meas_per_target", "median meas./target", "{:.1f}"),
-            ("mean_ade", "mean_ade [m]", "{:.2f}"),
+            *(
+                (k, str(core[k]["header"]), f"{{:.{int(core[k]['decimals'])}f}}")
+                for k in TABLE_COLUMNS
+            ),
             ("mean_team_return", "team return", "{:.3f}"),
             ("mean_sensing_actions", "sensing actions", "{:.1f}"),
             ("median_wall_ms", "median wall [ms]", "{:.0f}"),
