@@ -141,7 +141,8 @@ def run_env(
     records: dict[tuple[int, str], list[bench.EpisodeRecord]] = {}
     with tqdm(total=total, unit="ep", desc="paper reproduction", dynamic_ncols=True) as bar:
         if ray is not None and ray is not False:
-            from hig_env.ray_bench import RayEpisodeRunner, env_payload
+            from hig_env.bench.payload import env_payload
+            from hig_env.bench.ray_bench import RayEpisodeRunner
 
             runner = RayEpisodeRunner(None if ray is True else str(ray))
             make = functools.partial(bench.make_policy, iterations=iterations, seed=seed)

@@ -124,7 +124,7 @@ def train(
     trajectory once."""
     import ray
 
-    from hig_env.ray_bench import connect
+    from hig_env.bench.ray_bench import connect
 
     if iterations < 1:
         raise SystemExit(f"--iterations must be >= 1, got {iterations}")

@@ -84,7 +84,7 @@ def sweep(
     """Run the sweep (see the module docstring); returns the table rows, best return first."""
     from ray import tune
 
-    from hig_env.ray_bench import connect
+    from hig_env.bench.ray_bench import connect
 
     if iterations < 1:
         raise SystemExit(f"--iterations must be >= 1, got {iterations}")

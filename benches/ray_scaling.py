@@ -211,7 +211,7 @@ def main() -> None:
             bench_rows(args, address)
             episode_costs(args)
         if args.rllib_runners:
-            from hig_env.ray_bench import connect
+            from hig_env.bench.ray_bench import connect
 
             connect(address)
             rllib_rows(args)

@@ -35,7 +35,7 @@ def _experiment(args: argparse.Namespace) -> int:
 
 def _demos_arguments(p: argparse.ArgumentParser) -> None:
     from . import cli_types as ct
-    from .bench.runner import DEFAULT_ENV
+    from .bench.episodes import DEFAULT_ENV
 
     p.add_argument("dataset_id", help="the Minari dataset id, e.g. hig/atc-mcts-trajectory-v0")
     p.add_argument(

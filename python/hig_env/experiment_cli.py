@@ -238,9 +238,9 @@ def main(args: argparse.Namespace) -> int:
     ``--resume`` runs the rest."""
     from .bench import write_plots
     from .bench.cli import stopped
+    from .bench.episodes import ROW_FIELDS
     from .bench.output import EpisodeJournal, discard_if_unused, prepare_out_dir, read_journal
     from .bench.recording import run_identity
-    from .bench.runner import ROW_FIELDS
     from .bench.stopping import RunInterrupted, held_signals, stop_on_signals
     from .errors import HigEnvError
 

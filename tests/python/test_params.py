@@ -27,7 +27,7 @@ from hig_env.errors import InvalidArgumentError
 ROOT = Path(__file__).resolve().parents[2]
 TABLE = params.PARAMETERS
 # Evaluation calls whose `split` is the table's `eval_split` (they evaluate on the test split).
-EVAL_SPLIT = {("hig_env.bench.runner", "make_env"), ("hig_env.bench.multi", "run_multi_bench")}
+EVAL_SPLIT = {("hig_env.bench.episodes", "make_env"), ("hig_env.bench.multi", "run_multi_bench")}
 # Defaults of another quantity under a table name, each documented where it is defined:
 # a result's unknown scene, and the greedy policy's gain (None: the env's own reward mode).
 OTHER_MEANING = {

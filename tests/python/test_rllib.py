@@ -131,7 +131,7 @@ def ray_local():
         pytest.skip("ray is not installed (pip install '.[ray]' or '.[test]')")
     import ray
 
-    from hig_env.ray_bench import connect
+    from hig_env.bench.ray_bench import connect
 
     assert connect(None, num_cpus=2)["CPU"] == 2
     yield ray

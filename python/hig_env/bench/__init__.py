@@ -9,7 +9,7 @@ the env's own action interface (:mod:`hig_env.policies`); a trained stable-basel
 (PPO, A2C, DQN or MaskablePPO) plays through :class:`SB3Policy`, a trained RLlib policy (a
 checkpoint) through :class:`hig_env.rllib.RLlibPolicy`. Because the episodes are independent,
 they run in parallel on every core by default (``--workers``), or with ``--ray`` as Ray tasks
-(:mod:`hig_env.ray_bench`), with the same records.
+(:mod:`.ray_bench`), with the same records.
 
 The metrics are the ones the env reports in the final step's ``info``: ``success`` (a
 detection after t = 0), ``n_measurements`` (t = 0 included), ``ade`` (mean over t of
@@ -23,10 +23,13 @@ One module per job:
   :func:`make_policy`), the one place a benchmark policy is registered;
 * :mod:`.learned`: loading a trained stable-baselines3 model (the ``train`` extra) and
   :class:`SB3Policy`; the factories of learned policies (SB3 and RLlib);
-* :mod:`.runner`: the episode plan, :func:`play_episode` (one policy's record of one planned
-  episode), :func:`run_policy`, :func:`run_bench` and the records;
+* :mod:`.episodes`: the env, the episode plan, :func:`play_episode` (one policy's record of
+  one planned episode), :func:`run_policy` and the records;
+* :mod:`.runner`: :func:`run_bench` over every policy and its result;
+* :mod:`.payload`: the env shipped to a worker process or task;
 * :mod:`.pool`: the episodes on several cores (``--workers``, default every core), with the
   records of the one-core run;
+* :mod:`.ray_bench`: the episodes as Ray tasks (``--ray``), with the same records;
 * :mod:`.output`: the output folder checked before any work, ``run.json`` and the journal
   (``episodes.csv``, ``episodes.jsonl``) appended per finished episode;
 * :mod:`.recording`: a run's identity, ``--resume`` and the summary of what finished;
@@ -45,6 +48,15 @@ too, and all of them are importable from ``hig_env.bench``.
 from __future__ import annotations
 
 from .cli import add_arguments, default_out_dir, env_kwargs_from, main
+from .episodes import (
+    DEFAULT_ENV,
+    EPISODE_METRICS,
+    EpisodeRecord,
+    episode_plan,
+    make_env,
+    play_episode,
+    run_policy,
+)
 from .learned import (
     SPACE_KWARGS,
     RLlibPolicyFactory,
@@ -70,18 +82,7 @@ from .report import (
     update_markdown_section,
     write_records,
 )
-from .runner import (
-    DEFAULT_ENV,
-    EPISODE_METRICS,
-    BenchInterrupted,
-    BenchResult,
-    EpisodeRecord,
-    episode_plan,
-    make_env,
-    play_episode,
-    run_bench,
-    run_policy,
-)
+from .runner import BenchInterrupted, BenchResult, run_bench
 
 __all__ = [
     "DEFAULT_ENV",

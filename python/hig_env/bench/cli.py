@@ -17,12 +17,13 @@ from .. import cli_types as ct
 from .. import params
 from ..errors import HigEnvError, InvalidArgumentError
 from ..gains import GAINS
+from .episodes import DEFAULT_ENV
 from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
 from .output import discard_if_unused, prepare_out_dir
 from .plots import write_plots
 from .policies import DEFAULT_POLICIES, POLICY_NAMES, check_policy, experiment_method_error
 from .recording import finished_records, journal_writer, open_journal, run_identity, write_summary
-from .runner import DEFAULT_ENV, BenchInterrupted, BenchResult, run_bench
+from .runner import BenchInterrupted, BenchResult, run_bench
 from .stopping import RunInterrupted, check, held_signals, stop_on_signals
 
 __all__ = ["add_arguments", "default_out_dir", "env_kwargs_from", "main"]

@@ -9,7 +9,7 @@ the episode seed and the time step, the planners' on ``(seed, t)``), so the reco
 of the one-core run; the caller puts them in plan order.
 
 The workers are started fresh (the ``spawn`` method: no copy of the parent's threads or
-locks), each builds the env once from :func:`hig_env.ray_bench.env_payload` (the fitted
+locks), each builds the env once from :func:`.payload.env_payload` (the fitted
 model file travels with it, so every worker plays the parent's model) and each policy once
 from its picklable factory; they ignore SIGINT, which the parent handles by terminating them.
 """
@@ -26,6 +26,8 @@ import gymnasium as gym
 
 from ..errors import InvalidArgumentError
 from ..policies import Policy
+from .episodes import play_episode
+from .payload import env_payload, worker_env
 from .stopping import check, interruptible
 
 __all__ = ["EpisodeTask", "available_cores", "check_workers", "iter_records"]
@@ -70,11 +72,8 @@ def _init_worker(payload: Any, factories: dict[str, PolicyFactory]) -> None:
 
 
 def _play_task(task: EpisodeTask) -> list[Any]:
-    from ..ray_bench import _worker_env
-    from .runner import play_episode
-
     episode, seed, trajectory, names = task
-    env = _worker_env(_WORKER["payload"])
+    env = worker_env(_WORKER["payload"])
     policies = _WORKER["policies"]
     out = []
     for name in names:
@@ -97,8 +96,6 @@ def iter_records(
     early, or an exception in it (a signal), terminates the pool. A signal noted by
     :func:`.stopping.stop_on_signals` stops it before the next episode (one worker) or at
     once (a pool, whose workers ignore SIGINT and are terminated)."""
-    from .runner import play_episode
-
     workers = min(check_workers(workers), max(1, len(tasks)))
     if workers == 1:
         built: dict[str, Policy] = {}
@@ -110,8 +107,6 @@ def iter_records(
                     built[name] = by_name[name](env)
                 yield play_episode(env, built[name], name, episode, seed, trajectory)
         return
-    from ..ray_bench import env_payload
-
     payload = env_payload(env, env_id, env_kwargs)
     ctx = multiprocessing.get_context("spawn")
     pool = ctx.Pool(workers, initializer=_init_worker, initargs=(payload, dict(factories)))

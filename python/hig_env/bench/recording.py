@@ -16,7 +16,8 @@ from typing import TYPE_CHECKING, Any
 from .output import EpisodeJournal, read_journal, replace_file
 
 if TYPE_CHECKING:
-    from .runner import BenchResult, EpisodeRecord
+    from .episodes import EpisodeRecord
+    from .runner import BenchResult
 
 __all__ = ["RUN_ONLY_OPTIONS", "finished_records", "run_identity", "write_summary"]
 
@@ -59,7 +60,7 @@ def run_identity(command: str, args: argparse.Namespace) -> dict[str, Any]:
 
 def finished_records(folder: Path) -> list[EpisodeRecord]:
     """The records in ``folder/episodes.jsonl`` (the last of any repeated episode)."""
-    from .runner import EpisodeRecord
+    from .episodes import EpisodeRecord
 
     by_key: dict[tuple[str, int], EpisodeRecord] = {}
     for obj in read_journal(folder):
@@ -70,7 +71,7 @@ def finished_records(folder: Path) -> list[EpisodeRecord]:
 
 def open_journal(folder: Path, finished: Iterable[EpisodeRecord]) -> EpisodeJournal:
     """The journal of ``folder``, holding ``finished`` first."""
-    from .runner import ROW_FIELDS
+    from .episodes import ROW_FIELDS
 
     finished = list(finished)
     return EpisodeJournal(

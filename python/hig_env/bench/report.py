@@ -17,7 +17,8 @@ import numpy as np
 from .. import stats, summary
 
 if TYPE_CHECKING:
-    from .runner import BenchResult, EpisodeRecord
+    from .episodes import EpisodeRecord
+    from .runner import BenchResult
 
 __all__ = [
     "INTERVAL_METRICS",

@@ -7,13 +7,13 @@ random policy's of the episode seed). So they can run anywhere, in any order, an
 records of the local run bit for bit (all but the measured ``wall_time``).
 
 :class:`RayEpisodeRunner` connects to a cluster (``ray.init(address=...)``) or starts a local
-one, ships each env's fitted model file once through the object store (a node that does not
-have it in its model cache gets it written there, so every node plays the same model), and
-splits the episodes into a few tasks per worker CPU (``tasks_per_worker``; interleaved,
-``plan[k::n_tasks]``, so the tasks cost about the same), each task playing its episodes with
-every policy in turn (so a trajectory's ground truth, most of a first episode's cost, is
-computed once, as in the local run); each worker process builds an env once and reuses it for
-every task of the same env. The records come back per policy in plan order.
+one, ships each env's fitted model file once through the object store (:mod:`.payload`: a
+node that does not have it in its model cache gets it written there, so every node plays the
+same model), and splits the episodes into a few tasks per worker CPU (``tasks_per_worker``;
+interleaved, ``plan[k::n_tasks]``, so the tasks cost about the same), each task playing its
+episodes with every policy in turn (so a trajectory's ground truth, most of a first episode's
+cost, is computed once, as in the local run); each worker process builds an env once and
+reuses it for every task of the same env. The records come back per policy in plan order.
 
 Data: synthetic data is generated on the node itself (deterministically); real data must be
 readable at the same ``data_dir`` (or ``$HIG_ENV_DATA``) on every node.
@@ -21,98 +21,19 @@ readable at the same ``data_dir`` (or ``$HIG_ENV_DATA``) on every node.
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 
-from . import _core
-from .errors import InvalidArgumentError
+from ..errors import InvalidArgumentError
+from .episodes import run_policy
+from .payload import EnvPayload, worker_env
 
-__all__ = ["EnvPayload", "RayEpisodeRunner", "connect", "env_payload"]
+__all__ = ["RayEpisodeRunner", "connect"]
 
 #: A picklable callable building a policy on an env (shipped to the workers).
 PolicyFactory = Callable[[gym.Env], Any]
-
-
-@dataclass(frozen=True)
-class EnvPayload:
-    """What a worker needs to build the driver's env: the id, the keyword arguments and the
-    fitted model file (path relative to the model cache, and its bytes; None when the driver's
-    env has no cached model file). ``key`` identifies it (a hash of all three)."""
-
-    env_id: str
-    env_kwargs: dict[str, Any]
-    model_file: tuple[str, bytes] | None
-    key: str = field(init=False)
-
-    def __post_init__(self) -> None:
-        h = hashlib.sha256(self.env_id.encode())
-        h.update(json.dumps(self.env_kwargs, sort_keys=True, default=str).encode())
-        if self.model_file is not None:
-            h.update(self.model_file[0].encode())
-            h.update(hashlib.sha256(self.model_file[1]).digest())
-        object.__setattr__(self, "key", h.hexdigest())
-
-
-def env_payload(env: gym.Env, env_id: str, env_kwargs: dict[str, Any]) -> EnvPayload:
-    """The payload of a tracking env made with ``gymnasium.make(env_id, split="test",
-    **env_kwargs)`` (as :func:`hig_env.bench.make_env` does)."""
-    cached = env.unwrapped.model.cache_path  # type: ignore[attr-defined]
-    root = _core.cache_dir()
-    model_file = None
-    if cached is not None and root is not None and Path(cached).is_file():
-        path = Path(cached)
-        model_file = (os.fspath(path.relative_to(root)), path.read_bytes())
-    return EnvPayload(env_id, dict(env_kwargs), model_file)
-
-
-def _install_model(model_file: tuple[str, bytes]) -> Path:
-    """Write the shipped model file into this node's model cache unless it is there already
-    (atomically: a temporary file renamed)."""
-    rel, data = model_file
-    root = _core.cache_dir()
-    if root is None:
-        raise InvalidArgumentError("no cache folder on this node (set HIG_ENV_CACHE_DIR)")
-    dest = Path(root) / rel
-    if dest.is_file() and dest.stat().st_size == len(data) and dest.read_bytes() == data:
-        return dest
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = dest.with_name(f".{dest.name}.{os.getpid()}.tmp")
-    tmp.write_bytes(data)
-    os.replace(tmp, dest)
-    return dest
-
-
-#: Envs built in this worker process, by payload key.
-_ENVS: dict[str, gym.Env] = {}
-
-
-def _worker_env(payload: EnvPayload) -> gym.Env:
-    key = payload.key
-    env = _ENVS.get(key)
-    if env is None:
-        from . import bench
-
-        if payload.model_file is not None:
-            dest = _install_model(payload.model_file)
-        env = bench.make_env(payload.env_id, **payload.env_kwargs)
-        if payload.model_file is not None:
-            cached = env.unwrapped.model.cache_path  # type: ignore[attr-defined]
-            here = Path(cached) if cached is not None else Path("<no cache>")
-            if here != dest:
-                raise InvalidArgumentError(
-                    f"the training data of {payload.env_id} on this node differ from the "
-                    f"driver's (model cache key {here.name} instead of {dest.name}): give every "
-                    "node the same data_dir"
-                )
-        _ENVS[key] = env
-    return env
 
 
 def _run_chunk(
@@ -122,10 +43,8 @@ def _run_chunk(
 ) -> list[tuple[Any, list[Any]]]:
     """One task: the planned episodes ``chunk`` of every policy ``(key, name, factory)``, one
     policy after the other (so each trajectory's ground truth is computed once per task)."""
-    from . import bench
-
-    env = _worker_env(payload)
-    return [(key, bench.run_policy(env, f(env), name, chunk)) for key, name, f in policies]
+    env = worker_env(payload)
+    return [(key, run_policy(env, f(env), name, chunk)) for key, name, f in policies]
 
 
 def connect(address: str | None = None, num_cpus: int | None = None) -> dict[str, Any]:
