@@ -45,7 +45,10 @@ import yaml
 
 import hig_env  # noqa: F401 - registers the env ids
 from hig_env.bench import EPISODE_METRICS
+from hig_env.cli_types import key_value_pairs
 from hig_env.errors import SyntheticDataWarning
+from hig_env.provenance import git_commit
+from hig_env.training_curve import TrainingProgress, plot_training_curve
 
 ALGOS = ("dagger", "ppo", "dqn", "a2c", "maskable-ppo")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
@@ -116,16 +119,6 @@ def algo_kwargs(hp: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _parse_pairs(pairs: list[str] | None, what: str) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for p in pairs or []:
-        if "=" not in p:
-            raise SystemExit(f"{what}: expected key=value, got {p!r}")
-        k, v = p.split("=", 1)
-        out[k.strip()] = yaml.safe_load(v)
-    return out
-
-
 def make_vec(
     env_id: str,
     n_envs: int,
@@ -193,20 +186,11 @@ def train(
     command: str | None = None,
 ) -> Path:
     """Train and save; returns the output folder (see the module docstring)."""
-    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
     from stable_baselines3.common.utils import set_random_seed
-    from stable_baselines3.common.vec_env import VecNormalize
 
     cls = algo_class(algo)
     config = Path(config) if config else CONFIG_DIR / f"{algo}.yml"
-    hp = load_hyperparams(config, env_id)
-    hp.update(hyperparams or {})
-    if env_kwargs:
-        hp["env_kwargs"] = {**(hp.get("env_kwargs") or {}), **env_kwargs}
-    if n_envs is not None:
-        hp["n_envs"] = n_envs
-    if timesteps is not None:
-        hp["n_timesteps"] = timesteps
+    hp = resolve_hyperparams(config, env_id, hyperparams, env_kwargs, n_envs, timesteps)
     n_envs_ = int(hp.get("n_envs", 1))
     total = int(float(hp.get("n_timesteps", 1e5)))
     ekw = dict(hp.get("env_kwargs") or {})
@@ -215,23 +199,10 @@ def train(
     out_dir.mkdir(parents=True, exist_ok=True)
 
     set_random_seed(seed)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SyntheticDataWarning)
-        venv = make_vec(env_id, n_envs_, seed, vec_env, ekw, out_dir / "train")
-        n_eval_envs = max(1, min(n_envs_, eval_episodes))
-        eval_venv = make_vec(
-            env_id, n_eval_envs, seed + 10_000, vec_env, ekw, out_dir / "eval", split="train"
-        )
     norm = _normalize_kwargs(hp.get("normalize"))
-    if norm is not None:
-        venv = VecNormalize(venv, **norm)
-        eval_venv = VecNormalize(
-            eval_venv,
-            training=False,
-            norm_reward=False,
-            **{k: v for k, v in norm.items() if k not in ("training", "norm_reward")},
-        )
-
+    venv, eval_venv = training_envs(
+        env_id, n_envs_, seed, vec_env, ekw, out_dir, eval_episodes, norm
+    )
     tb = None
     if tensorboard:
         try:
@@ -239,15 +210,9 @@ def train(
         except ImportError:
             raise SystemExit("--tensorboard needs the tensorboard package installed") from None
         tb = os.fspath(out_dir / "tb")
-    # A Dict observation takes SB3's MultiInputPolicy; the flat one (obs_mode="flat") a plain
-    # MlpPolicy, whatever the YAML's default entry says.
-    flat = ekw.get("obs_mode") == "flat"
-    policy = hp.get("policy", "MlpPolicy" if flat else "MultiInputPolicy")
-    if flat and policy == "MultiInputPolicy":
-        policy = "MlpPolicy"
-    hp["policy"] = policy
+    hp["policy"] = policy_name(hp, ekw)
     model = cls(
-        policy,
+        hp["policy"],
         venv,
         seed=seed,
         device=device,
@@ -255,29 +220,8 @@ def train(
         tensorboard_log=tb,
         **algo_kwargs(hp),
     )
-
-    if algo == "maskable-ppo":
-        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as EvalCb
-    else:
-        EvalCb = EvalCallback  # noqa: N806
-    callbacks = CallbackList(
-        [
-            EvalCb(
-                eval_venv,
-                n_eval_episodes=eval_episodes,
-                eval_freq=max(eval_freq // n_envs_, 1),
-                log_path=os.fspath(out_dir),
-                best_model_save_path=os.fspath(out_dir),
-                deterministic=True,
-                verbose=verbose,
-            ),
-            CheckpointCallback(
-                save_freq=max(save_freq // n_envs_, 1),
-                save_path=os.fspath(out_dir / "checkpoints"),
-                name_prefix=algo,
-                save_vecnormalize=norm is not None,
-            ),
-        ]
+    callbacks = training_callbacks(
+        algo, eval_venv, out_dir, n_envs_, eval_freq, eval_episodes, save_freq, norm, verbose
     )
     resolved = {
         "algo": algo,
@@ -313,25 +257,106 @@ def train(
     return out_dir
 
 
-def _commit() -> str | None:
-    """The git commit of the working tree, if it is a clean checkout of one."""
-    import subprocess
+def resolve_hyperparams(
+    config: Path,
+    env_id: str,
+    hyperparams: dict[str, Any] | None,
+    env_kwargs: dict[str, Any] | None,
+    n_envs: int | None,
+    timesteps: int | None,
+) -> dict[str, Any]:
+    """The hyperparameters of ``env_id`` in ``config`` with the command line's overrides."""
+    hp = load_hyperparams(config, env_id)
+    hp.update(hyperparams or {})
+    if env_kwargs:
+        hp["env_kwargs"] = {**(hp.get("env_kwargs") or {}), **env_kwargs}
+    if n_envs is not None:
+        hp["n_envs"] = n_envs
+    if timesteps is not None:
+        hp["n_timesteps"] = timesteps
+    return hp
 
-    root = Path(__file__).resolve().parent.parent
-    try:
-        head = subprocess.run(
-            ["git", "-C", os.fspath(root), "rev-parse", "HEAD"], capture_output=True, text=True
+
+def training_envs(
+    env_id: str,
+    n_envs: int,
+    seed: int,
+    vec_env: str,
+    env_kwargs: dict[str, Any],
+    out_dir: Path,
+    eval_episodes: int,
+    norm: dict[str, Any] | None,
+) -> tuple[Any, Any]:
+    """The training envs and the evaluation envs (training split, seeds from ``seed +
+    10000``), both ``VecNormalize``-wrapped when ``norm`` is given (the evaluation's frozen)."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        venv = make_vec(env_id, n_envs, seed, vec_env, env_kwargs, out_dir / "train")
+        n_eval_envs = max(1, min(n_envs, eval_episodes))
+        eval_venv = make_vec(
+            env_id, n_eval_envs, seed + 10_000, vec_env, env_kwargs, out_dir / "eval", split="train"
         )
-        dirty = subprocess.run(
-            ["git", "-C", os.fspath(root), "status", "--porcelain", "--untracked-files=no"],
-            capture_output=True,
-            text=True,
+    if norm is not None:
+        venv = VecNormalize(venv, **norm)
+        eval_venv = VecNormalize(
+            eval_venv,
+            training=False,
+            norm_reward=False,
+            **{k: v for k, v in norm.items() if k not in ("training", "norm_reward")},
         )
-    except OSError:
-        return None
-    if head.returncode != 0:
-        return None
-    return head.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")
+    return venv, eval_venv
+
+
+def policy_name(hp: dict[str, Any], env_kwargs: dict[str, Any]) -> str:
+    """SB3's policy class name: a Dict observation takes ``MultiInputPolicy``, the flat one
+    (``obs_mode="flat"``) a plain ``MlpPolicy``, whatever the YAML's default entry says."""
+    flat = env_kwargs.get("obs_mode") == "flat"
+    policy = str(hp.get("policy", "MlpPolicy" if flat else "MultiInputPolicy"))
+    if flat and policy == "MultiInputPolicy":
+        policy = "MlpPolicy"
+    return policy
+
+
+def training_callbacks(
+    algo: str,
+    eval_venv: Any,
+    out_dir: Path,
+    n_envs: int,
+    eval_freq: int,
+    eval_episodes: int,
+    save_freq: int,
+    norm: dict[str, Any] | None,
+    verbose: int,
+) -> Any:
+    """The evaluation callback (masked for ``maskable-ppo``) every ``eval_freq`` env steps and
+    the checkpoint callback every ``save_freq`` env steps."""
+    from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback, EvalCallback
+
+    if algo == "maskable-ppo":
+        from sb3_contrib.common.maskable.callbacks import MaskableEvalCallback as EvalCb
+    else:
+        EvalCb = EvalCallback  # noqa: N806
+    return CallbackList(
+        [
+            EvalCb(
+                eval_venv,
+                n_eval_episodes=eval_episodes,
+                eval_freq=max(eval_freq // n_envs, 1),
+                log_path=os.fspath(out_dir),
+                best_model_save_path=os.fspath(out_dir),
+                deterministic=True,
+                verbose=verbose,
+            ),
+            CheckpointCallback(
+                save_freq=max(save_freq // n_envs, 1),
+                save_path=os.fspath(out_dir / "checkpoints"),
+                name_prefix=algo,
+                save_vecnormalize=norm is not None,
+            ),
+        ]
+    )
 
 
 def train_imitation(
@@ -370,7 +395,7 @@ def train_imitation(
     meta = {
         "command": command,
         "seed": seed,
-        "commit": _commit(),
+        "commit": git_commit(Path(__file__).resolve().parent.parent),
         "data": probe.data_source,
         "config_file": os.fspath(config),
     }
@@ -430,55 +455,43 @@ def plot_learning_curve(out_dir: str | os.PathLike[str], title: str = "") -> Pat
     """``learning_curve.png``: the return of training episodes (rolling mean over 100) and the
     periodic evaluations (mean and standard deviation), and the training episodes' success
     rate and measurements per episode."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     out_dir = Path(out_dir)
     rows = _monitor_frames(out_dir, "train")
-    fig = Figure(figsize=(10, 3.8), dpi=110)
-    FigureCanvasAgg(fig)
-    ax1 = fig.add_subplot(1, 2, 1)
-    ax2 = fig.add_subplot(1, 2, 2)
+    steps = np.cumsum([float(r["l"]) for r in rows])
+    ev = out_dir / "evaluations.npz"
+
+    def returns(ax: Any) -> None:
+        if rows:
+            ret = np.array([float(r["r"]) for r in rows])
+            ax.plot(
+                steps, _rolling(ret, 100), color="tab:blue", lw=1.2, label="training (rolling 100)"
+            )
+        if ev.is_file():
+            d = np.load(ev)
+            mean, std = d["results"].mean(axis=1), d["results"].std(axis=1)
+            ax.errorbar(
+                d["timesteps"],
+                mean,
+                yerr=std,
+                color="tab:red",
+                fmt="o-",
+                ms=3,
+                lw=1,
+                capsize=2,
+                label="evaluation (mean, sd)",
+            )
+
+    progress = None
     if rows:
-        steps = np.cumsum([float(r["l"]) for r in rows])
-        ret = np.array([float(r["r"]) for r in rows])
-        ax1.plot(
-            steps, _rolling(ret, 100), color="tab:blue", lw=1.2, label="training (rolling 100)"
-        )
         succ = np.array([r.get("success", "") in ("True", "1", "1.0") for r in rows], float)
         meas = np.array([float(r.get("n_measurements") or "nan") for r in rows])
-        ax2.plot(steps, 100 * _rolling(succ, 100), color="tab:green", lw=1.2, label="success %")
-        ax2.set_ylabel("success % (rolling 100)", fontsize=8, color="tab:green")
-        ax2.set_ylim(0, 105)
-        ax3 = ax2.twinx()
-        ax3.plot(steps, _rolling(meas, 100), color="tab:purple", lw=1.2)
-        ax3.set_ylabel("measurements per episode", fontsize=8, color="tab:purple")
-        ax3.tick_params(labelsize=7)
-    ev = out_dir / "evaluations.npz"
-    if ev.is_file():
-        d = np.load(ev)
-        mean, std = d["results"].mean(axis=1), d["results"].std(axis=1)
-        ax1.errorbar(
-            d["timesteps"],
-            mean,
-            yerr=std,
-            color="tab:red",
-            fmt="o-",
-            ms=3,
-            lw=1,
-            capsize=2,
-            label="evaluation (mean, sd)",
+        progress = TrainingProgress(
+            steps=steps,
+            success_pct=100 * _rolling(succ, 100),
+            measurements=_rolling(meas, 100),
+            window="rolling 100",
         )
-    for ax in (ax1, ax2):
-        ax.set_xlabel("env steps", fontsize=8)
-        ax.tick_params(labelsize=7)
-    ax1.set_ylabel("episode return", fontsize=8)
-    ax1.legend(fontsize=7)
-    fig.suptitle(title, fontsize=10)
-    fig.tight_layout()
-    path = out_dir / "learning_curve.png"
-    fig.savefig(path)
-    return path
+    return plot_training_curve(out_dir / "learning_curve.png", title, returns, progress)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -510,8 +523,8 @@ def main(argv: list[str] | None = None) -> int:
             config=a.config,
             seed=a.seed,
             out=a.out,
-            hyperparams=_parse_pairs(a.hyperparams, "--hyperparams"),
-            env_kwargs=_parse_pairs(a.env_kwargs, "--env-kwargs"),
+            hyperparams=key_value_pairs(a.hyperparams, "--hyperparams"),
+            env_kwargs=key_value_pairs(a.env_kwargs, "--env-kwargs"),
             command=command,
         )
         return 0
@@ -531,8 +544,8 @@ def main(argv: list[str] | None = None) -> int:
         eval_episodes=a.eval_episodes,
         save_freq=a.save_freq,
         tensorboard=a.tensorboard,
-        hyperparams=_parse_pairs(a.hyperparams, "--hyperparams"),
-        env_kwargs=_parse_pairs(a.env_kwargs, "--env-kwargs"),
+        hyperparams=key_value_pairs(a.hyperparams, "--hyperparams"),
+        env_kwargs=key_value_pairs(a.env_kwargs, "--env-kwargs"),
         device=a.device,
         verbose=a.verbose,
         command=command,

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import os
 from collections.abc import Callable, Sequence
+from typing import Any
 
 from .cli_parser import did_you_mean
 
@@ -136,3 +137,34 @@ def gain_spec(text: str) -> str:
         return check_gain("gain", text)
     except InvalidArgumentError as e:
         raise argparse.ArgumentTypeError(str(e)) from None
+
+
+def add_data_dir_arguments(p: argparse.ArgumentParser) -> None:
+    """The commands' ``--data-dir`` and ``--test-data-dir`` (real data, as for
+    :func:`hig_env.datasets.load`)."""
+    p.add_argument(
+        "--data-dir",
+        default=None,
+        type=existing_dir,
+        help="real data folder (default $HIG_ENV_DATA, else synthetic data)",
+    )
+    p.add_argument(
+        "--test-data-dir",
+        default=None,
+        type=existing_dir,
+        help="real test trajectories from other files than --data-dir (other hours or days)",
+    )
+
+
+def key_value_pairs(pairs: Sequence[str] | None, what: str) -> dict[str, Any]:
+    """``key=value`` strings (YAML values, e.g. ``t_len=50``, ``net_arch=[64, 64]``) as a dict;
+    a pair without ``=`` or with an empty key is an error naming the option ``what``."""
+    import yaml  # the train and ray extras
+
+    out: dict[str, Any] = {}
+    for pair in pairs or []:
+        k, sep, v = pair.partition("=")
+        if not sep or not k.strip():
+            raise SystemExit(f"{what}: expected key=value, got {pair!r}")
+        out[k.strip()] = yaml.safe_load(v)
+    return out

@@ -1,209 +1,37 @@
-"""Running the benchmark's episodes: the episode plan, one policy's episodes as
-:class:`EpisodeRecord` s, and :func:`run_bench` over every policy (and a trained model)."""
+"""Running the benchmark: :func:`run_bench` over every policy (and the learned ones) on the
+episodes of :mod:`.episodes`, in this process, on :mod:`.pool`'s processes or as
+:mod:`.ray_bench`'s Ray tasks, and its :class:`BenchResult`."""
 
 from __future__ import annotations
 
 import contextlib
 import functools
 import os
-import time
-import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
-import numpy as np
-import numpy.typing as npt
 
 from .. import params
-from ..errors import InvalidArgumentError, SyntheticDataWarning
+from ..errors import InvalidArgumentError
 from ..observer import EPISODE_KWARGS
-from ..policies import Policy, run_episode
+from ..policies import Policy
+from .episodes import DEFAULT_ENV, EpisodeRecord, episode_plan, make_env
 from .learned import (
     RLlibPolicyFactory,
     learned_factory,
     same_env_id,
     train_kwargs,
 )
+from .payload import env_payload
 from .policies import DEFAULT_POLICIES, check_policy, make_policy
 from .pool import EpisodeTask, check_workers, iter_records
+from .ray_bench import RayEpisodeRunner
 from .report import format_intervals, format_table, intervals, summarize
 from .stopping import check
 
-__all__ = [
-    "DEFAULT_ENV",
-    "EPISODE_METRICS",
-    "ROW_FIELDS",
-    "BenchInterrupted",
-    "BenchResult",
-    "EpisodeRecord",
-    "episode_plan",
-    "make_env",
-    "play_episode",
-    "run_bench",
-    "run_policy",
-]
-
-
-#: The env the benchmark runs on by default.
-DEFAULT_ENV = "HomotopicTracking-ATC-v0"
-
-
-#: Episode-end metrics the env puts in the last ``info`` (``Monitor(info_keywords=...)``).
-EPISODE_METRICS = ("ade", "weight_kld", "success", "n_measurements", "n_detections")
-
-
-def make_env(
-    env_id: str = DEFAULT_ENV, split: str = params.default("eval_split"), **kwargs: Any
-) -> gym.Env:
-    """``gymnasium.make(env_id, split=split, **kwargs)`` without the synthetic-data warning
-    (the data source is reported by :class:`BenchResult` instead)."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SyntheticDataWarning)
-        return gym.make(env_id, split=split, **kwargs)
-
-
-#: The columns of ``episodes.csv``: the scalar fields of :class:`EpisodeRecord`.
-ROW_FIELDS = (
-    "policy",
-    "episode",
-    "seed",
-    "trajectory",
-    "ret",
-    "success",
-    "n_measurements",
-    "n_detections",
-    "ade",
-    "weight_kld",
-    "wall_time",
-    "true_signature",
-    "map_signature",
-    "coverage_pairs",
-    "coverage_map_inside",
-    "coverage_mix_inside",
-    "prior_loglik_per_point",
-)
-
-
-@dataclass
-class EpisodeRecord:
-    """One episode of one policy: the env's end-of-episode metrics and what the plots need."""
-
-    policy: str
-    episode: int
-    seed: int
-    trajectory: int
-    ret: float
-    success: bool
-    n_measurements: int
-    n_detections: int
-    ade: float
-    weight_kld: float
-    wall_time: float
-    true_signature: str
-    map_signature: str
-    #: ``DE(t)`` for t = 0 .. T-1 (highest-weight final component).
-    de: npt.NDArray[np.float64] = field(repr=False)
-    #: ``(t, (x, y) robot, (zx, zy) or None)`` of every measurement, t = 0 included.
-    measurements: list[tuple[int, tuple[float, float], tuple[float, float] | None]] = field(
-        repr=False
-    )
-    #: Calibration (docs/DESIGN.md, "Calibration"): (measurement, later time) pairs and those
-    #: inside the nominal 95 % region of the MAP component and of the mixture.
-    coverage_pairs: int = 0
-    coverage_map_inside: int = 0
-    coverage_mix_inside: int = 0
-    #: Prior predictive log-likelihood of the true trajectory per 2-D point, nats.
-    prior_loglik_per_point: float = float("nan")
-
-    def row(self) -> dict[str, Any]:
-        """The scalar fields (a CSV row, the columns :data:`ROW_FIELDS`)."""
-        return {k: getattr(self, k) for k in ROW_FIELDS}
-
-    def to_json(self) -> dict[str, Any]:
-        """Every field as JSON values (``de`` and ``measurements`` as lists);
-        :meth:`from_json` gives the record back exactly (floats round-trip through JSON)."""
-        d = {f.name: getattr(self, f.name) for f in fields(self)}
-        d["de"] = [float(x) for x in np.asarray(self.de, dtype=np.float64)]
-        d["measurements"] = [
-            [int(t), [float(p[0]), float(p[1])], None if z is None else [float(z[0]), float(z[1])]]
-            for t, p, z in self.measurements
-        ]
-        return d
-
-    @classmethod
-    def from_json(cls, d: dict[str, Any]) -> EpisodeRecord:
-        """The record of a :meth:`to_json` dict."""
-        kw = {f.name: d[f.name] for f in fields(cls) if f.name in d}
-        kw["de"] = np.asarray(d["de"], dtype=np.float64)
-        kw["measurements"] = [
-            (int(t), (float(p[0]), float(p[1])), None if z is None else (float(z[0]), float(z[1])))
-            for t, p, z in d["measurements"]
-        ]
-        return cls(**kw)
-
-
-def episode_plan(n_episodes: int, n_trajectories: int, seed: int = 0) -> list[tuple[int, int, int]]:
-    """``(episode, reset seed, trajectory)`` of the benchmark's episodes: seed ``seed + i``,
-    trajectory ``i mod n_trajectories`` (every test trajectory once before any repeats)."""
-    if n_episodes < 1:
-        raise InvalidArgumentError(f"episodes must be >= 1, got {n_episodes}")
-    return [(i, seed + i, i % n_trajectories) for i in range(n_episodes)]
-
-
-def play_episode(
-    env: gym.Env, policy: Policy, name: str, episode: int, seed: int, trajectory: int
-) -> EpisodeRecord:
-    """One planned episode ``(episode, seed, trajectory)`` of ``policy`` (named ``name``) on
-    ``env``: its record. A function of its arguments alone (bar ``wall_time``), wherever and
-    in whatever order it runs."""
-    core = env.unwrapped.core
-    t0 = time.perf_counter()
-    total, info = run_episode(env, policy, seed=seed, options={"trajectory": trajectory})
-    wall = time.perf_counter() - t0
-    if "ade" not in info:  # truncated by a wrapper before the end: metrics of the state
-        info = {**info, **core.metrics()}
-    measurements = list(core.measurements())
-    calib = env.unwrapped.model.calibration(int(core.trajectory_index), measurements, seed)
-    return EpisodeRecord(
-        policy=name,
-        episode=episode,
-        seed=seed,
-        trajectory=trajectory,
-        ret=total,
-        success=bool(info["success"]),
-        n_measurements=int(info["n_measurements"]),
-        n_detections=int(info["n_detections"]),
-        ade=float(info["ade"]),
-        weight_kld=float(info["weight_kld"]),
-        wall_time=wall,
-        true_signature=str(info["true_signature"]),
-        map_signature=str(info["map_signature"]),
-        de=np.asarray(core.displacement_errors()),
-        measurements=measurements,
-        coverage_pairs=int(calib["coverage_pairs"]),
-        coverage_map_inside=int(calib["coverage_map_inside"]),
-        coverage_mix_inside=int(calib["coverage_mix_inside"]),
-        prior_loglik_per_point=float(calib["prior_loglik_per_point"]),
-    )
-
-
-def run_policy(
-    env: gym.Env,
-    policy: Policy,
-    name: str,
-    plan: Sequence[tuple[int, int, int]],
-    progress: Any = None,
-) -> list[EpisodeRecord]:
-    """Run ``policy`` on the planned episodes of ``env``; ``progress`` (a tqdm bar or None) is
-    advanced once per episode."""
-    out = []
-    for episode, seed, trajectory in plan:
-        out.append(play_episode(env, policy, name, episode, seed, trajectory))
-        if progress is not None:
-            progress.update(1)
-    return out
+__all__ = ["BenchInterrupted", "BenchResult", "run_bench"]
 
 
 @dataclass
@@ -304,7 +132,7 @@ def run_bench(
     stable-baselines3 models (one thread is several times faster for these small networks on
     a busy machine; None leaves it). ``rllib_checkpoint`` adds a trained RLlib policy (an
     ``Algorithm.save_to_path`` folder). ``ray`` runs the episodes as Ray tasks
-    (:mod:`hig_env.ray_bench`): an address, or True for a local cluster (``ray_workers`` tasks
+    (:mod:`.ray_bench`): an address, or True for a local cluster (``ray_workers`` tasks
     at once, default all its CPUs); the records are the local run's.
 
     Without Ray the episodes run on ``workers`` processes (:mod:`.pool`; None: every core
@@ -315,7 +143,6 @@ def run_bench(
     the workers and raises :class:`BenchInterrupted` holding the records that finished.
     """
     kwargs = dict(env_kwargs or {})
-    learned_rows: list[tuple[str, Callable[[gym.Env], Policy]]] = []
     specs: list[str | os.PathLike[str]] = [*([model] if model is not None else []), *models]
     names = default_learned(env_id) if learned is None else list(learned)
     factories: list[Any] = [learned_factory(n, deterministic=deterministic) for n in names]
@@ -326,62 +153,20 @@ def run_bench(
         )
         factories.append(rl)
         train_kwargs(kwargs, rl.env_kwargs)
-    given = dict(kwargs)
-    adopted: dict[str, tuple[Any, str]] = {}
-    for f in factories:
-        trained_id = getattr(f, "env_id", None)
-        if trained_id and not same_env_id(str(trained_id), env_id):
-            raise InvalidArgumentError(
-                f"{f.name} was trained on {trained_id}, the bench runs {env_id} (set --env)"
-            )
-        # Episode settings a model was trained with are the bench's unless given: the first
-        # model sets them, a given value or another model that differs is refused.
-        trained = dict(getattr(f, "env_kwargs", None) or {})
-        for k in EPISODE_KWARGS:
-            if k == "scene" or k not in trained:
-                continue
-            if k in given and given[k] != trained[k]:
-                raise InvalidArgumentError(
-                    f"{f.name} was trained with {k} = {trained[k]!r}, the bench runs "
-                    f"{k} = {given[k]!r}"
-                )
-            if k in adopted and adopted[k][0] != trained[k]:
-                raise InvalidArgumentError(
-                    f"{f.name} was trained with {k} = {trained[k]!r}, {adopted[k][1]} with "
-                    f"{k} = {adopted[k][0]!r}: bench them apart"
-                )
-            adopted.setdefault(k, (trained[k], f.name))
-            kwargs[k] = trained[k]
-        learned_rows.append((f.name, f))
+    _adopt_episode_settings(factories, env_id, kwargs)
+    learned_rows: list[tuple[str, Callable[[gym.Env], Policy]]] = [(f.name, f) for f in factories]
     env = make_env(env_id, **kwargs)
     check()
     base = env.unwrapped
     n_traj = int(base.model.n_trajectories)
     plan = episode_plan(n_traj if episodes is None else int(episodes), n_traj, seed)
-    for n in policies:  # fail here, not in a worker
-        check_policy(n)
-    built: list[tuple[str, Callable[[gym.Env], Policy]]] = [
-        (name, functools.partial(make_policy, name, iterations=iterations, seed=seed))
-        for name in policies
-    ]
-    for _, factory in learned_rows:  # a mismatch of episode settings fails here, at once
-        factory(env)
-    built = learned_rows + built if model_first else built + learned_rows
-    if not built:
-        raise InvalidArgumentError("no policies to run")
+    built = _policy_rows(policies, learned_rows, env, iterations, seed, model_first)
     names = [n for n, _ in built]
-    if len(set(names)) != len(names):
-        raise InvalidArgumentError(f"policy names repeat: {names}")
     workers = check_workers(workers)
     done = {(r.policy, r.episode) for r in finished}
     records: dict[str, list[EpisodeRecord]] = {
         name: [r for r in finished if r.policy == name] for name in names
     }
-    tasks: list[EpisodeTask] = []
-    for episode, ep_seed, trajectory in plan:
-        todo = tuple(n for n in names if (n, episode) not in done)
-        if todo:
-            tasks.append((episode, ep_seed, trajectory, todo))
 
     def result() -> BenchResult:
         for recs in records.values():
@@ -406,33 +191,13 @@ def run_bench(
         if bar is not None and not counted:
             bar.update(1)
 
-    bar = None
-    if progress:
-        from tqdm.auto import tqdm
-
-        bar = tqdm(
-            total=len(plan) * len(built),
-            initial=len(done),
-            unit="ep",
-            desc=env_id,
-            dynamic_ncols=True,
-        )
+    bar = _progress_bar(env_id, len(plan) * len(built), len(done)) if progress else None
     try:
         if ray is not None and ray is not False:
-            from ..ray_bench import RayEpisodeRunner, env_payload
-
-            runner = RayEpisodeRunner(None if ray is True else str(ray), workers=ray_workers)
-            payload = env_payload(env, env_id, kwargs)
-            if not done:
-                runner.submit(payload, built, plan)
-            for name, factory in built if done else ():
-                todo_plan = [p for p in plan if (name, p[0]) not in done]
-                if todo_plan:
-                    runner.submit(payload, [(name, factory)], todo_plan)
-            for recs in runner.collect(bar).values():
-                for rec in recs:
-                    take(rec, counted=True)
+            for rec in _ray_records(env, env_id, kwargs, built, plan, done, ray, ray_workers, bar):
+                take(rec, counted=True)
         else:
+            tasks = _pending_tasks(plan, names, done)
             with contextlib.closing(
                 iter_records(env, env_id, kwargs, built, tasks, workers)
             ) as stream:
@@ -445,3 +210,106 @@ def run_bench(
         if bar is not None:
             bar.close()
     return result()
+
+
+def _adopt_episode_settings(factories: Sequence[Any], env_id: str, kwargs: dict[str, Any]) -> None:
+    """Check the learned policies ``factories`` against the bench's ``env_id`` and episode
+    settings ``kwargs``, and set in ``kwargs`` the episode settings they were trained with.
+
+    A policy trained on another env id is refused. An episode setting (bar the scene) a
+    policy was trained with is the bench's unless given: the first policy sets it, and a given
+    value or another policy's that differs is refused, naming both."""
+    given = dict(kwargs)
+    adopted: dict[str, tuple[Any, str]] = {}
+    for f in factories:
+        trained_id = getattr(f, "env_id", None)
+        if trained_id and not same_env_id(str(trained_id), env_id):
+            raise InvalidArgumentError(
+                f"{f.name} was trained on {trained_id}, the bench runs {env_id} (set --env)"
+            )
+        trained = dict(getattr(f, "env_kwargs", None) or {})
+        for k in EPISODE_KWARGS:
+            if k == "scene" or k not in trained:
+                continue
+            if k in given and given[k] != trained[k]:
+                raise InvalidArgumentError(
+                    f"{f.name} was trained with {k} = {trained[k]!r}, the bench runs "
+                    f"{k} = {given[k]!r}"
+                )
+            if k in adopted and adopted[k][0] != trained[k]:
+                raise InvalidArgumentError(
+                    f"{f.name} was trained with {k} = {trained[k]!r}, {adopted[k][1]} with "
+                    f"{k} = {adopted[k][0]!r}: bench them apart"
+                )
+            adopted.setdefault(k, (trained[k], f.name))
+            kwargs[k] = trained[k]
+
+
+def _policy_rows(
+    policies: Sequence[str],
+    learned_rows: list[tuple[str, Callable[[gym.Env], Policy]]],
+    env: gym.Env,
+    iterations: int,
+    seed: int,
+    model_first: bool,
+) -> list[tuple[str, Callable[[gym.Env], Policy]]]:
+    """``(name, policy factory)`` of every row, the learned ones first with ``model_first``;
+    every name and every learned policy's settings are checked here, before any episode."""
+    for n in policies:  # fail here, not in a worker
+        check_policy(n)
+    built: list[tuple[str, Callable[[gym.Env], Policy]]] = [
+        (name, functools.partial(make_policy, name, iterations=iterations, seed=seed))
+        for name in policies
+    ]
+    for _, factory in learned_rows:  # a mismatch of episode settings fails here, at once
+        factory(env)
+    built = learned_rows + built if model_first else built + learned_rows
+    if not built:
+        raise InvalidArgumentError("no policies to run")
+    names = [n for n, _ in built]
+    if len(set(names)) != len(names):
+        raise InvalidArgumentError(f"policy names repeat: {names}")
+    return built
+
+
+def _pending_tasks(
+    plan: Sequence[tuple[int, int, int]], names: Sequence[str], done: set[tuple[str, int]]
+) -> list[EpisodeTask]:
+    """The episodes of ``plan`` with the rows of ``names`` that have no record in ``done``."""
+    tasks: list[EpisodeTask] = []
+    for episode, ep_seed, trajectory in plan:
+        todo = tuple(n for n in names if (n, episode) not in done)
+        if todo:
+            tasks.append((episode, ep_seed, trajectory, todo))
+    return tasks
+
+
+def _progress_bar(env_id: str, total: int, initial: int) -> Any:
+    """A tqdm bar of ``total`` episodes, ``initial`` of them done."""
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=initial, unit="ep", desc=env_id, dynamic_ncols=True)
+
+
+def _ray_records(
+    env: gym.Env,
+    env_id: str,
+    kwargs: dict[str, Any],
+    built: list[tuple[str, Callable[[gym.Env], Policy]]],
+    plan: Sequence[tuple[int, int, int]],
+    done: set[tuple[str, int]],
+    ray: str | bool,
+    ray_workers: int | None,
+    bar: Any,
+) -> list[EpisodeRecord]:
+    """The records of the rows ``built`` on the episodes of ``plan`` not in ``done``, played
+    as Ray tasks (``ray``: an address, or True for a local cluster); ``bar`` is advanced."""
+    runner = RayEpisodeRunner(None if ray is True else str(ray), workers=ray_workers)
+    payload = env_payload(env, env_id, kwargs)
+    if not done:
+        runner.submit(payload, built, plan)
+    for name, factory in built if done else ():
+        todo_plan = [p for p in plan if (name, p[0]) not in done]
+        if todo_plan:
+            runner.submit(payload, [(name, factory)], todo_plan)
+    return [rec for recs in runner.collect(bar).values() for rec in recs]
