@@ -75,12 +75,6 @@ def fit_model(
     )
 
 
-def _planner_name(planner: str, variant: str) -> str:
-    if planner == "exact":
-        return "exact"
-    return "mcts" if variant == "tuned" else "mcts-paper"
-
-
 def run_experiment(
     scene: str,
     gain: str = params.default("gain"),
@@ -184,7 +178,7 @@ def run_experiment(
         model,
         np.ascontiguousarray(test.trajectories, dtype=np.float64),
         gain=gain,
-        planner=_planner_name(planner, variant),
+        planner=params.planner_name(planner, variant),
         iterations=int(iterations),
         threshold=float(threshold),
         seed=int(seed),
@@ -212,18 +206,16 @@ def _load_splits(
     dataset_seed: int,
     max_test_per_class: Any,
 ) -> tuple[datasets.Dataset, datasets.Dataset]:
-    """The training and the test split of ``scene``, as :func:`run_experiment` takes them."""
-    common: dict[str, Any] = dict(
+    """The training and the test split of ``scene``, as :func:`run_experiment` takes them
+    (one load; the test cap leaves the training split as it is)."""
+    return datasets.load_splits(
+        scene,
         data_dir=data_dir,
         test_data_dir=test_data_dir,
         include_empty=include_empty,
         seed=dataset_seed,
+        max_test_per_class=max_test_per_class,
     )
-    train = datasets.load(scene, split="train", **common)
-    test = datasets.load(
-        scene, split="test", max_test_per_class=max_test_per_class, warn=False, **common
-    )
-    return train, test
 
 
 def _skipped(skip: Any, on_results: Any) -> set[int]:
