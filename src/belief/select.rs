@@ -377,52 +377,97 @@ impl Scores {
     fn mean(&self) -> f64 {
         self.per_track.iter().sum::<f64>() / self.per_track.len() as f64
     }
+
+    /// Held-out log densities `lp` of the tracks `test` plus `off` (NaN without `lp` or finite `off`).
+    fn store(&mut self, test: &[usize], lp: Option<Vec<f64>>, off: f64) {
+        match lp {
+            Some(lp) if off.is_finite() => {
+                for (&i, v) in test.iter().zip(lp) {
+                    self.per_track[i] = v + off;
+                }
+            }
+            _ => {
+                for &i in test {
+                    self.per_track[i] = f64::NAN;
+                }
+            }
+        }
+    }
 }
 
 /// Select `N_C` and the ridge for the class whose tracks are the columns of `xt` (`2T x n`).
 pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSelection, ModelError> {
     let cfg = req.config;
-    let (d, n) = xt.shape();
+    let n = xt.ncols();
     let largest = cfg.ridges.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     if let (Some(k), Some(r)) = (req.n_components, req.ridge) {
-        return Ok(ClassSelection {
-            method: SelectionMethod::Fixed,
-            n_components: k,
-            ridge: r,
-            ridge_abs: r * req.ridge_scale,
-            folds: 0,
-            candidates: Vec::new(),
-        });
+        return Ok(unselected(req, SelectionMethod::Fixed, k, r));
     }
     let folds = cfg.folds.min(n);
     let n_train_min = n - n.div_ceil(folds.max(1));
-    let too_small = |k: usize, r: f64| ClassSelection {
-        method: SelectionMethod::TooSmall,
-        n_components: k,
-        ridge: r,
-        ridge_abs: r * req.ridge_scale,
-        folds: 0,
-        candidates: Vec::new(),
-    };
-    let fixed_k = req.n_components;
-    if folds < 2 || fixed_k.is_some_and(|k| n_train_min < k) {
-        return Ok(too_small(fixed_k.unwrap_or(1), req.ridge.unwrap_or(largest)));
+    if folds < 2 || req.n_components.is_some_and(|k| n_train_min < k) {
+        let (k, r) = (req.n_components.unwrap_or(1), req.ridge.unwrap_or(largest));
+        return Ok(unselected(req, SelectionMethod::TooSmall, k, r));
     }
     let ridges: Vec<f64> = match req.ridge {
         Some(r) => vec![r],
         None => cfg.ridges.clone(),
     };
-    let ks: Vec<usize> = match fixed_k {
+    let ks: Vec<usize> = match req.n_components {
         Some(k) => vec![k],
         None => (1..=cfg.max_components)
             .filter(|&k| k == 1 || n_train_min >= cfg.min_tracks_per_component * k)
             .collect(),
     };
+    let all = CrossValidation::new(xt, req, folds, ridges).search(&ks, largest);
+    Ok(choose(req, &all, n, folds, largest))
+}
 
-    let z = span_coordinates(xt);
-    let r_dim = z.nrows();
-    // Density of the (D - r) directions outside the span, per track, for ridge `lam` (m^2).
-    let outside = |lam: f64| {
+/// `k` components and ridge `r` set by `method` without cross-validation.
+fn unselected(req: &ClassRequest<'_>, method: SelectionMethod, k: usize, r: f64) -> ClassSelection {
+    ClassSelection {
+        method,
+        n_components: k,
+        ridge: r,
+        ridge_abs: r * req.ridge_scale,
+        folds: 0,
+        candidates: Vec::new(),
+    }
+}
+
+/// K-fold cross-validation of a class: tracks in span coordinates `z`, seeded folds, ridges.
+struct CrossValidation<'a> {
+    xt: &'a DMatrix<f64>,
+    req: &'a ClassRequest<'a>,
+    z: DMatrix<f64>,
+    folds: usize,
+    fold_of: Vec<usize>,
+    ridges: Vec<f64>,
+}
+
+impl<'a> CrossValidation<'a> {
+    fn new(xt: &'a DMatrix<f64>, req: &'a ClassRequest<'a>, folds: usize, ridges: Vec<f64>) -> Self {
+        let n = xt.ncols();
+        let z = span_coordinates(xt);
+        let mut order: Vec<usize> = (0..n).collect();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(mix64(req.seed)));
+        let mut fold_of = vec![0; n];
+        for (pos, &i) in order.iter().enumerate() {
+            fold_of[i] = pos % folds;
+        }
+        CrossValidation {
+            xt,
+            req,
+            z,
+            folds,
+            fold_of,
+            ridges,
+        }
+    }
+
+    /// Density of the (D - r) directions outside the span, per track, for ridge `lam` (m^2).
+    fn outside(&self, lam: f64) -> f64 {
+        let (d, r_dim) = (self.xt.nrows(), self.z.nrows());
         if r_dim == d {
             0.0
         } else if lam > 0.0 {
@@ -430,143 +475,134 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
         } else {
             f64::NEG_INFINITY
         }
-    };
-    let mut order: Vec<usize> = (0..n).collect();
-    order.shuffle(&mut ChaCha8Rng::seed_from_u64(mix64(req.seed)));
-    let mut fold_of = vec![0; n];
-    for (pos, &i) in order.iter().enumerate() {
-        fold_of[i] = pos % folds;
     }
-    let split = |f: usize| -> (Vec<usize>, Vec<usize>) { (0..n).partition(|&i| fold_of[i] != f) };
-    let new_scores = |k: usize| -> Vec<Scores> {
-        ridges
+
+    /// (train, test) tracks of fold `f`.
+    fn split(&self, f: usize) -> (Vec<usize>, Vec<usize>) {
+        (0..self.fold_of.len()).partition(|&i| self.fold_of[i] != f)
+    }
+
+    /// Empty scores of `k` components at every ridge of the grid.
+    fn new_scores(&self, k: usize) -> Vec<Scores> {
+        self.ridges
             .iter()
             .map(|&ridge| Scores {
                 n_components: k,
                 ridge,
-                per_track: vec![f64::NAN; n],
+                per_track: vec![f64::NAN; self.fold_of.len()],
                 coverage: (0, 0),
             })
             .collect()
-    };
-
-    // N_C = 1 in closed form, every ridge.
-    let mut one = new_scores(1);
-    for f in 0..folds {
-        let (train, test) = split(f);
-        let zt = columns(&z, &train);
-        let zh = columns(&z, &test);
-        let mean: DVector<f64> = zt.column_mean();
-        let mut c = zt.clone();
-        for mut col in c.column_iter_mut() {
-            col -= &mean;
-        }
-        let scatter = (&c * c.transpose()) / train.len() as f64;
-        let given_first = FirstPointBlocks::new(xt, &train);
-        for s in one.iter_mut() {
-            let lam = s.ridge * req.ridge_scale;
-            let (inside, tested) = given_first.coverage(xt, &test, lam);
-            s.coverage.0 += inside;
-            s.coverage.1 += tested;
-        }
-        for s in one.iter_mut() {
-            let lam = s.ridge * req.ridge_scale;
-            let mut cov = scatter.clone();
-            for j in 0..r_dim {
-                cov[(j, j)] += lam;
-            }
-            let off = outside(lam);
-            match log_densities(&zh, &mean, &cov) {
-                Some(lp) if off.is_finite() => {
-                    for (&i, v) in test.iter().zip(lp) {
-                        s.per_track[i] = v + off;
-                    }
-                }
-                _ => {
-                    for &i in &test {
-                        s.per_track[i] = f64::NAN;
-                    }
-                }
-            }
-        }
     }
-    let best_of = |list: &[Scores]| -> Option<usize> {
-        (0..list.len())
-            .filter(|&j| list[j].mean().is_finite())
-            .fold(None, |b: Option<usize>, j| match b {
-                Some(bj) if list[bj].mean() >= list[j].mean() => b,
-                _ => Some(j),
-            })
-    };
-    let base_ridge = best_of(&one).map_or(largest, |j| one[j].ridge);
-    let mut all: Vec<Vec<Scores>> = Vec::new();
-    for &k in &ks {
-        if k == 1 {
-            all.push(std::mem::take(&mut one));
-            continue;
+
+    /// The scores of every `N_C` of `ks` in turn, stopping after the first whose best score
+    /// is below the previous one's (the forward search).
+    fn search(&self, ks: &[usize], largest: f64) -> Vec<Vec<Scores>> {
+        let mut one = self.one_component();
+        let base_ridge = best_of(&one).map_or(largest, |j| one[j].ridge);
+        let mut all: Vec<Vec<Scores>> = Vec::new();
+        for &k in ks {
+            if k == 1 {
+                all.push(std::mem::take(&mut one));
+                continue;
+            }
+            // EM at the ridge chosen for N_C = 1 (or the fixed ridge), then the grid profiled.
+            let em_ridge = self.req.ridge.unwrap_or(base_ridge);
+            let list = self.em_components(k, em_ridge * self.req.ridge_scale);
+            // Forward search: stop at the first N_C whose best score is below the previous one's.
+            let score = |l: &[Scores]| best_of(l).map_or(f64::NEG_INFINITY, |j| l[j].mean());
+            let worse = all.last().is_some_and(|prev| score(&list) < score(prev));
+            all.push(list);
+            if worse {
+                break;
+            }
         }
-        let mut list = new_scores(k);
-        // EM at the ridge chosen for N_C = 1 (or the fixed ridge), then the grid profiled.
-        let em_ridge = req.ridge.unwrap_or(base_ridge);
-        let em_lam = em_ridge * req.ridge_scale;
-        for f in 0..folds {
-            let (train, test) = split(f);
-            let zt = columns(&z, &train);
-            let zh = columns(&z, &test);
+        all
+    }
+
+    /// `N_C = 1` in closed form, every ridge: held-out scores and first-point coverage.
+    fn one_component(&self) -> Vec<Scores> {
+        let req = self.req;
+        let mut one = self.new_scores(1);
+        for f in 0..self.folds {
+            let (train, test) = self.split(f);
+            let zt = columns(&self.z, &train);
+            let zh = columns(&self.z, &test);
+            let mean: DVector<f64> = zt.column_mean();
+            let mut c = zt.clone();
+            for mut col in c.column_iter_mut() {
+                col -= &mean;
+            }
+            let scatter = (&c * c.transpose()) / train.len() as f64;
+            let given_first = FirstPointBlocks::new(self.xt, &train);
+            for s in one.iter_mut() {
+                let lam = s.ridge * req.ridge_scale;
+                let (inside, tested) = given_first.coverage(self.xt, &test, lam);
+                s.coverage.0 += inside;
+                s.coverage.1 += tested;
+            }
+            for s in one.iter_mut() {
+                let lam = s.ridge * req.ridge_scale;
+                let mut cov = scatter.clone();
+                for j in 0..self.z.nrows() {
+                    cov[(j, j)] += lam;
+                }
+                let off = self.outside(lam);
+                s.store(&test, log_densities(&zh, &mean, &cov), off);
+            }
+        }
+        one
+    }
+
+    /// `N_C = k` by EM once per fold at the absolute ridge `em_lam`, the ridge grid profiled
+    /// at the converged responsibilities.
+    fn em_components(&self, k: usize, em_lam: f64) -> Vec<Scores> {
+        let req = self.req;
+        let mut list = self.new_scores(k);
+        for f in 0..self.folds {
+            let (train, test) = self.split(f);
+            let zt = columns(&self.z, &train);
+            let zh = columns(&self.z, &test);
             let em = EmConfig {
                 n_components: k,
                 ridge: em_lam,
                 tol: req.tol,
-                max_iter: cfg.max_iter,
+                max_iter: req.config.max_iter,
             };
             let mut rng = ChaCha8Rng::seed_from_u64(mix64(req.seed ^ mix64(((f as u64) << 16) | k as u64)));
             let fit = fit_gmm(&zt, &em, &mut rng, "fold");
             for s in list.iter_mut() {
                 let lam = s.ridge * req.ridge_scale;
-                let off = outside(lam);
+                let off = self.outside(lam);
                 let lp = fit.as_ref().ok().and_then(|fit| {
                     let mut p = fit.params.clone();
                     for cov in &mut p.covariances {
-                        for j in 0..r_dim {
+                        for j in 0..self.z.nrows() {
                             cov[(j, j)] += lam - em_lam;
                         }
                     }
                     weighted_log_prob(&zh, &p).map(|(norm, _)| norm)
                 });
-                match lp {
-                    Some(lp) if off.is_finite() => {
-                        for (&i, v) in test.iter().zip(lp) {
-                            s.per_track[i] = v + off;
-                        }
-                    }
-                    _ => {
-                        for &i in &test {
-                            s.per_track[i] = f64::NAN;
-                        }
-                    }
-                }
+                s.store(&test, lp, off);
             }
         }
-        // Forward search: stop at the first N_C whose best score is below the previous one's.
-        let score = |l: &[Scores]| best_of(l).map_or(f64::NEG_INFINITY, |j| l[j].mean());
-        let worse = all.last().is_some_and(|prev| score(&list) < score(prev));
-        all.push(list);
-        if worse {
-            break;
-        }
+        list
     }
+}
 
-    // The best candidate, then the one-standard-error rule over N_C.
-    let bests: Vec<Option<usize>> = all.iter().map(|l| best_of(l)).collect();
-    let overall = (0..all.len()).filter_map(|g| bests[g].map(|j| (g, j))).fold(
-        None,
-        |b: Option<(usize, usize)>, (g, j)| match b {
-            Some((bg, bj)) if all[bg][bj].mean() >= all[g][j].mean() => b,
-            _ => Some((g, j)),
-        },
-    );
-    let candidates: Vec<Candidate> = all
-        .iter()
+/// The index of the best finite mean score of `list` (the first on ties).
+fn best_of(list: &[Scores]) -> Option<usize> {
+    (0..list.len())
+        .filter(|&j| list[j].mean().is_finite())
+        .fold(None, |b: Option<usize>, j| match b {
+            Some(bj) if list[bj].mean() >= list[j].mean() => b,
+            _ => Some(j),
+        })
+}
+
+/// Every evaluated candidate of `all`, `N_C` ascending then ridge ascending.
+fn candidates_of(all: &[Vec<Scores>]) -> Vec<Candidate> {
+    all.iter()
         .flatten()
         .map(|s| Candidate {
             n_components: s.n_components,
@@ -578,15 +614,53 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
                 f64::NAN
             },
         })
-        .collect();
+        .collect()
+}
+
+/// The choice among the scores `all` of `n` tracks in `folds` folds: the best candidate, then
+/// the one-standard-error rule over `N_C`, then the coverage calibration of the ridge.
+fn choose(req: &ClassRequest<'_>, all: &[Vec<Scores>], n: usize, folds: usize, largest: f64) -> ClassSelection {
+    let bests: Vec<Option<usize>> = all.iter().map(|l| best_of(l)).collect();
+    let overall = (0..all.len()).filter_map(|g| bests[g].map(|j| (g, j))).fold(
+        None,
+        |b: Option<(usize, usize)>, (g, j)| match b {
+            Some((bg, bj)) if all[bg][bj].mean() >= all[g][j].mean() => b,
+            _ => Some((g, j)),
+        },
+    );
+    let candidates = candidates_of(all);
     let Some((bg, bj)) = overall else {
         // No candidate could be evaluated (every fold fit failed).
-        let mut sel = too_small(fixed_k.unwrap_or(1), req.ridge.unwrap_or(largest));
+        let (k, r) = (req.n_components.unwrap_or(1), req.ridge.unwrap_or(largest));
+        let mut sel = unselected(req, SelectionMethod::TooSmall, k, r);
         sel.candidates = candidates;
         sel.folds = folds;
-        return Ok(sel);
+        return sel;
     };
-    let mut chosen = (bg, bj);
+    let mut chosen = one_standard_error(all, &bests, (bg, bj), n);
+    // Calibration: with one component and the ridge to choose, the ridge whose held-out
+    // coverage of the 95 % region given the first point is closest to 95 % (ties: smaller).
+    if all[chosen.0][chosen.1].n_components == 1 && req.ridge.is_none() {
+        if let Some(j) = calibrated(&all[chosen.0]) {
+            chosen.1 = j;
+        }
+    }
+    let s = &all[chosen.0][chosen.1];
+    ClassSelection {
+        method: SelectionMethod::CrossValidation,
+        n_components: s.n_components,
+        ridge: s.ridge,
+        ridge_abs: s.ridge * req.ridge_scale,
+        folds,
+        candidates,
+    }
+}
+
+/// The one-standard-error rule: the best candidate of the smallest `N_C` (index `g` of `all`,
+/// its best `bests[g]`) whose paired mean difference to the overall `best` over the `n` tracks
+/// is within one standard error; `best` itself when none is.
+fn one_standard_error(all: &[Vec<Scores>], bests: &[Option<usize>], best: (usize, usize), n: usize) -> (usize, usize) {
+    let (bg, bj) = best;
     for g in 0..bg {
         let Some(j) = bests[g] else { continue };
         let diff: Vec<f64> = all[bg][bj]
@@ -598,41 +672,27 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
         let m = diff.iter().sum::<f64>() / n as f64;
         let var = diff.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / (n - 1).max(1) as f64;
         if m <= (var / n as f64).sqrt() {
-            chosen = (g, j);
-            break;
+            return (g, j);
         }
     }
-    // Calibration: with one component and the ridge to choose, the ridge whose held-out
-    // coverage of the 95 % region given the first point is closest to 95 % (ties: smaller).
-    if all[chosen.0][chosen.1].n_components == 1 && req.ridge.is_none() {
-        let list = &all[chosen.0];
-        let gap = |s: &Scores| {
-            if s.coverage.1 == 0 || !s.mean().is_finite() {
-                f64::INFINITY
-            } else {
-                (s.coverage.0 as f64 / s.coverage.1 as f64 - COVERAGE_LEVEL).abs()
-            }
-        };
-        if let Some(j) =
-            (0..list.len())
-                .filter(|&j| gap(&list[j]).is_finite())
-                .fold(None, |b: Option<usize>, j| match b {
-                    Some(bj) if gap(&list[bj]) <= gap(&list[j]) => b,
-                    _ => Some(j),
-                })
-        {
-            chosen.1 = j;
+    (bg, bj)
+}
+
+/// The ridge of `list` (finite score, some test) with coverage closest to [`COVERAGE_LEVEL`].
+fn calibrated(list: &[Scores]) -> Option<usize> {
+    let gap = |s: &Scores| {
+        if s.coverage.1 == 0 || !s.mean().is_finite() {
+            f64::INFINITY
+        } else {
+            (s.coverage.0 as f64 / s.coverage.1 as f64 - COVERAGE_LEVEL).abs()
         }
-    }
-    let s = &all[chosen.0][chosen.1];
-    Ok(ClassSelection {
-        method: SelectionMethod::CrossValidation,
-        n_components: s.n_components,
-        ridge: s.ridge,
-        ridge_abs: s.ridge * req.ridge_scale,
-        folds,
-        candidates,
-    })
+    };
+    (0..list.len())
+        .filter(|&j| gap(&list[j]).is_finite())
+        .fold(None, |b: Option<usize>, j| match b {
+            Some(bj) if gap(&list[bj]) <= gap(&list[j]) => b,
+            _ => Some(j),
+        })
 }
 
 #[cfg(test)]

@@ -273,21 +273,7 @@ pub fn select_shrinkage(
     }
     let d = classes[0].nrows();
     let mut n_scored = 0usize;
-    // Fold of every track, drawn per class.
-    let fold_of: Vec<Vec<usize>> = classes
-        .iter()
-        .enumerate()
-        .map(|(h, xt)| {
-            let n = xt.ncols();
-            let mut order: Vec<usize> = (0..n).collect();
-            order.shuffle(&mut ChaCha8Rng::seed_from_u64(mix64(seed ^ mix64(h as u64 + 1))));
-            let mut f = vec![0; n];
-            for (pos, &i) in order.iter().enumerate() {
-                f[i] = pos % folds;
-            }
-            f
-        })
-        .collect();
+    let fold_of = fold_assignment(classes, folds, seed);
     let tails = tail_grid();
     let n_pairs = alphas.len() * ridges.len() * tails.len();
     let mut sums = vec![0.0f64; n_pairs];
@@ -339,7 +325,40 @@ pub fn select_shrinkage(
             }
         }
     }
-    let candidates: Vec<ShrinkageCandidate> = alphas
+    let candidates = shrinkage_candidates(alphas, ridges, &tails, &sums, &bad, n_scored);
+    Ok(best_shrinkage(candidates, ridges, folds))
+}
+
+/// The fold of every track, drawn per class: `fold_of[h][i]` for track `i` of class `h`.
+fn fold_assignment(classes: &[DMatrix<f64>], folds: usize, seed: u64) -> Vec<Vec<usize>> {
+    classes
+        .iter()
+        .enumerate()
+        .map(|(h, xt)| {
+            let n = xt.ncols();
+            let mut order: Vec<usize> = (0..n).collect();
+            order.shuffle(&mut ChaCha8Rng::seed_from_u64(mix64(seed ^ mix64(h as u64 + 1))));
+            let mut f = vec![0; n];
+            for (pos, &i) in order.iter().enumerate() {
+                f[i] = pos % folds;
+            }
+            f
+        })
+        .collect()
+}
+
+/// Every `(alpha, ridge, eps, kappa)` of the grids (alpha, then ridge, then tail) with its mean
+/// held-out log-likelihood per track, `sums[k] / n_scored` (NaN when a fold could not score it
+/// or nothing was scored).
+fn shrinkage_candidates(
+    alphas: &[f64],
+    ridges: &[f64],
+    tails: &[(f64, f64)],
+    sums: &[f64],
+    bad: &[bool],
+    n_scored: usize,
+) -> Vec<ShrinkageCandidate> {
+    alphas
         .iter()
         .flat_map(|&alpha| ridges.iter().map(move |&ridge| (alpha, ridge)))
         .flat_map(|(alpha, ridge)| tails.iter().map(move |&(eps, kappa)| (alpha, ridge, eps, kappa)))
@@ -355,7 +374,12 @@ pub fn select_shrinkage(
                 sums[k] / n_scored as f64
             },
         })
-        .collect();
+        .collect()
+}
+
+/// The choice with the best finite criterion among `candidates` (the first on ties); no
+/// shrinkage, no tail and the largest ridge when none is finite.
+fn best_shrinkage(candidates: Vec<ShrinkageCandidate>, ridges: &[f64], folds: usize) -> ShrinkageChoice {
     let best =
         candidates
             .iter()
@@ -368,7 +392,7 @@ pub fn select_shrinkage(
         Some(c) => (c.alpha, c.ridge, c.tail_weight, c.tail_scale),
         None => (0.0, ridges.iter().copied().fold(f64::NEG_INFINITY, f64::max), 0.0, 1.0),
     };
-    Ok(ShrinkageChoice {
+    ShrinkageChoice {
         selected: true,
         alpha,
         ridge,
@@ -376,7 +400,7 @@ pub fn select_shrinkage(
         tail_scale,
         folds,
         candidates,
-    })
+    }
 }
 
 #[cfg(test)]

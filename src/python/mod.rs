@@ -3,6 +3,7 @@
 //! One file per Python-visible area; this file only declares the `hig_env._core` module.
 
 mod action;
+mod arrays;
 mod belief;
 mod convert;
 mod data;
@@ -11,6 +12,8 @@ mod errors;
 mod experiment;
 mod gain;
 mod gain_kind;
+mod gmm;
+mod model;
 mod multi;
 mod params;
 mod planner;
@@ -38,7 +41,7 @@ mod _core {
     use super::synthetic::{generate_synthetic, synthetic_cache_path, synthetic_cache_status, synthetic_config};
 
     #[pymodule_export]
-    use super::belief::{fit_gaussian_mixture, PyBelief, PyHomotopicModel};
+    use super::belief::PyBelief;
     #[pymodule_export]
     use super::data::{cache_dir, load_dataset, load_implicit_crowds};
     #[pymodule_export]
@@ -47,6 +50,10 @@ mod _core {
     use super::gain::crossing_probabilities;
     #[pymodule_export]
     use super::gain_kind::parse_gain;
+    #[pymodule_export]
+    use super::gmm::fit_gaussian_mixture;
+    #[pymodule_export]
+    use super::model::PyHomotopicModel;
     #[pymodule_export]
     use super::params::{check_parameter, parameters_table};
     #[pymodule_export]
