@@ -31,6 +31,18 @@ pub const FORMAT_VERSION: u32 = 4;
 /// Header length in bytes.
 pub const HEADER_LEN: usize = frame::HEADER_LEN;
 
+impl HomotopicModel {
+    /// Write the model to `path` (see [`super::file`] for the format).
+    pub fn save(&self, path: impl AsRef<Path>) -> Result<(), ModelError> {
+        save(self, path.as_ref())
+    }
+
+    /// Read a model written by [`HomotopicModel::save`].
+    pub fn load(path: impl AsRef<Path>) -> Result<HomotopicModel, ModelError> {
+        load(path.as_ref())
+    }
+}
+
 /// Serialise a model to the bytes of a model file.
 pub fn to_bytes(model: &HomotopicModel) -> Result<Vec<u8>, ModelError> {
     let payload = postcard::to_stdvec(model).map_err(|e| ModelError::InvalidModel {

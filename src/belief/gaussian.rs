@@ -213,6 +213,13 @@ pub fn set_capacity<T>(v: &mut Vec<T>, cap: usize) {
     }
 }
 
+/// A copy of `v` with room for `extra` more entries.
+pub(super) fn clone_with_room<T: Clone>(v: &[T], extra: usize) -> Vec<T> {
+    let mut out = Vec::with_capacity(v.len() + extra);
+    out.extend_from_slice(v);
+    out
+}
+
 /// A symmetric 2 x 2 matrix `[[a, b], [b, d]]` as `[a, b, d]`.
 pub type Sym2 = [f64; 3];
 

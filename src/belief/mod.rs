@@ -4,6 +4,7 @@
 //!
 //! * [`vomp`]: probabilistic suffix tree over signature letters, `P(h)`, `p(h | rho)`.
 //! * [`em`]: EM for full-covariance Gaussian mixtures (the per-class fit).
+//! * [`component`]: [`Component`], one Gaussian of the mixture.
 //! * [`model`]: [`HomotopicModel`], fitted from a [`crate::data::Dataset`], saved to files
 //!   ([`mod@file`]).
 //! * [`select`]: per-class choice of the number of components and the ridge by
@@ -12,10 +13,14 @@
 //!   chosen by the same criterion.
 //! * [`sensor`]: detection probability, component-wise `gamma_c`, noise `R(d)`.
 //! * [`posterior`]: [`Belief`], exact Gaussian conditioning on the detections with weights
-//!   recomputed from all evidence.
-//! * [`truth`]: the ground-truth mixture of the evaluation, [`ground_truth_belief`].
+//!   recomputed from all evidence (the conditioning maths of one component in
+//!   `conditioning.rs`).
+//! * [`truth`]: the ground-truth mixture of the evaluation, [`ground_truth_belief`] (its
+//!   trajectory-free factors, kept by the model, in `truth_factors.rs`).
 
 pub mod cache;
+pub mod component;
+mod conditioning;
 pub mod em;
 mod error;
 pub mod file;
@@ -26,11 +31,13 @@ pub mod select;
 pub mod sensor;
 pub mod shrink;
 pub mod truth;
+mod truth_factors;
 pub mod view;
 pub mod vomp;
 
+pub use component::Component;
 pub use error::{BeliefError, ModelError};
-pub use model::{default_components_per_class, ClassFit, Component, HomotopicModel, ModelConfig, PAPER_RIDGE};
+pub use model::{default_components_per_class, ClassFit, HomotopicModel, ModelConfig, PAPER_RIDGE};
 pub use posterior::{Belief, ComponentMarginals, UpdateInfo, WeightTerms};
 pub use select::{Candidate, ClassSelection, ComponentCount, Ridge, SelectionConfig, SelectionMethod};
 pub use sensor::{simulate_measurement, DetectionModel, Measurement, SensorParams};

@@ -24,129 +24,21 @@
 //! every trajectory: per component the incremental Cholesky factor `L` of
 //! `Sigma + sigma0^2 I` (its rows `2t, 2t + 1` are the whitened columns of time `t`), the
 //! predictive covariances `P_t` of `y_t` given `y_0 .. y_{t-1}` and the factors of
-//! `P_t + sigma0^2 I`. The model computes them once (`TruthFactors`, `O(K T^3)`, by the
+//! `P_t + sigma0^2 I`. The model computes them once (`truth_factors.rs`, `O(K T^3)`, by the
 //! update's own operations) and keeps them; a trajectory then costs the means
 //! `mu_t + L[2t.., ..2t] alpha` and the weight terms, `O(K T^2)`. The same holds for the
 //! all-times marginals of eq. 16: `W = L^{-1} Sigma` and the posterior blocks are kept
 //! ([`ground_truth_belief_with_marginals`]), the means cost `O(K T^2)`. The numbers are those of
 //! the online belief updated at every point (`tests/experiment.rs` checks them bit for bit).
 
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
-use super::gaussian::{PackedCholesky, Sym2};
-use super::posterior::{full_pair, innovation_factor, marginal_pieces, pair_cov, MarginalPieces};
 use super::{Belief, BeliefError, HomotopicModel};
 use crate::Point;
 
-/// The trajectory-free part of one component's ground truth.
-#[derive(Debug)]
-pub(super) struct ComponentTruth {
-    /// The factor of `Sigma + sigma0^2 I` with the coordinates in detection order (`2T` rows).
-    pub(super) chol: PackedCholesky,
-    /// `P_t`, the covariance of `y_t` given `y_0 .. y_{t-1}` (PSD-projected as in the update).
-    pub(super) pred: Vec<Sym2>,
-    /// The factor of `P_t + sigma0^2 I` the update uses.
-    pub(super) innov: Vec<Sym2>,
-}
-
-/// The trajectory-free part of the ground truth of every component of a model.
-#[derive(Debug)]
-pub(super) struct TruthFactors {
-    /// The noise variance of a detection taken at the target (`sigma0^2`).
-    pub(super) noise: f64,
-    pub(super) comps: Vec<ComponentTruth>,
-}
-
-impl TruthFactors {
-    /// Compute them for `model` with the operations of [`Belief::update`].
-    fn compute(model: &HomotopicModel) -> TruthFactors {
-        let noise = model.sensor().noise_var(0.0);
-        let t_len = model.t_len();
-        let d = model.dim();
-        let comps = model
-            .components()
-            .iter()
-            .map(|comp| {
-                let cs = comp.cov.as_slice();
-                let mut chol = PackedCholesky::new();
-                chol.reserve_rows(d);
-                let mut rows = Vec::with_capacity(d);
-                let mut pred = Vec::with_capacity(t_len);
-                let mut innov = Vec::with_capacity(t_len);
-                for t in 0..t_len {
-                    full_pair(&chol, cs, d, t, &mut rows);
-                    let p = pair_cov(comp, d, t, &rows);
-                    let l = innovation_factor(p, noise);
-                    chol.push_rows2(&rows, l);
-                    pred.push(p);
-                    innov.push(l);
-                }
-                ComponentTruth { chol, pred, innov }
-            })
-            .collect();
-        TruthFactors { noise, comps }
-    }
-}
-
-/// The model's kept ground-truth factors (computed on first use; a clone of the model shares
-/// them, a new sensor drops them). Not part of the model's value: it compares equal always and
-/// is not saved.
-#[derive(Default)]
-pub(crate) struct TruthCache {
-    factors: OnceLock<Arc<TruthFactors>>,
-    marginals: OnceLock<Arc<[MarginalPieces]>>,
-}
-
-impl TruthCache {
-    fn factors(&self, model: &HomotopicModel) -> &TruthFactors {
-        self.factors.get_or_init(|| Arc::new(TruthFactors::compute(model)))
-    }
-
-    fn marginals(&self, model: &HomotopicModel) -> &[MarginalPieces] {
-        self.marginals.get_or_init(|| {
-            let f = self.factors(model);
-            let obs: Vec<usize> = (0..model.dim()).collect();
-            model
-                .components()
-                .iter()
-                .zip(&f.comps)
-                .map(|(comp, ct)| marginal_pieces(comp, &ct.chol, &obs, model.t_len()))
-                .collect()
-        })
-    }
-}
-
-impl Clone for TruthCache {
-    fn clone(&self) -> Self {
-        let out = TruthCache::default();
-        if let Some(f) = self.factors.get() {
-            let _ = out.factors.set(Arc::clone(f));
-        }
-        if let Some(m) = self.marginals.get() {
-            let _ = out.marginals.set(Arc::clone(m));
-        }
-        out
-    }
-}
-
-impl PartialEq for TruthCache {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
-
-impl std::fmt::Debug for TruthCache {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("TruthCache")
-            .field("factors", &self.factors.get().is_some())
-            .field("marginals", &self.marginals.get().is_some())
-            .finish()
-    }
-}
-
 /// The belief after detections at every point of `truth`, its factors installed.
 fn conditioned(model: &Arc<HomotopicModel>, truth: &[Point]) -> Result<Belief, BeliefError> {
-    let f = model.truth_cache().factors(model);
+    let f = model.truth_factors();
     let mut b = Belief::new(Arc::clone(model));
     b.reserve(truth.len());
     for (t, &y) in truth.iter().enumerate() {
@@ -168,7 +60,7 @@ pub fn ground_truth_belief(model: &Arc<HomotopicModel>, truth: &[Point]) -> Resu
 pub fn ground_truth_belief_with_marginals(model: &Arc<HomotopicModel>, truth: &[Point]) -> Result<Belief, BeliefError> {
     let b = conditioned(model, truth)?;
     if truth.len() == model.t_len() {
-        b.install_marginals(model.truth_cache().marginals(model));
+        b.install_marginals(model.truth_marginals());
     } else {
         b.prepare_marginals();
     }
