@@ -6,6 +6,8 @@
 //! * [`obs`]: the flat observation, its named fields and exact bounds.
 //! * [`nodes`]: the planner's reachable nodes as an observation (opt-in).
 //! * [`rng`]: stateless per-(seed, t) randomness, shared with the experiment runner.
+//! * [`shared`]: [`EnvShared`], what the envs of a batch share (model, split, layout).
+//! * [`metrics`]: [`EpisodeMetrics`] of an episode, the same for every env.
 //! * [`single`]: [`TrackingEnv`], the single-episode state machine.
 //! * [`batch`]: [`BatchEnv`], N envs over one shared model, stepped in parallel.
 //! * [`track`]: one target's belief and the realised gain of measuring it (shared by both envs).
@@ -18,22 +20,27 @@ pub mod batch;
 mod belief_impl;
 pub mod config;
 mod error;
+pub mod metrics;
 pub mod multi;
 pub mod nodes;
 pub mod obs;
 mod posterior;
 pub mod reference;
 pub mod rng;
+pub mod shared;
 pub mod single;
 pub mod track;
 
 pub use batch::{Autoreset, BatchBuffers, BatchEnv, BatchOut};
 pub use config::{parse_reward_mode, ActionMode, EnvConfig, RewardMode};
 pub use error::EnvError;
+pub use metrics::{episode_metrics, EpisodeMetrics};
 pub use obs::{ObsField, ObsLayout};
 pub use posterior::Posterior;
 pub use reference::{plan_next, run_reference, PlanConfig, ReferenceEpisode};
-pub use single::{episode_metrics, EnvShared, EpisodeMetrics, StepOutcome, TrackingEnv, RETAINED_DETECTIONS};
+pub use shared::EnvShared;
+pub use single::{StepOutcome, TrackingEnv};
+pub use track::RETAINED_DETECTIONS;
 
 #[cfg(test)]
 pub(crate) mod testing;

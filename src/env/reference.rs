@@ -16,8 +16,7 @@ use crate::gain::GainKind;
 use crate::planner::{MctsConfig, Motion, Node, Planner, RobotState};
 use crate::scene::Point;
 
-use super::single::episode_metrics;
-use super::{EnvError, EnvShared, EpisodeMetrics};
+use super::{episode_metrics, EnvError, EnvShared, EpisodeMetrics};
 use crate::belief::Measurement;
 
 /// How the reference policy plans.

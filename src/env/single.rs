@@ -24,131 +24,18 @@
 //!   `1/T tr((P_c,t + r I)^-1 M_c,t)` ([`crate::gain::metric::mse_reduction`]). The gain's
 //!   cost per measurement is the planner's; in the env `measurement_cost` plays its part.
 
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
-use nalgebra::Vector2;
-
-use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, Decoded, Workspace};
+use super::action::{action_mask, clip_move, decode_continuous, decode_discrete, Decoded};
+use super::metrics::{episode_displacement_errors, episode_metrics};
 use super::nodes::NodeView;
-use super::obs::{self, Normaliser, ObsInput, ObsLayout};
+use super::obs::{self, ObsInput};
 use super::rng::trajectory_index;
 use super::track::Track;
-use super::{ActionMode, EnvConfig, EnvError, Posterior};
+use super::{ActionMode, EnvError, EnvShared, EpisodeMetrics, Posterior};
 use crate::belief::{simulate_measurement, Measurement};
-use crate::data::Dataset;
-use crate::gain::GainKind;
 use crate::planner::Motion;
-use crate::scene::{Point, Scene};
-
-pub use super::track::RETAINED_DETECTIONS;
-
-/// Everything the envs of a batch share: configuration, scene, prior belief, trajectories.
-#[derive(Debug)]
-pub struct EnvShared<B: Posterior> {
-    /// Configuration.
-    pub config: EnvConfig,
-    /// The scene.
-    pub scene: Arc<Scene>,
-    /// The prior belief (a fresh belief of the model).
-    pub prior: B,
-    /// The trajectories of the split.
-    pub data: Arc<Dataset>,
-    /// Observation layout.
-    pub layout: ObsLayout,
-    /// The box the robot moves in.
-    pub workspace: Workspace,
-    /// Position normaliser (of the workspace box).
-    pub norm: Normaliser,
-    /// Active sensing cells (grid indices) and their locations.
-    pub cells: Vec<usize>,
-    /// Locations of `cells`.
-    pub points: Vec<Vector2<f64>>,
-    /// Class words as the paper prints them, in class order.
-    pub class_names: Vec<String>,
-    ground_truth: Vec<OnceLock<Vec<f64>>>,
-}
-
-impl<B: Posterior> EnvShared<B> {
-    /// Check and assemble; `data` must hold at least one trajectory of the model's length.
-    pub fn new(config: EnvConfig, scene: Arc<Scene>, prior: B, data: Arc<Dataset>) -> Result<Self, EnvError> {
-        config.validate()?;
-        let t_len = prior.t_len();
-        if t_len < 2 {
-            return Err(EnvError::DatasetMismatch(format!(
-                "the model has T = {t_len}, need T >= 2"
-            )));
-        }
-        if data.is_empty() {
-            return Err(EnvError::DatasetMismatch("the split has no trajectory".into()));
-        }
-        if let Some((i, tr)) = data.trajectories.iter().enumerate().find(|(_, tr)| tr.len() != t_len) {
-            return Err(EnvError::DatasetMismatch(format!(
-                "trajectory {i} has {} points, the model has T = {t_len}",
-                tr.len()
-            )));
-        }
-        if data.scene != scene.name {
-            return Err(EnvError::DatasetMismatch(format!(
-                "the split is of scene {:?}, the model of {:?}",
-                data.scene, scene.name
-            )));
-        }
-        let gain_cells = if config.gain_map { scene.grid.len() } else { 0 };
-        let node_cells = if config.node_map { scene.grid.len() } else { 0 };
-        let layout = ObsLayout::new(prior.classes().len(), prior.n_components(), gain_cells, node_cells);
-        let workspace = Workspace::of_scene(&scene);
-        let norm = Normaliser::from_bounds(workspace.bounds());
-        let cells = scene.grid.active();
-        let points = cells
-            .iter()
-            .map(|&i| {
-                let p = scene.grid.point(i);
-                Vector2::new(p[0], p[1])
-            })
-            .collect();
-        let class_names = prior.classes().iter().map(|w| w.to_string()).collect();
-        let ground_truth = (0..data.len()).map(|_| OnceLock::new()).collect();
-        Ok(EnvShared {
-            ground_truth,
-            config,
-            scene,
-            prior,
-            data,
-            layout,
-            workspace,
-            norm,
-            cells,
-            points,
-            class_names,
-        })
-    }
-
-    /// Trajectory length T.
-    pub fn t_len(&self) -> usize {
-        self.prior.t_len()
-    }
-
-    /// Component weights of the ground-truth mixture of trajectory `i` (computed once, then
-    /// cached; see [`Posterior::ground_truth_weights`]).
-    pub fn ground_truth_weights(&self, i: usize) -> &[f64] {
-        self.ground_truth[i].get_or_init(|| self.prior.ground_truth_weights(&self.data.trajectories[i]))
-    }
-
-    /// Compute the ground-truth weights of every trajectory now (in parallel), so that no
-    /// episode end pays for its trajectory's first evaluation (T belief updates, about 5 ms
-    /// on ATC).
-    pub fn prepare_ground_truth(&self) {
-        use rayon::prelude::*;
-        (0..self.data.len()).into_par_iter().for_each(|i| {
-            self.ground_truth_weights(i);
-        });
-    }
-
-    /// The gain kind that matches the reward mode (the reward is its realised counterpart).
-    pub fn gain_kind(&self) -> GainKind {
-        self.config.reward_mode
-    }
-}
+use crate::scene::Point;
 
 /// What one step returned.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -159,49 +46,6 @@ pub struct StepOutcome {
     pub terminated: bool,
     /// The step took a measurement.
     pub sensed: bool,
-}
-
-/// Evaluation metrics of a finished (or running) episode (paper section VI, docs/DESIGN.md section 12).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EpisodeMetrics {
-    /// Mean over t of `DE(t) = |y_t - mu_{c*,t}|`, `c*` the highest-weight component now.
-    pub ade: f64,
-    /// Weight KLD (eq. 15) between the ground-truth mixture and the current weights.
-    pub weight_kld: f64,
-    /// At least one detection after t = 0.
-    pub success: bool,
-    /// Measurements taken (t = 0 included).
-    pub n_measurements: usize,
-    /// Detections among them.
-    pub n_detections: usize,
-}
-
-/// `DE(t) = |y_t - mu_{c*, t}|` for t = 0 .. T-1 over trajectory `trajectory` of the split, `c*`
-/// the highest-weight component of `belief` (the ADE is their mean).
-pub fn episode_displacement_errors<B: Posterior>(shared: &EnvShared<B>, belief: &B, trajectory: usize) -> Vec<f64> {
-    let truth = &shared.data.trajectories[trajectory];
-    let best = crate::eval::argmax(belief.weights()).unwrap_or(0);
-    crate::eval::displacement_errors(belief, best, truth)
-}
-
-/// Evaluation metrics (docs/DESIGN.md section 12) of an episode over trajectory `trajectory` of the split,
-/// with `belief` the current posterior and `measurements` the measurements taken.
-pub fn episode_metrics<B: Posterior>(
-    shared: &EnvShared<B>,
-    belief: &B,
-    trajectory: usize,
-    measurements: &[Measurement],
-) -> EpisodeMetrics {
-    let weights = belief.weights();
-    let de = episode_displacement_errors(shared, belief, trajectory);
-    let gt = shared.ground_truth_weights(trajectory);
-    EpisodeMetrics {
-        ade: crate::eval::mean(&de),
-        weight_kld: crate::eval::weight_kld(gt, weights),
-        success: measurements.iter().any(|m| m.t > 0 && m.z.is_some()),
-        n_measurements: measurements.len(),
-        n_detections: measurements.iter().filter(|m| m.z.is_some()).count(),
-    }
 }
 
 #[derive(Debug, Clone)]
@@ -590,7 +434,7 @@ impl<B: Posterior> TrackingEnv<B> {
 #[cfg(test)]
 mod tests {
     use super::super::testing::{shared, StubBelief};
-    use super::super::RewardMode;
+    use super::super::{EnvConfig, ObsLayout, RewardMode};
     use super::*;
     use crate::gain::heatcube;
     use crate::gain::homotopic::letter_kls;

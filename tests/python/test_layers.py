@@ -26,7 +26,6 @@ IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
 # test fails on any other circle, and on one of these once it is gone (so the list stays exact).
 KNOWN_CIRCLES: set[tuple[str, ...]] = {
     ("belief", "file", "model", "posterior", "truth"),
-    ("env", "reference", "single", "track"),
     ("gain", "fast", "heatcube"),
 }
 
