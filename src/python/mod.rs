@@ -3,6 +3,7 @@
 //! One file per Python-visible area; this file only declares the `hig_env._core` module.
 
 mod action;
+mod batch_core;
 mod belief;
 mod convert;
 mod data;
@@ -17,6 +18,7 @@ mod planner;
 mod scene;
 mod summary;
 mod synthetic;
+mod tracking_core;
 
 use pyo3::prelude::*;
 
@@ -58,9 +60,13 @@ mod _core {
     use super::errors::force_internal_error;
 
     #[pymodule_export]
-    use super::env::{reference_episode, PyBatchCore, PyEnvModel, PyTrackingCore};
+    use super::batch_core::PyBatchCore;
+    #[pymodule_export]
+    use super::env::{reference_episode, PyEnvModel};
     #[pymodule_export]
     use super::multi::{PyMultiBatchCore, PyMultiCore};
+    #[pymodule_export]
+    use super::tracking_core::PyTrackingCore;
 
     use pyo3::prelude::*;
 
