@@ -173,30 +173,33 @@ fn sharing_name(r: RewardSharing) -> &'static str {
     }
 }
 
+/// The table: the rows of each scope, in this order.
 fn table() -> Vec<Param> {
-    use Scope::*;
+    [env_rows(), multi_rows(), planner_rows(), evaluation_rows()].concat()
+}
+
+/// The single env's settings (the vector and multi envs take them too).
+fn env_rows() -> Vec<Param> {
     let env = EnvConfig::default();
-    let row = |name, check, default, scopes, doc| Param {
+    let row = |name, check, default, doc| Param {
         name,
         check,
         default,
-        scopes,
+        scopes: &[Scope::Env],
         doc,
     };
     vec![
-        row("scene", Check::Scene, text("atc"), &[Env], "built-in scene, any case: atc, thor, sim3 .. sim7 (set by the env id)"),
+        row("scene", Check::Scene, text("atc"), "built-in scene, any case: atc, thor, sim3 .. sim7 (set by the env id)"),
         row(
             "include_empty",
             Check::Bool,
             Value::Bool(false),
-            &[Env],
             "keep the class () of paths crossing no ray (the paper's ablation)",
         ),
         row(
             "reward_mode",
             Check::Gain,
             text(env.reward_mode),
-            &[Env],
             "the realised gain the reward is: a gain of hig_env.GAINS (homotopic, metric, hybrid, gated, trajectory, the last three with optional weights)",
         ),
         row(
@@ -206,154 +209,158 @@ fn table() -> Vec<Param> {
                 max: f64::INFINITY,
             },
             Value::Float(env.measurement_cost),
-            &[Env],
             "subtracted from the reward of every sensing action",
         ),
         row(
             "action_mode",
             Check::Choice(ACTION_MODES),
             text(action_mode_name(env.action_mode)),
-            &[Env],
             "discrete: 9 moves x sense or not; continuous: Box(-1, 1, (3,))",
         ),
         row(
             "data_dir",
             Check::Path,
             Value::None,
-            &[Env],
             "real data folder; None: $HIG_ENV_DATA, else synthetic data with a SyntheticDataWarning",
         ),
         row(
             "test_data_dir",
             Check::Path,
             Value::None,
-            &[Env],
             "real test trajectories from other files than data_dir (other hours or days); the training split and the model stay data_dir's",
         ),
         row(
             "split",
             Check::Choice(SPLITS),
             text("train"),
-            &[Env],
             "which split the episodes replay",
         ),
         row(
             "seed_dataset",
             Check::Int { min: 0, max: i64::MAX },
             Value::Int(0),
-            &[Env],
             "seed of the dataset split (and of the synthetic generator)",
         ),
         row(
             "t_len",
             Check::Int { min: 3, max: i64::MAX },
             Value::Int(DEFAULT_T_LEN as i64),
-            &[Env],
             "points per trajectory T (the episode has T - 1 steps)",
         ),
         row(
             "gain_map",
             Check::Bool,
             Value::Bool(env.gain_map),
-            &[Env],
             "include the next step's expected-gain map in the observation",
         ),
         row(
             "obs_mode",
             Check::Choice(OBS_MODES),
             text("dict"),
-            &[Env],
             "dict (a Dict of Boxes) or flat (one Box, the fields in sorted key order)",
         ),
         row(
             "n_components",
             Check::Components,
             text("auto"),
-            &[Env],
             "Gaussian components per class of the fitted model: auto (chosen per class by cross-validated held-out log-likelihood), paper (ATC 3, THÖR 4, sim 1) or a positive integer",
         ),
         row(
             "reg_covar",
             Check::RegCovar,
             text("auto"),
-            &[Env],
             "relative covariance ridge of the model: auto (chosen the same way) or a number >= 0 (the paper's is 1e-6)",
         ),
         row(
             "node_map",
             Check::Bool,
             Value::Bool(env.node_map),
-            &[Env],
             "include the node_value and node_wait observations (the planner's reachable nodes)",
         ),
         row(
             "render_mode",
             Check::OptionalChoice(RENDER_MODES),
             Value::None,
-            &[Env],
             "rgb_array or human",
         ),
         row(
             "render_gain_map",
             Check::Bool,
             Value::Bool(true),
-            &[Env],
             "draw the expected-gain map (the gain_map observation) under the frame; False leaves the scene bare",
         ),
         row(
             "cache",
             Check::Bool,
             Value::Bool(true),
-            &[Env],
             "read and write the fitted model in the cache folder ($HIG_ENV_CACHE_DIR overrides it)",
         ),
+    ]
+}
+
+/// The multi-robot env's own settings.
+fn multi_rows() -> Vec<Param> {
+    let row = |name, check, default, doc| Param {
+        name,
+        check,
+        default,
+        scopes: &[Scope::Multi],
+        doc,
+    };
+    vec![
         row(
             "n_robots",
             Check::Int { min: 1, max: i64::MAX },
             Value::Int(DEFAULT_ROBOTS as i64),
-            &[Multi],
             "robots of the team",
         ),
         row(
             "n_targets",
             Check::Int { min: 1, max: i64::MAX },
             Value::Int(DEFAULT_TARGETS as i64),
-            &[Multi],
             "pedestrians tracked at once",
         ),
         row(
             "reward",
             Check::Choice(REWARD_SHARING),
             text(sharing_name(RewardSharing::default())),
-            &[Multi],
             "team: every robot gets the team's reward; agent: its own",
         ),
         row(
             "floor",
             Check::Float { min: 0.0, max: 1.0 },
             Value::Float(LATER_ROBOT_FLOOR),
-            &[Multi],
             "the team planner's allocation floor for later robots",
         ),
+    ]
+}
+
+/// The planning calls' settings.
+fn planner_rows() -> Vec<Param> {
+    let row = |name, check, default, doc| Param {
+        name,
+        check,
+        default,
+        scopes: &[Scope::Planner],
+        doc,
+    };
+    vec![
         row(
             "gain",
             Check::Gain,
             text(GainKind::Homotopic),
-            &[Planner],
             "the expected gain of the heatcube the planner plans on",
         ),
         row(
             "planner",
             Check::Choice(PLANNERS),
             text("mcts"),
-            &[Planner],
             "MCTS or the exact longest path over the nodes",
         ),
         row(
             "variant",
             Check::Choice(VARIANTS),
             text("tuned"),
-            &[Planner],
             "MCTS settings: tuned, or the paper's Algorithm 1",
         ),
         row(
@@ -363,21 +370,31 @@ fn table() -> Vec<Param> {
                 max: u32::MAX as i64,
             },
             Value::Int(DEFAULT_ITERATIONS as i64),
-            &[Planner],
             "MCTS iterations per planning call",
         ),
         row(
             "threshold",
             Check::Float { min: 0.0, max: 1.0 },
             Value::Float(DEFAULT_THRESHOLD),
-            &[Planner],
             "node threshold, a fraction of the heatcube's maximum",
         ),
+    ]
+}
+
+/// The settings of the experiment's and the bench's evaluation.
+fn evaluation_rows() -> Vec<Param> {
+    let row = |name, check, default, doc| Param {
+        name,
+        check,
+        default,
+        scopes: &[Scope::Evaluation],
+        doc,
+    };
+    vec![
         row(
             "eval_reward_mode",
             Check::Gain,
             text(GainKind::Trajectory(crate::gain::TrajectoryGain::DEFAULT)),
-            &[Evaluation],
             "the bench's reward, the return of every row: the planner's objective (the trajectory gain)",
         ),
         row(
@@ -387,14 +404,12 @@ fn table() -> Vec<Param> {
                 max: f64::INFINITY,
             },
             Value::Float(crate::gain::kind::TRAJECTORY_COST),
-            &[Evaluation],
             "the bench's cost per measurement, the trajectory gain's cost c",
         ),
         row(
             "eval_split",
             Check::Choice(SPLITS),
             text("test"),
-            &[Evaluation],
             "the split the experiment and the bench evaluate on",
         ),
     ]
