@@ -218,26 +218,8 @@ pub(crate) fn search_dag<R: Rng + ?Sized>(config: &MctsConfig, dag: &Dag, rng: &
     if dag.root_succ.is_empty() {
         return None;
     }
-    let random_expansion = config.expansion == Expansion::Random;
     let epsilon = config.rollout.epsilon();
-    let mut tree: Vec<TreeNode> = Vec::with_capacity(config.iterations + 1);
-    tree.push(TreeNode {
-        opt: NONE,
-        parent: NONE,
-        slot: NONE,
-        block: NONE,
-        expanded: 0,
-        degree: dag.root_succ.len() as u32,
-        visits: 0,
-        total: 0.0,
-        path_value: 0.0,
-    });
-    let table = explore_table();
-    // Per child slot: kept-node index, tree index, mean return R / N', 1 / sqrt(N').
-    let mut pool_opt: Vec<u32> = Vec::new();
-    let mut pool_child: Vec<u32> = Vec::new();
-    let mut pool_mean: Vec<f64> = Vec::new();
-    let mut pool_isq: Vec<f64> = Vec::new();
+    let mut tree = Tree::new(dag, config.iterations);
     let mut rollout: Vec<u32> = Vec::new();
     let mut branch: Vec<u32> = Vec::new();
     // Best return and path seen per first node (indexed by kept-node index).
@@ -245,112 +227,19 @@ pub(crate) fn search_dag<R: Rng + ?Sized>(config: &MctsConfig, dag: &Dag, rng: &
     let mut best_path: Vec<Vec<u32>> = vec![Vec::new(); dag.len()];
 
     for _ in 0..config.iterations {
-        // Selection and expansion.
-        let mut cur = 0usize;
-        let leaf = loop {
-            let nd = tree[cur];
-            if nd.degree == 0 {
-                break cur;
-            }
-            let block = if nd.block == NONE {
-                let b = pool_opt.len();
-                pool_opt.extend_from_slice(dag.children_of(nd.opt));
-                pool_child.resize(pool_opt.len(), NONE);
-                pool_mean.resize(pool_opt.len(), 0.0);
-                pool_isq.resize(pool_opt.len(), 0.0);
-                tree[cur].block = b as u32;
-                b
-            } else {
-                nd.block as usize
-            };
-            if nd.expanded < nd.degree {
-                let k = block + nd.expanded as usize;
-                if random_expansion {
-                    let r = block + rng.random_range(nd.expanded..nd.degree) as usize;
-                    pool_opt.swap(k, r);
-                }
-                let opt = pool_opt[k];
-                let child = tree.len();
-                tree.push(TreeNode {
-                    opt,
-                    parent: cur as u32,
-                    slot: k as u32,
-                    block: NONE,
-                    expanded: 0,
-                    degree: dag.children(opt).len() as u32,
-                    visits: 0,
-                    total: 0.0,
-                    path_value: nd.path_value + dag.value[opt as usize],
-                });
-                pool_child[k] = child as u32;
-                tree[cur].expanded += 1;
-                break child;
-            }
-            // Every child has been visited at least once (when it was added).
-            if nd.degree == 1 {
-                cur = pool_child[block] as usize;
-                continue;
-            }
-            let c = config.kappa * table.sqrt_2ln(nd.visits);
-            let end = block + nd.degree as usize;
-            let mut best = block;
-            let mut best_uct = f64::NEG_INFINITY;
-            for (k, (m, q)) in pool_mean[block..end].iter().zip(&pool_isq[block..end]).enumerate() {
-                let uct = m + c * q;
-                if uct > best_uct {
-                    best_uct = uct;
-                    best = block + k;
-                }
-            }
-            let best = pool_child[best];
-            cur = best as usize;
-        };
-
-        // Rollout until a node without children.
-        let mut ret = tree[leaf].path_value;
-        let mut at = tree[leaf].opt;
-        rollout.clear();
-        loop {
-            let ch = dag.children_of(at);
-            if ch.is_empty() {
-                break;
-            }
-            let greedy = epsilon < 1.0 && (epsilon == 0.0 || rng.random::<f64>() >= epsilon);
-            let j = if greedy {
-                ch[0]
-            } else {
-                ch[rng.random_range(0..ch.len())]
-            };
-            ret += dag.value[j as usize];
-            rollout.push(j);
-            at = j;
-        }
-
-        // Backpropagation, remembering the first node of the path.
-        let mut node = leaf as u32;
-        let mut first = NONE;
-        while node != NONE {
-            let nd = &mut tree[node as usize];
-            nd.visits += 1;
-            nd.total += ret;
-            if nd.slot != NONE {
-                let k = nd.slot as usize;
-                pool_mean[k] = nd.total / f64::from(nd.visits);
-                pool_isq[k] = table.inv_sqrt(nd.visits);
-            }
-            if nd.parent == 0 {
-                first = nd.opt;
-            }
-            node = nd.parent;
-        }
+        let leaf = tree.select_and_expand(config, dag, rng);
+        let ret = roll_out(
+            dag,
+            tree.nodes[leaf].path_value,
+            tree.nodes[leaf].opt,
+            epsilon,
+            rng,
+            &mut rollout,
+        );
+        let first = tree.backpropagate(leaf, ret);
         if first != NONE && ret > best_by_first[first as usize] {
             best_by_first[first as usize] = ret;
-            branch.clear();
-            let mut node = leaf as u32;
-            while node != 0 {
-                branch.push(tree[node as usize].opt);
-                node = tree[node as usize].parent;
-            }
+            tree.branch_into(leaf, &mut branch);
             let p = &mut best_path[first as usize];
             p.clear();
             p.extend(branch.iter().rev());
@@ -358,27 +247,215 @@ pub(crate) fn search_dag<R: Rng + ?Sized>(config: &MctsConfig, dag: &Dag, rng: &
         }
     }
 
-    // The chosen root child.
-    let root = tree[0];
-    let block = root.block as usize;
-    let mut chosen = NONE;
-    let mut best_score = f64::NEG_INFINITY;
-    for &ch in &pool_child[block..block + root.expanded as usize] {
-        let cn = &tree[ch as usize];
-        let score = match config.choice {
-            Choice::BestMean => cn.total / f64::from(cn.visits),
-            Choice::BestPath => best_by_first[cn.opt as usize],
-        };
-        if score > best_score {
-            best_score = score;
-            chosen = cn.opt;
-        }
-    }
+    let chosen = tree.chosen_root_child(config.choice, &best_by_first);
     if chosen == NONE {
         return None;
     }
     let i = chosen as usize;
     Some((best_by_first[i], std::mem::take(&mut best_path[i])))
+}
+
+/// The search tree: the arena of tree nodes and, per child slot of an expanded node, the
+/// child's kept-node index, tree index, mean return `R / N'` and `1 / sqrt(N')`.
+struct Tree {
+    nodes: Vec<TreeNode>,
+    pool_opt: Vec<u32>,
+    pool_child: Vec<u32>,
+    pool_mean: Vec<f64>,
+    pool_isq: Vec<f64>,
+    table: &'static ExploreTable,
+}
+
+impl Tree {
+    /// The root alone (the robot state, whose children are the DAG's root successors), with
+    /// room for `iterations` more nodes.
+    fn new(dag: &Dag, iterations: usize) -> Tree {
+        let mut nodes: Vec<TreeNode> = Vec::with_capacity(iterations + 1);
+        nodes.push(TreeNode {
+            opt: NONE,
+            parent: NONE,
+            slot: NONE,
+            block: NONE,
+            expanded: 0,
+            degree: dag.root_succ.len() as u32,
+            visits: 0,
+            total: 0.0,
+            path_value: 0.0,
+        });
+        Tree {
+            nodes,
+            pool_opt: Vec::new(),
+            pool_child: Vec::new(),
+            pool_mean: Vec::new(),
+            pool_isq: Vec::new(),
+            table: explore_table(),
+        }
+    }
+
+    /// Selection and expansion: from the root, descend by UCT while every child is in the
+    /// tree, then add one untried child; returns its tree index (or that of a node without
+    /// children).
+    fn select_and_expand<R: Rng + ?Sized>(&mut self, config: &MctsConfig, dag: &Dag, rng: &mut R) -> usize {
+        let random_expansion = config.expansion == Expansion::Random;
+        let mut cur = 0usize;
+        loop {
+            let nd = self.nodes[cur];
+            if nd.degree == 0 {
+                return cur;
+            }
+            let block = self.block_of(cur, dag);
+            if nd.expanded < nd.degree {
+                let k = block + nd.expanded as usize;
+                if random_expansion {
+                    let r = block + rng.random_range(nd.expanded..nd.degree) as usize;
+                    self.pool_opt.swap(k, r);
+                }
+                return self.add_child(cur, k, dag);
+            }
+            // Every child has been visited at least once (when it was added).
+            if nd.degree == 1 {
+                cur = self.pool_child[block] as usize;
+                continue;
+            }
+            let c = config.kappa * self.table.sqrt_2ln(nd.visits);
+            let end = block + nd.degree as usize;
+            let mut best = block;
+            let mut best_uct = f64::NEG_INFINITY;
+            for (k, (m, q)) in self.pool_mean[block..end]
+                .iter()
+                .zip(&self.pool_isq[block..end])
+                .enumerate()
+            {
+                let uct = m + c * q;
+                if uct > best_uct {
+                    best_uct = uct;
+                    best = block + k;
+                }
+            }
+            cur = self.pool_child[best] as usize;
+        }
+    }
+
+    /// Start of the child slice of tree node `cur` in the pools, made on its first visit.
+    fn block_of(&mut self, cur: usize, dag: &Dag) -> usize {
+        let nd = self.nodes[cur];
+        if nd.block != NONE {
+            return nd.block as usize;
+        }
+        let b = self.pool_opt.len();
+        self.pool_opt.extend_from_slice(dag.children_of(nd.opt));
+        self.pool_child.resize(self.pool_opt.len(), NONE);
+        self.pool_mean.resize(self.pool_opt.len(), 0.0);
+        self.pool_isq.resize(self.pool_opt.len(), 0.0);
+        self.nodes[cur].block = b as u32;
+        b
+    }
+
+    /// Add the child in pool slot `k` of tree node `cur` to the tree; returns its tree index.
+    fn add_child(&mut self, cur: usize, k: usize, dag: &Dag) -> usize {
+        let nd = self.nodes[cur];
+        let opt = self.pool_opt[k];
+        let child = self.nodes.len();
+        self.nodes.push(TreeNode {
+            opt,
+            parent: cur as u32,
+            slot: k as u32,
+            block: NONE,
+            expanded: 0,
+            degree: dag.children(opt).len() as u32,
+            visits: 0,
+            total: 0.0,
+            path_value: nd.path_value + dag.value[opt as usize],
+        });
+        self.pool_child[k] = child as u32;
+        self.nodes[cur].expanded += 1;
+        child
+    }
+
+    /// Backpropagation: add the return `ret` to `R` and one to `N` of every tree node from
+    /// `leaf` up to the root; returns the first node of the path (the root child's kept-node
+    /// index, `NONE` when `leaf` is the root).
+    fn backpropagate(&mut self, leaf: usize, ret: f64) -> u32 {
+        let mut node = leaf as u32;
+        let mut first = NONE;
+        while node != NONE {
+            let nd = &mut self.nodes[node as usize];
+            nd.visits += 1;
+            nd.total += ret;
+            if nd.slot != NONE {
+                let k = nd.slot as usize;
+                self.pool_mean[k] = nd.total / f64::from(nd.visits);
+                self.pool_isq[k] = self.table.inv_sqrt(nd.visits);
+            }
+            if nd.parent == 0 {
+                first = nd.opt;
+            }
+            node = nd.parent;
+        }
+        first
+    }
+
+    /// The kept-node indices of the tree path from `leaf` up to the root's child, leaf first,
+    /// into `branch`.
+    fn branch_into(&self, leaf: usize, branch: &mut Vec<u32>) {
+        branch.clear();
+        let mut node = leaf as u32;
+        while node != 0 {
+            branch.push(self.nodes[node as usize].opt);
+            node = self.nodes[node as usize].parent;
+        }
+    }
+
+    /// The kept-node index of the root child that `choice` picks (`NONE` when the root has no
+    /// child in the tree).
+    fn chosen_root_child(&self, choice: Choice, best_by_first: &[f64]) -> u32 {
+        let root = self.nodes[0];
+        let block = root.block as usize;
+        let mut chosen = NONE;
+        let mut best_score = f64::NEG_INFINITY;
+        for &ch in &self.pool_child[block..block + root.expanded as usize] {
+            let cn = &self.nodes[ch as usize];
+            let score = match choice {
+                Choice::BestMean => cn.total / f64::from(cn.visits),
+                Choice::BestPath => best_by_first[cn.opt as usize],
+            };
+            if score > best_score {
+                best_score = score;
+                chosen = cn.opt;
+            }
+        }
+        chosen
+    }
+}
+
+/// Rollout from kept node `at` (or the root, `NONE`) until a node without children: each step
+/// goes to the first child (greedy, by rate) with probability `1 - epsilon`, else to a uniformly
+/// random one. The visited nodes go into `rollout`; returns `ret` plus their values, added in
+/// path order.
+fn roll_out<R: Rng + ?Sized>(
+    dag: &Dag,
+    mut ret: f64,
+    mut at: u32,
+    epsilon: f64,
+    rng: &mut R,
+    rollout: &mut Vec<u32>,
+) -> f64 {
+    rollout.clear();
+    loop {
+        let ch = dag.children_of(at);
+        if ch.is_empty() {
+            return ret;
+        }
+        let greedy = epsilon < 1.0 && (epsilon == 0.0 || rng.random::<f64>() >= epsilon);
+        let j = if greedy {
+            ch[0]
+        } else {
+            ch[rng.random_range(0..ch.len())]
+        };
+        ret += dag.value[j as usize];
+        rollout.push(j);
+        at = j;
+    }
 }
 
 /// Cached `sqrt(2 ln n)` and `1 / sqrt(n)` for small visit counts.
