@@ -158,6 +158,24 @@ pub struct SyntheticConfig {
     pub chunk_walkers: usize,
 }
 
+/// The error of a bad config field.
+fn bad(field: &str, value: String) -> Result<(), SyntheticError> {
+    Err(SyntheticError::InvalidConfig {
+        field: field.to_string(),
+        value,
+    })
+}
+
+/// Finite and positive.
+fn pos(x: f64) -> bool {
+    x.is_finite() && x > 0.0
+}
+
+/// Finite and non-negative.
+fn nonneg(x: f64) -> bool {
+    x.is_finite() && x >= 0.0
+}
+
 /// Most walkers one generator run may simulate (a bound on its time and memory).
 pub const MAX_WALKERS: usize = 1_000_000;
 
@@ -175,14 +193,6 @@ impl SyntheticConfig {
 
     /// Check every field; the error names the first bad one and its value.
     pub fn validate(&self) -> Result<(), SyntheticError> {
-        let bad = |field: &str, value: String| {
-            Err(SyntheticError::InvalidConfig {
-                field: field.to_string(),
-                value,
-            })
-        };
-        let pos = |x: f64| x.is_finite() && x > 0.0;
-        let nonneg = |x: f64| x.is_finite() && x >= 0.0;
         if self.n_walkers == 0 || self.n_walkers > MAX_WALKERS {
             return bad("n_walkers", format!("{} (must be 1 ..= {MAX_WALKERS})", self.n_walkers));
         }
@@ -196,6 +206,14 @@ impl SyntheticConfig {
         if (ratio - ratio.round()).abs() > 1e-9 {
             return bad("dt", format!("{} is not a multiple of sim_dt {}", self.dt, self.sim_dt));
         }
+        self.validate_gates()?;
+        self.validate_routes()?;
+        self.validate_walking()?;
+        self.validate_shape()
+    }
+
+    /// The gates and the depth range of their points.
+    fn validate_gates(&self) -> Result<(), SyntheticError> {
         if self.gates.is_empty() {
             return bad("gates", "empty".into());
         }
@@ -208,6 +226,11 @@ impl SyntheticConfig {
         if !(pos(d0) && d1.is_finite() && d1 >= d0) {
             return bad("gate_depth", format!("{:?}", self.gate_depth));
         }
+        Ok(())
+    }
+
+    /// The route choice: gate indices in range, weights non-negative, its own parameters.
+    fn validate_routes(&self) -> Result<(), SyntheticError> {
         let ngates = self.gates.len();
         let check_gate_list = |field: &str, list: &[(usize, f64)]| -> Result<(), SyntheticError> {
             if list.is_empty() || list.iter().all(|&(_, w)| w <= 0.0) {
@@ -262,6 +285,11 @@ impl SyntheticConfig {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// How walkers walk: speed, heading and pace noise, clearances, body radius, arrivals.
+    fn validate_walking(&self) -> Result<(), SyntheticError> {
         let s = &self.speed;
         if !(pos(s.mean) && nonneg(s.std) && pos(s.min) && s.max.is_finite() && s.max >= s.min) {
             return bad("speed", format!("{s:?}"));
@@ -281,6 +309,11 @@ impl SyntheticConfig {
                 return bad(field, v.to_string());
             }
         }
+        Ok(())
+    }
+
+    /// The shape of the routes (spread, meander, straightness, detour) and the session size.
+    fn validate_shape(&self) -> Result<(), SyntheticError> {
         if !nonneg(self.spread) {
             return bad("spread", self.spread.to_string());
         }
