@@ -147,12 +147,60 @@ pub fn build_for_belief(
         return build(belief, scene, sensor, kind, kls, times);
     }
     let mut values = vec![0.0; n_times * n_cells];
+
+    // Pass 1: the term of every (component, time) pair and what is left out per row.
+    let (pairs, mut left_out) = pair_terms(belief, &margs, scene, sensor, kind, kls, times.clone());
+
+    // Every pair's bound, once.
+    let bounds: Vec<Vec<f64>> = pairs
+        .iter()
+        .map(|row| row.iter().map(|p| p.bound(sensor)).collect())
+        .collect();
+    let tau = TAU_REL * max_lower_bound(&pairs, &bounds, sensor, &xs);
+
+    // Pass 2: the entries, in the reference order, without the negligible terms.
+    for (((row, row_pairs), row_bounds), lo) in values.chunks_mut(n_cells).zip(&pairs).zip(&bounds).zip(&mut left_out) {
+        add_row_terms(row, row_pairs, row_bounds, tau, sensor, &xs, lo);
+    }
+
+    // Rows whose left-out terms are not negligible are recomputed by the reference evaluation.
+    let max = values.iter().copied().fold(0.0, f64::max);
+    for ((r, row), t) in values.chunks_mut(n_cells).enumerate().zip(times) {
+        if left_out[r] > ROW_EPS * max {
+            row.fill(0.0);
+            fill_row(belief, scene, sensor, kind, kls, &xs, row, t);
+        }
+    }
+    kind.net_all(&mut values);
+    Heatcube {
+        kind,
+        t_first,
+        n_times,
+        cells,
+        points,
+        values,
+    }
+}
+
+/// Pass 1 of [`build_for_belief`]: the [`ComponentTerm`] of every (component, time) pair over
+/// `times` that has weight and a usable joint, one list per time row, and per row the bound of
+/// the homotopic terms left out (crossings beyond `Z0` standard scores, pairs whose weight
+/// bound `w_c s_c sum_i KL_i` is below `WEIGHT_REL` of the largest).
+fn pair_terms(
+    belief: &Belief,
+    margs: &[&ComponentMarginals],
+    scene: &Scene,
+    sensor: &SensorModel,
+    kind: GainKind,
+    kls: &[(i32, f64)],
+    times: std::ops::Range<usize>,
+) -> (Vec<Vec<ComponentTerm>>, Vec<f64>) {
+    let k = margs.len();
+    let n_times = times.len();
     let weights = belief.weights();
     let sum_kl: f64 = kls.iter().map(|(_, kl)| kl).sum();
     let letters = kind.uses_letters() && !kls.is_empty();
     let open = super::kind::class_open(kls);
-
-    // Pass 1: the term of every (component, time) pair and what is left out per row.
     let gammas: Vec<Vec<Option<GammaAt>>> = times
         .clone()
         .map(|t| {
@@ -182,7 +230,7 @@ pub fn build_for_belief(
     let t_len = belief.model().t_len() as f64;
     let mut left_out = vec![0.0f64; n_times];
     let mut pairs: Vec<Vec<ComponentTerm>> = Vec::with_capacity(n_times);
-    for ((r, t), row_g) in times.clone().enumerate().zip(&gammas) {
+    for ((r, t), row_g) in times.enumerate().zip(&gammas) {
         let mut row = Vec::new();
         for (c, entry) in row_g.iter().enumerate() {
             let Some((g, s)) = entry else { continue };
@@ -215,15 +263,18 @@ pub fn build_for_belief(
         }
         pairs.push(row);
     }
+    (pairs, left_out)
+}
 
-    // Every pair's bound, once.
-    let bounds: Vec<Vec<f64>> = pairs
-        .iter()
-        .map(|row| row.iter().map(|p| p.bound(sensor)).collect())
-        .collect();
-
-    // A lower bound of the maximum: the largest single-pair term of the three largest pairs
-    // (largest bound first, ties in pair order, as a stable sort by decreasing bound gives).
+/// A lower bound of the cube's maximum: the largest single-pair term at any cell `xs` of the
+/// three pairs of largest bound (largest bound first, ties in pair order, as a stable sort by
+/// decreasing bound gives).
+fn max_lower_bound(
+    pairs: &[Vec<ComponentTerm>],
+    bounds: &[Vec<f64>],
+    sensor: &SensorModel,
+    xs: &[Vector2<f64>],
+) -> f64 {
     let mut top: Vec<(f64, usize, usize)> = Vec::with_capacity(4);
     for (r, row) in bounds.iter().enumerate() {
         for (i, &b) in row.iter().enumerate() {
@@ -237,60 +288,52 @@ pub fn build_for_belief(
     let mut m_lb = 0.0f64;
     for &(_, r, i) in &top {
         let p = &pairs[r][i];
-        for x in &xs {
+        for x in xs {
             m_lb = m_lb.max(p.at(sensor, x));
         }
     }
-    let tau = TAU_REL * m_lb;
+    m_lb
+}
 
-    // Pass 2: the entries, in the reference order, without the negligible terms.
-    for (((r, row), row_pairs), row_bounds) in values.chunks_mut(n_cells).enumerate().zip(&pairs).zip(&bounds) {
-        for (p, &b) in row_pairs.iter().zip(row_bounds) {
-            if b < tau {
-                left_out[r] += b;
+/// Pass 2 of [`build_for_belief`] for one time row: add each pair's term at every cell `xs` to
+/// `row`, in the reference order, leaving out pairs with bound below `tau` and cells where the
+/// term is below `tau`; what is left out is added to the row's bound `left_out`.
+fn add_row_terms(
+    row: &mut [f64],
+    row_pairs: &[ComponentTerm],
+    row_bounds: &[f64],
+    tau: f64,
+    sensor: &SensorModel,
+    xs: &[Vector2<f64>],
+    left_out: &mut f64,
+) {
+    for (p, &b) in row_pairs.iter().zip(row_bounds) {
+        if b < tau {
+            *left_out += b;
+            continue;
+        }
+        let q_cut = if tau > 0.0 { 2.0 * (b / tau).ln() } else { f64::INFINITY };
+        let inv = p.g.inv;
+        let mut cut = false;
+        // `with_gamma`'s own test for a term with neither a metric nor a trajectory part.
+        let homotopic_only = (p.delta <= 0.0 || p.delta.is_nan()) && p.beta == 0.0;
+        for (v, x) in row.iter_mut().zip(xs) {
+            let (dx, dy) = (x[0] - p.g.mu[0], x[1] - p.g.mu[1]);
+            let q = inv[0] * dx * dx + 2.0 * inv[1] * dx * dy + inv[2] * dy * dy;
+            if q > q_cut {
+                cut = true;
                 continue;
             }
-            let q_cut = if tau > 0.0 { 2.0 * (b / tau).ln() } else { f64::INFINITY };
-            let inv = p.g.inv;
-            let mut cut = false;
-            // `with_gamma`'s own test for a term with neither a metric nor a trajectory part.
-            let homotopic_only = (p.delta <= 0.0 || p.delta.is_nan()) && p.beta == 0.0;
-            for (v, x) in row.iter_mut().zip(&xs) {
-                let (dx, dy) = (x[0] - p.g.mu[0], x[1] - p.g.mu[1]);
-                let q = inv[0] * dx * dx + 2.0 * inv[1] * dx * dy + inv[2] * dy * dy;
-                if q > q_cut {
-                    cut = true;
-                    continue;
-                }
-                let gam = p.g.scale * (-0.5 * q).exp();
-                // `with_gamma` of a term with only the homotopic part, written out.
-                *v += if homotopic_only {
-                    p.alpha * gam
-                } else {
-                    p.with_gamma(sensor, x, gam)
-                };
-            }
-            if cut {
-                left_out[r] += tau;
-            }
+            let gam = p.g.scale * (-0.5 * q).exp();
+            // `with_gamma` of a term with only the homotopic part, written out.
+            *v += if homotopic_only {
+                p.alpha * gam
+            } else {
+                p.with_gamma(sensor, x, gam)
+            };
         }
-    }
-
-    // Rows whose left-out terms are not negligible are recomputed by the reference evaluation.
-    let max = values.iter().copied().fold(0.0, f64::max);
-    for ((r, row), t) in values.chunks_mut(n_cells).enumerate().zip(times) {
-        if left_out[r] > ROW_EPS * max {
-            row.fill(0.0);
-            fill_row(belief, scene, sensor, kind, kls, &xs, row, t);
+        if cut {
+            *left_out += tau;
         }
-    }
-    kind.net_all(&mut values);
-    Heatcube {
-        kind,
-        t_first,
-        n_times,
-        cells,
-        points,
-        values,
     }
 }
