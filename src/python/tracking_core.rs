@@ -14,6 +14,7 @@ use crate::belief::Belief;
 use crate::env::{plan_next, EnvError, PlanConfig, TrackingEnv};
 use crate::planner::Node;
 
+/// `(t, detected, n_measurements, ood, map_class)` of `env`'s episode.
 pub(super) fn status(env: &TrackingEnv<Belief>) -> (usize, bool, usize, bool, usize) {
     (
         env.t(),
