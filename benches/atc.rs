@@ -2,7 +2,7 @@
 //! shared data folder is there, else on the synthetic ATC data; the bench prints which):
 //!
 //! * `heatcube/{hig,mig}_t0_cold`: the expected-gain cube of the belief after the initial
-//!   detection, 96 cells x 99 times x all components (`gain::heatcube::for_belief`), from a
+//!   detection, 96 cells x 99 times x all components (`gain::fast::for_belief`), from a
 //!   fresh clone, so the all-times marginals are computed too, as in a replanning after an
 //!   update (`benches/gain.rs` times the cube alone, on cached marginals);
 //! * `belief_update/{detection,miss}_after10`: one update of the belief that holds 10
@@ -23,7 +23,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use hig_env::env::{plan_next, Autoreset, BatchBuffers, BatchEnv, EnvConfig, PlanConfig, TrackingEnv};
-use hig_env::gain::heatcube::for_belief;
+use hig_env::gain::fast::for_belief;
 use hig_env::gain::GainKind;
 use hig_env::planner::{nodes_of, Motion, Planner, RobotState};
 use rand::{RngExt, SeedableRng};

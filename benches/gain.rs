@@ -14,7 +14,7 @@ use std::sync::Arc;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hig_env::belief::Belief;
-use hig_env::gain::heatcube::for_belief;
+use hig_env::gain::fast::for_belief;
 use hig_env::gain::GainKind;
 
 fn bench(c: &mut Criterion) {

@@ -36,7 +36,7 @@ use hig_env::env::{
     plan_next, run_reference, Autoreset, BatchBuffers, BatchEnv, EnvConfig, EnvShared, PlanConfig, TrackingEnv,
 };
 use hig_env::experiment::calibration;
-use hig_env::gain::heatcube::for_belief;
+use hig_env::gain::fast::for_belief;
 use hig_env::gain::GainKind;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

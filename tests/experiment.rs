@@ -15,7 +15,8 @@ use hig_env::experiment::{
     episode_seed, run_batch, run_batch_indices, run_episode, summarize, EpisodeResult, ExperimentConfig,
     ExperimentError, StopReason,
 };
-use hig_env::gain::heatcube::{build, for_belief};
+use hig_env::gain::fast::for_belief;
+use hig_env::gain::heatcube::build;
 use hig_env::gain::homotopic::letter_kls;
 use hig_env::gain::{GainKind, MetricWeight, TrajectoryGain};
 use hig_env::planner::{nodes_of, MctsConfig, Planner};

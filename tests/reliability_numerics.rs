@@ -10,7 +10,7 @@ use std::sync::Arc;
 use hig_env::belief::{Belief, Component, HomotopicModel, ModelConfig, SensorParams, Vomp, VompConfig};
 use hig_env::data::{DataSource, Dataset};
 use hig_env::env::{ActionMode, EnvConfig, EnvShared, RewardMode, TrackingEnv};
-use hig_env::gain::heatcube::for_belief;
+use hig_env::gain::fast::for_belief;
 use hig_env::gain::GainKind;
 use hig_env::{Point, Scene, Word};
 use nalgebra::{DMatrix, DVector};

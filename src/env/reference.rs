@@ -2,7 +2,7 @@
 //! reference that a policy acting through the env must reproduce.
 //!
 //! From the robot's state: build the heatcube of the remaining times from the belief
-//! ([`crate::gain::heatcube::for_belief`]), threshold it to OPTW nodes, plan, travel in a
+//! ([`crate::gain::fast::for_belief`]), threshold it to OPTW nodes, plan, travel in a
 //! straight line to the plan's first node ([`crate::planner::travel()`]), measure there at its
 //! time, update the belief and plan again, until no node is reachable or t = T - 1. The loop is
 //! the experiment runner's ([`crate::experiment::run_protocol`]); this module gives it the
@@ -16,8 +16,7 @@ use crate::gain::GainKind;
 use crate::planner::{MctsConfig, Motion, Node, Planner, RobotState};
 use crate::scene::Point;
 
-use super::single::episode_metrics;
-use super::{EnvError, EnvShared, EpisodeMetrics};
+use super::{episode_metrics, EnvError, EnvShared, EpisodeMetrics};
 use crate::belief::Measurement;
 
 /// How the reference policy plans.

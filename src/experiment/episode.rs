@@ -2,7 +2,7 @@
 //!
 //! 1. The robot starts at `y_0 + start_offset` and measures at `t = 0`.
 //! 2. From the current belief, the heatcube of expected gain over the sensing grid for the
-//!    times `t + 1 .. T - 1` ([`crate::gain::heatcube::for_belief`]) is thresholded into OPTW
+//!    times `t + 1 .. T - 1` ([`crate::gain::fast::for_belief`]) is thresholded into OPTW
 //!    nodes; the planner plans from the robot's state.
 //! 3. The robot travels to the plan's first node (straight line at full speed, then waits;
 //!    [`crate::planner::travel()`]), measures at the node's time, and the belief is updated.
@@ -23,7 +23,7 @@ use crate::belief::{
 };
 use crate::eval;
 use crate::gain::homotopic::kl_divergence;
-use crate::gain::{heatcube, GainKind};
+use crate::gain::{fast, GainKind};
 use crate::planner::{travel, Motion, Node, Plan, Planner, PlannerError, RobotState};
 use crate::rng::{step_rng, Stream};
 use crate::{Point, Word};
@@ -281,7 +281,7 @@ pub fn replan(
         return Ok(none);
     }
     let t0 = Instant::now();
-    let cube = heatcube::for_belief(belief, gain, robot.t);
+    let cube = fast::for_belief(belief, gain, robot.t);
     let nodes = crate::planner::nodes_of(&cube, threshold)?;
     let heatcube_seconds = t0.elapsed().as_secs_f64();
     if nodes.is_empty() {

@@ -52,29 +52,6 @@ impl Heatcube {
     }
 }
 
-/// The heatcube of an online belief for every time after `t_now` (`t_now + 1 .. T - 1`):
-/// letter informations from the belief's class belief and partial signature, then the cube as
-/// [`build`] gives it, evaluated by [`super::fast::build_for_belief`] (equal within `1e-15` of
-/// the cube's maximum).
-pub fn for_belief(belief: &crate::belief::Belief, kind: GainKind, t_now: usize) -> Heatcube {
-    let model = belief.model();
-    let scene = model.scene();
-    let mut kls = Vec::new();
-    if kind.uses_letters() {
-        super::homotopic::letter_kls(
-            model.classes(),
-            belief.homotopic_belief(),
-            belief.rho(),
-            scene.n_obstacles(),
-            &mut kls,
-        );
-    }
-    let t_end = model.t_len();
-    let t_first = (t_now + 1).min(t_end);
-    belief.prepare_marginals();
-    super::fast::build_for_belief(belief, scene, model.sensor(), kind, &kls, t_first..t_end)
-}
-
 /// Build the expected-gain cube over `times` (each `t >= 1` and `t < T`). `kls` are the letter
 /// informations of [`super::homotopic::letter_kls`] (unused by kinds without a homotopic term).
 pub fn build<M: MixtureView + ?Sized>(

@@ -189,7 +189,7 @@ impl PyBelief {
             None => self.inner.measurements().last().map(|m| m.t).unwrap_or(0),
         };
         let b = &self.inner;
-        let cube = guard(|| Ok(py.detach(|| crate::gain::heatcube::for_belief(b, kind, t_now))))?;
+        let cube = guard(|| Ok(py.detach(|| crate::gain::fast::for_belief(b, kind, t_now))))?;
         let grid = &b.model().scene().grid;
         let mut v = vec![f64::NAN; cube.n_times * grid.len()];
         for t in 0..cube.n_times {

@@ -24,10 +24,7 @@ DESIGN = ROOT / "docs" / "DESIGN.md"
 IDENT = r"[A-Za-z_][A-Za-z0-9_]*"
 # Import circles between the files of one folder that are known and not yet taken apart; the
 # test fails on any other circle, and on one of these once it is gone (so the list stays exact).
-KNOWN_CIRCLES: set[tuple[str, ...]] = {
-    ("env", "reference", "single", "track"),
-    ("gain", "fast", "heatcube"),
-}
+KNOWN_CIRCLES: set[tuple[str, ...]] = set()
 
 
 def _code(path: Path) -> str:

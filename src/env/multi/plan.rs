@@ -1,7 +1,7 @@
 //! The team reference policy: one receding-horizon planner per robot on the joint heatcube,
 //! with sequential allocation (docs/DESIGN.md, "Several robots").
 //!
-//! With `H_j[t, x]` target j's heatcube ([`heatcube::for_belief`], times `t_now + 1 .. T - 1`)
+//! With `H_j[t, x]` target j's heatcube ([`fast::for_belief`], times `t_now + 1 .. T - 1`)
 //! and robots planned in index order, robot k plans (the single planner, nodes above
 //! `threshold` of the cube's maximum) on the gain left by the robots before it:
 //!
@@ -19,7 +19,7 @@ use nalgebra::Vector2;
 use super::MultiEnv;
 use crate::belief::Belief;
 use crate::env::{EnvError, PlanConfig};
-use crate::gain::{gamma, heatcube, MixtureView};
+use crate::gain::{fast, gamma, MixtureView};
 use crate::planner::{nodes_from_values, Motion, Node, RobotState};
 use crate::rng::{step_rng, Stream};
 use crate::scene::Point;
@@ -78,7 +78,7 @@ pub fn plan_team(
         .map(|j| env.track(j).map(|tr| tr.belief()))
         .collect::<Option<_>>()
         .ok_or(EnvError::NotReset)?;
-    let cubes: Vec<_> = beliefs.iter().map(|b| heatcube::for_belief(b, cfg.gain, t)).collect();
+    let cubes: Vec<_> = beliefs.iter().map(|b| fast::for_belief(b, cfg.gain, t)).collect();
     let (t_first, n_times, points) = (cubes[0].t_first, cubes[0].n_times, &cubes[0].points);
     let mut keep = vec![1.0; n_targets];
     let mut values = vec![0.0; cubes[0].values.len()];
