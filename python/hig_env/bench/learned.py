@@ -175,10 +175,10 @@ class SB3Policy(Policy):
         self.own.reset()
 
     def act(self, obs: dict[str, npt.NDArray[np.float32]], info: dict[str, Any]) -> Any:
-        obs = self.own(obs)
+        x: Any = self.own(obs)
         if self.flatten is not None:
-            obs = gym.spaces.flatten(self.flatten, obs)
-        o = self.normalize(obs) if self.normalize is not None else obs
+            x = gym.spaces.flatten(self.flatten, x)
+        o = self.normalize(x) if self.normalize is not None else x
         kw = {"action_masks": self.base.action_masks()} if self.masked else {}
         action, _ = self.model.predict(o, deterministic=self.deterministic, **kw)
         return self.own.record(action)

@@ -338,7 +338,8 @@ def run_multi_bench(
             if policy is None:
                 policy = make_team_policy(name, env, iterations=iterations, seed=seed, floor=floor)
             policy.reset()
-            team_return, sensing, infos = 0.0, 0, {}
+            team_return, sensing = 0.0, 0
+            infos: dict[str, Any] = {}
             while env.agents:
                 actions = policy.act()
                 if env.model.action_mode == "discrete":

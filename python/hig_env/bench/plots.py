@@ -153,7 +153,8 @@ def plot_sensing_heatmap(result: BenchResult, path: Path) -> Path:
 
 def _homotopic_model(env: gym.Env) -> Any:
     """The env's fitted :class:`hig_env.HomotopicModel`."""
-    return env.unwrapped.model.homotopic_model
+    base: Any = env.unwrapped
+    return base.model.homotopic_model
 
 
 def plot_heatcube(result: BenchResult, path: Path, policy: str | None = None) -> Path | None:
@@ -174,12 +175,13 @@ def plot_heatcube(result: BenchResult, path: Path, policy: str | None = None) ->
         policy = next((n for n in names if n.startswith("mcts")), names[0])
     rec = result.records[policy][0]
     env.reset(seed=rec.seed, options={"trajectory": rec.trajectory})
-    core = env.unwrapped.core
+    base: Any = env.unwrapped
+    core = base.core
     truth = np.asarray(core.trajectory())
     first = rec.measurements[0]
     belief = Belief(model)
     belief.update(first[1], first[0], first[2])
-    scene = env.unwrapped.model.scene
+    scene = base.model.scene
     from ..drawing import agg_figure, draw_scene, grid_extent, set_limits
 
     extent = grid_extent(np.asarray(scene.grid_x), np.asarray(scene.grid_y))
@@ -187,7 +189,7 @@ def plot_heatcube(result: BenchResult, path: Path, policy: str | None = None) ->
     n_times = cubes["homotopic"][0].shape[0]
     t_first = cubes["homotopic"][1]
     times = [t_first + int(round(f * (n_times - 1))) for f in (0.1, 0.3, 0.5, 0.7)]
-    bounds = env.unwrapped.model.workspace
+    bounds = base.model.workspace
     aspect = (bounds[3] - bounds[2]) / max(bounds[1] - bounds[0], 1e-9)
     panel = 2.9
     fig = agg_figure(4 * panel + 0.8, 2 * (panel * aspect + 0.45) + 0.5)

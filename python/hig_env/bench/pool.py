@@ -19,7 +19,7 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from typing import Any
 
 import gymnasium as gym
@@ -90,7 +90,7 @@ def iter_records(
     factories: Sequence[tuple[str, PolicyFactory]],
     tasks: Sequence[EpisodeTask],
     workers: int = 1,
-) -> Iterator[Any]:
+) -> Generator[Any, None, None]:
     """The records of ``tasks`` as they finish: in this process on ``env`` with one worker,
     else on a pool of ``workers`` processes (at most one per task). Closing the iterator
     early, or an exception in it (a signal), terminates the pool. A signal noted by

@@ -8,7 +8,7 @@ import csv
 import json
 import os
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -79,7 +79,7 @@ def _stat(stat: str) -> Any:
 
 
 def intervals(
-    records: dict[str, Sequence[EpisodeRecord]], reference: str, seed: int = 0
+    records: Mapping[str, Sequence[EpisodeRecord]], reference: str, seed: int = 0
 ) -> list[dict[str, Any]]:
     """For every row and metric of :data:`INTERVAL_METRICS`: the statistic, its 95 % percentile
     bootstrap interval over the episodes, and the paired comparison with the ``reference``

@@ -157,7 +157,7 @@ def run_bench(
     learned_rows: list[tuple[str, Callable[[gym.Env], Policy]]] = [(f.name, f) for f in factories]
     env = make_env(env_id, **kwargs)
     check()
-    base = env.unwrapped
+    base: Any = env.unwrapped
     n_traj = int(base.model.n_trajectories)
     plan = episode_plan(n_traj if episodes is None else int(episodes), n_traj, seed)
     built = _policy_rows(policies, learned_rows, env, iterations, seed, model_first)
