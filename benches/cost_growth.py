@@ -147,7 +147,7 @@ def main() -> None:
     for scene in ("sim3", "sim4", "sim5", "sim6", "sim7", "atc"):
         m = model_of(scene, 100, a.data_dir)
         classes = len(m.class_names)
-        label = f"{scene} ({m.n_components} components)"
+        label = f"{scene} ({m.total_components} components)"
         rows.append((label, classes, [step_cost(m, a.seconds), episode_cost(m, a.episodes)]))
     table("Classes (t_len = 100)", "scene", rows, ["us / step", "ms / episode (exact)"])
 

@@ -153,16 +153,22 @@ def main(argv: list[str] | None = None) -> int:
     """Run a command; a bad option or a failing run prints one ``error:`` line and exits
     with status 2 (argparse's convention). A signal outside a run's own handling prints one
     ``interrupted`` line and gives 130. Run as the program (``argv`` None), a signal after
-    the command has finished is ignored: the process exits with the command's status."""
+    the run's block has ended (its records complete: the table prints) or after the command
+    has finished is ignored: the process exits with the command's status."""
     from .errors import HigEnvError
 
     parser = build_parser()
     args = parser.parse_args(argv)
+    program = argv is None and threading.current_thread() is threading.main_thread()
+    if program:
+        from .bench.stopping import ignore_signals_after_runs
+
+        ignore_signals_after_runs()
     try:
         try:
             return int(args.func(args))
         finally:
-            if argv is None and threading.current_thread() is threading.main_thread():
+            if program:
                 _ignore_late_signals()
     except KeyboardInterrupt:  # a signal outside a run's own handling (e.g. while loading)
         print(f"{parser.prog} {args.command}: interrupted", file=sys.stderr)

@@ -153,7 +153,7 @@ def run_experiment(
         ``coverage_mix`` (share of the ``coverage_pairs`` (measurement, later time) pairs whose
         true position lies in the nominal 95 % region of the MAP component's and of the
         mixture's posterior 2-D marginal), ``prior_loglik`` (ln p of the test trajectory under
-        the prior model, nats) and ``prior_loglik_per_point`` (divided by T), per-measurement
+        the prior model, nats) and ``pred_loglik`` (divided by T), per-measurement
         arrays (``measurement_t``,
         ``measurement_robot``, ``measurement_z`` with NaN for misses, ``detected``,
         ``weights``, ``class_belief``, ``kl_reward``, ``ood``, ``rho``), per-replanning arrays

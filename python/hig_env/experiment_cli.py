@@ -155,8 +155,11 @@ def _jsonable(v: Any) -> Any:
 
 
 def records(name: str, results: list[dict[str, Any]], seed: int) -> list[Any]:
-    """``bench`` episode records of experiment results (the return is the summed realised
-    homotopic gain of the measurements; the weight KLD the final one)."""
+    """``bench`` episode records of experiment results (the weight KLD the final one).
+
+    The return is NaN: ``mean_return`` is the env's reward net of its measurement cost
+    wherever it appears, and the experiment runs no env (its realised gain per measurement
+    stays in the ``kl_reward`` array of ``--json``)."""
     from ._core import episode_seed
     from .bench import EpisodeRecord
 
@@ -180,7 +183,7 @@ def records(name: str, results: list[dict[str, Any]], seed: int) -> list[Any]:
                 episode=int(r.get("episode", k)),
                 seed=int(episode_seed(seed, int(r["index"]))),
                 trajectory=int(r["index"]),
-                ret=float(np.sum(r["kl_reward"])),
+                ret=float("nan"),
                 success=bool(r["success"]),
                 n_measurements=int(r["n_measurements"]),
                 n_detections=int(r["n_detections"]),

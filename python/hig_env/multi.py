@@ -264,9 +264,7 @@ class MultiTrackingEnv(ParallelEnv):
         """``action`` of ``agent`` as the core takes it (an int, or a float32 array of shape
         (3,)); :class:`InvalidActionError` naming the agent for anything outside the action
         space."""
-        if self._discrete:
-            return self._discrete_action(agent, action)
-        return self._continuous_action(agent, action)
+        return _core.check_action(action, not self._discrete, agent)
 
     # -- helpers -----------------------------------------------------------------------
 
@@ -292,35 +290,6 @@ class MultiTrackingEnv(ParallelEnv):
             "own_reward": float(self.core.own_rewards()[i]),
             "data_source": self.data_source,
         }
-
-    def _discrete_action(self, agent: str, action: Any) -> int:
-        a = action
-        if isinstance(a, np.ndarray) and a.shape == () and np.issubdtype(a.dtype, np.integer):
-            a = a.item()
-        n = _core.N_ACTIONS
-        if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)):
-            raise InvalidActionError(
-                f"invalid action {action!r} of {agent}: expected an integer in 0..{n - 1}"
-            )
-        if not 0 <= a < n:
-            raise InvalidActionError(
-                f"invalid action {int(a)} of {agent}: discrete actions are 0..{n - 1}"
-            )
-        return int(a)
-
-    def _continuous_action(self, agent: str, action: Any) -> npt.NDArray[np.float32]:
-        a = np.asarray(action)
-        if a.shape != (3,) or a.dtype.kind != "f":
-            raise InvalidActionError(
-                f"invalid action {action!r} of {agent}: expected a float array of shape (3,), "
-                f"got dtype {a.dtype} and shape {a.shape}"
-            )
-        if not (np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)):
-            raise InvalidActionError(
-                f"invalid action {action!r} of {agent}: every component must be finite and "
-                "in [-1, 1]"
-            )
-        return a.astype(np.float32)
 
 
 def parallel_env(

@@ -39,7 +39,7 @@ def summarize(episodes: Sequence[Mapping[str, Any]]) -> dict[str, float]:
     ``wall_time``, ``true_signature`` and ``map_signature``; ``weight_kld`` (a scalar or the
     per-measurement array, whose last value counts), ``ret`` and the calibration fields
     (``coverage_pairs``, ``coverage_map_inside``, ``coverage_mix_inside``,
-    ``prior_loglik_per_point``) are used when present.
+    ``pred_loglik``) are used when present.
     """
     if not episodes:
         raise InvalidArgumentError("summarize needs at least one episode")
@@ -51,7 +51,7 @@ def summarize(episodes: Sequence[Mapping[str, Any]]) -> dict[str, float]:
             coverage_pairs=[int(e["coverage_pairs"]) for e in episodes],
             coverage_map_inside=[int(e["coverage_map_inside"]) for e in episodes],
             coverage_mix_inside=[int(e["coverage_mix_inside"]) for e in episodes],
-            pred_loglik=[float(e.get("prior_loglik_per_point", np.nan)) for e in episodes],
+            pred_loglik=[float(e.get("pred_loglik", np.nan)) for e in episodes],
         )
     return dict(
         _core.summarize(

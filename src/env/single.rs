@@ -31,7 +31,7 @@ use super::metrics::{episode_displacement_errors, episode_metrics};
 use super::nodes::NodeView;
 use super::obs::{self, ObsInput};
 use super::rng::trajectory_index;
-use super::track::Track;
+use super::target_belief::TargetBelief;
 use super::{ActionMode, EnvError, EnvShared, EpisodeMetrics, Posterior};
 use crate::belief::{simulate_measurement, Measurement};
 use crate::planner::Motion;
@@ -63,7 +63,7 @@ struct Episode {
 #[derive(Debug, Clone)]
 pub struct TrackingEnv<B: Posterior> {
     shared: Arc<EnvShared<B>>,
-    track: Track<B>,
+    target_belief: TargetBelief<B>,
     ep: Option<Episode>,
     gain: Vec<f64>,
     nodes: NodeView,
@@ -83,7 +83,7 @@ impl<B: Posterior> TrackingEnv<B> {
             NodeView::default()
         };
         TrackingEnv {
-            track: Track::new(&shared),
+            target_belief: TargetBelief::new(&shared),
             ep: None,
             gain: vec![0.0; g],
             nodes,
@@ -125,7 +125,7 @@ impl<B: Posterior> TrackingEnv<B> {
         let off = self.shared.config.start_offset;
         let start = [y0[0] + off[0], y0[1] + off[1]];
         let robot = self.shared.workspace.clamp(start);
-        self.track.reset(&self.shared.prior, self.shared.t_len());
+        self.target_belief.reset(&self.shared.prior, self.shared.t_len());
         let mut measurements = self.ep.take().map(|e| e.measurements).unwrap_or_default();
         measurements.clear();
         measurements.reserve(self.shared.t_len());
@@ -226,7 +226,7 @@ impl<B: Posterior> TrackingEnv<B> {
             z,
         });
         self.nodes.invalidate();
-        self.track.update(sh, ep.robot, ep.t, z)
+        self.target_belief.update(sh, ep.robot, ep.t, z)
     }
 
     fn write_obs(&mut self, out: &mut [f32]) {
@@ -234,7 +234,7 @@ impl<B: Posterior> TrackingEnv<B> {
         let sh = &self.shared;
         if self.nodes.is_on() {
             if self.nodes.needs_cube(ep.t) {
-                self.track.gain_cube_into(sh, ep.t, self.nodes.cube_mut());
+                self.target_belief.gain_cube_into(sh, ep.t, self.nodes.cube_mut());
                 self.nodes.filled(ep.t);
             }
             // The speed was checked with the config, so the motion is valid.
@@ -244,10 +244,10 @@ impl<B: Posterior> TrackingEnv<B> {
             }
         }
         let gain = sh.config.gain_map.then_some(self.gain.as_mut_slice());
-        self.track.prepare_obs(sh, ep.t, gain);
+        self.target_belief.prepare_obs(sh, ep.t, gain);
         let inp = ObsInput {
-            belief: self.track.belief(),
-            class_belief: self.track.class_belief(),
+            belief: self.target_belief.belief(),
+            class_belief: self.target_belief.class_belief(),
             robot: ep.robot,
             t: ep.t,
             t_len: sh.t_len(),
@@ -307,23 +307,23 @@ impl<B: Posterior> TrackingEnv<B> {
 
     /// The current belief.
     pub fn belief(&self) -> &B {
-        self.track.belief()
+        self.target_belief.belief()
     }
 
     /// The belief is out of distribution (no class compatible with its partial signature).
     pub fn ood(&self) -> bool {
-        self.track.belief().ood()
+        self.target_belief.belief().ood()
     }
 
     /// Index of the most probable class (by the mixture's class marginal, as of the last
     /// observation).
     pub fn map_class(&self) -> usize {
-        crate::eval::argmax(self.track.class_belief()).unwrap_or(0)
+        crate::eval::argmax(self.target_belief.class_belief()).unwrap_or(0)
     }
 
     /// The mixture's class marginal as of the last observation.
     pub fn class_belief(&self) -> &[f64] {
-        self.track.class_belief()
+        self.target_belief.class_belief()
     }
 
     /// The true class word of the episode's trajectory, as the paper prints it.
@@ -348,7 +348,7 @@ impl<B: Posterior> TrackingEnv<B> {
         let ep = self.episode()?;
         Ok(episode_metrics(
             &self.shared,
-            self.track.belief(),
+            self.target_belief.belief(),
             ep.trajectory,
             &ep.measurements,
         ))
@@ -359,7 +359,7 @@ impl<B: Posterior> TrackingEnv<B> {
         let ep = self.episode()?;
         Ok(episode_displacement_errors(
             &self.shared,
-            self.track.belief(),
+            self.target_belief.belief(),
             ep.trajectory,
         ))
     }
@@ -367,7 +367,7 @@ impl<B: Posterior> TrackingEnv<B> {
     /// The planner's next node from the robot's state, planned on the heatcube the node view
     /// holds ([`super::nodes`]): the cube of the last measurement, so that planning at every
     /// step costs the search alone. It is the cube the gain map's slices are made of
-    /// ([`Track::gain_cube_into`]), of the reward's gain kind; `cfg.gain` must be that kind.
+    /// ([`TargetBelief::gain_cube_into`]), of the reward's gain kind; `cfg.gain` must be that kind.
     /// None when no node is reachable (or t = T - 1). An error when the node view is off.
     pub fn plan_on_view(&self, cfg: &super::PlanConfig) -> Result<Option<crate::planner::Node>, EnvError> {
         let sh = &self.shared;
@@ -421,7 +421,7 @@ impl<B: Posterior> TrackingEnv<B> {
 
     /// Heap bytes held by this env beyond the shared state.
     pub fn heap_bytes(&self) -> usize {
-        self.track.heap_bytes()
+        self.target_belief.heap_bytes()
             + self.nodes.heap_bytes()
             + self.gain.capacity() * std::mem::size_of::<f64>()
             + self

@@ -276,9 +276,10 @@ impl PyEnvModel {
         self.shared.data.len()
     }
 
-    /// Number of mixture components K.
+    /// K, every component of the mixture (a class's tail halves included); the
+    /// `n_components` argument is the number per class.
     #[getter]
-    fn n_components(&self) -> usize {
+    fn total_components(&self) -> usize {
         self.shared.prior.n_components()
     }
 
@@ -300,7 +301,7 @@ impl PyEnvModel {
     /// `measurements` `(t, (x, y) of the robot, (zx, zy) or None)` it took (as
     /// `TrackingCore.measurements()`): a dict with `coverage_pairs`, `coverage_map_inside`,
     /// `coverage_mix_inside` (the nominal 95 % regions after each measurement; `seed` seeds the
-    /// mixture region's Monte Carlo), `prior_loglik` (nats) and `prior_loglik_per_point`.
+    /// mixture region's Monte Carlo), `prior_loglik` (nats) and `pred_loglik`.
     #[pyo3(signature = (trajectory, measurements, seed = 0))]
     fn calibration<'py>(
         &self,
@@ -340,7 +341,7 @@ impl PyEnvModel {
         d.set_item("coverage_map_inside", cov.map_inside)?;
         d.set_item("coverage_mix_inside", cov.mix_inside)?;
         d.set_item("prior_loglik", ll)?;
-        d.set_item("prior_loglik_per_point", ll / model.t_len() as f64)?;
+        d.set_item("pred_loglik", ll / model.t_len() as f64)?;
         Ok(d)
     }
 

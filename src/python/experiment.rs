@@ -69,7 +69,7 @@ fn result_dict<'py>(py: Python<'py>, index: usize, r: &EpisodeResult) -> PyResul
     d.set_item("coverage_mix", r.coverage.mix_share())?;
     d.set_item("prior_loglik", r.prior_loglik)?;
     let t_len = r.de.len().max(1) as f64;
-    d.set_item("prior_loglik_per_point", r.prior_loglik / t_len)?;
+    d.set_item("pred_loglik", r.prior_loglik / t_len)?;
     d.set_item("wall_time", r.wall_time)?;
     d.set_item("eval_time", r.eval_time)?;
     d.set_item("robot_path", points_to_array(py, &r.robot_path))?;

@@ -36,7 +36,7 @@ static GLOBAL: mimalloc::MiMalloc = mimalloc::MiMalloc;
 #[pymodule]
 mod _core {
     #[pymodule_export]
-    use super::action::{action_table, encode_action, nearest_heading};
+    use super::action::{action_table, check_action, check_actions, encode_action, nearest_heading};
     #[pymodule_export]
     use super::scene::{format_word, parse_word, PyScene};
     #[pymodule_export]

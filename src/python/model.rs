@@ -231,9 +231,10 @@ impl PyHomotopicModel {
         self.inner.classes().iter().map(|w| word_tuple(py, w)).collect()
     }
 
-    /// Total number of components K.
+    /// K, every component of the mixture (a class's tail halves included); the
+    /// `n_components` argument is the number per class.
     #[getter]
-    fn n_components(&self) -> usize {
+    fn total_components(&self) -> usize {
         self.inner.n_components()
     }
 

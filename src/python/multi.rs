@@ -244,7 +244,7 @@ impl PyMultiCore {
 
     /// The mixture's class marginal of target `j`.
     fn class_belief<'py>(&self, py: Python<'py>, j: usize) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        match self.env.track(j) {
+        match self.env.target_belief(j) {
             Some(tr) => Ok(PyArray1::from_slice(py, tr.class_belief())),
             None => Err(named(
                 py,

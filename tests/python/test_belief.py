@@ -153,19 +153,19 @@ def gamma(model, x, m, p) -> float:
 @pytest.mark.parametrize("k", [1, 5, 20])
 def test_conditioning_matches_numpy(model, k):
     rng = np.random.default_rng(10 + k)
-    means = model.means.reshape(model.n_components, -1)
+    means = model.means.reshape(model.total_components, -1)
     covs = model.covariances()
     belief = hig_env.Belief(model)
     times = np.sort(rng.choice(T, size=k, replace=False))
     dets = []
     for t in times:
-        c_true = int(rng.integers(model.n_components))
+        c_true = int(rng.integers(model.total_components))
         z = means[c_true, 2 * t : 2 * t + 2] + rng.normal(0.0, 0.3, 2)
         x = z + rng.normal(0.0, 2.0, 2)
         belief.update(x, int(t), z)
         dets.append((int(t), z, noise_var(model, x, z)))
     terms = belief.weight_terms
-    for c in range(model.n_components):
+    for c in range(model.total_components):
         pm, pc, ll = dense_condition(means[c], covs[c], dets)
         scale = np.abs(np.diag(pc)).max()
         for t in range(T):
@@ -186,19 +186,19 @@ def test_conditioning_matches_numpy(model, k):
 
 def test_weights_follow_the_formula(model):
     rng = np.random.default_rng(7)
-    means = model.means.reshape(model.n_components, -1)
+    means = model.means.reshape(model.total_components, -1)
     covs = model.covariances()
     classes = model.classes
     belief = hig_env.Belief(model)
     np.testing.assert_allclose(belief.weights, model.weights, rtol=1e-12)
     dets = []
-    log_detect = np.zeros(model.n_components)
+    log_detect = np.zeros(model.total_components)
     plan = [(3, True), (15, False), (30, True), (44, True), (60, False), (75, True)]
     for k, (t, detect) in enumerate(plan):
         z = means[0, 2 * t : 2 * t + 2] + rng.normal(0.0, 0.2, 2)
         x = z + np.array([1.0, -1.5])
         want_gamma = []
-        for c in range(model.n_components):
+        for c in range(model.total_components):
             pm, pc, _ = dense_condition(means[c], covs[c], dets)
             g = gamma(model, x, pm[2 * t : 2 * t + 2], pc[2 * t : 2 * t + 2, 2 * t : 2 * t + 2])
             want_gamma.append(g)
@@ -216,7 +216,7 @@ def test_weights_follow_the_formula(model):
     assert np.all(belief.homotopic_belief[~compat] == 0.0)
     # log w_c = ln w_{c|h} + ln p(h_c | rho) + ln N(z_O; ...) + detection terms.
     lw = []
-    for c in range(model.n_components):
+    for c in range(model.total_components):
         _, _, ll = dense_condition(means[c], covs[c], dets)
         h = model.component_class[c]
         with np.errstate(divide="ignore"):

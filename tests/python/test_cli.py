@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import sys
 import warnings
 
@@ -214,6 +215,11 @@ def test_experiment_writes_a_folder_like_bench(tmp_path, capsys):
     bench_summary = json.loads((out_b / "summary.json").read_text())["summary"]
     assert list(exp_summary[0]) == list(bench_summary[0])
     assert {r["policy"] for r in exp_summary} == names
+    # The return is the env's reward net of its cost: the experiment runs no env, so it has
+    # none (its realised gain stays in the JSON lines' kl_reward).
+    assert all(r["ret"] == "nan" for r in exp_rows)
+    assert all(math.isnan(r["mean_return"]) for r in exp_summary)
+    assert all(not math.isnan(r["mean_return"]) for r in bench_summary)
     table = (out_e / "table.txt").read_text()
     assert all(n in table for n in names)
     lines = (out_e / "episodes.jsonl").read_text().splitlines()

@@ -214,7 +214,7 @@ def test_a_copy_keeps_the_model_arguments():
     for c in (pickle.loads(pickle.dumps(env.unwrapped)), copy.deepcopy(env.unwrapped)):
         assert c.settings == env.unwrapped.settings
         assert c.settings.reg_covar == 1e-6 and c.settings.n_components == 1
-        assert c.model.n_components == env.unwrapped.model.n_components
+        assert c.model.total_components == env.unwrapped.model.total_components
 
 
 def test_headless_human_render():

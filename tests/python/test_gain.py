@@ -165,7 +165,7 @@ def test_crossing_probabilities_match_monte_carlo(atc):
     for i in range(3):
         belief = initial_belief(model, test.trajectories[i])
         means = belief.posterior_means()
-        for c in range(0, model.n_components, 5):
+        for c in range(0, model.total_components, 5):
             # A time where the component's mean passes one of the ray columns.
             for k, (x, y0, top) in enumerate(scene.rays):
                 side = np.sign(means[c, :, 0] - x)

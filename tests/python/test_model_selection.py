@@ -99,7 +99,7 @@ def test_fixed_values_are_kept():
         assert s["method"] == "cv" and {c["n_components"] for c in s["candidates"]} == {2}
     # "paper" is the scene's fixed count (sim 1).
     m = hig_env.HomotopicModel.fit(trajs, labels, "sim3", n_components="paper", reg_covar=1e-6)
-    assert m.n_components == 2
+    assert m.total_components == 2
 
 
 def test_small_classes_get_one_component():
@@ -218,7 +218,7 @@ def test_heavy_tails_are_twin_components_of_the_contaminated_normal():
     assert max(c["cv_loglik"] for c in sh["candidates"]) > no_tail + 1.0
     # Two components per class and Gaussian: one narrow, one kappa times as wide, same mean.
     cls = m.component_class
-    assert m.n_components == 2 * len(m.classes)
+    assert m.total_components == 2 * len(m.classes)
     means, covs, w_in = m.means, m.covariances(), m.weights_in_class
     for h in range(len(m.classes)):
         a, b = np.flatnonzero(cls == h)
@@ -244,7 +244,7 @@ def test_heavy_tails_are_twin_components_of_the_contaminated_normal():
     # A fixed ridge keeps Gaussian components (and fits new tracks worse); a fixed alpha with
     # the ridge chosen still chooses the tail.
     fixed = hig_env.HomotopicModel.fit(trajs, labels, "sim3", reg_covar=1e-3, cache=False)
-    assert fixed.shrinkage["tail_weight"] == 0.0 and fixed.n_components == len(m.classes)
+    assert fixed.shrinkage["tail_weight"] == 0.0 and fixed.total_components == len(m.classes)
     assert m.log_likelihood(new).mean() > fixed.log_likelihood(new).mean()
     fixed_alpha = hig_env.HomotopicModel.fit(
         trajs, labels, "sim3", shrinkage=sh["alpha"], cache=False
@@ -283,7 +283,7 @@ def test_held_out_log_likelihood_against_scikit_learn():
     labels = [(1,)] * len(trajs)
     test = clustered_tracks(rng, 30, [-6.0, 0.0, 6.0])
     model = hig_env.HomotopicModel.fit(trajs, labels, "sim3")
-    k = model.n_components
+    k = model.total_components
     gm = sklearn_mixture.GaussianMixture(n_components=k, covariance_type="full")
     gm.weights_ = model.weights
     gm.means_ = model.means.reshape(k, -1)
@@ -409,11 +409,11 @@ def test_episode_coverage_against_a_replay():
         assert 0.0 <= r["coverage_mix"] <= 1.0
         ll = model.log_likelihood(truth[None])[0]
         assert r["prior_loglik"] == pytest.approx(ll, rel=1e-9)
-        assert r["prior_loglik_per_point"] == pytest.approx(ll / model.t_len, rel=1e-9)
+        assert r["pred_loglik"] == pytest.approx(ll / model.t_len, rel=1e-9)
     s = hig_env.summarize(res)
     pooled = sum(r["coverage_map"] * r["coverage_pairs"] for r in res) / sum(
         r["coverage_pairs"] for r in res
     )
     assert s["coverage_map_pct"] == pytest.approx(100.0 * pooled)
     assert "coverage_map %" in format_summary([("x", s)])
-    assert s["pred_loglik"] == pytest.approx(np.mean([r["prior_loglik_per_point"] for r in res]))
+    assert s["pred_loglik"] == pytest.approx(np.mean([r["pred_loglik"] for r in res]))

@@ -113,8 +113,9 @@ def test_model_file_roundtrip(fitted_model, model_bytes, tmp_path):
     and predicts the same: log-likelihoods, word probabilities and a belief's update."""
     m, orig = _core.HomotopicModel.load(write(tmp_path, model_bytes)), fitted_model
     # One component per class, each with its tail part (the default ridge selection).
-    assert m.t_len == 4 and m.n_components == 4 and m.shrinkage["tail_weight"] > 0
-    for field in ("scene", "t_len", "classes", "n_components", "selection", "sensor", "shrinkage"):
+    assert m.t_len == 4 and m.total_components == 4 and m.shrinkage["tail_weight"] > 0
+    fields = ("scene", "t_len", "classes", "total_components", "selection", "sensor", "shrinkage")
+    for field in fields:
         assert getattr(m, field) == getattr(orig, field), field
     for field in (
         "component_class",

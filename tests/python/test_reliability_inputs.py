@@ -85,10 +85,10 @@ def test_bad_discrete_action(disc, action, pattern):
 @pytest.mark.parametrize(
     ("action", "pattern"),
     [
-        (np.array([np.nan, 0, 0], np.float32), "every component must be finite and in"),
-        (np.array([0, np.inf, 0], np.float32), "every component must be finite and in"),
-        (np.array([0, 0, -np.inf]), "every component must be finite and in"),
-        (np.array([1.5, 0, 0], np.float32), r"every component must be finite and in \[-1, 1\]"),
+        (np.array([np.nan, 0, 0], np.float32), r"component .* is not a finite value in"),
+        (np.array([0, np.inf, 0], np.float32), r"component .* is not a finite value in"),
+        (np.array([0, 0, -np.inf]), r"component .* is not a finite value in"),
+        (np.array([1.5, 0, 0], np.float32), r"component 1.5 is not a finite value in \[-1, 1\]"),
         (
             np.zeros(2, np.float32),
             r"expected a float array of shape \(3,\), got dtype float32 and "
@@ -157,11 +157,17 @@ def test_bad_vector_actions_discrete():
     vec = quiet_vec(3)
     vec.reset(seed=0)
     cases = [
-        (np.array([0, 18, 0]), r"invalid action 18 \(env 1\): actions are 0..17"),
-        (np.array([-1, 0, 0]), r"invalid action -1 \(env 0\): actions are 0..17"),
-        (np.array([0, 1]), r"expected integers of shape \(3,\), got int64 \(2,\)"),
-        (np.array([0.0, 1.0, np.nan]), r"expected integers of shape \(3,\), got float64 \(3,\)"),
-        (np.zeros((3, 3), np.int64), r"expected integers of shape \(3,\), got int64 \(3, 3\)"),
+        (np.array([0, 18, 0]), r"invalid action 18 \(env 1\): discrete actions are 0..17"),
+        (np.array([-1, 0, 0]), r"invalid action -1 \(env 0\): discrete actions are 0..17"),
+        (np.array([0, 1]), r"expected integers of shape \(3,\), got dtype int64 and shape \(2,\)"),
+        (
+            np.array([0.0, 1.0, np.nan]),
+            r"expected integers of shape \(3,\), got dtype float64 and shape \(3,\)",
+        ),
+        (
+            np.zeros((3, 3), np.int64),
+            r"expected integers of shape \(3,\), got dtype int64 and shape \(3, 3\)",
+        ),
     ]
     for acts, pattern in cases:
         with pytest.raises(InvalidActionError, match=pattern):
@@ -193,14 +199,17 @@ def test_bad_vector_actions_continuous():
         a[i, 1] = bad
         with pytest.raises(
             InvalidActionError,
-            match=rf"invalid action .* \(env {i}\): components must be finite and in \[-1, 1\]",
+            match=rf"invalid action .* \(env {i}\): component .* is not a finite value in \[-1, 1",
         ):
             vec.step(a)
     with pytest.raises(
-        InvalidActionError, match=r"expected floats of shape \(3, 3\), got float32 \(3,"
+        InvalidActionError,
+        match=r"expected floats of shape \(3, 3\), got dtype float32 and shape \(3, 2\)",
     ):
         vec.step(np.zeros((3, 2), np.float32))
-    with pytest.raises(InvalidActionError, match=r"expected floats of shape \(3, 3\), got int64"):
+    with pytest.raises(
+        InvalidActionError, match=r"expected floats of shape \(3, 3\), got dtype int64"
+    ):
         vec.step(np.zeros((3, 3), np.int64))
     vec.step(good)
     vec.close()

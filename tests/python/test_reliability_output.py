@@ -209,6 +209,26 @@ def _interrupt(
     return subprocess.CompletedProcess(argv, proc.returncode, out, err)
 
 
+def test_the_program_ignores_signals_once_a_run_block_has_ended():
+    # The window in which a signal killed a finished run (status -15, no message): after the
+    # run's block, while its table prints. As a library the old handlers come back.
+    from hig_env.bench import stopping
+
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        with stopping.stop_on_signals():
+            assert signal.getsignal(signal.SIGTERM) is stopping._handler
+        assert {s: signal.getsignal(s) for s in before} == before
+        stopping.ignore_signals_after_runs()
+        with stopping.stop_on_signals():
+            assert signal.getsignal(signal.SIGTERM) is stopping._handler
+        assert all(signal.getsignal(s) == signal.SIG_IGN for s in before)
+    finally:
+        stopping._state["ignore_after"] = False
+        for s, h in before.items():
+            signal.signal(s, h)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_signal_at_a_random_moment_keeps_every_finished_episode(tmp_path, uninterrupted, sig):
     out = tmp_path / "run"

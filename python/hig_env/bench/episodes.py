@@ -66,7 +66,7 @@ ROW_FIELDS = (
     "coverage_pairs",
     "coverage_map_inside",
     "coverage_mix_inside",
-    "prior_loglik_per_point",
+    "pred_loglik",
 )
 
 
@@ -99,7 +99,7 @@ class EpisodeRecord:
     coverage_map_inside: int = 0
     coverage_mix_inside: int = 0
     #: Prior predictive log-likelihood of the true trajectory per 2-D point, nats.
-    prior_loglik_per_point: float = float("nan")
+    pred_loglik: float = float("nan")
 
     def row(self) -> dict[str, Any]:
         """The scalar fields (a CSV row, the columns :data:`ROW_FIELDS`)."""
@@ -170,7 +170,7 @@ def play_episode(
         coverage_pairs=int(calib["coverage_pairs"]),
         coverage_map_inside=int(calib["coverage_map_inside"]),
         coverage_mix_inside=int(calib["coverage_mix_inside"]),
-        prior_loglik_per_point=float(calib["prior_loglik_per_point"]),
+        pred_loglik=float(calib["pred_loglik"]),
     )
 
 

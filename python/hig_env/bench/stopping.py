@@ -17,7 +17,14 @@ from contextlib import contextmanager
 from types import FrameType
 from typing import Any
 
-__all__ = ["RunInterrupted", "check", "held_signals", "interruptible", "stop_on_signals"]
+__all__ = [
+    "RunInterrupted",
+    "check",
+    "held_signals",
+    "ignore_signals_after_runs",
+    "interruptible",
+    "stop_on_signals",
+]
 
 _SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
@@ -31,8 +38,17 @@ class RunInterrupted(KeyboardInterrupt):
 
 
 #: ``pending``: the first signal not raised yet; ``waiting``: depth of :func:`interruptible`
-#: blocks; ``held``: depth of :func:`held_signals` blocks.
-_state: dict[str, Any] = {"pending": None, "waiting": 0, "held": 0}
+#: blocks; ``held``: depth of :func:`held_signals` blocks; ``ignore_after``: see
+#: :func:`ignore_signals_after_runs`.
+_state: dict[str, Any] = {"pending": None, "waiting": 0, "held": 0, "ignore_after": False}
+
+
+def ignore_signals_after_runs() -> None:
+    """From now on, the end of a :func:`stop_on_signals` block ignores SIGINT and SIGTERM
+    instead of giving them back to their old handlers. For the program (``python -m
+    hig_env``) only: once its run's block has ended the records are complete, and a signal
+    while the table prints must not kill the process with no status of its own."""
+    _state["ignore_after"] = True
 
 
 def _handler(signum: int, _frame: FrameType | None) -> None:
@@ -56,7 +72,7 @@ def check() -> None:
 def stop_on_signals() -> Iterator[None]:
     """SIGINT and SIGTERM stop the run in the block (see the module docstring; main thread
     only, elsewhere the block runs with the handlers as they are). The old handlers come
-    back after it."""
+    back after it (or none: :func:`ignore_signals_after_runs`)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
@@ -66,7 +82,7 @@ def stop_on_signals() -> Iterator[None]:
         yield
     finally:
         for s, h in old.items():
-            signal.signal(s, h)
+            signal.signal(s, signal.SIG_IGN if _state["ignore_after"] else h)
         _state["pending"] = None
 
 

@@ -10,7 +10,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .. import _core, params
-from ..errors import InvalidActionError, InvalidArgumentError, ResetNeededError
+from ..errors import InvalidArgumentError, ResetNeededError
 from . import _build
 
 #: An observation: the Dict of fields, or the flat vector with ``obs_mode="flat"``.
@@ -308,11 +308,11 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
 
     def step(self, action: Any) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
         buf = np.empty(self._obs_len, dtype=np.float32)
+        # The core converts and checks the action (InvalidActionError naming the value).
+        a = _core.check_action(action, not self._discrete)
         if self._discrete:
-            a = self._discrete_action(action)
             out = self.core.step_discrete(a, buf)
         else:
-            a = self._continuous_action(action).copy()
             out = self.core.step_continuous(a, buf)
         self._actions.append(a)
         reward, terminated = float(out[0]), bool(out[1])
@@ -404,37 +404,6 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         if self._discrete:
             info["action_mask"] = self.core.action_mask()
         return info
-
-    @staticmethod
-    def _discrete_action(action: Any) -> int:
-        a = action
-        if isinstance(a, np.ndarray) and a.shape == () and np.issubdtype(a.dtype, np.integer):
-            a = a.item()
-        n = _core.N_ACTIONS
-        if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, np.integer)):
-            raise InvalidActionError(
-                f"invalid action {action!r}: expected an integer in 0..{n - 1} (Discrete({n}))"
-            )
-        if not 0 <= a < n:
-            raise InvalidActionError(f"invalid action {int(a)}: discrete actions are 0..{n - 1}")
-        return int(a)
-
-    @staticmethod
-    def _continuous_action(action: Any) -> npt.NDArray[np.float32]:
-        try:
-            a = np.asarray(action)
-        except Exception as e:  # noqa: BLE001 - anything that is not array-like
-            raise InvalidActionError(f"invalid action {action!r}: {e}") from None
-        if a.shape != (3,) or a.dtype.kind != "f":
-            raise InvalidActionError(
-                f"invalid action {action!r}: expected a float array of shape (3,), got "
-                f"dtype {a.dtype} and shape {a.shape}"
-            )
-        if not (np.all(np.isfinite(a)) and np.all(np.abs(a) <= 1.0)):
-            raise InvalidActionError(
-                f"invalid action {action!r}: every component must be finite and in [-1, 1]"
-            )
-        return np.ascontiguousarray(a, dtype=np.float32)
 
 
 HomotopicTrackingEnv.__doc__ = (HomotopicTrackingEnv.__doc__ or "").replace(

@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from .. import _core, params
-from ..errors import InvalidActionError, InvalidArgumentError
+from ..errors import InvalidArgumentError
 from . import _build
 
 
@@ -197,35 +197,9 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
     # -- helpers -------------------------------------------------------------------------
 
     def _actions(self, actions: Any) -> npt.NDArray[Any]:
-        n = self.num_envs
-        try:
-            a = np.asarray(actions)
-        except Exception as e:  # noqa: BLE001
-            raise InvalidActionError(f"invalid actions {actions!r}: {e}") from None
-        if self._discrete:
-            if a.shape != (n,) or a.dtype.kind not in "iu":
-                raise InvalidActionError(
-                    f"invalid actions {actions!r}: expected integers of shape ({n},), got "
-                    f"{a.dtype} {a.shape}"
-                )
-            n_act = _core.N_ACTIONS
-            if a.min() < 0 or a.max() >= n_act:
-                i = int(np.flatnonzero((a < 0) | (a >= n_act))[0])
-                raise InvalidActionError(
-                    f"invalid action {a[i]} (env {i}): actions are 0..{n_act - 1}"
-                )
-            return np.ascontiguousarray(a, dtype=np.int64)
-        if a.shape != (n, 3) or a.dtype.kind != "f":
-            raise InvalidActionError(
-                f"invalid actions: expected floats of shape ({n}, 3), got {a.dtype} {a.shape}"
-            )
-        ok = np.isfinite(a).all(axis=1) & (np.abs(a) <= 1.0).all(axis=1)
-        if not ok.all():
-            i = int(np.flatnonzero(~ok)[0])
-            raise InvalidActionError(
-                f"invalid action {a[i]!r} (env {i}): components must be finite and in [-1, 1]"
-            )
-        return np.ascontiguousarray(a, dtype=np.float32)
+        """``actions`` as the batched core steps with them, converted and checked by the
+        core (:class:`InvalidActionError` naming the first bad env)."""
+        return _core.check_actions(actions, self.num_envs, not self._discrete)
 
     def _obs(self, obs: npt.NDArray[np.float32]) -> Any:
         """The batched observation of the flat ``(num_envs, obs_len)`` buffer."""

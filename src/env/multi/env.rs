@@ -10,7 +10,7 @@
 //!   the measurement of target `j` by robot `r` is [`simulate_measurement`] with the seed
 //!   [`sensing_seed`]`(seed, r, j)`, so each target's detection is drawn independently (a
 //!   target far from the robot is almost surely missed, and the miss is conditioned on like
-//!   the single env's). Its reward is the realised gain of [`Track::update`].
+//!   the single env's). Its reward is the realised gain of [`TargetBelief::update`].
 //! * Rewards: robot `r`'s own reward is `sum_j g_rj - c 1[r sensed]`; with
 //!   [`RewardSharing::Team`] every robot receives the sum of the robots' own rewards.
 //!   Terminated for every robot at t = T - 1.
@@ -20,7 +20,7 @@ use std::sync::Arc;
 use super::super::action::{clip_move, decode_continuous, decode_discrete, Decoded};
 use super::super::obs::{self, unit, ObsInput};
 use super::super::rng::{sensing_seed, trajectory_indices};
-use super::super::track::Track;
+use super::super::target_belief::TargetBelief;
 use super::super::{episode_metrics, ActionMode, EnvError, EnvShared, EpisodeMetrics, Posterior};
 use super::config::{MultiConfig, RewardSharing};
 use super::layout::{MultiLayout, Source};
@@ -69,7 +69,7 @@ struct Episode {
 #[derive(Debug, Clone)]
 pub struct MultiEnv<B: Posterior> {
     shared: Arc<MultiShared<B>>,
-    tracks: Vec<Track<B>>,
+    beliefs: Vec<TargetBelief<B>>,
     gain: Vec<f64>,
     gain_one: Vec<f64>,
     own: Vec<f64>,
@@ -84,7 +84,7 @@ impl<B: Posterior> MultiEnv<B> {
         let (r, j) = (shared.config.n_robots, shared.config.n_targets);
         let g = if base.config.gain_map { base.scene.grid.len() } else { 0 };
         MultiEnv {
-            tracks: (0..j).map(|_| Track::new(base)).collect(),
+            beliefs: (0..j).map(|_| TargetBelief::new(base)).collect(),
             gain: vec![0.0; g],
             gain_one: vec![0.0; g],
             own: vec![0.0; r],
@@ -174,7 +174,7 @@ impl<B: Posterior> MultiEnv<B> {
                 base.workspace.clamp([y0[0] + off[0], y0[1] + off[1]])
             })
             .collect();
-        for tr in &mut self.tracks {
+        for tr in &mut self.beliefs {
             tr.reset(&base.prior, base.t_len());
         }
         let mut measurements = self.ep.take().map(|e| e.measurements).unwrap_or_default();
@@ -298,12 +298,12 @@ impl<B: Posterior> MultiEnv<B> {
                 continue;
             }
             let mut gain = 0.0;
-            for (j, track) in self.tracks.iter_mut().enumerate() {
+            for (j, tb) in self.beliefs.iter_mut().enumerate() {
                 let y = base.data.trajectories[ep.targets[j]][t];
                 let z = simulate_measurement(&base.config.sensor, sensing_seed(ep.seed, r, j), t, robot, y);
                 ep.detected[j] |= z.is_some();
                 ep.measurements[j].push(Measurement { t, robot, z });
-                gain += track.update(base, robot, t, z)?;
+                gain += tb.update(base, robot, t, z)?;
             }
             self.own[r] = gain;
         }
@@ -318,20 +318,20 @@ impl<B: Posterior> MultiEnv<B> {
         if map {
             self.gain.fill(0.0);
         }
-        for track in self.tracks.iter_mut() {
+        for tb in self.beliefs.iter_mut() {
             if map {
-                track.prepare_obs(base, ep.t, Some(&mut self.gain_one));
+                tb.prepare_obs(base, ep.t, Some(&mut self.gain_one));
                 for (s, g) in self.gain.iter_mut().zip(&self.gain_one) {
                     *s += g;
                 }
             } else {
-                track.prepare_obs(base, ep.t, None);
+                tb.prepare_obs(base, ep.t, None);
             }
         }
-        for (j, track) in self.tracks.iter().enumerate() {
+        for (j, tb) in self.beliefs.iter().enumerate() {
             let inp = ObsInput {
-                belief: track.belief(),
-                class_belief: track.class_belief(),
+                belief: tb.belief(),
+                class_belief: tb.class_belief(),
                 robot: ep.robots[0],
                 t: ep.t,
                 t_len: base.t_len(),
@@ -407,9 +407,9 @@ impl<B: Posterior> MultiEnv<B> {
         Ok(&self.episode()?.targets)
     }
 
-    /// Target `j`'s track (belief and class marginal).
-    pub fn track(&self, j: usize) -> Option<&Track<B>> {
-        self.tracks.get(j)
+    /// Target `j`'s belief and class marginal.
+    pub fn target_belief(&self, j: usize) -> Option<&TargetBelief<B>> {
+        self.beliefs.get(j)
     }
 
     /// Measurements of target `j` so far (every robot's), in time order.
@@ -441,7 +441,7 @@ impl<B: Posterior> MultiEnv<B> {
         let traj = self.target_index(j)?;
         Ok(episode_metrics(
             &self.shared.base,
-            self.tracks[j].belief(),
+            self.beliefs[j].belief(),
             traj,
             self.measurements(j),
         ))
@@ -449,7 +449,7 @@ impl<B: Posterior> MultiEnv<B> {
 
     /// Heap bytes held by this env beyond the shared state.
     pub fn heap_bytes(&self) -> usize {
-        self.tracks.iter().map(Track::heap_bytes).sum::<usize>()
+        self.beliefs.iter().map(TargetBelief::heap_bytes).sum::<usize>()
             + (self.gain.capacity() + self.gain_one.capacity() + self.own.capacity()) * std::mem::size_of::<f64>()
             + self.scratch.capacity() * std::mem::size_of::<f32>()
     }

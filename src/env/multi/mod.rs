@@ -6,7 +6,7 @@
 //! * [`batch`]: [`MultiBatch`], many multi envs stepped in parallel.
 //! * [`plan`]: the team reference policy (sequential allocation on the joint heatcube).
 //!
-//! Each target is a [`crate::env::track::Track`] (belief, realised gain, gain map), the
+//! Each target is a [`crate::env::target_belief::TargetBelief`] (belief, realised gain, gain map), the
 //! actions and the workspace are the single env's, and the measurements come from
 //! [`crate::belief::simulate_measurement`] with one seed per (robot, target).
 

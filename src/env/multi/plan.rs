@@ -75,7 +75,7 @@ pub fn plan_team(
     };
     let motion = Motion::new(base.config.robot_speed, 1.0).map_err(perr)?;
     let beliefs: Vec<&Belief> = (0..n_targets)
-        .map(|j| env.track(j).map(|tr| tr.belief()))
+        .map(|j| env.target_belief(j).map(|tr| tr.belief()))
         .collect::<Option<_>>()
         .ok_or(EnvError::NotReset)?;
     let cubes: Vec<_> = beliefs.iter().map(|b| fast::for_belief(b, cfg.gain, t)).collect();

@@ -1,6 +1,6 @@
 //! One tracked target: its belief and the realised gain of a measurement of it.
 //!
-//! The single env holds one [`Track`], the multi-target env one per target; both pay the same
+//! The single env holds one [`TargetBelief`], the multi-target env one per target; both pay the same
 //! reward for a measurement (docs/DESIGN.md section 10.2), computed here only:
 //!
 //! * homotopic: `KL(b_new || b_old) = sum_h b_new(h) ln(b_new(h) / max(b_old(h), 1e-12))`
@@ -34,7 +34,7 @@ pub const RETAINED_DETECTIONS: usize = 20;
 
 /// A target's belief and the scratch of its reward and gain map.
 #[derive(Debug, Clone)]
-pub struct Track<B: Posterior> {
+pub struct TargetBelief<B: Posterior> {
     belief: B,
     info: Vec<f64>,
     mse_info: Vec<f64>,
@@ -46,12 +46,12 @@ pub struct Track<B: Posterior> {
     class_belief: Vec<f64>,
 }
 
-impl<B: Posterior> Track<B> {
+impl<B: Posterior> TargetBelief<B> {
     /// A track at the prior of `shared`.
     pub fn new(shared: &EnvShared<B>) -> Self {
         let k = shared.prior.n_components();
         let h = shared.prior.classes().len();
-        Track {
+        TargetBelief {
             belief: shared.prior.clone(),
             info: vec![0.0; k],
             mse_info: vec![0.0; k],
@@ -82,7 +82,7 @@ impl<B: Posterior> Track<B> {
         &self.belief
     }
 
-    /// The class marginal as of the last [`Track::prepare_obs`].
+    /// The class marginal as of the last [`TargetBelief::prepare_obs`].
     pub fn class_belief(&self) -> &[f64] {
         &self.class_belief
     }
@@ -218,7 +218,7 @@ impl<B: Posterior> Track<B> {
     /// The unnormalised expected-gain heatcube of the times `t + 1 .. T - 1` on the full grid,
     /// written into `cube` (`cube[tau * n + c]`, `n` the grid's size; the other times are left
     /// as they are): one [`gain_slice_into`] per time, so slice `t + 1` is the gain map of
-    /// [`Track::prepare_obs`] at `t`.
+    /// [`TargetBelief::prepare_obs`] at `t`.
     pub fn gain_cube_into(&mut self, shared: &EnvShared<B>, t: usize, cube: &mut [f64]) {
         let kind = shared.gain_kind();
         if kind.uses_letters() {
