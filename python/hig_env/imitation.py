@@ -38,7 +38,16 @@ from . import params
 from .errors import InvalidArgumentError
 from .mlp import MLPWeights
 
-__all__ = ["ImitationConfig", "RoundLog", "collect", "episode_seeds", "fit", "train_dagger"]
+__all__ = [
+    "HELDOUT_SEED",
+    "ImitationConfig",
+    "RoundLog",
+    "collect",
+    "episode_seeds",
+    "evaluate_heldout",
+    "fit",
+    "train_dagger",
+]
 
 
 @dataclass
@@ -324,3 +333,39 @@ def train_dagger(
     kept.meta["rounds"] = [asdict(x) for x in logs]
     first.meta["rounds"] = [asdict(logs[0])]
     return kept, first, logs
+
+
+#: The seed of the held-out stage: :func:`episode_seeds` ``(HELDOUT_SEED, -1, n)`` gives
+#: training-split episodes that no run with a seed below it plays in any stage.
+HELDOUT_SEED = 12345
+
+
+def evaluate_heldout(
+    env_id: str,
+    env_kwargs: dict[str, Any],
+    policies: Sequence[MLPWeights | None],
+    episodes: int = 150,
+    expert_gain: str = "trajectory",
+    expert_iterations: int = params.default("iterations"),
+    workers: int = 2,
+) -> list[dict[str, float]]:
+    """Mean return, success rate, median measurements and mean ADE (over successful
+    episodes) of each policy (None: the re-planning expert) on ``episodes`` training-split
+    episodes of the held-out stage (:data:`HELDOUT_SEED`), every policy on the same ones: the
+    episodes on which recipe variants are compared without touching the test split."""
+    seeds = episode_seeds(HELDOUT_SEED, -1, episodes)
+    init = (env_id, dict(env_kwargs), expert_gain, expert_iterations)
+    ctx = mp.get_context("spawn" if os.name == "nt" else "forkserver")
+    out = []
+    with ctx.Pool(workers, initializer=_init_worker, initargs=init) as pool:
+        for weights in policies:
+            eps = collect(pool, seeds, weights, False)
+            out.append(
+                {
+                    "return": float(np.mean([e["return"] for e in eps])),
+                    "success": float(np.mean([e["success"] for e in eps])),
+                    "median_measurements": float(np.median([e["n_measurements"] for e in eps])),
+                    "ade": _mean([e["ade"] for e in eps if e["success"]]),
+                }
+            )
+    return out
