@@ -71,6 +71,9 @@ class ImitationConfig:
     learning_rate: float = 1e-3
     net_arch: tuple[int, ...] = (256, 256)
     activation: str = "tanh"
+    #: Loss weight of the expert's sensing actions (1: plain cross-entropy). Sensing is a few
+    #: percent of the labels; a weight above 1 counters the network's lean toward not sensing.
+    sense_weight: float = 1.0
     seed: int = 0
     workers: int = 2
 
@@ -89,6 +92,9 @@ class ImitationConfig:
             raise InvalidArgumentError(
                 f"learning_rate must be a float in (0, 1), got {self.learning_rate!r}"
             )
+        w = self.sense_weight
+        if isinstance(w, bool) or not isinstance(w, (int, float)) or not 0 < w < 1e6:
+            raise InvalidArgumentError(f"sense_weight must be a number in (0, 1e6), got {w!r}")
         if self.activation not in ("tanh", "relu"):
             raise InvalidArgumentError(
                 f"activation must be 'tanh' or 'relu', got {self.activation!r}"
@@ -225,9 +231,16 @@ def fit(
     epochs: int,
 ) -> float:
     """Fit ``net`` to the expert's actions by cross-entropy of the masked logits (Adam,
-    ``epochs`` passes of shuffled mini-batches); returns the final training accuracy."""
+    ``epochs`` passes of shuffled mini-batches; the sensing actions weighted by
+    ``cfg.sense_weight``); returns the final training accuracy."""
     import torch
 
+    from . import _core
+
+    weight = None
+    if cfg.sense_weight != 1:
+        sensing = [bool(row[2]) for row in _core.action_table()]
+        weight = torch.tensor([cfg.sense_weight if s else 1.0 for s in sensing])
     g = torch.Generator().manual_seed(int(seed))
     x = torch.from_numpy(obs)
     m = torch.from_numpy(mask)
@@ -239,7 +252,7 @@ def fit(
         for i in range(0, n, cfg.batch_size):
             idx = perm[i : i + cfg.batch_size]
             logits = net(x[idx]).masked_fill(~m[idx], -1e9)
-            loss = torch.nn.functional.cross_entropy(logits, y[idx])
+            loss = torch.nn.functional.cross_entropy(logits, y[idx], weight=weight)
             opt.zero_grad()
             loss.backward()
             opt.step()

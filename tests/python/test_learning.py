@@ -375,6 +375,36 @@ def test_imitation_config_names_a_bad_field():
         ImitationConfig(epochs=0).check()
     with pytest.raises(InvalidArgumentError, match="activation"):
         ImitationConfig(activation="gelu").check()
+    for bad in (0, -1.0, float("nan"), float("inf"), "3", True):
+        with pytest.raises(InvalidArgumentError, match="sense_weight"):
+            ImitationConfig(sense_weight=bad).check()
+
+
+def test_sense_weight_weights_the_sensing_labels():
+    # Labels where sensing (actions 9..17) is rare and random: the plain fit predicts sensing
+    # less often than the labels have it, a sense weight of 4 predicts it more often than the
+    # plain fit, and the fit without the weight is bit for bit the default's.
+    torch = pytest.importorskip("torch")
+    from hig_env.imitation import ImitationConfig, _network, fit
+
+    rng = np.random.default_rng(0)
+    x = rng.normal(size=(600, 6)).astype(np.float32)
+    y = np.where(rng.random(600) < 0.1, 9, 0) + rng.integers(0, 9, 600)
+    mask = np.ones((600, 18), dtype=bool)
+
+    def sensing_share(**kw):
+        cfg = ImitationConfig(net_arch=(32,), learning_rate=0.01, **kw)
+        net = _network(6, 18, cfg)
+        fit(net, x, mask, y, cfg, seed=0, epochs=40)
+        with torch.no_grad():
+            pred = net(torch.from_numpy(x)).argmax(1).numpy()
+        return float(np.mean(pred >= 9)), [p.detach().numpy() for p in net.parameters()]
+
+    plain, params_plain = sensing_share()
+    weighted, _ = sensing_share(sense_weight=4.0)
+    _, params_one = sensing_share(sense_weight=1.0)
+    assert plain < np.mean(y >= 9) < weighted
+    assert all(np.array_equal(a, b) for a, b in zip(params_plain, params_one, strict=True))
 
 
 def test_hig_env_exports():
