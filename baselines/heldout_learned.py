@@ -3,7 +3,8 @@
     python baselines/heldout_learned.py runs/learned/atc-s0 runs/learned/atc-s1 \\
         runs/variant/atc-s0 --episodes 150
 
-Every run's kept policy (``policy.npz``) and the re-planning expert play the same episodes of
+Every run's kept policy (``policy.npz``), the benchmark's planner (``mcts-<gain>``, the
+reference of the recipe's bounds) and the re-planning expert play the same episodes of
 the held-out stage (:func:`hig_env.imitation.evaluate_heldout`): training-split episodes that
 no stage of a training run plays, so recipe variants are chosen without the test split. The
 env id, env arguments and expert are the first run's; every run must share them.
@@ -35,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     rows = evaluate_heldout(
         env_id,
         kw,
-        [None, *weights],
+        ["planner", None, *weights],
         a.episodes,
         expert_gain=recipe["expert_gain"],
         expert_iterations=recipe["expert_iterations"],
@@ -44,7 +45,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{env_id}, {a.episodes} held-out training-split episodes, deterministic policies\n")
     print("| policy | mean return | success % | median meas. | mean_ade [m] |")
     print("|---|---|---|---|---|")
-    for name, r in zip(["expert (re-planning)", *map(str, a.runs)], rows, strict=True):
+    names = [f"mcts-{recipe['expert_gain']} (the benchmark's planner)", "expert (re-planning)"]
+    for name, r in zip([*names, *map(str, a.runs)], rows, strict=True):
         print(
             f"| {name} | {r['return']:.3f} | {100 * r['success']:.1f} | "
             f"{r['median_measurements']:g} | {r['ade']:.3f} |"

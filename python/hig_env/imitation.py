@@ -159,6 +159,8 @@ def _init_worker(env_id: str, env_kwargs: dict[str, Any], gain: str, iterations:
     _WORKER["expert"] = MCTSPolicy(
         env, gain=gain, iterations=iterations, replan="step", heatcube=cube
     )
+    # The benchmark's planner of the same gain (``mcts-<gain>``: it commits to a node).
+    _WORKER["planner"] = MCTSPolicy(env, gain=gain, iterations=iterations)
 
 
 def _play(job: tuple[int, MLPWeights | None, bool]) -> dict[str, Any]:
@@ -189,6 +191,24 @@ def _play(job: tuple[int, MLPWeights | None, bool]) -> dict[str, Any]:
         "obs": np.asarray(xs, dtype=np.float32).reshape(n_obs, n_x),
         "mask": np.asarray(masks, dtype=bool).reshape(n_obs, n_a),
         "action": np.asarray(acts, dtype=np.int64),
+        "return": total,
+        "success": bool(info["success"]),
+        "n_measurements": int(info["n_measurements"]),
+        "ade": float(info["ade"]),
+    }
+
+
+def _play_planner(seed: int) -> dict[str, Any]:
+    """One episode of the benchmark's planner; its metrics as :func:`_play` gives them."""
+    env, planner = _WORKER["env"], _WORKER["planner"]
+    obs, info = env.reset(seed=seed)
+    planner.reset()
+    total, done = 0.0, False
+    while not done:
+        obs, r, term, trunc, info = env.step(planner.act(obs, info))
+        total += float(r)
+        done = term or trunc
+    return {
         "return": total,
         "success": bool(info["success"]),
         "n_measurements": int(info["n_measurements"]),
@@ -356,14 +376,15 @@ HELDOUT_SEED = 12345
 def evaluate_heldout(
     env_id: str,
     env_kwargs: dict[str, Any],
-    policies: Sequence[MLPWeights | None],
+    policies: Sequence[MLPWeights | str | None],
     episodes: int = 150,
     expert_gain: str = "trajectory",
     expert_iterations: int = params.default("iterations"),
     workers: int = 2,
 ) -> list[dict[str, float]]:
     """Mean return, success rate, median measurements and mean ADE (over successful
-    episodes) of each policy (None: the re-planning expert) on ``episodes`` training-split
+    episodes) of each policy (None: the re-planning expert; ``"planner"``: the benchmark's
+    planner of the expert's gain, which commits to a node) on ``episodes`` training-split
     episodes of the held-out stage (:data:`HELDOUT_SEED`), every policy on the same ones: the
     episodes on which recipe variants are compared without touching the test split."""
     seeds = episode_seeds(HELDOUT_SEED, -1, episodes)
@@ -372,7 +393,12 @@ def evaluate_heldout(
     out = []
     with ctx.Pool(workers, initializer=_init_worker, initargs=init) as pool:
         for weights in policies:
-            eps = collect(pool, seeds, weights, False)
+            if isinstance(weights, str):
+                if weights != "planner":
+                    raise InvalidArgumentError(f"policy must be 'planner', got {weights!r}")
+                eps = list(pool.map(_play_planner, seeds, chunksize=1))
+            else:
+                eps = collect(pool, seeds, weights, False)
             out.append(
                 {
                     "return": float(np.mean([e["return"] for e in eps])),

@@ -354,15 +354,19 @@ def test_heldout_evaluation_plays_the_held_out_episodes():
 
     w = load_weights(packaged_policies()["dagger-sim3"])
     kw = {k: v for k, v in w.meta["env_kwargs"].items() if k != "obs_mode"}
-    (row,) = evaluate_heldout(SIM3, kw, [w], episodes=5, workers=1)
+    rows = evaluate_heldout(SIM3, kw, [w, "planner"], episodes=5, expert_iterations=300, workers=1)
     env = make(split="train", **kw)
-    pol = MLPPolicy(env, w)
-    eps = [run_episode(env, pol, seed=s) for s in episode_seeds(HELDOUT_SEED, -1, 5)]
-    assert row["return"] == pytest.approx(np.mean([r for r, _ in eps]), rel=1e-12)
-    assert row["success"] == np.mean([i["success"] for _, i in eps])
-    assert row["median_measurements"] == np.median([i["n_measurements"] for _, i in eps])
-    ade = [i["ade"] for _, i in eps if i["success"]]
-    assert row["ade"] == pytest.approx(np.mean(ade) if ade else np.nan, nan_ok=True)
+    seeds = episode_seeds(HELDOUT_SEED, -1, 5)
+    planner = MCTSPolicy(env, gain="trajectory", iterations=300)
+    for row, pol in zip(rows, [MLPPolicy(env, w), planner], strict=True):
+        eps = [run_episode(env, pol, seed=s) for s in seeds]
+        assert row["return"] == pytest.approx(np.mean([r for r, _ in eps]), rel=1e-12)
+        assert row["success"] == np.mean([i["success"] for _, i in eps])
+        assert row["median_measurements"] == np.median([i["n_measurements"] for _, i in eps])
+        ade = [i["ade"] for _, i in eps if i["success"]]
+        assert row["ade"] == pytest.approx(np.mean(ade) if ade else np.nan, nan_ok=True)
+    with pytest.raises(InvalidArgumentError, match="planner"):
+        evaluate_heldout(SIM3, kw, ["expert"], episodes=1, workers=1)
     # The held-out seeds are none of a run's demonstration, DAgger or validation seeds.
     stages = {s for seed in range(3) for st in range(-1, 7) for s in episode_seeds(seed, st, 300)}
     assert not stages & set(episode_seeds(HELDOUT_SEED, -1, 150))
