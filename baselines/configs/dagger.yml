@@ -21,4 +21,6 @@ default:
   learning_rate: 0.001
   net_arch: [256, 256]
   activation: tanh
+  # The expert's sensing actions (a few percent of the labels) weigh 6 in the loss.
+  sense_weight: 6.0
   workers: 2
