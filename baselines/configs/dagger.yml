@@ -24,3 +24,6 @@ default:
   # The expert's sensing actions (a few percent of the labels) weigh 6 in the loss.
   sense_weight: 6.0
   workers: 2
+# Sim3: the plain cross-entropy (chosen on held-out training-split episodes, docs/RESULTS.md).
+HomotopicTracking-Sim3-v0:
+  sense_weight: 1.0
