@@ -97,14 +97,8 @@ impl<B: Posterior> TargetBelief<B> {
         let mut old_mse = 0.0;
         if metric || mse {
             self.belief.prepare(t, true);
-            old_total = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
-            old_mse = self
-                .belief
-                .weights()
-                .iter()
-                .zip(&self.mse_info)
-                .map(|(w, i)| w * i)
-                .sum();
+            old_total = weighted_sum(self.belief.weights(), &self.info);
+            old_mse = weighted_sum(self.belief.weights(), &self.mse_info);
             if let Some(z) = z {
                 let r = sensor.noise_var(((robot[0] - z[0]).powi(2) + (robot[1] - z[1]).powi(2)).sqrt());
                 let t_len = shared.t_len() as f64;
@@ -129,20 +123,12 @@ impl<B: Posterior> TargetBelief<B> {
             .update(robot, t, z)
             .map_err(|reason| EnvError::Belief { t, reason })?;
         let growth = if metric {
-            let new_total: f64 = self.belief.weights().iter().zip(&self.info).map(|(w, i)| w * i).sum();
-            new_total - old_total
+            weighted_sum(self.belief.weights(), &self.info) - old_total
         } else {
             0.0
         };
         let mse_growth = if mse {
-            let new_total: f64 = self
-                .belief
-                .weights()
-                .iter()
-                .zip(&self.mse_info)
-                .map(|(w, i)| w * i)
-                .sum();
-            new_total - old_mse
+            weighted_sum(self.belief.weights(), &self.mse_info) - old_mse
         } else {
             0.0
         };
@@ -254,4 +240,10 @@ impl<B: Posterior> TargetBelief<B> {
             + self.kls_of.0.capacity() * f
             + self.kls_of.1.capacity() * std::mem::size_of::<i32>()
     }
+}
+
+/// `sum_c w_c v_c`: a per-component quantity (information, MSE reduction) averaged under the
+/// component weights `w`.
+fn weighted_sum(w: &[f64], v: &[f64]) -> f64 {
+    w.iter().zip(v).map(|(w, v)| w * v).sum()
 }

@@ -144,6 +144,20 @@ struct Scratch {
     rho_before: Vec<i32>,
 }
 
+impl Scratch {
+    /// The per-component term and responsibility buffers, taken out of the scratch and set to
+    /// `k` zeros (the update gives them back when it ends).
+    fn take_zeroed(&mut self, k: usize) -> (Vec<f64>, Vec<f64>) {
+        let mut terms = std::mem::take(&mut self.terms);
+        let mut gammas = std::mem::take(&mut self.gammas);
+        terms.clear();
+        terms.resize(k, 0.0);
+        gammas.clear();
+        gammas.resize(k, 0.0);
+        (terms, gammas)
+    }
+}
+
 impl Clone for Scratch {
     /// Empty buffers of the same capacities (a clone's first update does not allocate).
     fn clone(&self) -> Self {

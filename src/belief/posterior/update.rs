@@ -92,12 +92,7 @@ impl Belief {
         let noise = z.map_or(0.0, |z| sensor.noise_var_at(robot, z));
         let d = model.dim();
         let k_comp = model.n_components();
-        let mut terms = std::mem::take(&mut self.scratch.terms);
-        let mut gammas = std::mem::take(&mut self.scratch.gammas);
-        terms.clear();
-        terms.resize(k_comp, 0.0);
-        gammas.clear();
-        gammas.resize(k_comp, 0.0);
+        let (mut terms, mut gammas) = self.scratch.take_zeroed(k_comp);
         for (c, comp) in model.components().iter().enumerate() {
             let st = &mut self.comps[c];
             // v = L^{-1} Sigma_O,t: the whitened columns of time t (kept for the step window).
@@ -238,12 +233,7 @@ impl Belief {
         let sensor = *model.sensor();
         debug_assert_eq!(sensor.noise_var_at(y, y).to_bits(), truth.noise.to_bits());
         let k_comp = model.n_components();
-        let mut terms = std::mem::take(&mut self.scratch.terms);
-        let mut gammas = std::mem::take(&mut self.scratch.gammas);
-        terms.clear();
-        terms.resize(k_comp, 0.0);
-        gammas.clear();
-        gammas.resize(k_comp, 0.0);
+        let (mut terms, mut gammas) = self.scratch.take_zeroed(k_comp);
         let tx = 2 * t;
         for ((c, comp), f) in model.components().iter().enumerate().zip(&truth.comps) {
             let st = &mut self.comps[c];
