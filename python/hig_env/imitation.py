@@ -191,6 +191,13 @@ def _play(job: tuple[int, MLPWeights | None, bool]) -> dict[str, Any]:
         "obs": np.asarray(xs, dtype=np.float32).reshape(n_obs, n_x),
         "mask": np.asarray(masks, dtype=bool).reshape(n_obs, n_a),
         "action": np.asarray(acts, dtype=np.int64),
+        **_episode_metrics(total, info),
+    }
+
+
+def _episode_metrics(total: float, info: dict[str, Any]) -> dict[str, Any]:
+    """An episode's return and its end-of-episode metrics (the last info)."""
+    return {
         "return": total,
         "success": bool(info["success"]),
         "n_measurements": int(info["n_measurements"]),
@@ -200,20 +207,9 @@ def _play(job: tuple[int, MLPWeights | None, bool]) -> dict[str, Any]:
 
 def _play_planner(seed: int) -> dict[str, Any]:
     """One episode of the benchmark's planner; its metrics as :func:`_play` gives them."""
-    env, planner = _WORKER["env"], _WORKER["planner"]
-    obs, info = env.reset(seed=seed)
-    planner.reset()
-    total, done = 0.0, False
-    while not done:
-        obs, r, term, trunc, info = env.step(planner.act(obs, info))
-        total += float(r)
-        done = term or trunc
-    return {
-        "return": total,
-        "success": bool(info["success"]),
-        "n_measurements": int(info["n_measurements"]),
-        "ade": float(info["ade"]),
-    }
+    from .policies import run_episode
+
+    return _episode_metrics(*run_episode(_WORKER["env"], _WORKER["planner"], seed=seed))
 
 
 def collect(
