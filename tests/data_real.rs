@@ -13,7 +13,6 @@ use hig_env::Scene;
 #[path = "common/support.rs"]
 mod support;
 
-/// The shared data `sub`, or a skip line (a failure under `HIG_ENV_REQUIRE_DATA=1`).
 #[test]
 fn atc_paper_cleaning_gives_ten_classes() {
     let Some(dir) = support::require_data("atc") else {
