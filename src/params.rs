@@ -10,7 +10,7 @@
 use std::fmt::Write as _;
 use std::sync::LazyLock;
 
-use crate::data::DEFAULT_T_LEN;
+use crate::data::{Resampling, DEFAULT_TEST_FRACTION, DEFAULT_T_LEN};
 use crate::env::multi::{RewardSharing, DEFAULT_ROBOTS, DEFAULT_TARGETS, LATER_ROBOT_FLOOR};
 use crate::env::{ActionMode, EnvConfig};
 use crate::gain::GainKind;
@@ -50,6 +50,24 @@ pub enum Check {
     Components,
     /// Covariance regularisation: a finite number `>= 0` or `"auto"`.
     RegCovar,
+    /// A seed: an integer in `[0, 2^64 - 1]`.
+    Seed,
+    /// An integer `>= min`, or None.
+    OptionalInt {
+        /// Smallest accepted value.
+        min: i64,
+    },
+    /// An integer `>= min`, or `"scene"` (the scene's own default).
+    IntOrScene {
+        /// Smallest accepted value.
+        min: i64,
+    },
+    /// A per-class cap: an integer `>= 1`, None (no cap) or `"scene"` (the scene's cap).
+    Cap,
+    /// A finite number in `[0, 1)`.
+    Fraction,
+    /// A cache: True (the default folder), False (none) or a folder path.
+    Cache,
 }
 
 /// A parameter value: a default, or a checked argument.
@@ -61,6 +79,8 @@ pub enum Value {
     Bool(bool),
     /// An integer.
     Int(i64),
+    /// An integer above the `i64` range (a seed).
+    UInt(u64),
     /// A float.
     Float(f64),
     /// A string.
@@ -76,7 +96,10 @@ pub enum Input<'a> {
     Bool(bool),
     /// An integer in the `i64` range.
     Int(i64),
-    /// An integer outside the `i64` range, with its nearest float (None: beyond the float range).
+    /// An integer above the `i64` range that fits a `u64`.
+    UInt(u64),
+    /// An integer outside the `u64` and `i64` ranges, with its nearest float (None: beyond the
+    /// float range).
     BigInt(Option<f64>),
     /// A float.
     Float(f64),
@@ -97,6 +120,11 @@ pub enum Scope {
     Planner,
     /// The experiment and the bench (what they evaluate on).
     Evaluation,
+    /// The dataset calls: `datasets.load`, `load_splits`, `load_implicit_crowds` and
+    /// `synthetic.generate`.
+    Dataset,
+    /// The baseline policies of `hig_env.policies`.
+    Policy,
 }
 
 impl Scope {
@@ -107,6 +135,8 @@ impl Scope {
             Scope::Multi => "multi",
             Scope::Planner => "planner",
             Scope::Evaluation => "evaluation",
+            Scope::Dataset => "dataset",
+            Scope::Policy => "policy",
         }
     }
 }
@@ -154,6 +184,13 @@ const RENDER_MODES: &[&str] = &["human", "rgb_array"];
 const PLANNERS: &[&str] = &["mcts", "exact"];
 const VARIANTS: &[&str] = &["tuned", "paper"];
 const REWARD_SHARING: &[&str] = &["team", "agent"];
+const REPLANS: &[&str] = &["node", "step"];
+const HEATCUBES: &[&str] = &["fresh", "env"];
+
+/// The greedy policy's sensing threshold, a fraction of the gain map's maximum.
+pub const GREEDY_SENSE_THRESHOLD: f64 = 0.5;
+/// The greedy policy's smallest map maximum worth a measurement.
+pub const GREEDY_MIN_GAIN: f64 = 1e-6;
 
 fn text(s: impl ToString) -> Value {
     Value::Str(s.to_string())
@@ -175,7 +212,15 @@ fn sharing_name(r: RewardSharing) -> &'static str {
 
 /// The table: the rows of each scope, in this order.
 fn table() -> Vec<Param> {
-    [env_rows(), multi_rows(), planner_rows(), evaluation_rows()].concat()
+    [
+        env_rows(),
+        multi_rows(),
+        planner_rows(),
+        evaluation_rows(),
+        dataset_rows(),
+        policy_rows(),
+    ]
+    .concat()
 }
 
 /// The single env's settings (the vector and multi envs take them too).
@@ -235,12 +280,15 @@ fn env_rows() -> Vec<Param> {
             text("train"),
             "which split the episodes replay",
         ),
-        row(
-            "seed_dataset",
-            Check::Int { min: 0, max: i64::MAX },
-            Value::Int(0),
-            "seed of the dataset split (and of the synthetic generator)",
-        ),
+        Param {
+            scopes: &[Scope::Env, Scope::Evaluation],
+            ..row(
+                "seed_dataset",
+                Check::Seed,
+                Value::Int(0),
+                "seed of the dataset split (and of the synthetic generator and the model fit)",
+            )
+        },
         row(
             "t_len",
             Check::Int { min: 3, max: i64::MAX },
@@ -289,12 +337,15 @@ fn env_rows() -> Vec<Param> {
             Value::Bool(true),
             "draw the expected-gain map (the gain_map observation) under the frame; False leaves the scene bare",
         ),
-        row(
-            "cache",
-            Check::Bool,
-            Value::Bool(true),
-            "read and write the fitted model in the cache folder ($HIG_ENV_CACHE_DIR overrides it)",
-        ),
+        Param {
+            scopes: &[Scope::Env, Scope::Evaluation, Scope::Dataset],
+            ..row(
+                "cache",
+                Check::Cache,
+                Value::Bool(true),
+                "read and write built datasets and fitted models in the cache folder ($HIG_ENV_CACHE_DIR, else the user cache folder), in another folder, or nowhere (False)",
+            )
+        },
     ]
 }
 
@@ -415,6 +466,116 @@ fn evaluation_rows() -> Vec<Param> {
     ]
 }
 
+/// The dataset calls' settings (`split`, `include_empty`, `t_len` and `cache` are the env's rows).
+fn dataset_rows() -> Vec<Param> {
+    let row = |name, check, default, doc| Param {
+        name,
+        check,
+        default,
+        scopes: &[Scope::Dataset],
+        doc,
+    };
+    vec![
+        Param {
+            scopes: &[Scope::Dataset, Scope::Planner, Scope::Policy],
+            ..row(
+                "seed",
+                Check::Seed,
+                Value::Int(0),
+                "seed of the call's random draws: the dataset split and the synthetic generator, the planner's rollouts, the experiment's episodes (RandomPolicy also takes None: fresh OS entropy)",
+            )
+        },
+        row(
+            "n_walkers",
+            Check::OptionalInt { min: 1 },
+            Value::None,
+            "walkers of the synthetic generator; None: the scene's own number",
+        ),
+        row(
+            "min_class_count",
+            Check::IntOrScene { min: 1 },
+            text("scene"),
+            "keep the classes with at least this many training tracks; scene: ATC 8, THÖR 5, simulated 48",
+        ),
+        row(
+            "max_train_per_class",
+            Check::Cap,
+            text("scene"),
+            "training tracks kept per class; scene: ATC and THÖR 100, simulated 48; None: no cap",
+        ),
+        row(
+            "max_test_per_class",
+            Check::Cap,
+            text("scene"),
+            "test tracks kept per class; scene: ATC and THÖR 20, simulated 12; None: no cap",
+        ),
+        row(
+            "test_fraction",
+            Check::Fraction,
+            Value::Float(DEFAULT_TEST_FRACTION),
+            "share of each class held out for testing (random split)",
+        ),
+        row(
+            "resampling",
+            Check::Choice(&Resampling::NAMES),
+            text(Resampling::default().name()),
+            "index: uniform in sample index (the paper); time: uniform in time",
+        ),
+        row(
+            "strict",
+            Check::Bool,
+            Value::Bool(false),
+            "a text file of the data folders that fits no format is an error, not a DataFileWarning",
+        ),
+        row(
+            "warn",
+            Check::Bool,
+            Value::Bool(true),
+            "warn (SyntheticDataWarning) when no real data is configured and the synthetic dataset is returned",
+        ),
+    ]
+}
+
+/// The baseline policies' settings.
+fn policy_rows() -> Vec<Param> {
+    let row = |name, check, default, doc| Param {
+        name,
+        check,
+        default,
+        scopes: &[Scope::Policy],
+        doc,
+    };
+    vec![
+        row(
+            "sense_threshold",
+            Check::Float { min: 0.0, max: 1.0 },
+            Value::Float(GREEDY_SENSE_THRESHOLD),
+            "the greedy policy senses where the gain is at least this fraction of the map's maximum",
+        ),
+        row(
+            "min_gain",
+            Check::Float {
+                min: 0.0,
+                max: f64::INFINITY,
+            },
+            Value::Float(GREEDY_MIN_GAIN),
+            "the greedy policy senses only when the map's maximum is above this",
+        ),
+        row(
+            "replan",
+            Check::Choice(REPLANS),
+            text("node"),
+            "the MCTS policy replans at each node it reaches, or at every step",
+        ),
+        row(
+            "heatcube",
+            Check::Choice(HEATCUBES),
+            text("fresh"),
+            "the MCTS policy plans on a fresh heatcube of its own gain, or on the env's",
+        ),
+    ]
+}
+
 static TABLE: LazyLock<Vec<Param>> = LazyLock::new(table);
 
 /// Every parameter, in the table's order.
@@ -476,6 +637,12 @@ impl Check {
             Check::Path => "must be a path".into(),
             Check::Components => "must be a positive integer, \"auto\" or \"paper\"".into(),
             Check::RegCovar => "must be a finite number >= 0 or \"auto\"".into(),
+            Check::Seed => format!("must be an integer in [0, {}]", u64::MAX),
+            Check::OptionalInt { min } => format!("must be an integer >= {min} or None"),
+            Check::IntOrScene { min } => format!("must be an integer >= {min} or \"scene\""),
+            Check::Cap => "must be an integer >= 1, None (no cap) or \"scene\"".into(),
+            Check::Fraction => "must be a finite number in [0, 1)".into(),
+            Check::Cache => "must be True, False or a folder path".into(),
         }
     }
 
@@ -492,7 +659,12 @@ impl Check {
     pub fn type_name(&self) -> &'static str {
         match self {
             Check::Bool => "bool",
-            Check::Int { .. } => "int",
+            Check::Int { .. } | Check::Seed => "int",
+            Check::OptionalInt { .. } => "int | None",
+            Check::IntOrScene { .. } => "int | str",
+            Check::Cap => "int | str | None",
+            Check::Fraction => "float",
+            Check::Cache => "bool | str | os.PathLike",
             Check::Float { .. } => "float",
             Check::Choice(_) | Check::Scene | Check::Gain => "str",
             Check::OptionalChoice(_) => "str | None",
@@ -506,6 +678,7 @@ impl Check {
 fn float_of(input: &Input<'_>) -> Option<Option<f64>> {
     match *input {
         Input::Int(i) => Some(Some(i as f64)),
+        Input::UInt(u) => Some(Some(u as f64)),
         Input::BigInt(f) => Some(f),
         Input::Float(f) => Some(Some(f)),
         _ => None,
@@ -513,6 +686,19 @@ fn float_of(input: &Input<'_>) -> Option<Option<f64>> {
 }
 
 impl Param {
+    /// A path argument: any string without a NUL character.
+    fn path(&self, s: &str) -> Result<Value, ParamError> {
+        if s.contains('\0') {
+            Err(ParamError::Invalid {
+                name: self.name,
+                wanted: "must not contain a NUL character".into(),
+                detail: String::new(),
+            })
+        } else {
+            Ok(Value::Str(s.into()))
+        }
+    }
+
     /// The checked value of `input` for this parameter.
     pub fn check(&self, input: &Input<'_>) -> Result<Value, ParamError> {
         let fail = |detail: String| ParamError::Invalid {
@@ -541,18 +727,20 @@ impl Param {
                 Err(e) => Err(fail(format!(" ({e})"))),
             },
             (Check::Path, Input::None) => Ok(Value::None),
-            (Check::Path, Input::Str(s)) => {
-                if s.contains('\0') {
-                    Err(ParamError::Invalid {
-                        name: self.name,
-                        wanted: "must not contain a NUL character".into(),
-                        detail: String::new(),
-                    })
-                } else {
-                    Ok(Value::Str((*s).into()))
-                }
-            }
+            (Check::Path | Check::Cache, Input::Str(s)) => self.path(s),
             (Check::Path, _) => Err(fail(" (a str or os.PathLike)".into())),
+            (Check::Cache, Input::Bool(b)) => Ok(Value::Bool(*b)),
+            (Check::Seed, Input::Int(i)) => ok(*i >= 0, Value::Int(*i)),
+            (Check::Seed, Input::UInt(u)) => Ok(Value::UInt(*u)),
+            (Check::OptionalInt { .. } | Check::Cap, Input::None) => Ok(Value::None),
+            (Check::OptionalInt { min } | Check::IntOrScene { min }, Input::Int(i)) => ok(i >= min, Value::Int(*i)),
+            (Check::Cap, Input::Int(i)) => ok(*i >= 1, Value::Int(*i)),
+            (Check::IntOrScene { .. } | Check::Cap, Input::Str(s)) => ok(*s == "scene", Value::Str((*s).into())),
+            (Check::Fraction, _) => match float_of(input) {
+                Some(Some(f)) => ok(f.is_finite() && (0.0..1.0).contains(&f), Value::Float(f)),
+                Some(None) => Err(fail(" (out of range)".into())),
+                None => Err(fail(String::new())),
+            },
             (Check::Components, Input::Int(i)) => ok(*i >= 1, Value::Int(*i)),
             (Check::Components, Input::Str(s)) => ok(*s == "auto" || *s == "paper", Value::Str((*s).into())),
             (Check::RegCovar, Input::Str(s)) => ok(*s == "auto", Value::Str((*s).into())),
@@ -582,6 +770,7 @@ mod tests {
                 Value::None => Input::None,
                 Value::Bool(b) => Input::Bool(*b),
                 Value::Int(i) => Input::Int(*i),
+                Value::UInt(u) => Input::UInt(*u),
                 Value::Float(f) => Input::Float(*f),
                 Value::Str(s) => Input::Str(s),
             };
@@ -629,5 +818,31 @@ mod tests {
         assert_eq!(check("reg_covar", &Input::Int(0)), Ok(Value::Float(0.0)));
         assert!(check("n_components", &Input::Bool(true)).is_err());
         assert!(check("iterations", &Input::Bool(true)).is_err());
+    }
+
+    #[test]
+    fn the_dataset_and_policy_rows_check_their_own_forms() {
+        assert_eq!(check("seed", &Input::UInt(u64::MAX)), Ok(Value::UInt(u64::MAX)));
+        assert!(check("seed", &Input::Int(-1)).is_err());
+        assert!(check("seed", &Input::BigInt(Some(1e30))).is_err());
+        assert_eq!(check("max_test_per_class", &Input::None), Ok(Value::None));
+        assert_eq!(
+            check("max_test_per_class", &Input::Str("scene")),
+            Ok(Value::Str("scene".into()))
+        );
+        assert!(check("max_test_per_class", &Input::Int(0)).is_err());
+        assert!(check("min_class_count", &Input::None).is_err());
+        assert_eq!(check("n_walkers", &Input::None), Ok(Value::None));
+        assert!(check("test_fraction", &Input::Float(1.0)).is_err());
+        assert_eq!(check("test_fraction", &Input::Int(0)), Ok(Value::Float(0.0)));
+        assert_eq!(check("cache", &Input::Str("/tmp/c")), Ok(Value::Str("/tmp/c".into())));
+        assert!(check("cache", &Input::Int(1)).is_err());
+        assert_eq!(
+            check("resampling", &Input::Str("cubic")).unwrap_err().to_string(),
+            "resampling must be one of ('index', 'time')"
+        );
+        for r in [Resampling::SampleIndex, Resampling::Time] {
+            assert_eq!(Resampling::from_name(r.name()), Some(r));
+        }
     }
 }

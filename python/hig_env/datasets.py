@@ -31,19 +31,9 @@ import numpy.typing as npt
 
 from . import _core, params
 from ._core import Scene, format_word
-from .checks import check_int, check_number, check_path
 from .errors import DataFileWarning, DataFormatError, InvalidArgumentError, warn_synthetic_data
 
 __all__ = ["Dataset", "load", "load_implicit_crowds", "load_splits", "plot_dataset"]
-
-
-class _Default:
-    def __repr__(self) -> str:
-        return "DEFAULT"
-
-
-DEFAULT: Any = _Default()
-"""Marker for "the scene's default" in :func:`load` arguments where ``None`` has a meaning."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,28 +124,18 @@ def _report_unread(unread: list[tuple[str, str, bool]], strict: bool) -> None:
         warnings.warn(f"hig_env: data file {f} not read: {r}", DataFileWarning, stacklevel=3)
 
 
-def _int(name: str, v: Any, lo: int) -> int:
-    return check_int(name, v, lo, 2**64 - 1)
+def _scene_default(v: Any) -> Any:
+    """A checked ``"scene"`` (the scene's own default) as the core's None."""
+    return None if v == "scene" else v
 
 
-def _opt_int(name: str, v: Any, lo: int) -> int | None:
-    return None if v is None or v is DEFAULT else _int(name, v, lo)
+def _cap(v: Any) -> int | None:
+    """A checked per-class cap for the core: ``"scene"`` -> None (the scene's cap), None -> -1
+    (no cap)."""
+    return -1 if v is None else _scene_default(v)
 
 
-def _cap(name: str, v: Any) -> int | None:
-    # DEFAULT -> the scene's cap (None for the core); None -> no cap (-1 for the core).
-    if v is DEFAULT:
-        return None
-    if v is None:
-        return -1
-    return _int(name, v, 1)
-
-
-def _path(name: str, v: Any) -> str | None:
-    return check_path(name, v)
-
-
-#: The selection arguments of :func:`load` that :func:`_common` checks.
+#: The selection arguments of :func:`load`, each a row of the parameter table.
 _SELECTION = (
     "seed",
     "t_len",
@@ -168,45 +148,21 @@ _SELECTION = (
 )
 
 
-def _common(
-    *,
-    split: Any,
-    seed: Any,
-    t_len: Any,
-    include_empty: Any,
-    min_class_count: Any,
-    max_train_per_class: Any,
-    max_test_per_class: Any,
-    test_fraction: Any,
-    resampling: Any,
-) -> tuple[int, dict[str, Any]]:
-    """The split index (0 train, 1 test) and the validated selection keyword arguments of the
-    core loaders, shared by :func:`load` and :func:`load_implicit_crowds`."""
-    which = _split(split)
-    if not isinstance(include_empty, (bool, np.bool_)):
-        raise InvalidArgumentError(f"include_empty must be a bool, got {include_empty!r}")
-    if test_fraction is not DEFAULT and test_fraction is not None:
-        test_fraction = check_number("test_fraction", test_fraction)
-    else:
-        test_fraction = None
-    if resampling not in ("index", "time"):
-        raise InvalidArgumentError(f"resampling must be 'index' or 'time', got {resampling!r}")
-    return which, dict(
-        seed=_int("seed", seed, 0),
-        t_len=_opt_int("t_len", t_len, 2),
-        include_empty=bool(include_empty),
-        min_class_count=_opt_int("min_class_count", min_class_count, 1),
-        max_train_per_class=_cap("max_train_per_class", max_train_per_class),
-        max_test_per_class=_cap("max_test_per_class", max_test_per_class),
-        test_fraction=test_fraction,
-        resampling=resampling,
+def _common(**selection: Any) -> dict[str, Any]:
+    """The selection keyword arguments of the core loaders, checked by the core's parameter
+    table (:mod:`hig_env.params`); shared by :func:`load`, :func:`load_splits` and
+    :func:`load_implicit_crowds`."""
+    c = params.check_all(**selection)
+    return dict(
+        c,
+        min_class_count=_scene_default(c["min_class_count"]),
+        max_train_per_class=_cap(c["max_train_per_class"]),
+        max_test_per_class=_cap(c["max_test_per_class"]),
     )
 
 
 def _split(split: Any) -> int:
-    if split not in ("train", "test"):
-        raise InvalidArgumentError(f"split must be 'train' or 'test', got {split!r}")
-    return 0 if split == "train" else 1
+    return 0 if params.check("split", split) == "train" else 1
 
 
 def load(
@@ -214,18 +170,18 @@ def load(
     split: str = params.default("split"),
     include_empty: bool = params.default("include_empty"),
     data_dir: str | os.PathLike[str] | None = None,
-    seed: int = 0,
+    seed: int = params.default("seed"),
     t_len: int = params.default("t_len"),
-    min_class_count: int | None = DEFAULT,
-    max_train_per_class: int | None = DEFAULT,
-    max_test_per_class: int | None = DEFAULT,
-    test_fraction: float = 0.2,
+    min_class_count: int | str = params.default("min_class_count"),
+    max_train_per_class: int | str | None = params.default("max_train_per_class"),
+    max_test_per_class: int | str | None = params.default("max_test_per_class"),
+    test_fraction: float = params.default("test_fraction"),
     test_data_dir: str | os.PathLike[str] | None = None,
-    resampling: str = "index",
-    cache: bool | str | os.PathLike[str] = True,
+    resampling: str = params.default("resampling"),
+    cache: bool | str | os.PathLike[str] = params.default("cache"),
     *,
-    warn: bool = True,
-    strict: bool = False,
+    warn: bool = params.default("warn"),
+    strict: bool = params.default("strict"),
 ) -> Dataset:
     """Load one split of a scene's dataset.
 
@@ -238,10 +194,10 @@ def load(
             synthetic.
         seed: seed of the split (and of the synthetic generator).
         t_len: points per trajectory.
-        min_class_count: keep classes with at least this many training tracks (default: per
-            scene, ATC 8, THÖR 5, simulated 48).
-        max_train_per_class, max_test_per_class: per-class caps (default: ATC and THÖR
-            100 / 20, simulated 48 / 12; None: no cap).
+        min_class_count: keep classes with at least this many training tracks; ``"scene"``
+            (the default): the scene's, ATC 8, THÖR 5, simulated 48.
+        max_train_per_class, max_test_per_class: per-class caps; ``"scene"`` (the default):
+            ATC and THÖR 100 / 20, simulated 48 / 12; None: no cap.
         test_fraction: share of each class held out for testing (random split).
         test_data_dir: real test data from other files; ``data_dir`` then holds the training
             tracks only.
@@ -259,8 +215,8 @@ def load(
         DataFormatError: a malformed data file (``.file`` and ``.line`` say where).
         InvalidArgumentError: a bad argument, or no class survives selection.
     """
-    which, kw = _common(
-        split=split,
+    which = _split(split)
+    kw = _common(
         seed=seed,
         t_len=t_len,
         include_empty=include_empty,
@@ -272,13 +228,17 @@ def load(
     )
     pair = _load_pair(scene, data_dir, test_data_dir, cache, strict, kw, which)
     ds = pair[which]
-    if warn and ds.source == "synthetic":
+    if params.check("warn", warn) and ds.source == "synthetic":
         warn_synthetic_data(ds.scene.name, stacklevel=2)
     return ds
 
 
 def load_splits(
-    scene: str | Scene, *, warn: bool = True, strict: bool = False, **kwargs: Any
+    scene: str | Scene,
+    *,
+    warn: bool = params.default("warn"),
+    strict: bool = params.default("strict"),
+    **kwargs: Any,
 ) -> tuple[Dataset, Dataset]:
     """Both splits of a scene's dataset from one load: ``(train, test)``. The keyword
     arguments and their defaults are those of :func:`load` (without ``split``); the data is
@@ -288,9 +248,9 @@ def load_splits(
     bound = inspect.signature(load).bind(scene, **kwargs)
     bound.apply_defaults()
     a = bound.arguments
-    _, kw = _common(split="train", **{k: a[k] for k in _SELECTION})
+    kw = _common(**{k: a[k] for k in _SELECTION})
     pair = _load_pair(scene, a["data_dir"], a["test_data_dir"], a["cache"], strict, kw, 0)
-    if warn and pair[0].source == "synthetic":
+    if params.check("warn", warn) and pair[0].source == "synthetic":
         warn_synthetic_data(pair[0].scene.name, stacklevel=2)
     return pair
 
@@ -306,14 +266,12 @@ def _load_pair(
 ) -> tuple[Dataset, Dataset]:
     """The core's load of both splits; the unread files are reported once (of split
     ``which``: both splits list the same files)."""
-    if not isinstance(strict, (bool, np.bool_)):
-        raise InvalidArgumentError(f"strict must be a bool, got {strict!r}")
-    cache_arg = cache if isinstance(cache, bool) else _path("cache", cache)
+    strict = params.check("strict", strict)
     pair = _core.load_dataset(
         scene,
-        data_dir=_path("data_dir", data_dir),
-        test_data_dir=_path("test_data_dir", test_data_dir),
-        cache=cache_arg,
+        data_dir=params.check("data_dir", data_dir),
+        test_data_dir=params.check("test_data_dir", test_data_dir),
+        cache=params.check("cache", cache),
         **kw,
     )
     unread: Any = pair[which].get("unread_files", [])
@@ -326,18 +284,18 @@ def load_implicit_crowds(
     output: str | os.PathLike[str],
     split: str = params.default("split"),
     include_empty: bool = params.default("include_empty"),
-    seed: int = 0,
+    seed: int = params.default("seed"),
     t_len: int = params.default("t_len"),
-    min_class_count: int | None = DEFAULT,
-    max_train_per_class: int | None = DEFAULT,
-    max_test_per_class: int | None = DEFAULT,
-    test_fraction: float = 0.2,
-    resampling: str = "index",
+    min_class_count: int | str = params.default("min_class_count"),
+    max_train_per_class: int | str | None = params.default("max_train_per_class"),
+    max_test_per_class: int | str | None = params.default("max_test_per_class"),
+    test_fraction: float = params.default("test_fraction"),
+    resampling: str = params.default("resampling"),
 ) -> Dataset:
     """Load one split of an Implicit-Crowds (scenario, output) pair, labelled in the scene of
     the scenario file (its rectangle and boxes); the simulated cleaning rules apply."""
-    which, kw = _common(
-        split=split,
+    which = _split(split)
+    kw = _common(
         seed=seed,
         t_len=t_len,
         include_empty=include_empty,
@@ -347,8 +305,8 @@ def load_implicit_crowds(
         test_fraction=test_fraction,
         resampling=resampling,
     )
-    scenario_p = _path("scenario", scenario)
-    output_p = _path("output", output)
+    scenario_p = params.check("data_dir", scenario, argument="scenario")
+    output_p = params.check("data_dir", output, argument="output")
     pair = _core.load_implicit_crowds(scenario_p, output_p, **kw)  # type: ignore[arg-type]
     return _from_dict(pair[which], split)
 

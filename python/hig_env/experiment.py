@@ -27,7 +27,6 @@ import numpy as np
 
 from . import _core, datasets, params
 from ._core import HomotopicModel, format_word
-from .checks import check_int
 from .errors import InvalidArgumentError
 from .summary import format_summary, summarize
 
@@ -43,8 +42,8 @@ __all__ = [
 def fit_model(
     train: datasets.Dataset,
     n_components: int | str = params.default("n_components"),
-    seed: int = 0,
-    cache: bool | str | os.PathLike[str] = True,
+    seed: int = params.default("seed"),
+    cache: bool | str | os.PathLike[str] = params.default("cache"),
     *,
     reg_covar: float | str = params.default("reg_covar"),
 ) -> HomotopicModel:
@@ -62,8 +61,7 @@ def fit_model(
     """
     n_components = params.check("n_components", n_components)
     reg_covar = params.check("reg_covar", reg_covar)
-    if not isinstance(cache, bool):
-        cache = os.fspath(cache)
+    seed, cache = params.check("seed", seed), params.check("cache", cache)
     return HomotopicModel.fit(
         train.trajectories,
         train.labels,
@@ -80,7 +78,7 @@ def run_experiment(
     gain: str = params.default("gain"),
     planner: str = params.default("planner"),
     episodes: int | None = None,
-    seed: int = 0,
+    seed: int = params.default("seed"),
     data_dir: str | os.PathLike[str] | None = None,
     test_data_dir: str | os.PathLike[str] | None = None,
     iterations: int = params.default("iterations"),
@@ -92,12 +90,12 @@ def run_experiment(
     ground_truth: bool = True,
     n_components: int | str = params.default("n_components"),
     reg_covar: float | str = params.default("reg_covar"),
-    dataset_seed: int = 0,
+    seed_dataset: int = params.default("seed_dataset"),
     detection: str | None = None,
     sensor_range: float | None = None,
     max_replans: int | None = None,
-    cache: bool | str | os.PathLike[str] = True,
-    max_test_per_class: Any = datasets.DEFAULT,
+    cache: bool | str | os.PathLike[str] = params.default("cache"),
+    max_test_per_class: int | str | None = params.default("max_test_per_class"),
     progress: Any = None,
     skip: Collection[int] = (),
     on_results: Callable[[list[dict[str, Any]]], None] | None = None,
@@ -126,7 +124,8 @@ def run_experiment(
         n_components: Gaussian components per class: ``"auto"`` (default, chosen per class by
             cross-validation), ``"paper"`` (ATC 3, THÖR 4, sim 1) or a positive integer.
         reg_covar: relative covariance ridge, ``"auto"`` (default) or a number >= 0.
-        dataset_seed: seed of the train/test split and of the model fit.
+        seed_dataset: seed of the train/test split and of the model fit (the env's
+            ``seed_dataset``).
         detection: simulated and modelled detection, ``"gaussian"`` (default, paper eq. 9) or
             ``"hard_disc"`` (the reference code's simulated sensor; the belief keeps eq. 10).
         sensor_range: sensing radius r in metres (default 4).
@@ -164,13 +163,13 @@ def run_experiment(
     gain, planner, variant, iterations, threshold = map(
         params.check, _CHECKED, (gain, planner, variant, iterations, threshold)
     )
-    seed = check_int("seed", seed, 0, 2**64 - 1)
+    seed, seed_dataset = params.check("seed", seed), params.check("seed_dataset", seed_dataset)
     skipped = _skipped(skip, on_results)
     train, test = _load_splits(
-        scene, data_dir, test_data_dir, include_empty, dataset_seed, max_test_per_class
+        scene, data_dir, test_data_dir, include_empty, seed_dataset, max_test_per_class
     )
     model = fit_model(
-        train, n_components=n_components, reg_covar=reg_covar, seed=dataset_seed, cache=cache
+        train, n_components=n_components, reg_covar=reg_covar, seed=seed_dataset, cache=cache
     )
     compare_names = [str(c) for c in compare]
     play = functools.partial(
@@ -203,7 +202,7 @@ def _load_splits(
     data_dir: str | os.PathLike[str] | None,
     test_data_dir: str | os.PathLike[str] | None,
     include_empty: bool,
-    dataset_seed: int,
+    seed_dataset: int,
     max_test_per_class: Any,
 ) -> tuple[datasets.Dataset, datasets.Dataset]:
     """The training and the test split of ``scene``, as :func:`run_experiment` takes them
@@ -213,7 +212,7 @@ def _load_splits(
         data_dir=data_dir,
         test_data_dir=test_data_dir,
         include_empty=include_empty,
-        seed=dataset_seed,
+        seed=seed_dataset,
         max_test_per_class=max_test_per_class,
     )
 

@@ -19,8 +19,8 @@ from __future__ import annotations
 from typing import Any
 
 from ._core import GAINS as _CORE_GAINS
-from ._core import HYBRID_WEIGHT, TRAJECTORY_COST, TRAJECTORY_WEIGHT, parse_gain
-from .errors import InvalidArgumentError
+from . import params
+from ._core import HYBRID_WEIGHT, TRAJECTORY_COST, TRAJECTORY_WEIGHT
 
 __all__ = ["GAINS", "HYBRID_WEIGHT", "TRAJECTORY_COST", "TRAJECTORY_WEIGHT", "check_gain"]
 
@@ -31,15 +31,7 @@ GAINS: tuple[str, ...] = tuple(_CORE_GAINS)
 def check_gain(field: str, value: Any) -> str:
     """``value`` if it names a gain kind as the core reads it (a name of :data:`GAINS`,
     ``"hybrid:<weight>"``, ``"gated:<weight>"``, ``"trajectory:<mu>[:<cost>]"`` with numbers
-    in ``[0, 1e12]`` and no whitespace), else an :class:`InvalidArgumentError` naming ``field``."""
-    bad = (
-        f"{field} must be one of {GAINS}, 'hybrid:<weight>', 'gated:<weight>' or "
-        f"'trajectory:<mu>[:<cost>]' with numbers in [0, 1e12] and no spaces, got {value!r}"
-    )
-    if not isinstance(value, str):
-        raise InvalidArgumentError(bad)
-    try:
-        parse_gain(value, field)
-    except InvalidArgumentError as e:
-        raise InvalidArgumentError(f"{bad} ({e})") from None
-    return value
+    in ``[0, 1e12]`` and no whitespace), else an :class:`InvalidArgumentError` naming ``field``:
+    the check of the parameter table's ``gain`` row."""
+    checked: str = params.check("gain", value, argument=field)
+    return checked

@@ -47,7 +47,8 @@ class Parameter:
     check: str
     #: The accepted strings of a choice (None for other types).
     choices: tuple[str, ...] | None
-    #: The calls that take it: ``env``, ``multi``, ``planner``, ``evaluation``.
+    #: The calls that take it: ``env``, ``multi``, ``planner``, ``evaluation``, ``dataset``,
+    #: ``policy``.
     scopes: tuple[str, ...]
     doc: str
 
@@ -70,14 +71,16 @@ def default(name: str) -> Any:
     return PARAMETERS[name].default
 
 
-def check(name: str, value: Any) -> Any:
+def check(name: str, value: Any, *, argument: str | None = None) -> Any:
     """``value`` checked by the core for the parameter ``name`` (see the module docstring);
-    a refused value raises :class:`~hig_env.errors.InvalidArgumentError` naming ``name``."""
+    a refused value raises :class:`~hig_env.errors.InvalidArgumentError` naming ``name``, or
+    ``argument``: another argument that takes the rule of ``name``'s row (a required path
+    takes ``data_dir``'s)."""
     if isinstance(value, np.generic):
         value = value.item()
-    elif PARAMETERS[name].type.startswith("str | os.PathLike") and isinstance(value, os.PathLike):
+    elif "os.PathLike" in PARAMETERS[name].type and isinstance(value, os.PathLike):
         value = os.fspath(value)
-    return _core.check_parameter(name, value)
+    return _core.check_parameter(name, value, argument)
 
 
 def check_all(**values: Any) -> dict[str, Any]:

@@ -16,7 +16,6 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core, params
-from .checks import check_int, check_number
 from .errors import InvalidArgumentError
 from .gains import check_gain
 
@@ -71,7 +70,7 @@ class RandomPolicy(Policy):
     def __init__(self, env: gym.Env, seed: int | None = None) -> None:
         super().__init__(env)
         self.space = copy.deepcopy(env.action_space)
-        self.seed = None if seed is None else check_int("seed", seed, 0, 2**64 - 1)
+        self.seed = None if seed is None else params.check("seed", seed)
         self.space.seed(self.seed)
 
     def reset(self) -> None:
@@ -93,8 +92,8 @@ class GreedyPolicy(Policy):
     def __init__(
         self,
         env: gym.Env,
-        sense_threshold: float = 0.5,
-        min_gain: float = 1e-6,
+        sense_threshold: float = params.default("sense_threshold"),
+        min_gain: float = params.default("min_gain"),
         gain: str | None = None,
     ) -> None:
         super().__init__(env)
@@ -103,8 +102,8 @@ class GreedyPolicy(Policy):
         trained = {} if gain is None else {"reward_mode": check_gain("gain", gain)}
         self.own = OwnObservation(env, trained, "greedy")
         self._gain_core = self.own.observer.twin.core if self.own.observer else self.core
-        self.sense_threshold = check_number("sense_threshold", sense_threshold, 0.0, 1.0)
-        self.min_gain = check_number("min_gain", min_gain, 0.0)
+        self.sense_threshold = params.check("sense_threshold", sense_threshold)
+        self.min_gain = params.check("min_gain", min_gain)
         scene = self.base.model.scene
         xs, ys = np.asarray(scene.grid_x), np.asarray(scene.grid_y)
         gx, gy = np.meshgrid(xs, ys)
@@ -166,17 +165,14 @@ class MCTSPolicy(Policy):
         planner: str = params.default("planner"),
         iterations: int = params.default("iterations"),
         threshold: float = params.default("threshold"),
-        seed: int = 0,
+        seed: int = params.default("seed"),
         variant: str = params.default("variant"),
-        replan: str = "node",
-        heatcube: str = "fresh",
+        replan: str = params.default("replan"),
+        heatcube: str = params.default("heatcube"),
     ) -> None:
         super().__init__(env)
-        if replan not in ("node", "step"):
-            raise InvalidArgumentError(f"replan must be 'node' or 'step', got {replan!r}")
-        if heatcube not in ("fresh", "env"):
-            raise InvalidArgumentError(f"heatcube must be 'fresh' or 'env', got {heatcube!r}")
-        self.replan = replan
+        self.replan = params.check("replan", replan)
+        heatcube = params.check("heatcube", heatcube)
         self._plan = self.core.plan_on_view if heatcube == "env" else self.core.plan
         gain, planner, variant = (
             params.check("gain", gain),
@@ -188,7 +184,7 @@ class MCTSPolicy(Policy):
         self.planner_name = params.planner_name(planner, variant)
         self.iterations = params.check("iterations", iterations)
         self.threshold = params.check("threshold", threshold)
-        self.seed = check_int("seed", seed, 0, 2**64 - 1)
+        self.seed = params.check("seed", seed)
         self.target: tuple[float, float, int, float] | None = None
         self._replan = True
         self.nodes: list[tuple[float, float, int, float]] = []

@@ -21,8 +21,7 @@ from typing import Any, NamedTuple
 import numpy as np
 import numpy.typing as npt
 
-from . import _core
-from .checks import check_int
+from . import _core, params
 
 __all__ = ["SyntheticTrack", "cache_path", "cache_status", "config", "generate"]
 
@@ -35,11 +34,13 @@ class SyntheticTrack(NamedTuple):
     points: npt.NDArray[np.float64]
 
 
-def config(scene: str, n_walkers: int | None = None) -> dict[str, Any]:
+def config(scene: str, n_walkers: int | None = params.default("n_walkers")) -> dict[str, Any]:
     """The generator settings of a scene: sample interval ``dt`` (s), ``n_walkers``,
     ``sessions`` (independently simulated groups; the unit of the progress bar),
     ``generator_version`` and ``config_hash``."""
-    dt, n, sessions, version, digest = _core.synthetic_config(scene, n_walkers)
+    dt, n, sessions, version, digest = _core.synthetic_config(
+        scene, params.check("n_walkers", n_walkers)
+    )
     return {
         "dt": dt,
         "n_walkers": n,
@@ -49,20 +50,29 @@ def config(scene: str, n_walkers: int | None = None) -> dict[str, Any]:
     }
 
 
-def cache_path(scene: str, seed: int = 0, n_walkers: int | None = None) -> str | None:
+def cache_path(
+    scene: str, seed: int = params.default("seed"), n_walkers: int | None = params.default("n_walkers")
+) -> str | None:
     """Path of the dataset's cache file (None when there is no cache folder)."""
-    return _core.synthetic_cache_path(scene, seed, n_walkers)
+    return _core.synthetic_cache_path(scene, *_checked(seed, n_walkers))
 
 
-def cache_status(scene: str, seed: int = 0, n_walkers: int | None = None) -> str:
+def cache_status(
+    scene: str, seed: int = params.default("seed"), n_walkers: int | None = params.default("n_walkers")
+) -> str:
     """``"disabled"``, ``"missing"``, ``"valid"`` or ``"invalid: <reason>"``."""
-    return _core.synthetic_cache_status(scene, seed, n_walkers)
+    return _core.synthetic_cache_status(scene, *_checked(seed, n_walkers))
+
+
+def _checked(seed: Any, n_walkers: Any) -> tuple[int, int | None]:
+    """``seed`` and ``n_walkers`` checked by the core's parameter table."""
+    return params.check("seed", seed), params.check("n_walkers", n_walkers)
 
 
 def generate(
     scene: str,
-    seed: int = 0,
-    n_walkers: int | None = None,
+    seed: int = params.default("seed"),
+    n_walkers: int | None = params.default("n_walkers"),
     *,
     progress: bool = True,
     cache: bool = True,
@@ -73,9 +83,7 @@ def generate(
     default (enough for the paper's class counts). With ``progress``, a tqdm bar appears when
     generation takes more than half a second (never on a cache hit).
     """
-    seed = check_int("seed", seed, 0, 2**64 - 1)
-    if n_walkers is not None:
-        n_walkers = check_int("n_walkers", n_walkers, 1, 2**64 - 1)
+    seed, n_walkers = _checked(seed, n_walkers)
     bar = None
 
     def report(done: int, total: int) -> None:

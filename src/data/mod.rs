@@ -23,7 +23,7 @@ pub use clean::{CleaningConfig, CleaningReport, LabelledTrack, Rejection};
 pub use error::DataError;
 pub use resample::Resampling;
 pub use source::{load_dataset, tracks_for, LoadRequest, TrackSource};
-pub use split::{build_dataset, build_dataset_from, DatasetConfig};
+pub use split::{build_dataset, build_dataset_from, DatasetConfig, DEFAULT_TEST_FRACTION};
 
 pub mod synthetic;
 

@@ -22,6 +22,26 @@ pub enum Resampling {
     Time,
 }
 
+impl Resampling {
+    /// The names of the rules, in the order of the variants: `"index"`, `"time"`.
+    pub const NAMES: [&'static str; 2] = ["index", "time"];
+
+    /// The rule's name (one of [`Resampling::NAMES`]).
+    pub fn name(self) -> &'static str {
+        match self {
+            Resampling::SampleIndex => Self::NAMES[0],
+            Resampling::Time => Self::NAMES[1],
+        }
+    }
+
+    /// The rule named `name`, if it is one of [`Resampling::NAMES`].
+    pub fn from_name(name: &str) -> Option<Resampling> {
+        [Resampling::SampleIndex, Resampling::Time]
+            .into_iter()
+            .find(|r| r.name() == name)
+    }
+}
+
 fn check_t_len(t_len: usize) -> Result<(), DataError> {
     if t_len < 2 {
         return Err(DataError::config(

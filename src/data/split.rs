@@ -97,6 +97,9 @@ pub fn separate_split(
     Ok(Split { classes, train, test })
 }
 
+/// The default fraction of each class held out for testing.
+pub const DEFAULT_TEST_FRACTION: f64 = 0.2;
+
 /// Everything that defines a dataset built from raw tracks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DatasetConfig {
@@ -112,12 +115,12 @@ pub struct DatasetConfig {
 
 impl DatasetConfig {
     /// The defaults of a scene ([`CleaningConfig::for_scene`], [`ClassConfig::for_scene`]),
-    /// test fraction 0.2, seed 0.
+    /// test fraction [`DEFAULT_TEST_FRACTION`], seed 0.
     pub fn for_scene(scene: &Scene) -> DatasetConfig {
         DatasetConfig {
             cleaning: CleaningConfig::for_scene(scene),
             classes: ClassConfig::for_scene(scene),
-            test_fraction: 0.2,
+            test_fraction: DEFAULT_TEST_FRACTION,
             seed: 0,
         }
     }

@@ -81,17 +81,13 @@ fn configure(py: Python<'_>, scene: &Scene, o: Overrides) -> PyResult<DatasetCon
         cfg.test_fraction = f;
     }
     if let Some(r) = o.resampling {
-        cfg.cleaning.resampling = match r.as_str() {
-            "index" => Resampling::SampleIndex,
-            "time" => Resampling::Time,
-            other => {
-                return Err(named(
-                    py,
-                    "InvalidArgumentError",
-                    format!("resampling must be 'index' or 'time', got {other:?}"),
-                ))
-            }
-        };
+        cfg.cleaning.resampling = Resampling::from_name(&r).ok_or_else(|| {
+            named(
+                py,
+                "InvalidArgumentError",
+                format!("resampling must be one of {:?}, got {r:?}", Resampling::NAMES),
+            )
+        })?;
     }
     cfg.validate().map_err(data_err)?;
     Ok(cfg)

@@ -12,6 +12,7 @@ fn value_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
         Value::None => py.None().into_bound(py),
         Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any(),
         Value::Int(i) => PyInt::new(py, *i).into_any(),
+        Value::UInt(u) => PyInt::new(py, *u).into_any(),
         Value::Float(f) => PyFloat::new(py, *f).into_any(),
         Value::Str(s) => PyString::new(py, s).into_any(),
     })
@@ -40,9 +41,15 @@ pub fn parameters_table(py: Python<'_>) -> PyResult<Vec<Bound<'_, PyDict>>> {
 /// The checked value of the argument `value` of the parameter `name` (a bool, int, float, str
 /// or None; the scene name in lower case, an int as a float for a float parameter). A value it
 /// refuses raises `InvalidArgumentError` "`<name> must be ..., got <value>`"; an unknown name
-/// raises `KeyError`.
+/// raises `KeyError`. `argument` names another argument checked by the rule of `name`'s row
+/// (the message then names `argument`).
 #[pyfunction]
-pub fn check_parameter<'py>(name: &str, value: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+#[pyo3(signature = (name, value, argument = None))]
+pub fn check_parameter<'py>(
+    name: &str,
+    value: &Bound<'py, PyAny>,
+    argument: Option<&str>,
+) -> PyResult<Bound<'py, PyAny>> {
     let py = value.py();
     let text;
     let input = if value.is_none() {
@@ -50,9 +57,10 @@ pub fn check_parameter<'py>(name: &str, value: &Bound<'py, PyAny>) -> PyResult<B
     } else if value.is_instance_of::<PyBool>() {
         Input::Bool(value.extract::<bool>()?)
     } else if value.is_instance_of::<PyInt>() {
-        match value.extract::<i64>() {
-            Ok(i) => Input::Int(i),
-            Err(_) => Input::BigInt(value.extract::<f64>().ok().filter(|f| f.is_finite())),
+        match (value.extract::<i64>(), value.extract::<u64>()) {
+            (Ok(i), _) => Input::Int(i),
+            (_, Ok(u)) => Input::UInt(u),
+            _ => Input::BigInt(value.extract::<f64>().ok().filter(|f| f.is_finite())),
         }
     } else if value.is_instance_of::<PyFloat>() {
         Input::Float(value.extract::<f64>()?)
@@ -68,7 +76,7 @@ pub fn check_parameter<'py>(name: &str, value: &Bound<'py, PyAny>) -> PyResult<B
         Err(ParamError::Invalid { name, wanted, detail }) => Err(named(
             py,
             "InvalidArgumentError",
-            format!("{name} {wanted}, got {}{detail}", shown(value)),
+            format!("{} {wanted}, got {}{detail}", argument.unwrap_or(name), shown(value)),
         )),
     }
 }

@@ -29,10 +29,15 @@ TABLE = params.PARAMETERS
 # Evaluation calls whose `split` is the table's `eval_split` (they evaluate on the test split).
 EVAL_SPLIT = {("hig_env.bench.episodes", "make_env"), ("hig_env.bench.multi", "run_multi_bench")}
 # Defaults of another quantity under a table name, each documented where it is defined:
-# a result's unknown scene, and the greedy policy's gain (None: the env's own reward mode).
+# a result's unknown scene, the greedy policy's gain (None: the env's own reward mode), the
+# random policy's seed (None: fresh OS entropy, as the table's row says) and Gymnasium's reset
+# seed of an episode (None: no reseed).
 OTHER_MEANING = {
     ("hig_env.bench.runner", "BenchResult", "scene"),
     ("hig_env.policies", "GreedyPolicy", "gain"),
+    ("hig_env.policies", "RandomPolicy", "seed"),
+    ("hig_env.policies", "run_episode", "seed"),
+    ("hig_env.render", "save_frames", "seed"),
 }
 # The bench's reward and cost: the table's evaluation rows.
 EVAL_REWARD = {"reward_mode": "eval_reward_mode", "measurement_cost": "eval_measurement_cost"}
@@ -203,6 +208,24 @@ def test_checks_normalise_and_name_the_argument():
         params.check("gain_map", 1)
     with pytest.raises(KeyError):
         params.check("no_such_parameter", 1)
+    assert params.check("seed", 2**64 - 1) == 2**64 - 1
+    assert params.check("seed", np.uint64(2**64 - 1)) == 2**64 - 1
+    with pytest.raises(InvalidArgumentError, match=r"^scenario must be a path, got 5"):
+        params.check("data_dir", 5, argument="scenario")
+
+
+def test_the_dataset_calls_take_the_tables_rows():
+    """`"scene"` is the scene's own cap (the default), None no cap; the checks are the core's."""
+    load = hig_env.datasets.load
+    default = load("sim3", "test", warn=False)
+    same = load("sim3", "test", warn=False, max_test_per_class="scene", min_class_count="scene")
+    assert np.array_equal(default.trajectories, same.trajectories)
+    uncapped = load("sim3", "test", warn=False, max_test_per_class=None)
+    assert len(uncapped) > len(default)
+    assert max(np.bincount(default.class_index)) <= 12 < max(np.bincount(uncapped.class_index))
+    for name in ("seed", "min_class_count", "max_train_per_class", "test_fraction", "resampling"):
+        assert "dataset" in TABLE[name].scopes, name
+    assert not (ROOT / "python" / "hig_env" / "checks.py").exists()
 
 
 _HOSTILE = st.one_of(

@@ -31,7 +31,7 @@ class EnvSettings:
     seed_dataset: int = params.default("seed_dataset")
     t_len: int = params.default("t_len")
     gain_map: bool = params.default("gain_map")
-    cache: bool = params.default("cache")
+    cache: bool | str = params.default("cache")
     obs_mode: str = params.default("obs_mode")
     n_components: int | str = params.default("n_components")
     reg_covar: float | str = params.default("reg_covar")
