@@ -307,7 +307,7 @@ def load_implicit_crowds(
     )
     scenario_p = params.check("data_dir", scenario, argument="scenario")
     output_p = params.check("data_dir", output, argument="output")
-    pair = _core.load_implicit_crowds(scenario_p, output_p, **kw)  # type: ignore[arg-type]
+    pair = _core.load_implicit_crowds(scenario_p, output_p, **kw)
     return _from_dict(pair[which], split)
 
 

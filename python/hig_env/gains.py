@@ -18,8 +18,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from ._core import GAINS as _CORE_GAINS
 from . import params
+from ._core import GAINS as _CORE_GAINS
 from ._core import HYBRID_WEIGHT, TRAJECTORY_COST, TRAJECTORY_WEIGHT
 
 __all__ = ["GAINS", "HYBRID_WEIGHT", "TRAJECTORY_COST", "TRAJECTORY_WEIGHT", "check_gain"]

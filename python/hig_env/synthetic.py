@@ -51,14 +51,18 @@ def config(scene: str, n_walkers: int | None = params.default("n_walkers")) -> d
 
 
 def cache_path(
-    scene: str, seed: int = params.default("seed"), n_walkers: int | None = params.default("n_walkers")
+    scene: str,
+    seed: int = params.default("seed"),
+    n_walkers: int | None = params.default("n_walkers"),
 ) -> str | None:
     """Path of the dataset's cache file (None when there is no cache folder)."""
     return _core.synthetic_cache_path(scene, *_checked(seed, n_walkers))
 
 
 def cache_status(
-    scene: str, seed: int = params.default("seed"), n_walkers: int | None = params.default("n_walkers")
+    scene: str,
+    seed: int = params.default("seed"),
+    n_walkers: int | None = params.default("n_walkers"),
 ) -> str:
     """``"disabled"``, ``"missing"``, ``"valid"`` or ``"invalid: <reason>"``."""
     return _core.synthetic_cache_status(scene, *_checked(seed, n_walkers))

@@ -251,7 +251,11 @@ def test_bad_vector_actions_continuous():
         ({"split": "val"}, InvalidArgumentError, r"split must be one of \('train', 'test'\)"),
         ({"gain_map": "yes"}, InvalidArgumentError, "gain_map must be a bool, got 'yes'"),
         ({"include_empty": 1}, InvalidArgumentError, "include_empty must be a bool, got 1"),
-        ({"seed_dataset": -1}, InvalidArgumentError, r"seed_dataset must be an integer in \[0, 18446744073709551615\], got -1"),
+        (
+            {"seed_dataset": -1},
+            InvalidArgumentError,
+            r"seed_dataset must be an integer in \[0, 18446744073709551615\], got -1",
+        ),
         (
             {"data_dir": "/nonexistent/folder"},
             hig_env.errors.DataNotFoundError,
