@@ -172,7 +172,7 @@ pub(super) struct MarginalPieces {
 
 /// `W = L^{-1} Sigma_O` (row-major `|obs| x D`) of `comp` with the factor `chol` of the
 /// coordinates `obs`: row `i` starts as column `obs[i]` of `Sigma` and is forward-solved.
-fn whitened_rows(comp: &Component, chol: &PackedCholesky, obs: &[usize]) -> Vec<f64> {
+pub(super) fn whitened_rows(comp: &Component, chol: &PackedCholesky, obs: &[usize]) -> Vec<f64> {
     let cs = comp.cov.as_slice();
     let d = comp.cov.nrows();
     let mut w = vec![0.0; obs.len() * d];
@@ -238,9 +238,36 @@ pub(super) fn posterior_means(comp: &Component, w: &[f64], alpha: &[f64]) -> Vec
     (0..d / 2).map(|t| [mean[2 * t], mean[2 * t + 1]]).collect()
 }
 
-/// `M_t = sum_s P_ts P_st` for every time `t`: the diagonal 2 x 2 blocks of `P^2`, `P = Sigma -
-/// W^T W` the posterior covariance of the whole trajectory under `comp` given the factor `chol`
-/// of the coordinates `obs` (`W` of [`whitened_rows`]; `O(|O| D^2)`).
+/// `M_t = sum_s P_ts P_st`, the `t`-th diagonal 2 x 2 block of `P^2`, `P = Sigma - W^T W` the
+/// posterior covariance of the whole trajectory under `comp` given the whitened rows `w` of the
+/// detected coordinates (`W` of [`whitened_rows`], `|O|` rows of `D`): `M_t = [x.x, x.y, y.y]`
+/// with `x`, `y` the columns `2t`, `2t + 1` of `P`, `O(|O| D)` for one time. Each column is
+/// `Sigma`'s minus `w_ij w_i` for `i` in row order (rows with `w_ij = 0` skipped), the same
+/// operations in the same order as the whole `P` of [`mse_blocks`], so both give the same bits.
+pub(super) fn mse_block_at(comp: &Component, w: &[f64], t: usize) -> Sym2 {
+    let d = comp.cov.nrows();
+    let cs = comp.cov.as_slice();
+    let column = |j: usize| {
+        let mut col = cs[j * d..(j + 1) * d].to_vec();
+        for row in w.chunks_exact(d) {
+            let wj = row[j];
+            if wj == 0.0 {
+                continue;
+            }
+            for (pk, &wk) in col.iter_mut().zip(row) {
+                *pk -= wj * wk;
+            }
+        }
+        col
+    };
+    let (x, y) = (column(2 * t), column(2 * t + 1));
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(u, v)| u * v).sum::<f64>();
+    [dot(&x, &x), dot(&x, &y), dot(&y, &y)]
+}
+
+/// [`mse_block_at`] of every time at once, from the whole `P` (`O(|O| D^2)`): the oracle the
+/// per-time blocks are tested against.
+#[cfg(test)]
 pub(super) fn mse_blocks(comp: &Component, chol: &PackedCholesky, obs: &[usize], t_len: usize) -> Vec<Sym2> {
     let d = 2 * t_len;
     let cs = comp.cov.as_slice();
@@ -267,4 +294,45 @@ pub(super) fn mse_blocks(comp: &Component, chol: &PackedCholesky, obs: &[usize],
             [dot(x, x), dot(x, y), dot(y, y)]
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{DMatrix, DVector};
+
+    /// The MSE block of one time from the whitened rows equals, bit for bit, the block of the
+    /// whole `P^2` (the form it replaced), without detections and with detections at one and
+    /// at scattered times.
+    #[test]
+    fn one_times_mse_block_is_the_whole_matrixs_block_bit_for_bit() {
+        let t_len = 12;
+        let d = 2 * t_len;
+        let a = DMatrix::from_fn(d, d, |i, j| (((i * 7 + j * 3) % 11) as f64 - 5.0) * 0.1);
+        let cov = &a * a.transpose() + DMatrix::identity(d, d) * 0.5;
+        let comp = Component {
+            class: 0,
+            weight_in_class: 1.0,
+            mean: DVector::zeros(d),
+            cov,
+        };
+        for obs in [vec![], vec![0, 1], vec![4, 5, 14, 15, 22, 23]] {
+            let n = obs.len();
+            let s = DMatrix::from_fn(n, n, |i, j| {
+                comp.cov[(obs[i], obs[j])] + if i == j { 0.01 } else { 0.0 }
+            });
+            let l = nalgebra::Cholesky::new(s).unwrap().l();
+            let mut chol = PackedCholesky::new();
+            for i in 0..n {
+                let row: Vec<f64> = (0..i).map(|j| l[(i, j)]).collect();
+                chol.push_row(&row, l[(i, i)]);
+            }
+            let whole = mse_blocks(&comp, &chol, &obs, t_len);
+            let w = whitened_rows(&comp, &chol, &obs);
+            for t in 0..t_len {
+                let one = mse_block_at(&comp, &w, t);
+                assert_eq!(one.map(f64::to_bits), whole[t].map(f64::to_bits), "obs {obs:?}, t {t}");
+            }
+        }
+    }
 }

@@ -74,19 +74,39 @@ pub struct GmmFit {
 /// Per-sample log densities `ln N(x_n; mu, Sigma)` for samples stored as the columns of `xt`
 /// (`D x N`); `None` when `Sigma` is not positive definite.
 pub fn log_densities(xt: &DMatrix<f64>, mean: &DVector<f64>, cov: &DMatrix<f64>) -> Option<Vec<f64>> {
-    let d = xt.nrows();
-    let chol = Cholesky::new(cov.clone())?;
-    let l = chol.l_dirty();
-    let log_det: f64 = (0..d).map(|i| l[(i, i)].ln()).sum::<f64>() * 2.0;
-    let mut diff = xt.clone();
-    for mut col in diff.column_iter_mut() {
-        col -= mean;
+    DensityFactor::new(cov)?.log_densities(xt, mean)
+}
+
+/// A covariance `Sigma = L L^T` factored once for many [`DensityFactor::log_densities`]:
+/// `L` (its upper triangle unread) and `ln det Sigma = 2 sum_i ln L_ii`.
+#[derive(Debug, Clone)]
+pub struct DensityFactor {
+    l: DMatrix<f64>,
+    log_det: f64,
+}
+
+impl DensityFactor {
+    /// The factor of `cov`; `None` when it is not positive definite.
+    pub fn new(cov: &DMatrix<f64>) -> Option<DensityFactor> {
+        let l = Cholesky::new(cov.clone())?.unpack_dirty();
+        let log_det: f64 = (0..l.nrows()).map(|i| l[(i, i)].ln()).sum::<f64>() * 2.0;
+        Some(DensityFactor { l, log_det })
     }
-    if !l.solve_lower_triangular_mut(&mut diff) {
-        return None;
+
+    /// `ln N(x_n; mu, Sigma) = -1/2 (D ln 2 pi + ln det Sigma) - 1/2 |L^-1 (x_n - mu)|^2` of
+    /// the columns `x_n` of `xt`; `None` when the triangular solve fails.
+    pub fn log_densities(&self, xt: &DMatrix<f64>, mean: &DVector<f64>) -> Option<Vec<f64>> {
+        let d = xt.nrows();
+        let mut diff = xt.clone();
+        for mut col in diff.column_iter_mut() {
+            col -= mean;
+        }
+        if !self.l.solve_lower_triangular_mut(&mut diff) {
+            return None;
+        }
+        let c = -0.5 * (d as f64 * LN_2PI + self.log_det);
+        Some(diff.column_iter().map(|y| c - 0.5 * y.norm_squared()).collect())
     }
-    let c = -0.5 * (d as f64 * LN_2PI + log_det);
-    Some(diff.column_iter().map(|y| c - 0.5 * y.norm_squared()).collect())
 }
 
 /// Mean over samples (columns of `xt`) of `ln sum_k w_k N(x; mu_k, Sigma_k)`.

@@ -130,6 +130,7 @@ impl HomotopicModel {
             fits,
             shrinkage,
             truth: TruthCache::default(),
+            densities: Default::default(),
         };
         model.validate()?;
         model.make_symmetric();

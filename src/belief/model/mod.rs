@@ -10,10 +10,13 @@
 //!
 //! The fit from a dataset is in `fit.rs`, the file format in [`super::file`].
 
+use std::sync::{Arc, OnceLock};
+
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::conditioning::MarginalPieces;
+use super::em::DensityFactor;
 use super::select::{ClassSelection, ComponentCount, Ridge, SelectionConfig};
 use super::sensor::SensorParams;
 use super::shrink::{Shrinkage, ShrinkageChoice};
@@ -179,6 +182,34 @@ pub struct HomotopicModel {
     /// The ground truth's trajectory-free factors ([`super::truth`]), computed on first use.
     #[serde(skip)]
     truth: TruthCache,
+    /// The prior covariances' factors of [`Self::log_likelihoods`], computed on first use.
+    #[serde(skip)]
+    densities: DensityCache,
+}
+
+/// The Cholesky factor of every component's prior covariance (`None`: not positive definite),
+/// computed on first use and shared by clones. Not part of the model's value: it compares equal
+/// always and is not saved.
+#[derive(Default, Clone)]
+struct DensityCache(OnceLock<Arc<[Option<DensityFactor>]>>);
+
+impl DensityCache {
+    fn factors(&self, components: &[Component]) -> &[Option<DensityFactor>] {
+        self.0
+            .get_or_init(|| components.iter().map(|c| DensityFactor::new(&c.cov)).collect())
+    }
+}
+
+impl PartialEq for DensityCache {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
+}
+
+impl std::fmt::Debug for DensityCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple("DensityCache").field(&self.0.get().is_some()).finish()
+    }
 }
 
 impl HomotopicModel {
@@ -205,6 +236,7 @@ impl HomotopicModel {
             fits: Vec::new(),
             shrinkage: ShrinkageChoice::none(0.0),
             truth: TruthCache::default(),
+            densities: DensityCache::default(),
         };
         model.validate()?;
         model.make_symmetric();
@@ -218,6 +250,8 @@ impl HomotopicModel {
         for c in &mut self.components {
             super::gaussian::symmetrise(&mut c.cov);
         }
+        self.truth = TruthCache::default();
+        self.densities = DensityCache::default();
     }
 
     /// Consistency checks shared by construction and loading.
@@ -407,13 +441,16 @@ impl HomotopicModel {
         }
         let xt = DMatrix::from_fn(d, tracks.len(), |r, c| tracks[c][r / 2][r % 2]);
         let pi = self.prior_weights();
+        let factors = self.densities.factors(&self.components);
         let mut rows: Vec<Vec<f64>> = Vec::new();
         for (c, comp) in self.components.iter().enumerate() {
             if pi[c] <= 0.0 {
                 continue;
             }
-            let mut lp =
-                super::em::log_densities(&xt, &comp.mean, &comp.cov).ok_or_else(|| ModelError::InvalidModel {
+            let mut lp = factors[c]
+                .as_ref()
+                .and_then(|f| f.log_densities(&xt, &comp.mean))
+                .ok_or_else(|| ModelError::InvalidModel {
                     reason: format!("covariance of component {c} is not positive definite"),
                 })?;
             let lw = pi[c].ln();

@@ -1,15 +1,15 @@
 //! The posterior marginals of the belief and their three lazy caches, each valid until the next
 //! detection (a miss changes only the weights): per component the marginals of all times
 //! ([`ComponentMarginals`], `O(k^2 T)` on first use), the MSE blocks `M_t` of the `trajectory`
-//! gain (`O(|O| D^2)` on first use) and the step window of times `t, t + 1` (`O(k^2)` for a new
+//! gain (the whitened rows once, `O(k^2 D)`, then `O(k D)` per time asked for) and the step window of times `t, t + 1` (`O(k^2)` for a new
 //! time, `O(k)` for the rows a detection added).
 
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
 use super::Belief;
 use crate::belief::conditioning::{
-    extend_pair, joint_of, marginal_pieces, mse_blocks, pair_cross, pair_marginal, posterior_means, MarginalPieces,
-    NO_TIME,
+    extend_pair, joint_of, marginal_pieces, mse_block_at, pair_cross, pair_marginal, posterior_means, whitened_rows,
+    MarginalPieces, NO_TIME,
 };
 use crate::belief::gaussian::Sym2;
 use crate::belief::{BeliefError, HomotopicModel};
@@ -92,7 +92,7 @@ impl Belief {
             c.take();
         }
         for c in &mut self.mse {
-            c.take();
+            c.clear();
         }
         for w in &mut self.window {
             w.t = NO_TIME;
@@ -196,17 +196,20 @@ impl Belief {
     /// whole trajectory (`W = L^-1 Sigma_c,O` over the detected coordinates `O`). A detection
     /// of `y_t` with noise `v I` lowers `tr P_c` by `tr((P_c,tt + v I)^-1 M_t)`
     /// ([`crate::gain::metric::mse_reduction`]). Computed for every time on first use after a
-    /// detection (`O(|O| D^2)`), then cached.
+    /// detection, per time (`O(|O| D)`, after the whitened rows once), then cached: a step's
+    /// gain map asks for one time, a heatcube for all.
     pub fn mse_block(&self, c: usize, t: usize) -> Result<Matrix2<f64>, BeliefError> {
         self.check_t(t)?;
         self.check_c(c)?;
-        let b = self.mse[c].get_or_init(|| self.compute_mse_blocks(c))[t];
+        let cache = &self.mse[c];
+        let b = *cache.blocks(self.model.t_len())[t].get_or_init(|| {
+            let comp = &self.model.components()[c];
+            let w = cache
+                .rows
+                .get_or_init(|| whitened_rows(comp, &self.comps[c].chol, &self.obs));
+            mse_block_at(comp, w, t)
+        });
         Ok(Matrix2::new(b[0], b[1], b[1], b[2]))
-    }
-
-    fn compute_mse_blocks(&self, c: usize) -> Vec<Sym2> {
-        let comp = &self.model.components()[c];
-        mse_blocks(comp, &self.comps[c].chol, &self.obs, self.model.t_len())
     }
 
     /// Compute and cache the marginals of every component now.

@@ -172,6 +172,42 @@ impl Clone for Scratch {
     }
 }
 
+/// One component's MSE blocks `M_t` ([`Belief::mse_block`]) since the last detection: the
+/// whitened rows of the detected coordinates, computed on first use, and the blocks of the
+/// times asked for.
+#[derive(Debug, Clone, Default)]
+struct MseCache {
+    rows: OnceLock<Vec<f64>>,
+    blocks: OnceLock<Vec<OnceLock<Sym2>>>,
+}
+
+impl MseCache {
+    /// The per-time cells (`t_len` of them, made on first use).
+    fn blocks(&self, t_len: usize) -> &[OnceLock<Sym2>] {
+        self.blocks
+            .get_or_init(|| (0..t_len).map(|_| OnceLock::new()).collect())
+    }
+
+    /// Forget the rows and the blocks (keeping the cells' buffer).
+    fn clear(&mut self) {
+        self.rows.take();
+        if let Some(b) = self.blocks.get_mut() {
+            for cell in b {
+                cell.take();
+            }
+        }
+    }
+
+    fn heap_bytes(&self) -> usize {
+        let f = std::mem::size_of::<f64>();
+        self.rows.get().map_or(0, |r| r.capacity() * f)
+            + self
+                .blocks
+                .get()
+                .map_or(0, |b| b.capacity() * std::mem::size_of::<OnceLock<Sym2>>())
+    }
+}
+
 /// The online posterior over a pedestrian's trajectory (see the module documentation).
 pub struct Belief {
     model: Arc<HomotopicModel>,
@@ -185,8 +221,8 @@ pub struct Belief {
     log_weights: Vec<f64>,
     weights: Vec<f64>,
     cache: Vec<OnceLock<ComponentMarginals>>,
-    /// Per component, `M_t = sum_s P_ts P_st` for every time (see [`Belief::mse_block`]).
-    mse: Vec<OnceLock<Vec<Sym2>>>,
+    /// Per component, `M_t = sum_s P_ts P_st` of the times asked for (see [`Belief::mse_block`]).
+    mse: Vec<MseCache>,
     /// Per component, the marginals of the step window (see [`Belief::prepare_window`]).
     window: Vec<WindowMarginals>,
     scratch: Scratch,
@@ -237,15 +273,7 @@ impl Clone for Belief {
                 }
             }
         }
-        self.mse.resize_with(src.mse.len(), OnceLock::new);
-        for (dst, s) in self.mse.iter_mut().zip(&src.mse) {
-            match s.get() {
-                Some(m) => *dst = OnceLock::from(m.clone()),
-                None => {
-                    dst.take();
-                }
-            }
-        }
+        self.mse.clone_from(&src.mse);
         self.window.clone_from(&src.window);
     }
 }
@@ -279,7 +307,7 @@ impl Belief {
             log_weights: Vec::new(),
             weights: Vec::new(),
             cache: (0..k).map(|_| OnceLock::new()).collect(),
-            mse: (0..k).map(|_| OnceLock::new()).collect(),
+            mse: vec![MseCache::default(); k],
             window: vec![WindowMarginals::default(); k],
             scratch: Scratch::default(),
         };
@@ -510,13 +538,8 @@ impl Belief {
             + (self.gammas.capacity() + self.homotopic.capacity() + 2 * self.weights.capacity()) * f
             + self.obs.capacity() * std::mem::size_of::<usize>()
             + self.cache.capacity() * std::mem::size_of::<OnceLock<ComponentMarginals>>()
-            + self
-                .mse
-                .iter()
-                .filter_map(|m| m.get())
-                .map(|m| m.capacity() * 3 * f)
-                .sum::<usize>()
-            + self.mse.capacity() * std::mem::size_of::<OnceLock<Vec<Sym2>>>()
+            + self.mse.iter().map(MseCache::heap_bytes).sum::<usize>()
+            + self.mse.capacity() * std::mem::size_of::<MseCache>()
             + self.comps.capacity() * std::mem::size_of::<ComponentState>()
     }
 }
