@@ -169,6 +169,7 @@ class MLPPolicy(Policy):
         self.weights = weights
         trained = dict(weights.meta.get("env_kwargs") or {})
         self.own = OwnObservation(env, trained, f"policy {name!r}")
+        self.reads_observation = self.own.reads_env_observation
         space = self.own.space(env)
         self.flatten = space if isinstance(space, gym.spaces.Dict) else None
         n = int(gym.spaces.flatdim(space))

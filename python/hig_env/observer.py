@@ -123,6 +123,12 @@ class OwnObservation:
         self.observer = Observer(env, overrides) if overrides else None
         self._last: Any = None
 
+    @property
+    def reads_env_observation(self) -> bool:
+        """Whether the env's own observation is read (no twin); a policy acting on its twin's
+        lets the env skip writing its own (:attr:`hig_env.policies.Policy.reads_observation`)."""
+        return self.observer is None
+
     def space(self, env: gym.Env) -> Any:
         """The observation space of what :meth:`__call__` returns in ``env``."""
         return (self.observer.twin if self.observer else env.unwrapped).observation_space

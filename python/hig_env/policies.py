@@ -25,6 +25,11 @@ __all__ = ["GreedyPolicy", "MCTSPolicy", "Policy", "RandomPolicy", "run_episode"
 class Policy:
     """Base class: holds the env, its core and its action mode."""
 
+    #: Whether :meth:`act` reads the observation. :func:`run_episode` lets the env skip
+    #: writing the steps' observations (and their expected-gain maps) for a policy that does
+    #: not; rewards, info and metrics are the same.
+    reads_observation: bool = True
+
     def __init__(self, env: gym.Env) -> None:
         self.env = env
         self.base = cast(Any, getattr(env, "unwrapped", None))
@@ -67,6 +72,8 @@ class RandomPolicy(Policy):
     episode's actions depend on that episode alone (and episodes can run in any order or
     process); without one it draws from fresh OS entropy."""
 
+    reads_observation = False
+
     def __init__(self, env: gym.Env, seed: int | None = None) -> None:
         super().__init__(env)
         self.space = copy.deepcopy(env.action_space)
@@ -101,6 +108,7 @@ class GreedyPolicy(Policy):
 
         trained = {} if gain is None else {"reward_mode": check_gain("gain", gain)}
         self.own = OwnObservation(env, trained, "greedy")
+        self.reads_observation = self.own.reads_env_observation
         self._gain_core = self.own.observer.twin.core if self.own.observer else self.core
         self.sense_threshold = params.check("sense_threshold", sense_threshold)
         self.min_gain = params.check("min_gain", min_gain)
@@ -173,6 +181,8 @@ class MCTSPolicy(Policy):
         super().__init__(env)
         self.replan = params.check("replan", replan)
         heatcube = params.check("heatcube", heatcube)
+        # The planner reads the core's belief; only the env's heatcube goes through its view.
+        self.reads_observation = heatcube == "env"
         self._plan = self.core.plan_on_view if heatcube == "env" else self.core.plan
         gain, planner, variant = (
             params.check("gain", gain),
@@ -222,12 +232,21 @@ def run_episode(
     seed: int | None = None,
     options: dict[str, Any] | None = None,
 ) -> tuple[float, dict[str, Any]]:
-    """Run one episode of ``policy`` in ``env``; the total reward and the last info."""
+    """Run one episode of ``policy`` in ``env``; the total reward and the last info. For a
+    policy that does not read the observation (:attr:`Policy.reads_observation`), the env's
+    steps skip writing it."""
     obs, info = env.reset(seed=seed, options=options)
     policy.reset()
+    core = policy.core
+    blind = not policy.reads_observation and core.observe
     total, done = 0.0, False
-    while not done:
-        obs, r, term, trunc, info = env.step(policy(obs, info))
-        total += float(r)
-        done = term or trunc
+    try:
+        core.observe = not blind
+        while not done:
+            obs, r, term, trunc, info = env.step(policy(obs, info))
+            total += float(r)
+            done = term or trunc
+    finally:
+        if blind:
+            core.observe = True
     return total, info

@@ -67,9 +67,24 @@ pub struct TrackingEnv<B: Posterior> {
     ep: Option<Episode>,
     gain: Vec<f64>,
     nodes: NodeView,
+    /// Whether reset and step write the observation (see [`TrackingEnv::set_observe`]).
+    observe: bool,
 }
 
 impl<B: Posterior> TrackingEnv<B> {
+    /// Whether reset and step write the observation; off, they leave the output buffer as it
+    /// is and skip the expected-gain map, for a policy that reads the env's state through its
+    /// planner and never the observation. Nothing else changes: rewards, metrics, info and
+    /// the random draws are the same either way.
+    pub fn set_observe(&mut self, on: bool) {
+        self.observe = on;
+    }
+
+    /// Whether reset and step write the observation.
+    pub fn observes(&self) -> bool {
+        self.observe
+    }
+
     /// A new env over shared state (no episode yet: call [`TrackingEnv::reset`]).
     pub fn new(shared: Arc<EnvShared<B>>) -> Self {
         let g = if shared.config.gain_map {
@@ -87,6 +102,7 @@ impl<B: Posterior> TrackingEnv<B> {
             ep: None,
             gain: vec![0.0; g],
             nodes,
+            observe: true,
             shared,
         }
     }
@@ -243,8 +259,11 @@ impl<B: Posterior> TrackingEnv<B> {
                     .update(ep.t, sh.t_len(), ep.robot, &motion, &sh.cells, &sh.points);
             }
         }
-        let gain = sh.config.gain_map.then_some(self.gain.as_mut_slice());
+        let gain = (self.observe && sh.config.gain_map).then_some(self.gain.as_mut_slice());
         self.target_belief.prepare_obs(sh, ep.t, gain);
+        if !self.observe {
+            return;
+        }
         let inp = ObsInput {
             belief: self.target_belief.belief(),
             class_belief: self.target_belief.class_belief(),

@@ -93,6 +93,19 @@ impl PyTrackingCore {
         Ok(status(&self.env))
     }
 
+    /// Whether `reset` and the steps write the observation (default True). False leaves `out`
+    /// as it is and skips the expected-gain map, for a policy that never reads the
+    /// observation; rewards, metrics, info and the random draws are the same either way.
+    #[getter]
+    fn observe(&self) -> bool {
+        self.env.observes()
+    }
+
+    #[setter]
+    fn set_observe(&mut self, on: bool) {
+        self.env.set_observe(on);
+    }
+
     /// Step with discrete action `a`; writes the observation into `out`. Returns
     /// `(reward, terminated, t, detected, n_measurements, ood, map_class)`.
     fn step_discrete(&mut self, py: Python<'_>, a: i64, mut out: PyReadwriteArray1<'_, f32>) -> PyResult<StepTuple> {

@@ -148,6 +148,7 @@ class SB3Policy(Policy):
     ) -> None:
         super().__init__(env)
         self.own = OwnObservation(env, dict(trained or {}), f"model {name!r}")
+        self.reads_observation = self.own.reads_env_observation
         space = self.own.space(env)
         self.flatten: gym.spaces.Space[Any] | None = None
         if (
