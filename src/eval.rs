@@ -20,8 +20,8 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use crate::belief::gaussian::LN_2PI;
 pub use crate::belief::gaussian::{chi2_2_quantile, log_sum_exp, mahalanobis2};
+use crate::belief::gaussian::{Precision2, LN_2PI};
 use crate::belief::MixtureView;
 use crate::Point;
 
@@ -137,6 +137,8 @@ pub struct MixtureDensity<'a> {
     log_share: Vec<f64>,
     /// `1/2 ln det S_i`.
     half_log_det: Vec<f64>,
+    /// The `S_i` parts of the Mahalanobis distances.
+    precision: Vec<Precision2>,
 }
 
 impl<'a> MixtureDensity<'a> {
@@ -148,19 +150,66 @@ impl<'a> MixtureDensity<'a> {
             mix,
             log_share: w.iter().map(|wi| (wi / total).ln()).collect(),
             half_log_det: s.iter().map(|si| 0.5 * si.determinant().ln()).collect(),
+            precision: s.iter().map(Precision2::new).collect(),
         }
     }
 
     /// `ln p(x)`; `terms` is scratch space (its content is replaced).
     #[inline]
     pub fn log_density(&self, x: Point, terms: &mut Vec<f64>) -> f64 {
-        let (_, m, s) = self.mix;
-        terms.clear();
-        terms.extend(
-            (0..m.len())
-                .map(|i| self.log_share[i] - 0.5 * mahalanobis2(x, &m[i], &s[i]) - self.half_log_det[i] - LN_2PI),
-        );
+        self.terms_into(x, terms);
         log_sum_exp(terms.iter().copied())
+    }
+
+    /// The log-sum-exp's terms `ln(w_i / sum w) - 1/2 d_i^2(x) - 1/2 ln det S_i - ln 2 pi` of
+    /// `ln p(x)` written into `terms`, and their largest (NaN when one is NaN).
+    #[inline]
+    fn terms_into(&self, x: Point, terms: &mut Vec<f64>) -> f64 {
+        let m = &self.mix.1;
+        terms.resize(m.len(), 0.0);
+        let (mut top, mut nan) = (f64::NEG_INFINITY, false);
+        let parts = self
+            .log_share
+            .iter()
+            .zip(&self.precision)
+            .zip(&self.half_log_det)
+            .zip(m);
+        for (t, (((share, p), half), mu)) in terms.iter_mut().zip(parts) {
+            let a = share - 0.5 * p.mahalanobis2(x, mu) - half - LN_2PI;
+            nan |= a.is_nan();
+            top = top.max(a);
+            *t = a;
+        }
+        if nan {
+            f64::NAN
+        } else {
+            top
+        }
+    }
+
+    /// Whether `ln p(x) <= ly` (`ly` not NaN), as `log_density(x) <= ly` decides it, or None
+    /// when `ln p(x)` is NaN. The log-sum-exp `m + ln S` of the terms (largest `m`, `S` a sum
+    /// of `n` values in `[0, 1]`, one of them exactly 1) lies in `[m, m + ln n]` in floating
+    /// point too, so the exponentials are evaluated only when `ly` falls in that interval
+    /// (widened by `1e-9` for the rounding of `ln`).
+    #[inline]
+    fn at_most(&self, x: Point, ly: f64, terms: &mut Vec<f64>, ln_n: f64) -> Option<bool> {
+        let top = self.terms_into(x, terms);
+        if top.is_nan() {
+            return None;
+        }
+        if !top.is_finite() || top > ly {
+            return Some(top <= ly);
+        }
+        if top + (ln_n + 1e-9) <= ly {
+            return Some(true);
+        }
+        let d = log_sum_exp(terms.iter().copied());
+        if d.is_nan() {
+            None
+        } else {
+            Some(d <= ly)
+        }
     }
 }
 
@@ -250,14 +299,14 @@ pub fn in_mixture_hpd_early(y: Point, mix: &Mixture2, level: f64, samples: usize
         return false;
     }
     let need = quantile_index(level, samples) + 1;
+    let ln_n = (w.len() as f64).ln();
     let mut below = 0usize;
     for n in 1..=samples {
-        let d = density.log_density(draw(mix, total, &chols, rng), &mut terms);
-        if d.is_nan() {
+        let Some(at_most) = density.at_most(draw(mix, total, &chols, rng), ly, &mut terms, ln_n) else {
             let mut again = start;
             return in_mixture_hpd(y, mix, level, samples, &mut again);
-        }
-        below += usize::from(d <= ly);
+        };
+        below += usize::from(at_most);
         if below >= need {
             return true;
         }

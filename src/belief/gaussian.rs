@@ -311,12 +311,40 @@ pub fn chi2_2_quantile(level: f64) -> f64 {
 /// Squared Mahalanobis distance `(y - mu)^T S^{-1} (y - mu)` of a planar point (infinite when
 /// `S` is singular).
 pub fn mahalanobis2(y: Point, mu: &Vector2<f64>, s: &Matrix2<f64>) -> f64 {
-    let det = s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)];
-    if det.is_nan() || det <= 0.0 {
-        return f64::INFINITY;
+    Precision2::new(s).mahalanobis2(y, mu)
+}
+
+/// The parts of [`mahalanobis2`] that depend on `S` alone, for many points against one `S`:
+/// `(S_11 dx^2 - (S_01 + S_10) dx dy + S_00 dy^2) / det S`, the same operations in the same
+/// order (so the same bits).
+#[derive(Debug, Clone, Copy)]
+pub struct Precision2 {
+    s00: f64,
+    s11: f64,
+    off: f64,
+    det: f64,
+}
+
+impl Precision2 {
+    /// The pieces of `s`.
+    pub fn new(s: &Matrix2<f64>) -> Precision2 {
+        Precision2 {
+            s00: s[(0, 0)],
+            s11: s[(1, 1)],
+            off: s[(0, 1)] + s[(1, 0)],
+            det: s[(0, 0)] * s[(1, 1)] - s[(0, 1)] * s[(1, 0)],
+        }
     }
-    let (dx, dy) = (y[0] - mu[0], y[1] - mu[1]);
-    (s[(1, 1)] * dx * dx - (s[(0, 1)] + s[(1, 0)]) * dx * dy + s[(0, 0)] * dy * dy) / det
+
+    /// `(y - mu)^T S^{-1} (y - mu)`, infinite when `S` is singular.
+    #[inline]
+    pub fn mahalanobis2(&self, y: Point, mu: &Vector2<f64>) -> f64 {
+        if self.det.is_nan() || self.det <= 0.0 {
+            return f64::INFINITY;
+        }
+        let (dx, dy) = (y[0] - mu[0], y[1] - mu[1]);
+        (self.s11 * dx * dx - self.off * dx * dy + self.s00 * dy * dy) / self.det
+    }
 }
 
 #[cfg(test)]
