@@ -437,6 +437,19 @@ mod tests {
             inside > tested / 10 && inside < tested * 9 / 10,
             "{inside} of {tested} inside"
         );
+        // The bounded comparison against thresholds at, next to and a bound's width away
+        // from the density itself: the answer of the full log-sum-exp every time.
+        for case in 0..200 {
+            let k = 1 + case % 6;
+            let mix = random_mixture(&mut rng, k, case % 5 == 0);
+            let dens = MixtureDensity::new(&mix);
+            let (mut terms, ln_n) = (Vec::new(), (k as f64).ln());
+            let y = [rng.random_range(-9.0..9.0), rng.random_range(-9.0..9.0)];
+            let d = dens.log_density(y, &mut terms);
+            for ly in [d, d.next_up(), d.next_down(), d - ln_n, d - ln_n - 1e-9, d - 2.0 * ln_n, d + 1.0] {
+                assert_eq!(dens.at_most(y, ly, &mut terms, ln_n), Some(d <= ly), "case {case}, ly {ly}");
+            }
+        }
         // A singular component (NaN densities) gives the full test's answer.
         let s0 = Matrix2::new(1.0, 1.0, 1.0, 1.0);
         let mix: Mixture2 = (
