@@ -164,3 +164,48 @@ def test_greedy_and_random_policies_act_in_the_action_space():
             obs, _, term, trunc, info = env.step(a)
             done = term or trunc
     assert checked == 10
+
+
+def _episode(env, policy, seed, observe):
+    """Return, last info and measurements of one episode, with the policy's observation
+    reading as given (``observe``: the env writes every step's observation)."""
+    policy.reads_observation = observe
+    total, info = run_episode(env, policy, seed=seed)
+    core = env.unwrapped.core
+    return total, {k: v for k, v in info.items() if k != "action_mask"}, core.measurements()
+
+
+@pytest.mark.parametrize("reward_mode", ["homotopic", "trajectory"])
+def test_an_env_that_does_not_write_the_observation_plays_the_same_episode(reward_mode):
+    """The steps of a policy that does not read the observation skip it (and its gain map);
+    the episode's rewards, info and measurements are those of the observed run, and the
+    observation buffer is left as it was."""
+    env = make(t_len=40, reward_mode=reward_mode)
+    core = env.unwrapped.core
+    for policy in (
+        hig_env.MCTSPolicy(env, iterations=200),
+        hig_env.RandomPolicy(env, seed=3),
+    ):
+        assert policy.reads_observation is False
+        for seed in (0, 7):
+            seen = _episode(env, policy, seed, True)
+            blind = _episode(env, policy, seed, False)
+            assert blind[0] == seen[0]
+            assert set(blind[1]) == set(seen[1])
+            for k, v in seen[1].items():
+                assert np.array_equal(np.asarray(blind[1][k]), np.asarray(v)), k
+            assert blind[2] == seen[2]
+        assert core.observe is True  # run_episode gives the switch back
+    # Off, a step leaves the buffer untouched; on, it writes the observation.
+    buf = np.full(env.unwrapped.model.obs_len, 7.0, dtype=np.float32)
+    core.reset(0, None, buf)
+    core.observe = False
+    buf[:] = 7.0
+    core.step_discrete(9, buf)
+    assert (buf == 7.0).all()
+    core.observe = True
+    core.step_discrete(9, buf)
+    assert not (buf == 7.0).all()
+    # A policy on its own observation (the greedy policy on the env's map) keeps reading it.
+    assert hig_env.GreedyPolicy(env).reads_observation is True
+    assert hig_env.MCTSPolicy(env, heatcube="env").reads_observation is True
