@@ -446,8 +446,20 @@ mod tests {
             let (mut terms, ln_n) = (Vec::new(), (k as f64).ln());
             let y = [rng.random_range(-9.0..9.0), rng.random_range(-9.0..9.0)];
             let d = dens.log_density(y, &mut terms);
-            for ly in [d, d.next_up(), d.next_down(), d - ln_n, d - ln_n - 1e-9, d - 2.0 * ln_n, d + 1.0] {
-                assert_eq!(dens.at_most(y, ly, &mut terms, ln_n), Some(d <= ly), "case {case}, ly {ly}");
+            for ly in [
+                d,
+                d.next_up(),
+                d.next_down(),
+                d - ln_n,
+                d - ln_n - 1e-9,
+                d - 2.0 * ln_n,
+                d + 1.0,
+            ] {
+                assert_eq!(
+                    dens.at_most(y, ly, &mut terms, ln_n),
+                    Some(d <= ly),
+                    "case {case}, ly {ly}"
+                );
             }
         }
         // A singular component (NaN densities) gives the full test's answer.
