@@ -241,12 +241,12 @@ def run_episode(
     blind = not policy.reads_observation and core.observe
     total, done = 0.0, False
     try:
-        core.observe = not blind
+        core.set_observe(not blind)
         while not done:
             obs, r, term, trunc, info = env.step(policy(obs, info))
             total += float(r)
             done = term or trunc
     finally:
         if blind:
-            core.observe = True
+            core.set_observe(True)
     return total, info

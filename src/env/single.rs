@@ -67,20 +67,20 @@ pub struct TrackingEnv<B: Posterior> {
     ep: Option<Episode>,
     gain: Vec<f64>,
     nodes: NodeView,
-    /// Whether reset and step write the observation (see [`TrackingEnv::set_observe`]).
+    /// Whether the steps write the observation (see [`TrackingEnv::set_observe`]).
     observe: bool,
 }
 
 impl<B: Posterior> TrackingEnv<B> {
-    /// Whether reset and step write the observation; off, they leave the output buffer as it
-    /// is and skip the expected-gain map, for a policy that reads the env's state through its
-    /// planner and never the observation. Nothing else changes: rewards, metrics, info and
+    /// Whether the steps write the observation (a reset always does); off, a step leaves the
+    /// output buffer as it is and skips the expected-gain map, for a policy that reads the
+    /// env's state through its planner and never the observation. Nothing else changes: rewards, metrics, info and
     /// the random draws are the same either way.
     pub fn set_observe(&mut self, on: bool) {
         self.observe = on;
     }
 
-    /// Whether reset and step write the observation.
+    /// Whether the steps write the observation.
     pub fn observes(&self) -> bool {
         self.observe
     }
@@ -155,7 +155,11 @@ impl<B: Posterior> TrackingEnv<B> {
             measurements,
         });
         self.measure()?;
+        // A reset always writes its observation: a step that does not write one leaves the
+        // last (an element of the observation space) in place.
+        let observe = std::mem::replace(&mut self.observe, true);
         self.write_obs(out);
+        self.observe = observe;
         Ok(())
     }
 

@@ -93,15 +93,15 @@ impl PyTrackingCore {
         Ok(status(&self.env))
     }
 
-    /// Whether `reset` and the steps write the observation (default True). False leaves `out`
-    /// as it is and skips the expected-gain map, for a policy that never reads the
-    /// observation; rewards, metrics, info and the random draws are the same either way.
+    /// Whether the steps write the observation (default True; see `set_observe`).
     #[getter]
     fn observe(&self) -> bool {
         self.env.observes()
     }
 
-    #[setter]
+    /// Whether the steps write the observation (a reset always does). False leaves a step's
+    /// `out` as it is and skips the expected-gain map, for a policy that never reads the observation; rewards,
+    /// metrics, info and the random draws are the same either way.
     fn set_observe(&mut self, on: bool) {
         self.env.set_observe(on);
     }

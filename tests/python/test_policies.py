@@ -199,11 +199,11 @@ def test_an_env_that_does_not_write_the_observation_plays_the_same_episode(rewar
     # Off, a step leaves the buffer untouched; on, it writes the observation.
     buf = np.full(env.unwrapped.model.obs_len, 7.0, dtype=np.float32)
     core.reset(0, None, buf)
-    core.observe = False
+    core.set_observe(False)
     buf[:] = 7.0
     core.step_discrete(9, buf)
     assert (buf == 7.0).all()
-    core.observe = True
+    core.set_observe(True)
     core.step_discrete(9, buf)
     assert not (buf == 7.0).all()
     # A policy on its own observation (the greedy policy on the env's map) keeps reading it.

@@ -246,6 +246,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         self._slices = _build.obs_slices(self.model)
         self._flat = self.settings.obs_mode == "flat"
         self._obs_len = self.model.obs_len
+        self._last_buf = np.zeros(self._obs_len, dtype=np.float32)
         self._class_names = self.model.class_names
         self._discrete = self.model.action_mode == "discrete"
         self._true_signature = ""
@@ -296,6 +297,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         (:class:`hig_env.observer.Observer`). Returns the first observation and info."""
         buf = np.empty(self._obs_len, dtype=np.float32)
         status = self.core.reset(int(episode_seed), trajectory, buf)
+        self._last_buf = buf
         self._episode_seed, self._actions = episode_seed, []
         self._metrics_at = -1
         self._true_signature = self.core.true_signature
@@ -307,7 +309,9 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         return self._obs(buf), self._info(status)
 
     def step(self, action: Any) -> tuple[Obs, SupportsFloat, bool, bool, dict[str, Any]]:
-        buf = np.empty(self._obs_len, dtype=np.float32)
+        # A core that does not write the observation (TrackingCore.set_observe) returns the
+        # last one again, still an element of the observation space.
+        buf = np.empty(self._obs_len, dtype=np.float32) if self.core.observe else self._last_buf
         # The core converts and checks the action (InvalidActionError naming the value).
         a = _core.check_action(action, not self._discrete)
         if self._discrete:
@@ -315,6 +319,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         else:
             out = self.core.step_continuous(a, buf)
         self._actions.append(a)
+        self._last_buf = buf
         reward, terminated = float(out[0]), bool(out[1])
         info = self._info(out[2:])
         if self.render_mode == "human":
