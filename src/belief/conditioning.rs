@@ -329,9 +329,10 @@ mod tests {
             }
             let whole = mse_blocks(&comp, &chol, &obs, t_len);
             let w = whitened_rows(&comp, &chol, &obs);
-            for t in 0..t_len {
+            assert_eq!(whole.len(), t_len);
+            for (t, block) in whole.iter().enumerate() {
                 let one = mse_block_at(&comp, &w, t);
-                assert_eq!(one.map(f64::to_bits), whole[t].map(f64::to_bits), "obs {obs:?}, t {t}");
+                assert_eq!(one.map(f64::to_bits), block.map(f64::to_bits), "obs {obs:?}, t {t}");
             }
         }
     }
