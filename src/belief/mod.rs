@@ -25,6 +25,7 @@ pub mod em;
 mod error;
 pub mod file;
 pub mod gaussian;
+mod memo;
 pub mod model;
 pub mod posterior;
 pub mod select;

@@ -4,11 +4,12 @@
 //! `P_t + sigma0^2 I`, computed by the update's own operations ([`TruthFactors`], `O(K T^3)`),
 //! and the model's lazy cache of them and of the all-times marginal pieces ([`TruthCache`]).
 
-use std::sync::{Arc, OnceLock};
+use std::sync::Arc;
 
 use super::component::Component;
 use super::conditioning::{full_pair, innovation_factor, marginal_pieces, pair_cov, MarginalPieces};
 use super::gaussian::{PackedCholesky, Sym2};
+use super::memo::Memo;
 use super::sensor::SensorParams;
 
 /// The trajectory-free part of one component's ground truth.
@@ -63,10 +64,10 @@ impl TruthFactors {
 /// The model's kept ground-truth factors (computed on first use; a clone of the model shares
 /// them, a new sensor drops them). Not part of the model's value: it compares equal always and
 /// is not saved.
-#[derive(Default)]
+#[derive(Default, Clone, PartialEq, Debug)]
 pub(crate) struct TruthCache {
-    factors: OnceLock<Arc<TruthFactors>>,
-    marginals: OnceLock<Arc<[MarginalPieces]>>,
+    factors: Memo<TruthFactors>,
+    marginals: Memo<[MarginalPieces]>,
 }
 
 impl TruthCache {
@@ -89,33 +90,5 @@ impl TruthCache {
                 .map(|(comp, ct)| marginal_pieces(comp, &ct.chol, &obs, t_len))
                 .collect()
         })
-    }
-}
-
-impl Clone for TruthCache {
-    fn clone(&self) -> Self {
-        let out = TruthCache::default();
-        if let Some(f) = self.factors.get() {
-            let _ = out.factors.set(Arc::clone(f));
-        }
-        if let Some(m) = self.marginals.get() {
-            let _ = out.marginals.set(Arc::clone(m));
-        }
-        out
-    }
-}
-
-impl PartialEq for TruthCache {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
-
-impl std::fmt::Debug for TruthCache {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("TruthCache")
-            .field("factors", &self.factors.get().is_some())
-            .field("marginals", &self.marginals.get().is_some())
-            .finish()
     }
 }

@@ -10,13 +10,12 @@
 //!
 //! The fit from a dataset is in `fit.rs`, the file format in [`super::file`].
 
-use std::sync::{Arc, OnceLock};
-
 use nalgebra::DMatrix;
 use serde::{Deserialize, Serialize};
 
 use super::conditioning::MarginalPieces;
 use super::em::DensityFactor;
+use super::memo::Memo;
 use super::select::{ClassSelection, ComponentCount, Ridge, SelectionConfig};
 use super::sensor::SensorParams;
 use super::shrink::{Shrinkage, ShrinkageChoice};
@@ -182,34 +181,10 @@ pub struct HomotopicModel {
     /// The ground truth's trajectory-free factors ([`super::truth`]), computed on first use.
     #[serde(skip)]
     truth: TruthCache,
-    /// The prior covariances' factors of [`Self::log_likelihoods`], computed on first use.
+    /// The prior covariances' factors of [`Self::log_likelihoods`] (`None`: not positive
+    /// definite), computed on first use.
     #[serde(skip)]
-    densities: DensityCache,
-}
-
-/// The Cholesky factor of every component's prior covariance (`None`: not positive definite),
-/// computed on first use and shared by clones. Not part of the model's value: it compares equal
-/// always and is not saved.
-#[derive(Default, Clone)]
-struct DensityCache(OnceLock<Arc<[Option<DensityFactor>]>>);
-
-impl DensityCache {
-    fn factors(&self, components: &[Component]) -> &[Option<DensityFactor>] {
-        self.0
-            .get_or_init(|| components.iter().map(|c| DensityFactor::new(&c.cov)).collect())
-    }
-}
-
-impl PartialEq for DensityCache {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
-}
-
-impl std::fmt::Debug for DensityCache {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_tuple("DensityCache").field(&self.0.get().is_some()).finish()
-    }
+    densities: Memo<[Option<DensityFactor>]>,
 }
 
 impl HomotopicModel {
@@ -236,7 +211,7 @@ impl HomotopicModel {
             fits: Vec::new(),
             shrinkage: ShrinkageChoice::none(0.0),
             truth: TruthCache::default(),
-            densities: DensityCache::default(),
+            densities: Memo::default(),
         };
         model.validate()?;
         model.make_symmetric();
@@ -251,7 +226,7 @@ impl HomotopicModel {
             super::gaussian::symmetrise(&mut c.cov);
         }
         self.truth = TruthCache::default();
-        self.densities = DensityCache::default();
+        self.densities = Memo::default();
     }
 
     /// Consistency checks shared by construction and loading.
@@ -441,7 +416,9 @@ impl HomotopicModel {
         }
         let xt = DMatrix::from_fn(d, tracks.len(), |r, c| tracks[c][r / 2][r % 2]);
         let pi = self.prior_weights();
-        let factors = self.densities.factors(&self.components);
+        let factors = self
+            .densities
+            .get_or_init(|| self.components.iter().map(|c| DensityFactor::new(&c.cov)).collect());
         let mut rows: Vec<Vec<f64>> = Vec::new();
         for (c, comp) in self.components.iter().enumerate() {
             if pi[c] <= 0.0 {
