@@ -210,6 +210,17 @@ fn sharing_name(r: RewardSharing) -> &'static str {
     }
 }
 
+/// A row of `scopes` from its name, check, default and doc.
+fn rows_in(scopes: &'static [Scope]) -> impl Fn(&'static str, Check, Value, &'static str) -> Param {
+    move |name, check, default, doc| Param {
+        name,
+        check,
+        default,
+        scopes,
+        doc,
+    }
+}
+
 /// The table: the rows of each scope, in this order.
 fn table() -> Vec<Param> {
     [
@@ -226,13 +237,7 @@ fn table() -> Vec<Param> {
 /// The single env's settings (the vector and multi envs take them too).
 fn env_rows() -> Vec<Param> {
     let env = EnvConfig::default();
-    let row = |name, check, default, doc| Param {
-        name,
-        check,
-        default,
-        scopes: &[Scope::Env],
-        doc,
-    };
+    let row = rows_in(&[Scope::Env]);
     vec![
         row("scene", Check::Scene, text("atc"), "built-in scene, any case: atc, thor, sim3 .. sim7 (set by the env id)"),
         row(
@@ -351,13 +356,7 @@ fn env_rows() -> Vec<Param> {
 
 /// The multi-robot env's own settings.
 fn multi_rows() -> Vec<Param> {
-    let row = |name, check, default, doc| Param {
-        name,
-        check,
-        default,
-        scopes: &[Scope::Multi],
-        doc,
-    };
+    let row = rows_in(&[Scope::Multi]);
     vec![
         row(
             "n_robots",
@@ -388,13 +387,7 @@ fn multi_rows() -> Vec<Param> {
 
 /// The planning calls' settings.
 fn planner_rows() -> Vec<Param> {
-    let row = |name, check, default, doc| Param {
-        name,
-        check,
-        default,
-        scopes: &[Scope::Planner],
-        doc,
-    };
+    let row = rows_in(&[Scope::Planner]);
     vec![
         row(
             "gain",
@@ -434,13 +427,7 @@ fn planner_rows() -> Vec<Param> {
 
 /// The settings of the experiment's and the bench's evaluation.
 fn evaluation_rows() -> Vec<Param> {
-    let row = |name, check, default, doc| Param {
-        name,
-        check,
-        default,
-        scopes: &[Scope::Evaluation],
-        doc,
-    };
+    let row = rows_in(&[Scope::Evaluation]);
     vec![
         row(
             "eval_reward_mode",
@@ -468,13 +455,7 @@ fn evaluation_rows() -> Vec<Param> {
 
 /// The dataset calls' settings (`split`, `include_empty`, `t_len` and `cache` are the env's rows).
 fn dataset_rows() -> Vec<Param> {
-    let row = |name, check, default, doc| Param {
-        name,
-        check,
-        default,
-        scopes: &[Scope::Dataset],
-        doc,
-    };
+    let row = rows_in(&[Scope::Dataset]);
     vec![
         Param {
             scopes: &[Scope::Dataset, Scope::Planner, Scope::Policy],
@@ -538,13 +519,7 @@ fn dataset_rows() -> Vec<Param> {
 
 /// The baseline policies' settings.
 fn policy_rows() -> Vec<Param> {
-    let row = |name, check, default, doc| Param {
-        name,
-        check,
-        default,
-        scopes: &[Scope::Policy],
-        doc,
-    };
+    let row = rows_in(&[Scope::Policy]);
     vec![
         row(
             "sense_threshold",
