@@ -74,8 +74,8 @@ pub struct TrackingEnv<B: Posterior> {
 impl<B: Posterior> TrackingEnv<B> {
     /// Whether the steps write the observation (a reset always does); off, a step leaves the
     /// output buffer as it is and skips the expected-gain map, for a policy that reads the
-    /// env's state through its planner and never the observation. Nothing else changes: rewards, metrics, info and
-    /// the random draws are the same either way.
+    /// env's state through its planner and never the observation. Nothing else changes:
+    /// rewards, metrics, info and the random draws are the same either way.
     pub fn set_observe(&mut self, on: bool) {
         self.observe = on;
     }
@@ -157,9 +157,7 @@ impl<B: Posterior> TrackingEnv<B> {
         self.measure()?;
         // A reset always writes its observation: a step that does not write one leaves the
         // last (an element of the observation space) in place.
-        let observe = std::mem::replace(&mut self.observe, true);
-        self.write_obs(out);
-        self.observe = observe;
+        self.write_obs(out, true);
         Ok(())
     }
 
@@ -190,7 +188,7 @@ impl<B: Posterior> TrackingEnv<B> {
         if action.sense {
             reward = self.measure()? - self.shared.config.measurement_cost;
         }
-        self.write_obs(out);
+        self.write_obs(out, self.observe);
         Ok(StepOutcome {
             reward,
             terminated,
@@ -249,7 +247,9 @@ impl<B: Posterior> TrackingEnv<B> {
         self.target_belief.update(sh, ep.robot, ep.t, z)
     }
 
-    fn write_obs(&mut self, out: &mut [f32]) {
+    /// Get ready to be observed; with `observe`, write the observation (and the gain map) into
+    /// `out`.
+    fn write_obs(&mut self, out: &mut [f32], observe: bool) {
         let Some(ep) = self.ep.as_ref() else { return };
         let sh = &self.shared;
         if self.nodes.is_on() {
@@ -263,9 +263,9 @@ impl<B: Posterior> TrackingEnv<B> {
                     .update(ep.t, sh.t_len(), ep.robot, &motion, &sh.cells, &sh.points);
             }
         }
-        let gain = (self.observe && sh.config.gain_map).then_some(self.gain.as_mut_slice());
+        let gain = (observe && sh.config.gain_map).then_some(self.gain.as_mut_slice());
         self.target_belief.prepare_obs(sh, ep.t, gain);
-        if !self.observe {
+        if !observe {
             return;
         }
         let inp = ObsInput {

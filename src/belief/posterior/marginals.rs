@@ -1,8 +1,9 @@
 //! The posterior marginals of the belief and their three lazy caches, each valid until the next
 //! detection (a miss changes only the weights): per component the marginals of all times
 //! ([`ComponentMarginals`], `O(k^2 T)` on first use), the MSE blocks `M_t` of the `trajectory`
-//! gain (the whitened rows once, `O(k^2 D)`, then `O(k D)` per time asked for) and the step window of times `t, t + 1` (`O(k^2)` for a new
-//! time, `O(k)` for the rows a detection added).
+//! gain (the whitened rows once, `O(k^2 D)`, then `O(k D)` per time asked for) and the step
+//! window of times `t, t + 1` (`O(k^2)` for a new time, `O(k)` for the rows a detection
+//! added).
 
 use nalgebra::{Matrix2, Matrix4, Vector2, Vector4};
 
