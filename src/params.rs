@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 use std::sync::LazyLock;
 
 use crate::data::{Resampling, DEFAULT_TEST_FRACTION, DEFAULT_T_LEN};
-use crate::env::multi::{RewardSharing, DEFAULT_ROBOTS, DEFAULT_TARGETS, LATER_ROBOT_FLOOR};
+use crate::env::multi::{RewardSharing, DEFAULT_ROBOTS, DEFAULT_TARGETS, LATER_ROBOT_FLOOR, UNSEEN_WEIGHT};
 use crate::env::{ActionMode, EnvConfig};
 use crate::gain::GainKind;
 use crate::planner::{DEFAULT_ITERATIONS, DEFAULT_THRESHOLD};
@@ -381,6 +381,15 @@ fn multi_rows() -> Vec<Param> {
             Check::Float { min: 0.0, max: 1.0 },
             Value::Float(LATER_ROBOT_FLOOR),
             "the team planner's allocation floor for later robots",
+        ),
+        row(
+            "unseen",
+            Check::Float {
+                min: 1.0,
+                max: f64::INFINITY,
+            },
+            Value::Float(UNSEEN_WEIGHT),
+            "the keeping team planner's weight of a target not detected since t = 0",
         ),
     ]
 }

@@ -449,6 +449,16 @@ class MultiCore:
         coordinated: bool = True,
         floor: float = 0.1,
     ) -> list[tuple[float, float, int, float] | None]: ...
+    def plan_keep(
+        self,
+        gain: str = "trajectory",
+        planner: str = "mcts",
+        iterations: int = 5000,
+        seed: int = 0,
+        threshold: float = 0.8,
+        floor: float = 0.1,
+        unseen: float = 4.0,
+    ) -> list[tuple[float, float, int, float] | None]: ...
 
 class MultiBatchCore:
     def __init__(

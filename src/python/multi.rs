@@ -17,7 +17,7 @@ use super::env::{episode_metrics_dict, py_measurements, py_obs_fields, PyEnvMode
 use super::errors::{guard, named, to_py_err};
 use crate::belief::Belief;
 use crate::env::multi::batch::MultiBatchOut;
-use crate::env::multi::{plan_team, MultiBatch, MultiConfig, MultiEnv, MultiShared, RewardSharing};
+use crate::env::multi::{plan_team, plan_team_keep, MultiBatch, MultiConfig, MultiEnv, MultiShared, RewardSharing};
 use crate::env::PlanConfig;
 
 fn build_shared(
@@ -284,6 +284,36 @@ impl PyMultiCore {
         let env = &self.env;
         let nodes = guard(|| {
             py.detach(|| plan_team(env, &cfg, coordinated, floor))
+                .map_err(to_py_err)
+        })?;
+        Ok(nodes
+            .into_iter()
+            .map(|n| n.map(|n| (n.pos[0], n.pos[1], n.t, n.value)))
+            .collect())
+    }
+
+    /// The plan of the allocation that keeps every target (docs/DESIGN.md, "Several robots"):
+    /// each robot's next node `(x, y, t, value)` or None. Targets with no detection since
+    /// t = 0 weigh `unseen` (>= 1), the gain's cost is paid once per measurement, each robot
+    /// plans on what it can reach in time, later robots' nodes need the share `floor` of the
+    /// first robot's maximum.
+    #[pyo3(signature = (gain = "trajectory", planner = "mcts", iterations = crate::planner::DEFAULT_ITERATIONS, seed = 0, threshold = crate::planner::DEFAULT_THRESHOLD, floor = crate::env::multi::plan::LATER_ROBOT_FLOOR, unseen = crate::env::multi::plan::UNSEEN_WEIGHT))]
+    #[allow(clippy::too_many_arguments)]
+    fn plan_keep(
+        &self,
+        py: Python<'_>,
+        gain: &str,
+        planner: &str,
+        iterations: usize,
+        seed: u64,
+        threshold: f64,
+        floor: f64,
+        unseen: f64,
+    ) -> PyResult<Vec<Option<PyNode>>> {
+        let cfg = guard(|| PlanConfig::new(gain, planner, iterations, threshold, seed).map_err(to_py_err))?;
+        let env = &self.env;
+        let nodes = guard(|| {
+            py.detach(|| plan_team_keep(env, &cfg, floor, unseen))
                 .map_err(to_py_err)
         })?;
         Ok(nodes

@@ -7,7 +7,14 @@ Policies (:data:`MULTI_POLICIES`):
   docs/DESIGN.md, "Several robots");
 * ``independent-mcts-<gain>``: every robot runs the single-target planner on the summed
   heatcube of all targets, without coordination (``coordinated=False``);
-* ``random``: uniformly random actions of every robot.
+* ``team-keep-<gain>``: the allocation that keeps every target (``MultiCore.plan_keep``):
+  targets not detected since t = 0 weigh ``unseen`` times more, the gain's cost is paid once
+  per measurement, each robot plans on the part of the joint cube it can reach in time and the
+  robots are allocated greedily (docs/DESIGN.md, "Several robots");
+* ``random``: uniformly random actions of every robot;
+* ``random-at-rate``: uniformly random moves, each robot sensing at each step with the
+  probability that makes the team sense as often as the rate row (the first planner row of
+  the run unless told otherwise) did: a random sensing schedule at the planner's rate.
 
 Every policy travels straight to its next node and senses only at the node's time, like
 :class:`hig_env.policies.MCTSPolicy`; all robots replan after any robot measured. The report
@@ -15,11 +22,15 @@ has, per policy, the core's summary of the (episode, target) pairs (:func:`summa
 per-target success (% of pairs with a detection after t = 0), median measurements per target
 (t = 0 included; a sensing robot measures every target), ``mean_ade`` over the successful
 pairs and ``mean_ade_all`` over all; and per episode the mean team return, sensing actions and
-wall time.
+wall time. Every row's return is the env's one reward (``reward_mode``) net of its one
+``measurement_cost`` per sensing robot. :meth:`MultiBenchResult.intervals` gives 95 % bootstrap
+intervals over episodes and paired sign-flip tests against the reference row on the same
+episodes (:mod:`hig_env.stats`).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import time
 import warnings
@@ -30,38 +41,63 @@ from typing import Any
 
 import numpy as np
 
-from .. import _core, params
+from .. import _core, params, stats
 from ..errors import InvalidArgumentError, SyntheticDataWarning
-from ..gains import GAINS
+from ..gains import GAINS, check_gain
 from ..summary import COLUMNS
 from .report import write_results
 
 __all__ = [
     "DEFAULT_MULTI_POLICIES",
+    "MULTI_INTERVAL_METRICS",
     "MULTI_POLICIES",
     "MultiBenchResult",
+    "format_multi_intervals",
     "TeamPlannerPolicy",
     "TeamRandomPolicy",
     "make_team_policy",
+    "multi_intervals",
+    "planner_row",
     "run_multi_bench",
     "summarize_targets",
 ]
 
 #: Names :func:`make_team_policy` accepts.
 MULTI_POLICIES = (
+    *(f"team-keep-{g}" for g in GAINS),
     *(f"team-mcts-{g}" for g in GAINS),
     *(f"independent-mcts-{g}" for g in GAINS),
     "random",
+    "random-at-rate",
 )
 
-#: The policies ``bench --multi`` runs by default.
-DEFAULT_MULTI_POLICIES = ("team-mcts-homotopic", "independent-mcts-homotopic", "random")
+#: The policies ``bench --multi`` runs by default: the default team policy first (the
+#: reference row and the rate of ``random-at-rate``), independent planning with the same gain,
+#: the sequential allocation with the same gain and the two random teams.
+DEFAULT_MULTI_POLICIES = (
+    "team-keep-trajectory",
+    "independent-mcts-trajectory",
+    "team-mcts-trajectory",
+    "random",
+    "random-at-rate",
+)
+
+#: How a planner row allocates: ``team-keep-`` the keeping allocation, ``team-mcts-`` the
+#: sequential one, ``independent-mcts-`` none.
+_PLANNER_PREFIXES = (
+    ("team-keep-", "keep"),
+    ("team-mcts-", "sequential"),
+    ("independent-mcts-", "independent"),
+)
 
 
 class TeamPlannerPolicy:
-    """One receding-horizon planner per robot (``coordinated``: sequential allocation on the
-    joint heatcube, later robots' nodes above ``floor`` of the joint maximum; otherwise each on
-    the summed heatcube alone), acting through the env."""
+    """One receding-horizon planner per robot, acting through the env. ``allocation``:
+    ``"sequential"`` (robots in index order on the joint heatcube, later robots' nodes above
+    ``floor`` of the joint maximum), ``"keep"`` (targets unseen since t = 0 weighted
+    ``unseen``, the cost paid once per measurement, each robot on what it can reach, robots
+    allocated greedily: ``MultiCore.plan_keep``) or ``"independent"`` (each robot on the summed
+    heatcube alone); ``coordinated=False`` is ``"independent"``."""
 
     def __init__(
         self,
@@ -72,10 +108,20 @@ class TeamPlannerPolicy:
         threshold: float = params.default("threshold"),
         seed: int = 0,
         floor: float = params.default("floor"),
+        allocation: str | None = None,
+        unseen: float = params.default("unseen"),
     ) -> None:
         self.env, self.core = env, env.core
         self.floor = float(floor)
-        self.coordinated, self.gain = bool(coordinated), gain
+        if allocation is None:
+            allocation = "sequential" if coordinated else "independent"
+        if allocation not in ("sequential", "keep", "independent"):
+            raise InvalidArgumentError(
+                f"allocation = {allocation!r}: expected 'sequential', 'keep' or 'independent'"
+            )
+        self.allocation = allocation
+        self.unseen = float(params.check("unseen", unseen))
+        self.coordinated, self.gain = allocation != "independent", gain
         self.iterations, self.threshold, self.seed = int(iterations), float(threshold), int(seed)
         self.discrete = env.model.action_mode == "discrete"
         self.speed = float(env.model.robot_speed)
@@ -102,15 +148,26 @@ class TeamPlannerPolicy:
         t = self.core.t
         stale = any(n is not None and n[2] <= t for n in self.nodes)
         if self._replan or stale:
-            self.nodes = self.core.plan(
-                self.gain,
-                "mcts",
-                self.iterations,
-                self.seed,
-                self.threshold,
-                self.coordinated,
-                self.floor,
-            )
+            if self.allocation == "keep":
+                self.nodes = self.core.plan_keep(
+                    self.gain,
+                    "mcts",
+                    self.iterations,
+                    self.seed,
+                    self.threshold,
+                    self.floor,
+                    self.unseen,
+                )
+            else:
+                self.nodes = self.core.plan(
+                    self.gain,
+                    "mcts",
+                    self.iterations,
+                    self.seed,
+                    self.threshold,
+                    self.coordinated,
+                    self.floor,
+                )
             self._replan = False
         actions = {}
         for agent, robot, node in zip(
@@ -124,10 +181,16 @@ class TeamPlannerPolicy:
 
 class TeamRandomPolicy:
     """Uniformly random actions for every robot, reseeded per episode from ``(seed, episode
-    seed)``."""
+    seed)``. With ``rate`` (a probability in ``[0, 1]``) the moves are uniformly random and
+    each robot senses at each step with probability ``rate``, independently: a random sensing
+    schedule at that rate."""
 
-    def __init__(self, env: Any, seed: int = 0) -> None:
+    def __init__(self, env: Any, seed: int = 0, rate: float | None = None) -> None:
+        if rate is not None and not (math.isfinite(rate) and 0.0 <= rate <= 1.0):
+            raise InvalidArgumentError(f"rate = {rate!r}: must be a probability in [0, 1]")
         self.env, self.seed = env, int(seed)
+        self.rate = None if rate is None else float(rate)
+        self.discrete = env.model.action_mode == "discrete"
         self.reset()
 
     def reset(self) -> None:
@@ -135,10 +198,39 @@ class TeamRandomPolicy:
         ss = np.random.SeedSequence([self.seed, int(self.env.core.episode_seed)])
         for k, a in enumerate(self.env.possible_agents):
             self.env.action_space(a).seed(int(ss.generate_state(k + 1, np.uint64)[k]))
+        self.rng = np.random.default_rng(ss.spawn(1)[0])
 
     def act(self) -> dict[str, Any]:
         """A random action per robot."""
-        return {a: self.env.action_space(a).sample() for a in self.env.possible_agents}
+        agents = self.env.possible_agents
+        if self.rate is None:
+            return {a: self.env.action_space(a).sample() for a in agents}
+        sense = self.rng.random(len(agents)) < self.rate
+        out: dict[str, Any] = {}
+        for a, s in zip(agents, sense, strict=True):
+            if self.discrete:
+                move = int(self.rng.integers(_core.N_MOVES))
+                out[a] = int(_core.encode_action(move, bool(s)))
+            else:
+                v = self.env.action_space(a).sample()
+                v[2] = 1.0 if s else -1.0
+                out[a] = v
+        return out
+
+
+def planner_row(name: str) -> tuple[str, str] | None:
+    """``(allocation, gain)`` of a planner row's name: a prefix of :data:`MULTI_POLICIES`
+    (``team-keep-``, ``team-mcts-``, ``independent-mcts-``) and a gain as the core reads it,
+    weights included (``team-keep-trajectory:1:0.05``); None for any other name."""
+    for prefix, allocation in _PLANNER_PREFIXES:
+        if name.startswith(prefix):
+            gain = name.removeprefix(prefix)
+            try:
+                check_gain("policy", gain)
+            except InvalidArgumentError:
+                return None
+            return allocation, gain
+    return None
 
 
 def make_team_policy(
@@ -148,23 +240,50 @@ def make_team_policy(
     iterations: int = params.default("iterations"),
     seed: int = 0,
     floor: float = params.default("floor"),
+    unseen: float = params.default("unseen"),
+    rate: float | None = None,
 ) -> Any:
-    """A team policy by name (:data:`MULTI_POLICIES`); ``floor`` is the coordinated planner's
-    allocation floor ``f``."""
-    for prefix, coordinated in (("team-mcts-", True), ("independent-mcts-", False)):
-        if name in MULTI_POLICIES and name.startswith(prefix):
-            gain = name.removeprefix(prefix)
-            return TeamPlannerPolicy(
-                env,
-                coordinated=coordinated,
-                gain=gain,
-                iterations=iterations,
-                seed=seed,
-                floor=floor,
-            )
+    """A team policy by name (:data:`MULTI_POLICIES`); ``floor`` is the coordinated planners'
+    allocation floor ``f``, ``unseen`` the keeping planner's weight of a target unseen since
+    t = 0, ``rate`` the sensing probability per robot and step of ``random-at-rate``
+    (required for it)."""
+    planner = planner_row(name)
+    if planner is not None:
+        allocation, gain = planner
+        return TeamPlannerPolicy(
+            env,
+            gain=gain,
+            iterations=iterations,
+            seed=seed,
+            floor=floor,
+            allocation=allocation,
+            unseen=unseen,
+        )
     if name == "random":
         return TeamRandomPolicy(env, seed=seed)
+    if name == "random-at-rate":
+        if rate is None:
+            raise InvalidArgumentError("random-at-rate needs the sensing rate (rate=...)")
+        return TeamRandomPolicy(env, seed=seed, rate=rate)
     raise InvalidArgumentError(f"unknown policy {name!r}; known: {', '.join(MULTI_POLICIES)}")
+
+
+#: The columns of a multi bench row (one per episode and target), in order.
+MULTI_ROW_FIELDS = (
+    "policy",
+    "episode",
+    "seed",
+    "target",
+    "trajectory",
+    "success",
+    "n_measurements",
+    "n_detections",
+    "ade",
+    "weight_kld",
+    "team_return",
+    "sensing_actions",
+    "wall",
+)
 
 
 #: The core's summary columns of a multi bench row (per (episode, target) pair).
@@ -207,9 +326,96 @@ def summarize_targets(rows: Sequence[dict[str, Any]]) -> dict[str, float]:
     return s
 
 
+#: The per-episode metrics of the multi bench given with an interval and a paired test:
+#: ``(key, label, statistic over the episodes)``. ``success`` is the share of an episode's
+#: targets detected after t = 0 (its mean over the episodes is the table's per-target rate),
+#: ``ade_all`` the mean ADE over an episode's targets, ``sensing`` its sensing actions and
+#: ``ret`` its team return.
+MULTI_INTERVAL_METRICS: tuple[tuple[str, str, str], ...] = (
+    ("success", "target success %", "rate"),
+    ("ade_all", "mean_ade_all [m]", "mean"),
+    ("sensing", "sensing actions", "mean"),
+    ("ret", "team return", "mean"),
+)
+
+
+def _episode_table(rows: Sequence[dict[str, Any]]) -> dict[str, np.ndarray]:
+    """Per-episode values of :data:`MULTI_INTERVAL_METRICS`, episodes in order."""
+    by_ep: dict[int, list[dict[str, Any]]] = {}
+    for r in rows:
+        by_ep.setdefault(int(r["episode"]), []).append(r)
+    eps = [by_ep[k] for k in sorted(by_ep)]
+    return {
+        "episode": np.array(sorted(by_ep), dtype=np.int64),
+        "success": np.array([np.mean([bool(r["success"]) for r in e]) for e in eps]),
+        "ade_all": np.array([np.mean([float(r["ade"]) for r in e]) for e in eps]),
+        "sensing": np.array([float(e[0]["sensing_actions"]) for e in eps]),
+        "ret": np.array([float(e[0]["team_return"]) for e in eps]),
+    }
+
+
+def multi_intervals(
+    rows: dict[str, Sequence[dict[str, Any]]], reference: str, seed: int = 0
+) -> list[dict[str, Any]]:
+    """For every row and metric of :data:`MULTI_INTERVAL_METRICS`: the statistic over the
+    episodes, its 95 % percentile bootstrap interval (episodes resampled, so an episode's
+    targets stay together) and, for the rows other than ``reference``, the mean per-episode
+    difference from it on the same episodes and the sign-flip test's two-sided p-value
+    (:func:`hig_env.stats.bootstrap_ci`, :func:`hig_env.stats.paired_test`)."""
+    if reference not in rows:
+        raise InvalidArgumentError(f"reference {reference!r} is not a row; rows: {list(rows)}")
+    ref = _episode_table(rows[reference])
+    out = []
+    for name, rs in rows.items():
+        ep = _episode_table(rs)
+        row: dict[str, Any] = {"policy": name}
+        for key, _, stat in MULTI_INTERVAL_METRICS:
+            scale = 100.0 if stat == "rate" else 1.0
+            v = ep[key]
+            row[key] = scale * float(np.mean(v))
+            lo, hi = stats.bootstrap_ci(v, np.mean, seed=seed)
+            row[f"{key}_ci"] = (scale * lo, scale * hi)
+            if name != reference and np.array_equal(ep["episode"], ref["episode"]):
+                d, p = stats.paired_test(v, ref[key], seed=seed)
+                row[f"{key}_diff"] = scale * d
+                row[f"{key}_p"] = p
+        out.append(row)
+    return out
+
+
+def format_multi_intervals(rows: Sequence[dict[str, Any]], reference: str) -> str:
+    """:func:`multi_intervals` as a text table: ``value [low, high]`` per metric, then the
+    paired difference from the reference row and its p-value."""
+    head = ["policy", *(label for _, label, _ in MULTI_INTERVAL_METRICS)]
+    head += [f"{label} - ref (p)" for _, label, _ in MULTI_INTERVAL_METRICS]
+    lines = []
+    for r in rows:
+        cells = [str(r["policy"])]
+        for key, _, _ in MULTI_INTERVAL_METRICS:
+            lo, hi = r[f"{key}_ci"]
+            cells.append(f"{r[key]:.2f} [{lo:.2f}, {hi:.2f}]")
+        for key, _, _ in MULTI_INTERVAL_METRICS:
+            cells.append(
+                f"{r[f'{key}_diff']:+.2f} ({r[f'{key}_p']:.3f})" if f"{key}_diff" in r else "-"
+            )
+        lines.append(cells)
+    widths = [max(len(x[i]) for x in [head, *lines]) for i in range(len(head))]
+    fmt = "  ".join(f"{{:<{w}}}" for w in widths)
+    title = (
+        f"95 % bootstrap intervals over episodes; differences from {reference} on the same "
+        "episodes (mean per episode) with the sign-flip test's two-sided p-value"
+    )
+    rule = "  ".join("-" * w for w in widths)
+    return "\n".join([title, fmt.format(*head), rule, *(fmt.format(*x) for x in lines)])
+
+
 @dataclass
 class MultiBenchResult:
-    """Episodes of every team policy on one multi env: one row per (episode, target)."""
+    """Episodes of every team policy on one multi env: one row per (episode, target).
+    ``reward_mode`` and ``measurement_cost`` define every row's return; ``reference`` is the
+    row the others are compared with (None or not a row: the first row); ``rates`` the
+    sensing probability per robot and step each ``random-at-rate`` row used and the row it
+    was taken from."""
 
     env_id: str
     n_robots: int
@@ -218,6 +424,24 @@ class MultiBenchResult:
     seed: int
     iterations: int
     rows: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    reward_mode: str = ""
+    measurement_cost: float = 0.0
+    reference: str | None = None
+    rates: dict[str, tuple[str, float]] = field(default_factory=dict)
+
+    def reference_row(self) -> str:
+        """The name of the reference row (see :attr:`reference`)."""
+        if self.reference is not None and self.reference in self.rows:
+            return self.reference
+        return next(iter(self.rows))
+
+    def intervals(self) -> list[dict[str, Any]]:
+        """:func:`multi_intervals` of every row against the reference row."""
+        return multi_intervals(self.rows, self.reference_row(), seed=self.seed)
+
+    def intervals_table(self) -> str:
+        """The intervals as a text table."""
+        return format_multi_intervals(self.intervals(), self.reference_row())
 
     def summary(self) -> list[dict[str, Any]]:
         """Per policy: ``episodes``, ``targets`` (the (episode, target) pairs), the core's
@@ -284,10 +508,26 @@ class MultiBenchResult:
             "data_source": self.data_source,
             "seed": self.seed,
             "iterations": self.iterations,
+            "reward_mode": self.reward_mode,
+            "measurement_cost": self.measurement_cost,
+            "rates": {k: {"from": f, "rate": r} for k, (f, r) in self.rates.items()},
             "summary": self.summary(),
+            "reference": self.reference_row(),
+            "intervals": self.intervals(),
         }
         rows = [r for rs in self.rows.values() for r in rs]
-        return write_results(out_dir, rows, meta, self.table())
+        table = self.table() + "\n\n" + self.intervals_table()
+        return write_results(out_dir, rows, meta, table)
+
+
+class MultiBenchInterrupted(KeyboardInterrupt):
+    """:func:`run_multi_bench` stopped by a signal: ``result`` holds the episodes that
+    finished, ``signal_name`` the signal."""
+
+    def __init__(self, result: MultiBenchResult, signal_name: str = "SIGINT") -> None:
+        super().__init__(signal_name)
+        self.result = result
+        self.signal_name = signal_name
 
 
 def run_multi_bench(
@@ -302,17 +542,41 @@ def run_multi_bench(
     progress: bool = True,
     split: str = params.default("eval_split"),
     floor: float = params.default("floor"),
+    unseen: float = params.default("unseen"),
+    reference: str | None = None,
+    rate_from: str | None = None,
+    rate: float | None = None,
 ) -> MultiBenchResult:
     """Run every policy on the same ``episodes`` episodes (reset seeds ``seed + i``, targets
     chosen by the seed) of the multi env of ``scene`` (the ``split`` split: the benchmark's is
-    the test split; design choices are validated on the training split)."""
+    the test split; design choices are validated on the training split).
+
+    ``random-at-rate`` senses with probability ``rate`` per robot and step; without ``rate``
+    it is the rate of the row ``rate_from`` (default: the first planner row of ``policies``,
+    which must come before it): that row's sensing actions over its robot steps. ``reference``
+    is the row of the paired tests (default the first row)."""
     from .. import multi
 
-    unknown = [p for p in policies if p not in MULTI_POLICIES]
+    unknown = [p for p in policies if p not in MULTI_POLICIES and planner_row(p) is None]
     if unknown:
         raise InvalidArgumentError(
-            f"unknown policies {unknown}; known: {', '.join(MULTI_POLICIES)}"
+            f"unknown policies {unknown}; known: {', '.join(MULTI_POLICIES)} (a planner row "
+            "takes a weighted gain too: team-keep-trajectory:1:0.05)"
         )
+    policies = list(policies)
+    if "random-at-rate" in policies and rate is None:
+        planners = [p for p in policies if p not in ("random", "random-at-rate")]
+        source = rate_from if rate_from is not None else (planners[0] if planners else None)
+        if source is None or source not in policies:
+            raise InvalidArgumentError(
+                f"random-at-rate takes its rate from the row rate_from = {source!r}, "
+                "which is not among the policies (give rate=... or a planner row)"
+            )
+        if policies.index(source) > policies.index("random-at-rate"):
+            raise InvalidArgumentError(
+                f"random-at-rate takes its rate from {source!r}, which must run before it"
+            )
+        rate_from = source
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
         env = multi.parallel_env(scene, n_robots, n_targets, split=split, **(env_kwargs or {}))
@@ -323,22 +587,46 @@ def run_multi_bench(
         data_source=env.data_source,
         seed=seed,
         iterations=iterations,
+        reward_mode=str(env.settings.reward_mode),
+        measurement_cost=float(env.settings.measurement_cost),
+        reference=reference,
     )
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=episodes * len(policies), desc="multi bench", unit="ep")
+    robot_steps: dict[str, int] = {}
     for name in policies:
         policy = None
         rows: list[dict[str, Any]] = []
+        name_rate = None
+        if name == "random-at-rate":
+            if rate is not None:
+                name_rate = float(rate)
+                result.rates[name] = ("", name_rate)
+            elif rate_from is not None:
+                total = sum(
+                    int(r["sensing_actions"]) for r in result.rows[rate_from] if r["target"] == 0
+                )
+                name_rate = total / max(1, robot_steps[rate_from])
+                result.rates[name] = (rate_from, name_rate)
+        steps_total = 0
         for ep in range(episodes):
             t0 = time.perf_counter()
             env.reset(seed=seed + ep)
             if policy is None:
-                policy = make_team_policy(name, env, iterations=iterations, seed=seed, floor=floor)
+                policy = make_team_policy(
+                    name,
+                    env,
+                    iterations=iterations,
+                    seed=seed,
+                    floor=floor,
+                    unseen=unseen,
+                    rate=name_rate,
+                )
             policy.reset()
-            team_return, sensing = 0.0, 0
+            team_return, sensing, steps = 0.0, 0, 0
             infos: dict[str, Any] = {}
             while env.agents:
                 actions = policy.act()
@@ -349,6 +637,8 @@ def run_multi_bench(
                 _, rewards, _, _, infos = env.step(actions)
                 own = [infos[a]["own_reward"] for a in rewards]
                 team_return += float(sum(own))
+                steps += len(actions)
+            steps_total += steps
             wall = time.perf_counter() - t0
             info = next(iter(infos.values()))
             for j, m in enumerate(info["targets_metrics"]):
@@ -372,6 +662,7 @@ def run_multi_bench(
             if bar is not None:
                 bar.update(1)
         result.rows[name] = rows
+        robot_steps[name] = steps_total
     if bar is not None:
         bar.close()
     return result
