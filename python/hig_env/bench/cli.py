@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import glob
-import json
 import math
 import os
 import signal
@@ -18,12 +17,11 @@ from .. import cli_types as ct
 from .. import params
 from ..errors import HigEnvError, InvalidArgumentError
 from ..gains import GAINS
-from .episodes import DEFAULT_ENV, check_plan_size
+from .episodes import DEFAULT_ENV
 from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
-from .output import EpisodeJournal, RunFolder, claim_out_dir, read_journal, replace_file
-from .plots import check_plot_dependencies, write_plots
+from .output import discard_if_unused, prepare_out_dir
+from .plots import write_plots
 from .policies import DEFAULT_POLICIES, POLICY_NAMES, check_policy, experiment_method_error
-from .pool import WorkerLostError
 from .recording import finished_records, journal_writer, open_journal, run_identity, write_summary
 from .runner import BenchInterrupted, BenchResult, run_bench
 from .stopping import RunInterrupted, check, held_signals, stop_on_signals
@@ -293,15 +291,6 @@ def env_kwargs_from(args: argparse.Namespace) -> dict[str, Any]:
     return kw
 
 
-def check_before_work(args: argparse.Namespace, rows: int) -> None:
-    """What can be known wrong before any work: the missing ``bench`` extra (unless
-    ``--no-plots``) and a plan of ``--episodes`` of ``rows`` policies larger than memory."""
-    if args.episodes is not None:
-        check_plan_size(args.episodes, rows, what="--episodes")
-    if not args.no_plots:
-        check_plot_dependencies()
-
-
 def main(args: argparse.Namespace) -> int:
     """Run the benchmark from parsed arguments; print the table and where the files went."""
     if getattr(args, "multi", None):
@@ -310,17 +299,12 @@ def main(args: argparse.Namespace) -> int:
     bad = [p for p in policies if p in MULTI_POLICIES and p not in POLICY_NAMES]
     if bad:
         raise InvalidArgumentError(f"policies {bad} are multi-robot policies (use --multi)")
-    check_before_work(args, len(policies) + len(args.model or []))
     t0 = time.perf_counter()
     out = Path(args.out) if args.out else default_out_dir(args.env)
     run = run_identity("bench", args)
-    folder: RunFolder | None = None
-    result: BenchResult | None = None
-    files: list[Path] = []
     with stop_on_signals():
         try:
-            folder = claim_out_dir(out, run, resume=args.resume, overwrite=args.overwrite)
-            out = folder.path
+            out = prepare_out_dir(out, run, resume=args.resume, overwrite=args.overwrite)
             finished = finished_records(out) if args.resume else []
             check()
             with open_journal(out, finished) as journal:
@@ -343,21 +327,25 @@ def main(args: argparse.Namespace) -> int:
                     finished=finished,
                 )
                 result.reference = args.reference
+        except BenchInterrupted as e:
+            e.result.reference = args.reference
+            with held_signals():
+                files = write_summary(e.result, out)
+            return stopped("bench", e.signal_name, out, files, e.result)
+        except RunInterrupted as e:
+            return stopped("bench", e.signal_name, out, [], None)
+        except HigEnvError:
+            if out.is_dir():
+                discard_if_unused(out)
+            raise
+        files = []
+        try:
             with held_signals():
                 files = write_summary(result, out)
             if not args.no_plots:
                 files += write_plots(result, out)
-        except BenchInterrupted as e:
-            e.result.reference = args.reference
-            return stopped("bench", e.signal_name, out, _summary(e.result, out), e.result)
         except RunInterrupted as e:
             return stopped("bench", e.signal_name, out, files, result)
-        except (HigEnvError, OSError) as e:
-            return failed("bench", e, folder)
-        finally:
-            if folder is not None:
-                folder.release()
-    assert result is not None
     n = len(next(iter(result.records.values())))
     print(
         f"\n{result.env_id}: {n} test episodes per policy ({result.n_trajectories} test "
@@ -367,105 +355,35 @@ def main(args: argparse.Namespace) -> int:
     )
     print(result.table())
     print(f"\n{result.intervals_table()}")
-    took = time.perf_counter() - t0
-    print(f"\nwrote {len(files)} files to {shown(out.resolve())}/ in {took:.1f} s:")
+    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
     for f in files:
-        print(f"  {shown(f.name)}")
+        print(f"  {f.name}")
     return 0
 
 
-def shown(path: str | os.PathLike[str]) -> str:
-    """A path as printable text (bytes that are not UTF-8 as ``\\xff`` escapes)."""
-    return os.fsencode(path).decode("utf-8", "backslashreplace")
-
-
-def _summary(result: Any, out: Path) -> list[Path]:
-    """The summary files of a stopped run's ``result`` (none if they cannot be written)."""
-    try:
-        with held_signals():
-            return write_summary(result, out)
-    except OSError:
-        return []
-
-
-def describe(error: BaseException) -> str:
-    """One line for an error: a project error's message, an ``OSError``'s file and reason."""
-    if isinstance(error, HigEnvError):
-        return " ".join(str(error).split())
-    if isinstance(error, OSError):
-        where = f"{shown(error.filename)}: " if error.filename else ""
-        return f"{where}{error.strerror or error}"
-    return " ".join(str(error).split())
-
-
-def failed(command: str, error: BaseException, folder: RunFolder | None) -> int:
-    """A run that failed: what it created is discarded when it wrote no record (and a project
-    error is raised again, for the program's one line and status 2); else one line naming the
-    error and the finished episodes kept in the folder, status 1 (2 for a project error of
-    the input)."""
-    from ..cli_parser import program_name
-
-    n = folder.records() if folder is not None else 0
-    if folder is None or n <= folder.initial_records:  # this run wrote no record
-        if folder is not None:
-            folder.discard()
-        if isinstance(error, HigEnvError):
-            raise error
-    message = describe(error)
-    if n and folder is not None:
-        where = shown(folder.path)
-        message += (
-            f"; the {n} finished episode records are kept in {where}/ (continue with --resume "
-            f"--out {where})"
-        )
-    print(f"{program_name()} {command}: error: {message}", file=sys.stderr, flush=True)
-    own_input = isinstance(error, HigEnvError) and not isinstance(error, (OSError, WorkerLostError))
-    return 2 if own_input else 1
-
-
-def stopped(command: str, signal_name: str, out: Path, files: list[Path], result: Any) -> int:
+def stopped(
+    command: str, signal_name: str, out: Path, files: list[Path], result: BenchResult | None
+) -> int:
     """Report a run stopped by a signal in one line (stderr); the exit status 128 + the
     signal's number."""
-    n = 0 if result is None else _count(result)
-    where = shown(out.resolve())
-    if files:
-        what = f"wrote the summary of the {n} finished episodes to {where}/"
-    elif n:
-        what = f"the {n} finished episodes are in {where}/episodes.jsonl (no summary written)"
-    else:
-        what = f"no episode had finished ({where}/ holds no records)"
+    n = 0 if result is None else sum(len(r) for r in result.records.values())
+    what = (
+        f"wrote the summary of the {n} finished episodes to {out.resolve()}/"
+        if files
+        else f"no episode had finished ({out.resolve()}/ holds no records)"
+    )
     print(
-        f"{command}: stopped by {signal_name}; {what}; continue with --resume --out {shown(out)}",
+        f"{command}: stopped by {signal_name}; {what}; continue with --resume --out {out}",
         file=sys.stderr,
         flush=True,
     )
     return 128 + int(getattr(signal, signal_name))
 
 
-def _count(result: Any) -> int:
-    records = getattr(result, "records", None)
-    if records is None:  # a multi bench: rows per (episode, target)
-        return sum(len({r["episode"] for r in rows}) for rows in result.rows.values())
-    return sum(len(r) for r in records.values())
-
-
-def _multi_finished(out: Path) -> list[dict[str, Any]]:
-    """The rows of a multi bench journal, every line checked first (file and line named)."""
-    from .recording import check_line
-
-    path = out / "episodes.jsonl"
-    rows = read_journal(out)
-    for k, obj in enumerate(rows, 1):
-        check_line(obj, f"{path}, line {k}", MULTI_ROW_CHECKS)
-    return rows
-
-
 def multi_main(args: argparse.Namespace) -> int:
     """``bench --multi N_ROBOTS N_TARGETS``: the team policies on the multi env of the scene of
-    ``--env``; prints the table and writes ``episodes.csv``, ``episodes.jsonl`` (each finished
-    episode appended at once), ``summary.json``, ``table.txt``. Signals stop it with the
-    summary of what finished, ``--resume`` continues it, as for the single-robot bench."""
-    from .multi import MULTI_ROW_FIELDS, MultiBenchInterrupted, run_multi_bench
+    ``--env``; prints the table and writes ``episodes.csv``, ``summary.json``, ``table.txt``."""
+    from .multi import run_multi_bench
 
     n_robots, n_targets = args.multi
     if args.model or args.rllib_checkpoint:
@@ -473,13 +391,13 @@ def multi_main(args: argparse.Namespace) -> int:
             "--multi benchmarks the team planners only; --model and --rllib-checkpoint are for "
             "the single-robot bench"
         )
+    if args.resume:
+        raise InvalidArgumentError("bench --multi: --resume is not available with --multi")
     policies = list(args.policies or DEFAULT_MULTI_POLICIES)
     bad = [p for p in policies if p not in MULTI_POLICIES]
     if bad:
         known = ", ".join(MULTI_POLICIES)
-        raise InvalidArgumentError(f"bench --multi: unknown policies {bad}; known: {known}")
-    episodes = args.episodes or 50
-    check_plan_size(episodes, len(policies) * n_targets, what="--episodes")
+        raise SystemExit(f"bench --multi: unknown policies {bad}; known: {known}")
     scene = args.env.split(":")[-1].removeprefix("HomotopicTracking-").removesuffix("-v0")
     kw = env_kwargs_from(args)
     kw.pop("obs_mode", None)
@@ -491,95 +409,30 @@ def multi_main(args: argparse.Namespace) -> int:
         if args.out
         else Path("hig-bench") / (f"{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
     )
-    folder: RunFolder | None = None
-    result: Any = None
-    files: list[Path] = []
-    with stop_on_signals():
-        try:
-            folder = claim_out_dir(
-                out, run_identity("bench", args), resume=args.resume, overwrite=args.overwrite
-            )
-            out = folder.path
-            finished = _multi_finished(out) if args.resume else []
-            check()
-            with EpisodeJournal(out, MULTI_ROW_FIELDS, rows=finished, lines=finished) as journal:
-                result = run_multi_bench(
-                    scene.lower(),
-                    n_robots,
-                    n_targets,
-                    policies=policies,
-                    episodes=episodes,
-                    seed=args.seed,
-                    iterations=args.iterations,
-                    env_kwargs=kw,
-                    progress=not args.no_progress,
-                    on_rows=lambda rows: journal.append_many(rows, rows),
-                    finished=finished,
-                )
-            with held_signals():
-                files = _write_multi(result, out)
-        except MultiBenchInterrupted as e:
-            try:
-                with held_signals():
-                    files = _write_multi(e.result, out) if e.result.rows else []
-            except OSError:
-                files = []
-            return stopped("bench", e.signal_name, out, files, e.result)
-        except RunInterrupted as e:
-            return stopped("bench", e.signal_name, out, files, result)
-        except (HigEnvError, OSError) as e:
-            return failed("bench", e, folder)
-        finally:
-            if folder is not None:
-                folder.release()
+    out = prepare_out_dir(
+        out, run_identity("bench", args), overwrite=args.overwrite, resumable=False
+    )
+    result = run_multi_bench(
+        scene.lower(),
+        n_robots,
+        n_targets,
+        policies=policies,
+        episodes=args.episodes or 50,
+        seed=args.seed,
+        iterations=args.iterations,
+        env_kwargs=kw,
+        progress=not args.no_progress,
+        reference=args.reference,
+    )
+    files = result.write(out)
+    n = args.episodes or 50
     print(
-        f"\n{name}: {episodes} test episodes per policy ({result.data_source} data), seeds "
-        f"{args.seed}..{args.seed + episodes - 1}, MCTS {args.iterations} iterations per "
-        "replanning\n"
+        f"\n{name}: {n} test episodes per policy ({result.data_source} data), seeds "
+        f"{args.seed}..{args.seed + n - 1}, MCTS {args.iterations} iterations per replanning; "
+        f"team return = {args.reward_mode} reward net of a measurement cost of "
+        f"{args.measurement_cost:g} per sensing robot\n"
     )
     print(result.table())
-    print(
-        f"\nwrote {len(files)} files to {shown(out.resolve())}/ in {time.perf_counter() - t0:.1f} s"
-    )
+    print(f"\n{result.intervals_table()}")
+    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s")
     return 0
-
-
-def _write_multi(result: Any, out: Path) -> list[Path]:
-    """``episodes.csv``, ``summary.json``, ``table.txt`` and ``episodes.jsonl`` (plan order) of
-    a multi bench, each replacing the old file in one rename."""
-    from .recording import replace_files
-
-    rows = [r for rs in result.rows.values() for r in rs]
-
-    def write(tmp: Path) -> list[Path]:
-        files = result.write(tmp)
-        replace_file(tmp / "episodes.jsonl", "".join(json.dumps(r) + "\n" for r in rows))
-        return [*files, tmp / "episodes.jsonl"]
-
-    return replace_files(out, write)
-
-
-def _is_int(v: Any) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
-
-
-def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
-#: The fields of a multi bench journal line, each with its check and what it must be.
-MULTI_ROW_CHECKS: dict[str, tuple[Any, str]] = {
-    "policy": (lambda v: v in MULTI_POLICIES, "a --multi policy name"),
-    "episode": (_is_int, "an integer >= 0"),
-    "seed": (_is_int, "an integer >= 0"),
-    "target": (_is_int, "an integer >= 0"),
-    "trajectory": (_is_int, "an integer >= 0"),
-    "success": (lambda v: isinstance(v, bool), "true or false"),
-    "n_measurements": (_is_int, "an integer >= 0"),
-    "n_detections": (_is_int, "an integer >= 0"),
-    "ade": (_is_number, "a number"),
-    "weight_kld": (_is_number, "a number"),
-    "team_return": (_is_number, "a number"),
-    "sensing_actions": (_is_int, "an integer >= 0"),
-    "wall": (_is_number, "a number"),
-}
