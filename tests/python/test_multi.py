@@ -351,12 +351,20 @@ def test_bench_multi_command_writes_its_records(tmp_path, capsys):
         warnings.simplefilter("ignore", SyntheticDataWarning)
         assert main(argv) == 0
     text = capsys.readouterr().out
-    for name in ("team-mcts-homotopic", "independent-mcts-homotopic", "random"):
+    from hig_env.bench.multi import DEFAULT_MULTI_POLICIES
+
+    for name in DEFAULT_MULTI_POLICIES:
         assert name in text
+    assert "bootstrap intervals" in text and "sign-flip" in text
+    assert "net of a measurement cost of 0.1 per sensing robot" in text
     meta = json.loads((out / "summary.json").read_text())
     assert (meta["n_robots"], meta["n_targets"]) == (2, 2)
+    assert meta["reference"] == DEFAULT_MULTI_POLICIES[0]
+    assert [r["policy"] for r in meta["intervals"]] == list(DEFAULT_MULTI_POLICIES)
+    assert meta["rates"]["random-at-rate"]["from"] == DEFAULT_MULTI_POLICIES[0]
     rows = (out / "episodes.csv").read_text().splitlines()
-    assert len(rows) == 1 + 3 * 2 * 2  # header, policies x episodes x targets
+    # header, policies x episodes x targets
+    assert len(rows) == 1 + len(DEFAULT_MULTI_POLICIES) * 2 * 2
     with pytest.raises(SystemExit):
         main(["bench", "--multi", "2", "2", "--policies", "greedy", "--no-progress"])
 
@@ -387,3 +395,150 @@ def test_multi_bench_summary_is_the_cores():
         np.testing.assert_equal(s[key], core[key], err_msg=key)
     table = res.table()
     assert "mean_ade [m]" in table and "mean_ade_all [m]" in table
+
+
+def _reachable(robot: tuple[float, float], node: tuple[float, float, int, float], t: int) -> bool:
+    return bool(np.hypot(node[0] - robot[0], node[1] - robot[1]) <= node[2] - t + 1e-9)
+
+
+def test_keeping_planner_plans_reachable_nodes_and_names_bad_settings():
+    e = make("HomotopicTracking-Multi-Sim3-v0", t_len=30, n_targets=3)
+    e.reset(seed=4)
+    for step in range(12):
+        nodes = e.core.plan_keep("trajectory", "mcts", 200, 0, 0.8)
+        assert len(nodes) == 2
+        for robot, node in zip(e.core.robots, nodes, strict=True):
+            if node is not None:
+                assert node[2] > e.core.t
+                assert _reachable(robot, node, e.core.t), (step, robot, node)
+        a = {ag: int(_core_encode(step % 9, step % 3 == 0)) for ag in e.agents}
+        e.step(a)
+    with pytest.raises(InvalidArgumentError, match="unseen = 0.5"):
+        e.core.plan_keep("trajectory", "mcts", 200, 0, 0.8, 0.1, 0.5)
+    with pytest.raises(InvalidArgumentError, match="floor = 2"):
+        e.core.plan_keep("trajectory", "mcts", 200, 0, 0.8, 2.0)
+    with pytest.raises(InvalidArgumentError, match="unseen"):
+        from hig_env.bench.multi import TeamPlannerPolicy
+
+        TeamPlannerPolicy(e, allocation="keep", unseen=0.0)
+
+
+def _core_encode(move: int, sense: bool) -> int:
+    from hig_env import _core
+
+    return int(_core.encode_action(move, sense))
+
+
+def test_keeping_allocation_keeps_more_targets_than_the_sequential_one():
+    """Real ATC when the shared data is there (synthetic ATC otherwise): on the same training
+    episodes, the keeping allocation detects more (episode, target) pairs after t = 0 than the
+    sequential allocation with the same gain, with mean ADE over all targets no worse."""
+    from hig_env.bench.multi import run_multi_bench
+
+    kw = data_kwargs("HomotopicTracking-Multi-ATC-v0")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        res = run_multi_bench(
+            "atc",
+            2,
+            3,
+            policies=("team-keep-trajectory", "team-mcts-trajectory"),
+            episodes=6,
+            seed=2000,
+            iterations=500,
+            env_kwargs={**kw, "t_len": 60},
+            progress=False,
+            split="train",
+        )
+    keep, seq = res.summary()
+    assert keep["success_pct"] > seq["success_pct"], (keep, seq)
+    assert keep["mean_ade_all"] <= seq["mean_ade_all"], (keep, seq)
+
+
+def test_random_at_rate_senses_at_the_planner_rate():
+    from hig_env.bench.multi import TeamRandomPolicy, run_multi_bench
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        res = run_multi_bench(
+            "sim3",
+            2,
+            2,
+            policies=("team-keep-homotopic", "random-at-rate"),
+            episodes=3,
+            iterations=200,
+            env_kwargs={"t_len": 25},
+            progress=False,
+        )
+        steps = 2 * 24 * 3  # robots x steps per episode x episodes
+        src, rate = res.rates["random-at-rate"]
+        planner = {r["episode"]: r["sensing_actions"] for r in res.rows["team-keep-homotopic"]}
+        assert src == "team-keep-homotopic"
+        assert rate == pytest.approx(sum(planner.values()) / steps)
+        for fixed, want in ((0.0, 0), (1.0, 2 * 24)):
+            r = run_multi_bench(
+                "sim3",
+                2,
+                2,
+                policies=("random-at-rate",),
+                episodes=2,
+                env_kwargs={"t_len": 25},
+                progress=False,
+                rate=fixed,
+            )
+            assert {x["sensing_actions"] for x in r.rows["random-at-rate"]} == {want}
+        with pytest.raises(InvalidArgumentError, match="rate"):
+            run_multi_bench("sim3", 2, 2, policies=("random-at-rate",), episodes=1)
+    e = make("HomotopicTracking-Multi-Sim3-v0")
+    with pytest.raises(InvalidArgumentError, match="rate = 1.5"):
+        TeamRandomPolicy(e, rate=1.5)
+
+
+def test_multi_bench_intervals_match_the_table_and_pair_the_episodes():
+    from hig_env import stats
+    from hig_env.bench.multi import run_multi_bench
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", SyntheticDataWarning)
+        res = run_multi_bench(
+            "sim3",
+            2,
+            2,
+            policies=("random", "team-keep-homotopic"),
+            episodes=5,
+            iterations=200,
+            env_kwargs={"t_len": 25},
+            progress=False,
+            reference="team-keep-homotopic",
+        )
+    assert res.reference_row() == "team-keep-homotopic"
+    summary = {s["policy"]: s for s in res.summary()}
+    iv = {r["policy"]: r for r in res.intervals()}
+    for name, s in summary.items():
+        r = iv[name]
+        assert r["success"] == pytest.approx(s["success_pct"])
+        assert r["ade_all"] == pytest.approx(s["mean_ade_all"])
+        assert r["sensing"] == pytest.approx(s["mean_sensing_actions"])
+        assert r["ret"] == pytest.approx(s["mean_team_return"])
+        for key in ("success", "ade_all", "sensing", "ret"):
+            lo, hi = r[f"{key}_ci"]
+            assert lo - 1e-9 <= r[key] <= hi + 1e-9, (name, key)
+    assert "success_diff" not in iv["team-keep-homotopic"]
+
+    # the paired test is on the per-episode values of the same episodes
+    def per_episode(name: str) -> np.ndarray:
+        by: dict[int, list[float]] = {}
+        for x in res.rows[name]:
+            by.setdefault(x["episode"], []).append(x["ade"])
+        return np.array([np.mean(by[k]) for k in sorted(by)])
+
+    d, p = stats.paired_test(per_episode("random"), per_episode("team-keep-homotopic"), seed=0)
+    assert iv["random"]["ade_all_diff"] == pytest.approx(d)
+    assert iv["random"]["ade_all_p"] == pytest.approx(p)
+    assert 0.0 < p <= 1.0
+    text = res.intervals_table()
+    assert "bootstrap" in text and "team-keep-homotopic" in text
+    with pytest.raises(InvalidArgumentError, match="reference"):
+        from hig_env.bench.multi import multi_intervals
+
+        multi_intervals(res.rows, "greedy")
