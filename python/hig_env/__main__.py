@@ -3,14 +3,17 @@
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
+from types import FrameType
 
 import numpy as np
 
 from . import params
 from ._core import Scene, format_word
+from .errors import HigEnvError
 
 
 def _demo(_args: argparse.Namespace) -> int:
@@ -149,33 +152,71 @@ def _ignore_late_signals() -> None:
         signal.signal(s, signal.SIG_IGN)
 
 
+class _Interrupted(KeyboardInterrupt):
+    """SIGINT or SIGTERM outside a run's own handling (``signal_name``)."""
+
+    def __init__(self, signal_name: str) -> None:
+        super().__init__(signal_name)
+        self.signal_name = signal_name
+
+
+def _raise_at_once(signum: int, _frame: FrameType | None) -> None:
+    raise _Interrupted(signal.Signals(signum).name)
+
+
+def _quiet_stdout() -> None:
+    """Point standard output at ``/dev/null`` (its reader is gone: nothing more to say, and
+    the interpreter's last flush must not fail too)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run a command; a bad option or a failing run prints one ``error:`` line and exits
-    with status 2 (argparse's convention). A signal outside a run's own handling prints one
-    ``interrupted`` line and gives 130. Run as the program (``argv`` None), a signal after
-    the run's block has ended (its records complete: the table prints) or after the command
-    has finished is ignored: the process exits with the command's status."""
-    from .errors import HigEnvError
-
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    with status 2 (argparse's convention; 1 for a file that could not be written). A signal
+    outside a run's own handling prints one ``interrupted`` line and gives 128 + its number
+    (130, 143). Run as the program (``argv`` None) SIGINT and SIGTERM are handled from the
+    first line on, and a signal after the run's block has ended (its records complete: the
+    table prints) or after the command has finished is ignored: the process exits with the
+    command's status. A closed standard output (``| head``) ends the command quietly."""
     program = argv is None and threading.current_thread() is threading.main_thread()
     if program:
-        from .bench.stopping import ignore_signals_after_runs
-
-        ignore_signals_after_runs()
+        for s in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(s, _raise_at_once)
+    prog, command = "python -m hig_env", None
     try:
         try:
+            parser = build_parser()
+            prog = parser.prog
+            args = parser.parse_args(argv)
+            command = args.command
+            if program:
+                from .bench.stopping import ignore_signals_after_runs
+
+                ignore_signals_after_runs()
             return int(args.func(args))
         finally:
             if program:
                 _ignore_late_signals()
-    except KeyboardInterrupt:  # a signal outside a run's own handling (e.g. while loading)
-        print(f"{parser.prog} {args.command}: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as e:  # a signal outside a run's own handling (e.g. while loading)
+        name = getattr(e, "signal_name", "SIGINT")
+        print(f"{prog}{f' {command}' if command else ''}: interrupted", file=sys.stderr)
+        return 128 + int(getattr(signal, name))
+    except BrokenPipeError:
+        _quiet_stdout()
+        return 141  # 128 + SIGPIPE, the status of a program the closed pipe would have ended
     except HigEnvError as e:
         message = " ".join(str(e).split())
-        parser.exit(2, f"{parser.prog} {args.command}: error: {message}\n")
+        sys.stderr.write(f"{prog} {command}: error: {message}\n")
+        raise SystemExit(2) from None
+    except OSError as e:
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"{prog} {command}: error: {where}{e.strerror or e}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

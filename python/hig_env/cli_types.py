@@ -45,7 +45,15 @@ def unit_fraction(text: str) -> float:
 
 
 def existing_dir(text: str) -> str:
-    """A folder that exists."""
+    """A folder that exists, named in UTF-8 (the core reads paths as UTF-8 text)."""
+    try:
+        text.encode("utf-8")
+    except UnicodeEncodeError:
+        shown = os.fsencode(text).decode("utf-8", "backslashreplace")
+        raise argparse.ArgumentTypeError(
+            f"'{shown}' is not valid UTF-8 (the data readers take UTF-8 paths only): rename "
+            "the folder or link to it from a UTF-8 name"
+        ) from None
     if not os.path.isdir(text):
         what = "is not a folder" if os.path.exists(text) else "does not exist"
         raise argparse.ArgumentTypeError(f"{text!r} {what}")

@@ -240,31 +240,31 @@ def main(args: argparse.Namespace) -> int:
     at once; SIGINT or SIGTERM stops the run with one line and the summary of what finished;
     ``--resume`` runs the rest."""
     from .bench import write_plots
-    from .bench.cli import stopped
+    from .bench.cli import check_before_work, failed, shown, stopped
     from .bench.episodes import ROW_FIELDS
-    from .bench.output import EpisodeJournal, discard_if_unused, prepare_out_dir, read_journal
+    from .bench.output import EpisodeJournal, RunFolder, claim_out_dir
     from .bench.recording import run_identity
     from .bench.stopping import RunInterrupted, held_signals, stop_on_signals
     from .errors import HigEnvError
 
+    check_before_work(args, len(args.gain) * len(args.planner))
     t0 = time.perf_counter()
     out = Path(args.out) if args.out else default_out_dir(args.scene)
     json_target = check_json_target(args.json, args.overwrite or args.resume) if args.json else None
     methods = [(g, p) for g in args.gain for p in args.planner]
     raw: dict[str, list[dict[str, Any]]] = {method_name(g, p, args.variant): [] for g, p in methods}
+    folder: RunFolder | None = None
+    result: Any = None
+    files: list[Path] = []
     with stop_on_signals():
         try:
-            out = prepare_out_dir(
+            folder = claim_out_dir(
                 out, run_identity("experiment", args), resume=args.resume, overwrite=args.overwrite
             )
-            if args.resume:
-                for r in read_journal(out):
-                    name = method_name(r["gain"], r["planner"], r["variant"])
-                    if name in raw:
-                        raw[name] = [q for q in raw[name] if q["index"] != r["index"]] + [r]
-            previous = [(n, r) for n, rs in raw.items() for r in rs]
-            rows = [records(n, [r], args.seed)[0].row() for n, r in previous]
-            lines = [r for _, r in previous]
+            out = folder.path
+            previous = _finished_lines(out, raw, args.seed) if args.resume else []
+            rows = [row for _, _, row in previous]
+            lines = [r for _, r, _ in previous]
             with EpisodeJournal(out, ROW_FIELDS, rows=rows, lines=lines) as journal:
                 _run_methods(args, methods, raw, journal)
             with held_signals():
@@ -272,23 +272,68 @@ def main(args: argparse.Namespace) -> int:
             if files and not args.no_plots:
                 files += write_plots(result, out)
         except RunInterrupted as e:
-            with held_signals():
-                result, files = _write_results(args, raw, out, json_target)
+            try:
+                with held_signals():
+                    result, files = _write_results(args, raw, out, json_target)
+            except OSError:
+                files = []
             return stopped("experiment", e.signal_name, out, files, result)
-        except HigEnvError:
-            if out.is_dir():
-                discard_if_unused(out)
-            raise
+        except (HigEnvError, OSError) as e:
+            return failed("experiment", e, folder)
+        finally:
+            if folder is not None:
+                folder.release()
     n = len(next(iter(result.records.values())))
     print(
         f"\nscene {args.scene} ({result.data_source} data): {n} test episodes per method, "
         f"seed {args.seed}, MCTS {args.iterations} iterations per replanning ({args.variant})\n"
     )
     print(result.table())
-    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
+    print(
+        f"\nwrote {len(files)} files to {shown(out.resolve())}/ in "
+        f"{time.perf_counter() - t0:.1f} s:"
+    )
     for f in files:
-        print(f"  {f.name}")
+        print(f"  {shown(f.name)}")
     return 0
+
+
+#: The fields of an experiment journal line that name its method and episode.
+_LINE_KEYS = ("gain", "planner", "variant", "index")
+
+
+def _finished_lines(
+    out: Path, raw: dict[str, list[dict[str, Any]]], seed: int
+) -> list[tuple[str, dict[str, Any], dict[str, Any]]]:
+    """The journal of ``out`` for ``--resume``: every line checked as an experiment record
+    before any work (an :class:`OutputFolderError` naming the file and the line), the lines
+    of this run's methods put into ``raw`` (the last of any repeated episode); returns
+    ``(method, line, CSV row)`` of each."""
+    from .bench.output import OutputFolderError, read_journal
+
+    path = out / "episodes.jsonl"
+    for k, r in enumerate(read_journal(out), 1):
+        where = f"{path}, line {k}"
+        for key in _LINE_KEYS:
+            if key not in r:
+                raise OutputFolderError(f"{where}: not a record of this run: no field {key!r}")
+        if not all(isinstance(r[key], str) for key in _LINE_KEYS[:3]):
+            raise OutputFolderError(f"{where}: not a record of this run: gain, planner, variant")
+        if not isinstance(r["index"], int) or isinstance(r["index"], bool) or r["index"] < 0:
+            raise OutputFolderError(
+                f"{where}: not a record of this run: index = {r['index']!r:.60}, expected an "
+                "integer >= 0"
+            )
+        try:
+            name = method_name(r["gain"], r["planner"], r["variant"])
+            records(name, [r], seed)
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
+            what = f"no field {e}" if isinstance(e, KeyError) else " ".join(str(e).split())[:200]
+            raise OutputFolderError(f"{where}: not a record of this run: {what}") from None
+        if name in raw:
+            raw[name] = [q for q in raw[name] if q["index"] != r["index"]] + [r]
+    previous = [(n, r) for n, rs in raw.items() for r in rs]
+    return [(n, r, records(n, [r], seed)[0].row()) for n, r in previous]
 
 
 def _run_methods(

@@ -17,14 +17,22 @@ from .. import cli_types as ct
 from .. import params
 from ..errors import HigEnvError, InvalidArgumentError
 from ..gains import GAINS
-from .episodes import DEFAULT_ENV
+from .episodes import DEFAULT_ENV, check_plan_size
 from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
-from .output import discard_if_unused, prepare_out_dir
-from .plots import write_plots
+from .output import RunFolder, claim_out_dir
+from .plots import check_plot_dependencies, write_plots
 from .policies import DEFAULT_POLICIES, POLICY_NAMES, check_policy, experiment_method_error
-from .recording import finished_records, journal_writer, open_journal, run_identity, write_summary
+from .pool import WorkerLostError
+from .recording import (
+    finished_records,
+    journal_writer,
+    open_journal,
+    replace_files,
+    run_identity,
+    write_summary,
+)
 from .runner import BenchInterrupted, BenchResult, run_bench
-from .stopping import RunInterrupted, check, held_signals, stop_on_signals
+from .stopping import RunInterrupted, check, held_signals, interruptible, stop_on_signals
 
 __all__ = ["add_arguments", "default_out_dir", "env_kwargs_from", "main"]
 
@@ -291,6 +299,15 @@ def env_kwargs_from(args: argparse.Namespace) -> dict[str, Any]:
     return kw
 
 
+def check_before_work(args: argparse.Namespace, rows: int) -> None:
+    """What can be known wrong before any work: the missing ``bench`` extra (unless
+    ``--no-plots``) and a plan of ``--episodes`` of ``rows`` policies larger than memory."""
+    if args.episodes is not None:
+        check_plan_size(args.episodes, rows, what="--episodes")
+    if not args.no_plots:
+        check_plot_dependencies()
+
+
 def main(args: argparse.Namespace) -> int:
     """Run the benchmark from parsed arguments; print the table and where the files went."""
     if getattr(args, "multi", None):
@@ -299,12 +316,17 @@ def main(args: argparse.Namespace) -> int:
     bad = [p for p in policies if p in MULTI_POLICIES and p not in POLICY_NAMES]
     if bad:
         raise InvalidArgumentError(f"policies {bad} are multi-robot policies (use --multi)")
+    check_before_work(args, len(policies) + len(args.model or []))
     t0 = time.perf_counter()
     out = Path(args.out) if args.out else default_out_dir(args.env)
     run = run_identity("bench", args)
+    folder: RunFolder | None = None
+    result: BenchResult | None = None
+    files: list[Path] = []
     with stop_on_signals():
         try:
-            out = prepare_out_dir(out, run, resume=args.resume, overwrite=args.overwrite)
+            folder = claim_out_dir(out, run, resume=args.resume, overwrite=args.overwrite)
+            out = folder.path
             finished = finished_records(out) if args.resume else []
             check()
             with open_journal(out, finished) as journal:
@@ -327,25 +349,21 @@ def main(args: argparse.Namespace) -> int:
                     finished=finished,
                 )
                 result.reference = args.reference
-        except BenchInterrupted as e:
-            e.result.reference = args.reference
-            with held_signals():
-                files = write_summary(e.result, out)
-            return stopped("bench", e.signal_name, out, files, e.result)
-        except RunInterrupted as e:
-            return stopped("bench", e.signal_name, out, [], None)
-        except HigEnvError:
-            if out.is_dir():
-                discard_if_unused(out)
-            raise
-        files = []
-        try:
             with held_signals():
                 files = write_summary(result, out)
             if not args.no_plots:
                 files += write_plots(result, out)
+        except BenchInterrupted as e:
+            e.result.reference = args.reference
+            return stopped("bench", e.signal_name, out, _summary(e.result, out), e.result)
         except RunInterrupted as e:
             return stopped("bench", e.signal_name, out, files, result)
+        except (HigEnvError, OSError) as e:
+            return failed("bench", e, folder)
+        finally:
+            if folder is not None:
+                folder.release()
+    assert result is not None
     n = len(next(iter(result.records.values())))
     print(
         f"\n{result.env_id}: {n} test episodes per policy ({result.n_trajectories} test "
@@ -355,10 +373,60 @@ def main(args: argparse.Namespace) -> int:
     )
     print(result.table())
     print(f"\n{result.intervals_table()}")
-    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s:")
+    took = time.perf_counter() - t0
+    print(f"\nwrote {len(files)} files to {shown(out.resolve())}/ in {took:.1f} s:")
     for f in files:
-        print(f"  {f.name}")
+        print(f"  {shown(f.name)}")
     return 0
+
+
+def shown(path: str | os.PathLike[str]) -> str:
+    """A path as printable text (bytes that are not UTF-8 as ``\\xff`` escapes)."""
+    return os.fsencode(path).decode("utf-8", "backslashreplace")
+
+
+def _summary(result: Any, out: Path) -> list[Path]:
+    """The summary files of a stopped run's ``result`` (none if they cannot be written)."""
+    try:
+        with held_signals():
+            return write_summary(result, out)
+    except OSError:
+        return []
+
+
+def describe(error: BaseException) -> str:
+    """One line for an error: a project error's message, an ``OSError``'s file and reason."""
+    if isinstance(error, HigEnvError):
+        return " ".join(str(error).split())
+    if isinstance(error, OSError):
+        where = f"{shown(error.filename)}: " if error.filename else ""
+        return f"{where}{error.strerror or error}"
+    return " ".join(str(error).split())
+
+
+def failed(command: str, error: BaseException, folder: RunFolder | None) -> int:
+    """A run that failed: what it created is discarded when it wrote no record (and a project
+    error is raised again, for the program's one line and status 2); else one line naming the
+    error and the finished episodes kept in the folder, status 1 (2 for a project error of
+    the input)."""
+    from ..cli_parser import program_name
+
+    n = folder.records() if folder is not None else 0
+    if folder is None or n <= folder.initial_records:  # this run wrote no record
+        if folder is not None:
+            folder.discard()
+        if isinstance(error, HigEnvError):
+            raise error
+    message = describe(error)
+    if n and folder is not None:
+        where = shown(folder.path)
+        message += (
+            f"; the {n} finished episode records are kept in {where}/ (continue with --resume "
+            f"--out {where})"
+        )
+    print(f"{program_name()} {command}: error: {message}", file=sys.stderr, flush=True)
+    own_input = isinstance(error, HigEnvError) and not isinstance(error, (OSError, WorkerLostError))
+    return 2 if own_input else 1
 
 
 def stopped(
@@ -367,13 +435,15 @@ def stopped(
     """Report a run stopped by a signal in one line (stderr); the exit status 128 + the
     signal's number."""
     n = 0 if result is None else sum(len(r) for r in result.records.values())
-    what = (
-        f"wrote the summary of the {n} finished episodes to {out.resolve()}/"
-        if files
-        else f"no episode had finished ({out.resolve()}/ holds no records)"
-    )
+    where = shown(out.resolve())
+    if files:
+        what = f"wrote the summary of the {n} finished episodes to {where}/"
+    elif n:
+        what = f"the {n} finished episodes are in {where}/episodes.jsonl (no summary written)"
+    else:
+        what = f"no episode had finished ({where}/ holds no records)"
     print(
-        f"{command}: stopped by {signal_name}; {what}; continue with --resume --out {out}",
+        f"{command}: stopped by {signal_name}; {what}; continue with --resume --out {shown(out)}",
         file=sys.stderr,
         flush=True,
     )
@@ -382,7 +452,10 @@ def stopped(
 
 def multi_main(args: argparse.Namespace) -> int:
     """``bench --multi N_ROBOTS N_TARGETS``: the team policies on the multi env of the scene of
-    ``--env``; prints the table and writes ``episodes.csv``, ``summary.json``, ``table.txt``."""
+    ``--env``; prints the table and writes ``episodes.csv``, ``summary.json``, ``table.txt``
+    (at the end, each through a temporary file). SIGINT or SIGTERM stops it at once with one
+    line; the folder is left as it was before the run (the multi bench keeps no partial
+    records), so the same command can run again."""
     from .multi import run_multi_bench
 
     n_robots, n_targets = args.multi
@@ -392,12 +465,17 @@ def multi_main(args: argparse.Namespace) -> int:
             "the single-robot bench"
         )
     if args.resume:
-        raise InvalidArgumentError("bench --multi: --resume is not available with --multi")
+        raise InvalidArgumentError(
+            "bench --multi: --resume is not available with --multi (a stopped multi bench "
+            "keeps no partial records: run the command again)"
+        )
     policies = list(args.policies or DEFAULT_MULTI_POLICIES)
     bad = [p for p in policies if p not in MULTI_POLICIES]
     if bad:
         known = ", ".join(MULTI_POLICIES)
         raise SystemExit(f"bench --multi: unknown policies {bad}; known: {known}")
+    episodes = args.episodes or 50
+    check_plan_size(episodes, len(policies) * n_targets, what="--episodes")
     scene = args.env.split(":")[-1].removeprefix("HomotopicTracking-").removesuffix("-v0")
     kw = env_kwargs_from(args)
     kw.pop("obs_mode", None)
@@ -409,30 +487,48 @@ def multi_main(args: argparse.Namespace) -> int:
         if args.out
         else Path("hig-bench") / (f"{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
     )
-    out = prepare_out_dir(
-        out, run_identity("bench", args), overwrite=args.overwrite, resumable=False
-    )
-    result = run_multi_bench(
-        scene.lower(),
-        n_robots,
-        n_targets,
-        policies=policies,
-        episodes=args.episodes or 50,
-        seed=args.seed,
-        iterations=args.iterations,
-        env_kwargs=kw,
-        progress=not args.no_progress,
-        reference=args.reference,
-    )
-    files = result.write(out)
-    n = args.episodes or 50
+    folder: RunFolder | None = None
+    with stop_on_signals():
+        try:
+            folder = claim_out_dir(
+                out, run_identity("bench", args), overwrite=args.overwrite, resumable=False
+            )
+            out = folder.path
+            with interruptible():  # no partial records to keep: a signal stops it at once
+                result = run_multi_bench(
+                    scene.lower(),
+                    n_robots,
+                    n_targets,
+                    policies=policies,
+                    episodes=episodes,
+                    seed=args.seed,
+                    iterations=args.iterations,
+                    env_kwargs=kw,
+                    progress=not args.no_progress,
+                )
+            with held_signals():
+                files = replace_files(out, result.write)
+        except RunInterrupted as e:
+            if folder is not None:
+                folder.discard()
+            print(
+                f"bench: stopped by {e.signal_name}; the multi bench keeps no partial records "
+                f"({shown(out)} is left as it was before the run); run the command again",
+                file=sys.stderr,
+                flush=True,
+            )
+            return 128 + int(getattr(signal, e.signal_name))
+        except (HigEnvError, OSError) as e:
+            return failed("bench", e, folder)
+        finally:
+            if folder is not None:
+                folder.release()
     print(
-        f"\n{name}: {n} test episodes per policy ({result.data_source} data), seeds "
-        f"{args.seed}..{args.seed + n - 1}, MCTS {args.iterations} iterations per replanning; "
-        f"team return = {args.reward_mode} reward net of a measurement cost of "
-        f"{args.measurement_cost:g} per sensing robot\n"
+        f"\n{name}: {episodes} test episodes per policy ({result.data_source} data), seeds "
+        f"{args.seed}..{args.seed + episodes - 1}, MCTS {args.iterations} iterations per "
+        "replanning\n"
     )
     print(result.table())
-    print(f"\n{result.intervals_table()}")
-    print(f"\nwrote {len(files)} files to {out.resolve()}/ in {time.perf_counter() - t0:.1f} s")
+    took = time.perf_counter() - t0
+    print(f"\nwrote {len(files)} files to {shown(out.resolve())}/ in {took:.1f} s")
     return 0

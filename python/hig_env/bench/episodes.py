@@ -4,6 +4,7 @@ wherever they run (this process, :mod:`.pool`'s processes or :mod:`.ray_bench`'s
 
 from __future__ import annotations
 
+import resource
 import time
 import warnings
 from collections.abc import Sequence
@@ -23,6 +24,8 @@ __all__ = [
     "EPISODE_METRICS",
     "ROW_FIELDS",
     "EpisodeRecord",
+    "available_memory",
+    "check_plan_size",
     "episode_plan",
     "make_env",
     "play_episode",
@@ -128,11 +131,70 @@ class EpisodeRecord:
         return cls(**kw)
 
 
-def episode_plan(n_episodes: int, n_trajectories: int, seed: int = 0) -> list[tuple[int, int, int]]:
+#: Bytes one planned episode takes at least (its plan entry and task), and one finished
+#: record (the dataclass, ``DE(t)`` and the measurements), kept until the run's end.
+PLAN_BYTES_PER_EPISODE = 256
+RECORD_BYTES = 4096
+
+
+def available_memory() -> int:
+    """Bytes of memory this process may still take: the kernel's ``MemAvailable``
+    (``/proc/meminfo``; 2^46 elsewhere), capped by the address-space limit (``ulimit -v``)."""
+    have = 1 << 46
+    try:
+        with open("/proc/meminfo", "rb") as f:
+            for line in f:
+                if line.startswith(b"MemAvailable:"):
+                    have = int(line.split()[1]) * 1024
+                    break
+    except (OSError, ValueError, IndexError):
+        pass
+    soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+    if soft != resource.RLIM_INFINITY:
+        have = min(have, max(0, soft))
+    return have
+
+
+def _human(n: float) -> str:
+    units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"]
+    u = 0
+    while n >= 1024 and u + 1 < len(units):
+        n /= 1024
+        u += 1
+    return f"{n:.1f} {units[u]}"
+
+
+def check_plan_size(n_episodes: int, rows: int = 1, what: str = "episodes") -> None:
+    """Refuse, before anything is built, a plan of ``n_episodes`` episodes of ``rows``
+    policies whose plan and records would not fit in :func:`available_memory`
+    (:class:`InvalidArgumentError` naming ``what``, the footprint and the memory)."""
+    per = PLAN_BYTES_PER_EPISODE + max(1, int(rows)) * RECORD_BYTES
+    need = int(n_episodes) * per
+    have = available_memory()
+    if need > have:
+        raise InvalidArgumentError(
+            f"{what} = {n_episodes}: the plan and the records of {max(1, int(rows))} policies "
+            f"need about {_human(need)} ({_human(per)} per episode), more than the "
+            f"{_human(have)} of memory available"
+        )
+
+
+def episode_plan(
+    n_episodes: int, n_trajectories: int, seed: int = 0, rows: int = 1
+) -> list[tuple[int, int, int]]:
     """``(episode, reset seed, trajectory)`` of the benchmark's episodes: seed ``seed + i``,
-    trajectory ``i mod n_trajectories`` (every test trajectory once before any repeats)."""
+    trajectory ``i mod n_trajectories`` (every test trajectory once before any repeats).
+    A plan whose episodes of ``rows`` policies would not fit in memory is refused first
+    (:func:`check_plan_size`)."""
     if n_episodes < 1:
         raise InvalidArgumentError(f"episodes must be >= 1, got {n_episodes}")
+    check_plan_size(n_episodes, rows)
+    last = seed + n_episodes - 1
+    if last > 2**64 - 1:
+        raise InvalidArgumentError(
+            f"seed {seed} with {n_episodes} episodes: the last episode's seed would be {last}, "
+            f"above the largest seed 2**64 - 1; use a seed <= {2**64 - n_episodes}"
+        )
     return [(i, seed + i, i % n_trajectories) for i in range(n_episodes)]
 
 

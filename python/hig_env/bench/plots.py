@@ -16,6 +16,7 @@ if TYPE_CHECKING:
     from .runner import BenchResult
 
 __all__ = [
+    "check_plot_dependencies",
     "plot_displacement_error",
     "plot_heatcube",
     "plot_measurements",
@@ -63,7 +64,7 @@ def plot_measurements(result: BenchResult, path: Path) -> Path:
         f"{result.env_id}: measurements per episode ({result.data_source} data)", fontsize=10
     )
     fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path, format="png")
     return path
 
 
@@ -90,7 +91,7 @@ def plot_displacement_error(result: BenchResult, path: Path) -> Path:
     ax.set_ylim(bottom=0)
     ax.tick_params(labelsize=8)
     fig.tight_layout()
-    fig.savefig(path)
+    fig.savefig(path, format="png")
     return path
 
 
@@ -147,7 +148,7 @@ def plot_sensing_heatmap(result: BenchResult, path: Path) -> Path:
     cb = fig.colorbar(im, cax=cax)
     cb.set_label(f"measurements per {step:.2g} m x {step:.2g} m cell (log scale)", fontsize=8)
     cb.ax.tick_params(labelsize=7)
-    fig.savefig(path)
+    fig.savefig(path, format="png")
     return path
 
 
@@ -223,21 +224,59 @@ def plot_heatcube(result: BenchResult, path: Path, policy: str | None = None) ->
         f"{rec.true_signature}; each row scaled by its maximum; red dot: the pedestrian at t",
         fontsize=9,
     )
-    fig.savefig(path)
+    fig.savefig(path, format="png")
+    return path
+
+
+def check_plot_dependencies() -> None:
+    """Raise :class:`hig_env.errors.MissingDependencyError` naming the extra to install when
+    matplotlib (the ``bench`` extra) cannot be imported: a run checks this before any work."""
+    from ..errors import MissingDependencyError
+
+    try:
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
+    except ImportError as e:
+        raise MissingDependencyError(
+            f"the plots need matplotlib ({e}): pip install 'hig-env[bench]', or pass --no-plots"
+        ) from None
+
+
+def _through_temporary(plot: Any, result: BenchResult, path: Path) -> Path | None:
+    """Draw ``plot`` into a temporary file renamed to ``path`` (none left if it fails)."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        drawn = plot(result, tmp)
+        if drawn is None:
+            return None
+        os.replace(tmp, path)
+    finally:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
     return path
 
 
 def write_plots(result: BenchResult, out_dir: str | os.PathLike[str]) -> list[Path]:
     """Write the benchmark's PNGs into ``out_dir``: ``measurements.png``, ``de_t.png``,
-    ``sensing_heatmap.png`` and ``heatcube.png``. Returns the paths written."""
+    ``sensing_heatmap.png`` and ``heatcube.png``, each through a temporary file renamed into
+    place. Returns the paths written. A signal noted by :func:`.stopping.stop_on_signals`
+    stops it between two plots (:class:`.stopping.RunInterrupted`)."""
+    from .stopping import check
+
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = [
-        plot_measurements(result, out / "measurements.png"),
-        plot_displacement_error(result, out / "de_t.png"),
-        plot_sensing_heatmap(result, out / "sensing_heatmap.png"),
-    ]
-    cube = plot_heatcube(result, out / "heatcube.png")
-    if cube is not None:
-        paths.append(cube)
+    paths = []
+    for plot, name in (
+        (plot_measurements, "measurements.png"),
+        (plot_displacement_error, "de_t.png"),
+        (plot_sensing_heatmap, "sensing_heatmap.png"),
+        (plot_heatcube, "heatcube.png"),
+    ):
+        check()
+        drawn = _through_temporary(plot, result, out / name)
+        if drawn is not None:
+            paths.append(drawn)
+    check()
     return paths

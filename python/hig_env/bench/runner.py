@@ -159,7 +159,8 @@ def run_bench(
     check()
     base: Any = env.unwrapped
     n_traj = int(base.model.n_trajectories)
-    plan = episode_plan(n_traj if episodes is None else int(episodes), n_traj, seed)
+    n_rows = len(policies) + len(learned_rows)
+    plan = episode_plan(n_traj if episodes is None else int(episodes), n_traj, seed, n_rows)
     built = _policy_rows(policies, learned_rows, env, iterations, seed, model_first)
     names = [n for n, _ in built]
     workers = check_workers(workers)
