@@ -192,13 +192,18 @@ pub fn cached<T, E>(
         ..Outcome::default()
     };
     if let (Some(d), Some(p)) = (dir, out.path.clone()) {
-        if let Some(why) = unusable_entry(d, &p) {
-            // Not a file a rebuild could replace: built without the cache, one warning.
-            if first_warning_for(&p) {
-                out.warnings.push(format!(
-                    "hig_env: cache entry {} {why}; skipped (built, not cached)",
-                    p.display()
-                ));
+        if let Some((cause, why)) = unusable_entry(d, &p) {
+            // Not a file a rebuild could replace: built without the cache, one warning per
+            // cause (the folder, for every entry under a folder that is not one).
+            if first_warning_for(&cause) {
+                out.warnings.push(if cause == p {
+                    format!(
+                        "hig_env: cache entry {} {why}; skipped (built, not cached)",
+                        p.display()
+                    )
+                } else {
+                    format!("hig_env: cache folder {why}; entries are built, not cached")
+                });
             }
             out.path = None;
             return Ok((build()?, out));
@@ -242,22 +247,22 @@ pub fn cached<T, E>(
     Ok((value, out))
 }
 
-/// Why the entry file `path` under the cache folder `dir` cannot hold an entry, if so: the
-/// folder (or the entry's sub-folder) is not a folder, or the entry is not a regular file (a
-/// FIFO, a folder, a link to a device). Only looks (`stat`), never opens.
-fn unusable_entry(dir: &Path, path: &Path) -> Option<String> {
+/// Why the entry file `path` under the cache folder `dir` cannot hold an entry, if so, with
+/// the path at fault: the folder (or the entry's sub-folder) is not a folder, or the entry is
+/// not a regular file (a FIFO, a folder, a link to a device). Only looks (`stat`), never opens.
+fn unusable_entry(dir: &Path, path: &Path) -> Option<(PathBuf, String)> {
     for folder in [Some(dir), path.parent()].into_iter().flatten() {
         if let Ok(m) = std::fs::metadata(folder) {
             if !m.is_dir() {
-                return Some(format!(
-                    "cannot be made: {} is not a folder (check {CACHE_ENV})",
-                    folder.display()
+                return Some((
+                    folder.to_path_buf(),
+                    format!("{} is not a folder (check {CACHE_ENV})", folder.display()),
                 ));
             }
         }
     }
     match std::fs::metadata(path) {
-        Ok(m) if !m.is_file() => Some(format!("is {}, not a regular file", file_kind(&m))),
+        Ok(m) if !m.is_file() => Some((path.to_path_buf(), format!("is {}, not a regular file", file_kind(&m)))),
         _ => None,
     }
 }
@@ -285,7 +290,7 @@ fn file_kind(m: &std::fs::Metadata) -> &'static str {
 }
 
 /// True the first time it is called for `path` in this process (one warning per unusable
-/// entry, however many times it is looked up).
+/// entry or folder, however many times and for however many entries it is looked up).
 fn first_warning_for(path: &Path) -> bool {
     use std::collections::HashSet;
     use std::sync::{Mutex, OnceLock};

@@ -25,7 +25,7 @@ use serde::Serialize;
 use super::cache::{self, CachePolicy};
 use super::classes::ClassConfig;
 use super::loaders::implicit_crowds;
-use super::loaders::{find_files_reporting, load_file, load_path, sniff, Format, Unread};
+use super::loaders::{drop_copies, find_files_reporting, load_file, load_path, sniff, Format, Unread};
 use super::split::{build_dataset_from, DatasetConfig};
 use super::{DataError, DataSource, Dataset, Track};
 use crate::cache::Outcome;
@@ -234,7 +234,20 @@ pub fn resolve_source_with(
         }
         let test = match test_data_dir {
             Some(t) => {
-                let (f, more) = scene_files_reporting(scene, t)?;
+                let (f, mut more) = scene_files_reporting(scene, t)?;
+                if f.is_empty() {
+                    return Err(no_data(scene, t, &more));
+                }
+                // A test file with the same bytes as a training file would put the training
+                // tracks among the test ones: it is left out (and warned about).
+                let both = train
+                    .iter()
+                    .map(|p| (p.clone(), false))
+                    .chain(f.into_iter().map(|p| (p, true)));
+                let f: Vec<PathBuf> = drop_copies(both.collect(), &mut more)?
+                    .into_iter()
+                    .filter_map(|(p, is_test)| is_test.then_some(p))
+                    .collect();
                 if f.is_empty() {
                     return Err(no_data(scene, t, &more));
                 }

@@ -10,7 +10,7 @@
 
 use std::path::Path;
 
-use super::{read_text, read_tracks, Format};
+use super::{read_text, read_tracks, split_fields, Format};
 use crate::data::{DataError, Track};
 
 const RAW_COLUMNS: [&str; 8] = ["time", "id", "x", "y", "z", "velocity", "motion angle", "facing angle"];
@@ -18,14 +18,9 @@ const HZ_COLUMNS: [&str; 6] = ["time", "id", "x", "y", "velocity", "motion angle
 
 /// Parse the text of an ATC raw day CSV (`file` names it in errors); positions in metres.
 pub fn parse_raw(file: &str, text: &str) -> Result<Vec<Track>, DataError> {
-    read_tracks(
-        file,
-        text,
-        Format::AtcRaw,
-        &RAW_COLUMNS,
-        |l| l.split(',').collect(),
-        |v| (v[0], v[2] / 1000.0, v[3] / 1000.0),
-    )
+    read_tracks(file, text, Format::AtcRaw, &RAW_COLUMNS, split_fields, |v| {
+        (v[0], v[2] / 1000.0, v[3] / 1000.0)
+    })
 }
 
 /// Load an ATC raw day CSV.
@@ -35,14 +30,9 @@ pub fn load_raw(path: &Path) -> Result<Vec<Track>, DataError> {
 
 /// Parse the text of an ATC 1 Hz processed CSV.
 pub fn parse_1hz(file: &str, text: &str) -> Result<Vec<Track>, DataError> {
-    read_tracks(
-        file,
-        text,
-        Format::Atc1Hz,
-        &HZ_COLUMNS,
-        |l| l.split(',').collect(),
-        |v| (v[0], v[2], v[3]),
-    )
+    read_tracks(file, text, Format::Atc1Hz, &HZ_COLUMNS, split_fields, |v| {
+        (v[0], v[2], v[3])
+    })
 }
 
 /// Load an ATC 1 Hz processed CSV.

@@ -63,16 +63,26 @@ fn all_numbers(fields: &[&str]) -> bool {
     !fields.is_empty() && fields.iter().all(|f| f.trim().parse::<f64>().is_ok())
 }
 
+/// The fields of a delimited row: split at commas, or at tabs in a line without a comma.
+pub(crate) fn split_fields(line: &str) -> Vec<&str> {
+    if line.contains(',') {
+        line.split(',').collect()
+    } else {
+        line.split('\t').collect()
+    }
+}
+
 /// Recognise the format of a file from one data line, or `None` when it fits none.
 ///
-/// Commas with 8 numbers: ATC raw; 6 numbers: ATC 1 Hz when the time is a unix epoch (> 1e8 s),
-/// THÖR otherwise; an even number of numbers with a trailing comma (or any other even count):
+/// Commas (or, in a line without commas, tabs) with 8 numbers: ATC raw; 6 numbers: ATC 1 Hz
+/// when the time is a unix epoch (> 1e8 s), THÖR otherwise; an even number of numbers with a trailing comma (or any other even count):
 /// Implicit-Crowds output. Tabs or spaces with 4 numbers: ETH/UCY; spaces with 2 numbers: an
 /// Implicit-Crowds scenario's bounds line.
 pub fn sniff_line(line: &str) -> Option<Format> {
     let line = line.trim();
-    if line.contains(',') {
-        let mut fields: Vec<&str> = line.split(',').collect();
+    let tabbed = !line.contains(',') && matches!(line.split('\t').count(), 6 | 8);
+    if line.contains(',') || tabbed {
+        let mut fields: Vec<&str> = split_fields(line);
         let trailing = fields.last().is_some_and(|f| f.trim().is_empty());
         if trailing {
             fields.pop();
@@ -108,7 +118,16 @@ pub fn sniff_line(line: &str) -> Option<Format> {
 /// Read a whole text file: a missing file is [`DataError::NotFound`], a FIFO, folder or device
 /// is refused before it is opened ([`crate::cache::read_regular`]: a FIFO would block the
 /// reader), bytes that are not UTF-8 are [`DataError::OtherFormat`] at the line they are on.
+/// A leading byte-order mark (`EF BB BF`, as spreadsheet programs write) is dropped.
 pub fn read_text(path: &Path) -> Result<String, DataError> {
+    let mut text = read_text_with_bom(path)?;
+    if text.starts_with('\u{feff}') {
+        text.drain(..'\u{feff}'.len_utf8());
+    }
+    Ok(text)
+}
+
+fn read_text_with_bom(path: &Path) -> Result<String, DataError> {
     let bytes = crate::cache::read_regular(path).map_err(|e| match e.kind() {
         std::io::ErrorKind::NotFound => DataError::NotFound {
             path: path.display().to_string(),
@@ -438,6 +457,48 @@ fn unread_reason(lines: &[Line<'_>], accept: &[Format]) -> (String, bool) {
     )
 }
 
+/// `files` without the copies: a file with the same bytes as one before it (an exact copy of
+/// an hour file beside the original) is left out and listed in `unread` (suspicious, so it is
+/// warned about), naming the file it copies; its tracks are read once. Only files whose size
+/// another file shares are read to compare.
+pub fn drop_copies<T>(files: Vec<(PathBuf, T)>, unread: &mut Vec<Unread>) -> Result<Vec<(PathBuf, T)>, DataError> {
+    use std::hash::{Hash, Hasher};
+    let size = |p: &Path| std::fs::metadata(p).map(|m| m.len()).ok();
+    let mut by_size: HashMap<u64, usize> = HashMap::new();
+    for (p, _) in &files {
+        if let Some(n) = size(p) {
+            *by_size.entry(n).or_default() += 1;
+        }
+    }
+    let mut seen: HashMap<(u64, u64), Vec<PathBuf>> = HashMap::new();
+    let mut out = Vec::with_capacity(files.len());
+    for (p, f) in files {
+        let Some(n) = size(&p).filter(|n| by_size.get(n).is_some_and(|&c| c > 1)) else {
+            out.push((p, f));
+            continue;
+        };
+        let text = read_text(&p)?;
+        let mut h = std::collections::hash_map::DefaultHasher::new();
+        text.hash(&mut h);
+        let same = seen.entry((n, h.finish())).or_default();
+        match same.iter().find(|o| read_text(o).is_ok_and(|t| t == text)) {
+            Some(original) => unread.push(Unread {
+                reason: format!(
+                    "the same content as {} (a copy): its tracks are read once",
+                    original.display()
+                ),
+                path: p,
+                suspicious: true,
+            }),
+            None => {
+                same.push(p.clone());
+                out.push((p, f));
+            }
+        }
+    }
+    Ok(out)
+}
+
 /// The data files of a folder with their formats, and the files not read.
 pub type FoundFiles = (Vec<(PathBuf, Format)>, Vec<Unread>);
 
@@ -508,6 +569,7 @@ pub fn find_files_reporting(dir: &Path, accept: &[Format]) -> Result<FoundFiles,
             }
         }
     }
+    let out = drop_copies(out, &mut unread)?;
     Ok((out, unread))
 }
 
@@ -765,5 +827,64 @@ mod tests {
         let e = read_text(&p).unwrap_err();
         assert_eq!(e.line(), Some(3), "{e}");
         assert!(e.to_string().contains("not UTF-8"), "{e}");
+    }
+
+    const HOUR: &str = "1351040400.991,9551000,-22.174,2.548,0.781,1.971\n\
+                        1351040401.991,9551000,-22.074,2.548,0.781,1.971\n\
+                        1351040401.500,9551001,1.0,2.0,0.5,0.1\n";
+
+    #[test]
+    fn tab_separated_and_bom_prefixed_atc_files_are_read_as_the_comma_ones() {
+        let fx = Fixture::new();
+        let accept = [Format::Atc1Hz, Format::AtcRaw];
+        let commas = load_path(&fx.file("commas.csv", HOUR), &accept).unwrap();
+        let tabs = load_path(&fx.file("tabs.tsv", &HOUR.replace(',', "\t")), &accept).unwrap();
+        let bom = load_path(&fx.file("bom.csv", &format!("\u{feff}{HOUR}")), &accept).unwrap();
+        let both = load_path(
+            &fx.file("both.csv", &format!("\u{feff}{}", HOUR.replace(',', "\t"))),
+            &accept,
+        )
+        .unwrap();
+        assert_eq!(commas.len(), 2);
+        for t in [&tabs, &bom, &both] {
+            assert_eq!(t, &commas);
+        }
+        assert_eq!(
+            sniff_line(&HOUR.lines().next().unwrap().replace(',', "\t")),
+            Some(Format::Atc1Hz)
+        );
+        assert_eq!(sniff_line("0.02\t32001\t3.6\t5.0\t0.0\t0.0"), Some(Format::Thor));
+        // A raw day file with tabs too; the 4-column ETH/UCY lines stay ETH/UCY.
+        assert_eq!(
+            sniff_line("1351040400.9\t9551000\t-22174\t2548\t1700\t781\t1.9\t2.0"),
+            Some(Format::AtcRaw)
+        );
+        assert_eq!(sniff_line("780\t1.0\t8.46\t3.59"), Some(Format::EthUcy));
+        let (found, _) = find_files_reporting(fx.dir.path(), &accept).unwrap();
+        assert_eq!(found.len(), 4);
+    }
+
+    #[test]
+    fn an_exact_copy_of_a_data_file_is_read_once_and_named() {
+        let fx = Fixture::new();
+        let accept = [Format::Atc1Hz, Format::AtcRaw];
+        fx.file("atc-1024-10.csv", HOUR);
+        fx.file("zz-copy.csv", HOUR);
+        fx.file("atc-1024-11.csv", &HOUR.replace("9551001", "9551002"));
+        let (found, unread) = find_files_reporting(fx.dir.path(), &accept).unwrap();
+        let names: Vec<_> = found.iter().map(|(p, _)| file_name_of(p)).collect();
+        assert_eq!(names, ["atc-1024-10.csv", "atc-1024-11.csv"]);
+        assert_eq!(unread.len(), 1, "{unread:?}");
+        assert!(unread[0].path.ends_with("zz-copy.csv") && unread[0].suspicious);
+        assert!(
+            unread[0].reason.contains("the same content as") && unread[0].reason.contains("atc-1024-10.csv"),
+            "{}",
+            unread[0].reason
+        );
+        assert_eq!(load_path(fx.dir.path(), &accept).unwrap().len(), 4);
+    }
+
+    fn file_name_of(p: &Path) -> String {
+        p.file_name().unwrap().to_string_lossy().into_owned()
     }
 }

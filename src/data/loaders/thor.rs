@@ -4,21 +4,14 @@
 
 use std::path::Path;
 
-use super::{read_text, read_tracks, Format};
+use super::{read_text, read_tracks, split_fields, Format};
 use crate::data::{DataError, Track};
 
 const COLUMNS: [&str; 6] = ["time", "id", "x", "y", "velocity", "motion angle"];
 
 /// Parse the text of a THÖR CSV (`file` names it in errors).
 pub fn parse(file: &str, text: &str) -> Result<Vec<Track>, DataError> {
-    read_tracks(
-        file,
-        text,
-        Format::Thor,
-        &COLUMNS,
-        |l| l.split(',').collect(),
-        |v| (v[0], v[2], v[3]),
-    )
+    read_tracks(file, text, Format::Thor, &COLUMNS, split_fields, |v| (v[0], v[2], v[3]))
 }
 
 /// Load a THÖR CSV.
