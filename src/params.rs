@@ -256,7 +256,7 @@ fn env_rows() -> Vec<Param> {
             "measurement_cost",
             Check::Float {
                 min: 0.0,
-                max: f64::INFINITY,
+                max: MAX_COST,
             },
             Value::Float(env.measurement_cost),
             "subtracted from the reward of every sensing action",
@@ -448,7 +448,7 @@ fn evaluation_rows() -> Vec<Param> {
             "eval_measurement_cost",
             Check::Float {
                 min: 0.0,
-                max: f64::INFINITY,
+                max: MAX_COST,
             },
             Value::Float(crate::gain::kind::TRAJECTORY_COST),
             "the bench's cost per measurement, the trajectory gain's cost c",
@@ -590,6 +590,11 @@ fn py_seq(items: &[&str], open: char, close: char) -> String {
     s.push(close);
     s
 }
+
+/// The largest cost per measurement, `1e12` (the largest gain weight): a cost near `f64::MAX`
+/// made every return `-inf` and the intervals `nan`; with this bound the sums over any run stay
+/// finite.
+const MAX_COST: f64 = crate::gain::MetricWeight::MAX;
 
 fn bound(v: f64) -> String {
     format!("{v}")

@@ -102,11 +102,11 @@ fn bad(field: &'static str, value: f64, reason: &str) -> EnvError {
 impl EnvConfig {
     /// Check every field; the error names the first bad one.
     pub fn validate(&self) -> Result<(), EnvError> {
-        if !(self.measurement_cost.is_finite() && self.measurement_cost >= 0.0) {
+        if !(0.0..=crate::gain::MetricWeight::MAX).contains(&self.measurement_cost) {
             return Err(bad(
                 "measurement_cost",
                 self.measurement_cost,
-                "must be finite and >= 0",
+                "must be a finite number in [0, 1e12]",
             ));
         }
         if !(self.robot_speed.is_finite() && self.robot_speed > 0.0) {
