@@ -505,6 +505,7 @@ def multi_main(args: argparse.Namespace) -> int:
                     iterations=args.iterations,
                     env_kwargs=kw,
                     progress=not args.no_progress,
+                    reference=args.reference,
                 )
             with held_signals():
                 files = replace_files(out, result.write)
@@ -526,9 +527,11 @@ def multi_main(args: argparse.Namespace) -> int:
     print(
         f"\n{name}: {episodes} test episodes per policy ({result.data_source} data), seeds "
         f"{args.seed}..{args.seed + episodes - 1}, MCTS {args.iterations} iterations per "
-        "replanning\n"
+        f"replanning; team return = {args.reward_mode} reward net of a measurement cost of "
+        f"{args.measurement_cost:g} per sensing robot\n"
     )
     print(result.table())
+    print(f"\n{result.intervals_table()}")
     took = time.perf_counter() - t0
     print(f"\nwrote {len(files)} files to {shown(out.resolve())}/ in {took:.1f} s")
     return 0

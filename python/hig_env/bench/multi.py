@@ -268,24 +268,6 @@ def make_team_policy(
     raise InvalidArgumentError(f"unknown policy {name!r}; known: {', '.join(MULTI_POLICIES)}")
 
 
-#: The columns of a multi bench row (one per episode and target), in order.
-MULTI_ROW_FIELDS = (
-    "policy",
-    "episode",
-    "seed",
-    "target",
-    "trajectory",
-    "success",
-    "n_measurements",
-    "n_detections",
-    "ade",
-    "weight_kld",
-    "team_return",
-    "sensing_actions",
-    "wall",
-)
-
-
 #: The core's summary columns of a multi bench row (per (episode, target) pair).
 TARGET_COLUMNS = (
     "success_pct",
@@ -518,16 +500,6 @@ class MultiBenchResult:
         rows = [r for rs in self.rows.values() for r in rs]
         table = self.table() + "\n\n" + self.intervals_table()
         return write_results(out_dir, rows, meta, table)
-
-
-class MultiBenchInterrupted(KeyboardInterrupt):
-    """:func:`run_multi_bench` stopped by a signal: ``result`` holds the episodes that
-    finished, ``signal_name`` the signal."""
-
-    def __init__(self, result: MultiBenchResult, signal_name: str = "SIGINT") -> None:
-        super().__init__(signal_name)
-        self.result = result
-        self.signal_name = signal_name
 
 
 def run_multi_bench(
