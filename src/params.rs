@@ -12,7 +12,7 @@ use std::sync::LazyLock;
 
 use crate::data::{Resampling, DEFAULT_TEST_FRACTION, DEFAULT_T_LEN};
 use crate::env::multi::{RewardSharing, DEFAULT_ROBOTS, DEFAULT_TARGETS, LATER_ROBOT_FLOOR, UNSEEN_WEIGHT};
-use crate::env::{ActionMode, EnvConfig};
+use crate::env::{ActionMode, ClassView, EnvConfig};
 use crate::gain::GainKind;
 use crate::planner::{DEFAULT_ITERATIONS, DEFAULT_THRESHOLD};
 use crate::scene::BUILTIN_SCENES;
@@ -329,6 +329,12 @@ fn env_rows() -> Vec<Param> {
             Check::Bool,
             Value::Bool(env.node_map),
             "include the node_value and node_wait observations (the planner's reachable nodes)",
+        ),
+        row(
+            "class_view",
+            Check::Choice(&ClassView::NAMES),
+            text(env.class_view.name()),
+            "index (one observation slot per class and component of the fitted model, in its order) or ranked (the 4 largest class probabilities and component weights, largest first: the same meaning on every dataset of a scene)",
         ),
         row(
             "render_mode",

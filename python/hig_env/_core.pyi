@@ -288,6 +288,7 @@ class EnvModel:
         reg_covar: float | str | None = None,
         model_seed: int = 0,
         node_map: bool = False,
+        class_view: str = "index",
     ) -> EnvModel: ...
     @property
     def homotopic_model(self) -> HomotopicModel: ...

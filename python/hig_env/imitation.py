@@ -37,6 +37,7 @@ import numpy.typing as npt
 from . import params
 from .errors import InvalidArgumentError
 from .mlp import MLPWeights
+from .observer import EPISODE_KWARGS, observation_meaning
 
 __all__ = [
     "HELDOUT_SEED",
@@ -304,10 +305,15 @@ def train_dagger(
     ctx = mp.get_context("spawn" if os.name == "nt" else "forkserver")
     init = (cfg.env_id, dict(cfg.env_kwargs), cfg.expert_gain, cfg.expert_iterations)
     logs: list[RoundLog] = []
+    probe = _make_env(cfg.env_id, cfg.env_kwargs)
+    # The episode settings in full (a player refuses other episodes, hig_env.observer), and
+    # what every input slot means (it refuses an env where one means another thing).
+    episode = {k: getattr(probe.settings, k) for k in EPISODE_KWARGS if k != "scene"}
     base_meta = {
         **(meta or {}),
         "env_id": cfg.env_id,
-        "env_kwargs": {**cfg.env_kwargs, "obs_mode": "flat"},
+        "env_kwargs": {**episode, **cfg.env_kwargs, "obs_mode": "flat"},
+        "observation": observation_meaning(probe),
         "recipe": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(cfg).items()},
     }
     best: tuple[float, MLPWeights] | None = None

@@ -2,7 +2,8 @@
 with the observation settings the policy was trained with.
 
 Some env arguments shape only what the agent observes (:data:`OBSERVATION_KWARGS`: the gain
-map follows ``reward_mode``; ``gain_map``, ``node_map`` and ``obs_mode`` add or lay out fields),
+map follows ``reward_mode``; ``gain_map``, ``node_map``, ``class_view`` and ``obs_mode`` add or
+lay out fields),
 others the episodes themselves (:data:`EPISODE_KWARGS`: the scene, the trajectories, the model,
 the actions). A policy trained with other observation settings than the env it is evaluated in
 plays through an :class:`Observer`: a twin env with the evaluated env's episode settings and the
@@ -28,11 +29,13 @@ __all__ = [
     "OBSERVATION_KWARGS",
     "Observer",
     "OwnObservation",
+    "meaning_difference",
+    "observation_meaning",
     "observation_overrides",
 ]
 
 #: Env arguments that change only the observation.
-OBSERVATION_KWARGS = ("reward_mode", "gain_map", "node_map", "obs_mode")
+OBSERVATION_KWARGS = ("reward_mode", "gain_map", "node_map", "class_view", "obs_mode")
 #: Env arguments that change the episodes (a policy is evaluated only where they agree).
 EPISODE_KWARGS = (
     "scene",
@@ -43,6 +46,61 @@ EPISODE_KWARGS = (
     "reg_covar",
     "seed_dataset",
 )
+
+
+def observation_meaning(env: gym.Env) -> dict[str, Any]:
+    """What every slot of ``env``'s flat observation means, as a policy file records it: the
+    scene, the fields (name and length, in flat order) and, for the class-indexed fields of
+    ``class_view="index"``, the class of every slot (``classes``: the class words in slot order;
+    ``component_classes``: the class index of every ``weights`` slot). The ranked view's fields
+    mean the same on every dataset of the scene, so it records no class list."""
+    model: Any = env.unwrapped.model  # type: ignore[attr-defined]
+    fields = [[str(name), int(n)] for name, _, n, _, _ in model.obs_fields()]
+    out: dict[str, Any] = {"scene": str(model.scene.name), "fields": fields}
+    names = {name for name, _ in fields}
+    if "class_belief" in names or "homotopic_belief" in names:
+        out["classes"] = [str(c) for c in model.class_names]
+    if "weights" in names:
+        out["component_classes"] = [int(c) for c in model.component_classes]
+    return out
+
+
+def meaning_difference(trained: dict[str, Any], env: gym.Env) -> str | None:
+    """How the observation a policy was trained on (``trained``, an
+    :func:`observation_meaning`) differs from ``env``'s, in one sentence; None when every slot
+    means the same."""
+    own = observation_meaning(env)
+    if trained.get("scene") != own["scene"]:
+        return f"it was trained on scene {trained.get('scene')!r}, the env is {own['scene']!r}"
+    t_fields = [tuple(f) for f in trained.get("fields", [])]
+    o_fields = [tuple(f) for f in own["fields"]]
+    if t_fields != o_fields:
+        extra = [f"{n} ({k})" for n, k in t_fields if (n, k) not in o_fields]
+        missing = [f"{n} ({k})" for n, k in o_fields if (n, k) not in t_fields]
+        parts = []
+        if extra:
+            parts.append("the policy reads " + ", ".join(extra) + " that the env does not give")
+        if missing:
+            parts.append("the env gives " + ", ".join(missing) + " that the policy does not read")
+        return "; ".join(parts) or "its fields are in another order"
+    for key, what in (("classes", "class"), ("component_classes", "component")):
+        t, o = trained.get(key), own.get(key)
+        if t is None and o is None:
+            continue
+        if t is None or o is None or list(t) != list(o):
+            t, o = list(t or []), list(o or [])
+            i = next((i for i, (a, b) in enumerate(zip(t, o)) if a != b), min(len(t), len(o)))
+            a = t[i] if i < len(t) else "nothing"
+            b = o[i] if i < len(o) else "nothing"
+            if key == "component_classes":
+                a = f"class {a}" if i < len(t) else a
+                b = f"class {b}" if i < len(o) else b
+            return (
+                f"{what} slot {i} means {a} in the policy's training data and {b} in this env "
+                f"({len(t)} against {len(o)} {what} slots; class_view='ranked' observations "
+                "mean the same on every dataset of a scene)"
+            )
+    return None
 
 
 def _settings(env: gym.Env) -> Any:

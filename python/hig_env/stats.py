@@ -13,6 +13,11 @@ reproducible.
   sign-flip permutation test of ``mean(d) = 0``: ``(1 + #{|mean(s * d)| >= |mean(d)|}) /
   (1 + B)`` over ``B`` random sign vectors ``s`` (exact under the null that each difference is
   symmetric about 0).
+* Sign test of a median: the per-episode differences ``d_i`` (a count such as the number of
+  measurements, where a mean would hide a shift of the median), ``n`` the nonzero ones and
+  ``k`` the smaller of the positive and negative counts; the two-sided exact p-value is
+  ``min(1, 2 sum_{i <= k} C(n, i) / 2^n)`` (the binomial test of ``P(d > 0) = 1/2``,
+  ``scipy.stats.binomtest(k, n).pvalue``), with the median of ``d`` as the difference.
 * IQM of an ``(n_runs, n_tasks)`` score matrix (one score per training seed and env, e.g. the
   success rate of a seed's policy on an env's test episodes): the mean of the middle 50 % of
   all its values by rank (``scipy.stats.trim_mean(x, 0.25)``); the stratified bootstrap
@@ -28,7 +33,7 @@ import numpy.typing as npt
 
 from .errors import InvalidArgumentError
 
-__all__ = ["bootstrap_ci", "iqm", "iqm_ci", "paired_test"]
+__all__ = ["bootstrap_ci", "iqm", "iqm_ci", "paired_test", "sign_test"]
 
 #: Resamples of every interval and test unless told otherwise.
 N_RESAMPLES = 2000
@@ -82,6 +87,26 @@ def paired_test(
     flipped = np.abs((signs * d).mean(axis=1))
     p = (1 + int(np.count_nonzero(flipped >= observed - 1e-12))) / (1 + n_resamples)
     return float(d.mean()), float(p)
+
+
+def sign_test(a: npt.ArrayLike, b: npt.ArrayLike) -> tuple[float, float]:
+    """``(median(a - b), two-sided p-value)`` of the exact sign test on paired values (see the
+    module docs). Pairs with a NaN are dropped; no nonzero difference gives p = 1."""
+    from math import comb
+
+    x, y = _values(a, "a"), _values(b, "b")
+    if x.shape != y.shape:
+        raise InvalidArgumentError(f"paired values differ in length: {x.size} vs {y.size}")
+    d = x - y
+    d = d[~np.isnan(d)]
+    if d.size == 0:
+        return float("nan"), float("nan")
+    pos, neg = int(np.count_nonzero(d > 0)), int(np.count_nonzero(d < 0))
+    n, k = pos + neg, min(pos, neg)
+    if n == 0:
+        return float(np.median(d)), 1.0
+    tail = sum(comb(n, i) for i in range(k + 1))
+    return float(np.median(d)), float(min(1.0, 2 * tail / 2**n))
 
 
 def iqm(scores: npt.ArrayLike) -> float:

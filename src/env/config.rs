@@ -74,6 +74,9 @@ pub struct EnvConfig {
     /// observation.
     #[serde(default)]
     pub node_map: bool,
+    /// How the class-indexed observation fields are laid out ([`super::ClassView`]).
+    #[serde(default)]
+    pub class_view: super::ClassView,
 }
 
 impl Default for EnvConfig {
@@ -87,6 +90,7 @@ impl Default for EnvConfig {
             start_offset: [0.01, 0.01],
             gain_map: true,
             node_map: false,
+            class_view: super::ClassView::Index,
         }
     }
 }

@@ -38,7 +38,7 @@ pub use belief_trait::Posterior;
 pub use config::{parse_reward_mode, ActionMode, EnvConfig, RewardMode};
 pub use error::EnvError;
 pub use metrics::{episode_metrics, EpisodeMetrics};
-pub use obs::{ObsField, ObsLayout};
+pub use obs::{ClassView, ObsField, ObsLayout, RANKED_SLOTS};
 pub use reference::{plan_next, run_reference, PlanConfig, ReferenceEpisode};
 pub use shared::EnvShared;
 pub use single::{StepOutcome, TrackingEnv};

@@ -19,10 +19,69 @@
 //! `(cx, cy)` is the centre of the robot's workspace box (the bounding box of the domain and
 //! the sensing grid, see [`super::action::Workspace`]) and `(hx, hy)` its half-widths. The
 //! MAP component is the one with the largest weight; at `t = T - 1` "t + 1" means `t`.
+//!
+//! ## Class views
+//!
+//! The three class-indexed fields above (`class_belief`, `homotopic_belief`, `weights`) are
+//! the index view ([`ClassView::Index`], the default): slot `h` is the `h`-th class of the
+//! fitted model, so their meaning and length follow one dataset's class list and component
+//! count. The ranked view ([`ClassView::Ranked`]) replaces them with fields of fixed length
+//! [`RANKED_SLOTS`] whose meaning is the same on every dataset of a scene:
+//!
+//! | key | length | bounds | content |
+//! |---|---|---|---|
+//! | `class_rank` | R | [0, 1] | the R largest class probabilities, largest first (0 past the class count) |
+//! | `homotopic_rank` | R | [0, 1] | `p(h \| rho_t)` of those same R classes, in that order |
+//! | `weight_rank` | R | [0, 1] | the R largest component weights, largest first |
+//!
+//! Ties are broken by the lower index, so the order is a function of the belief alone. With
+//! the spatial fields (`gain_map`, `node_value`, `node_wait`, `pred_mean`, `pred_cov`,
+//! `robot`), nothing a ranked observation holds depends on how a dataset orders or counts its
+//! classes, and a policy trained on one dataset of a scene (synthetic ATC) reads another's
+//! (real ATC hours) with the same meaning.
+
+use std::str::FromStr;
 
 use nalgebra::Matrix2;
 
 use super::Posterior;
+
+/// Entries of each ranked class field ([`ClassView::Ranked`]).
+pub const RANKED_SLOTS: usize = 4;
+
+/// How the class-indexed fields are laid out (module docs, "Class views").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, serde::Serialize, serde::Deserialize)]
+pub enum ClassView {
+    /// One slot per class and per component of the fitted model, in the model's order.
+    #[default]
+    Index,
+    /// The [`RANKED_SLOTS`] largest class probabilities and component weights, largest first.
+    Ranked,
+}
+
+impl ClassView {
+    /// The names of the views, in the order of the variants: `"index"`, `"ranked"`.
+    pub const NAMES: [&'static str; 2] = ["index", "ranked"];
+
+    /// The view's name (one of [`ClassView::NAMES`]).
+    pub fn name(self) -> &'static str {
+        match self {
+            ClassView::Index => Self::NAMES[0],
+            ClassView::Ranked => Self::NAMES[1],
+        }
+    }
+}
+
+impl FromStr for ClassView {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [ClassView::Index, ClassView::Ranked]
+            .into_iter()
+            .find(|v| v.name() == s)
+            .ok_or_else(|| format!("class_view must be one of {:?}, got {s:?}", Self::NAMES))
+    }
+}
 
 /// One named field of the flat observation.
 #[derive(Debug, Clone, PartialEq)]
@@ -50,8 +109,15 @@ pub struct ObsLayout {
 
 impl ObsLayout {
     /// Layout for `n_classes` classes, `n_components` components, a gain map of
-    /// `gain_cells` cells (0: no gain map) and node maps of `node_cells` cells (0: none).
-    pub fn new(n_classes: usize, n_components: usize, gain_cells: usize, node_cells: usize) -> ObsLayout {
+    /// `gain_cells` cells (0: no gain map) and node maps of `node_cells` cells (0: none), the
+    /// class fields in the `view`'s form.
+    pub fn new(
+        n_classes: usize,
+        n_components: usize,
+        gain_cells: usize,
+        node_cells: usize,
+        view: ClassView,
+    ) -> ObsLayout {
         let mut fields = Vec::new();
         let mut offset = 0;
         let mut push = |name: &'static str, low: Vec<f32>, high: Vec<f32>| {
@@ -65,12 +131,22 @@ impl ObsLayout {
             });
             offset += len;
         };
-        push("class_belief", vec![0.0; n_classes], vec![1.0; n_classes]);
+        let r = RANKED_SLOTS;
+        let ranked = view == ClassView::Ranked;
+        if ranked {
+            push("class_rank", vec![0.0; r], vec![1.0; r]);
+        } else {
+            push("class_belief", vec![0.0; n_classes], vec![1.0; n_classes]);
+        }
         push("detected", vec![0.0], vec![1.0]);
         if gain_cells > 0 {
             push("gain_map", vec![0.0; gain_cells], vec![1.0; gain_cells]);
         }
-        push("homotopic_belief", vec![0.0; n_classes], vec![1.0; n_classes]);
+        if ranked {
+            push("homotopic_rank", vec![0.0; r], vec![1.0; r]);
+        } else {
+            push("homotopic_belief", vec![0.0; n_classes], vec![1.0; n_classes]);
+        }
         push("n_measurements", vec![0.0], vec![1.0]);
         if node_cells > 0 {
             push("node_value", vec![0.0; node_cells], vec![1.0; node_cells]);
@@ -80,7 +156,11 @@ impl ObsLayout {
         push("pred_cov", cov_lo, vec![1.0; 6]);
         push("pred_mean", vec![-1.0; 4], vec![1.0; 4]);
         push("robot", vec![-1.0, -1.0, 0.0], vec![1.0; 3]);
-        push("weights", vec![0.0; n_components], vec![1.0; n_components]);
+        if ranked {
+            push("weight_rank", vec![0.0; r], vec![1.0; r]);
+        } else {
+            push("weights", vec![0.0; n_components], vec![1.0; n_components]);
+        }
         ObsLayout { fields, len: offset }
     }
 
@@ -164,6 +244,24 @@ pub fn robot_field(norm: &Normaliser, robot: [f64; 2], t: usize, t_len: usize, o
     o[2] = unit(t as f64 / (t_len - 1).max(1) as f64);
 }
 
+/// The indices of the `k` largest entries of `v`, largest first, ties to the lower index (NaN
+/// ranks last).
+fn top_indices(v: &[f64], k: usize) -> Vec<usize> {
+    let key = |i: usize| if v[i].is_nan() { f64::NEG_INFINITY } else { v[i] };
+    let mut idx: Vec<usize> = (0..v.len()).collect();
+    idx.sort_by(|&a, &b| key(b).total_cmp(&key(a)).then(a.cmp(&b)));
+    idx.truncate(k);
+    idx
+}
+
+/// `o[j] = unit(v[idx[j]])`, 0 past `idx`.
+fn write_ranked(o: &mut [f32], v: &[f64], idx: &[usize]) {
+    o.fill(0.0);
+    for (dst, &i) in o.iter_mut().zip(idx) {
+        *dst = unit(v[i]);
+    }
+}
+
 /// Everything the observation is made of at one time.
 pub struct ObsInput<'a, B: Posterior> {
     /// The belief.
@@ -201,6 +299,9 @@ pub fn write<B: Posterior>(layout: &ObsLayout, norm: &Normaliser, inp: &ObsInput
                     *dst = unit(v);
                 }
             }
+            "class_rank" => write_ranked(o, inp.class_belief, &top_indices(inp.class_belief, f.len)),
+            "homotopic_rank" => write_ranked(o, b.homotopic_belief(), &top_indices(inp.class_belief, f.len)),
+            "weight_rank" => write_ranked(o, weights, &top_indices(weights, f.len)),
             "detected" => o[0] = inp.detected as u8 as f32,
             "gain_map" => {
                 let m = inp.gain.iter().copied().fold(0.0, f64::max);
@@ -254,7 +355,7 @@ mod tests {
 
     #[test]
     fn layout_is_sorted_and_contiguous() {
-        let l = ObsLayout::new(13, 39, 144, 0);
+        let l = ObsLayout::new(13, 39, 144, 0, ClassView::Index);
         let names: Vec<_> = l.fields.iter().map(|f| f.name).collect();
         let mut sorted = names.clone();
         sorted.sort();
@@ -268,14 +369,42 @@ mod tests {
         }
         assert_eq!(off, l.len);
         assert_eq!(l.len, 13 + 1 + 144 + 13 + 1 + 6 + 4 + 3 + 39);
-        assert!(ObsLayout::new(2, 2, 0, 0).field("gain_map").is_none());
-        let l = ObsLayout::new(2, 2, 5, 5);
+        assert!(ObsLayout::new(2, 2, 0, 0, ClassView::Index).field("gain_map").is_none());
+        let l = ObsLayout::new(2, 2, 5, 5, ClassView::Index);
         let names: Vec<_> = l.fields.iter().map(|f| f.name).collect();
         let mut sorted = names.clone();
         sorted.sort();
         assert_eq!(names, sorted);
         assert_eq!(l.field("node_wait").unwrap().len, 5);
         assert_eq!(l.len, 2 + 1 + 5 + 2 + 1 + 10 + 6 + 4 + 3 + 2);
+    }
+
+    #[test]
+    fn the_ranked_view_has_fixed_lengths_in_sorted_order() {
+        for (h, k) in [(2, 3), (13, 39), (40, 120)] {
+            let l = ObsLayout::new(h, k, 144, 144, ClassView::Ranked);
+            let names: Vec<_> = l.fields.iter().map(|f| f.name).collect();
+            let mut sorted = names.clone();
+            sorted.sort();
+            assert_eq!(names, sorted);
+            assert!(l.field("class_belief").is_none() && l.field("weights").is_none());
+            for name in ["class_rank", "homotopic_rank", "weight_rank"] {
+                assert_eq!(l.field(name).unwrap().len, RANKED_SLOTS);
+            }
+            assert_eq!(l.len, 3 * RANKED_SLOTS + 1 + 144 + 1 + 2 * 144 + 6 + 4 + 3);
+        }
+    }
+
+    #[test]
+    fn top_indices_rank_largest_first_ties_to_the_lower_index() {
+        assert_eq!(top_indices(&[0.1, 0.5, 0.5, 0.2], 3), vec![1, 2, 3]);
+        assert_eq!(top_indices(&[f64::NAN, 0.3], 2), vec![1, 0]);
+        assert_eq!(top_indices(&[0.7], 4), vec![0]);
+        let mut o = [9.0_f32; 4];
+        write_ranked(&mut o, &[0.7, 0.3], &top_indices(&[0.7, 0.3], 4));
+        assert_eq!(o, [0.7, 0.3, 0.0, 0.0]);
+        assert_eq!(ClassView::from_str("ranked"), Ok(ClassView::Ranked));
+        assert!(ClassView::from_str("rank").unwrap_err().contains("\"rank\""));
     }
 
     #[test]

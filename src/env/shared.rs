@@ -66,7 +66,13 @@ impl<B: Posterior> EnvShared<B> {
         }
         let gain_cells = if config.gain_map { scene.grid.len() } else { 0 };
         let node_cells = if config.node_map { scene.grid.len() } else { 0 };
-        let layout = ObsLayout::new(prior.classes().len(), prior.n_components(), gain_cells, node_cells);
+        let layout = ObsLayout::new(
+            prior.classes().len(),
+            prior.n_components(),
+            gain_cells,
+            node_cells,
+            config.class_view,
+        );
         let workspace = Workspace::of_scene(&scene);
         let norm = Normaliser::from_bounds(workspace.bounds());
         let cells = scene.grid.active();

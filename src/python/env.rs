@@ -141,7 +141,7 @@ impl PyEnvModel {
         scene, classes, train_trajectories, train_class_index, split_trajectories, split_class_index,
         source, *, cache = None, reward_mode = "homotopic", measurement_cost = 0.0,
         action_mode = "discrete", gain_map = true, n_components = None, reg_covar = None, model_seed = 0,
-        node_map = false
+        node_map = false, class_view = "index"
     ))]
     #[allow(clippy::too_many_arguments)]
     fn build(
@@ -162,6 +162,7 @@ impl PyEnvModel {
         reg_covar: Option<Bound<'_, PyAny>>,
         model_seed: u64,
         node_map: bool,
+        class_view: &str,
     ) -> PyResult<Self> {
         let scene = scene.inner.clone();
         let classes = classes
@@ -197,6 +198,9 @@ impl PyEnvModel {
             action_mode: action_mode.parse().map_err(to_py_err)?,
             gain_map,
             node_map,
+            class_view: class_view
+                .parse()
+                .map_err(|e: String| named(py, "InvalidArgumentError", e))?,
             ..EnvConfig::default()
         };
         config.validate().map_err(to_py_err)?;

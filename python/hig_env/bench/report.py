@@ -58,6 +58,7 @@ INTERVAL_METRICS: tuple[tuple[str, str, str, str], ...] = (
     ("success", "success %", "success", "rate"),
     ("n_measurements", "median meas.", "n_measurements", "median"),
     ("ade", "mean_ade [m]", "ade", "mean_success"),
+    ("ade_all", "mean_ade_all [m]", "ade", "mean"),
     ("ret", "mean return", "ret", "mean"),
 )
 
@@ -83,8 +84,9 @@ def intervals(
 ) -> list[dict[str, Any]]:
     """For every row and metric of :data:`INTERVAL_METRICS`: the statistic, its 95 % percentile
     bootstrap interval over the episodes, and the paired comparison with the ``reference``
-    row on the same episodes (the mean per-episode difference and the sign-flip test's
-    p-value; :mod:`hig_env.stats`)."""
+    row on the same episodes (:mod:`hig_env.stats`): for a median (the measurement count) the
+    median per-episode difference and the sign test's p-value, else the mean per-episode
+    difference and the sign-flip test's p-value."""
     ref = records[reference]
     out = []
     for name, recs in records.items():
@@ -98,7 +100,10 @@ def intervals(
             if name != reference and len(recs) == len(ref):
                 w = _episode_values(ref, attr, stat)
                 scale = 100.0 if stat == "rate" else 1.0
-                d, p = stats.paired_test(v, w, seed=seed)
+                if stat == "median":
+                    d, p = stats.sign_test(v, w)
+                else:
+                    d, p = stats.paired_test(v, w, seed=seed)
                 row[f"{key}_diff"] = scale * d
                 row[f"{key}_p"] = p
         out.append(row)
@@ -109,9 +114,7 @@ def format_intervals(rows: Sequence[dict[str, Any]], reference: str) -> str:
     """The intervals as a text table: ``value [low, high]`` per metric, then the paired
     difference from the reference row and its p-value."""
     head = ["policy", *(label for _, label, _, _ in INTERVAL_METRICS)]
-    head += [
-        f"{label} - ref (p)" for key, label, _, _ in INTERVAL_METRICS if key != "n_measurements"
-    ]
+    head += [f"{label} - ref (p)" for _, label, _, _ in INTERVAL_METRICS]
     lines = []
     for r in rows:
         cells = [str(r["policy"])]
@@ -119,8 +122,6 @@ def format_intervals(rows: Sequence[dict[str, Any]], reference: str) -> str:
             lo, hi = r[f"{key}_ci"]
             cells.append(f"{r[key]:.2f} [{lo:.2f}, {hi:.2f}]")
         for key, _, _, _ in INTERVAL_METRICS:
-            if key == "n_measurements":
-                continue
             cells.append(
                 f"{r[f'{key}_diff']:+.2f} ({r[f'{key}_p']:.3f})" if f"{key}_diff" in r else "-"
             )
@@ -129,7 +130,8 @@ def format_intervals(rows: Sequence[dict[str, Any]], reference: str) -> str:
     fmt = "  ".join(f"{{:<{w}}}" for w in widths)
     title = (
         f"95 % bootstrap intervals over episodes; differences from {reference} on the same "
-        "episodes (mean per episode) with the sign-flip test's two-sided p-value"
+        "episodes with a two-sided p-value: the median per episode and the sign test for the "
+        "measurements, the mean per episode and the sign-flip test for the others"
     )
     rule = "  ".join("-" * w for w in widths)
     return "\n".join([title, fmt.format(*head), rule, *(fmt.format(*x) for x in lines)])

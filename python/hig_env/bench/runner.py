@@ -117,6 +117,7 @@ def run_bench(
     workers: int | None = None,
     on_record: Callable[[EpisodeRecord], None] | None = None,
     finished: Sequence[EpisodeRecord] = (),
+    note: Callable[[str], None] | None = None,
 ) -> BenchResult:
     """Run the policies (and the learned ones, if given) on the same test episodes of ``env_id``.
 
@@ -126,7 +127,10 @@ def run_bench(
     bench's episodes through the observation it was trained on
     (:class:`hig_env.observer.OwnObservation`); one trained on another env id or other episode
     settings than the ones given in ``env_kwargs`` is refused, naming the difference; an episode
-    setting not given is the first learned policy's. Rows of learned policies are named
+    setting not given is the first learned policy's. The packaged policies of ``learned=None``
+    never fail the run: one that cannot play this env (its episode settings, or what its
+    observation means, differ: :func:`hig_env.observer.meaning_difference`) is left out, and
+    ``note`` (default: standard error) gets one line saying why. Rows of learned policies are named
     ``<model>-det`` or ``-stoch`` (``deterministic``). Returns the per-episode records (the
     learned ones first with ``model_first``). ``torch_threads`` sets torch's thread count for
     stable-baselines3 models (one thread is several times faster for these small networks on
@@ -144,9 +148,13 @@ def run_bench(
     """
     kwargs = dict(env_kwargs or {})
     specs: list[str | os.PathLike[str]] = [*([model] if model is not None else []), *models]
-    names = default_learned(env_id) if learned is None else list(learned)
+    names = [] if learned is None else list(learned)
     factories: list[Any] = [learned_factory(n, deterministic=deterministic) for n in names]
     factories += [learned_factory(s, deterministic, torch_threads) for s in specs]
+    optional = [
+        learned_factory(n, deterministic=deterministic)
+        for n in (default_learned(env_id) if learned is None else [])
+    ]
     if rllib_checkpoint is not None:
         rl = RLlibPolicyFactory(
             rllib_checkpoint, deterministic=deterministic, torch_threads=torch_threads
@@ -156,6 +164,7 @@ def run_bench(
     _adopt_episode_settings(factories, env_id, kwargs)
     learned_rows: list[tuple[str, Callable[[gym.Env], Policy]]] = [(f.name, f) for f in factories]
     env = make_env(env_id, **kwargs)
+    learned_rows += _playable(optional, env, note or _note_stderr)
     check()
     base: Any = env.unwrapped
     n_traj = int(base.model.n_trajectories)
@@ -211,6 +220,28 @@ def run_bench(
         if bar is not None:
             bar.close()
     return result()
+
+
+def _note_stderr(line: str) -> None:
+    import sys
+
+    print(line, file=sys.stderr, flush=True)
+
+
+def _playable(
+    factories: Sequence[Any], env: gym.Env, note: Callable[[str], None]
+) -> list[tuple[str, Callable[[gym.Env], Policy]]]:
+    """The rows of the ``factories`` whose policy can play ``env`` as it is (no episode
+    setting adopted); each of the others is left out with one ``note`` line saying why."""
+    rows = []
+    for f in factories:
+        try:
+            f(env)
+        except InvalidArgumentError as e:
+            note(f"bench: left out the packaged policy {f.label!r}: {e}")
+            continue
+        rows.append((f.name, f))
+    return rows
 
 
 def _adopt_episode_settings(factories: Sequence[Any], env_id: str, kwargs: dict[str, Any]) -> None:

@@ -36,6 +36,7 @@ class EnvSettings:
     n_components: int | str = params.default("n_components")
     reg_covar: float | str = params.default("reg_covar")
     node_map: bool = params.default("node_map")
+    class_view: str = params.default("class_view")
     test_data_dir: str | None = params.default("test_data_dir")
 
     @classmethod
@@ -95,6 +96,7 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
         s.action_mode,
         s.gain_map,
         s.node_map,
+        s.class_view,
     )
     hit = _MEMO.get(memo_key)
     if hit is None:
@@ -116,6 +118,7 @@ def build(settings: EnvSettings) -> tuple[_core.EnvModel, str]:
             n_components=s.n_components,
             reg_covar=s.reg_covar,
             node_map=s.node_map,
+            class_view=s.class_view,
         )
         hit = (model, train.source)
         _MEMO[memo_key] = hit

@@ -79,6 +79,17 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
     | ``robot`` | (3,) | [-1, 1], [-1, 1], [0, 1] | robot ``(x - cx) / hx``, ``(y - cy) / hy``, time ``t / (T - 1)`` |
     | ``weights`` | (K,) | [0, 1] | component weights |
 
+    With ``class_view="ranked"`` the three class-indexed fields (``class_belief``,
+    ``homotopic_belief``, ``weights``), whose slots follow the fitted model's class list and
+    component count, are replaced by fields of fixed length R = 4 that mean the same on every
+    dataset of a scene (a policy trained on synthetic ATC reads real ATC hours):
+
+    | key | shape | bounds | meaning |
+    |---|---|---|---|
+    | ``class_rank`` | (4,) | [0, 1] | the 4 largest class probabilities, largest first (0 past the class count) |
+    | ``homotopic_rank`` | (4,) | [0, 1] | ``p(h \\| rho_t)`` of those same classes, in that order |
+    | ``weight_rank`` | (4,) | [0, 1] | the 4 largest component weights, largest first |
+
     ``(cx, cy)`` and ``(hx, hy)`` are the centre and half-widths of the workspace box.
     With ``gain_map=False`` the ``gain_map`` key is left out; ``node_value`` and ``node_wait``
     are there only with ``node_map=True`` (docs/DESIGN.md section 10.5: what the planner sees,
@@ -213,6 +224,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
         n_components: int | str = params.default("n_components"),
         reg_covar: float | str = params.default("reg_covar"),
         node_map: bool = params.default("node_map"),
+        class_view: str = params.default("class_view"),
         test_data_dir: str | os.PathLike[str] | None = params.default("test_data_dir"),
         render_gain_map: bool = params.default("render_gain_map"),
     ) -> None:
@@ -232,6 +244,7 @@ class HomotopicTrackingEnv(gym.Env[Obs, Any]):
             "n_components": n_components,
             "reg_covar": reg_covar,
             "node_map": node_map,
+            "class_view": class_view,
             "test_data_dir": test_data_dir,
         }
         self._init_kwargs = {**args, "render_mode": render_mode, "render_gain_map": render_gain_map}

@@ -96,16 +96,17 @@ impl MultiLayout {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::env::obs::ClassView;
 
     #[test]
     fn one_robot_one_target_is_the_single_layout() {
-        let single = ObsLayout::new(4, 7, 30, 0);
+        let single = ObsLayout::new(4, 7, 30, 0, ClassView::Index);
         assert_eq!(MultiLayout::new(&single, 1, 1).obs, single);
     }
 
     #[test]
     fn fields_are_sorted_contiguous_and_sized() {
-        let single = ObsLayout::new(4, 7, 30, 0);
+        let single = ObsLayout::new(4, 7, 30, 0, ClassView::Index);
         let m = MultiLayout::new(&single, 3, 2);
         let names: Vec<_> = m.obs.fields.iter().map(|f| f.name).collect();
         let mut sorted = names.clone();
