@@ -9,6 +9,9 @@ default:
     reward_mode: trajectory
     measurement_cost: 0.1
     node_map: true
+    # The ranked class view: the same observation on every dataset of a scene, so a policy
+    # trained on synthetic data plays real data (docs/DESIGN.md section 10.6).
+    class_view: ranked
   expert_gain: trajectory
   expert_iterations: 5000
   demo_episodes: 200
