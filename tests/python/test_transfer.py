@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hig_env.errors import InvalidArgumentError, SyntheticDataWarning
-from hig_env.mlp import MLPPolicy, MLPWeights
+from hig_env.mlp import MLPPolicy, MLPWeights, load_weights, packaged_policies
 from hig_env.observer import meaning_difference, observation_meaning
 from hig_env.policies import RandomPolicy, run_episode
 
@@ -31,11 +31,17 @@ def make(env_id: str = SIM3, **kw):
 
 def _ranked_oracle(obs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """The ranked fields computed by NumPy from the index view's fields."""
-    cb, hb, w = (np.asarray(obs[k], np.float64) for k in ("class_belief", "homotopic_belief", "weights"))
+    cb, hb, w = (
+        np.asarray(obs[k], np.float64) for k in ("class_belief", "homotopic_belief", "weights")
+    )
     order = np.lexsort((np.arange(cb.size), -cb))[:R]  # largest first, ties to the lower index
     worder = np.lexsort((np.arange(w.size), -w))[:R]
     out = {}
-    for key, v, idx in (("class_rank", cb, order), ("homotopic_rank", hb, order), ("weight_rank", w, worder)):
+    for key, v, idx in (
+        ("class_rank", cb, order),
+        ("homotopic_rank", hb, order),
+        ("weight_rank", w, worder),
+    ):
         full = np.zeros(R)
         full[: idx.size] = v[idx]
         out[key] = full
@@ -193,3 +199,28 @@ def test_random_policy_still_plays_a_ranked_env():
     env = make(SIM3, split="test", t_len=20, class_view="ranked")
     _, info = run_episode(env, RandomPolicy(env, seed=0), seed=1, options={"trajectory": 0})
     assert 1 <= info["n_measurements"] <= 20
+
+
+def test_bench_on_real_atc_hours_runs_with_the_default_learned_rows(shared_data, tmp_path, capsys):
+    """``bench --data-dir <real hours> --test-data-dir <other hours>`` with the default
+    ``--learned auto`` exits 0: every packaged ATC policy either plays (its observation means
+    the same on the real data) or is left out with one line naming it."""
+    from hig_env.__main__ import main
+    from hig_env.atc_hours import hour_files, link_folder
+
+    day = shared_data / "atc" / "online-mod_1hz_20121024"
+    train = link_folder(hour_files(day, [9, 10]), tmp_path / "train" / "atc")
+    test = link_folder(hour_files(day, [13]), tmp_path / "test" / "atc")
+    out = tmp_path / "run"
+    argv = ["bench", "--data-dir", str(train.parent), "--test-data-dir", str(test.parent)]
+    argv += ["--episodes", "2", "--policies", "random", "--workers", "1", "--out", str(out)]
+    assert main(argv) == 0
+    err = capsys.readouterr().err
+    table = (out / "table.txt").read_text()
+    atc = [n for n, p in packaged_policies().items() if "atc" in n]
+    for name in atc:
+        assert f"{name}-det" in table or f"left out the packaged policy '{name}'" in err, name
+    views = {n: load_weights(packaged_policies()[n]).meta["env_kwargs"] for n in atc}
+    ranked = [n for n in atc if views[n].get("class_view") == "ranked"]
+    for name in ranked:  # a ranked policy always plays real data of its scene
+        assert f"{name}-det" in table, (name, err)
