@@ -198,7 +198,9 @@ def main(argv: list[str] | None = None) -> int:
                 from .bench.stopping import ignore_signals_after_runs
 
                 ignore_signals_after_runs()
-            return int(args.func(args))
+            status = int(args.func(args))
+            sys.stdout.flush()  # here, where a closed pipe is caught, not at the exit
+            return status
         finally:
             if program:
                 _ignore_late_signals()

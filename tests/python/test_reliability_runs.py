@@ -391,6 +391,30 @@ def test_resume_checks_every_journal_line_first(tmp_path, short_run, capsys):
         assert needle in message, (line[:40], message)
 
 
+def test_experiment_resume_checks_every_journal_line_first(tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["experiment", "--scene", "sim3", "--episodes", "2", "--iterations", "100",
+            "--no-progress", "--no-plots", "--out", str(out)]  # fmt: skip
+    p = run([*PY, "-m", "hig_env", *argv], timeout=120)
+    assert p.returncode == 0, p.stderr
+    first = json.loads((out / "episodes.jsonl").read_text().splitlines()[0])
+    cases = {
+        "7": "not an object",
+        json.dumps({k: v for k, v in first.items() if k != "planner"}): "no field 'planner'",
+        json.dumps({**first, "index": "zero"}): "index = 'zero', expected an integer",
+        json.dumps({k: v for k, v in first.items() if k != "de"}): "no field 'de'",
+    }
+    good = (out / "episodes.jsonl").read_text()
+    for line, needle in cases.items():
+        (out / "episodes.jsonl").write_text(good + line + "\n")
+        with pytest.raises(SystemExit) as e:
+            main([*argv, "--resume"])
+        assert e.value.code == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and f"{out / 'episodes.jsonl'}, line 3: not a record" in err[0]
+        assert needle in err[0], err
+
+
 # -- plans, pipes, extras -------------------------------------------------------------------------
 
 
@@ -663,12 +687,12 @@ def test_a_worker_dying_on_every_attempt_stops_the_run_naming_the_episode():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
         env = make_env(ENV)
-    tasks = [(0, 0, 0, ("suicidal",))]
+    tasks = [(0, 0, 0, ("suicidal",)), (1, 1, 1, ("suicidal",))]  # two: a pool, not this process
     t0 = time.monotonic()
     with pytest.raises(WorkerLostError) as e:
         list(iter_records(env, ENV, {}, [("suicidal", _Suicidal())], tasks, workers=2))
     assert time.monotonic() - t0 < 60
-    assert f"killed by SIGKILL {MAX_ATTEMPTS} times while playing episode 0" in str(e.value)
+    assert f"killed by SIGKILL {MAX_ATTEMPTS} times while playing episode" in str(e.value)
 
 
 # -- experiment --json through a link --------------------------------------------------------------
