@@ -554,10 +554,19 @@ MULTI = [
 ]
 
 
+@pytest.fixture(scope="module")
+def whole_multi(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("multi") / "run"
+    p = run([*CLI, *MULTI, "--out", str(out)])
+    assert p.returncode == 0, p.stderr
+    return out
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
-def test_multi_bench_stops_on_signals_and_runs_again(tmp_path, sig):
-    out = tmp_path / "run"
-    for delay in (0.0, 0.5):
+def test_multi_bench_stops_on_signals_and_resumes(tmp_path, whole_multi, sig):
+    name = signal.Signals(sig).name
+    for records_first in (False, True):
+        out = tmp_path / f"run-{records_first}"
         proc = subprocess.Popen(
             [*CLI, *MULTI, "--out", str(out)],
             stdout=subprocess.PIPE,
@@ -566,20 +575,26 @@ def test_multi_bench_stops_on_signals_and_runs_again(tmp_path, sig):
         )
         deadline = time.monotonic() + 120
         while time.monotonic() < deadline and proc.poll() is None:
-            if (out / "run.json").exists():
+            jsonl = out / "episodes.jsonl"
+            if (out / "run.json").exists() and not records_first:
+                break
+            if jsonl.exists() and jsonl.stat().st_size > 0:
                 break
             time.sleep(0.005)
-        time.sleep(delay)
         proc.send_signal(sig)
         _, err = proc.communicate(timeout=120)
-        assert proc.returncode == 128 + sig, err
-        line = one_line(subprocess.CompletedProcess([], 1, "", err))
-        assert f"stopped by {signal.Signals(sig).name}" in line, line
-        assert "run the command again" in line
-        assert not out.exists()  # as it was before the run
-    p = run([*CLI, *MULTI, "--out", str(out)])
-    assert p.returncode == 0, p.stderr
-    assert sorted(os.listdir(out)) == ["episodes.csv", "run.json", "summary.json", "table.txt"]
+        if proc.returncode != 0:
+            assert proc.returncode == 128 + sig, err
+            line = one_line(subprocess.CompletedProcess([], 1, "", err))
+            assert f"stopped by {name}" in line and "continue with --resume" in line, line
+            got = journal(out)
+            assert all(r in journal(whole_multi) for r in got)
+            if records_first:
+                assert got and "wrote the summary of the" in line, line
+            p = run([*CLI, *MULTI, "--out", str(out), "--resume"])
+            assert p.returncode == 0, p.stderr
+        assert records(out) == records(whole_multi)
+        assert journal(out) == journal(whole_multi)
 
 
 # -- a killed worker ------------------------------------------------------------------------------

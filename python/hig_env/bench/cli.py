@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import argparse
 import glob
+import json
 import math
 import os
 import signal
 import sys
 import time
+from collections.abc import Callable
 from datetime import datetime
 from pathlib import Path
 from typing import Any
@@ -19,7 +21,7 @@ from ..errors import HigEnvError, InvalidArgumentError
 from ..gains import GAINS
 from .episodes import DEFAULT_ENV, check_plan_size
 from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
-from .output import RunFolder, claim_out_dir
+from .output import EpisodeJournal, RunFolder, claim_out_dir, read_journal, replace_file
 from .plots import check_plot_dependencies, write_plots
 from .policies import DEFAULT_POLICIES, POLICY_NAMES, check_policy, experiment_method_error
 from .pool import WorkerLostError
@@ -32,7 +34,7 @@ from .recording import (
     write_summary,
 )
 from .runner import BenchInterrupted, BenchResult, run_bench
-from .stopping import RunInterrupted, check, held_signals, interruptible, stop_on_signals
+from .stopping import RunInterrupted, check, held_signals, stop_on_signals
 
 __all__ = ["add_arguments", "default_out_dir", "env_kwargs_from", "main"]
 
@@ -253,6 +255,10 @@ def model_paths(specs: list[str] | None) -> list[str]:
             out += hits
         elif os.path.isfile(spec) or os.path.isfile(spec + ".zip"):
             out.append(spec)
+        elif os.path.lexists(spec):
+            from ..readers import regular_file
+
+            regular_file(spec, "--model")  # a folder, FIFO or device: named as such
         else:
             raise InvalidArgumentError(f"--model: file {spec!r} does not exist")
     return out
@@ -452,22 +458,17 @@ def stopped(
 
 def multi_main(args: argparse.Namespace) -> int:
     """``bench --multi N_ROBOTS N_TARGETS``: the team policies on the multi env of the scene of
-    ``--env``; prints the table and writes ``episodes.csv``, ``summary.json``, ``table.txt``
-    (at the end, each through a temporary file). SIGINT or SIGTERM stops it at once with one
-    line; the folder is left as it was before the run (the multi bench keeps no partial
-    records), so the same command can run again."""
-    from .multi import run_multi_bench
+    ``--env``; prints the table and writes ``episodes.csv``, ``episodes.jsonl`` (each finished
+    episode's rows appended at once), ``summary.json`` and ``table.txt``. SIGINT or SIGTERM
+    stops it before the next episode with one line and the summary of what finished;
+    ``--resume`` plays the rest, as for the single-robot bench."""
+    from .multi import MULTI_ROW_FIELDS, MultiBenchInterrupted, run_multi_bench
 
     n_robots, n_targets = args.multi
     if args.model or args.rllib_checkpoint:
         raise InvalidArgumentError(
             "--multi benchmarks the team planners only; --model and --rllib-checkpoint are for "
             "the single-robot bench"
-        )
-    if args.resume:
-        raise InvalidArgumentError(
-            "bench --multi: --resume is not available with --multi (a stopped multi bench "
-            "keeps no partial records: run the command again)"
         )
     policies = list(args.policies or DEFAULT_MULTI_POLICIES)
     bad = [p for p in policies if p not in MULTI_POLICIES]
@@ -488,13 +489,16 @@ def multi_main(args: argparse.Namespace) -> int:
         else Path("hig-bench") / (f"{name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}")
     )
     folder: RunFolder | None = None
+    files: list[Path] = []
     with stop_on_signals():
         try:
             folder = claim_out_dir(
-                out, run_identity("bench", args), overwrite=args.overwrite, resumable=False
+                out, run_identity("bench", args), resume=args.resume, overwrite=args.overwrite
             )
             out = folder.path
-            with interruptible():  # no partial records to keep: a signal stops it at once
+            finished = _multi_finished(out) if args.resume else []
+            check()
+            with EpisodeJournal(out, MULTI_ROW_FIELDS, rows=finished, lines=finished) as journal:
                 result = run_multi_bench(
                     scene.lower(),
                     n_robots,
@@ -506,19 +510,21 @@ def multi_main(args: argparse.Namespace) -> int:
                     env_kwargs=kw,
                     progress=not args.no_progress,
                     reference=args.reference,
+                    on_rows=lambda rows: journal.append_many(rows, rows),
+                    finished=finished,
                 )
             with held_signals():
-                files = replace_files(out, result.write)
+                files = _write_multi(result, out)
+        except MultiBenchInterrupted as e:
+            try:
+                with held_signals():
+                    files = _write_multi(e.result, out) if e.result.rows else []
+            except OSError:
+                files = []
+            n = sum(len({r["episode"] for r in rows}) for rows in e.result.rows.values())
+            return _stopped_multi(e.signal_name, out, files, n)
         except RunInterrupted as e:
-            if folder is not None:
-                folder.discard()
-            print(
-                f"bench: stopped by {e.signal_name}; the multi bench keeps no partial records "
-                f"({shown(out)} is left as it was before the run); run the command again",
-                file=sys.stderr,
-                flush=True,
-            )
-            return 128 + int(getattr(signal, e.signal_name))
+            return _stopped_multi(e.signal_name, out, files, 0)
         except (HigEnvError, OSError) as e:
             return failed("bench", e, folder)
         finally:
@@ -535,3 +541,70 @@ def multi_main(args: argparse.Namespace) -> int:
     took = time.perf_counter() - t0
     print(f"\nwrote {len(files)} files to {shown(out.resolve())}/ in {took:.1f} s")
     return 0
+
+
+def _stopped_multi(signal_name: str, out: Path, files: list[Path], n: int) -> int:
+    """A multi bench stopped by a signal: one line (``n`` finished policy episodes)."""
+    where = shown(out.resolve())
+    what = (
+        f"wrote the summary of the {n} finished episodes to {where}/"
+        if files
+        else f"no episode had finished ({where}/ holds no records)"
+    )
+    print(
+        f"bench: stopped by {signal_name}; {what}; continue with --resume --out {shown(out)}",
+        file=sys.stderr,
+        flush=True,
+    )
+    return 128 + int(getattr(signal, signal_name))
+
+
+def _multi_finished(out: Path) -> list[dict[str, Any]]:
+    """The rows of a multi bench journal, every line checked first (file and line named)."""
+    from .recording import check_line
+
+    path = out / "episodes.jsonl"
+    rows = read_journal(out)
+    for k, obj in enumerate(rows, 1):
+        check_line(obj, f"{path}, line {k}", MULTI_ROW_CHECKS)
+    return rows
+
+
+def _write_multi(result: Any, out: Path) -> list[Path]:
+    """``episodes.csv``, ``summary.json``, ``table.txt`` and ``episodes.jsonl`` (the rows in
+    plan order) of a multi bench, each replacing the old file in one rename."""
+    rows = [r for rs in result.rows.values() for r in rs]
+
+    def write(tmp: Path) -> list[Path]:
+        files = result.write(tmp)
+        replace_file(tmp / "episodes.jsonl", "".join(json.dumps(r) + "\n" for r in rows))
+        return [*files, tmp / "episodes.jsonl"]
+
+    return replace_files(out, write)
+
+
+def _whole(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool) and v >= 0
+
+
+def _number(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+#: The fields of a multi bench journal line, each with its check and what it must be.
+MULTI_ROW_CHECKS: dict[str, tuple[Callable[[Any], bool], str]] = {
+    "policy": (lambda v: isinstance(v, str) and bool(v), "a --multi policy name"),
+    "episode": (_whole, "an integer >= 0"),
+    "seed": (_whole, "an integer >= 0"),
+    "target": (_whole, "an integer >= 0"),
+    "trajectory": (_whole, "an integer >= 0"),
+    "success": (lambda v: isinstance(v, bool), "true or false"),
+    "n_measurements": (_whole, "an integer >= 0"),
+    "n_detections": (_whole, "an integer >= 0"),
+    "ade": (_number, "a number"),
+    "weight_kld": (_number, "a number"),
+    "team_return": (_number, "a number"),
+    "sensing_actions": (_whole, "an integer >= 0"),
+    "robot_steps": (_whole, "an integer >= 0"),
+    "wall": (_number, "a number"),
+}

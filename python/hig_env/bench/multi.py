@@ -11,6 +11,9 @@ Policies (:data:`MULTI_POLICIES`):
   targets not detected since t = 0 weigh ``unseen`` times more, the gain's cost is paid once
   per measurement, each robot plans on the part of the joint cube it can reach in time and the
   robots are allocated greedily (docs/DESIGN.md, "Several robots");
+* ``independent-keep-<gain>``: the same valuation without coordination: every robot plans on
+  the whole weighted cube it can reach, no plan discounting another's targets
+  (``plan_keep(coordinated=False)``);
 * ``random``: uniformly random actions of every robot;
 * ``random-at-rate``: uniformly random moves, each robot sensing at each step with the
   probability that makes the team sense as often as the rate row (the first planner row of
@@ -34,7 +37,7 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -46,11 +49,14 @@ from ..errors import InvalidArgumentError, SyntheticDataWarning
 from ..gains import GAINS, check_gain
 from ..summary import COLUMNS
 from .report import write_results
+from .stopping import check
 
 __all__ = [
     "DEFAULT_MULTI_POLICIES",
     "MULTI_INTERVAL_METRICS",
     "MULTI_POLICIES",
+    "MULTI_ROW_FIELDS",
+    "MultiBenchInterrupted",
     "MultiBenchResult",
     "format_multi_intervals",
     "TeamPlannerPolicy",
@@ -65,6 +71,7 @@ __all__ = [
 #: Names :func:`make_team_policy` accepts.
 MULTI_POLICIES = (
     *(f"team-keep-{g}" for g in GAINS),
+    *(f"independent-keep-{g}" for g in GAINS),
     *(f"team-mcts-{g}" for g in GAINS),
     *(f"independent-mcts-{g}" for g in GAINS),
     "random",
@@ -82,10 +89,12 @@ DEFAULT_MULTI_POLICIES = (
     "random-at-rate",
 )
 
-#: How a planner row allocates: ``team-keep-`` the keeping allocation, ``team-mcts-`` the
-#: sequential one, ``independent-mcts-`` none.
+#: How a planner row allocates: ``team-keep-`` the keeping allocation, ``independent-keep-``
+#: its valuation without coordination, ``team-mcts-`` the sequential allocation,
+#: ``independent-mcts-`` none.
 _PLANNER_PREFIXES = (
     ("team-keep-", "keep"),
+    ("independent-keep-", "independent-keep"),
     ("team-mcts-", "sequential"),
     ("independent-mcts-", "independent"),
 )
@@ -96,8 +105,9 @@ class TeamPlannerPolicy:
     ``"sequential"`` (robots in index order on the joint heatcube, later robots' nodes above
     ``floor`` of the joint maximum), ``"keep"`` (targets unseen since t = 0 weighted
     ``unseen``, the cost paid once per measurement, each robot on what it can reach, robots
-    allocated greedily: ``MultiCore.plan_keep``) or ``"independent"`` (each robot on the summed
-    heatcube alone); ``coordinated=False`` is ``"independent"``."""
+    allocated greedily: ``MultiCore.plan_keep``), ``"independent-keep"`` (the same without
+    coordination) or ``"independent"`` (each robot on the summed heatcube alone);
+    ``coordinated=False`` is ``"independent"``."""
 
     def __init__(
         self,
@@ -115,13 +125,15 @@ class TeamPlannerPolicy:
         self.floor = float(floor)
         if allocation is None:
             allocation = "sequential" if coordinated else "independent"
-        if allocation not in ("sequential", "keep", "independent"):
+        known = ("sequential", "keep", "independent-keep", "independent")
+        if allocation not in known:
             raise InvalidArgumentError(
-                f"allocation = {allocation!r}: expected 'sequential', 'keep' or 'independent'"
+                f"allocation = {allocation!r}: expected one of {', '.join(map(repr, known))}"
             )
         self.allocation = allocation
         self.unseen = float(params.check("unseen", unseen))
-        self.coordinated, self.gain = allocation != "independent", gain
+        self.coordinated = allocation in ("sequential", "keep")
+        self.gain = gain
         self.iterations, self.threshold, self.seed = int(iterations), float(threshold), int(seed)
         self.discrete = env.model.action_mode == "discrete"
         self.speed = float(env.model.robot_speed)
@@ -148,7 +160,7 @@ class TeamPlannerPolicy:
         t = self.core.t
         stale = any(n is not None and n[2] <= t for n in self.nodes)
         if self._replan or stale:
-            if self.allocation == "keep":
+            if self.allocation in ("keep", "independent-keep"):
                 self.nodes = self.core.plan_keep(
                     self.gain,
                     "mcts",
@@ -157,6 +169,7 @@ class TeamPlannerPolicy:
                     self.threshold,
                     self.floor,
                     self.unseen,
+                    self.coordinated,
                 )
             else:
                 self.nodes = self.core.plan(
@@ -220,8 +233,9 @@ class TeamRandomPolicy:
 
 def planner_row(name: str) -> tuple[str, str] | None:
     """``(allocation, gain)`` of a planner row's name: a prefix of :data:`MULTI_POLICIES`
-    (``team-keep-``, ``team-mcts-``, ``independent-mcts-``) and a gain as the core reads it,
-    weights included (``team-keep-trajectory:1:0.05``); None for any other name."""
+    (``team-keep-``, ``independent-keep-``, ``team-mcts-``, ``independent-mcts-``) and a gain
+    as the core reads it, weights included (``team-keep-trajectory:1:0.05``); None for any
+    other name."""
     for prefix, allocation in _PLANNER_PREFIXES:
         if name.startswith(prefix):
             gain = name.removeprefix(prefix)
@@ -502,6 +516,35 @@ class MultiBenchResult:
         return write_results(out_dir, rows, meta, table)
 
 
+#: The columns of a multi bench row (one per episode and target), in order.
+MULTI_ROW_FIELDS = (
+    "policy",
+    "episode",
+    "seed",
+    "target",
+    "trajectory",
+    "success",
+    "n_measurements",
+    "n_detections",
+    "ade",
+    "weight_kld",
+    "team_return",
+    "sensing_actions",
+    "robot_steps",
+    "wall",
+)
+
+
+class MultiBenchInterrupted(KeyboardInterrupt):
+    """:func:`run_multi_bench` stopped by a signal: ``result`` holds the episodes that
+    finished, ``signal_name`` the signal."""
+
+    def __init__(self, result: MultiBenchResult, signal_name: str = "SIGINT") -> None:
+        super().__init__(signal_name)
+        self.result = result
+        self.signal_name = signal_name
+
+
 def run_multi_bench(
     scene: str,
     n_robots: int,
@@ -518,6 +561,8 @@ def run_multi_bench(
     reference: str | None = None,
     rate_from: str | None = None,
     rate: float | None = None,
+    on_rows: Callable[[list[dict[str, Any]]], None] | None = None,
+    finished: Sequence[dict[str, Any]] = (),
 ) -> MultiBenchResult:
     """Run every policy on the same ``episodes`` episodes (reset seeds ``seed + i``, targets
     chosen by the seed) of the multi env of ``scene`` (the ``split`` split: the benchmark's is
@@ -526,7 +571,13 @@ def run_multi_bench(
     ``random-at-rate`` senses with probability ``rate`` per robot and step; without ``rate``
     it is the rate of the row ``rate_from`` (default: the first planner row of ``policies``,
     which must come before it): that row's sensing actions over its robot steps. ``reference``
-    is the row of the paired tests (default the first row)."""
+    is the row of the paired tests (default the first row).
+
+    ``on_rows`` gets the rows of each episode as it finishes; ``finished`` are rows of an
+    earlier part of the same run (``--resume``): an episode of a policy with a row for every
+    target is kept and not played again. SIGINT or SIGTERM (in
+    :func:`.stopping.stop_on_signals`) stops the run before the next episode with
+    :class:`MultiBenchInterrupted`, which holds the episodes that finished."""
     from .. import multi
 
     unknown = [p for p in policies if p not in MULTI_POLICIES and planner_row(p) is None]
@@ -568,10 +619,54 @@ def run_multi_bench(
         from tqdm import tqdm
 
         bar = tqdm(total=episodes * len(policies), desc="multi bench", unit="ep")
+    try:
+        _play_rows(result, env, policies, episodes, seed, iterations, floor, unseen, rate,
+                   rate_from, bar, on_rows, _finished_episodes(finished, n_targets))  # fmt: skip
+    except KeyboardInterrupt as e:
+        result.rows = {k: v for k, v in result.rows.items() if v}
+        raise MultiBenchInterrupted(result, getattr(e, "signal_name", "SIGINT")) from None
+    finally:
+        if bar is not None:
+            bar.close()
+    return result
+
+
+def _finished_episodes(
+    finished: Sequence[dict[str, Any]], n_targets: int
+) -> dict[tuple[str, int], list[dict[str, Any]]]:
+    """The complete episodes of ``finished`` rows: ``(policy, episode)`` with a row for every
+    target (the last row of a repeated target counts), those rows in target order."""
+    kept: dict[tuple[str, int], dict[int, dict[str, Any]]] = {}
+    for r in finished:
+        kept.setdefault((str(r["policy"]), int(r["episode"])), {})[int(r["target"])] = r
+    return {
+        key: [by_target[j] for j in range(n_targets)]
+        for key, by_target in kept.items()
+        if set(by_target) == set(range(n_targets))
+    }
+
+
+def _play_rows(
+    result: MultiBenchResult,
+    env: Any,
+    policies: Sequence[str],
+    episodes: int,
+    seed: int,
+    iterations: int,
+    floor: float,
+    unseen: float,
+    rate: float | None,
+    rate_from: str | None,
+    bar: Any,
+    on_rows: Callable[[list[dict[str, Any]]], None] | None,
+    done: dict[tuple[str, int], list[dict[str, Any]]],
+) -> None:
+    """Every policy's episodes into ``result.rows`` (those in ``done`` kept, not played)."""
     robot_steps: dict[str, int] = {}
     for name in policies:
         policy = None
         rows: list[dict[str, Any]] = []
+        result.rows[name] = rows
         name_rate = None
         if name == "random-at-rate":
             if rate is not None:
@@ -585,6 +680,14 @@ def run_multi_bench(
                 result.rates[name] = (rate_from, name_rate)
         steps_total = 0
         for ep in range(episodes):
+            if (name, ep) in done:
+                rows.extend(done[(name, ep)])
+                steps_total += int(done[(name, ep)][0]["robot_steps"])
+                if bar is not None:
+                    bar.update(1)
+                continue
+            check()
+            start = len(rows)
             t0 = time.perf_counter()
             env.reset(seed=seed + ep)
             if policy is None:
@@ -620,21 +723,20 @@ def run_multi_bench(
                         "episode": ep,
                         "seed": seed + ep,
                         "target": j,
-                        "trajectory": info["targets"][j],
+                        "trajectory": int(info["targets"][j]),
                         "success": bool(m["success"]),
                         "n_measurements": int(m["n_measurements"]),
                         "n_detections": int(m["n_detections"]),
                         "ade": float(m["ade"]),
                         "weight_kld": float(m["weight_kld"]),
                         "team_return": team_return,
-                        "sensing_actions": sensing,
+                        "sensing_actions": int(sensing),
+                        "robot_steps": steps,
                         "wall": wall,
                     }
                 )
+            if on_rows is not None:
+                on_rows(rows[start:])
             if bar is not None:
                 bar.update(1)
-        result.rows[name] = rows
         robot_steps[name] = steps_total
-    if bar is not None:
-        bar.close()
-    return result
