@@ -6,6 +6,14 @@ an MCTS orienteering planner) behind a Gymnasium environment.
 
 from __future__ import annotations
 
+import os as _os
+
+# Before the compiled core is loaded: its allocator (mimalloc) reserves address space in
+# arenas of 1 GiB by default, which a process limit near 1 GB (``ulimit -v``) refuses. Arenas
+# of 64 MiB keep the reserve small (mimalloc grows them as it needs more); a value set in the
+# environment is kept.
+_os.environ.setdefault("MIMALLOC_ARENA_RESERVE", "64MiB")
+
 # First: wraps the callables of _core so argument errors are InvalidArgumentError.
 from . import (
     _core_arguments,  # noqa: F401

@@ -23,7 +23,7 @@ from types import ModuleType
 from typing import Any
 
 from . import _core
-from .errors import InvalidArgumentError
+from .errors import InvalidArgumentError, short_repr
 
 _ARITY = re.compile(
     r"missing \d+ required|takes \d+ positional|takes no arguments|"
@@ -41,8 +41,7 @@ def _value_text(v: Any) -> str:
     dtype = getattr(v, "dtype", None)
     if dtype is not None and hasattr(v, "shape"):
         return f"an array of dtype {dtype} and shape {tuple(v.shape)}"
-    text = repr(v)
-    return text if len(text) <= 80 else text[:77] + "..."
+    return short_repr(v)
 
 
 def _bound(f: Callable[..., Any], args: tuple[Any, ...], kwargs: dict[str, Any]) -> dict[str, Any]:
@@ -69,7 +68,7 @@ def _convert(e: Exception, name: str, f: Callable[..., Any], args: Any, kwargs: 
         arg, v = suspect
         if isinstance(e, OverflowError):
             return InvalidArgumentError(
-                f"{name}: argument {arg!r} = {v}: out of range, must be a non-negative "
+                f"{name}: argument {arg!r} = {short_repr(v)}: out of range, must be a non-negative "
                 f"integer of at most 64 bits ({msg})"
             )
         return InvalidArgumentError(f"{name}: argument {arg!r} = {_value_text(v)}: {msg}")

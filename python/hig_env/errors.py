@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import os
 import warnings
+from typing import Any
 
 __all__ = [
     "HigEnvError",
@@ -28,6 +29,7 @@ __all__ = [
     "CacheWarning",
     "DataFileWarning",
     "warn_synthetic_data",
+    "short_repr",
 ]
 
 
@@ -123,3 +125,81 @@ class DataFileWarning(UserWarning):
 class CacheWarning(UserWarning):
     """A damaged cache file (dataset, synthetic tracks or model) was rebuilt; the message
     names the file and what was wrong with it."""
+
+
+#: The longest value a message shows (:func:`short_repr`).
+SHOWN_CHARS = 80
+
+_CONTAINERS = (list, tuple, set, frozenset, dict)
+
+
+def short_repr(value: Any, limit: int = SHOWN_CHARS) -> str:
+    """A repr of ``value`` for a message, at most ``limit`` characters however the value is
+    built: containers (lists, tuples, sets, dicts and their subclasses) are shown to a depth of
+    3 and their first 6 items, strings and bytes by their first ``limit`` characters, ints of
+    more than 40 digits by their digit count, NumPy arrays by dtype and shape; any other object
+    by its own ``repr`` cut to ``limit``. A repr that raises shows the type's name."""
+    budget = [limit + 1]  # characters still to produce before the text is cut
+
+    def show(v: Any, depth: int) -> str:
+        if budget[0] <= 0:
+            return "..."
+        if isinstance(v, (str, bytes, bytearray)):
+            text = repr(v[: limit + 1])
+        elif isinstance(v, bool) or v is None or isinstance(v, float):
+            text = repr(v)
+        elif isinstance(v, int):
+            text = _int_text(v)
+        elif isinstance(v, _CONTAINERS):
+            text = _container(v, depth)
+        elif hasattr(v, "dtype") and hasattr(v, "shape") and not isinstance(v, type):
+            text = f"<array of dtype {v.dtype} and shape {tuple(v.shape)}>"
+        else:
+            try:
+                text = repr(v)[: limit + 1]
+            except Exception:  # noqa: BLE001 - a failing repr is shown by the type's name
+                text = f"<{type(v).__name__}>"
+        budget[0] -= len(text)
+        return text
+
+    def _container(v: Any, depth: int) -> str:
+        if isinstance(v, dict):
+            opening, closing = "{", "}"
+        elif isinstance(v, tuple):
+            opening, closing = "(", ",)" if len(v) == 1 else ")"
+        elif isinstance(v, list):
+            opening, closing = "[", "]"
+        elif type(v) is set:
+            opening, closing = "{", "}"
+        else:
+            opening, closing = f"{type(v).__name__}({{", "})"
+        if not v:
+            return repr(type(v)()) if type(v) in _CONTAINERS else f"{type(v).__name__}()"
+        if depth >= 3:
+            return opening + "..." + closing
+        parts: list[str] = []
+        items = v.items() if isinstance(v, dict) else v
+        for i, item in enumerate(items):
+            if i >= 6 or budget[0] <= 0:
+                parts.append("...")
+                break
+            if isinstance(v, dict):
+                parts.append(f"{show(item[0], depth + 1)}: {show(item[1], depth + 1)}")
+            else:
+                parts.append(show(item, depth + 1))
+        return opening + ", ".join(parts) + closing
+
+    try:
+        text = show(value, 0)
+    except Exception:  # noqa: BLE001 - e.g. a container changed while it is shown
+        text = f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _int_text(v: int) -> str:
+    """An int's repr, or for more than 40 digits its sign, leading digits and digit count."""
+    digits = (abs(v).bit_length() * 30103) // 100000 + 1  # log10(2) = 0.30103
+    if digits <= 41:
+        return repr(v)
+    sign = "-" if v < 0 else ""
+    return f"<{sign}int of about {digits} digits>"

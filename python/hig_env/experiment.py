@@ -27,7 +27,7 @@ import numpy as np
 
 from . import _core, datasets, params
 from ._core import HomotopicModel, format_word
-from .errors import InvalidArgumentError
+from .errors import InvalidArgumentError, short_repr
 from .summary import format_summary, summarize
 
 __all__ = [
@@ -164,6 +164,7 @@ def run_experiment(
         params.check, _CHECKED, (gain, planner, variant, iterations, threshold)
     )
     seed, seed_dataset = params.check("seed", seed), params.check("seed_dataset", seed_dataset)
+    compare_names = _names(compare, "compare")
     skipped = _skipped(skip, on_results)
     train, test = _load_splits(
         scene, data_dir, test_data_dir, include_empty, seed_dataset, max_test_per_class
@@ -171,7 +172,6 @@ def run_experiment(
     model = fit_model(
         train, n_components=n_components, reg_covar=reg_covar, seed=seed_dataset, cache=cache
     )
-    compare_names = [str(c) for c in compare]
     play = functools.partial(
         _core.run_episodes,
         model,
@@ -214,6 +214,17 @@ def _load_splits(
         include_empty=include_empty,
         seed=seed_dataset,
         max_test_per_class=max_test_per_class,
+    )
+
+
+def _names(value: Any, name: str) -> list[str]:
+    """``value`` as a list of names (a list or tuple of strings); a string, which would be
+    read as its letters, or anything else is an :class:`InvalidArgumentError` naming
+    ``name``."""
+    if isinstance(value, (list, tuple)) and all(isinstance(c, str) for c in value):
+        return list(value)
+    raise InvalidArgumentError(
+        f"{name} must be a list of planner names, e.g. ['exact'], got {short_repr(value)}"
     )
 
 

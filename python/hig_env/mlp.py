@@ -20,6 +20,10 @@ from __future__ import annotations
 
 import json
 import os
+import struct
+import tempfile
+import zipfile
+import zlib
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -28,7 +32,7 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from .errors import InvalidArgumentError
+from .errors import FileAccessError, InvalidArgumentError, ModelFileError, short_repr
 from .observer import OwnObservation
 from .policies import Policy
 
@@ -91,43 +95,138 @@ class MLPWeights:
 
 
 def save_weights(path: str | os.PathLike[str], weights: MLPWeights) -> Path:
-    """Write ``weights`` to ``path`` (a ``.npz``; an existing file is refused)."""
+    """Write ``weights`` to ``path`` (a ``.npz``; an existing file is refused, also one that
+    appears while this writes). The file is written under a temporary name and linked into
+    place, so a failed write leaves no partial file; an ``OSError`` is a
+    :class:`~hig_env.errors.FileAccessError` naming the path."""
     p = Path(path)
     if p.suffix != ".npz":
         raise InvalidArgumentError(f"weights go to a .npz file, got {os.fspath(path)!r}")
-    if p.exists():
+    if os.path.lexists(p):
         raise InvalidArgumentError(f"{os.fspath(p)!r} exists; remove it or pick another name")
     arrays: dict[str, Any] = {}
     for k, (w, b) in enumerate(weights.layers):
         arrays[f"w{k}"] = w.astype(np.float32)
         arrays[f"b{k}"] = b.astype(np.float32)
     meta = {**weights.meta, "format": FORMAT, "activation": weights.activation}
-    arrays["meta"] = np.array(json.dumps(meta, sort_keys=True))
-    p.parent.mkdir(parents=True, exist_ok=True)
-    tmp = p.with_name(p.name + ".part")
-    with open(tmp, "wb") as f:
-        np.savez(f, **arrays)
-    os.replace(tmp, p)
+    try:
+        arrays["meta"] = np.array(json.dumps(meta, sort_keys=True, allow_nan=False))
+    except (TypeError, ValueError) as e:
+        raise InvalidArgumentError(f"the weights' metadata is not plain JSON: {e}") from None
+    tmp: str | None = None
+    try:
+        p.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".part", dir=p.parent)
+        with os.fdopen(fd, "wb") as f:
+            np.savez(f, **arrays)
+        os.link(tmp, p)  # fails, never replaces, when p appeared meanwhile
+    except FileExistsError:
+        raise InvalidArgumentError(
+            f"{os.fspath(p)!r} exists; remove it or pick another name"
+        ) from None
+    except OSError as e:
+        raise FileAccessError(f"cannot write {os.fspath(p)!r}: {e.strerror or e}") from None
+    finally:
+        if tmp is not None and os.path.lexists(tmp):
+            os.unlink(tmp)
     return p
 
 
+#: The largest total (uncompressed) size of the arrays of a weights file read.
+MAX_WEIGHTS_BYTES = 256 << 20
+
+#: What reading a damaged archive raises: zip, zlib and ``.npy`` header errors, a truncated
+#: member, text that is not JSON, an encrypted or oddly compressed member.
+_READ_ERRORS = (
+    OSError,
+    EOFError,
+    ValueError,
+    KeyError,
+    TypeError,
+    IndexError,
+    OverflowError,
+    NotImplementedError,
+    RuntimeError,  # with RecursionError: JSON nested too deeply, an encrypted member
+    zipfile.BadZipFile,
+    zlib.error,
+    struct.error,
+)
+
+
 def load_weights(path: str | os.PathLike[str]) -> MLPWeights:
-    """Read a ``.npz`` written by :func:`save_weights` (no pickle is loaded)."""
-    p = Path(path)
-    if not p.is_file():
-        raise InvalidArgumentError(f"weights file {os.fspath(path)!r} does not exist")
+    """Read a ``.npz`` written by :func:`save_weights` (no pickle is loaded). A path that is
+    missing is an :class:`~hig_env.errors.InvalidArgumentError`, a folder or FIFO a
+    :class:`~hig_env.errors.FileAccessError`; a file that is not such weights (empty,
+    truncated, damaged, arrays larger than :data:`MAX_WEIGHTS_BYTES`, metadata that is not a
+    JSON object, layers that do not fit) a :class:`~hig_env.errors.ModelFileError` naming the
+    file and the problem in one line."""
+    from .readers import regular_file
+
+    p = regular_file(path, "weights file")
+    name = repr(os.fspath(p))
     try:
-        with np.load(p, allow_pickle=False) as z:
-            meta = json.loads(str(z["meta"]))
-            n = sum(1 for k in z.files if k.startswith("w"))
-            layers = [(z[f"w{k}"], z[f"b{k}"]) for k in range(n)]
-    except (OSError, ValueError, KeyError) as e:
-        raise InvalidArgumentError(f"{os.fspath(p)!r} is not an MLP weights file: {e}") from e
+        layers, meta = _read_weights(p, name)
+    except ModelFileError:
+        raise
+    except RecursionError:
+        raise ModelFileError(f"{name}: its metadata is nested too deeply") from None
+    except MemoryError:
+        raise ModelFileError(f"{name}: too large to read") from None
+    except _READ_ERRORS as e:
+        detail = short_repr(str(e), 200).strip("'\"")
+        raise ModelFileError(
+            f"{name} is not an MLP weights file ({type(e).__name__}: {detail})"
+        ) from None
     if meta.get("format") != FORMAT:
-        raise InvalidArgumentError(
-            f"{os.fspath(p)!r} has format {meta.get('format')!r}, this version reads {FORMAT}"
+        raise ModelFileError(
+            f"{name} has format {short_repr(meta.get('format'))}, this version reads {FORMAT}"
         )
-    return MLPWeights(layers, meta)
+    try:
+        return MLPWeights(layers, meta)
+    except InvalidArgumentError as e:
+        raise ModelFileError(f"{name}: {e}") from None
+
+
+def _read_weights(p: Path, name: str) -> tuple[list[tuple[np.ndarray, np.ndarray]], dict[str, Any]]:
+    """The layers and metadata of the weights file ``p`` (``name`` is its repr); see
+    :func:`load_weights`."""
+    with open(p, "rb") as f:
+        head = f.read(4)
+        if not head:
+            raise ModelFileError(f"{name} is not an MLP weights file: it is empty")
+        if head != b"PK\x03\x04":
+            raise ModelFileError(f"{name} is not an MLP weights file: not a .npz (zip) archive")
+        f.seek(0)
+        return _read_npz(f, name)
+
+
+def _read_npz(f: Any, name: str) -> tuple[list[tuple[np.ndarray, np.ndarray]], dict[str, Any]]:
+    """The layers and metadata of the open ``.npz`` file ``f``."""
+    with np.load(f, allow_pickle=False) as z:
+        total = sum(i.file_size for i in z.zip.infolist())
+        if total > MAX_WEIGHTS_BYTES:
+            raise ModelFileError(
+                f"{name}: its arrays take {total} bytes, more than {MAX_WEIGHTS_BYTES}"
+            )
+        if "meta" not in z.files:
+            raise ModelFileError(f"{name} has no 'meta' entry")
+        raw = z["meta"]
+        if raw.shape != () or raw.dtype.kind != "U":
+            raise ModelFileError(f"{name}: 'meta' must be one string, got {short_repr(raw)}")
+        meta = json.loads(str(raw))
+        if not isinstance(meta, dict):
+            raise ModelFileError(f"{name}: 'meta' must be a JSON object, got {type(meta).__name__}")
+        n = sum(1 for k in z.files if k.startswith("w"))
+        layers = []
+        for k in range(n):
+            if f"w{k}" not in z.files or f"b{k}" not in z.files:
+                raise ModelFileError(f"{name}: layer {k} lacks w{k} or b{k}")
+            w, b = z[f"w{k}"], z[f"b{k}"]
+            for key, a in ((f"w{k}", w), (f"b{k}", b)):
+                if a.dtype.kind not in "fiu":
+                    raise ModelFileError(f"{name}: {key} holds {a.dtype}, not numbers")
+            layers.append((w, b))
+    return layers, meta
 
 
 def packaged_policies() -> dict[str, Path]:

@@ -104,6 +104,15 @@ class MultiTrackingEnv(ParallelEnv):
         render_gain_map: bool = params.default("render_gain_map"),
         **env_kwargs: Any,
     ) -> None:
+        self._init_kwargs = dict(
+            scene=scene,
+            n_robots=n_robots,
+            n_targets=n_targets,
+            reward=reward,
+            render_mode=render_mode,
+            render_gain_map=render_gain_map,
+            **env_kwargs,
+        )
         render_mode = params.check("render_mode", render_mode)
         n_robots = params.check("n_robots", n_robots)
         n_targets = params.check("n_targets", n_targets)
@@ -149,6 +158,8 @@ class MultiTrackingEnv(ParallelEnv):
         self._started = False
         self._buf = np.zeros((n_robots, self.core.obs_len), dtype=np.float32)
         self._rewards = np.zeros(n_robots, dtype=np.float64)
+        # The episode's seed, targets and actions, replayed when a pickle is loaded.
+        self._episode: tuple[int, list[int] | None, list[Any]] | None = None
 
     # -- PettingZoo API ----------------------------------------------------------------
 
@@ -176,6 +187,7 @@ class MultiTrackingEnv(ParallelEnv):
                 targets = [int(i) for i in targets]
         episode_seed = int(self._np_random.integers(2**63))
         self.core.reset(episode_seed, targets, self._buf)
+        self._episode = (episode_seed, targets, [])
         self._started = True
         self.agents = list(self.possible_agents)
         obs = self._observations()
@@ -213,10 +225,13 @@ class MultiTrackingEnv(ParallelEnv):
             raise InvalidActionError(f"no action for agents {missing!r}")
         if self._discrete:
             a = np.array([self.check_action(ag, actions[ag]) for ag in self.possible_agents])
-            terminated = self.core.step_discrete(a.astype(np.int64), self._buf, self._rewards)
+            a = a.astype(np.int64)
+            terminated = self.core.step_discrete(a, self._buf, self._rewards)
         else:
-            c = np.stack([self.check_action(ag, actions[ag]) for ag in self.possible_agents])
-            terminated = self.core.step_continuous(c, self._buf, self._rewards)
+            a = np.stack([self.check_action(ag, actions[ag]) for ag in self.possible_agents])
+            terminated = self.core.step_continuous(a, self._buf, self._rewards)
+        if self._episode is not None:
+            self._episode[2].append(a)
         agents = self.agents
         obs = self._observations()
         rewards = {a: float(self._rewards[i]) for i, a in enumerate(agents)}
@@ -231,6 +246,30 @@ class MultiTrackingEnv(ParallelEnv):
         if self.render_mode == "human":
             self.render()
         return obs, rewards, terms, truncs, infos
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What a pickle or deep copy holds: the constructor's arguments, the generator and
+        the current episode (its seed, targets and actions, replayed on load, so the copy
+        steps on exactly as the original); no render window."""
+        return {
+            "kwargs": dict(self._init_kwargs),
+            "np_random": self._np_random,
+            "episode": self._episode,
+            "agents": list(self.agents),
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__init__(**state["kwargs"])  # type: ignore[misc]
+        self._np_random = state["np_random"]
+        if state["episode"] is not None:
+            seed, targets, actions = state["episode"]
+            self.core.reset(seed, targets, self._buf)
+            step = self.core.step_discrete if self._discrete else self.core.step_continuous
+            for a in actions:
+                step(a, self._buf, self._rewards)
+            self._episode = (seed, targets, list(actions))
+            self._started = True
+            self.agents = list(state["agents"])
 
     def render(self) -> npt.NDArray[np.uint8] | None:
         """The current frame (:class:`hig_env.render.TeamRenderer`: every robot and its sensor

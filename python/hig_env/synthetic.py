@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from . import _core, params
+from .errors import InvalidArgumentError, short_repr
 
 __all__ = ["SyntheticTrack", "cache_path", "cache_status", "config", "generate"]
 
@@ -88,6 +89,8 @@ def generate(
     generation takes more than half a second (never on a cache hit).
     """
     seed, n_walkers = _checked(seed, n_walkers)
+    if not isinstance(cache, (bool, np.bool_)):
+        raise InvalidArgumentError(f"cache must be True or False, got {short_repr(cache)}")
     bar = None
 
     def report(done: int, total: int) -> None:
@@ -101,7 +104,9 @@ def generate(
         bar.update(done - bar.n)
 
     try:
-        raw = _core.generate_synthetic(scene, seed, n_walkers, report if progress else None, cache)
+        raw = _core.generate_synthetic(
+            scene, seed, n_walkers, report if progress else None, bool(cache)
+        )
     finally:
         if bar is not None:
             bar.close()

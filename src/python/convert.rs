@@ -26,7 +26,7 @@ pub(crate) fn cache_policy(py: Python<'_>, cache: &Bound<'_, PyAny>) -> PyResult
         Err(_) => Err(named(
             py,
             "InvalidArgumentError",
-            format!("cache must be True, False, None or a folder, got {cache}"),
+            format!("cache must be True, False, None or a folder, got {}", shown(cache)),
         )),
     }
 }
@@ -42,7 +42,7 @@ where
     obj.extract::<T>().map_err(|e| {
         let py = obj.py();
         let e: PyErr = e.into();
-        let value = obj.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into());
+        let value = shown(obj);
         named(
             py,
             "InvalidArgumentError",
@@ -51,13 +51,27 @@ where
     })
 }
 
-/// A short repr of `v` for a message (at most 80 characters).
+/// A short repr of `v` for a message (at most 80 characters however `v` is built:
+/// `hig_env.errors.short_repr`, which shows containers to a bounded depth and length and cuts
+/// long strings, instead of `repr`, which a nested list of shared references makes gigabytes
+/// long). Without that function (the package not importable), the type's name.
 pub(crate) fn shown(v: &Bound<'_, PyAny>) -> String {
-    let text = v.repr().map(|r| r.to_string()).unwrap_or_else(|_| "?".into());
-    if text.chars().count() <= 80 {
-        text
-    } else {
-        text.chars().take(77).collect::<String>() + "..."
+    let py = v.py();
+    let text = py
+        .import("hig_env.errors")
+        .and_then(|m| m.getattr("short_repr"))
+        .and_then(|f| f.call1((v,)))
+        .and_then(|r| r.extract::<String>());
+    match text {
+        Ok(t) if t.chars().count() <= 80 => t,
+        Ok(t) => t.chars().take(77).collect::<String>() + "...",
+        Err(_) => format!(
+            "<{}>",
+            v.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_else(|_| "?".into())
+        ),
     }
 }
 

@@ -116,13 +116,28 @@ impl ToPyErr for crate::cache::CacheError {
     }
 }
 
-/// Issue one `hig_env.errors.CacheWarning` per warning of a cache lookup (each names the file).
+/// The environment variable listing the CacheWarnings already issued in this run (CRC-32s of
+/// their messages, comma separated): worker processes inherit it, so a cause that every worker
+/// meets again is warned about once.
+const WARNED_ENV: &str = "HIG_ENV_CACHE_WARNED";
+
+/// Issue one `hig_env.errors.CacheWarning` per warning of a cache lookup (each names the file
+/// or folder), each message once per run: not again in this process nor in the processes it
+/// starts after it ([`WARNED_ENV`]).
 pub(crate) fn warn_cache(py: Python<'_>, outcome: &crate::cache::Outcome) -> PyResult<()> {
     if outcome.warnings.is_empty() {
         return Ok(());
     }
     let cls = py.import("hig_env.errors")?.getattr("CacheWarning")?;
+    let environ = py.import("os")?.getattr("environ")?;
     for w in &outcome.warnings {
+        let key = format!("{:08x}", crc32fast::hash(w.as_bytes()));
+        let seen: String = environ.call_method1("get", (WARNED_ENV, ""))?.extract()?;
+        if seen.split(',').any(|k| k == key) {
+            continue;
+        }
+        let all = if seen.is_empty() { key } else { format!("{seen},{key}") };
+        environ.set_item(WARNED_ENV, all)?;
         let msg = std::ffi::CString::new(w.replace('\0', " ")).unwrap_or_default();
         PyErr::warn(py, &cls, &msg, 2)?;
     }

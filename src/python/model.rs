@@ -10,7 +10,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyList, PyString, PyTuple};
 
 use super::arrays::{arr1, arr3, invalid, word_tuple};
-use super::convert::cache_policy;
+use super::convert::{cache_policy, shown};
 use super::errors::{guard, to_py_err, warn_cache};
 use crate::belief::{ComponentCount, HomotopicModel, ModelConfig, Ridge, Shrinkage};
 use crate::data::{DataSource, Dataset};
@@ -30,14 +30,14 @@ pub(crate) fn component_count(py: Python<'_>, v: &Bound<'_, PyAny>) -> PyResult<
             .parse::<ComponentCount>()
             .ok()
             .filter(|c| !matches!(c, ComponentCount::Fixed(_)))
-            .ok_or_else(|| bad(format!("{s:?}")));
+            .ok_or_else(|| bad(shown(v)));
     }
     if v.is_instance_of::<PyBool>() {
-        return Err(bad(v.repr()?.to_string()));
+        return Err(bad(shown(v)));
     }
     match v.extract::<i64>() {
         Ok(k) if k >= 1 => Ok(ComponentCount::Fixed(k as usize)),
-        _ => Err(bad(v.repr()?.to_string())),
+        _ => Err(bad(shown(v))),
     }
 }
 
@@ -54,15 +54,15 @@ pub(crate) fn shrinkage_choice(py: Python<'_>, v: &Bound<'_, PyAny>) -> PyResult
         return if s == "auto" {
             Ok(Shrinkage::Auto)
         } else {
-            Err(bad(format!("{s:?}")))
+            Err(bad(shown(v)))
         };
     }
     if v.is_instance_of::<PyBool>() {
-        return Err(bad(v.repr()?.to_string()));
+        return Err(bad(shown(v)));
     }
     match v.extract::<f64>() {
         Ok(a) if a.is_finite() && (0.0..=1.0).contains(&a) => Ok(Shrinkage::Fixed(a)),
-        _ => Err(bad(v.repr()?.to_string())),
+        _ => Err(bad(shown(v))),
     }
 }
 
@@ -79,15 +79,15 @@ pub(crate) fn ridge_choice(py: Python<'_>, v: &Bound<'_, PyAny>) -> PyResult<Rid
         return if s == "auto" {
             Ok(Ridge::Auto)
         } else {
-            Err(bad(format!("{s:?}")))
+            Err(bad(shown(v)))
         };
     }
     if v.is_instance_of::<PyBool>() {
-        return Err(bad(v.repr()?.to_string()));
+        return Err(bad(shown(v)));
     }
     match v.extract::<f64>() {
         Ok(r) if r.is_finite() && r >= 0.0 => Ok(Ridge::Fixed(r)),
-        _ => Err(bad(v.repr()?.to_string())),
+        _ => Err(bad(shown(v))),
     }
 }
 

@@ -29,6 +29,13 @@ def skip_without_data(reason: str) -> None:
     pytest.skip(reason)
 
 
+@pytest.fixture(autouse=True)
+def _fresh_cache_warnings(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each test is a run of its own for the once-per-run CacheWarnings (the core lists those
+    issued in ``HIG_ENV_CACHE_WARNED``, which the processes it starts inherit)."""
+    monkeypatch.delenv("HIG_ENV_CACHE_WARNED", raising=False)
+
+
 @pytest.fixture(scope="session")
 def shared_data() -> Path:
     path = shared_data_dir()

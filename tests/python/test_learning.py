@@ -14,7 +14,7 @@ from scipy import stats as sps
 
 import hig_env
 from hig_env import stats
-from hig_env.errors import InvalidArgumentError, SyntheticDataWarning
+from hig_env.errors import InvalidArgumentError, ModelFileError, SyntheticDataWarning
 from hig_env.mlp import MLPPolicy, MLPWeights, load_weights, packaged_policies, save_weights
 from hig_env.policies import MCTSPolicy, RandomPolicy, run_episode
 
@@ -182,7 +182,7 @@ def test_weights_file_round_trip_and_refusals(tmp_path):
     with np.load(path, allow_pickle=False) as z:  # no pickle inside
         assert json.loads(str(z["meta"]))["format"] == 1
     (tmp_path / "bad.npz").write_bytes(b"not a zip")
-    with pytest.raises(InvalidArgumentError, match="not an MLP weights file"):
+    with pytest.raises(ModelFileError, match="not an MLP weights file"):
         load_weights(tmp_path / "bad.npz")
     with pytest.raises(InvalidArgumentError, match="do not fit"):
         MLPWeights([(np.zeros((3, 2)), np.zeros(2))], {"activation": "tanh"})

@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 import numpy.typing as npt
 
-from ..errors import InvalidArgumentError, MissingDependencyError
+from ..errors import InvalidArgumentError, MissingDependencyError, ModelFileError
 from ..observer import OwnObservation
 from ..policies import Policy
 
@@ -93,10 +93,11 @@ def load_model(path: str | os.PathLike[str], device: str = "cpu") -> tuple[Any, 
     ``(model, algorithm name)``. The algorithms are tried in turn, the likeliest first."""
     require_train_extra()
     p = Path(path)
-    if not p.exists() and p.with_suffix(".zip").exists():
+    if not os.path.lexists(p) and p.with_suffix(".zip").exists():
         p = p.with_suffix(".zip")
-    if not p.is_file():
-        raise InvalidArgumentError(f"model file {os.fspath(path)!r} does not exist")
+    from ..readers import regular_file
+
+    regular_file(p, "model file")
     errors = []
     for name in _guess_algo(p):
         try:
@@ -193,15 +194,18 @@ SPACE_KWARGS = ("action_mode", "gain_map", "t_len", "include_empty", "scene", "o
 def model_config(model: str | os.PathLike[str]) -> tuple[str | None, dict[str, Any]]:
     """``(env id, env_kwargs)`` a model was trained with (``config.yml`` next to it, as written
     by ``baselines/train.py``), or ``(None, {})`` without that file."""
-    cfg = Path(model).resolve().parent / "config.yml"
-    if not cfg.is_file():
-        return None, {}
-    import yaml
+    from ..readers import load_config
 
-    data = yaml.safe_load(cfg.read_text()) or {}
+    cfg = Path(model).resolve().parent / "config.yml"
+    if not os.path.lexists(cfg):
+        return None, {}
+    data = load_config(cfg) or {}
     if not isinstance(data, dict):
-        raise InvalidArgumentError(f"{os.fspath(cfg)!r}: expected a mapping")
-    kw = dict(data.get("env_kwargs") or {})
+        raise ModelFileError(f"{os.fspath(cfg)!r}: expected a mapping")
+    kw = data.get("env_kwargs") or {}
+    if not isinstance(kw, dict):
+        raise ModelFileError(f"{os.fspath(cfg)!r}: env_kwargs must be a mapping")
+    kw = dict(kw)
     kw.pop("split", None)
     env_id = data.get("env_id")
     return (str(env_id) if env_id else None), kw

@@ -46,6 +46,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         """``env_kwargs``: the single env's arguments, checked by the core's parameter table
         (:mod:`hig_env.params`; ``render_mode`` and ``render_gain_map`` only as None / True:
         the batch does not render)."""
+        self._init_args = (num_envs, max_episode_steps, dict(env_kwargs))
         if not _build.is_int(num_envs) or num_envs < 1:
             raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
         if max_episode_steps is not None and (
@@ -91,6 +92,8 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         self._every = np.ones(self.num_envs, dtype=np.bool_)
         self._source = np.full(self.num_envs, self.data_source, dtype=object)
         self._last_obs: Any = None  # the last observations (None before the first reset)
+        # The core's calls since the last full reset, replayed when a pickle is loaded.
+        self._log: list[tuple[Any, ...]] = []
 
     # -- seeding -------------------------------------------------------------------------
 
@@ -150,7 +153,11 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         obs = np.zeros((n, self._d), dtype=np.float32)
         if mask is not None:
             obs[:] = self._last_obs if self._last_obs is not None else 0.0
-        self.core.reset(ep, obs, trajectories, None if mask is None else mask.astype(bool))
+        core_mask = None if mask is None else mask.astype(bool)
+        self.core.reset(ep, obs, trajectories, core_mask)
+        if core_mask is None:
+            self._log = []
+        self._log.append(("reset", ep.copy(), trajectories, core_mask))
         for i in range(n):
             if mask is None or mask[i]:
                 self._pending[i] = False
@@ -179,6 +186,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         truncated = np.zeros(n, dtype=np.bool_)
         reset = np.zeros(n, dtype=np.bool_)
         self.core.step(acts, self._next_seeds, obs, rewards, terminated, truncated, reset)
+        self._log.append(("step", np.array(acts, copy=True), self._next_seeds.copy()))
         if reset.any():
             for i in np.flatnonzero(reset):
                 self._true_sig[i] = self.core.true_signature(int(i))
@@ -193,6 +201,48 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         pass
+
+    # -- pickling ------------------------------------------------------------------------
+
+    _STATE = ("_rngs", "_next_seeds", "_pending", "_true_sig", "_traj", "_last_obs", "_log")
+
+    def __getstate__(self) -> dict[str, Any]:
+        """What a pickle or deep copy holds: the constructor's arguments, the generators, the
+        sub-envs' bookkeeping and the core's calls since the last full reset (replayed on
+        load, so the copy steps on exactly as the original)."""
+        state = {k: getattr(self, k) for k in self._STATE}
+        return {
+            "args": self._init_args,
+            "np_random": getattr(self, "_np_random", None),
+            "np_random_seed": getattr(self, "_np_random_seed", None),
+            "spec": getattr(self, "spec", None),
+            "state": state,
+        }
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        num_envs, max_episode_steps, env_kwargs = state["args"]
+        self.__init__(num_envs, max_episode_steps, **env_kwargs)  # type: ignore[misc]
+        if state["np_random"] is not None:
+            self._np_random = state["np_random"]
+            self._np_random_seed = state["np_random_seed"]
+        self.spec = state["spec"]
+        n = self.num_envs
+        obs = np.zeros((n, self._d), dtype=np.float32)
+        for call in state["state"]["_log"]:
+            if call[0] == "reset":
+                self.core.reset(call[1], obs, call[2], call[3])
+            else:
+                self.core.step(
+                    call[1],
+                    call[2],
+                    obs,
+                    np.zeros(n, dtype=np.float64),
+                    np.zeros(n, dtype=np.bool_),
+                    np.zeros(n, dtype=np.bool_),
+                    np.zeros(n, dtype=np.bool_),
+                )
+        for k, v in state["state"].items():
+            setattr(self, k, v)
 
     # -- helpers -------------------------------------------------------------------------
 
