@@ -391,6 +391,20 @@ def test_resume_checks_every_journal_line_first(tmp_path, short_run, capsys):
         assert needle in message, (line[:40], message)
 
 
+def test_resume_refuses_a_record_outside_the_plan(tmp_path, short_run):
+    out = tmp_path / "run"
+    shutil.copytree(short_run, out)
+    lines = (out / "episodes.jsonl").read_text().splitlines()
+    stray = {**json.loads(lines[0]), "episode": 50}
+    (out / "episodes.jsonl").write_text("\n".join([*lines, json.dumps(stray)]) + "\n")
+    before = snapshot(out)
+    p = run([*CLI, *SHORT, "--out", str(out), "--resume"], timeout=120)
+    assert p.returncode == 2, p.stderr
+    line = one_line(p)
+    assert "episode 50" in line and "not an episode of this run's plan of 2 episodes" in line
+    assert snapshot(out) == before
+
+
 def test_experiment_resume_checks_every_journal_line_first(tmp_path, capsys):
     out = tmp_path / "run"
     argv = ["experiment", "--scene", "sim3", "--episodes", "2", "--iterations", "100",

@@ -334,6 +334,7 @@ def main(args: argparse.Namespace) -> int:
             folder = claim_out_dir(out, run, resume=args.resume, overwrite=args.overwrite)
             out = folder.path
             finished = finished_records(out) if args.resume else []
+            _check_resumed(finished, args)
             check()
             with open_journal(out, finished) as journal:
                 result = run_bench(
@@ -384,6 +385,19 @@ def main(args: argparse.Namespace) -> int:
     for f in files:
         print(f"  {shown(f.name)}")
     return 0
+
+
+def _check_resumed(finished: list[Any], args: argparse.Namespace) -> None:
+    """Refuse, before the journal is touched, a finished record that cannot be an episode of
+    this run: episode ``i`` has the reset seed ``--seed + i`` and ``i < --episodes``."""
+    for r in finished:
+        beyond = args.episodes is not None and r.episode >= args.episodes
+        if beyond or r.seed != args.seed + r.episode:
+            n = f"{args.episodes} episodes" if args.episodes is not None else "episodes"
+            raise InvalidArgumentError(
+                f"the finished record of {r.policy} episode {r.episode} (seed {r.seed}) is not "
+                f"an episode of this run's plan of {n}"
+            )
 
 
 def shown(path: str | os.PathLike[str]) -> str:

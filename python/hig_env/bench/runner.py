@@ -173,6 +173,7 @@ def run_bench(
     built = _policy_rows(policies, learned_rows, env, iterations, seed, model_first)
     names = [n for n, _ in built]
     workers = check_workers(workers)
+    _check_finished(finished, plan)
     done = {(r.policy, r.episode) for r in finished}
     records: dict[str, list[EpisodeRecord]] = {
         name: [r for r in finished if r.policy == name] for name in names
@@ -302,6 +303,21 @@ def _policy_rows(
     if len(set(names)) != len(names):
         raise InvalidArgumentError(f"policy names repeat: {names}")
     return built
+
+
+def _check_finished(
+    finished: Sequence[EpisodeRecord], plan: Sequence[tuple[int, int, int]]
+) -> None:
+    """Refuse a finished record (``--resume``) that is not an episode of ``plan``: its episode
+    number, reset seed and trajectory must be the plan's."""
+    planned = {episode: (ep_seed, trajectory) for episode, ep_seed, trajectory in plan}
+    for r in finished:
+        if planned.get(r.episode) != (r.seed, r.trajectory):
+            raise InvalidArgumentError(
+                f"the finished record of {r.policy} episode {r.episode} (seed {r.seed}, "
+                f"trajectory {r.trajectory}) is not an episode of this run's plan of "
+                f"{len(plan)} episodes"
+            )
 
 
 def _pending_tasks(
