@@ -25,7 +25,7 @@ default: &default
 
 # 1M steps per env id. The learned policies of docs/RESULTS.md ("Learned policies") come from
 # the imitation recipe (dagger.yml), not from this file; PPO alone is slower to learn the task
-# (the README's "Training agents"). Throughput: docs/BENCHMARKS.md.
+# (docs/USAGE.md, "Training agents"). Throughput: docs/BENCHMARKS.md.
 HomotopicTracking-Sim3-v0:
   <<: *default
   n_timesteps: !!float 1e6
