@@ -12,7 +12,6 @@ mod env;
 mod errors;
 mod experiment;
 mod gain;
-mod gain_kind;
 mod gmm;
 mod model;
 mod multi;
@@ -50,8 +49,6 @@ mod _core {
     use super::experiment::{episode_seed, in_predictive_region, run_episodes};
     #[pymodule_export]
     use super::gain::crossing_probabilities;
-    #[pymodule_export]
-    use super::gain_kind::parse_gain;
     #[pymodule_export]
     use super::gmm::fit_gaussian_mixture;
     #[pymodule_export]
