@@ -511,7 +511,8 @@ READY = "import os\nimport hig_env.__main__\nos.write(1, b'ready\\n')\n"
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_a_signal_as_the_program_starts_is_one_line(tmp_path, sig):
-    for delay in (0.0, 0.05, 0.15, 0.35):
+    # From 5 ms on: the few bytecodes between the marker and main's first line are not main's.
+    for delay in (0.005, 0.05, 0.15, 0.35):
         out = tmp_path / f"run-{delay}"
         proc = subprocess.Popen(
             driver(READY, *LONG, "--out", str(out)),

@@ -302,6 +302,9 @@ class RunFolder:
         self.resumed = resumed
         #: The records the folder held when it was claimed (an earlier part's, on resume).
         self.initial_records = 0
+        #: Whether every run file in the folder is this run's (set once the folder held none
+        #: of another run's: empty, or cleared by ``overwrite``).
+        self.owns_run_files = False
 
     def records(self) -> int:
         """The complete lines of the folder's ``episodes.jsonl`` (0 when it is missing or
@@ -322,7 +325,7 @@ class RunFolder:
         if self.resumed or self.records():
             return
         try:
-            names = os.listdir(self.path)
+            names = os.listdir(self.path) if self.owns_run_files else []
         except OSError:
             return
         ours = {"run.json", "episodes.csv", "episodes.jsonl"}
@@ -461,6 +464,7 @@ def _setup(
             )
         _clear_for_overwrite(out, present, what)
     _remove_leftovers(out, leftovers)
+    folder.owns_run_files = True
     try:
         replace_file(manifest, json.dumps(run, indent=2, sort_keys=True) + "\n")
     except OSError as e:
@@ -493,6 +497,7 @@ def discard_if_unused(folder: Path) -> None:
     except OutputFolderError:
         return
     claim = RunFolder(folder, fd, created_folder=True, resumed=False)
+    claim.owns_run_files = True
     try:
         try:
             names = set(os.listdir(folder))
