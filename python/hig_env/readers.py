@@ -113,6 +113,10 @@ def load_config(path: Path) -> Any:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
         raise ModelFileError(f"{where} is not UTF-8 text (byte {e.start})") from None
+    depth = _flow_depth(text)
+    if depth > CONFIG_MAX_DEPTH:
+        # before the parser, which takes seconds over 100,000 brackets
+        raise ModelFileError(f"{where}: nested deeper than {CONFIG_MAX_DEPTH} levels")
     try:
         doc = yaml.safe_load(text)
     except yaml.MarkedYAMLError as e:
@@ -128,3 +132,27 @@ def load_config(path: Path) -> Any:
         raise ModelFileError(f"{where}: {short_repr(str(e), 200)}") from None
     check_tree(doc, where, CONFIG_MAX_DEPTH, CONFIG_MAX_NODES)
     return doc
+
+
+def _flow_depth(text: str) -> int:
+    """The deepest nesting of YAML flow brackets (``[`` and ``{``) in ``text``, outside quoted
+    strings and comments."""
+    depth = deepest = 0
+    quote = ""
+    comment = False
+    for c in text:
+        if comment:
+            comment = c != "\n"
+        elif quote:
+            if c == quote:
+                quote = ""
+        elif c in "'\"":
+            quote = c
+        elif c == "#":
+            comment = True
+        elif c in "[{":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif c in "]}":
+            depth = max(depth - 1, 0)
+    return deepest

@@ -400,6 +400,17 @@ pub fn select_class(xt: &DMatrix<f64>, req: &ClassRequest<'_>) -> Result<ClassSe
     let cfg = req.config;
     let n = xt.ncols();
     let largest = cfg.ridges.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if let Some(r) = req.ridge.filter(|r| !(r * req.ridge_scale).is_finite()) {
+        // reg_covar is relative to the data's scale: name the value given, not the product.
+        return Err(ModelError::InvalidConfig {
+            field: "reg_covar",
+            value: format!("{r:e}"),
+            reason: format!(
+                "too large: it is relative to the data's variance ({:e}), and the product overflows",
+                req.ridge_scale
+            ),
+        });
+    }
     if let (Some(k), Some(r)) = (req.n_components, req.ridge) {
         return Ok(unselected(req, SelectionMethod::Fixed, k, r));
     }

@@ -8,9 +8,11 @@ import io
 import json
 import os
 import pickle
+import shutil
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import gymnasium as gym
@@ -374,3 +376,121 @@ def test_the_package_loads_and_plays_under_a_1_gb_address_limit(limit_kb):
 def test_the_error_classes_are_the_projects():
     for cls in (ModelFileError, FileAccessError, InvalidArgumentError):
         assert issubclass(cls, HigEnvError)
+
+
+# -- the learned policy's twin env ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("obs_mode", ["dict", "flat"])
+def test_a_policy_playing_through_its_twin_env_raises_no_checker_warning(obs_mode):
+    """The evaluated env is Gymnasium's (with its passive checker) and the policy reads its
+    twin's observation, the env's own being left unwritten: every warning an error."""
+    from hig_env.mlp import MLPPolicy, packaged_policies
+    from hig_env.policies import run_episode
+
+    weights = load_weights(packaged_policies()["dagger-sim3"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        warnings.simplefilter("ignore", hig_env.errors.SyntheticDataWarning)
+        env = gym.make(SIM3, split="test", reward_mode="homotopic", obs_mode=obs_mode)
+        policy = MLPPolicy(env, weights)
+        assert policy.own.observer is not None and not policy.reads_observation
+        for ep in range(2):
+            run_episode(env, policy, seed=ep, options={"trajectory": ep})
+
+
+# -- one CacheWarning per cause per run ----------------------------------------------------
+
+
+def test_a_cache_cause_is_warned_about_once_per_run_workers_included(tmp_path, monkeypatch):
+    """A file as the cache folder: the synthetic tracks, both datasets and the model each
+    meet it, in this process and in a worker process it starts; one warning in all."""
+    from hig_env.errors import CacheWarning
+
+    f = tmp_path / "not-a-folder"
+    f.write_text("mine")
+    monkeypatch.setenv("HIG_ENV_CACHE_DIR", str(f))
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        gym.make(SIM3, t_len=12, seed_dataset=11)
+        gym.make(SIM3, t_len=12, seed_dataset=11, split="test")
+    msgs = [str(w.message) for w in rec if issubclass(w.category, CacheWarning)]
+    assert len(msgs) == 1 and str(f) in msgs[0] and "is not a folder" in msgs[0], msgs
+    code = (
+        "import warnings, gymnasium as gym, hig_env\n"
+        "warnings.simplefilter('always')\n"
+        f"gym.make({SIM3!r}, t_len=12, seed_dataset=12)\n"
+    )
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "CacheWarning" not in r.stderr, r.stderr
+    assert f.read_text() == "mine"
+
+
+# -- data files: copies, tabs, byte-order marks --------------------------------------------
+
+HOUR = "atc/online-mod_1hz_20121024/atc-1024-11_test.csv"
+
+
+def _load_atc(folder, **kw):
+    from hig_env import datasets
+
+    return datasets.load("atc", data_dir=folder, cache=False, min_class_count=2, **kw)
+
+
+def test_an_exact_copy_of_an_hour_file_is_read_once_with_a_warning(shared_data, tmp_path):
+    from hig_env.errors import DataFileWarning
+
+    src = shared_data / HOUR
+    one, two = tmp_path / "one" / "atc", tmp_path / "two" / "atc"
+    one.mkdir(parents=True)
+    two.mkdir(parents=True)
+    shutil.copyfile(src, one / src.name)
+    shutil.copyfile(src, two / src.name)
+    shutil.copyfile(src, two / f"zz-copy-of-{src.name}")
+    alone = _load_atc(one)
+    with pytest.warns(DataFileWarning, match="the same content as .*read once") as rec:
+        copied = _load_atc(two)
+    assert len([w for w in rec if issubclass(w.category, DataFileWarning)]) == 1
+    np.testing.assert_array_equal(alone.trajectories, copied.trajectories)
+    # A test folder holding a copy of the training file beside a test file: the copy is not
+    # a test file (its tracks would be training tracks among the test ones).
+    other = shared_data / HOUR.replace("-11_", "-12_")
+    three, four = tmp_path / "three", tmp_path / "four"
+    three.mkdir()
+    four.mkdir()
+    shutil.copyfile(other, three / other.name)
+    shutil.copyfile(other, four / other.name)
+    shutil.copyfile(src, four / src.name)
+    want = _load_atc(one / src.name, split="test", test_data_dir=three)
+    with pytest.warns(DataFileWarning, match="the same content as .*one/atc"):
+        test = _load_atc(one / src.name, split="test", test_data_dir=four)
+    np.testing.assert_array_equal(test.trajectories, want.trajectories)
+
+
+def test_tab_separated_and_bom_prefixed_hour_files_read_as_the_original(shared_data, tmp_path):
+    src = (shared_data / HOUR).read_text()
+    want = None
+    for name, text in (
+        ("commas", src),
+        ("tabs", src.replace(",", "\t")),
+        ("bom", "\ufeff" + src),
+        ("bom-tabs", "\ufeff" + src.replace(",", "\t")),
+    ):
+        d = tmp_path / name / "atc"
+        d.mkdir(parents=True)
+        (d / "hour.csv").write_text(text, encoding="utf-8")
+        got = _load_atc(d).trajectories
+        if want is None:
+            want = got
+        np.testing.assert_array_equal(got, want, err_msg=name)
+
+
+def test_an_overflowing_reg_covar_is_named_as_given():
+    from hig_env import datasets
+    from hig_env.experiment import fit_model
+
+    train = datasets.load("sim3", warn=False)
+    with pytest.raises(InvalidArgumentError, match=r"reg_covar = 1e308: too large") as e:
+        fit_model(train, reg_covar=1e308, cache=False)
+    assert "inf" not in str(e.value)
