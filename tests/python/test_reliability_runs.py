@@ -19,7 +19,10 @@ import textwrap
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from hig_env.__main__ import main
 from hig_env.bench.output import (
@@ -266,7 +269,8 @@ def test_a_failed_append_leaves_no_partial_line(tmp_path, monkeypatch):
 
 def test_full_disk_mid_run_keeps_the_finished_episodes(tmp_path, whole):
     out = tmp_path / "run"
-    # 4 writes set the folder up (run.json, the two empty journal files... ), then 6 lines.
+    # Two writes set the folder up (run.json, the CSV header), then two per episode (its JSON
+    # line and its CSV row): the fifth episode's line fails, four are kept.
     p = run(driver(FULL_DISK.format(n=10), *LONG, "--workers", "1", "--out", str(out)))
     assert p.returncode == 1, p.stderr
     line = one_line(p)
@@ -427,6 +431,61 @@ def test_experiment_resume_checks_every_journal_line_first(tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and f"{out / 'episodes.jsonl'}, line 3: not a record" in err[0]
         assert needle in err[0], err
+
+
+def _journal_lines() -> st.SearchStrategy[bytes]:
+    """Hostile journal contents: random bytes, random JSON, and records of a real run with
+    one field replaced by a random JSON value or removed."""
+    from hig_env.bench.episodes import EpisodeRecord
+
+    rec = EpisodeRecord(
+        policy="greedy", episode=0, seed=0, trajectory=1, ret=0.5, success=True,
+        n_measurements=3, n_detections=2, ade=0.4, weight_kld=0.1, wall_time=0.01,
+        true_signature="(+1)", map_signature="(+1)", de=np.array([0.1, 0.2]),
+        measurements=[(0, (1.0, 2.0), None), (2, (1.5, 2.5), (1.0, 1.0))],
+    ).to_json()  # fmt: skip
+    scalars = st.none() | st.booleans() | st.integers() | st.floats() | st.text(max_size=6)
+    values = (
+        scalars
+        | st.lists(scalars, max_size=3)
+        | st.dictionaries(st.text(max_size=4), scalars, max_size=3)
+        | st.lists(st.lists(scalars, max_size=3), max_size=3)
+    )
+    changed = st.builds(
+        lambda key, value, drop: {
+            **{k: v for k, v in rec.items() if not (drop and k == key)},
+            **({} if drop else {key: value}),
+        },
+        st.sampled_from(sorted(rec)),
+        values,
+        st.booleans(),
+    )
+    line = (
+        st.binary(max_size=80)
+        | values.map(lambda v: json.dumps(v).encode())
+        | changed.map(lambda d: json.dumps(d).encode())
+    )
+    return st.lists(line, min_size=1, max_size=3).map(lambda ls: b"\n".join(ls) + b"\n")
+
+
+@settings(max_examples=2000, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+@given(data=_journal_lines())
+def test_hostile_journals_get_only_the_projects_error(data):
+    import tempfile
+
+    from hig_env.bench.cli import _multi_finished
+    from hig_env.bench.recording import finished_records
+
+    # A memory file system where there is one: 2,000 examples of file writes on a busy disk
+    # are most of the test's time.
+    shm = "/dev/shm" if os.access("/dev/shm", os.W_OK) else None
+    with tempfile.TemporaryDirectory(dir=shm) as folder:
+        (Path(folder) / "episodes.jsonl").write_bytes(data)
+        for read in (finished_records, _multi_finished):
+            try:
+                read(Path(folder))
+            except OutputFolderError as e:
+                assert "episodes.jsonl, line" in str(e) and len(str(e)) < 600, str(e)
 
 
 # -- plans, pipes, extras -------------------------------------------------------------------------
