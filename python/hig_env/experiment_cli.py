@@ -327,7 +327,7 @@ def _finished_lines(
         try:
             name = method_name(r["gain"], r["planner"], r["variant"])
             records(name, [r], seed)
-        except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
+        except (KeyError, TypeError, ValueError, IndexError, AttributeError, OverflowError) as e:
             what = f"no field {e}" if isinstance(e, KeyError) else " ".join(str(e).split())[:200]
             raise OutputFolderError(f"{where}: not a record of this run: {what}") from None
         if name in raw:

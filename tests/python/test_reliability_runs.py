@@ -388,6 +388,7 @@ def test_resume_checks_every_journal_line_first(tmp_path, short_run, capsys):
         json.dumps({k: v for k, v in first.items() if k != "de"}): "no field 'de'",
         json.dumps({**first, "measurements": [[0, [1, 2]]]}): "measurements",
         json.dumps({**first, "success": 1}): "success = 1, expected true or false",
+        json.dumps({**first, "ret": 10**400}): "ret = 1000",
         "[" * 100000: "not a record",
     }
     for k, (line, needle) in enumerate(cases.items()):
@@ -434,8 +435,8 @@ def test_experiment_resume_checks_every_journal_line_first(tmp_path, capsys):
 
 
 def _journal_lines() -> st.SearchStrategy[bytes]:
-    """Hostile journal contents: random bytes, random JSON, and records of a real run with
-    one field replaced by a random JSON value or removed."""
+    """Hostile journal contents: random bytes, random JSON, and a bench record and an
+    experiment line with one field replaced by a random JSON value or removed."""
     from hig_env.bench.episodes import EpisodeRecord
 
     rec = EpisodeRecord(
@@ -451,19 +452,32 @@ def _journal_lines() -> st.SearchStrategy[bytes]:
         | st.dictionaries(st.text(max_size=4), scalars, max_size=3)
         | st.lists(st.lists(scalars, max_size=3), max_size=3)
     )
-    changed = st.builds(
-        lambda key, value, drop: {
-            **{k: v for k, v in rec.items() if not (drop and k == key)},
-            **({} if drop else {key: value}),
-        },
-        st.sampled_from(sorted(rec)),
-        values,
-        st.booleans(),
-    )
+    experiment = {
+        "gain": "homotopic", "planner": "mcts", "variant": "tuned", "index": 3, "episode": 0,
+        "measurement_t": [0, 4], "measurement_robot": [[1.0, 2.0], [1.5, 2.5]],
+        "measurement_z": [[1.0, 1.0], [None, None]], "weight_kld": [0.2, 0.1],
+        "success": True, "n_measurements": 2, "n_detections": 1, "ade": 0.5, "wall_time": 0.1,
+        "true_signature_str": "(+1)", "map_signature_str": "(+1)", "de": [0.1, 0.2],
+    }  # fmt: skip
+
+    def changed(base: dict[str, object]) -> st.SearchStrategy[bytes]:
+        return st.builds(
+            lambda key, value, drop: json.dumps(
+                {
+                    **{k: v for k, v in base.items() if not (drop and k == key)},
+                    **({} if drop else {key: value}),
+                }
+            ).encode(),
+            st.sampled_from(sorted(base)),
+            values,
+            st.booleans(),
+        )
+
     line = (
         st.binary(max_size=80)
         | values.map(lambda v: json.dumps(v).encode())
-        | changed.map(lambda d: json.dumps(d).encode())
+        | changed(rec)
+        | changed(experiment)
     )
     return st.lists(line, min_size=1, max_size=3).map(lambda ls: b"\n".join(ls) + b"\n")
 
@@ -475,13 +489,15 @@ def test_hostile_journals_get_only_the_projects_error(data):
 
     from hig_env.bench.cli import _multi_finished
     from hig_env.bench.recording import finished_records
+    from hig_env.experiment_cli import _finished_lines
 
     # A memory file system where there is one: 2,000 examples of file writes on a busy disk
     # are most of the test's time.
     shm = "/dev/shm" if os.access("/dev/shm", os.W_OK) else None
     with tempfile.TemporaryDirectory(dir=shm) as folder:
         (Path(folder) / "episodes.jsonl").write_bytes(data)
-        for read in (finished_records, _multi_finished):
+        readers = (finished_records, _multi_finished, lambda f: _finished_lines(f, {}, 0))
+        for read in readers:
             try:
                 read(Path(folder))
             except OutputFolderError as e:

@@ -20,7 +20,7 @@ from .. import params
 from ..errors import HigEnvError, InvalidArgumentError
 from ..gains import GAINS
 from .episodes import DEFAULT_ENV, check_plan_size
-from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES
+from .multi import DEFAULT_MULTI_POLICIES, MULTI_POLICIES, planner_row
 from .output import EpisodeJournal, RunFolder, claim_out_dir, read_journal, replace_file
 from .plots import check_plot_dependencies, write_plots
 from .policies import DEFAULT_POLICIES, POLICY_NAMES, check_policy, experiment_method_error
@@ -222,7 +222,7 @@ def _cost(text: str) -> float:
 
 def _policy_list(text: str) -> list[str]:
     """``--policies``: names of the single-robot or the ``--multi`` bench, or a planner with a
-    weighted gain (``mcts-trajectory:1:0.1``)."""
+    weighted gain (``mcts-trajectory:1:0.1``, ``team-keep-trajectory:1:0.05``)."""
     try:
         return ct.policy_list(POLICY_NAMES, MULTI_POLICIES)(text)
     except argparse.ArgumentTypeError as unknown:
@@ -231,7 +231,7 @@ def _policy_list(text: str) -> list[str]:
             raise
         try:
             for x in items:
-                if x not in POLICY_NAMES and x not in MULTI_POLICIES:
+                if x not in POLICY_NAMES and x not in MULTI_POLICIES and planner_row(x) is None:
                     check_policy(x)
         except InvalidArgumentError:
             wrong_command = experiment_method_error(x)
@@ -485,7 +485,7 @@ def multi_main(args: argparse.Namespace) -> int:
             "the single-robot bench"
         )
     policies = list(args.policies or DEFAULT_MULTI_POLICIES)
-    bad = [p for p in policies if p not in MULTI_POLICIES]
+    bad = [p for p in policies if p not in MULTI_POLICIES and planner_row(p) is None]
     if bad:
         known = ", ".join(MULTI_POLICIES)
         raise SystemExit(f"bench --multi: unknown policies {bad}; known: {known}")
@@ -602,7 +602,9 @@ def _whole(v: Any) -> bool:
 
 
 def _number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+    if isinstance(v, float):
+        return True
+    return isinstance(v, int) and not isinstance(v, bool) and abs(v) < 2**1024
 
 
 #: The fields of a multi bench journal line, each with its check and what it must be.

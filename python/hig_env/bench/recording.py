@@ -76,7 +76,11 @@ def _is_int(v: Any) -> bool:
 
 
 def _is_number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
+    """A JSON number that is a float (NaN and infinities included: records hold them), an int
+    within the float range included."""
+    if isinstance(v, float):
+        return True
+    return isinstance(v, int) and not isinstance(v, bool) and abs(v) < 2**1024
 
 
 def _is_point(v: Any) -> bool:
@@ -156,7 +160,10 @@ def record_from_line(obj: dict[str, Any], where: str) -> EpisodeRecord:
     from .episodes import EpisodeRecord
 
     check_line(obj, where, _RECORD_FIELDS, _OPTIONAL_FIELDS)
-    return EpisodeRecord.from_json(obj)
+    try:
+        return EpisodeRecord.from_json(obj)
+    except (OverflowError, ValueError, TypeError) as e:  # e.g. a coordinate beyond a float
+        raise OutputFolderError(f"{where}: not a record of this run: {e}") from None
 
 
 def finished_records(folder: Path) -> list[EpisodeRecord]:
