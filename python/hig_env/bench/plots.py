@@ -250,6 +250,8 @@ def _through_temporary(plot: Any, result: BenchResult, path: Path) -> Path | Non
         if drawn is None:
             return None
         os.replace(tmp, path)
+    except OSError as e:  # named by the file the user asked for, not the temporary one
+        raise OSError(e.errno, e.strerror or str(e), str(path)) from None
     finally:
         try:
             os.unlink(tmp)
