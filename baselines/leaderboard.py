@@ -11,9 +11,10 @@ On every board each policy plays every test trajectory once (the ``bench`` episo
 row on the same episodes, with the recipe's reward (the trajectory gain net of 0.1 per
 measurement). Learned rows:
 
-* ``imitation``: the packaged policy of the id (``hig_env/weights/``, trained by
-  ``train.py --algo dagger``; on ``ATC-real`` the synthetic-ATC policy, played through its
-  ranked observation), and the runs ``<runs>/dagger-<id>-s<seed>/policy.npz``;
+* ``imitation``: the packaged policies of the id (``hig_env/weights/``, trained by
+  ``train.py --algo dagger``; on ``ATC-real`` those trained on synthetic ATC whose
+  observation means the same on the real data, the ranked view: the bench leaves out the
+  others, saying why), and the runs ``<runs>/dagger-<id>-s<seed>/policy.npz``;
 * ``imitation + RL``: ``<runs>/finetune-<id>-s<seed>/policy.npz``;
 * ``RL alone``: ``<runs>/rl-<id>-s<seed>/final_model.zip``.
 
@@ -85,11 +86,9 @@ def learned_models(board: str, runs: Path) -> dict[str, list[Path | str]]:
             p / file for p in runs.glob(f"{prefix}-{board.lower()}-s*") if (p / file).is_file()
         )
         if label == "imitation":
-            paths = [
-                name
-                for name, path in packaged_policies().items()
-                if same_env_id(str(load_weights(path).meta.get("env_id", "")), env_id)
-            ] + paths
+            for name, path in packaged_policies().items():
+                if same_env_id(str(load_weights(path).meta.get("env_id", "")), env_id):
+                    out[f"imitation, packaged {name}"] = [name]
         if paths:
             out[label] = paths
     return out
@@ -102,7 +101,6 @@ def run_board(
     scene = board.removesuffix("-real")
     env_id = f"HomotopicTracking-{scene}-v0"
     models = learned_models(board, runs)
-    packaged = [m for ms in models.values() for m in ms if isinstance(m, str)]
     files = [m for ms in models.values() for m in ms if not isinstance(m, str)]
     t0 = time.perf_counter()
     res = bench.run_bench(
@@ -110,15 +108,19 @@ def run_board(
         policies=PLANNERS,
         episodes=episodes,
         models=files,
-        learned=packaged,
+        learned=None,  # every packaged policy of the id that can play the board's data
         env_kwargs={**REWARD, **data},
         progress=False,
         workers=workers,
     )
-    names = [n for n in res.records if n not in PLANNERS]
-    # Rows of learned policies are in the order given: the packaged ones, then the files.
-    order = packaged + files
-    variant_rows = {label: [names[order.index(m)] for m in ms] for label, ms in models.items()}
+
+    def row(m: Path | str) -> str:  # the bench's name of a learned row
+        return f"{m}-det" if isinstance(m, str) else f"{m.resolve().parent.name}/{m.stem}-det"
+
+    variant_rows = {
+        label: [row(m) for m in ms if row(m) in res.records] for label, ms in models.items()
+    }
+    variant_rows = {k: v for k, v in variant_rows.items() if v}
     return {
         "board": board,
         "env_id": env_id,
