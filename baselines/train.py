@@ -8,6 +8,13 @@ agent.
 writes ``policy.npz`` (a NumPy MLP, :mod:`hig_env.mlp`, with its provenance), ``config.yml``
 and ``rounds.json``; ``python -m hig_env bench --model runs/dagger-atc-s0/policy.npz`` plays it.
 
+    python baselines/train.py --algo dagger-ppo --env HomotopicTracking-ATC-v0 --seed 0 \\
+        --init runs/dagger-atc-s0/policy.npz --out runs/dagger-ppo-atc-s0
+
+fine-tunes that imitation policy with PPO (:mod:`hig_env.finetune`, ``configs/dagger-ppo.yml``)
+and writes ``policy.npz``, ``config.yml`` and ``updates.json``; without ``--init`` it first
+trains the imitation recipe into ``<out>/imitation/``.
+
     python baselines/train.py --algo ppo --env HomotopicTracking-Sim3-v0 --timesteps 200000 \\
         --config baselines/configs/ppo.yml --seed 0 --out runs/ppo-sim3
 
@@ -50,7 +57,7 @@ from hig_env.errors import SyntheticDataWarning
 from hig_env.provenance import git_commit
 from hig_env.training_curve import TrainingProgress, plot_training_curve
 
-ALGOS = ("dagger", "ppo", "dqn", "a2c", "maskable-ppo")
+ALGOS = ("dagger", "dagger-ppo", "ppo", "dqn", "a2c", "maskable-ppo")
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 #: Keys of a YAML entry that are not arguments of the algorithm.
 SPECIAL_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_kwargs", "policy_kwargs")
@@ -423,6 +430,96 @@ def train_imitation(
     return out_dir
 
 
+def train_finetune(
+    env_id: str,
+    init: str | os.PathLike[str] | None,
+    config: str | os.PathLike[str] | None = None,
+    seed: int = 0,
+    out: str | os.PathLike[str] | None = None,
+    hyperparams: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+    command: str | None = None,
+) -> Path:
+    """PPO fine-tuning of an imitation policy (``configs/dagger-ppo.yml``,
+    :func:`hig_env.finetune.finetune`): writes ``policy.npz``, ``config.yml`` and
+    ``updates.json`` (every validation, the env steps and seconds) into ``out``. ``init`` is
+    the imitation policy's file; None trains the recipe of ``configs/dagger.yml`` first, with
+    the same seed, into ``<out>/imitation/``."""
+    from dataclasses import asdict
+
+    from hig_env.finetune import FinetuneConfig, finetune
+    from hig_env.mlp import load_weights, save_weights
+
+    config = Path(config) if config else CONFIG_DIR / "dagger-ppo.yml"
+    hp = load_hyperparams(config, env_id)
+    hp.update(hyperparams or {})
+    ekw = {**(hp.pop("env_kwargs", None) or {}), **(env_kwargs or {})}
+    unknown = sorted(set(hp) - set(FinetuneConfig.__dataclass_fields__))
+    if unknown:
+        raise SystemExit(f"{config}: unknown fine-tuning settings {', '.join(unknown)}")
+    for k, v in hp.items():
+        # YAML reads 1e-4 (no dot) as a string: such a value of a float setting is a float.
+        if FinetuneConfig.__dataclass_fields__[k].type == "float" and isinstance(v, str):
+            try:
+                hp[k] = float(v)
+            except ValueError:
+                raise SystemExit(f"{k} must be a number, got {v!r}") from None
+    cfg = FinetuneConfig(seed=seed, env_kwargs=ekw, **hp)
+    scene = env_id.split(":")[-1].removeprefix("HomotopicTracking-").removesuffix("-v0")
+    out_dir = Path(out) if out else Path("runs") / f"dagger-ppo-{scene.lower()}-s{seed}"
+    if (out_dir / "policy.npz").exists():
+        raise SystemExit(f"{out_dir / 'policy.npz'} exists; pick another --out")
+    t0 = time.perf_counter()
+    if init is None:
+        init = train_imitation(env_id, seed=seed, out=out_dir / "imitation", command=command)
+        init = Path(init) / "policy.npz"
+    weights = load_weights(init)
+    if weights.meta.get("env_id") != env_id.split(":")[-1]:
+        raise SystemExit(
+            f"{init} was trained on {weights.meta.get('env_id')!r}, not {env_id.split(':')[-1]!r}"
+        )
+    out_dir.mkdir(parents=True, exist_ok=True)
+    meta = {
+        "command": command,
+        "seed": seed,
+        "commit": git_commit(Path(__file__).resolve().parent.parent),
+        "config_file": os.fspath(config),
+        "init_file": os.fspath(init),
+    }
+    t1 = time.perf_counter()
+    kept, _, logs = finetune(weights, cfg, meta=meta)
+    elapsed = time.perf_counter() - t1
+    kept.meta["train_seconds"] = elapsed
+    save_weights(out_dir / "policy.npz", kept)
+    resolved = {
+        "algo": "dagger-ppo",
+        "env_id": env_id,
+        "seed": seed,
+        "init": os.fspath(init),
+        "config_file": os.fspath(config),
+        "command": command,
+        "hyperparams": {k: v for k, v in asdict(cfg).items() if k != "env_kwargs"},
+        "env_kwargs": ekw,
+    }
+    (out_dir / "config.yml").write_text(yaml.safe_dump(resolved, sort_keys=False))
+    steps = int(kept.meta["env_steps"])
+    summary = {
+        "seconds": elapsed,
+        "seconds_with_imitation": time.perf_counter() - t0,
+        "env_steps": steps,
+        "env_steps_per_second": steps / max(elapsed, 1e-9),
+        "kept_update": kept.meta["update"],
+        "updates": [dict(vars(x)) for x in logs],
+    }
+    (out_dir / "updates.json").write_text(json.dumps(summary, indent=2) + "\n")
+    print(
+        f"fine-tuned {init} on {env_id}: {steps} env steps in {elapsed:.0f} s "
+        f"({summary['env_steps_per_second']:.0f} steps/s), kept update {kept.meta['update']}; "
+        f"outputs in {out_dir.resolve()}/"
+    )
+    return out_dir
+
+
 def _monitor_frames(out_dir: Path, name: str) -> list[Any]:
     """Rows of the Monitor CSV files of ``name`` (``train.monitor.csv`` or ``name/*.csv``)."""
     import csv
@@ -512,6 +609,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--env-kwargs", nargs="*", help="env arguments, key=value (YAML values)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     p.add_argument("--device", default="cpu")
+    p.add_argument(
+        "--init", default=None, help="dagger-ppo: the imitation policy (.npz) to fine-tune"
+    )
     p.add_argument("--verbose", type=int, default=1)
     a = p.parse_args(argv)
     command = " ".join(
@@ -520,6 +620,20 @@ def main(argv: list[str] | None = None) -> int:
     if a.algo == "dagger":
         train_imitation(
             a.env,
+            config=a.config,
+            seed=a.seed,
+            out=a.out,
+            hyperparams=key_value_pairs(a.hyperparams, "--hyperparams"),
+            env_kwargs=key_value_pairs(a.env_kwargs, "--env-kwargs"),
+            command=command,
+        )
+        return 0
+    if a.init is not None and a.algo != "dagger-ppo":
+        p.error("--init is for --algo dagger-ppo")
+    if a.algo == "dagger-ppo":
+        train_finetune(
+            a.env,
+            a.init,
             config=a.config,
             seed=a.seed,
             out=a.out,
