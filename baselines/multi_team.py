@@ -8,15 +8,18 @@
 robots and 3 targets, and prints per-target success, median measurements per target, mean ADE
 over all targets and sensing actions per episode for each: the settings of the default team
 policy are chosen from these tables, never from the test split. Candidates are
-``POLICY[@unseen=U][@floor=F]`` (``--candidates``, comma-separated; a planner row may carry a
+``POLICY[@unseen=U][@floor=F]`` (``--candidates``, comma-separated; ``floor`` is the keeping
+planner's ``keep_floor`` for a ``*-keep-*`` row; a planner row may carry a
 weighted gain: ``team-keep-trajectory:1:0.05``).
 
 ``results`` runs ``bench --multi``'s default rows
-(:data:`hig_env.bench.multi.DEFAULT_MULTI_POLICIES`) on the *test* split for 2 robots x 3 targets and 3 robots x 5 targets (reset seeds 0 ..), then
-the trade curve of the default team policy (target success against sensing actions, the
-trajectory gain's cost ``c`` varied: ``--curve-costs``), and prints every table with the
-bootstrap intervals and paired tests against the default team policy. ``--write`` puts them into
-the "Several robots" section of ``docs/RESULTS.md`` (between its markers).
+(:data:`hig_env.bench.multi.DEFAULT_MULTI_POLICIES`) on the *test* split for 2 robots x 3
+targets and 3 robots x 5 targets (reset seeds 0 ..), then the trade curve of the default team
+policy's allocation (target success against sensing actions, the trajectory gain's cost ``c``
+varied: ``--curve-costs 0.05,0.2``), and prints every table with the bootstrap intervals and
+paired tests against the default team policy; ``--jobs`` runs them as processes at once.
+``--write`` puts them into the "Several robots" section of ``docs/RESULTS.md`` (between its
+markers).
 """
 
 from __future__ import annotations
@@ -70,6 +73,8 @@ def parse_candidate(text: str) -> tuple[str, dict[str, Any]]:
         key, _, value = o.partition("=")
         if key not in ("unseen", "floor"):
             raise SystemExit(f"candidate {text!r}: unknown setting {key!r}")
+        if key == "floor" and "-keep-" in name:
+            key = "keep_floor"
         kw[key] = float(value)
     return name, kw
 
@@ -129,68 +134,72 @@ def select(a: argparse.Namespace) -> None:
             )
 
 
+def config_text(
+    a: argparse.Namespace, robots: int, targets: int, kw: dict[str, Any]
+) -> tuple[str, float, float]:
+    """One configuration of the test-split tables: its Markdown text, the default team
+    policy's target success (%) and sensing actions per episode."""
+    t0 = time.perf_counter()
+    r = run_one(
+        a.scene, robots, targets, DEFAULT_MULTI_POLICIES, a.episodes, a.seed, "test", kw,
+        a.iterations,
+    )  # fmt: skip
+    wall = time.perf_counter() - t0
+    default = DEFAULT_MULTI_POLICIES[0]
+    rate = r.rates.get("random-at-rate", ("", float("nan")))[1]
+    s = r.summary()[0]
+    text = (
+        f"### {robots} robots x {targets} targets\n\n"
+        f"{a.episodes} episodes of the test split ({r.data_source} data), reset seeds "
+        f"{a.seed}..{a.seed + a.episodes - 1}, {wall:.0f} s; random-at-rate senses with "
+        f"probability {rate:.4f} per robot and step (the rate of {default}).\n\n"
+        f"{table(r)}\n\n```\n{r.intervals_table()}\n```"
+    )
+    return text, float(s["success_pct"]), float(s["mean_sensing_actions"])
+
+
+def curve_line(a: argparse.Namespace, cost: str, kw: dict[str, Any]) -> str:
+    """One point of the trade curve: the default team policy's allocation on the trajectory
+    gain with the cost ``cost``, 2 robots x 3 targets, the test split."""
+    prefix = DEFAULT_MULTI_POLICIES[0].split("trajectory")[0]
+    name = f"{prefix}trajectory:1:{cost}"
+    r = run_one(a.scene, 2, 3, (name,), a.episodes, a.seed, "test", kw, a.iterations)
+    (s,) = r.summary()
+    return (
+        f"| {name} | {s['success_pct']:.1f} | {s['mean_ade_all']:.2f} "
+        f"| {s['mean_sensing_actions']:.1f} |"
+    )
+
+
 def results(a: argparse.Namespace) -> None:
-    """The test-split tables, the trade curve and (``--write``) the RESULTS section."""
-    kw = {"reward_mode": a.reward_mode, "measurement_cost": a.measurement_cost}
+    """The test-split tables, the trade curve and (``--write``) the RESULTS section; the
+    configurations and the curve's points run as ``--jobs`` processes at once."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    kw: dict[str, Any] = {"reward_mode": a.reward_mode, "measurement_cost": a.measurement_cost}
     if a.data_dir:
         kw["data_dir"] = a.data_dir
-    default = DEFAULT_MULTI_POLICIES[0]
-    parts = []
-    for robots, targets in ((2, 3), (3, 5)):
-        t0 = time.perf_counter()
-        r = run_one(
-            a.scene,
-            robots,
-            targets,
-            DEFAULT_MULTI_POLICIES,
-            a.episodes,
-            a.seed,
-            "test",
-            kw,
-            a.iterations,
-        )
-        wall = time.perf_counter() - t0
-        rate = r.rates.get("random-at-rate", ("", float("nan")))[1]
-        text = (
-            f"### {robots} robots x {targets} targets\n\n"
-            f"{a.episodes} episodes of the test split ({r.data_source} data), reset seeds "
-            f"{a.seed}..{a.seed + a.episodes - 1}, {wall:.0f} s; random-at-rate senses with "
-            f"probability {rate:.4f} per robot and step (the rate of {default}).\n\n"
-            f"{table(r)}\n\n```\n{r.intervals_table()}\n```"
-        )
-        print(text, flush=True)
-        parts.append(text)
-    if a.curve_costs:
-        curve = [
-            "| gain of the team policy | target success % | mean_ade_all [m] | sensing actions |",
-            "|---|---|---|---|",
-        ]
-        for c in a.curve_costs.split(","):
-            gain = f"trajectory:1:{c}"
-            r = run_one(
-                a.scene,
-                2,
-                3,
-                (f"{default}:1:{c}",),
-                a.episodes,
-                a.seed,
-                "test",
-                kw,
-                a.iterations,
-            )
-            (s,) = r.summary()
-            line = (
-                f"| {gain} | {s['success_pct']:.1f} | {s['mean_ade_all']:.2f} "
-                f"| {s['mean_sensing_actions']:.1f} |"
-            )
-            print(line, flush=True)
-            curve.append(line)
-        parts.append(
-            f"### Trade curve ({default}, 2 robots x 3 targets, test split)\n\n" + "\n".join(curve)
-        )
+    costs = [c for c in a.curve_costs.split(",") if c]
+    with ProcessPoolExecutor(max_workers=a.jobs) as pool:
+        configs = [pool.submit(config_text, a, r, t, kw) for r, t in ((2, 3), (3, 5))]
+        points = [pool.submit(curve_line, a, c, kw) for c in costs]
+        parts = []
+        for f in configs:
+            text, _, _ = f.result()
+            print(text + "\n", flush=True)
+            parts.append(text)
+        if points:
+            curve = [
+                "| team policy | target success % | mean_ade_all [m] | sensing actions |",
+                "|---|---|---|---|",
+                *(p.result() for p in points),
+            ]
+            text = "### Trade curve (2 robots x 3 targets, test split)\n\n" + "\n".join(curve)
+            print(text, flush=True)
+            parts.append(text)
     command = (
         f"python baselines/multi_team.py results --data-dir {a.data_dir or '<none>'} "
-        f"--episodes {a.episodes}" + (f" --curve-costs {a.curve_costs}" if a.curve_costs else "")
+        f"--episodes {a.episodes}" + (f" --curve-costs {a.curve_costs}" if costs else "")
     )
     body = f"Command:\n\n```\n{command}\n```\n\n" + "\n\n".join(parts)
     if a.write:
@@ -223,6 +232,7 @@ def main() -> None:
     r.add_argument("--episodes", type=int, default=200)
     r.add_argument("--seed", type=int, default=0)
     r.add_argument("--curve-costs", default="")
+    r.add_argument("--jobs", type=int, default=1, help="processes at once (default 1)")
     r.add_argument("--write", action="store_true")
     a = p.parse_args()
     select(a) if a.command == "select" else results(a)

@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 use std::sync::LazyLock;
 
 use crate::data::{Resampling, DEFAULT_TEST_FRACTION, DEFAULT_T_LEN};
-use crate::env::multi::{RewardSharing, DEFAULT_ROBOTS, DEFAULT_TARGETS, LATER_ROBOT_FLOOR, UNSEEN_WEIGHT};
+use crate::env::multi::{RewardSharing, DEFAULT_ROBOTS, DEFAULT_TARGETS, KEEP_FLOOR, LATER_ROBOT_FLOOR, UNSEEN_WEIGHT};
 use crate::env::{ActionMode, ClassView, EnvConfig};
 use crate::gain::GainKind;
 use crate::planner::{DEFAULT_ITERATIONS, DEFAULT_THRESHOLD};
@@ -396,6 +396,12 @@ fn multi_rows() -> Vec<Param> {
             },
             Value::Float(UNSEEN_WEIGHT),
             "the keeping team planner's weight of a target not detected since t = 0",
+        ),
+        row(
+            "keep_floor",
+            Check::Float { min: 0.0, max: 1.0 },
+            Value::Float(KEEP_FLOOR),
+            "the keeping team planner's floor for later robots (0: each on its own reachable maximum)",
         ),
     ]
 }

@@ -451,12 +451,12 @@ class MultiCore:
     ) -> list[tuple[float, float, int, float] | None]: ...
     def plan_keep(
         self,
-        gain: str = "trajectory",
+        gain: str = "homotopic",
         planner: str = "mcts",
         iterations: int = 5000,
         seed: int = 0,
         threshold: float = 0.8,
-        floor: float = 0.0,
+        keep_floor: float = 0.0,
         unseen: float = 4.0,
         coordinated: bool = True,
     ) -> list[tuple[float, float, int, float] | None]: ...

@@ -295,9 +295,10 @@ impl PyMultiCore {
     /// The plan of the allocation that keeps every target (docs/DESIGN.md, "Several robots"):
     /// each robot's next node `(x, y, t, value)` or None. Targets with no detection since
     /// t = 0 weigh `unseen` (>= 1), the gain's cost is paid once per measurement, each robot
-    /// plans on what it can reach in time, later robots' nodes need the share `floor` of the
-    /// first robot's maximum.
-    #[pyo3(signature = (gain = "trajectory", planner = "mcts", iterations = crate::planner::DEFAULT_ITERATIONS, seed = 0, threshold = crate::planner::DEFAULT_THRESHOLD, floor = crate::env::multi::plan::LATER_ROBOT_FLOOR, unseen = crate::env::multi::plan::UNSEEN_WEIGHT))]
+    /// plans on what it can reach in time, later robots' nodes need the share `keep_floor`
+    /// (default 0) of the first robot's maximum. `coordinated=False`: no robot's plan discounts the targets of
+    /// another's (the independent counterpart).
+    #[pyo3(signature = (gain = "homotopic", planner = "mcts", iterations = crate::planner::DEFAULT_ITERATIONS, seed = 0, threshold = crate::planner::DEFAULT_THRESHOLD, keep_floor = crate::env::multi::plan::KEEP_FLOOR, unseen = crate::env::multi::plan::UNSEEN_WEIGHT, coordinated = true))]
     #[allow(clippy::too_many_arguments)]
     fn plan_keep(
         &self,
@@ -307,13 +308,14 @@ impl PyMultiCore {
         iterations: usize,
         seed: u64,
         threshold: f64,
-        floor: f64,
+        keep_floor: f64,
         unseen: f64,
+        coordinated: bool,
     ) -> PyResult<Vec<Option<PyNode>>> {
         let cfg = guard(|| PlanConfig::new(gain, planner, iterations, threshold, seed).map_err(to_py_err))?;
         let env = &self.env;
         let nodes = guard(|| {
-            py.detach(|| plan_team_keep(env, &cfg, floor, unseen))
+            py.detach(|| plan_team_keep(env, &cfg, keep_floor, unseen, coordinated))
                 .map_err(to_py_err)
         })?;
         Ok(nodes

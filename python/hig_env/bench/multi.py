@@ -37,7 +37,7 @@ import math
 import os
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -79,12 +79,14 @@ MULTI_POLICIES = (
 )
 
 #: The policies ``bench --multi`` runs by default: the default team policy first (the
-#: reference row and the rate of ``random-at-rate``), independent planning with the same gain,
-#: the sequential allocation with the same gain and the two random teams.
+#: reference row and the rate of ``random-at-rate``; the keeping allocation on the trajectory
+#: gain with the cost ``c = 0.05``, chosen on the ATC training splits, docs/RESULTS.md
+#: "Several robots"), independent planning with the same gain (the same valuation without
+#: coordination, and the single planner on the summed heatcube) and the two random teams.
 DEFAULT_MULTI_POLICIES = (
-    "team-keep-trajectory",
-    "independent-mcts-trajectory",
-    "team-mcts-trajectory",
+    "team-keep-trajectory:1:0.05",
+    "independent-keep-trajectory:1:0.05",
+    "independent-mcts-trajectory:1:0.05",
     "random",
     "random-at-rate",
 )
@@ -103,11 +105,12 @@ _PLANNER_PREFIXES = (
 class TeamPlannerPolicy:
     """One receding-horizon planner per robot, acting through the env. ``allocation``:
     ``"sequential"`` (robots in index order on the joint heatcube, later robots' nodes above
-    ``floor`` of the joint maximum), ``"keep"`` (targets unseen since t = 0 weighted
-    ``unseen``, the cost paid once per measurement, each robot on what it can reach, robots
-    allocated greedily: ``MultiCore.plan_keep``), ``"independent-keep"`` (the same without
-    coordination) or ``"independent"`` (each robot on the summed heatcube alone);
-    ``coordinated=False`` is ``"independent"``."""
+    ``floor`` of the joint maximum; the keeping allocations take ``keep_floor`` instead),
+    ``"keep"`` (targets unseen since
+    t = 0 weighted ``unseen``, the cost paid once per measurement, each robot on what it can
+    reach, robots allocated greedily: ``MultiCore.plan_keep``), ``"independent-keep"`` (the
+    same without coordination) or ``"independent"`` (each robot on the summed heatcube
+    alone); ``coordinated=False`` is ``"independent"``."""
 
     def __init__(
         self,
@@ -120,11 +123,13 @@ class TeamPlannerPolicy:
         floor: float = params.default("floor"),
         allocation: str | None = None,
         unseen: float = params.default("unseen"),
+        keep_floor: float = params.default("keep_floor"),
     ) -> None:
         self.env, self.core = env, env.core
-        self.floor = float(floor)
         if allocation is None:
             allocation = "sequential" if coordinated else "independent"
+        keeping = allocation in ("keep", "independent-keep")
+        self.floor = float(params.check("keep_floor", keep_floor) if keeping else floor)
         known = ("sequential", "keep", "independent-keep", "independent")
         if allocation not in known:
             raise InvalidArgumentError(
@@ -256,11 +261,12 @@ def make_team_policy(
     floor: float = params.default("floor"),
     unseen: float = params.default("unseen"),
     rate: float | None = None,
+    keep_floor: float = params.default("keep_floor"),
 ) -> Any:
     """A team policy by name (:data:`MULTI_POLICIES`); ``floor`` is the coordinated planners'
-    allocation floor ``f``, ``unseen`` the keeping planner's weight of a target unseen since
-    t = 0, ``rate`` the sensing probability per robot and step of ``random-at-rate``
-    (required for it)."""
+    allocation floor ``f`` (``keep_floor`` that of the keeping ones), ``unseen`` the keeping
+    planner's weight of a target unseen since t = 0, ``rate`` the sensing probability per
+    robot and step of ``random-at-rate`` (required for it)."""
     planner = planner_row(name)
     if planner is not None:
         allocation, gain = planner
@@ -272,6 +278,7 @@ def make_team_policy(
             floor=floor,
             allocation=allocation,
             unseen=unseen,
+            keep_floor=keep_floor,
         )
     if name == "random":
         return TeamRandomPolicy(env, seed=seed)
@@ -351,7 +358,7 @@ def _episode_table(rows: Sequence[dict[str, Any]]) -> dict[str, np.ndarray]:
 
 
 def multi_intervals(
-    rows: dict[str, Sequence[dict[str, Any]]], reference: str, seed: int = 0
+    rows: Mapping[str, Sequence[dict[str, Any]]], reference: str, seed: int = 0
 ) -> list[dict[str, Any]]:
     """For every row and metric of :data:`MULTI_INTERVAL_METRICS`: the statistic over the
     episodes, its 95 % percentile bootstrap interval (episodes resampled, so an episode's
@@ -420,8 +427,8 @@ class MultiBenchResult:
     seed: int
     iterations: int
     rows: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
-    reward_mode: str = ""
-    measurement_cost: float = 0.0
+    reward_mode: str = params.default("reward_mode")
+    measurement_cost: float = params.default("measurement_cost")
     reference: str | None = None
     rates: dict[str, tuple[str, float]] = field(default_factory=dict)
 
@@ -558,6 +565,7 @@ def run_multi_bench(
     split: str = params.default("eval_split"),
     floor: float = params.default("floor"),
     unseen: float = params.default("unseen"),
+    keep_floor: float = params.default("keep_floor"),
     reference: str | None = None,
     rate_from: str | None = None,
     rate: float | None = None,
@@ -620,8 +628,9 @@ def run_multi_bench(
 
         bar = tqdm(total=episodes * len(policies), desc="multi bench", unit="ep")
     try:
-        _play_rows(result, env, policies, episodes, seed, iterations, floor, unseen, rate,
-                   rate_from, bar, on_rows, _finished_episodes(finished, n_targets))  # fmt: skip
+        done = _finished_episodes(finished, n_targets)
+        _play_rows(result, env, policies, episodes, seed, iterations, floor, unseen, keep_floor,
+                   rate, rate_from, bar, on_rows, done)  # fmt: skip
     except KeyboardInterrupt as e:
         result.rows = {k: v for k, v in result.rows.items() if v}
         raise MultiBenchInterrupted(result, getattr(e, "signal_name", "SIGINT")) from None
@@ -655,6 +664,7 @@ def _play_rows(
     iterations: int,
     floor: float,
     unseen: float,
+    keep_floor: float,
     rate: float | None,
     rate_from: str | None,
     bar: Any,
@@ -699,6 +709,7 @@ def _play_rows(
                     floor=floor,
                     unseen=unseen,
                     rate=name_rate,
+                    keep_floor=keep_floor,
                 )
             policy.reset()
             team_return, sensing, steps = 0.0, 0, 0

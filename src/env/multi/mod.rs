@@ -21,4 +21,4 @@ pub use config::{MultiConfig, RewardSharing, DEFAULT_ROBOTS, DEFAULT_TARGETS, MA
 pub use env::{MultiEnv, MultiShared};
 pub use layout::MultiLayout;
 pub use plan::LATER_ROBOT_FLOOR;
-pub use plan::{detection_probability, plan_team, plan_team_keep, UNSEEN_WEIGHT};
+pub use plan::{detection_probability, plan_team, plan_team_keep, KEEP_FLOOR, UNSEEN_WEIGHT};

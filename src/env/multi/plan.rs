@@ -42,6 +42,10 @@ use crate::scene::Point;
 /// no nodes (module docs; chosen on the ATC training split, docs/RESULTS.md "Several robots").
 pub const LATER_ROBOT_FLOOR: f64 = 0.1;
 
+/// Default floor `f` of [`plan_team_keep`]: 0, every robot's nodes relative to its own
+/// reachable maximum (chosen on the ATC training splits, docs/RESULTS.md "Several robots").
+pub const KEEP_FLOOR: f64 = 0.0;
+
 /// Default weight `u` of a target not detected since t = 0 in [`plan_team_keep`] (chosen on
 /// the ATC training split, docs/RESULTS.md "Several robots").
 pub const UNSEEN_WEIGHT: f64 = 4.0;
@@ -167,18 +171,21 @@ fn seen_since_start(env: &MultiEnv<Belief>, j: usize) -> bool {
 /// The next node of every robot (None: nothing worth sensing is reachable, or t = T - 1) by
 /// the allocation that keeps every target (module docs): targets unseen since t = 0 weighted
 /// `unseen` (`>= 1`), the gain's cost paid once per measurement, each robot on the residual it
-/// can reach in time, robots allocated greedily, later robots' nodes above `floor` (`f` in
-/// `[0, 1]`) of the first robot's maximum.
+/// can reach in time, robots allocated greedily, later robots' nodes above `keep_floor` (`f`
+/// in `[0, 1]`) of the first robot's maximum. Without `coordinated` no plan discounts another's
+/// targets (every `prod (1 - P_j)` is 1): each robot plans on the whole weighted cube it can
+/// reach, the independent counterpart of the same valuation.
 pub fn plan_team_keep(
     env: &MultiEnv<Belief>,
     cfg: &PlanConfig,
-    floor: f64,
+    keep_floor: f64,
     unseen: f64,
+    coordinated: bool,
 ) -> Result<Vec<Option<Node>>, EnvError> {
-    if !(0.0..=1.0).contains(&floor) {
+    if !(0.0..=1.0).contains(&keep_floor) {
         return Err(EnvError::InvalidConfig {
-            field: "floor",
-            value: floor.to_string(),
+            field: "keep_floor",
+            value: keep_floor.to_string(),
             reason: "must be in [0, 1]".into(),
         });
     }
@@ -250,7 +257,7 @@ pub fn plan_team_keep(
         let Some((pos, max)) = best else { break };
         let k = left.remove(pos);
         let first = *first_max.get_or_insert(max);
-        let cut = max.max(floor * first);
+        let cut = max.max(keep_floor * first);
         if max <= 0.0 || cfg.threshold * cut > max {
             continue;
         }
@@ -264,7 +271,7 @@ pub fn plan_team_keep(
             .planner
             .plan(RobotState { pos: robots[k], t }, &nodes, &motion, &mut rng)
             .map_err(perr)?;
-        if let Some(p) = &plan {
+        if let (true, Some(p)) = (coordinated, &plan) {
             for n in &p.path {
                 for (kp, b) in keep.iter_mut().zip(&beliefs) {
                     *kp *= 1.0 - detection_probability(b, n.pos, n.t);
