@@ -12,8 +12,8 @@ and ``rounds.json``; ``python -m hig_env bench --model runs/dagger-atc-s0/policy
         --init runs/dagger-atc-s0/policy.npz --out runs/dagger-ppo-atc-s0
 
 fine-tunes that imitation policy with PPO (:mod:`hig_env.finetune`, ``configs/dagger-ppo.yml``)
-and writes ``policy.npz``, ``config.yml`` and ``updates.json``; without ``--init`` it first
-trains the imitation recipe into ``<out>/imitation/``.
+and writes ``policy.npz``, ``last.npz``, ``config.yml`` and ``updates.json``; without
+``--init`` it first trains the imitation recipe into ``<out>/imitation/``.
 
     python baselines/train.py --algo ppo --env HomotopicTracking-Sim3-v0 --timesteps 200000 \\
         --config baselines/configs/ppo.yml --seed 0 --out runs/ppo-sim3
@@ -441,10 +441,11 @@ def train_finetune(
     command: str | None = None,
 ) -> Path:
     """PPO fine-tuning of an imitation policy (``configs/dagger-ppo.yml``,
-    :func:`hig_env.finetune.finetune`): writes ``policy.npz``, ``config.yml`` and
-    ``updates.json`` (every validation, the env steps and seconds) into ``out``. ``init`` is
-    the imitation policy's file; None trains the recipe of ``configs/dagger.yml`` first, with
-    the same seed, into ``<out>/imitation/``."""
+    :func:`hig_env.finetune.finetune`): writes ``policy.npz`` (the kept network), ``last.npz``
+    (the network after the last update), ``config.yml`` and ``updates.json`` (every
+    validation, the env steps and seconds) into ``out``. ``init`` is the imitation policy's
+    file; None trains the recipe of ``configs/dagger.yml`` first, with the same seed, into
+    ``<out>/imitation/``."""
     from dataclasses import asdict
 
     from hig_env.finetune import FinetuneConfig, finetune
@@ -487,10 +488,11 @@ def train_finetune(
         "init_file": os.fspath(init),
     }
     t1 = time.perf_counter()
-    kept, _, logs = finetune(weights, cfg, meta=meta)
+    kept, last, logs = finetune(weights, cfg, meta=meta)
     elapsed = time.perf_counter() - t1
-    kept.meta["train_seconds"] = elapsed
+    kept.meta["train_seconds"] = last.meta["train_seconds"] = elapsed
     save_weights(out_dir / "policy.npz", kept)
+    save_weights(out_dir / "last.npz", last)
     resolved = {
         "algo": "dagger-ppo",
         "env_id": env_id,
