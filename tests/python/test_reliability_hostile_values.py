@@ -494,3 +494,23 @@ def test_an_overflowing_reg_covar_is_named_as_given():
     with pytest.raises(InvalidArgumentError, match=r"reg_covar = 1e308: too large") as e:
         fit_model(train, reg_covar=1e308, cache=False)
     assert "inf" not in str(e.value)
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--seed", str(2**64 - 1), "--episodes", "3"], "the last episode's seed would be"),
+        (["--measurement-cost", "1e308"], "measurement_cost must be a finite number in [0, "),
+    ],
+)
+def test_bench_refuses_an_overflowing_seed_or_cost_before_any_work(tmp_path, args, needle):
+    out = tmp_path / "out"
+    r = subprocess.run(
+        [sys.executable, "-m", "hig_env", "bench", *args, "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    lines = [x for x in r.stderr.splitlines() if x.strip()]
+    assert r.returncode == 2 and len(lines) == 1 and needle in lines[0], r.stderr
+    assert not out.exists()
