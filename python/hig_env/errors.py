@@ -137,7 +137,8 @@ def short_repr(value: Any, limit: int = SHOWN_CHARS) -> str:
     """A repr of ``value`` for a message, at most ``limit`` characters however the value is
     built: containers (lists, tuples, sets, dicts and their subclasses) are shown to a depth of
     3 and their first 6 items, strings and bytes by their first ``limit`` characters, ints of
-    more than 40 digits by their digit count, NumPy arrays by dtype and shape; any other object
+    more than 40 digits by their digit count, NumPy arrays of more than 8 numbers (or of other
+    kinds) by dtype and shape; any other object
     by its own ``repr`` cut to ``limit``. A repr that raises shows the type's name."""
     budget = [limit + 1]  # characters still to produce before the text is cut
 
@@ -153,7 +154,10 @@ def short_repr(value: Any, limit: int = SHOWN_CHARS) -> str:
         elif isinstance(v, _CONTAINERS):
             text = _container(v, depth)
         elif hasattr(v, "dtype") and hasattr(v, "shape") and not isinstance(v, type):
-            text = f"<array of dtype {v.dtype} and shape {tuple(v.shape)}>"
+            if getattr(v, "size", None) is not None and v.size <= 8 and v.dtype.kind in "biufc":
+                text = repr(v)[: limit + 1]  # a NumPy scalar or a few numbers: as they are
+            else:
+                text = f"<array of dtype {v.dtype} and shape {tuple(v.shape)}>"
         else:
             try:
                 text = repr(v)[: limit + 1]

@@ -37,12 +37,12 @@ def refused(name: str, fn, *args, **kwargs) -> None:
 # -- each listed case its own test ------------------------------------------------------
 
 
-@pytest.mark.parametrize("cost", [2**70, 10**400, -(2**70)])
+@pytest.mark.parametrize("cost", [10**12, 2**70, 10**400, -(2**70)])
 def test_measurement_cost_of_any_int_size(cost):
-    if cost == 2**70:  # a huge but finite cost is a cost
+    if cost == 10**12:  # the largest cost is a cost
         env = gym.make(ENV, t_len=12, measurement_cost=cost)
-        assert env.unwrapped.settings.measurement_cost == float(2**70)
-    else:
+        assert env.unwrapped.settings.measurement_cost == float(10**12)
+    else:  # above it, the returns would overflow
         refused("measurement_cost", gym.make, ENV, t_len=12, measurement_cost=cost)
 
 

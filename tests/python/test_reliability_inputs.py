@@ -234,7 +234,7 @@ def test_bad_vector_actions_continuous():
         (
             {"measurement_cost": -0.1},
             InvalidArgumentError,
-            "measurement_cost must be a finite number >= 0",
+            r"measurement_cost must be a finite number in \[0, 1000000000000\]",
         ),
         (
             {"measurement_cost": float("nan")},
@@ -244,7 +244,7 @@ def test_bad_vector_actions_continuous():
         (
             {"measurement_cost": "1"},
             InvalidArgumentError,
-            "measurement_cost must be a finite number >= 0, got '1'",
+            r"measurement_cost must be a finite number in \[0, 1000000000000\], got '1'",
         ),
         ({"reward_mode": "kl"}, InvalidArgumentError, r"reward_mode must be one of \('homotopic'"),
         ({"action_mode": "box"}, InvalidArgumentError, r"action_mode must be one of \('discrete'"),
