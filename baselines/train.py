@@ -487,9 +487,9 @@ def train_finetune(
         "config_file": os.fspath(config),
         "init_file": os.fspath(init),
     }
-    t1 = time.perf_counter()
+    t1, cpu1 = time.perf_counter(), time.process_time()
     kept, last, logs = finetune(weights, cfg, meta=meta)
-    elapsed = time.perf_counter() - t1
+    elapsed, cpu = time.perf_counter() - t1, time.process_time() - cpu1
     kept.meta["train_seconds"] = last.meta["train_seconds"] = elapsed
     save_weights(out_dir / "policy.npz", kept)
     save_weights(out_dir / "last.npz", last)
@@ -507,6 +507,8 @@ def train_finetune(
     steps = int(kept.meta["env_steps"])
     summary = {
         "seconds": elapsed,
+        # The main process's CPU time (collection and updates; the validation workers' apart).
+        "cpu_seconds": cpu,
         "seconds_with_imitation": time.perf_counter() - t0,
         "env_steps": steps,
         "env_steps_per_second": steps / max(elapsed, 1e-9),

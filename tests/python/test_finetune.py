@@ -3,7 +3,11 @@ network, a tiny run writes a policy the NumPy player loads and plays, seeded run
 
 from __future__ import annotations
 
+import json
+import subprocess
+import sys
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -11,7 +15,7 @@ import pytest
 
 import hig_env  # noqa: F401 - registers the env ids
 from hig_env.errors import InvalidArgumentError, SyntheticDataWarning
-from hig_env.mlp import MLPPolicy, MLPWeights, load_weights, packaged_policies, save_weights
+from hig_env.mlp import MLPPolicy, MLPWeights, load_weights, packaged_policies
 from hig_env.policies import run_episode
 
 torch = pytest.importorskip("torch")
@@ -25,6 +29,7 @@ from hig_env.finetune import (  # noqa: E402 - needs torch
 )
 
 pytestmark = pytest.mark.filterwarnings("ignore::hig_env.errors.SyntheticDataWarning")
+REPO = Path(__file__).resolve().parents[2]
 
 
 def _imitation() -> MLPWeights:
@@ -87,42 +92,55 @@ def test_initial_actor_acts_as_the_imitation_policy_in_the_env():
     venv.close()
 
 
-def _rows(logs):
-    return [{k: v for k, v in vars(x).items() if k != "seconds"} for x in logs]
-
-
 def test_tiny_finetune_writes_a_playable_policy_and_reproduces(tmp_path):
     init = _imitation()
-    kept, last, logs = finetune(init, _tiny(seed=5), log=lambda _: None)
-    assert [x.update for x in logs] == [0, 1, 2]
+    init_path = packaged_policies()["dagger-atc"]
+    cfg = _tiny(seed=5)
+    overrides = [
+        f"{k}={v}" for k, v in vars(cfg).items() if k not in ("seed", "env_kwargs", "timesteps")
+    ]
+    out = tmp_path / "run"
+    args = ["--algo", "dagger-ppo", "--seed", "5", "--init", str(init_path), "--out", str(out)]
+    args += ["--hyperparams", f"timesteps={cfg.timesteps}", *overrides]
+    res = subprocess.run(
+        [sys.executable, str(REPO / "baselines" / "train.py"), *args],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "kept update" in res.stdout
+    summary = json.loads((out / "updates.json").read_text())
     # The critic's warm-up plays at least one episode's length (100 steps) in every env.
-    assert logs[-1].env_steps == 3 * 100 + 192 == kept.meta["env_steps"]
+    assert summary["env_steps"] == 3 * 100 + 192
+    assert [u["update"] for u in summary["updates"]] == [0, 1, 2]
+    kept, last = load_weights(out / "policy.npz"), load_weights(out / "last.npz")
     assert kept.meta["env_id"] == init.meta["env_id"]
     assert kept.meta["env_kwargs"] == init.meta["env_kwargs"]
     assert kept.meta.get("observation") == init.meta.get("observation")
-    assert kept.meta["finetune"]["seed"] == 5
-    best = max(logs, key=lambda x: x.val_return)
-    assert kept.meta["update"] == min(x.update for x in logs if x.val_return == best.val_return)
-    path = save_weights(tmp_path / "policy.npz", kept)
-    loaded = load_weights(path)
-    assert loaded.meta["update"] == kept.meta["update"]
+    assert kept.meta["finetune"]["seed"] == 5 and kept.meta["init_file"] == str(init_path)
+    best = max(u["val_return"] for u in summary["updates"])
+    first_best = min(u["update"] for u in summary["updates"] if u["val_return"] == best)
+    assert kept.meta["update"] == summary["kept_update"] == first_best
+    assert last.meta["update"] == 2
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", SyntheticDataWarning)
-        env = gym.make(loaded.meta["env_id"], split="test", **loaded.meta["env_kwargs"])
-    total, info = run_episode(env.unwrapped, MLPPolicy(env.unwrapped, loaded), seed=1)
+        env = gym.make(kept.meta["env_id"], split="test", **kept.meta["env_kwargs"])
+    total, info = run_episode(env.unwrapped, MLPPolicy(env.unwrapped, kept), seed=1)
     assert np.isfinite(total) and "success" in info
     # The updates moved the network; the same seed gives the same one, another seed another.
     assert any(
-        not np.array_equal(a, c) for (a, _), (c, _) in zip(last.layers, init.layers, strict=True)
+        not np.array_equal(a, c.astype(np.float32))
+        for (a, _), (c, _) in zip(last.layers, init.layers, strict=True)
     )
-    _, last_again, logs_again = finetune(init, _tiny(seed=5), log=lambda _: None)
-    assert _rows(logs_again) == _rows(logs)
-    for (a, b), (c, d) in zip(last_again.layers, last.layers, strict=True):
-        np.testing.assert_array_equal(a, c)
-        np.testing.assert_array_equal(b, d)
+    _, again, logs = finetune(init, cfg, log=lambda _: None)
+    assert [x.val_return for x in logs] == [u["val_return"] for u in summary["updates"]]
+    for (a, b), (c, d) in zip(last.layers, again.layers, strict=True):
+        np.testing.assert_array_equal(a, c.astype(np.float32))
+        np.testing.assert_array_equal(b, d.astype(np.float32))
     _, other, _ = finetune(init, _tiny(seed=6, timesteps=96), log=lambda _: None)
     assert any(
-        not np.array_equal(a, c) for (a, _), (c, _) in zip(other.layers, last.layers, strict=True)
+        not np.array_equal(a, c) for (a, _), (c, _) in zip(other.layers, again.layers, strict=True)
     )
 
 
