@@ -33,6 +33,7 @@ from .errors import (
     InvalidArgumentError,
     MissingDependencyError,
     ResetNeededError,
+    short_repr,
 )
 
 try:
@@ -182,7 +183,7 @@ class MultiTrackingEnv(ParallelEnv):
                 targets = list(targets)
                 if not all(_build.is_int(i) for i in targets):
                     raise InvalidArgumentError(
-                        f"options['targets'] must be trajectory indices, got {targets!r}"
+                        f"options['targets'] must be trajectory indices, got {short_repr(targets)}"
                     )
                 targets = [int(i) for i in targets]
         episode_seed = int(self._np_random.integers(2**63))
@@ -218,7 +219,7 @@ class MultiTrackingEnv(ParallelEnv):
         unknown = [a for a in actions if a not in self._index]
         if unknown:
             raise InvalidActionError(
-                f"unknown agent names {unknown!r}; the agents are {self.possible_agents}"
+                f"unknown agent names {short_repr(unknown)}; the agents are {self.possible_agents}"
             )
         missing = [a for a in self.agents if a not in actions]
         if missing:
@@ -310,7 +311,7 @@ class MultiTrackingEnv(ParallelEnv):
     def _agent(self, agent: Any) -> str:
         if agent not in self._index:
             raise InvalidArgumentError(
-                f"unknown agent {agent!r}; the agents are {self.possible_agents}"
+                f"unknown agent {short_repr(agent)}; the agents are {self.possible_agents}"
             )
         return agent
 

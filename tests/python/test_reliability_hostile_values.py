@@ -22,6 +22,7 @@ import pytest
 import hig_env
 from hig_env import params, synthetic
 from hig_env.bench.learned import learned_factory, model_config
+from hig_env.envs.vector import HomotopicTrackingVectorEnv
 from hig_env.errors import (
     FileAccessError,
     HigEnvError,
@@ -90,6 +91,8 @@ def test_short_repr_is_bounded_however_the_value_is_built():
         lambda v: params.check("measurement_cost", v),
         lambda v: synthetic.generate("sim3", cache=v),
         lambda v: hig_env.run_experiment("sim3", episodes=1, compare=v),
+        lambda v: HomotopicTrackingVectorEnv(num_envs=v),
+        lambda v: HomotopicTrackingVectorEnv(num_envs=1, max_episode_steps=v),
     ],
 )
 def test_a_value_of_shared_references_is_shown_in_a_bounded_message(call):
@@ -305,8 +308,6 @@ def _vector_actions(env, rng):
 
 
 def test_the_vector_env_pickles_mid_run_and_steps_on_identically():
-    from hig_env.envs.vector import HomotopicTrackingVectorEnv
-
     env = HomotopicTrackingVectorEnv(num_envs=3, max_episode_steps=6, scene="sim3", t_len=12)
     fresh = pickle.loads(pickle.dumps(env))
     assert fresh.num_envs == 3

@@ -12,7 +12,7 @@ from gymnasium.vector import AutoresetMode
 from gymnasium.vector.utils import batch_space
 
 from .. import _core, params
-from ..errors import InvalidArgumentError
+from ..errors import InvalidArgumentError, short_repr
 from . import _build
 
 
@@ -48,12 +48,13 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         the batch does not render)."""
         self._init_args = (num_envs, max_episode_steps, dict(env_kwargs))
         if not _build.is_int(num_envs) or num_envs < 1:
-            raise InvalidArgumentError(f"num_envs must be an int >= 1, got {num_envs!r}")
+            raise InvalidArgumentError(f"num_envs must be an int >= 1, got {short_repr(num_envs)}")
         if max_episode_steps is not None and (
             not _build.is_int(max_episode_steps) or max_episode_steps < 1
         ):
             raise InvalidArgumentError(
-                f"max_episode_steps must be an int >= 1 or None, got {max_episode_steps!r}"
+                "max_episode_steps must be an int >= 1 or None, got "
+                f"{short_repr(max_episode_steps)}"
             )
         render_mode = env_kwargs.pop("render_mode", params.default("render_mode"))
         render_gain_map = env_kwargs.pop("render_gain_map", params.default("render_gain_map"))
