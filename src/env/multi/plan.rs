@@ -249,7 +249,7 @@ pub fn plan_team_keep(
         let mut best: Option<(usize, f64)> = None;
         for (pos, &k) in left.iter().enumerate() {
             let max = residual(k, &summed, &mut values);
-            if best.is_none_or(|(_, m)| max > m) {
+            if best.map_or(true, |(_, m)| max > m) {
                 best = Some((pos, max));
                 std::mem::swap(&mut values, &mut best_values);
             }
