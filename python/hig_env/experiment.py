@@ -165,6 +165,12 @@ def run_experiment(
     )
     seed, seed_dataset = params.check("seed", seed), params.check("seed_dataset", seed_dataset)
     compare_names = _names(compare, "compare")
+    if episodes is not None and (
+        not isinstance(episodes, (int, np.integer)) or isinstance(episodes, bool)
+    ):  # before the data is read and the model fitted
+        raise InvalidArgumentError(
+            f"episodes must be an integer or None, got {short_repr(episodes)}"
+        )
     skipped = _skipped(skip, on_results)
     train, test = _load_splits(
         scene, data_dir, test_data_dir, include_empty, seed_dataset, max_test_per_class
@@ -244,7 +250,9 @@ def _episode_indices(n: int, episodes: Any, seed: int) -> list[int]:
     if episodes is None:
         return list(range(n))
     if not isinstance(episodes, (int, np.integer)) or isinstance(episodes, bool):
-        raise InvalidArgumentError(f"episodes must be an integer or None, got {episodes!r}")
+        raise InvalidArgumentError(
+            f"episodes must be an integer or None, got {short_repr(episodes)}"
+        )
     if not 1 <= episodes <= n:
         raise InvalidArgumentError(
             f"episodes must be in 1..{n} (the size of the test split), got {episodes}"

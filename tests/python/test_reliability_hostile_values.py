@@ -91,6 +91,7 @@ def test_short_repr_is_bounded_however_the_value_is_built():
         lambda v: params.check("measurement_cost", v),
         lambda v: synthetic.generate("sim3", cache=v),
         lambda v: hig_env.run_experiment("sim3", episodes=1, compare=v),
+        lambda v: hig_env.run_experiment("sim3", episodes=v),
         lambda v: HomotopicTrackingVectorEnv(num_envs=v),
         lambda v: HomotopicTrackingVectorEnv(num_envs=1, max_episode_steps=v),
     ],
