@@ -30,3 +30,7 @@ default:
 # Sim3: the plain cross-entropy (chosen on held-out training-split episodes, docs/RESULTS.md).
 HomotopicTracking-Sim3-v0:
   sense_weight: 1.0
+# ATC: sensing labels weigh 3 in the ranked view (chosen on held-out training-split episodes:
+# weight 3 meets the planner's bounds there, weight 6 senses more; docs/NOTES.md).
+HomotopicTracking-ATC-v0:
+  sense_weight: 3.0
