@@ -199,7 +199,9 @@ def results(a: argparse.Namespace) -> None:
             parts.append(text)
     command = (
         f"python baselines/multi_team.py results --data-dir {a.data_dir or '<none>'} "
-        f"--episodes {a.episodes}" + (f" --curve-costs {a.curve_costs}" if costs else "")
+        f"--episodes {a.episodes}"
+        + (f" --curve-costs {a.curve_costs}" if costs else "")
+        + f" --jobs {a.jobs} --write"
     )
     body = f"Command:\n\n```\n{command}\n```\n\n" + "\n\n".join(parts)
     if a.write:
