@@ -37,8 +37,9 @@ One module per job:
 * :mod:`.report`: the summary rows (the core's summary), tables, record files and Markdown
   sections;
 * :mod:`.plots`: the PNGs;
-* :mod:`.multi`: ``bench --multi N_ROBOTS N_TARGETS``, the team planners (coordinated and
-  independent) and random robots on the multi-robot env, with their own records;
+* :mod:`.multi`: ``bench --multi N_ROBOTS N_TARGETS``, the team planners (the keeping and the
+  sequential allocations, and independent planning) and random robots (one sensing at a
+  planner's rate) on the multi-robot env, with their own records, intervals and paired tests;
 * :mod:`.cli`: the command's arguments and :func:`main`.
 
 These are the building blocks of ``baselines/evaluate.py`` and ``baselines/reproduce_paper.py``
