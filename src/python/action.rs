@@ -62,6 +62,17 @@ fn discrete_range() -> String {
 /// `np.asarray(obj)` and its dtype kind and shape; `InvalidActionError` naming `obj` when
 /// NumPy cannot read it.
 fn as_array<'py>(py: Python<'py>, obj: &Bound<'py, PyAny>) -> PyResult<(Bound<'py, PyAny>, char, Vec<usize>)> {
+    if list_depth(obj, 2) > 2 {
+        // Refused before NumPy, which would build every element of a nest of shared lists.
+        return Err(named(
+            py,
+            "InvalidActionError",
+            format!(
+                "invalid action {}: lists nested deeper than an action's (at most 2 levels)",
+                shown(obj)
+            ),
+        ));
+    }
     let arr = py
         .import("numpy")?
         .call_method1("asarray", (obj,))
@@ -69,6 +80,28 @@ fn as_array<'py>(py: Python<'py>, obj: &Bound<'py, PyAny>) -> PyResult<(Bound<'p
     let kind: String = arr.getattr("dtype")?.getattr("kind")?.extract()?;
     let shape: Vec<usize> = arr.getattr("shape")?.extract()?;
     Ok((arr, kind.chars().next().unwrap_or('O'), shape))
+}
+
+/// How deep `obj` nests lists and tuples, following first items (at most `cap + 1`).
+fn list_depth(obj: &Bound<'_, PyAny>, cap: usize) -> usize {
+    use pyo3::types::{PyList, PyTuple};
+    let mut depth = 0;
+    let mut cur = obj.clone();
+    while depth <= cap {
+        let first = if let Ok(l) = cur.cast::<PyList>() {
+            l.get_item(0).ok()
+        } else if let Ok(t) = cur.cast::<PyTuple>() {
+            t.get_item(0).ok()
+        } else {
+            break;
+        };
+        depth += 1;
+        match first {
+            Some(f) => cur = f,
+            None => break,
+        }
+    }
+    depth
 }
 
 fn dtype_and_shape(arr: &Bound<'_, PyAny>) -> String {

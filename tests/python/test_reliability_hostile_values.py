@@ -82,6 +82,12 @@ def test_short_repr_is_bounded_however_the_value_is_built():
     assert short_repr({1, 2}) == "{1, 2}"
 
 
+def _reset_env() -> gym.Env:
+    env = gym.make(SIM3, t_len=12)
+    env.reset(seed=0)
+    return env
+
+
 @pytest.mark.parametrize(
     "call",
     [
@@ -92,6 +98,7 @@ def test_short_repr_is_bounded_however_the_value_is_built():
         lambda v: synthetic.generate("sim3", cache=v),
         lambda v: hig_env.run_experiment("sim3", episodes=1, compare=v),
         lambda v: hig_env.run_experiment("sim3", episodes=v),
+        lambda v: _reset_env().step(v),  # an action (refused before NumPy builds it)
         lambda v: HomotopicTrackingVectorEnv(num_envs=v),
         lambda v: HomotopicTrackingVectorEnv(num_envs=1, max_episode_steps=v),
     ],
