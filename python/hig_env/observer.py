@@ -89,7 +89,8 @@ def meaning_difference(trained: dict[str, Any], env: gym.Env) -> str | None:
             continue
         if t is None or o is None or list(t) != list(o):
             t, o = list(t or []), list(o or [])
-            i = next((i for i, (a, b) in enumerate(zip(t, o)) if a != b), min(len(t), len(o)))
+            pairs = enumerate(zip(t, o, strict=False))  # the shorter list's slots
+            i = next((i for i, (a, b) in pairs if a != b), min(len(t), len(o)))
             a = t[i] if i < len(t) else "nothing"
             b = o[i] if i < len(o) else "nothing"
             if key == "component_classes":
