@@ -90,11 +90,13 @@ def test_sb3_step_before_reset_is_refused():
 
 def test_sb3_rewards_are_float64_and_keep_huge_costs_finite():
     sb3 = _sb3()
-    env = sb3.HigVecEnv(num_envs=2, measurement_cost=1e39, **KW)
+    env = sb3.HigVecEnv(num_envs=2, measurement_cost=1e12, **KW)  # the largest cost
     env.reset()
     _, rewards, _, _ = env.step(np.array([9, 9]))
     assert rewards.dtype == np.float64
-    assert np.isfinite(rewards).all() and (rewards < -1e38).all(), rewards
+    assert np.isfinite(rewards).all() and (rewards < -1e11).all(), rewards
+    with pytest.raises(InvalidArgumentError, match="measurement_cost"):
+        sb3.HigVecEnv(num_envs=2, measurement_cost=1e39, **KW)
 
 
 def test_core_refuses_the_other_action_mode():
