@@ -11,7 +11,9 @@ with ``f`` = tanh or ReLU. Invalid actions (``info["action_mask"]``) get logit `
 deterministic policy takes the argmax, the stochastic one samples the softmax.
 
 The file holds ``w0, b0, .., w{L}, b{L}`` and ``meta``, a JSON text with the activation, the
-observation keys and length, and the provenance: the env id and arguments it was trained with,
+observation keys and length, what every input slot means (``observation``:
+:func:`hig_env.observer.observation_meaning`; a player refuses an env where a slot means
+another thing, naming it), and the provenance: the env id and arguments it was trained with,
 the command, seed, data and commit that made it. The packaged policies
 (:func:`packaged_policies`) are in ``hig_env/weights/``.
 """
@@ -33,7 +35,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .errors import FileAccessError, InvalidArgumentError, ModelFileError, short_repr
-from .observer import OwnObservation
+from .observer import OwnObservation, meaning_difference
 from .policies import Policy
 
 __all__ = ["MLPPolicy", "MLPWeights", "load_weights", "packaged_policies", "save_weights"]
@@ -271,10 +273,22 @@ class MLPPolicy(Policy):
         self.reads_observation = self.own.reads_env_observation
         space = self.own.space(env)
         self.flatten = space if isinstance(space, gym.spaces.Dict) else None
+        meaning = weights.meta.get("observation")
+        if isinstance(meaning, dict):
+            why = meaning_difference(meaning, self.own.observer.twin if self.own.observer else env)
+            if why is not None:
+                raise InvalidArgumentError(
+                    f"policy {name!r} reads an observation that means something else here: {why}"
+                )
         n = int(gym.spaces.flatdim(space))
         if n != weights.obs_len:
             raise InvalidArgumentError(
                 f"policy {name!r} takes observations of length {weights.obs_len}, the env gives {n}"
+            )
+        if weights.n_actions != int(getattr(env.action_space, "n", -1)):
+            raise InvalidArgumentError(
+                f"policy {name!r} gives {weights.n_actions} action logits, the env has "
+                f"{getattr(env.action_space, 'n', env.action_space)} actions"
             )
         self.deterministic, self.seed = bool(deterministic), int(seed)
         self._rng = np.random.default_rng(self.seed)
