@@ -315,16 +315,17 @@ def _vector_actions(env, rng):
     return np.array([rng.integers(18) for _ in range(env.num_envs)], dtype=np.int64)
 
 
-def test_the_vector_env_pickles_mid_run_and_steps_on_identically():
+def test_the_vector_env_pickles_after_a_reset_and_refuses_mid_run():
+    """Before its first step after a full reset the vector env pickles and the copy steps on
+    exactly as the original; after a step it refuses with the project's error (replaying
+    every step would grow without bound over a training run)."""
     env = HomotopicTrackingVectorEnv(num_envs=3, max_episode_steps=6, scene="sim3", t_len=12)
     fresh = pickle.loads(pickle.dumps(env))
     assert fresh.num_envs == 3
     env.reset(seed=5)
+    copy = pickle.loads(pickle.dumps(env))
     rng = np.random.default_rng(1)
     for _ in range(8):  # past the first autoreset
-        env.step(_vector_actions(env, rng))
-    copy = pickle.loads(pickle.dumps(env))
-    for _ in range(8):
         a = _vector_actions(env, rng)
         o1, r1, te1, tr1, _ = env.step(a)
         o2, r2, te2, tr2, _ = copy.step(a)
@@ -332,6 +333,10 @@ def test_the_vector_env_pickles_mid_run_and_steps_on_identically():
             np.testing.assert_array_equal(o1[k], o2[k])
         np.testing.assert_array_equal(r1, r2)
         np.testing.assert_array_equal(te1 | tr1, te2 | tr2)
+    with pytest.raises(InvalidArgumentError, match="pickles only before its first step"):
+        pickle.dumps(env)
+    env.reset(seed=6)
+    assert pickle.loads(pickle.dumps(env)).num_envs == 3
 
 
 def test_the_multi_env_pickles_mid_episode_and_steps_on_identically():

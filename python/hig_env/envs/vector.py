@@ -93,8 +93,10 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         self._every = np.ones(self.num_envs, dtype=np.bool_)
         self._source = np.full(self.num_envs, self.data_source, dtype=object)
         self._last_obs: Any = None  # the last observations (None before the first reset)
-        # The core's calls since the last full reset, replayed when a pickle is loaded.
+        # The core's reset calls since the last full reset, replayed when a pickle is loaded
+        # (a pickle is taken only before the first step after a full reset: see __getstate__).
         self._log: list[tuple[Any, ...]] = []
+        self._stepped = False
 
     # -- seeding -------------------------------------------------------------------------
 
@@ -157,7 +159,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         core_mask = None if mask is None else mask.astype(bool)
         self.core.reset(ep, obs, trajectories, core_mask)
         if core_mask is None:
-            self._log = []
+            self._log, self._stepped = [], False
         self._log.append(("reset", ep.copy(), trajectories, core_mask))
         for i in range(n):
             if mask is None or mask[i]:
@@ -187,7 +189,7 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         truncated = np.zeros(n, dtype=np.bool_)
         reset = np.zeros(n, dtype=np.bool_)
         self.core.step(acts, self._next_seeds, obs, rewards, terminated, truncated, reset)
-        self._log.append(("step", np.array(acts, copy=True), self._next_seeds.copy()))
+        self._stepped = True
         if reset.any():
             for i in np.flatnonzero(reset):
                 self._true_sig[i] = self.core.true_signature(int(i))
@@ -209,8 +211,16 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
 
     def __getstate__(self) -> dict[str, Any]:
         """What a pickle or deep copy holds: the constructor's arguments, the generators, the
-        sub-envs' bookkeeping and the core's calls since the last full reset (replayed on
-        load, so the copy steps on exactly as the original)."""
+        sub-envs' bookkeeping and the core's reset calls since the last full reset (replayed on
+        load, so the copy steps on exactly as the original). The sub-envs' episodes live in
+        the core, so an env that has stepped since its last full reset is refused (keeping
+        every step to replay would grow without bound over a training run)."""
+        if self._stepped:
+            raise InvalidArgumentError(
+                "a HomotopicTrackingVectorEnv pickles only before its first step after a full "
+                "reset (its sub-envs' episodes live in the core): reset() it first, or make a "
+                "new one with the same arguments"
+            )
         state = {k: getattr(self, k) for k in self._STATE}
         return {
             "args": self._init_args,
@@ -229,19 +239,8 @@ class HomotopicTrackingVectorEnv(gym.vector.VectorEnv):
         self.spec = state["spec"]
         n = self.num_envs
         obs = np.zeros((n, self._d), dtype=np.float32)
-        for call in state["state"]["_log"]:
-            if call[0] == "reset":
-                self.core.reset(call[1], obs, call[2], call[3])
-            else:
-                self.core.step(
-                    call[1],
-                    call[2],
-                    obs,
-                    np.zeros(n, dtype=np.float64),
-                    np.zeros(n, dtype=np.bool_),
-                    np.zeros(n, dtype=np.bool_),
-                    np.zeros(n, dtype=np.bool_),
-                )
+        for _, ep, trajectories, mask in state["state"]["_log"]:
+            self.core.reset(ep, obs, trajectories, mask)
         for k, v in state["state"].items():
             setattr(self, k, v)
 
