@@ -213,6 +213,28 @@ def board_block(r: dict) -> str:
     return "\n".join(lines)
 
 
+def summary_lines(results: list[dict]) -> list[str]:
+    """One generated sentence per board: how each learned variant fares against the planner."""
+    lines = []
+    for r in results:
+        summ, ivs = r["summary"], r["intervals"]
+        ref = {k: float(summ[REFERENCE][k]) for k, _ in METRICS}
+        for label, rows in r["variants"].items():
+            if len(rows) != 1:
+                continue
+            v = {k: float(summ[rows[0]][k]) for k, _ in METRICS}
+            met = bounds(v, ref)
+            iv = ivs[rows[0]]
+            lines.append(
+                f"- {r['board']}, {label}: {len(met)} of 5 bounds; return "
+                f"{v['mean_return']:.2f} against the planner's {ref['mean_return']:.2f} "
+                f"(paired p = {iv['ret_p']:.3f}), success {v['success_pct']:.1f} % against "
+                f"{ref['success_pct']:.1f} %, median measurements {v['median_measurements']:g} "
+                f"against {ref['median_measurements']:g}."
+            )
+    return lines
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     p.add_argument("--runs", type=Path, default=Path("runs"), help="folder of trained runs")
@@ -227,7 +249,7 @@ def main(argv: list[str] | None = None) -> int:
     a.out.mkdir(parents=True, exist_ok=True)
     boards = [*IDS, *(["ATC-real"] if a.atc_dir else [])]
     chosen = a.boards or boards
-    blocks = []
+    blocks, results = [], []
     for board in boards:
         kept = a.out / f"{board}.json"
         if board in chosen and (a.fresh or not kept.is_file()):
@@ -236,7 +258,8 @@ def main(argv: list[str] | None = None) -> int:
             kept.write_text(json.dumps(r, indent=1, default=float) + "\n")
             print(f"{board}: {r['episodes']} episodes in {r['seconds']:.0f} s", flush=True)
         if kept.is_file():
-            blocks.append(board_block(json.loads(kept.read_text())))
+            results.append(json.loads(kept.read_text()))
+            blocks.append(board_block(results[-1]))
             print(blocks[-1], flush=True)
     commit = subprocess.run(
         ["git", "-C", os.fspath(REPO), "rev-parse", "--short", "HEAD"],
@@ -259,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
             REPO / "docs" / "RESULTS.md",
             "leaderboard",
             "Leaderboard",
-            "\n\n".join([head, *blocks]),
+            "\n\n".join([head, "\n".join(summary_lines(results)), *blocks]),
             bench.RESULTS_PREAMBLE,
         )
         print("updated the 'Leaderboard' section of docs/RESULTS.md")
