@@ -226,7 +226,7 @@ def summary_lines(results: list[dict]) -> list[str]:
             met = bounds(v, ref)
             iv = ivs[rows[0]]
             lines.append(
-                f"- {r['board']}, {label}: {len(met)} of 5 bounds; return "
+                f"- {r['board']}, {label} (`{rows[0]}`): {len(met)} of 5 bounds; return "
                 f"{v['mean_return']:.2f} against the planner's {ref['mean_return']:.2f} "
                 f"(paired p = {iv['ret_p']:.3f}), success {v['success_pct']:.1f} % against "
                 f"{ref['success_pct']:.1f} %, median measurements {v['median_measurements']:g} "
