@@ -25,7 +25,7 @@ use serde::Serialize;
 use super::cache::{self, CachePolicy};
 use super::classes::ClassConfig;
 use super::loaders::implicit_crowds;
-use super::loaders::{drop_copies, find_files_reporting, load_file, load_path, sniff, Format, Unread};
+use super::loaders::{drop_copies, load_file, load_path, scan_files_reporting, sniff, Format, Unread};
 use super::split::{build_dataset_from, DatasetConfig};
 use super::{DataError, DataSource, Dataset, Track};
 use crate::cache::Outcome;
@@ -117,7 +117,7 @@ pub fn scene_files(scene: &str, path: &Path) -> Result<Vec<PathBuf>, DataError> 
 }
 
 /// [`scene_files`] with every other file of the folder and why it is not read: the files
-/// [`find_files_reporting`] passes over, and the data files of other THÖR experiments or other
+/// [`scan_files_reporting`] passes over, the copies among the files read, and the data files of other THÖR experiments or other
 /// simulated scenarios (not suspicious: other scenes read them).
 pub fn scene_files_reporting(scene: &str, path: &Path) -> Result<(Vec<PathBuf>, Vec<Unread>), DataError> {
     if !path.exists() {
@@ -130,7 +130,7 @@ pub fn scene_files_reporting(scene: &str, path: &Path) -> Result<(Vec<PathBuf>, 
     }
     let sub = path.join(scene_folder(scene));
     let dir = if sub.is_dir() { sub } else { path.to_path_buf() };
-    let (found, mut unread) = find_files_reporting(&dir, scene_formats(scene))?;
+    let (found, mut unread) = scan_files_reporting(&dir, scene_formats(scene))?;
     let files: Vec<PathBuf> = found.into_iter().map(|(p, _)| p).collect();
     let (keep, other): (Vec<PathBuf>, Vec<PathBuf>) = match scene {
         "atc" => (files, Vec::new()),
@@ -168,8 +168,10 @@ pub fn scene_files_reporting(scene: &str, path: &Path) -> Result<(Vec<PathBuf>, 
         reason: reason.clone(),
         suspicious: false,
     }));
+    // Copies are looked for among the files the scene reads only.
+    let keep = drop_copies(keep.into_iter().map(|p| (p, ())).collect(), &mut unread)?;
     unread.sort_by(|a, b| a.path.cmp(&b.path));
-    Ok((keep, unread))
+    Ok((keep.into_iter().map(|(p, _)| p).collect(), unread))
 }
 
 /// What `scene` reads, for messages: the formats, and for a simulated scene the one file name.

@@ -504,6 +504,15 @@ pub type FoundFiles = (Vec<(PathBuf, Format)>, Vec<Unread>);
 
 /// [`find_files`] with every other file under `dir` and why it is not read ([`Unread`]).
 pub fn find_files_reporting(dir: &Path, accept: &[Format]) -> Result<FoundFiles, DataError> {
+    let (out, mut unread) = scan_files_reporting(dir, accept)?;
+    let out = drop_copies(out, &mut unread)?;
+    Ok((out, unread))
+}
+
+/// [`find_files_reporting`] with the copies still in: for a caller that picks some of the
+/// files first and leaves out the copies among those ([`drop_copies`]), so that a copy of a
+/// file it does not read never displaces one it does.
+pub fn scan_files_reporting(dir: &Path, accept: &[Format]) -> Result<FoundFiles, DataError> {
     if accept.is_empty() {
         return Err(DataError::config("accept", "[]", "need at least one format"));
     }
@@ -569,7 +578,6 @@ pub fn find_files_reporting(dir: &Path, accept: &[Format]) -> Result<FoundFiles,
             }
         }
     }
-    let out = drop_copies(out, &mut unread)?;
     Ok((out, unread))
 }
 
