@@ -443,7 +443,7 @@ def test_keeping_allocation_keeps_more_targets_than_the_sequential_one():
             2,
             3,
             policies=("team-keep-trajectory", "team-mcts-trajectory"),
-            episodes=6,
+            episodes=12,  # 36 (episode, target) pairs: 6 episodes tie on synthetic ATC
             seed=2000,
             iterations=500,
             env_kwargs={**kw, "t_len": 60},
